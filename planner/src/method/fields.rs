@@ -1,0 +1,185 @@
+//! The potential-field methods: RPF, vanilla APF, and vanilla PPO (which shares RPF's
+//! observation and network but steers directly).
+
+use std::sync::Arc;
+
+use super::{Command, Info, Method};
+use crate::apf::Forces;
+use crate::geometry::Vec2;
+use crate::observation::Observation;
+use crate::params::Params;
+use crate::policy::{FastPolicy, PolicyKind};
+use crate::situation::Situation;
+use crate::wall::soft_wall_following;
+
+/// A policy of the wrong kind was given to a method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("the {method} method needs a `{}` policy, got a `{}` one", expected.name(), found.name())]
+pub struct KindMismatch {
+    /// The method.
+    pub method: &'static str,
+    /// The kind it needs.
+    pub expected: PolicyKind,
+    /// The kind it got.
+    pub found: PolicyKind,
+}
+
+fn check(method: &'static str, policy: &FastPolicy, expected: PolicyKind) -> Result<(), KindMismatch> {
+    if policy.kind() == expected {
+        Ok(())
+    } else {
+        Err(KindMismatch { method, expected, found: policy.kind() })
+    }
+}
+
+/// The paper's reinforced potential field.
+#[derive(Clone, Debug)]
+pub struct Rpf {
+    policy: Arc<FastPolicy>,
+}
+
+impl Rpf {
+    /// RPF steered by a [`PolicyKind::Gains`] policy (shared between drones: parameter
+    /// sharing, as in the paper).
+    pub fn new(policy: Arc<FastPolicy>) -> Result<Self, KindMismatch> {
+        check("rpf", &policy, PolicyKind::Gains)?;
+        Ok(Rpf { policy })
+    }
+}
+
+impl Method for Rpf {
+    fn plan(&mut self, params: &Params, s: &Situation<'_>) -> Command {
+        let nearest = s.obstacles.nearest(&s.me.position);
+        let obs = Observation::new(params, s, nearest.as_ref());
+        let y = self.policy.forward(&obs);
+        let (eta, lambda) = (f64::from(y[0]), f64::from(y[1]));
+        let forces = Forces::compute(params, &s.me, &s.goal, nearest.as_ref(), s.others, eta, lambda);
+        let steer = soft_wall_following(&forces, &s.me.direction(), params.wall_threshold);
+        let info = Info { gains: Some((eta, lambda)), area: Some(steer.area), ..Info::default() };
+        Command::along(params, &s.me, &steer.force, info)
+    }
+}
+
+/// The paper's vanilla APF: fixed gains, the plain sum F_a + F_r + F_in, no wall-following.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Apf {
+    /// Obstacle gain η.
+    pub eta: f64,
+    /// Inter-robot gain λ.
+    pub lambda: f64,
+}
+
+impl Default for Apf {
+    /// The paper's comparison settings, η = 0.05 and λ = 2.
+    fn default() -> Self {
+        Apf { eta: 0.05, lambda: 2.0 }
+    }
+}
+
+impl Method for Apf {
+    fn plan(&mut self, params: &Params, s: &Situation<'_>) -> Command {
+        let nearest = s.obstacles.nearest(&s.me.position);
+        let forces =
+            Forces::compute(params, &s.me, &s.goal, nearest.as_ref(), s.others, self.eta, self.lambda);
+        let info = Info { gains: Some((self.eta, self.lambda)), ..Info::default() };
+        Command::along(params, &s.me, &forces.sum(), info)
+    }
+}
+
+/// The paper's vanilla PPO baseline: `F = norm(v + a v⊥)` with a ∈ [−2.5, 2.5] from a
+/// [`PolicyKind::Turn`] policy on the same observation as RPF.
+///
+/// v is the current direction of motion (the heading, so that a robot at rest turns from
+/// where it faces) and v⊥ is v turned counter-clockwise: a > 0 turns left.
+#[derive(Clone, Debug)]
+pub struct Ppo {
+    policy: Arc<FastPolicy>,
+}
+
+impl Ppo {
+    /// Vanilla PPO steered by a [`PolicyKind::Turn`] policy.
+    pub fn new(policy: Arc<FastPolicy>) -> Result<Self, KindMismatch> {
+        check("ppo", &policy, PolicyKind::Turn)?;
+        Ok(Ppo { policy })
+    }
+}
+
+impl Method for Ppo {
+    fn plan(&mut self, params: &Params, s: &Situation<'_>) -> Command {
+        let nearest = s.obstacles.nearest(&s.me.position);
+        let obs = Observation::new(params, s, nearest.as_ref());
+        let a = f64::from(self.policy.forward(&obs)[0]);
+        let v = s.me.direction();
+        let force = v + Vec2::new(-v.y, v.x) * a;
+        Command::along(params, &s.me, &force, Info { turn: Some(a), ..Info::default() })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{Obstacle, Obstacles};
+    use crate::policy::PolicyWeights;
+    use crate::situation::RobotState;
+    use crate::wall::Area;
+
+    #[test]
+    fn apf_heads_along_the_force_sum_at_constant_speed() {
+        let params = Params::default();
+        let obstacles = Obstacles::new(vec![Obstacle::Circle { center: Vec2::new(0.0, -1.5), radius: 0.5 }]);
+        let me = RobotState::facing(Vec2::zeros(), Vec2::new(3.0, 0.0));
+        let others = [RobotState::at_rest(Vec2::new(-1.0, 0.0), 0.0)];
+        let s = Situation { me, goal: Vec2::new(3.0, 0.0), obstacles: &obstacles, others: &others };
+        let c = Apf::default().plan(&params, &s);
+        // F = (1, 0) + (0, 0.045) + (0.5 − 2)(−1, 0) = (2.5, 0.045).
+        let f = Vec2::new(2.5, 0.045);
+        assert!((c.velocity - f / f.norm() * 0.5).norm() < 1e-12);
+        assert!((c.heading - 0.045f64.atan2(2.5)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn rpf_uses_the_policy_gains_and_wall_following() {
+        let params = Params::default();
+        let policy = Arc::new(FastPolicy::new(&PolicyWeights::random(PolicyKind::Gains, 3)));
+        // Straight at an obstacle that sits on the line to the goal, very close: area A or B.
+        let obstacles = Obstacles::new(vec![Obstacle::Circle { center: Vec2::new(0.4, 0.0), radius: 0.25 }]);
+        let me = RobotState::facing(Vec2::zeros(), Vec2::new(5.0, 0.0));
+        let s = Situation { me, goal: Vec2::new(5.0, 0.0), obstacles: &obstacles, others: &[] };
+        let c = Rpf::new(policy.clone()).unwrap().plan(&params, &s);
+        let (eta, lambda) = c.info.gains.unwrap();
+        assert!((0.0..=0.1).contains(&eta) && (0.0..=5.0).contains(&lambda));
+        assert!(matches!(c.info.area, Some(Area::A | Area::B)));
+        assert!((c.velocity.norm() - 0.5).abs() < 1e-12);
+        // The same situation through the parts by hand.
+        let nearest = obstacles.nearest(&me.position);
+        let y = policy.forward(&Observation::new(&params, &s, nearest.as_ref()));
+        assert_eq!((f64::from(y[0]), f64::from(y[1])), (eta, lambda));
+        let forces = Forces::compute(&params, &me, &s.goal, nearest.as_ref(), &[], eta, lambda);
+        let steer = soft_wall_following(&forces, &me.direction(), 1.0);
+        assert!((c.velocity - steer.force.normalize() * 0.5).norm() < 1e-12);
+    }
+
+    #[test]
+    fn ppo_turns_the_heading_by_the_action() {
+        let params = Params::default();
+        let mut w = PolicyWeights::random(PolicyKind::Turn, 3);
+        // Saturate: a = +2.5, a left turn by atan(2.5).
+        w.output.weight.iter_mut().for_each(|v| *v = 0.0);
+        w.output.bias = vec![50.0];
+        let mut ppo = Ppo::new(Arc::new(FastPolicy::new(&w))).unwrap();
+        let me = RobotState::at_rest(Vec2::zeros(), 0.0);
+        let s = Situation { me, goal: Vec2::new(5.0, 0.0), obstacles: &Obstacles::none(), others: &[] };
+        let c = ppo.plan(&params, &s);
+        assert!((c.heading - 2.5f64.atan()).abs() < 1e-6);
+        assert!((c.info.turn.unwrap() - 2.5).abs() < 1e-6);
+    }
+
+    #[test]
+    fn methods_refuse_the_wrong_kind_of_policy() {
+        let turn = Arc::new(FastPolicy::new(&PolicyWeights::random(PolicyKind::Turn, 0)));
+        let err = Rpf::new(turn).unwrap_err();
+        assert_eq!(err.to_string(), "the rpf method needs a `gains` policy, got a `turn` one");
+        let gains = Arc::new(FastPolicy::new(&PolicyWeights::random(PolicyKind::Gains, 0)));
+        assert!(Ppo::new(gains).is_err());
+    }
+}

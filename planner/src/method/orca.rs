@@ -1,0 +1,192 @@
+//! ORCA through `dodgy_2d`'s per-agent `compute_avoiding_velocity`, with our own neighbour
+//! search.
+//!
+//! `dodgy_2d::Simulator` is not used: its neighbour filter keeps the *far* agents and it
+//! passes no obstacles. The per-agent call is a faithful port of RVO2's `Agent.cc`.
+
+use std::borrow::Cow;
+
+use dodgy_2d::{Agent, AvoidanceOptions, Obstacle as DodgyObstacle, Vec2 as DVec2};
+
+use super::{Command, Info, Method};
+use crate::geometry::{Obstacle, Obstacles, Vec2};
+use crate::params::Params;
+use crate::situation::Situation;
+
+/// ORCA's knobs. ORCA's outcome hinges on them (a short horizon freezes a symmetric
+/// circle), so they are fixed here and reported with every result.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OrcaOptions {
+    /// How far ahead collisions with other robots count, s.
+    pub time_horizon: f64,
+    /// How far ahead collisions with obstacles count, s.
+    pub obstacle_time_horizon: f64,
+    /// Neighbours closer than this are avoided, m (the detection range d_r by default).
+    pub neighbour_range: Option<f64>,
+    /// Sides of the polygon a circular obstacle becomes (circumscribed, so the polygon
+    /// contains the circle).
+    pub circle_sides: usize,
+    /// Simulation step ORCA assumes for resolving existing overlaps, s.
+    pub time_step: f64,
+}
+
+impl Default for OrcaOptions {
+    /// RVO2's Circle example horizon (10 s) for robots, 2 s for obstacles (longer makes
+    /// robots in a dense arena crawl far from every wall), d_r for neighbours, 16-gons,
+    /// and the paper's dt = 0.1 s.
+    fn default() -> Self {
+        OrcaOptions {
+            time_horizon: 10.0,
+            obstacle_time_horizon: 2.0,
+            neighbour_range: None,
+            circle_sides: 16,
+            time_step: 0.1,
+        }
+    }
+}
+
+/// ORCA at the paper's speed: preferred velocity v towards the goal, speed at most v.
+#[derive(Clone, Debug, Default)]
+pub struct Orca {
+    options: OrcaOptions,
+    /// The obstacles `polygons` was made from; rebuilt when a situation brings others.
+    converted: Obstacles,
+    polygons: Vec<DodgyObstacle>,
+    agents: Vec<Agent>,
+}
+
+impl Orca {
+    /// ORCA with `options`.
+    pub fn new(options: OrcaOptions) -> Self {
+        Orca { options, ..Orca::default() }
+    }
+
+    fn convert(&mut self, obstacles: &Obstacles) {
+        if self.converted == *obstacles && self.polygons.len() == obstacles.items().len() {
+            return;
+        }
+        self.converted = obstacles.clone();
+        self.polygons = obstacles.items().iter().map(|o| polygon(o, self.options.circle_sides)).collect();
+    }
+}
+
+fn dv(v: &Vec2) -> DVec2 {
+    DVec2::new(v.x as f32, v.y as f32)
+}
+
+/// A dodgy obstacle: counter-clockwise vertices keep agents out, clockwise keep them in.
+fn polygon(o: &Obstacle, sides: usize) -> DodgyObstacle {
+    match o {
+        Obstacle::Circle { center, radius } => {
+            let sides = sides.max(3);
+            let step = std::f64::consts::TAU / sides as f64;
+            let r = radius / (step / 2.0).cos();
+            let vertices = (0..sides)
+                .map(|k| {
+                    let a = step * k as f64;
+                    dv(&(center + Vec2::new(a.cos(), a.sin()) * r))
+                })
+                .collect();
+            DodgyObstacle::Closed { vertices }
+        }
+        Obstacle::Rect { center, half_extents, yaw } => {
+            let rot = nalgebra::Rotation2::new(*yaw);
+            let (hx, hy) = (half_extents.x, half_extents.y);
+            let corners = [Vec2::new(-hx, -hy), Vec2::new(hx, -hy), Vec2::new(hx, hy), Vec2::new(-hx, hy)];
+            DodgyObstacle::Closed { vertices: corners.iter().map(|c| dv(&(rot * c + center))).collect() }
+        }
+        Obstacle::Border { min, max } => {
+            let corners = [
+                Vec2::new(min.x, min.y),
+                Vec2::new(min.x, max.y),
+                Vec2::new(max.x, max.y),
+                Vec2::new(max.x, min.y),
+            ];
+            DodgyObstacle::Closed { vertices: corners.iter().map(dv).collect() }
+        }
+    }
+}
+
+impl Method for Orca {
+    fn plan(&mut self, params: &Params, s: &Situation<'_>) -> Command {
+        self.convert(s.obstacles);
+        let range = self.options.neighbour_range.unwrap_or(params.detection_range);
+        let agent = |position: &Vec2, velocity: &Vec2| Agent {
+            position: dv(position),
+            velocity: dv(velocity),
+            radius: params.safety_radius as f32,
+            avoidance_responsibility: 1.0,
+        };
+        self.agents.clear();
+        for o in s.others {
+            if (o.position - s.me.position).norm() < range {
+                self.agents.push(agent(&o.position, &o.velocity));
+            }
+        }
+        let neighbours: Vec<Cow<'_, Agent>> = self.agents.iter().map(Cow::Borrowed).collect();
+        let obstacles: Vec<Cow<'_, DodgyObstacle>> = self.polygons.iter().map(Cow::Borrowed).collect();
+        let to_goal = s.goal - s.me.position;
+        let d = to_goal.norm();
+        // Never aim past the goal within one step.
+        let preferred =
+            if d > 0.0 { to_goal / d * params.speed.min(d / self.options.time_step) } else { Vec2::zeros() };
+        let me = agent(&s.me.position, &s.me.velocity);
+        let v = me.compute_avoiding_velocity(
+            &neighbours,
+            &obstacles,
+            dv(&preferred),
+            params.speed as f32,
+            self.options.time_step as f32,
+            &AvoidanceOptions {
+                obstacle_margin: params.safety_radius as f32,
+                time_horizon: self.options.time_horizon as f32,
+                obstacle_time_horizon: self.options.obstacle_time_horizon as f32,
+            },
+        );
+        let velocity = Vec2::new(f64::from(v.x), f64::from(v.y));
+        let heading = if velocity.norm() > 1e-9 { velocity.y.atan2(velocity.x) } else { s.me.heading };
+        Command { velocity, heading, info: Info::default() }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::situation::RobotState;
+
+    #[test]
+    fn free_robot_flies_straight_at_full_speed() {
+        let params = Params::default();
+        let me = RobotState::facing(Vec2::zeros(), Vec2::new(3.0, 4.0));
+        let s = Situation { me, goal: Vec2::new(3.0, 4.0), obstacles: &Obstacles::none(), others: &[] };
+        let c = Orca::default().plan(&params, &s);
+        assert!((c.velocity - Vec2::new(0.3, 0.4)).norm() < 1e-6);
+    }
+
+    #[test]
+    fn head_on_robots_sidestep() {
+        let params = Params::default();
+        let me = RobotState { position: Vec2::zeros(), heading: 0.0, velocity: Vec2::new(0.5, 0.0) };
+        let other = RobotState {
+            position: Vec2::new(1.0, 0.0),
+            heading: std::f64::consts::PI,
+            velocity: Vec2::new(-0.5, 0.0),
+        };
+        let s = Situation { me, goal: Vec2::new(5.0, 0.0), obstacles: &Obstacles::none(), others: &[other] };
+        let c = Orca::default().plan(&params, &s);
+        assert!(c.velocity.y.abs() > 0.01, "no sidestep: {:?}", c.velocity);
+        assert!(c.velocity.norm() <= 0.5 + 1e-6);
+    }
+
+    #[test]
+    fn polygon_contains_the_circle() {
+        let DodgyObstacle::Closed { vertices } =
+            polygon(&Obstacle::Circle { center: Vec2::new(1.0, 2.0), radius: 0.5 }, 16)
+        else {
+            panic!("closed expected")
+        };
+        // Edge midpoints lie on the circle: the polygon is circumscribed.
+        let mid = (vertices[0] + vertices[1]) / 2.0;
+        assert!(((mid - DVec2::new(1.0, 2.0)).length() - 0.5).abs() < 1e-5);
+    }
+}

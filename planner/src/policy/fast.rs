@@ -1,0 +1,230 @@
+//! The per-tick forward pass: fixed-size arrays, no allocation, vectorisable loops.
+
+use super::{ACTOR_IN, Action, EMBED_DIM, HIDDEN, MAX_ACTION_DIM, PolicyKind, PolicyWeights};
+use crate::observation::{LOCAL_DIM, NEIGHBOUR_DIM, Observation};
+
+/// A policy ready for the 10 Hz loop.
+///
+/// Weights are stored transposed (`[input][output]`), so each layer is a sequence of
+/// `y += x_i · W[i]` over contiguous rows of outputs: independent lanes that LLVM turns
+/// into SIMD multiply-adds, where the textbook row-dot form is a serial reduction that it
+/// may not reorder. The two big layers are boxed once at construction; a forward pass
+/// touches only the stack.
+#[derive(Clone)]
+pub struct FastPolicy {
+    kind: PolicyKind,
+    embed_local: [[f32; EMBED_DIM]; LOCAL_DIM],
+    embed_neighbour: [[f32; EMBED_DIM]; NEIGHBOUR_DIM],
+    embed_bias: [f32; EMBED_DIM],
+    hidden1: Box<[[f32; HIDDEN]; ACTOR_IN]>,
+    hidden1_bias: [f32; HIDDEN],
+    hidden2: Box<[[f32; HIDDEN]; HIDDEN]>,
+    hidden2_bias: [f32; HIDDEN],
+    /// Output rows stay `[output][input]`: two long dot products.
+    output: [[f32; HIDDEN]; MAX_ACTION_DIM],
+    output_bias: [f32; MAX_ACTION_DIM],
+}
+
+impl std::fmt::Debug for FastPolicy {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FastPolicy").field("kind", &self.kind).finish_non_exhaustive()
+    }
+}
+
+impl FastPolicy {
+    /// Copies `w` into the fast layout.
+    ///
+    /// # Panics
+    /// If `w` does not have the architecture's shapes; callers holding untrusted weights
+    /// check them first with [`PolicyWeights::check_shapes`] (the ONNX loader does).
+    pub fn new(w: &PolicyWeights) -> Self {
+        if let Err(layer) = w.check_shapes() {
+            panic!("FastPolicy::new: layer {layer} has the wrong shape");
+        }
+        let mut embed_local = [[0.0; EMBED_DIM]; LOCAL_DIM];
+        let mut embed_neighbour = [[0.0; EMBED_DIM]; NEIGHBOUR_DIM];
+        for o in 0..EMBED_DIM {
+            for (i, row) in embed_local.iter_mut().enumerate() {
+                row[o] = w.embed.w(o, i);
+            }
+            for (i, row) in embed_neighbour.iter_mut().enumerate() {
+                row[o] = w.embed.w(o, LOCAL_DIM + i);
+            }
+        }
+        let mut output = [[0.0; HIDDEN]; MAX_ACTION_DIM];
+        let mut output_bias = [0.0; MAX_ACTION_DIM];
+        for o in 0..w.kind.action_dim() {
+            for (i, v) in output[o].iter_mut().enumerate() {
+                *v = w.output.w(o, i);
+            }
+            output_bias[o] = w.output.bias[o];
+        }
+        FastPolicy {
+            kind: w.kind,
+            embed_local,
+            embed_neighbour,
+            embed_bias: to_array(&w.embed.bias),
+            hidden1: transposed(&w.hidden1.weight),
+            hidden1_bias: to_array(&w.hidden1.bias),
+            hidden2: transposed(&w.hidden2.weight),
+            hidden2_bias: to_array(&w.hidden2.bias),
+            output,
+            output_bias,
+        }
+    }
+
+    /// What the outputs mean.
+    pub fn kind(&self) -> PolicyKind {
+        self.kind
+    }
+
+    /// The raw outputs y before squashing (only the first `kind().action_dim()` are used):
+    /// the mean of the Gaussian a trainer samples around.
+    pub fn forward_raw(&self, obs: &Observation) -> [f32; MAX_ACTION_DIM] {
+        let local = &obs.local;
+
+        // Embedding: the o_loc part is shared by every neighbour.
+        let mut shared = self.embed_bias;
+        for (x, row) in local.iter().zip(&self.embed_local) {
+            axpy(&mut shared, *x, row);
+        }
+        let mut input = [0.0f32; ACTOR_IN];
+        input[..LOCAL_DIM].copy_from_slice(local);
+        if !obs.neighbours.is_empty() {
+            let c = &mut input[LOCAL_DIM..];
+            for w in &obs.neighbours {
+                let mut e = shared;
+                for (x, row) in w.iter().zip(&self.embed_neighbour) {
+                    axpy(&mut e, *x, row);
+                }
+                for (ci, ei) in c.iter_mut().zip(&e) {
+                    *ci += ei.max(0.0);
+                }
+            }
+            let inv = 1.0 / obs.neighbours.len() as f32;
+            for ci in c.iter_mut() {
+                *ci *= inv;
+            }
+        }
+
+        let mut h1 = self.hidden1_bias;
+        for (x, row) in input.iter().zip(self.hidden1.iter()) {
+            axpy(&mut h1, *x, row);
+        }
+        relu(&mut h1);
+        let mut h2 = self.hidden2_bias;
+        for (x, row) in h1.iter().zip(self.hidden2.iter()) {
+            axpy(&mut h2, *x, row);
+        }
+        relu(&mut h2);
+
+        let mut y = self.output_bias;
+        for o in 0..self.kind.action_dim() {
+            y[o] += dot(&self.output[o], &h2);
+        }
+        y
+    }
+
+    /// The squashed outputs, in the units of the action (η, λ) or a.
+    pub fn forward(&self, obs: &Observation) -> [f32; MAX_ACTION_DIM] {
+        self.kind.squash(&self.forward_raw(obs))
+    }
+
+    /// The bounded action for one observation.
+    pub fn action(&self, obs: &Observation) -> Action {
+        Action::from_outputs(self.kind, &self.forward(obs))
+    }
+}
+
+#[inline(always)]
+fn axpy<const N: usize>(y: &mut [f32; N], a: f32, x: &[f32; N]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += a * xi;
+    }
+}
+
+#[inline(always)]
+fn relu<const N: usize>(v: &mut [f32; N]) {
+    for x in v.iter_mut() {
+        *x = x.max(0.0);
+    }
+}
+
+/// A dot product over eight independent partial sums, which lets LLVM vectorise it.
+fn dot(a: &[f32; HIDDEN], b: &[f32; HIDDEN]) -> f32 {
+    let mut acc = [0.0f32; 8];
+    for (ca, cb) in a.chunks_exact(8).zip(b.chunks_exact(8)) {
+        for k in 0..8 {
+            acc[k] += ca[k] * cb[k];
+        }
+    }
+    acc.iter().sum()
+}
+
+fn to_array<const N: usize>(v: &[f32]) -> [f32; N] {
+    let mut a = [0.0; N];
+    a.copy_from_slice(v);
+    a
+}
+
+/// `[outputs][inputs]` row-major → boxed `[inputs][outputs]`, built on the heap (a
+/// 256 × 256 array would be 256 KiB of stack).
+fn transposed<const IN: usize, const OUT: usize>(w: &[f32]) -> Box<[[f32; OUT]; IN]> {
+    let mut rows = vec![[0.0f32; OUT]; IN];
+    for (i, row) in rows.iter_mut().enumerate() {
+        for (o, v) in row.iter_mut().enumerate() {
+            *v = w[o * IN + i];
+        }
+    }
+    match rows.into_boxed_slice().try_into() {
+        Ok(b) => b,
+        Err(_) => unreachable!("vec![_; IN] has IN rows"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::observation::MAX_NEIGHBOURS;
+
+    fn obs(n: usize, salt: f32) -> Observation {
+        let mut o =
+            Observation { local: [0.3 + salt, -0.7, 0.9, 0.1 - salt], neighbours: heapless::Vec::new() };
+        for k in 0..n {
+            let k = k as f32;
+            o.neighbours.push([0.05 * k + salt, (0.31 * k).sin(), (0.17 * k).cos()]).unwrap();
+        }
+        o
+    }
+
+    #[test]
+    fn matches_the_reference_for_every_neighbour_count() {
+        for kind in [PolicyKind::Gains, PolicyKind::Turn] {
+            let w = PolicyWeights::random(kind, 7);
+            let fast = FastPolicy::new(&w);
+            for n in 0..=MAX_NEIGHBOURS {
+                let o = obs(n, 0.01 * n as f32);
+                let got = fast.forward(&o);
+                let want = w.reference_forward(&o.local, &o.neighbours);
+                for (g, r) in got.iter().zip(&want) {
+                    assert!((g - r).abs() < 1e-5, "{kind:?} n={n}: {g} vs {r}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn outputs_stay_in_the_paper_ranges() {
+        let mut w = PolicyWeights::random(PolicyKind::Gains, 1);
+        // Saturate the output layer both ways.
+        for b in [-1e4f32, 1e4] {
+            w.output.bias = vec![b, -b];
+            let y = FastPolicy::new(&w).forward(&obs(3, 0.0));
+            assert!((0.0..=0.1).contains(&y[0]) && (0.0..=5.0).contains(&y[1]), "{y:?}");
+        }
+        let mut t = PolicyWeights::random(PolicyKind::Turn, 1);
+        t.output.bias = vec![1e4];
+        let y = FastPolicy::new(&t).forward(&obs(3, 0.0));
+        assert!((y[0] - 2.5).abs() < 1e-6);
+    }
+}
