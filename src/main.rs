@@ -1,1 +1,47 @@
-fn main() {}
+//! `rpf`: the one command of the rpf ground station.
+//!
+//! The binary only wires the crates: `rpf-planner` plans, `rpf-sim` simulates, and each
+//! subcommand is a module here. Exit codes: 0 success, 1 failure while running, 2 bad
+//! usage or bad input (a scenario, a policy file).
+#![forbid(unsafe_code)]
+
+mod eval;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Fly Crazyflie fleets with the reinforced potential field planner.
+#[derive(Debug, Parser)]
+#[command(name = "rpf", version, about, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run the paper's scenarios with each planner and write metrics, tables and plots.
+    Eval(eval::EvalArgs),
+}
+
+/// A failure the user can fix by changing the input; exits with code 2.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct UsageError(String);
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            if e.downcast_ref::<UsageError>().is_some() { ExitCode::from(2) } else { ExitCode::FAILURE }
+        }
+    }
+}
+
+fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    match cli.command {
+        Command::Eval(args) => eval::run(&args),
+    }
+}

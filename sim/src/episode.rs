@@ -252,7 +252,9 @@ mod tests {
                 Command::along(params, &s.me, &dir, Default::default())
             }
         }
-        let s = scenario("name = \"corner\"\n[robots]\nlayout = \"list\"\nrobots = [{ start = [0.0, 0.0], goal = [1.0, 1.0] }]\n");
+        let s = scenario(
+            "name = \"corner\"\n[robots]\nlayout = \"list\"\nrobots = [{ start = [0.0, 0.0], goal = [1.0, 1.0] }]\n",
+        );
         let m = run_episode(&s, 0, &mut Corner, false).unwrap().metrics;
         assert!(m.success);
         let expected = 2.0 * (std::f64::consts::PI / 8.0).sin() + 2.0 * (std::f64::consts::PI / 4.0).sin();

@@ -49,7 +49,9 @@ pub enum ScenarioError {
         reason: String,
     },
     /// Random starts and goals meeting the constraints could not be drawn.
-    #[error("{origin}: seed {seed}: could not place robot {robot} clear of obstacles and other robots after {attempts} attempts; loosen min_separation, min_clearance or min_travel")]
+    #[error(
+        "{origin}: seed {seed}: could not place robot {robot} clear of obstacles and other robots after {attempts} attempts; loosen min_separation, min_clearance or min_travel"
+    )]
     Infeasible {
         /// The file or built-in name.
         origin: String,
@@ -244,8 +246,8 @@ impl Scenario {
 
     /// Parses and validates a scenario; `origin` names it in errors.
     pub fn from_toml(text: &str, origin: &str) -> Result<Self, ScenarioError> {
-        let s: Scenario =
-            toml::from_str(text).map_err(|e| ScenarioError::Parse { origin: origin.to_owned(), message: e.to_string() })?;
+        let s: Scenario = toml::from_str(text)
+            .map_err(|e| ScenarioError::Parse { origin: origin.to_owned(), message: e.to_string() })?;
         s.validate().map_err(|reason| ScenarioError::Invalid { origin: origin.to_owned(), reason })?;
         Ok(s)
     }
@@ -273,7 +275,11 @@ impl Scenario {
 
     fn validate(&self) -> Result<(), String> {
         let positive = |what: &str, v: f64| {
-            if v.is_finite() && v > 0.0 { Ok(()) } else { Err(format!("{what} must be a positive number, is {v}")) }
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("{what} must be a positive number, is {v}"))
+            }
         };
         positive("dt", self.dt)?;
         if self.max_steps == 0 {
@@ -294,10 +300,11 @@ impl Scenario {
         if !(p.wall_threshold.is_finite() && p.wall_threshold >= 0.0) {
             return Err(format!("params.wall_threshold must be ≥ 0, is {}", p.wall_threshold));
         }
-        if let Some(a) = &self.arena {
-            if !(a.min[0] < a.max[0] && a.min[1] < a.max[1]) || a.min.iter().chain(&a.max).any(|v| !v.is_finite()) {
-                return Err(format!("arena: min {:?} must lie below and left of max {:?}", a.min, a.max));
-            }
+        if let Some(a) = &self.arena
+            && (!(a.min[0] < a.max[0] && a.min[1] < a.max[1])
+                || a.min.iter().chain(&a.max).any(|v| !v.is_finite()))
+        {
+            return Err(format!("arena: min {:?} must lie below and left of max {:?}", a.min, a.max));
         }
         for (k, o) in self.obstacles.iter().enumerate() {
             match o {
@@ -328,7 +335,11 @@ impl Scenario {
                 if self.arena.is_none() {
                     return Err("layout = \"random\" needs an [arena] to draw starts and goals in".into());
                 }
-                for (what, v) in [("min_separation", min_separation), ("min_clearance", min_clearance), ("min_travel", min_travel)] {
+                for (what, v) in [
+                    ("min_separation", min_separation),
+                    ("min_clearance", min_clearance),
+                    ("min_travel", min_travel),
+                ] {
                     if !(v.is_finite() && *v >= 0.0) {
                         return Err(format!("robots.{what} must be ≥ 0, is {v}"));
                     }
@@ -361,7 +372,9 @@ impl Scenario {
             .obstacles
             .iter()
             .map(|o| match o {
-                ObstacleSpec::Circle { center, radius } => Obstacle::Circle { center: v2(*center), radius: *radius },
+                ObstacleSpec::Circle { center, radius } => {
+                    Obstacle::Circle { center: v2(*center), radius: *radius }
+                }
                 ObstacleSpec::Rect { center, size, yaw_deg } => Obstacle::Rect {
                     center: v2(*center),
                     half_extents: Vec2::new(size[0] / 2.0, size[1] / 2.0),
@@ -391,10 +404,18 @@ impl Scenario {
                 let goals = starts.iter().map(|s| c * 2.0 - s).collect();
                 (starts, goals)
             }
-            RobotsSpec::Random { count, min_separation, min_clearance, min_travel } => {
-                self.random_layout(&mut rng, seed, &obstacles, *count, *min_separation, *min_clearance, *min_travel)?
+            RobotsSpec::Random { count, min_separation, min_clearance, min_travel } => self.random_layout(
+                &mut rng,
+                seed,
+                &obstacles,
+                *count,
+                *min_separation,
+                *min_clearance,
+                *min_travel,
+            )?,
+            RobotsSpec::List { robots } => {
+                (robots.iter().map(|r| v2(r.start)).collect(), robots.iter().map(|r| v2(r.goal)).collect())
             }
-            RobotsSpec::List { robots } => (robots.iter().map(|r| v2(r.start)).collect(), robots.iter().map(|r| v2(r.goal)).collect()),
         };
         if self.start_perturbation > 0.0 {
             for s in &mut starts {
@@ -426,7 +447,10 @@ impl Scenario {
     ) -> Result<(Vec<Vec2>, Vec<Vec2>), ScenarioError> {
         const ATTEMPTS: usize = 10_000;
         let Some(arena) = &self.arena else {
-            return Err(ScenarioError::Invalid { origin: self.name.clone(), reason: "random layout without an arena".into() });
+            return Err(ScenarioError::Invalid {
+                origin: self.name.clone(),
+                reason: "random layout without an arena".into(),
+            });
         };
         let (lo, hi) = (v2(arena.min), v2(arena.max));
         // Clear of obstacle surfaces and, whether or not it repels, of the arena border.
@@ -454,7 +478,12 @@ impl Scenario {
                 }
             }
             if !placed {
-                return Err(ScenarioError::Infeasible { origin: self.name.clone(), seed, robot, attempts: ATTEMPTS });
+                return Err(ScenarioError::Infeasible {
+                    origin: self.name.clone(),
+                    seed,
+                    robot,
+                    attempts: ATTEMPTS,
+                });
             }
         }
         Ok((starts, goals))
@@ -510,7 +539,10 @@ mod tests {
             for (i, (st, g)) in l.starts.iter().zip(&l.goals).enumerate() {
                 // The perturbation is zero in this scenario, so constraints hold exactly.
                 for p in [st, g] {
-                    assert!(l.obstacles.nearest(p).unwrap().distance >= min_clearance, "seed {seed} robot {i}");
+                    assert!(
+                        l.obstacles.nearest(p).unwrap().distance >= min_clearance,
+                        "seed {seed} robot {i}"
+                    );
                 }
                 assert!((g - st).norm() >= min_travel);
                 for j in 0..i {
@@ -523,14 +555,20 @@ mod tests {
 
     #[test]
     fn bad_files_name_the_problem() {
-        let e = Scenario::from_toml("name = \"x\"\n[robots]\nlayout = \"circle\"\ncount = 0\nradius = 1.0\n", "x.toml")
-            .unwrap_err();
+        let e = Scenario::from_toml(
+            "name = \"x\"\n[robots]\nlayout = \"circle\"\ncount = 0\nradius = 1.0\n",
+            "x.toml",
+        )
+        .unwrap_err();
         assert_eq!(e.to_string(), "x.toml: robots.count must be at least 1");
         let e = Scenario::from_toml("name = \"x\"\nstart_perturbation = 0.5\n[robots]\nlayout = \"circle\"\ncount = 2\nradius = 1.0\n", "x.toml")
             .unwrap_err();
         assert!(e.to_string().contains("start_perturbation is 0.5 m"), "{e}");
-        let e = Scenario::from_toml("name = \"x\"\nbogus = 1\n[robots]\nlayout = \"circle\"\ncount = 2\nradius = 1.0\n", "y.toml")
-            .unwrap_err();
+        let e = Scenario::from_toml(
+            "name = \"x\"\nbogus = 1\n[robots]\nlayout = \"circle\"\ncount = 2\nradius = 1.0\n",
+            "y.toml",
+        )
+        .unwrap_err();
         assert!(e.to_string().starts_with("y.toml: ") && e.to_string().contains("bogus"), "{e}");
         let e = Scenario::from_toml("name = \"x\"\n[robots]\nlayout = \"spiral\"\n", "z.toml").unwrap_err();
         assert!(e.to_string().contains("spiral"), "{e}");

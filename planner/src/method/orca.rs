@@ -28,12 +28,16 @@ pub struct OrcaOptions {
     pub circle_sides: usize,
     /// Simulation step ORCA assumes for resolving existing overlaps, s.
     pub time_step: f64,
+    /// Added to the safety radius r for ORCA's agent radius, m. ORCA keeps agents exactly
+    /// 2·radius apart in continuous time, and a discrete step then lands a hair inside:
+    /// without a margin robots touch at 0.199 m and every close pass counts as a collision.
+    pub radius_margin: f64,
 }
 
 impl Default for OrcaOptions {
     /// RVO2's Circle example horizon (10 s) for robots, 2 s for obstacles (longer makes
     /// robots in a dense arena crawl far from every wall), d_r for neighbours, 16-gons,
-    /// and the paper's dt = 0.1 s.
+    /// the paper's dt = 0.1 s and a 1 cm radius margin.
     fn default() -> Self {
         OrcaOptions {
             time_horizon: 10.0,
@@ -41,6 +45,7 @@ impl Default for OrcaOptions {
             neighbour_range: None,
             circle_sides: 16,
             time_step: 0.1,
+            radius_margin: 0.01,
         }
     }
 }
@@ -114,7 +119,7 @@ impl Method for Orca {
         let agent = |position: &Vec2, velocity: &Vec2| Agent {
             position: dv(position),
             velocity: dv(velocity),
-            radius: params.safety_radius as f32,
+            radius: (params.safety_radius + self.options.radius_margin) as f32,
             avoidance_responsibility: 1.0,
         };
         self.agents.clear();
@@ -138,7 +143,7 @@ impl Method for Orca {
             params.speed as f32,
             self.options.time_step as f32,
             &AvoidanceOptions {
-                obstacle_margin: params.safety_radius as f32,
+                obstacle_margin: (params.safety_radius + self.options.radius_margin) as f32,
                 time_horizon: self.options.time_horizon as f32,
                 obstacle_time_horizon: self.options.obstacle_time_horizon as f32,
             },

@@ -119,8 +119,9 @@ impl FastPolicy {
         relu(&mut h2);
 
         let mut y = self.output_bias;
-        for o in 0..self.kind.action_dim() {
-            y[o] += dot(&self.output[o], &h2);
+        let dim = self.kind.action_dim();
+        for (yo, row) in y.iter_mut().zip(&self.output).take(dim) {
+            *yo += dot(row, &h2);
         }
         y
     }

@@ -55,6 +55,22 @@ pub fn load_policy(path: &Path) -> Result<LoadedPolicy, PolicyError> {
 
 /// As [`load_policy`], from bytes already read; `path` names them in errors.
 pub fn load_policy_bytes(path: &Path, bytes: &[u8]) -> Result<LoadedPolicy, PolicyError> {
+    // tract 0.23 panics on some malformed graphs (a graph output no node produces, an
+    // out-of-range axis, a string initializer, …): a bad file must be an error, not a crash.
+    // Nothing outlives a panic here: every partly built value is dropped with the closure.
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| load_unguarded(path, bytes))).unwrap_or_else(
+        |payload| {
+            let what = payload
+                .downcast_ref::<&str>()
+                .map(|s| (*s).to_owned())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_default();
+            Err(PolicyError::Tract { path: path.to_owned(), reason: format!("tract panicked: {what}") })
+        },
+    )
+}
+
+fn load_unguarded(path: &Path, bytes: &[u8]) -> Result<LoadedPolicy, PolicyError> {
     let onnx = tract_onnx::onnx();
     let proto = onnx
         .proto_model_for_read(&mut &bytes[..])
@@ -151,7 +167,7 @@ impl TractPolicy {
 
 /// Seeded probe observations: every neighbour count from 0 to MAX_NEIGHBOURS occurs.
 pub(crate) fn probe_observations() -> impl Iterator<Item = Observation> {
-    let mut rng = ChaCha8Rng::seed_from_u64(0x5eed_0f_b0b);
+    let mut rng = ChaCha8Rng::seed_from_u64(0x5eed_0fb0b);
     (0..CROSS_CHECK_SAMPLES).map(move |i| {
         let mut o = Observation {
             local: [
@@ -250,6 +266,9 @@ fn read_weights(path: &Path, proto: &ModelProto) -> Result<PolicyWeights, Policy
 fn float_tensor(path: &Path, t: &TensorProto, dims: &[usize]) -> Result<Vec<f32>, PolicyError> {
     let bad =
         |reason: String| PolicyError::BadTensor { path: path.to_owned(), tensor: t.name.clone(), reason };
+    if t.data_type != tract_onnx::pb::tensor_proto::DataType::Float as i32 {
+        return Err(bad(format!("ONNX data type {}, expected 1 (float)", t.data_type)));
+    }
     let found: Vec<i64> = t.dims.clone();
     if found.len() != dims.len() || found.iter().zip(dims).any(|(f, d)| *f != *d as i64) {
         return Err(PolicyError::Shape {

@@ -1,0 +1,211 @@
+//! `rpf eval`: every scenario × method × seed, into `results.json`, `results.md` and one
+//! trajectory SVG per scenario × method.
+
+mod plot;
+mod report;
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Arc;
+
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressStyle};
+use rpf_planner::{
+    Apf, FastPolicy, Method, MethodName, Orca, OrcaOptions, PolicyError, PolicyKind, Ppo, Rpf, load_policy,
+};
+use rpf_sim::{Scenario, run_episode};
+
+use crate::UsageError;
+pub use report::Record;
+
+/// Where `rpf eval` looks for the RPF policy when `--policy` is not given.
+pub const DEFAULT_RPF_POLICY: &str = "models/rpf.onnx";
+/// Where `rpf eval` looks for the vanilla PPO policy when `--ppo-policy` is not given.
+pub const DEFAULT_PPO_POLICY: &str = "models/ppo.onnx";
+
+/// Arguments of `rpf eval`.
+#[derive(Debug, clap::Args)]
+pub struct EvalArgs {
+    /// A built-in scenario (circle-8-r3, circle-8-r8, swap-6-r2, arena-dense-6) or a
+    /// scenario TOML file; repeat for several. Default: the four built-ins.
+    #[arg(long = "scenario", value_name = "NAME|FILE")]
+    scenarios: Vec<String>,
+    /// A planner: apf, ppo, rpf or orca; repeat for several. Default: all four, skipping
+    /// (with a note) those whose policy file does not exist yet.
+    #[arg(long = "method", value_name = "METHOD")]
+    methods: Vec<MethodName>,
+    /// Seeds per scenario and method (0, 1, …, N−1).
+    #[arg(long, default_value_t = 20, value_name = "N")]
+    seeds: u64,
+    /// The RPF policy (ONNX, docs/policy-onnx.md). Default: models/rpf.onnx.
+    #[arg(long, value_name = "FILE")]
+    policy: Option<PathBuf>,
+    /// The vanilla PPO policy (ONNX, kind `turn`). Default: models/ppo.onnx.
+    #[arg(long, value_name = "FILE")]
+    ppo_policy: Option<PathBuf>,
+    /// Output directory.
+    #[arg(long, default_value = "out/eval", value_name = "DIR")]
+    out: PathBuf,
+}
+
+/// Runs `rpf eval`.
+pub fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
+    if args.seeds == 0 {
+        return Err(UsageError("--seeds must be at least 1".into()).into());
+    }
+    let scenarios = load_scenarios(&args.scenarios)?;
+    let planners = Planners::resolve(args)?;
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+
+    let total = scenarios.len() as u64 * planners.methods.len() as u64 * args.seeds;
+    let bar = ProgressBar::new(total).with_style(
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} runs, ETA {eta} {msg}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let mut records = Vec::with_capacity(total as usize);
+    for scenario in &scenarios {
+        for &method in &planners.methods {
+            bar.set_message(format!("{} × {method}", scenario.name));
+            for seed in 0..args.seeds {
+                let mut planner = planners.build(method);
+                // Paths are kept for the first seed only: that run is the one plotted.
+                let episode = run_episode(scenario, seed, planner.as_mut(), seed == 0)
+                    .with_context(|| format!("scenario {} with {method}, seed {seed}", scenario.name))?;
+                if seed == 0 {
+                    let path = args.out.join(format!("{}-{method}.svg", scenario.name));
+                    plot::trajectories(&path, scenario, method, seed, &episode)
+                        .map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))?;
+                }
+                records.push(Record::new(scenario, method, seed, &episode.metrics));
+                bar.inc(1);
+            }
+        }
+    }
+    bar.finish_and_clear();
+
+    let json = args.out.join("results.json");
+    report::write_json(&json, &records).with_context(|| format!("writing {}", json.display()))?;
+    let md = args.out.join("results.md");
+    let table = report::markdown(&records, &planners.describe());
+    std::fs::write(&md, &table).with_context(|| format!("writing {}", md.display()))?;
+    println!("{table}");
+    println!(
+        "wrote {}, {} and {} trajectory plots",
+        json.display(),
+        md.display(),
+        scenarios.len() * planners.methods.len()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn load_scenarios(names: &[String]) -> anyhow::Result<Vec<Scenario>> {
+    if names.is_empty() {
+        return Ok(Scenario::built_in());
+    }
+    names.iter().map(|n| Scenario::load(n).map_err(|e| UsageError(e.to_string()).into())).collect()
+}
+
+/// The methods to run and the policies they need.
+struct Planners {
+    methods: Vec<MethodName>,
+    rpf: Option<(PathBuf, Arc<FastPolicy>)>,
+    ppo: Option<(PathBuf, Arc<FastPolicy>)>,
+}
+
+impl Planners {
+    fn resolve(args: &EvalArgs) -> anyhow::Result<Self> {
+        let explicit = !args.methods.is_empty();
+        let mut methods = if explicit { args.methods.clone() } else { MethodName::ALL.to_vec() };
+        methods.sort();
+        methods.dedup();
+        let mut planners = Planners { methods: Vec::new(), rpf: None, ppo: None };
+        for m in methods {
+            let (given, default, kind) = match m {
+                MethodName::Rpf => (&args.policy, DEFAULT_RPF_POLICY, PolicyKind::Gains),
+                MethodName::Ppo => (&args.ppo_policy, DEFAULT_PPO_POLICY, PolicyKind::Turn),
+                MethodName::Apf | MethodName::Orca => {
+                    planners.methods.push(m);
+                    continue;
+                }
+            };
+            let path = given.clone().unwrap_or_else(|| PathBuf::from(default));
+            if given.is_none() && !path.exists() {
+                let flag = if m == MethodName::Rpf { "--policy" } else { "--ppo-policy" };
+                let why = format!(
+                    "method {m} needs a trained policy and {} does not exist yet (train one with `rpf train`, \
+                     or pass {flag} FILE)",
+                    path.display()
+                );
+                if explicit {
+                    return Err(UsageError(why).into());
+                }
+                eprintln!("note: skipping {why}");
+                continue;
+            }
+            let policy = open_policy(&path, kind)?;
+            match m {
+                MethodName::Rpf => planners.rpf = Some((path, policy)),
+                _ => planners.ppo = Some((path, policy)),
+            }
+            planners.methods.push(m);
+        }
+        if planners.methods.is_empty() {
+            return Err(UsageError("no method to run".into()).into());
+        }
+        Ok(planners)
+    }
+
+    fn build(&self, method: MethodName) -> Box<dyn Method> {
+        let policy = |p: &Option<(PathBuf, Arc<FastPolicy>)>| match p {
+            Some((_, policy)) => policy.clone(),
+            None => unreachable!("resolve() loads a policy for every method that needs one"),
+        };
+        match method {
+            MethodName::Apf => Box::new(Apf::default()),
+            MethodName::Orca => Box::new(Orca::new(OrcaOptions::default())),
+            // The kinds were checked at load, so these constructors cannot fail.
+            MethodName::Rpf => Box::new(Rpf::new(policy(&self.rpf)).unwrap_or_else(|e| unreachable!("{e}"))),
+            MethodName::Ppo => Box::new(Ppo::new(policy(&self.ppo)).unwrap_or_else(|e| unreachable!("{e}"))),
+        }
+    }
+
+    /// One line per method on how it was configured, for the report.
+    fn describe(&self) -> Vec<String> {
+        let o = OrcaOptions::default();
+        let apf = Apf::default();
+        self.methods
+            .iter()
+            .map(|m| match m {
+                MethodName::Apf => {
+                    format!("apf: vanilla APF, η = {}, λ = {}, no wall-following", apf.eta, apf.lambda)
+                }
+                MethodName::Orca => format!(
+                    "orca: dodgy_2d ORCA, time horizon {} s, obstacle horizon {} s, neighbours within d_r, \
+                     circles as circumscribed {}-gons",
+                    o.time_horizon, o.obstacle_time_horizon, o.circle_sides
+                ),
+                MethodName::Rpf => {
+                    format!("rpf: policy {}", self.rpf.as_ref().map_or(Path::new("?"), |p| &p.0).display())
+                }
+                MethodName::Ppo => {
+                    format!("ppo: policy {}", self.ppo.as_ref().map_or(Path::new("?"), |p| &p.0).display())
+                }
+            })
+            .collect()
+    }
+}
+
+fn open_policy(path: &Path, kind: PolicyKind) -> anyhow::Result<Arc<FastPolicy>> {
+    let loaded = load_policy(path).map_err(|e| UsageError(e.to_string()))?;
+    if loaded.weights.kind != kind {
+        let e = PolicyError::WrongKind {
+            path: path.to_owned(),
+            expected: kind.name(),
+            found: loaded.weights.kind.name(),
+        };
+        return Err(UsageError(e.to_string()).into());
+    }
+    Ok(Arc::new(loaded.fast))
+}

@@ -1,0 +1,162 @@
+//! `rpf eval`.
+
+use rpf_planner::{PolicyKind, PolicyWeights, save_policy};
+use serde_json::Value;
+
+use crate::{rpf, stderr};
+
+const FIELDS: [&str; 11] = [
+    "scenario",
+    "method",
+    "seed",
+    "success",
+    "collisions_robot",
+    "collisions_obstacle",
+    "min_separation",
+    "travel_distance",
+    "smoothness",
+    "makespan_s",
+    "step_us",
+];
+
+fn records(dir: &std::path::Path) -> Vec<Value> {
+    let text = std::fs::read_to_string(dir.join("results.json")).expect("results.json written");
+    match serde_json::from_str(&text).expect("results.json is JSON") {
+        Value::Array(a) => a,
+        other => panic!("results.json is not an array: {other}"),
+    }
+}
+
+/// The command of the "done when", on a clean checkout: APF and ORCA on
+/// circle-8-r3; ORCA brings all eight robots home without a collision.
+#[test]
+fn circle_8_r3_with_apf_and_orca() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = rpf(
+        dir.path(),
+        &[
+            "eval",
+            "--scenario",
+            "circle-8-r3",
+            "--method",
+            "apf",
+            "--method",
+            "orca",
+            "--seeds",
+            "3",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let recs = records(&out);
+    assert_eq!(recs.len(), 6);
+    for r in &recs {
+        for f in FIELDS {
+            assert!(r.get(f).is_some(), "field {f} missing in {r}");
+        }
+        assert_eq!(r["scenario"], "circle-8-r3");
+        assert!(r["travel_distance"].as_f64().unwrap() >= 5.8, "no robot can beat the straight line: {r}");
+        assert!(r["step_us"].as_f64().unwrap() > 0.0);
+    }
+    let orca: Vec<&Value> = recs.iter().filter(|r| r["method"] == "orca").collect();
+    assert_eq!(orca.len(), 3);
+    for r in orca {
+        assert_eq!(r["success"], true, "{r}");
+        assert_eq!(r["arrived"], 8, "{r}");
+        assert_eq!(r["collisions_robot"], 0, "{r}");
+        assert!(r["min_separation"].as_f64().unwrap() >= 0.2, "{r}");
+    }
+    let table = std::fs::read_to_string(out.join("results.md")).unwrap();
+    assert!(
+        table.contains("| circle-8-r3 | apf | 3 |") && table.contains("| circle-8-r3 | orca | 3 | 3/3 |"),
+        "{table}"
+    );
+    for m in ["apf", "orca"] {
+        let svg = std::fs::read_to_string(out.join(format!("circle-8-r3-{m}.svg"))).unwrap();
+        assert!(svg.starts_with("<svg") && svg.contains("circle-8-r3"), "{m} plot");
+    }
+}
+
+#[test]
+fn methods_that_need_a_policy_say_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = rpf(dir.path(), &["eval", "--scenario", "circle-8-r3", "--method", "rpf", "--seeds", "1"]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(e.contains("method rpf needs a trained policy") && e.contains("models/rpf.onnx"), "{e}");
+    // Without --method, the missing policies are skipped with a note and the rest runs.
+    let out = dir.path().join("out");
+    let o =
+        rpf(dir.path(), &["eval", "--scenario", "swap-6-r2", "--seeds", "1", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("note: skipping method ppo"), "{}", stderr(&o));
+    let methods: Vec<String> =
+        records(&out).iter().map(|r| r["method"].as_str().unwrap().to_owned()).collect();
+    assert_eq!(methods, ["apf", "orca"]);
+}
+
+#[test]
+fn any_policy_file_of_the_interface_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let gains = dir.path().join("gains.onnx");
+    let turn = dir.path().join("turn.onnx");
+    save_policy(&gains, &PolicyWeights::random(PolicyKind::Gains, 1)).unwrap();
+    save_policy(&turn, &PolicyWeights::random(PolicyKind::Turn, 2)).unwrap();
+    let out = dir.path().join("out");
+    let o = rpf(
+        dir.path(),
+        &[
+            "eval",
+            "--scenario",
+            "swap-6-r2",
+            "--method",
+            "rpf",
+            "--method",
+            "ppo",
+            "--seeds",
+            "1",
+            "--policy",
+            gains.to_str().unwrap(),
+            "--ppo-policy",
+            turn.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let recs = records(&out);
+    assert_eq!(recs.len(), 2);
+    assert!(out.join("swap-6-r2-rpf.svg").exists() && out.join("swap-6-r2-ppo.svg").exists());
+
+    // A policy of the wrong kind is refused, naming the file.
+    let o = rpf(dir.path(), &["eval", "--method", "rpf", "--policy", turn.to_str().unwrap(), "--seeds", "1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("turn.onnx") && stderr(&o).contains("`gains`"), "{}", stderr(&o));
+}
+
+#[test]
+fn bad_input_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let junk = dir.path().join("junk.onnx");
+    std::fs::write(&junk, b"definitely not protobuf \xff\xff\xff").unwrap();
+    let o = rpf(dir.path(), &["eval", "--method", "rpf", "--policy", junk.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("junk.onnx"), "{}", stderr(&o));
+
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "name = \"bad\"\n[robots]\nlayout = \"circle\"\ncount = 4\nradius = -1.0\n")
+        .unwrap();
+    let o = rpf(dir.path(), &["eval", "--scenario", bad.to_str().unwrap(), "--method", "apf"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("bad.toml: robots.radius must be a positive number"), "{}", stderr(&o));
+
+    let o = rpf(dir.path(), &["eval", "--scenario", "nowhere", "--method", "apf"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("no scenario `nowhere`"), "{}", stderr(&o));
+
+    let o = rpf(dir.path(), &["eval", "--method", "magic"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("unknown method `magic`"), "{}", stderr(&o));
+}
