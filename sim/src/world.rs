@@ -75,3 +75,35 @@ impl World {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Scenario;
+    use rpf_planner::{Apf, Fleet};
+
+    /// The symmetric trap of `docs/rpf.md`: from an exactly symmetric circle, vanilla APF
+    /// drives all eight robots onto the ring where attraction and the inter-robot force
+    /// cancel, R* = 7 / (1 + ½·cot(π/16)) ≈ 1.992 m (λ = 2), and holds them there.
+    #[test]
+    fn exact_symmetric_circle_settles_on_the_equilibrium_ring() {
+        let mut s = Scenario::load("circle-8-r3").unwrap();
+        s.start_perturbation = 0.0;
+        let layout = s.layout(0).unwrap();
+        let mut world = World::new(&layout, s.dt);
+        let mut fleet = Fleet::with_capacity(8);
+        let mut commands: Vec<Command> = world.robots.iter().map(Command::hold).collect();
+        let ring = 7.0 / (1.0 + 0.5 / (std::f64::consts::PI / 16.0).tan());
+        assert!((ring - 1.992).abs() < 1e-3);
+        for step in 1..=40 {
+            fleet.tick(&mut Apf::default(), &world.params, &world.obstacles, &world.robots, &world.goals, &mut commands);
+            world.apply(&commands);
+            if step >= 25 {
+                for r in &world.robots {
+                    // Constant speed: the robots dither ±½ step (0.025 m) about R*.
+                    assert!((r.position.norm() - ring).abs() < 0.05, "step {step}: r = {}", r.position.norm());
+                }
+            }
+        }
+    }
+}
