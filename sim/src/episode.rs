@@ -263,6 +263,24 @@ mod tests {
     }
 
     #[test]
+    fn episodes_are_deterministic_per_seed() {
+        let s = Scenario::load("arena-dense-6").unwrap();
+        for seed in [0, 7] {
+            let a = run_episode(&s, seed, &mut Orca::default(), true).unwrap();
+            let b = run_episode(&s, seed, &mut Orca::default(), true).unwrap();
+            assert_eq!(a.paths, b.paths);
+            let (mut ma, mut mb) = (a.metrics, b.metrics);
+            // Only the planner's wall time may differ.
+            ma.step_us = 0.0;
+            mb.step_us = 0.0;
+            assert_eq!(ma, mb);
+        }
+        let c = run_episode(&s, 1, &mut Apf::default(), true).unwrap();
+        let d = run_episode(&s, 2, &mut Apf::default(), true).unwrap();
+        assert_ne!(c.paths, d.paths);
+    }
+
+    #[test]
     fn collisions_count_contacts_once() {
         // Two robots crossing the same point at the same time with a planner that ignores
         // others: they touch once, for several steps.
