@@ -1,1 +1,167 @@
-fn main() {}
+//! One drone's step and whole fleet ticks.
+//!
+//! * `drone_step`: `plan` with RPF (observation, fast forward, forces, wall-following).
+//! * `drone_step_tract`: the same step with the policy run by tract instead.
+//! * `policy_forward/{fast,tract}`: the network alone on the same observation.
+//! * `fleet_tick/rpf/N`: `Fleet::tick` for N robots at one robot per 10 m².
+
+use std::hint::black_box;
+use std::sync::Arc;
+use std::time::Duration;
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rpf_planner::apf::Forces;
+use rpf_planner::method::Info;
+use rpf_planner::policy::TractPolicy;
+use rpf_planner::wall::soft_wall_following;
+use rpf_planner::{
+    Command, FastPolicy, Fleet, Observation, Obstacle, Obstacles, Params, PolicyKind, PolicyWeights,
+    RobotState, Rpf, Situation, Vec2, load_policy, plan, save_policy,
+};
+
+/// A drone at the origin bound for (12, 3), eight neighbours within 5 m, a cylinder just
+/// ahead, a box and the arena border.
+struct Drone {
+    params: Params,
+    obstacles: Obstacles,
+    me: RobotState,
+    goal: Vec2,
+    others: Vec<RobotState>,
+}
+
+impl Drone {
+    fn new() -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let others = (0..8)
+            .map(|_| {
+                let (r, a) = (rng.random_range(0.8..5.0), rng.random_range(0.0..std::f64::consts::TAU));
+                RobotState::at_rest(Vec2::new(r * a.cos(), r * a.sin()), rng.random_range(-3.0..3.0))
+            })
+            .collect();
+        let goal = Vec2::new(12.0, 3.0);
+        Drone {
+            params: Params::default(),
+            obstacles: Obstacles::new(vec![
+                Obstacle::Circle { center: Vec2::new(1.5, 0.4), radius: 0.5 },
+                Obstacle::Circle { center: Vec2::new(-4.0, 6.0), radius: 1.0 },
+                Obstacle::Rect { center: Vec2::new(6.0, -2.0), half_extents: Vec2::new(1.0, 0.3), yaw: 0.4 },
+                Obstacle::Border { min: Vec2::new(-15.0, -15.0), max: Vec2::new(15.0, 15.0) },
+            ]),
+            me: RobotState::facing(Vec2::zeros(), goal),
+            goal,
+            others,
+        }
+    }
+
+    fn situation(&self) -> Situation<'_> {
+        Situation { me: self.me, goal: self.goal, obstacles: &self.obstacles, others: &self.others }
+    }
+}
+
+/// RPF's step by hand, with the gains from tract.
+fn tract_step(tract: &mut TractPolicy, params: &Params, s: &Situation<'_>) -> Command {
+    let nearest = s.obstacles.nearest(&s.me.position);
+    let obs = Observation::new(params, s, nearest.as_ref());
+    let y = match tract.forward(&obs) {
+        Ok(y) => y,
+        Err(e) => panic!("tract forward: {e:#}"),
+    };
+    let (eta, lambda) = (f64::from(y[0]), f64::from(y[1]));
+    let forces = Forces::compute(params, &s.me, &s.goal, nearest.as_ref(), s.others, eta, lambda);
+    let steer = soft_wall_following(&forces, &s.me.direction(), params.wall_threshold);
+    let info = Info { gains: Some((eta, lambda)), area: Some(steer.area), ..Info::default() };
+    Command::along(params, &s.me, &steer.force, info)
+}
+
+fn drone(c: &mut Criterion) {
+    let weights = PolicyWeights::random(PolicyKind::Gains, 42);
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join("gains.onnx");
+    save_policy(&path, &weights).expect("save");
+    let mut loaded = load_policy(&path).expect("load");
+    let fast = Arc::new(FastPolicy::new(&weights));
+    let mut rpf = Rpf::new(fast.clone()).expect("a gains policy");
+
+    let d = Drone::new();
+    let s = d.situation();
+    let nearest = d.obstacles.nearest(&d.me.position);
+    let obs = Observation::new(&d.params, &s, nearest.as_ref());
+    assert_eq!(obs.neighbours.len(), 8);
+    assert!(nearest.is_some_and(|n| n.distance < d.params.detection_range));
+    // Both paths plan the same command.
+    let a = plan(&mut rpf, &d.params, &s);
+    let b = tract_step(&mut loaded.tract, &d.params, &s);
+    assert!((a.velocity - b.velocity).norm() < 1e-4, "{a:?} vs {b:?}");
+
+    c.bench_function("drone_step", |bench| bench.iter(|| plan(&mut rpf, &d.params, black_box(&s))));
+    c.bench_function("drone_step_tract", |bench| {
+        bench.iter(|| tract_step(&mut loaded.tract, &d.params, black_box(&s)))
+    });
+
+    let mut g = c.benchmark_group("policy_forward");
+    g.bench_function("fast", |bench| bench.iter(|| fast.forward(black_box(&obs))));
+    g.bench_function("tract", |bench| bench.iter(|| loaded.tract.forward(black_box(&obs))));
+    g.finish();
+}
+
+/// `n` robots uniformly at random at one per 10 m², goals likewise, five cylinders and
+/// the border.
+fn fleet_scene(n: usize) -> (Obstacles, Vec<RobotState>, Vec<Vec2>) {
+    let half = (10.0 * n as f64).sqrt() / 2.0;
+    let mut rng = ChaCha8Rng::seed_from_u64(n as u64);
+    let mut point = || Vec2::new(rng.random_range(-half..half), rng.random_range(-half..half));
+    let mut items: Vec<Obstacle> =
+        (0..5).map(|_| Obstacle::Circle { center: point(), radius: 0.4 }).collect();
+    items.push(Obstacle::Border {
+        min: Vec2::new(-half - 1.0, -half - 1.0),
+        max: Vec2::new(half + 1.0, half + 1.0),
+    });
+    let starts: Vec<Vec2> = (0..n).map(|_| point()).collect();
+    let goals: Vec<Vec2> = (0..n).map(|_| point()).collect();
+    let robots = starts.iter().zip(&goals).map(|(p, g)| RobotState::facing(*p, *g)).collect();
+    (Obstacles::new(items), robots, goals)
+}
+
+fn fleet(c: &mut Criterion) {
+    let params = Params::default();
+    let policy = Arc::new(FastPolicy::new(&PolicyWeights::random(PolicyKind::Gains, 42)));
+    let mut rpf = Rpf::new(policy).expect("a gains policy");
+    let mut g = c.benchmark_group("fleet_tick");
+    for n in [10usize, 100, 1000] {
+        let (obstacles, robots, goals) = fleet_scene(n);
+        let pairs: usize = robots
+            .iter()
+            .map(|a| {
+                robots.iter().filter(|b| (a.position - b.position).norm() < params.detection_range).count()
+                    - 1
+            })
+            .sum();
+        eprintln!("fleet_tick/rpf/{n}: {:.1} neighbours within d_r on average", pairs as f64 / n as f64);
+        let mut out = vec![Command::hold(&robots[0]); n];
+        let mut fleet = Fleet::with_capacity(n);
+        g.throughput(Throughput::Elements(n as u64));
+        g.bench_with_input(BenchmarkId::new("rpf", n), &n, |bench, _| {
+            bench.iter(|| {
+                fleet.tick(&mut rpf, &params, &obstacles, black_box(&robots), &goals, &mut out);
+                black_box(&out);
+            })
+        });
+    }
+    g.finish();
+}
+
+fn config() -> Criterion {
+    Criterion::default()
+        .sample_size(30)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(3))
+}
+
+criterion_group! {
+    name = benches;
+    config = config();
+    targets = drone, fleet
+}
+criterion_main!(benches);

@@ -1,0 +1,180 @@
+//! Proof that the RPF, APF and PPO ticks allocate nothing once warm.
+//!
+//! A counting global allocator wraps the system one and counts, per thread, every
+//! allocation and reallocation. Counting per thread keeps the proof exact while the test
+//! harness runs other tests (which allocate freely) on other threads.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::f64::consts::TAU;
+use std::hint::black_box;
+use std::sync::Arc;
+
+use rpf_planner::{
+    Apf, Command, FastPolicy, Fleet, Method, Obstacle, Obstacles, Orca, Params, PolicyKind, PolicyWeights,
+    Ppo, RobotState, Rpf, Situation, Vec2, plan,
+};
+
+struct Counting;
+
+thread_local! {
+    // `const` and without a destructor: reading it never allocates or registers anything.
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count_one() {
+    // `try_with` fails only while the thread is being torn down; nothing is measured then.
+    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+// SAFETY: every method forwards to `System` with the caller's arguments unchanged, so the
+// `GlobalAlloc` contract holds exactly as it does for `System`; counting touches only a
+// thread-local `Cell`.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count_one();
+        // SAFETY: the caller upholds `alloc`'s contract, which `System.alloc` shares.
+        unsafe { System.alloc(layout) }
+    }
+
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        count_one();
+        // SAFETY: as for `alloc`.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count_one();
+        // SAFETY: `ptr` came from this allocator, i.e. from `System`, with `layout`.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: `ptr` came from this allocator, i.e. from `System`, with `layout`.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Allocations made by this thread while running `f`, and its result.
+fn allocations_in<R>(f: impl FnOnce() -> R) -> (usize, R) {
+    let before = ALLOCATIONS.with(Cell::get);
+    let r = black_box(f());
+    let after = ALLOCATIONS.with(Cell::get);
+    (after - before, r)
+}
+
+const ROBOTS: usize = 10;
+const TICKS: usize = 1000;
+const DT: f64 = 0.1;
+
+struct Scene {
+    params: Params,
+    obstacles: Obstacles,
+    robots: Vec<RobotState>,
+    goals: Vec<Vec2>,
+}
+
+/// Ten robots on a circle of radius 6 m, each bound for its antipode, through two
+/// cylinders (one at the centre, so every robot meets it) inside a 20 m × 20 m border.
+fn scene() -> Scene {
+    let start = |k: usize| {
+        let a = TAU * k as f64 / ROBOTS as f64;
+        Vec2::new(6.0 * a.cos(), 6.0 * a.sin())
+    };
+    let goals: Vec<Vec2> = (0..ROBOTS).map(|k| -start(k)).collect();
+    let robots = (0..ROBOTS).map(|k| RobotState::facing(start(k), goals[k])).collect();
+    let obstacles = Obstacles::new(vec![
+        Obstacle::Circle { center: Vec2::new(0.0, 0.0), radius: 1.0 },
+        Obstacle::Circle { center: Vec2::new(2.5, -1.5), radius: 0.5 },
+        Obstacle::Border { min: Vec2::new(-10.0, -10.0), max: Vec2::new(10.0, 10.0) },
+    ]);
+    Scene { params: Params::default(), obstacles, robots, goals }
+}
+
+/// Moves every robot along its command for one step; returns the distance flown.
+fn integrate(robots: &mut [RobotState], out: &[Command]) -> f64 {
+    let mut flown = 0.0;
+    for (r, c) in robots.iter_mut().zip(out) {
+        r.position += c.velocity * DT;
+        r.velocity = c.velocity;
+        r.heading = c.heading;
+        flown += c.velocity.norm() * DT;
+    }
+    flown
+}
+
+/// Allocations over [`TICKS`] fleet ticks after one warm-up tick, and the distance flown.
+fn fleet_allocations(method: &mut impl Method) -> (usize, f64) {
+    let Scene { params, obstacles, mut robots, goals } = scene();
+    let mut out = vec![Command::hold(&robots[0]); ROBOTS];
+    let mut fleet = Fleet::with_capacity(ROBOTS);
+    fleet.tick(method, &params, &obstacles, &robots, &goals, &mut out);
+    integrate(&mut robots, &out);
+    allocations_in(|| {
+        let mut flown = 0.0;
+        for _ in 0..TICKS {
+            fleet.tick(method, &params, &obstacles, &robots, &goals, &mut out);
+            flown += integrate(&mut robots, &out);
+        }
+        flown
+    })
+}
+
+fn policy(kind: PolicyKind) -> Arc<FastPolicy> {
+    Arc::new(FastPolicy::new(&PolicyWeights::random(kind, 17)))
+}
+
+#[test]
+fn the_counter_sees_allocations_on_this_thread() {
+    let (n, v) = allocations_in(|| vec![1u8; 100]);
+    assert_eq!(n, 1);
+    assert_eq!(v.len(), 100);
+    // Building a policy boxes its two hidden layers.
+    let (n, _) = allocations_in(|| FastPolicy::new(&PolicyWeights::random(PolicyKind::Gains, 0)));
+    assert!(n >= 2, "{n}");
+}
+
+/// ORCA (a baseline) allocates inside `dodgy_2d` every tick: the same harness sees it, so
+/// the zeros below are not an artefact of the measurement.
+#[test]
+fn orca_fleet_ticks_do_allocate() {
+    let (n, _) = fleet_allocations(&mut Orca::default());
+    assert!(n >= TICKS, "{n} allocations in {TICKS} ORCA ticks");
+}
+
+#[test]
+fn rpf_fleet_ticks_allocate_nothing() {
+    let mut rpf = Rpf::new(policy(PolicyKind::Gains)).unwrap();
+    let (n, flown) = fleet_allocations(&mut rpf);
+    assert_eq!(n, 0, "{n} allocations in {TICKS} RPF ticks of {ROBOTS} robots");
+    assert!(flown > 10.0, "the robots hardly moved: {flown} m");
+}
+
+#[test]
+fn apf_fleet_ticks_allocate_nothing() {
+    let (n, flown) = fleet_allocations(&mut Apf::default());
+    assert_eq!(n, 0, "{n} allocations in {TICKS} APF ticks of {ROBOTS} robots");
+    assert!(flown > 10.0, "the robots hardly moved: {flown} m");
+}
+
+#[test]
+fn ppo_fleet_ticks_allocate_nothing() {
+    let mut ppo = Ppo::new(policy(PolicyKind::Turn)).unwrap();
+    let (n, flown) = fleet_allocations(&mut ppo);
+    assert_eq!(n, 0, "{n} allocations in {TICKS} PPO ticks of {ROBOTS} robots");
+    assert!(flown > 10.0, "the robots hardly moved: {flown} m");
+}
+
+#[test]
+fn a_single_rpf_drone_step_allocates_nothing() {
+    let Scene { params, obstacles, robots, goals } = scene();
+    let mut rpf = Rpf::new(policy(PolicyKind::Gains)).unwrap();
+    let s = Situation { me: robots[0], goal: goals[0], obstacles: &obstacles, others: &robots[1..] };
+    let (n, c) = allocations_in(|| plan(&mut rpf, &params, &s));
+    assert_eq!(n, 0, "{n} allocations in one drone step");
+    assert!(c.info.gains.is_some() && !c.info.arrived);
+    assert!((c.velocity.norm() - params.speed).abs() < 1e-12);
+}
