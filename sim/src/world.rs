@@ -96,12 +96,23 @@ mod tests {
         let ring = 7.0 / (1.0 + 0.5 / (std::f64::consts::PI / 16.0).tan());
         assert!((ring - 1.992).abs() < 1e-3);
         for step in 1..=40 {
-            fleet.tick(&mut Apf::default(), &world.params, &world.obstacles, &world.robots, &world.goals, &mut commands);
+            fleet.tick(
+                &mut Apf::default(),
+                &world.params,
+                &world.obstacles,
+                &world.robots,
+                &world.goals,
+                &mut commands,
+            );
             world.apply(&commands);
             if step >= 25 {
                 for r in &world.robots {
                     // Constant speed: the robots dither ±½ step (0.025 m) about R*.
-                    assert!((r.position.norm() - ring).abs() < 0.05, "step {step}: r = {}", r.position.norm());
+                    assert!(
+                        (r.position.norm() - ring).abs() < 0.05,
+                        "step {step}: r = {}",
+                        r.position.norm()
+                    );
                 }
             }
         }
