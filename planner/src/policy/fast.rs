@@ -108,14 +108,10 @@ impl FastPolicy {
         }
 
         let mut h1 = self.hidden1_bias;
-        for (x, row) in input.iter().zip(self.hidden1.iter()) {
-            axpy(&mut h1, *x, row);
-        }
+        layer(&mut h1, &input, &self.hidden1[..]);
         relu(&mut h1);
         let mut h2 = self.hidden2_bias;
-        for (x, row) in h1.iter().zip(self.hidden2.iter()) {
-            axpy(&mut h2, *x, row);
-        }
+        layer(&mut h2, &h1, &self.hidden2[..]);
         relu(&mut h2);
 
         let mut y = self.output_bias;
@@ -134,6 +130,28 @@ impl FastPolicy {
     /// The bounded action for one observation.
     pub fn action(&self, obs: &Observation) -> Action {
         Action::from_outputs(self.kind, &self.forward(obs))
+    }
+}
+
+/// `y += Σ_i x_i · rows[i]`, four rows per pass so `y` is loaded and stored a quarter as
+/// often, skipping the inputs a ReLU zeroed (about half of them): they add exactly nothing.
+#[inline(always)]
+fn layer<const N: usize>(y: &mut [f32; N], x: &[f32], rows: &[[f32; N]]) {
+    let mut i = 0;
+    while i + 4 <= x.len() {
+        let (a, b, c, d) = (x[i], x[i + 1], x[i + 2], x[i + 3]);
+        if a != 0.0 || b != 0.0 || c != 0.0 || d != 0.0 {
+            let lanes = y.iter_mut().zip(&rows[i]).zip(&rows[i + 1]).zip(&rows[i + 2]).zip(&rows[i + 3]);
+            for ((((yk, ra), rb), rc), rd) in lanes {
+                *yk += a * ra + b * rb + c * rc + d * rd;
+            }
+        }
+        i += 4;
+    }
+    for (xi, row) in x[i..].iter().zip(&rows[i..]) {
+        if *xi != 0.0 {
+            axpy(y, *xi, row);
+        }
     }
 }
 
