@@ -99,6 +99,29 @@ impl Observation {
     }
 }
 
+impl Observation {
+    /// A random observation anywhere in the scaled input ranges, with `neighbours`
+    /// neighbours (at most [`MAX_NEIGHBOURS`]): the probes of the load-time cross-check,
+    /// and test input.
+    pub fn random(rng: &mut impl rand::Rng, neighbours: usize) -> Self {
+        let mut o = Observation {
+            local: [
+                rng.random_range(0.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(0.0..1.0),
+                rng.random_range(-1.0..1.0),
+            ],
+            neighbours: heapless::Vec::new(),
+        };
+        for _ in 0..neighbours.min(MAX_NEIGHBOURS) {
+            let w = [rng.random_range(0.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
+            // Cannot fail: at most MAX_NEIGHBOURS pushes.
+            let _ = o.neighbours.push(w);
+        }
+        o
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -20,19 +20,7 @@ const KINDS: [PolicyKind; 2] = [PolicyKind::Gains, PolicyKind::Turn];
 // Helpers
 
 fn random_observation(rng: &mut ChaCha8Rng, neighbours: usize) -> Observation {
-    let mut o = Observation {
-        local: [
-            rng.random_range(0.0..1.0),
-            rng.random_range(-1.0..1.0),
-            rng.random_range(0.0..1.0),
-            rng.random_range(-1.0..1.0),
-        ],
-        neighbours: heapless::Vec::new(),
-    };
-    for _ in 0..neighbours {
-        o.neighbours.push(random_neighbour(rng)).unwrap();
-    }
-    o
+    Observation::random(rng, neighbours)
 }
 
 fn random_neighbour(rng: &mut ChaCha8Rng) -> [f32; NEIGHBOUR_DIM] {

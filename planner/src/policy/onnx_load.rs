@@ -7,7 +7,7 @@
 
 use std::path::{Path, PathBuf};
 
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use tract_onnx::pb::{ModelProto, TensorProto};
 use tract_onnx::prelude::*;
@@ -168,23 +168,7 @@ impl TractPolicy {
 /// Seeded probe observations: every neighbour count from 0 to MAX_NEIGHBOURS occurs.
 pub(crate) fn probe_observations() -> impl Iterator<Item = Observation> {
     let mut rng = ChaCha8Rng::seed_from_u64(0x5eed_0fb0b);
-    (0..CROSS_CHECK_SAMPLES).map(move |i| {
-        let mut o = Observation {
-            local: [
-                rng.random_range(0.0..1.0),
-                rng.random_range(-1.0..1.0),
-                rng.random_range(0.0..1.0),
-                rng.random_range(-1.0..1.0),
-            ],
-            neighbours: heapless::Vec::new(),
-        };
-        for _ in 0..i % (MAX_NEIGHBOURS + 1) {
-            let w = [rng.random_range(0.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
-            // Cannot fail: at most MAX_NEIGHBOURS pushes.
-            let _ = o.neighbours.push(w);
-        }
-        o
-    })
+    (0..CROSS_CHECK_SAMPLES).map(move |i| Observation::random(&mut rng, i % (MAX_NEIGHBOURS + 1)))
 }
 
 fn cross_check(path: &Path, fast: &FastPolicy, tract: &mut TractPolicy) -> Result<f32, PolicyError> {
