@@ -88,7 +88,8 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
     let json = args.out.join("results.json");
     report::write_json(&json, &records).with_context(|| format!("writing {}", json.display()))?;
     let md = args.out.join("results.md");
-    let table = report::markdown(&records, &planners.describe());
+    let command: Vec<String> = std::env::args().skip(1).collect();
+    let table = report::markdown(&records, &planners.describe(), &format!("rpf {}", command.join(" ")));
     std::fs::write(&md, &table).with_context(|| format!("writing {}", md.display()))?;
     println!("{table}");
     println!(
