@@ -6,6 +6,7 @@
 #![forbid(unsafe_code)]
 
 mod eval;
+mod train;
 
 use std::process::ExitCode;
 
@@ -23,6 +24,8 @@ struct Cli {
 enum Command {
     /// Run the paper's scenarios with each planner and write metrics, tables and plots.
     Eval(eval::EvalArgs),
+    /// Train the RPF policy (or the vanilla PPO baseline) with PPO.
+    Train(train::TrainArgs),
 }
 
 /// A failure the user can fix by changing the input; exits with code 2.
@@ -43,5 +46,6 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Eval(args) => eval::run(&args),
+        Command::Train(args) => train::run(&args),
     }
 }

@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use super::{Command, Info, Method};
 use crate::apf::Forces;
-use crate::geometry::Vec2;
+use crate::geometry::{Surface, Vec2};
 use crate::observation::Observation;
 use crate::params::Params;
 use crate::policy::{FastPolicy, PolicyKind};
@@ -52,12 +52,31 @@ impl Method for Rpf {
         let nearest = s.obstacles.nearest(&s.me.position);
         let obs = Observation::new(params, s, nearest.as_ref());
         let y = self.policy.forward(&obs);
-        let (eta, lambda) = (f64::from(y[0]), f64::from(y[1]));
-        let forces = Forces::compute(params, &s.me, &s.goal, nearest.as_ref(), s.others, eta, lambda);
-        let steer = soft_wall_following(&forces, &s.me.direction(), params.wall_threshold);
-        let info = Info { gains: Some((eta, lambda)), area: Some(steer.area), ..Info::default() };
-        Command::along(params, &s.me, &steer.force, info)
+        rpf_command(params, s, nearest.as_ref(), f64::from(y[0]), f64::from(y[1]))
     }
+}
+
+/// RPF's decision for given gains: APF with soft wall-following. `nearest` is the
+/// nearest obstacle surface of `s.me` (the caller has it from building the observation).
+/// Trainers call this with sampled gains; [`Rpf`] with its policy's.
+pub fn rpf_command(
+    params: &Params,
+    s: &Situation<'_>,
+    nearest: Option<&Surface>,
+    eta: f64,
+    lambda: f64,
+) -> Command {
+    let forces = Forces::compute(params, &s.me, &s.goal, nearest, s.others, eta, lambda);
+    let steer = soft_wall_following(&forces, &s.me.direction(), params.wall_threshold);
+    let info = Info { gains: Some((eta, lambda)), area: Some(steer.area), ..Info::default() };
+    Command::along(params, &s.me, &steer.force, info)
+}
+
+/// Vanilla PPO's decision for a heading change `a`: `F = norm(v + a v⊥)`.
+pub fn turn_command(params: &Params, s: &Situation<'_>, a: f64) -> Command {
+    let v = s.me.direction();
+    let force = v + Vec2::new(-v.y, v.x) * a;
+    Command::along(params, &s.me, &force, Info { turn: Some(a), ..Info::default() })
 }
 
 /// The paper's vanilla APF: fixed gains, the plain sum F_a + F_r + F_in, no wall-following.
@@ -108,10 +127,7 @@ impl Method for Ppo {
     fn plan(&mut self, params: &Params, s: &Situation<'_>) -> Command {
         let nearest = s.obstacles.nearest(&s.me.position);
         let obs = Observation::new(params, s, nearest.as_ref());
-        let a = f64::from(self.policy.forward(&obs)[0]);
-        let v = s.me.direction();
-        let force = v + Vec2::new(-v.y, v.x) * a;
-        Command::along(params, &s.me, &force, Info { turn: Some(a), ..Info::default() })
+        turn_command(params, s, f64::from(self.policy.forward(&obs)[0]))
     }
 }
 

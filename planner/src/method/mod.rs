@@ -10,7 +10,7 @@
 mod fields;
 mod orca;
 
-pub use fields::{Apf, KindMismatch, Ppo, Rpf};
+pub use fields::{Apf, KindMismatch, Ppo, Rpf, rpf_command, turn_command};
 pub use orca::{Orca, OrcaOptions};
 
 use crate::geometry::Vec2;

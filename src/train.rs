@@ -1,0 +1,187 @@
+//! `rpf train`: PPO training with a progress bar, a JSON-lines log and a training-curve SVG.
+
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressStyle};
+use plotters::prelude::*;
+use rpf_train::{EpisodeLog, Event, TrainConfig, TrainMethod, train};
+
+use crate::UsageError;
+
+/// Arguments of `rpf train`.
+#[derive(Debug, clap::Args)]
+pub struct TrainArgs {
+    /// `rpf` trains the gains policy; `ppo` the paper's vanilla PPO baseline.
+    #[arg(long, default_value = "rpf", value_parser = ["rpf", "ppo"])]
+    method: String,
+    /// Episodes (the paper: 1000).
+    #[arg(long)]
+    episodes: Option<usize>,
+    /// Steps per episode (the paper: 1000).
+    #[arg(long)]
+    steps: Option<usize>,
+    /// Seed of the weights, arenas and exploration noise.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output directory: policy.onnx, checkpoints, train.jsonl, training.svg.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// The dense goal reward: `paper` (1 − d_g/d_m every step) or `potential`
+    /// (potential-based shaping of the same term; docs/training.md).
+    #[arg(long, value_parser = ["paper", "potential"])]
+    progress: Option<String>,
+    /// Continue from a checkpoint (DIR/checkpoint.safetensors).
+    #[arg(long, value_name = "CKPT")]
+    resume: Option<PathBuf>,
+}
+
+/// Runs `rpf train`.
+pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
+    let method = if args.method == "ppo" { TrainMethod::Ppo } else { TrainMethod::Rpf };
+    let mut config = TrainConfig::paper(method);
+    config.seed = args.seed;
+    if let Some(e) = args.episodes {
+        config.episodes = e;
+    }
+    if let Some(s) = args.steps {
+        config.steps = s;
+    }
+    match args.progress.as_deref() {
+        Some("paper") => config.progress = rpf_train::Progress::Paper,
+        Some("potential") => config.progress = rpf_train::Progress::Potential,
+        _ => {}
+    }
+    if config.episodes == 0 || config.steps == 0 {
+        return Err(UsageError("--episodes and --steps must be at least 1".into()).into());
+    }
+    let out = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("out/train-{}", args.method)));
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let log_path = out.join("train.jsonl");
+    let mut log_file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(args.resume.is_some())
+        .write(true)
+        .truncate(args.resume.is_none())
+        .open(&log_path)
+        .with_context(|| format!("opening {}", log_path.display()))?;
+
+    let bar = ProgressBar::new(config.episodes as u64).with_style(
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} episodes, ETA {eta} {msg}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let mut window: Vec<EpisodeLog> = Vec::new();
+    let mut io_error = None;
+    let outcome = train(&config, &out, args.resume.as_deref(), &mut |e| match e {
+        Event::Episode(l) => {
+            if bar.position() == 0 {
+                bar.set_position(l.episode as u64);
+            }
+            window.push(l.clone());
+            if window.len() > 20 {
+                window.remove(0);
+            }
+            let n = window.len() as f32;
+            let ret = window.iter().map(|l| l.return_mean).sum::<f32>() / n;
+            let success = window.iter().filter(|l| l.success).count() as f32 / n;
+            let coll =
+                window.iter().map(|l| (l.collisions_robot + l.collisions_obstacle) as f32).sum::<f32>() / n;
+            bar.set_message(format!(
+                "return {ret:.1}, success {:.0} %, collisions {coll:.2} (last 20)",
+                success * 100.0
+            ));
+            bar.inc(1);
+            let line = serde_json::to_string(l).unwrap_or_default();
+            if let Err(err) = writeln!(log_file, "{line}") {
+                io_error.get_or_insert(err);
+            }
+        }
+        Event::Checkpoint { episodes, policy } => {
+            bar.println(format!("checkpoint after {episodes} episodes: {}", policy.display()))
+        }
+    });
+    bar.finish_and_clear();
+    let outcome = outcome.map_err(|e| anyhow::anyhow!(e))?;
+    if let Some(e) = io_error {
+        return Err(anyhow::anyhow!(e).context(format!("writing {}", log_path.display())));
+    }
+    let all = read_log(&log_path)?;
+    let svg = out.join("training.svg");
+    curve(&svg, &all, &args.method).map_err(|e| anyhow::anyhow!("writing {}: {e}", svg.display()))?;
+    if let Some(last) = outcome.log.last() {
+        println!(
+            "trained {} episodes in {:.0} s ({:.0} robot-steps/s in rollouts, {:.1} ms per update)",
+            last.episode + 1,
+            last.wall_s,
+            last.env_steps_per_s,
+            last.update_ms
+        );
+    }
+    println!(
+        "policy: {}\ncheckpoint: {}\nlog: {}\ncurve: {}",
+        outcome.policy.display(),
+        outcome.checkpoint.display(),
+        log_path.display(),
+        svg.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn read_log(path: &Path) -> anyhow::Result<Vec<EpisodeLog>> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(k, l)| serde_json::from_str(l).with_context(|| format!("{}:{}", path.display(), k + 1)))
+        .collect()
+}
+
+/// Return (moving average over 20 episodes) and success rate against episode.
+fn curve(
+    path: &Path,
+    log: &[EpisodeLog],
+    method: &str,
+) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+    let avg = |f: &dyn Fn(&EpisodeLog) -> f64| -> Vec<(f64, f64)> {
+        (0..log.len())
+            .map(|i| {
+                let w = &log[i.saturating_sub(19)..=i];
+                (log[i].episode as f64, w.iter().map(f).sum::<f64>() / w.len() as f64)
+            })
+            .collect()
+    };
+    let ret = avg(&|l| f64::from(l.return_mean));
+    let success = avg(&|l| if l.success { 1.0 } else { 0.0 });
+    let x1 = log.last().map_or(1.0, |l| l.episode as f64 + 1.0);
+    let (lo, hi) =
+        ret.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (_, y)| (a.min(*y), b.max(*y)));
+    let (lo, hi) = if lo.is_finite() && hi > lo { (lo, hi) } else { (-1.0, 1.0) };
+    let root = SVGBackend::new(path, (900, 560)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (top, bottom) = root.split_vertically(300);
+    let mut c = ChartBuilder::on(&top)
+        .caption(
+            format!("rpf train --method {method}: return per robot (mean of 20 episodes)"),
+            ("sans-serif", 15),
+        )
+        .margin(10)
+        .x_label_area_size(28)
+        .y_label_area_size(50)
+        .build_cartesian_2d(0.0..x1, lo..hi)?;
+    c.configure_mesh().y_desc("return").draw()?;
+    c.draw_series(LineSeries::new(ret, BLUE.stroke_width(2)))?;
+    let mut c = ChartBuilder::on(&bottom)
+        .caption("success rate (mean of 20 episodes)", ("sans-serif", 15))
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(50)
+        .build_cartesian_2d(0.0..x1, 0.0..1.0)?;
+    c.configure_mesh().x_desc("episode").y_desc("success").draw()?;
+    c.draw_series(LineSeries::new(success, RED.stroke_width(2)))?;
+    root.present()?;
+    Ok(())
+}

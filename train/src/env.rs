@@ -1,0 +1,319 @@
+//! The paper's training environment: the simulated world, the robots' observations and
+//! the reward of the section "Optimization by PPO".
+
+use rpf_planner::geometry::wrap_angle;
+use rpf_planner::method::{rpf_command, turn_command};
+use rpf_planner::{Command, Observation, Params, PolicyKind, RobotState, Situation, Surface, Vec2};
+use rpf_sim::{Layout, World};
+
+/// How the dense goal term R_p is paid.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Progress {
+    /// The paper's `R_p = 1 − d_g/d_m` every step within d_m of the goal.
+    Paper,
+    /// Potential-based shaping with the same potential, `R_p = γΦ(s′) − Φ(s)` with
+    /// `Φ = (d_m − min(d_g, d_m))/(v·dt)`: worth up to 1 per step of flight straight at
+    /// the goal, like the paper's term, but nothing for hovering near the goal, which the
+    /// paper's term pays for indefinitely (docs/training.md).
+    Potential,
+}
+
+/// Reward constants of the paper.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Reward {
+    /// How R_p is paid.
+    pub progress: Progress,
+    /// γ, for [`Progress::Potential`].
+    pub gamma: f32,
+    /// R_m = `arrival − arrival_path · d_a/d_s` on arrival.
+    pub arrival: f32,
+    /// See `arrival`.
+    pub arrival_path: f32,
+    /// R_s for a heading change above `turn_limit`.
+    pub turn: f32,
+    /// Heading change that costs `turn`, rad (45°).
+    pub turn_limit: f64,
+    /// R_o for a robot–robot collision.
+    pub robot_collision: f32,
+    /// R_c for d_o < r.
+    pub obstacle_collision: f32,
+    /// R_c for r ≤ d_o < 2r.
+    pub obstacle_near: f32,
+}
+
+impl Default for Reward {
+    fn default() -> Self {
+        Reward {
+            progress: Progress::Paper,
+            gamma: 0.999,
+            arrival: 300.0,
+            arrival_path: 100.0,
+            turn: -5.0,
+            turn_limit: std::f64::consts::FRAC_PI_4,
+            robot_collision: -100.0,
+            obstacle_collision: -100.0,
+            obstacle_near: -20.0,
+        }
+    }
+}
+
+/// What became of one robot in one step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Outcome {
+    /// Its reward.
+    pub reward: f32,
+    /// It reached a terminal state (arrived or collided) and takes no more actions.
+    pub done: bool,
+    /// It arrived in this step.
+    pub arrived: bool,
+    /// It collided with a robot in this step.
+    pub hit_robot: bool,
+    /// It collided with an obstacle in this step.
+    pub hit_obstacle: bool,
+}
+
+/// N robots learning together. A robot leaves the episode when it arrives or collides:
+/// it stops where it is and stays there as a body the others sense and can hit.
+pub struct TrainEnv {
+    world: World,
+    kind: PolicyKind,
+    reward: Reward,
+    active: Vec<bool>,
+    path: Vec<f64>,
+    straight: Vec<f64>,
+    scratch: Vec<RobotState>,
+}
+
+impl TrainEnv {
+    /// An episode starting from `layout`.
+    pub fn new(layout: &Layout, dt: f64, kind: PolicyKind, reward: Reward) -> Self {
+        let world = World::new(layout, dt);
+        let n = world.robots.len();
+        TrainEnv {
+            active: world.arrived.iter().map(|a| !a).collect(),
+            straight: layout.starts.iter().zip(&layout.goals).map(|(s, g)| (g - s).norm()).collect(),
+            path: vec![0.0; n],
+            scratch: Vec::with_capacity(n),
+            world,
+            kind,
+            reward,
+        }
+    }
+
+    /// Number of robots.
+    pub fn len(&self) -> usize {
+        self.world.robots.len()
+    }
+
+    /// Whether the episode has no robot.
+    pub fn is_empty(&self) -> bool {
+        self.world.robots.is_empty()
+    }
+
+    /// Whether robot `i` still acts.
+    pub fn is_active(&self, i: usize) -> bool {
+        self.active[i]
+    }
+
+    /// Whether no robot acts any more.
+    pub fn finished(&self) -> bool {
+        !self.active.iter().any(|a| *a)
+    }
+
+    /// The planner constants.
+    pub fn params(&self) -> &Params {
+        &self.world.params
+    }
+
+    /// Robot `i`'s observation and nearest obstacle surface.
+    pub fn observe(&mut self, i: usize) -> (Observation, Option<Surface>) {
+        let me = self.world.robots[i];
+        let nearest = self.world.obstacles.nearest(&me.position);
+        self.others(i);
+        let s = Situation {
+            me,
+            goal: self.world.goals[i],
+            obstacles: &self.world.obstacles,
+            others: &self.scratch,
+        };
+        (Observation::new(&self.world.params, &s, nearest.as_ref()), nearest)
+    }
+
+    fn others(&mut self, i: usize) {
+        self.scratch.clear();
+        let robots = &self.world.robots;
+        self.scratch.extend(robots.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, r)| *r));
+    }
+
+    /// Robot `i`'s command for the bounded action `action` (η, λ or a).
+    pub fn command(&mut self, i: usize, nearest: Option<&Surface>, action: &[f32; 2]) -> Command {
+        let me = self.world.robots[i];
+        self.others(i);
+        let s = Situation {
+            me,
+            goal: self.world.goals[i],
+            obstacles: &self.world.obstacles,
+            others: &self.scratch,
+        };
+        let p = &self.world.params;
+        match self.kind {
+            PolicyKind::Gains => rpf_command(p, &s, nearest, f64::from(action[0]), f64::from(action[1])),
+            PolicyKind::Turn => turn_command(p, &s, f64::from(action[0])),
+        }
+    }
+
+    /// Moves every active robot by its command (inactive robots' commands are ignored)
+    /// and returns each robot's outcome; inactive robots get `None`.
+    pub fn step(&mut self, commands: &[Command]) -> Vec<Option<Outcome>> {
+        let n = self.len();
+        let headings: Vec<f64> = self.world.robots.iter().map(|r| r.heading).collect();
+        let before: Vec<f64> =
+            self.world.robots.iter().zip(&self.world.goals).map(|(r, g)| (g - r.position).norm()).collect();
+        let held: Vec<Command> = commands
+            .iter()
+            .zip(&self.world.robots)
+            .zip(&self.active)
+            .map(|((c, r), a)| if *a { *c } else { Command::hold(r) })
+            .collect();
+        self.world.apply(&held);
+        let p = self.world.params;
+        let mut out = vec![None; n];
+        for i in (0..n).filter(|i| self.active[*i]) {
+            let r = self.world.robots[i];
+            self.path[i] += held[i].velocity.norm() * self.world.dt;
+            let mut o =
+                Outcome { reward: 0.0, done: false, arrived: false, hit_robot: false, hit_obstacle: false };
+            if wrap_angle(r.heading - headings[i]).abs() > self.reward.turn_limit {
+                o.reward += self.reward.turn;
+            }
+            let d_g = (self.world.goals[i] - r.position).norm();
+            if d_g < p.safety_radius {
+                let ratio = (self.path[i] / self.straight[i].max(p.safety_radius)) as f32;
+                o.reward += self.reward.arrival - self.reward.arrival_path * ratio;
+                o.arrived = true;
+            }
+            o.hit_robot = self
+                .world
+                .robots
+                .iter()
+                .enumerate()
+                .any(|(j, q)| j != i && (q.position - r.position).norm() < 2.0 * p.safety_radius);
+            if o.hit_robot {
+                o.reward += self.reward.robot_collision;
+            }
+            if let Some(s) = self.world.obstacles.nearest(&r.position) {
+                if s.distance < p.safety_radius {
+                    o.reward += self.reward.obstacle_collision;
+                    o.hit_obstacle = true;
+                } else if s.distance < 2.0 * p.safety_radius {
+                    o.reward += self.reward.obstacle_near;
+                }
+            }
+            match self.reward.progress {
+                Progress::Paper => {
+                    if d_g < p.goal_range {
+                        o.reward += (1.0 - d_g / p.goal_range) as f32;
+                    }
+                }
+                Progress::Potential => {
+                    let phi = |d: f64| (p.goal_range - d.min(p.goal_range)) / (p.speed * self.world.dt);
+                    o.reward += (f64::from(self.reward.gamma) * phi(d_g) - phi(before[i])) as f32;
+                }
+            }
+            o.done = o.arrived || o.hit_robot || o.hit_obstacle;
+            out[i] = Some(o);
+        }
+        for (i, o) in out.iter().enumerate() {
+            if o.is_some_and(|o| o.done) {
+                self.active[i] = false;
+                // A robot out of the episode stays where it is; the world only freezes
+                // arrived robots, so freeze the collided ones here.
+                self.world.arrived[i] = true;
+                self.world.robots[i].velocity = Vec2::zeros();
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rpf_planner::Obstacles;
+
+    fn layout(starts: &[(f64, f64)], goals: &[(f64, f64)], obstacles: Obstacles) -> Layout {
+        Layout {
+            params: Params::default(),
+            starts: starts.iter().map(|p| Vec2::new(p.0, p.1)).collect(),
+            goals: goals.iter().map(|p| Vec2::new(p.0, p.1)).collect(),
+            obstacles,
+            arena: None,
+        }
+    }
+
+    fn go(env: &TrainEnv, i: usize, dir: Vec2) -> Command {
+        let me = env.world.robots[i];
+        Command::along(env.params(), &me, &dir, Default::default())
+    }
+
+    #[test]
+    fn dense_reward_and_arrival_bonus() {
+        let l = layout(&[(0.0, 0.0)], &[(0.12, 0.0)], Obstacles::none());
+        let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, Reward::default());
+        // One step of 0.05 m: d_g = 0.07 < r: arrived with d_a = 0.05, d_s = 0.12.
+        let o = env.step(&[go(&env, 0, Vec2::x())])[0].unwrap();
+        let expected = 300.0 - 100.0 * (0.05 / 0.12) + (1.0 - 0.07 / 10.0);
+        assert!((o.reward - expected as f32).abs() < 1e-4, "{o:?} vs {expected}");
+        assert!(o.done && o.arrived && env.finished());
+
+        let l = layout(&[(0.0, 0.0)], &[(4.0, 0.0)], Obstacles::none());
+        let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, Reward::default());
+        let o = env.step(&[go(&env, 0, Vec2::x())])[0].unwrap();
+        assert!((o.reward - (1.0 - 3.95 / 10.0)).abs() < 1e-5 && !o.done, "{o:?}");
+        // Beyond d_m the dense term is zero; a sharp turn costs 5.
+        let l = layout(&[(0.0, 0.0)], &[(20.0, 0.0)], Obstacles::none());
+        let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, Reward::default());
+        let o = env.step(&[go(&env, 0, Vec2::y())])[0].unwrap();
+        assert_eq!(o.reward, -5.0);
+    }
+
+    #[test]
+    fn potential_shaping_pays_progress_not_hovering() {
+        let reward = Reward { progress: Progress::Potential, ..Reward::default() };
+        let l = layout(&[(0.0, 0.0)], &[(4.0, 0.0)], Obstacles::none());
+        let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, reward);
+        // Φ = (10 − d_g)/0.05: 120 at d_g = 4, 121 at 3.95; R_p = 0.999·121 − 120.
+        let o = env.step(&[go(&env, 0, Vec2::x())])[0].unwrap();
+        assert!((o.reward - (0.999 * 121.0 - 120.0)).abs() < 1e-3, "{o:?}");
+        // Flying away costs about as much.
+        let o = env.step(&[go(&env, 0, -Vec2::x())])[0].unwrap();
+        assert!((o.reward - (0.999 * 120.0 - 121.0 - 5.0)).abs() < 1e-3, "{o:?}");
+    }
+
+    #[test]
+    fn collisions_end_a_robot_with_a_penalty() {
+        let l = layout(&[(0.0, 0.0), (0.25, 0.0)], &[(5.0, 0.0), (-5.0, 0.0)], Obstacles::none());
+        let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, Reward::default());
+        // Head-on at 0.05 m each: 0.25 → 0.15 < 0.2.
+        let c = [go(&env, 0, Vec2::x()), go(&env, 1, -Vec2::x())];
+        let out = env.step(&c);
+        // Robot 0 is at 0.05, 4.95 m from its goal; robot 1 at 0.2, 5.2 m from its goal.
+        for (o, d_g) in out.iter().map(|o| o.unwrap()).zip([4.95f32, 5.2]) {
+            assert!(o.hit_robot && o.done);
+            assert!((o.reward - (-100.0 + 1.0 - d_g / 10.0)).abs() < 1e-4, "{o:?}");
+        }
+        assert!(env.finished());
+
+        let wall =
+            Obstacles::new(vec![rpf_planner::Obstacle::Circle { center: Vec2::new(0.5, 0.0), radius: 0.32 }]);
+        let l = layout(&[(0.0, 0.0)], &[(5.0, 0.0)], wall);
+        let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, Reward::default());
+        // d_o = 0.18 − 0.05 = 0.13: within 2r, not r: −20 and still flying.
+        let o = env.step(&[go(&env, 0, Vec2::x())])[0].unwrap();
+        assert!(!o.done && (o.reward - (-20.0 + 1.0 - 4.95 / 10.0)).abs() < 1e-4, "{o:?}");
+        // Next step d_o = 0.08 < r: a collision.
+        let o = env.step(&[go(&env, 0, Vec2::x())])[0].unwrap();
+        assert!(o.hit_obstacle && o.done);
+    }
+}

@@ -1,0 +1,552 @@
+//! PPO-clip with parameter sharing, as the paper's "Optimization by PPO" and Algorithm 1:
+//! every robot acts with one shared actor, every transition feeds one update of that actor
+//! and one shared critic, every Z steps.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use candle_core::{DType, Device, Tensor, Var};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use rpf_planner::{Command, FastPolicy, Observation, PolicyKind, PolicyWeights, save_policy};
+use rpf_sim::Scenario;
+use serde::{Deserialize, Serialize};
+
+use crate::TrainError;
+use crate::env::{Progress, Reward, TrainEnv};
+use crate::net::{Batch, Net};
+use crate::ppo::{gae, gaussian_log_prob};
+
+/// Which policy is trained.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TrainMethod {
+    /// RPF: the policy sets (η, λ) of APF with soft wall-following.
+    Rpf,
+    /// The paper's vanilla PPO: the policy turns the heading.
+    Ppo,
+}
+
+impl TrainMethod {
+    /// The policy kind it trains.
+    pub fn kind(self) -> PolicyKind {
+        match self {
+            TrainMethod::Rpf => PolicyKind::Gains,
+            TrainMethod::Ppo => PolicyKind::Turn,
+        }
+    }
+}
+
+/// Training settings; the defaults are the paper's training table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainConfig {
+    /// Which policy.
+    pub method: TrainMethod,
+    /// Episodes (the paper: 1000).
+    pub episodes: usize,
+    /// Steps per episode (the paper: 1000).
+    pub steps: usize,
+    /// Seed of the initial weights, the arenas and the exploration noise.
+    pub seed: u64,
+    /// Initial learning rate α₀ (3e-4).
+    pub lr: f64,
+    /// Learning-rate decay β per episode: α = α₀ β^episode (0.999).
+    pub lr_decay: f64,
+    /// Discount γ (0.999).
+    pub gamma: f32,
+    /// GAE parameter τ (0.9).
+    pub gae_lambda: f32,
+    /// Clip ε (0.2).
+    pub clip: f32,
+    /// Value-loss coefficient c₁ (0.5).
+    pub value_coef: f32,
+    /// Entropy coefficient c₂ (0.001).
+    pub entropy_coef: f32,
+    /// Steps between updates Z (100).
+    pub update_every: usize,
+    /// Epochs per update K (1).
+    pub epochs: usize,
+    /// Global gradient-norm clip (our choice, docs/training.md).
+    pub max_grad_norm: f32,
+    /// Factor applied to rewards before the critic sees them (our choice).
+    pub reward_scale: f32,
+    /// Initial log standard deviation of the exploration noise on raw outputs.
+    pub init_log_std: f32,
+    /// Episodes between checkpoints.
+    pub checkpoint_every: usize,
+    /// The arenas episodes cycle through (built-in names or scenario files): the paper's
+    /// training arenas (a) `arena-dense-6` and (b) `swap-6-r2`.
+    pub arenas: Vec<String>,
+    /// How the dense goal reward R_p is paid.
+    pub progress: Progress,
+    /// Radius every circular obstacle is given, m; the paper trains vanilla PPO among
+    /// obstacles of 0.1 m at the places of RPF's 0.5 m ones. `None` keeps the arena's.
+    pub obstacle_radius: Option<f64>,
+}
+
+impl TrainConfig {
+    /// The paper's settings for `method`.
+    pub fn paper(method: TrainMethod) -> Self {
+        TrainConfig {
+            method,
+            episodes: 1000,
+            steps: 1000,
+            seed: 0,
+            lr: 3e-4,
+            lr_decay: 0.999,
+            gamma: 0.999,
+            gae_lambda: 0.9,
+            clip: 0.2,
+            value_coef: 0.5,
+            entropy_coef: 0.001,
+            update_every: 100,
+            epochs: 1,
+            max_grad_norm: 0.5,
+            reward_scale: 0.01,
+            init_log_std: -0.5,
+            checkpoint_every: 50,
+            arenas: vec!["arena-dense-6".into(), "swap-6-r2".into()],
+            progress: Progress::Paper,
+            obstacle_radius: match method {
+                TrainMethod::Rpf => None,
+                TrainMethod::Ppo => Some(0.1),
+            },
+        }
+    }
+}
+
+/// The arenas of `config`, loaded, with obstacles resized where asked.
+pub fn arenas(config: &TrainConfig) -> Result<Vec<Scenario>, TrainError> {
+    let mut out = Vec::with_capacity(config.arenas.len());
+    for name in &config.arenas {
+        let mut s = Scenario::load(name)?;
+        if let Some(r) = config.obstacle_radius {
+            for o in &mut s.obstacles {
+                if let rpf_sim::scenario::ObstacleSpec::Circle { radius, .. } = o {
+                    *radius = r;
+                }
+            }
+        }
+        out.push(s);
+    }
+    if out.is_empty() {
+        return Err(TrainError::Config("no arena to train in".into()));
+    }
+    Ok(out)
+}
+
+/// One episode's numbers, as the training log stores them.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeLog {
+    /// Episode index, from 0.
+    pub episode: usize,
+    /// The arena.
+    pub scenario: String,
+    /// Undiscounted return per robot, averaged over robots.
+    pub return_mean: f32,
+    /// Every robot arrived and none collided.
+    pub success: bool,
+    /// Robots that arrived.
+    pub arrived: usize,
+    /// Robots in the episode.
+    pub robots: usize,
+    /// Robot–robot collisions.
+    pub collisions_robot: usize,
+    /// Robot–obstacle collisions.
+    pub collisions_obstacle: usize,
+    /// Steps the episode ran.
+    pub steps: usize,
+    /// Learning rate used.
+    pub lr: f64,
+    /// Mean clipped-surrogate loss over the episode's updates.
+    pub policy_loss: f32,
+    /// Mean value loss.
+    pub value_loss: f32,
+    /// Entropy of the exploration noise.
+    pub entropy: f32,
+    /// Updates made.
+    pub updates: usize,
+    /// Robot-steps per second of rollout (simulation, observation, forward, sampling).
+    pub env_steps_per_s: f64,
+    /// Mean wall time of one update, ms.
+    pub update_ms: f64,
+    /// Wall time since training (or the resumed run) started, s.
+    pub wall_s: f64,
+}
+
+/// What training reports while it runs.
+#[derive(Debug)]
+pub enum Event<'a> {
+    /// An episode ended.
+    Episode(&'a EpisodeLog),
+    /// A checkpoint was written.
+    Checkpoint {
+        /// Episodes done.
+        episodes: usize,
+        /// The ONNX policy written with it.
+        policy: &'a Path,
+    },
+}
+
+/// Where training ended.
+#[derive(Debug)]
+pub struct TrainOutcome {
+    /// The exported actor.
+    pub policy: PathBuf,
+    /// The last checkpoint.
+    pub checkpoint: PathBuf,
+    /// Every episode of this run.
+    pub log: Vec<EpisodeLog>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct CheckpointMeta {
+    config: TrainConfig,
+    episodes_done: usize,
+}
+
+struct Transition {
+    obs: Observation,
+    raw: [f32; 2],
+    log_prob: f32,
+    reward: f32,
+    done: bool,
+}
+
+/// The learner: actor, critic, noise, optimiser.
+struct Learner {
+    config: TrainConfig,
+    dev: Device,
+    actor: Net,
+    critic: Net,
+    log_std: Var,
+    opt: AdamW,
+    fast: FastPolicy,
+    dim: usize,
+}
+
+impl Learner {
+    fn new(config: &TrainConfig) -> Result<Self, TrainError> {
+        let dev = Device::Cpu;
+        let kind = config.method.kind();
+        let mut actor_w = PolicyWeights::random(kind, config.seed);
+        // A small last layer starts every robot near the middle of the action range
+        // (η ≈ 0.05, λ ≈ 2.5: close to the paper's vanilla APF; or a ≈ 0).
+        actor_w.output.weight.iter_mut().for_each(|w| *w *= 0.01);
+        actor_w.output.bias.iter_mut().for_each(|b| *b = 0.0);
+        let critic_w = PolicyWeights::random(PolicyKind::Turn, config.seed.wrapping_add(1));
+        let actor = Net::new(&actor_w, &dev)?;
+        let critic = Net::new(&critic_w, &dev)?;
+        let dim = kind.action_dim();
+        let log_std = Var::from_vec(vec![config.init_log_std; dim], dim, &dev)?;
+        let mut vars = actor.vars();
+        vars.extend(critic.vars());
+        vars.push(log_std.clone());
+        let opt =
+            AdamW::new(vars, ParamsAdamW { lr: config.lr, weight_decay: 0.0, ..ParamsAdamW::default() })?;
+        Ok(Learner {
+            config: config.clone(),
+            dev,
+            fast: FastPolicy::new(&actor_w),
+            actor,
+            critic,
+            log_std,
+            opt,
+            dim,
+        })
+    }
+
+    fn log_std(&self) -> Result<Vec<f32>, TrainError> {
+        Ok(self.log_std.as_tensor().to_vec1::<f32>()?)
+    }
+
+    fn refresh(&mut self) -> Result<(), TrainError> {
+        self.fast = FastPolicy::new(&self.actor.weights()?);
+        Ok(())
+    }
+
+    fn values(&self, obs: &[&Observation]) -> Result<Vec<f32>, TrainError> {
+        if obs.is_empty() {
+            return Ok(Vec::new());
+        }
+        let v = self.critic.forward(&Batch::new(obs, &self.dev)?)?;
+        Ok(v.flatten_all()?.to_vec1::<f32>()?)
+    }
+
+    /// One PPO update on the transitions of every robot; `bootstrap[i]` is the current
+    /// observation of robot i if it is still acting.
+    fn update(
+        &mut self,
+        buffers: &mut [Vec<Transition>],
+        bootstrap: &[Option<Observation>],
+    ) -> Result<Option<(f32, f32)>, TrainError> {
+        let c = &self.config;
+        let all: Vec<&Transition> = buffers.iter().flatten().collect();
+        if all.is_empty() {
+            return Ok(None);
+        }
+        let obs: Vec<&Observation> = all.iter().map(|t| &t.obs).collect();
+        let values = self.values(&obs)?;
+        let boots: Vec<&Observation> = bootstrap.iter().flatten().collect();
+        let boot_values = self.values(&boots)?;
+        let mut boot_iter = boot_values.into_iter();
+        let (mut adv, mut ret) = (Vec::with_capacity(all.len()), Vec::with_capacity(all.len()));
+        let mut at = 0;
+        for (buf, boot) in buffers.iter().zip(bootstrap) {
+            let next = if boot.is_some() { boot_iter.next().unwrap_or(0.0) } else { 0.0 };
+            let n = buf.len();
+            let rewards: Vec<f32> = buf.iter().map(|t| t.reward * c.reward_scale).collect();
+            let dones: Vec<bool> = buf.iter().map(|t| t.done).collect();
+            let (a, r) = gae(&rewards, &values[at..at + n], &dones, next, c.gamma, c.gae_lambda);
+            adv.extend(a);
+            ret.extend(r);
+            at += n;
+        }
+        // Advantages normalised over the batch (our choice, docs/training.md).
+        let n = adv.len() as f32;
+        let mean = adv.iter().sum::<f32>() / n;
+        let std = (adv.iter().map(|a| (a - mean).powi(2)).sum::<f32>() / n).sqrt().max(1e-6);
+        adv.iter_mut().for_each(|a| *a = (*a - mean) / std);
+
+        let b = all.len();
+        let batch = Batch::new(&obs, &self.dev)?;
+        let raw: Vec<f32> = all.iter().flat_map(|t| t.raw[..self.dim].to_vec()).collect();
+        let raw = Tensor::from_vec(raw, (b, self.dim), &self.dev)?;
+        let old = Tensor::from_vec(all.iter().map(|t| t.log_prob).collect::<Vec<_>>(), b, &self.dev)?;
+        let adv = Tensor::from_vec(adv, b, &self.dev)?;
+        let ret = Tensor::from_vec(ret, b, &self.dev)?;
+        let mut last = (0.0, 0.0);
+        for _ in 0..c.epochs.max(1) {
+            let mu = self.actor.forward(&batch)?;
+            let ls = self.log_std.as_tensor();
+            let z = raw.sub(&mu)?.broadcast_div(&ls.exp()?)?;
+            let log_prob =
+                ((z.sqr()? * -0.5)?.broadcast_sub(ls)? - crate::ppo::LN_SQRT_2PI_F32 as f64)?.sum(1)?;
+            let ratio = log_prob.sub(&old)?.exp()?;
+            let s1 = ratio.mul(&adv)?;
+            let s2 = ratio.clamp(1.0 - c.clip, 1.0 + c.clip)?.mul(&adv)?;
+            let policy_loss = s1.minimum(&s2)?.mean_all()?.neg()?;
+            let v = self.critic.forward(&batch)?.flatten_all()?;
+            let value_loss = v.sub(&ret)?.sqr()?.mean_all()?;
+            let entropy = (ls.sum_all()? + (0.5 + crate::ppo::LN_SQRT_2PI_F32 as f64) * self.dim as f64)?;
+            let loss = ((&policy_loss + (&value_loss * f64::from(c.value_coef))?)?
+                - (&entropy * f64::from(c.entropy_coef))?)?;
+            let mut grads = loss.backward()?;
+            clip_gradients(&mut grads, &self.all_vars(), c.max_grad_norm)?;
+            self.opt.step(&grads)?;
+            last = (policy_loss.to_scalar::<f32>()?, value_loss.to_scalar::<f32>()?);
+        }
+        for buf in buffers.iter_mut() {
+            buf.clear();
+        }
+        self.refresh()?;
+        Ok(Some(last))
+    }
+
+    fn all_vars(&self) -> Vec<Var> {
+        let mut v = self.actor.vars();
+        v.extend(self.critic.vars());
+        v.push(self.log_std.clone());
+        v
+    }
+
+    fn save(&self, dir: &Path, episodes_done: usize) -> Result<(PathBuf, PathBuf), TrainError> {
+        let mut tensors: HashMap<String, Tensor> = self.actor.named("actor");
+        tensors.extend(self.critic.named("critic"));
+        tensors.insert("log_std".into(), self.log_std.as_tensor().clone());
+        let ckpt = dir.join("checkpoint.safetensors");
+        candle_core::safetensors::save(&tensors, &ckpt)?;
+        let meta = CheckpointMeta { config: self.config.clone(), episodes_done };
+        let meta_path = dir.join("checkpoint.json");
+        let text = serde_json::to_string_pretty(&meta)
+            .map_err(|e| TrainError::Checkpoint { path: meta_path.clone(), reason: e.to_string() })?;
+        std::fs::write(&meta_path, text)
+            .map_err(|source| TrainError::Io { path: meta_path.clone(), source })?;
+        let policy = dir.join("policy.onnx");
+        save_policy(&policy, &self.actor.weights()?)?;
+        Ok((ckpt, policy))
+    }
+
+    fn load(&mut self, ckpt: &Path) -> Result<usize, TrainError> {
+        let meta_path = ckpt.with_extension("json");
+        let text = std::fs::read_to_string(&meta_path)
+            .map_err(|source| TrainError::Io { path: meta_path.clone(), source })?;
+        let meta: CheckpointMeta = serde_json::from_str(&text)
+            .map_err(|e| TrainError::Checkpoint { path: meta_path.clone(), reason: e.to_string() })?;
+        if meta.config.method != self.config.method {
+            return Err(TrainError::Checkpoint {
+                path: meta_path,
+                reason: format!(
+                    "a checkpoint of method {:?}, but training {:?}",
+                    meta.config.method, self.config.method
+                ),
+            });
+        }
+        let tensors = candle_core::safetensors::load(ckpt, &self.dev)
+            .map_err(|e| TrainError::Checkpoint { path: ckpt.to_owned(), reason: e.to_string() })?;
+        let bad =
+            |e: candle_core::Error| TrainError::Checkpoint { path: ckpt.to_owned(), reason: e.to_string() };
+        self.actor.load("actor", &tensors).map_err(bad)?;
+        self.critic.load("critic", &tensors).map_err(bad)?;
+        let ls = tensors
+            .get("log_std")
+            .ok_or_else(|| TrainError::Checkpoint { path: ckpt.to_owned(), reason: "no log_std".into() })?;
+        self.log_std.set(&ls.to_dtype(DType::F32)?).map_err(bad)?;
+        self.refresh()?;
+        Ok(meta.episodes_done)
+    }
+}
+
+/// Scales the gradients so their global L2 norm is at most `max_norm`.
+fn clip_gradients(
+    grads: &mut candle_core::backprop::GradStore,
+    vars: &[Var],
+    max_norm: f32,
+) -> Result<(), TrainError> {
+    let mut total = 0.0f32;
+    for v in vars {
+        if let Some(g) = grads.get(v.as_tensor()) {
+            total += g.sqr()?.sum_all()?.to_scalar::<f32>()?;
+        }
+    }
+    let norm = total.sqrt();
+    if norm.is_finite() && norm > max_norm {
+        let scale = f64::from(max_norm / norm);
+        for v in vars {
+            if let Some(g) = grads.remove(v.as_tensor()) {
+                grads.insert(v.as_tensor(), (g * scale)?);
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Per-episode random stream, so a resumed run draws what an uninterrupted one would.
+fn episode_rng(seed: u64, episode: usize) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(
+        seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (episode as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F),
+    )
+}
+
+/// Trains per `config`, writing checkpoints and `policy.onnx` into `out`; `resume` starts
+/// from a checkpoint (`checkpoint.safetensors` with its `checkpoint.json`).
+pub fn train(
+    config: &TrainConfig,
+    out: &Path,
+    resume: Option<&Path>,
+    on_event: &mut dyn FnMut(Event<'_>),
+) -> Result<TrainOutcome, TrainError> {
+    std::fs::create_dir_all(out).map_err(|source| TrainError::Io { path: out.to_owned(), source })?;
+    let mut learner = Learner::new(config)?;
+    let first = match resume {
+        Some(ckpt) => learner.load(ckpt)?,
+        None => 0,
+    };
+    let arenas = arenas(config)?;
+    let kind = config.method.kind();
+    let started = Instant::now();
+    let mut log = Vec::new();
+    let mut paths = None;
+    for episode in first..config.episodes {
+        let lr = config.lr * config.lr_decay.powi(episode as i32);
+        learner.opt.set_learning_rate(lr);
+        let scenario = &arenas[episode % arenas.len()];
+        let mut rng = episode_rng(config.seed, episode);
+        let layout = scenario.layout(rand::Rng::random(&mut rng))?;
+        let reward = Reward { progress: config.progress, gamma: config.gamma, ..Reward::default() };
+        let mut env = TrainEnv::new(&layout, scenario.dt, kind, reward);
+        let n = env.len();
+        let mut buffers: Vec<Vec<Transition>> =
+            (0..n).map(|_| Vec::with_capacity(config.update_every)).collect();
+        let mut returns = vec![0.0f32; n];
+        let (mut arrived, mut hit_r, mut hit_o) = (0usize, 0usize, 0usize);
+        let (mut rollout_s, mut robot_steps) = (0.0f64, 0usize);
+        let (mut update_s, mut updates, mut pl, mut vl) = (0.0f64, 0usize, 0.0f32, 0.0f32);
+        let log_std = learner.log_std()?;
+        let mut steps = 0;
+        for t in 1..=config.steps {
+            let t0 = Instant::now();
+            let mut commands =
+                vec![Command::hold(&rpf_planner::RobotState::at_rest(Default::default(), 0.0)); n];
+            let mut pending: Vec<Option<(Observation, [f32; 2], f32)>> = (0..n).map(|_| None).collect();
+            for i in 0..n {
+                if !env.is_active(i) {
+                    continue;
+                }
+                let (obs, nearest) = env.observe(i);
+                let mu = learner.fast.forward_raw(&obs);
+                let mut raw = [0.0f32; 2];
+                for d in 0..learner.dim {
+                    let e: f32 = StandardNormal.sample(&mut rng);
+                    raw[d] = mu[d] + log_std[d].exp() * e;
+                }
+                let lp = gaussian_log_prob(&raw[..learner.dim], &mu[..learner.dim], &log_std) as f32;
+                commands[i] = env.command(i, nearest.as_ref(), &kind.squash(&raw));
+                pending[i] = Some((obs, raw, lp));
+                robot_steps += 1;
+            }
+            let outcomes = env.step(&commands);
+            rollout_s += t0.elapsed().as_secs_f64();
+            for (i, (p, o)) in pending.into_iter().zip(outcomes).enumerate() {
+                if let (Some((obs, raw, log_prob)), Some(o)) = (p, o) {
+                    returns[i] += o.reward;
+                    arrived += usize::from(o.arrived);
+                    hit_r += usize::from(o.hit_robot);
+                    hit_o += usize::from(o.hit_obstacle);
+                    buffers[i].push(Transition { obs, raw, log_prob, reward: o.reward, done: o.done });
+                }
+            }
+            steps = t;
+            let last = env.finished() || t == config.steps;
+            if t % config.update_every == 0 || last {
+                let u0 = Instant::now();
+                let bootstrap: Vec<Option<Observation>> =
+                    (0..n).map(|i| env.is_active(i).then(|| env.observe(i).0)).collect();
+                if let Some((p, v)) = learner.update(&mut buffers, &bootstrap)? {
+                    pl += p;
+                    vl += v;
+                    updates += 1;
+                }
+                update_s += u0.elapsed().as_secs_f64();
+            }
+            if last {
+                break;
+            }
+        }
+        let entry = EpisodeLog {
+            episode,
+            scenario: scenario.name.clone(),
+            return_mean: returns.iter().sum::<f32>() / n.max(1) as f32,
+            success: arrived == n && hit_r == 0 && hit_o == 0,
+            arrived,
+            robots: n,
+            collisions_robot: hit_r,
+            collisions_obstacle: hit_o,
+            steps,
+            lr,
+            policy_loss: pl / updates.max(1) as f32,
+            value_loss: vl / updates.max(1) as f32,
+            entropy: crate::ppo::gaussian_entropy(&log_std) as f32,
+            updates,
+            env_steps_per_s: robot_steps as f64 / rollout_s.max(1e-9),
+            update_ms: update_s * 1e3 / updates.max(1) as f64,
+            wall_s: started.elapsed().as_secs_f64(),
+        };
+        on_event(Event::Episode(&entry));
+        log.push(entry);
+        let done = episode + 1;
+        if done % config.checkpoint_every.max(1) == 0 || done == config.episodes {
+            let (ckpt, policy) = learner.save(out, done)?;
+            on_event(Event::Checkpoint { episodes: done, policy: &policy });
+            paths = Some((ckpt, policy));
+        }
+    }
+    let (checkpoint, policy) = match paths {
+        Some(p) => p,
+        None => learner.save(out, first)?,
+    };
+    Ok(TrainOutcome { policy, checkpoint, log })
+}

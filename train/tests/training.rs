@@ -1,0 +1,84 @@
+//! Training end to end: a short run exports a policy the planner accepts, the same seed
+//! gives the same policy, and learning measurably improves the return.
+
+use rpf_planner::{PolicyKind, load_policy};
+use rpf_train::{Event, TrainConfig, TrainMethod, train};
+
+fn short(method: TrainMethod) -> TrainConfig {
+    TrainConfig {
+        episodes: 3,
+        steps: 60,
+        update_every: 20,
+        checkpoint_every: 2,
+        ..TrainConfig::paper(method)
+    }
+}
+
+#[test]
+fn a_short_run_exports_a_policy_that_passes_the_cross_check() {
+    for method in [TrainMethod::Rpf, TrainMethod::Ppo] {
+        let dir = tempfile::tempdir().unwrap();
+        let mut episodes = 0;
+        let mut checkpoints = Vec::new();
+        let out = train(&short(method), dir.path(), None, &mut |e| match e {
+            Event::Episode(log) => {
+                episodes += 1;
+                assert!(log.return_mean.is_finite() && log.updates >= 1, "{log:?}");
+            }
+            Event::Checkpoint { episodes, .. } => checkpoints.push(episodes),
+        })
+        .unwrap();
+        assert_eq!(episodes, 3);
+        assert_eq!(checkpoints, [2, 3]);
+        let loaded = load_policy(&out.policy).unwrap();
+        assert_eq!(loaded.weights.kind, method.kind());
+        assert!(loaded.max_diff <= 1e-4);
+        assert_eq!(out.log.len(), 3);
+        assert_eq!(out.log[0].scenario, "arena-dense-6");
+        assert_eq!(out.log[1].scenario, "swap-6-r2");
+    }
+}
+
+#[test]
+fn same_seed_same_policy_and_resume_continues() {
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    let c = short(TrainMethod::Rpf);
+    let pa = train(&c, a.path(), None, &mut |_| {}).unwrap();
+    let pb = train(&c, b.path(), None, &mut |_| {}).unwrap();
+    assert_eq!(load_policy(&pa.policy).unwrap().weights, load_policy(&pb.policy).unwrap().weights);
+
+    // Resume from the checkpoint after 3 episodes for 2 more.
+    let more = TrainConfig { episodes: 5, ..c.clone() };
+    let resumed = train(&more, a.path(), Some(&pa.checkpoint), &mut |_| {}).unwrap();
+    assert_eq!(resumed.log.first().map(|l| l.episode), Some(3));
+    assert_eq!(resumed.log.len(), 2);
+    let w = load_policy(&resumed.policy).unwrap().weights;
+    assert_eq!(w.kind, PolicyKind::Gains);
+    assert_ne!(w, load_policy(&pb.policy).unwrap().weights, "resumed training changed nothing");
+
+    // A checkpoint of the other method is refused.
+    let ppo = TrainConfig { episodes: 4, ..short(TrainMethod::Ppo) };
+    let e = train(&ppo, a.path(), Some(&pa.checkpoint), &mut |_| {}).unwrap_err();
+    assert!(e.to_string().contains("checkpoint.json"), "{e}");
+}
+
+/// Learning works: on training arena (b) alone, the mean return of the last ten episodes
+/// beats that of the first ten by a wide margin. About 20 s in release mode; CI runs it
+/// with `cargo test --release -p rpf-train -- --ignored`.
+#[test]
+#[ignore = "release-mode learning test; CI runs it with --release -- --ignored"]
+fn learning_improves_the_return() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = TrainConfig {
+        episodes: 80,
+        arenas: vec!["swap-6-r2".into()],
+        checkpoint_every: 1000,
+        ..TrainConfig::paper(TrainMethod::Rpf)
+    };
+    let out = train(&config, dir.path(), None, &mut |_| {}).unwrap();
+    let mean = |w: &[rpf_train::EpisodeLog]| w.iter().map(|l| l.return_mean).sum::<f32>() / w.len() as f32;
+    let (first, last) = (mean(&out.log[..10]), mean(&out.log[70..]));
+    println!("return: first ten {first:.1}, last ten {last:.1}");
+    assert!(last > first + 100.0, "no learning: first ten {first:.1}, last ten {last:.1}");
+}
