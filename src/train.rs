@@ -33,6 +33,9 @@ pub struct TrainArgs {
     /// (potential-based shaping of the same term; docs/training.md).
     #[arg(long, value_parser = ["paper", "potential"])]
     progress: Option<String>,
+    /// Discount γ (the paper: 0.999).
+    #[arg(long)]
+    gamma: Option<f32>,
     /// Continue from a checkpoint (DIR/checkpoint.safetensors).
     #[arg(long, value_name = "CKPT")]
     resume: Option<PathBuf>,
@@ -53,6 +56,12 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         Some("paper") => config.progress = rpf_train::Progress::Paper,
         Some("potential") => config.progress = rpf_train::Progress::Potential,
         _ => {}
+    }
+    if let Some(g) = args.gamma {
+        if !(g > 0.0 && g <= 1.0) {
+            return Err(UsageError(format!("--gamma must lie in (0, 1], is {g}")).into());
+        }
+        config.gamma = g;
     }
     if config.episodes == 0 || config.steps == 0 {
         return Err(UsageError("--episodes and --steps must be at least 1".into()).into());
