@@ -36,6 +36,9 @@ pub struct TrainArgs {
     /// Discount γ (the paper: 0.999).
     #[arg(long)]
     gamma: Option<f32>,
+    /// The untrained policy's λ (RPF only; default 2.5, the middle of [0, 5]).
+    #[arg(long)]
+    init_lambda: Option<f32>,
     /// Continue from a checkpoint (DIR/checkpoint.safetensors).
     #[arg(long, value_name = "CKPT")]
     resume: Option<PathBuf>,
@@ -62,6 +65,12 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
             return Err(UsageError(format!("--gamma must lie in (0, 1], is {g}")).into());
         }
         config.gamma = g;
+    }
+    if let Some(l) = args.init_lambda {
+        if method != TrainMethod::Rpf || !(0.0..=5.0).contains(&l) {
+            return Err(UsageError("--init-lambda takes a value in [0, 5] and only with --method rpf".into()).into());
+        }
+        config.init_action[1] = l;
     }
     if config.episodes == 0 || config.steps == 0 {
         return Err(UsageError("--episodes and --steps must be at least 1".into()).into());

@@ -75,6 +75,9 @@ pub struct TrainConfig {
     pub reward_scale: f32,
     /// Initial log standard deviation of the exploration noise on raw outputs.
     pub init_log_std: f32,
+    /// The action the untrained policy takes everywhere, in action units: (η, λ) for RPF
+    /// (default the middle of the range, 0.05 and 2.5), a for PPO (default 0).
+    pub init_action: Vec<f32>,
     /// Episodes between checkpoints.
     pub checkpoint_every: usize,
     /// The arenas episodes cycle through (built-in names or scenario files): the paper's
@@ -107,6 +110,10 @@ impl TrainConfig {
             max_grad_norm: 0.5,
             reward_scale: 0.01,
             init_log_std: -0.5,
+            init_action: match method {
+                TrainMethod::Rpf => vec![0.05, 2.5],
+                TrainMethod::Ppo => vec![0.0],
+            },
             checkpoint_every: 50,
             arenas: vec!["arena-dense-6".into(), "swap-6-r2".into()],
             progress: Progress::Paper,
@@ -233,10 +240,13 @@ impl Learner {
         let dev = Device::Cpu;
         let kind = config.method.kind();
         let mut actor_w = PolicyWeights::random(kind, config.seed);
-        // A small last layer starts every robot near the middle of the action range
-        // (η ≈ 0.05, λ ≈ 2.5: close to the paper's vanilla APF; or a ≈ 0).
+        // A small last layer starts every robot near `init_action` whatever it observes.
         actor_w.output.weight.iter_mut().for_each(|w| *w *= 0.01);
-        actor_w.output.bias.iter_mut().for_each(|b| *b = 0.0);
+        let scale = kind.scale();
+        for (d, b) in actor_w.output.bias.iter_mut().enumerate() {
+            let target = config.init_action.get(d).copied().unwrap_or(0.5 * scale[d]);
+            *b = inverse_squash(kind, target / scale[d]);
+        }
         let critic_w = PolicyWeights::random(PolicyKind::Turn, config.seed.wrapping_add(1));
         let actor = Net::new(&actor_w, &dev)?;
         let critic = Net::new(&critic_w, &dev)?;
@@ -397,6 +407,15 @@ impl Learner {
         self.log_std.set(&ls.to_dtype(DType::F32)?).map_err(bad)?;
         self.refresh()?;
         Ok(meta.episodes_done)
+    }
+}
+
+/// The raw output whose squash is `fraction` of the action's scale.
+fn inverse_squash(kind: PolicyKind, fraction: f32) -> f32 {
+    let f = fraction.clamp(-0.999, 0.999);
+    match kind {
+        PolicyKind::Gains => (f.max(0.001) / (1.0 - f.max(0.001))).ln(),
+        PolicyKind::Turn => f.atanh(),
     }
 }
 
