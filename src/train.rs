@@ -68,7 +68,10 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
     }
     if let Some(l) = args.init_lambda {
         if method != TrainMethod::Rpf || !(0.0..=5.0).contains(&l) {
-            return Err(UsageError("--init-lambda takes a value in [0, 5] and only with --method rpf".into()).into());
+            return Err(UsageError(
+                "--init-lambda takes a value in [0, 5] and only with --method rpf".into(),
+            )
+            .into());
         }
         config.init_action[1] = l;
     }
@@ -190,7 +193,11 @@ fn curve(
         .x_label_area_size(28)
         .y_label_area_size(50)
         .build_cartesian_2d(0.0..x1, lo..hi)?;
-    c.configure_mesh().y_desc("return").draw()?;
+    c.configure_mesh()
+        .y_desc("return")
+        .x_label_formatter(&|x| format!("{x:.0}"))
+        .y_label_formatter(&|y| format!("{y:.0}"))
+        .draw()?;
     c.draw_series(LineSeries::new(ret, BLUE.stroke_width(2)))?;
     let mut c = ChartBuilder::on(&bottom)
         .caption("success rate (mean of 20 episodes)", ("sans-serif", 15))
@@ -198,7 +205,11 @@ fn curve(
         .x_label_area_size(30)
         .y_label_area_size(50)
         .build_cartesian_2d(0.0..x1, 0.0..1.0)?;
-    c.configure_mesh().x_desc("episode").y_desc("success").draw()?;
+    c.configure_mesh()
+        .x_desc("episode")
+        .y_desc("success")
+        .x_label_formatter(&|x| format!("{x:.0}"))
+        .draw()?;
     c.draw_series(LineSeries::new(success, RED.stroke_width(2)))?;
     root.present()?;
     Ok(())
