@@ -33,6 +33,10 @@ pub struct TrainArgs {
     /// (potential-based shaping of the same term; docs/training.md).
     #[arg(long, value_parser = ["paper", "potential"])]
     progress: Option<String>,
+    /// What a collision does: `terminal` (the robot leaves the episode) or `continue` (it
+    /// flies on and is charged at every step of contact; docs/training.md).
+    #[arg(long, value_parser = ["terminal", "continue"])]
+    collisions: Option<String>,
     /// Discount γ (the paper: 0.999).
     #[arg(long)]
     gamma: Option<f32>,
@@ -58,6 +62,11 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
     match args.progress.as_deref() {
         Some("paper") => config.progress = rpf_train::Progress::Paper,
         Some("potential") => config.progress = rpf_train::Progress::Potential,
+        _ => {}
+    }
+    match args.collisions.as_deref() {
+        Some("terminal") => config.collision = rpf_train::Collision::Terminal,
+        Some("continue") => config.collision = rpf_train::Collision::Continue,
         _ => {}
     }
     if let Some(g) = args.gamma {

@@ -19,9 +19,22 @@ pub enum Progress {
     Potential,
 }
 
+/// What a collision does to the robot.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Collision {
+    /// The robot takes the penalty once and leaves the episode (a terminal state).
+    Terminal,
+    /// The robot flies on, as in evaluation, and takes the penalty at every step it is in
+    /// contact: crashing cannot end the costs of a bad situation early.
+    Continue,
+}
+
 /// Reward constants of the paper.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Reward {
+    /// What a collision does.
+    pub collision: Collision,
     /// How R_p is paid.
     pub progress: Progress,
     /// γ, for [`Progress::Potential`].
@@ -45,6 +58,7 @@ pub struct Reward {
 impl Default for Reward {
     fn default() -> Self {
         Reward {
+            collision: Collision::Terminal,
             progress: Progress::Paper,
             gamma: 0.999,
             arrival: 300.0,
@@ -63,7 +77,8 @@ impl Default for Reward {
 pub struct Outcome {
     /// Its reward.
     pub reward: f32,
-    /// It reached a terminal state (arrived or collided) and takes no more actions.
+    /// It reached a terminal state (arrived, or collided when collisions are terminal) and
+    /// takes no more actions.
     pub done: bool,
     /// It arrived in this step.
     pub arrived: bool,
@@ -221,7 +236,8 @@ impl TrainEnv {
                     o.reward += (f64::from(self.reward.gamma) * phi(d_g) - phi(before[i])) as f32;
                 }
             }
-            o.done = o.arrived || o.hit_robot || o.hit_obstacle;
+            o.done = o.arrived
+                || (self.reward.collision == Collision::Terminal && (o.hit_robot || o.hit_obstacle));
             out[i] = Some(o);
         }
         for (i, o) in out.iter().enumerate() {
@@ -276,6 +292,21 @@ mod tests {
         let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, Reward::default());
         let o = env.step(&[go(&env, 0, Vec2::y())])[0].unwrap();
         assert_eq!(o.reward, -5.0);
+    }
+
+    #[test]
+    fn continuing_collisions_charge_every_contact_step() {
+        let reward = Reward { collision: Collision::Continue, ..Reward::default() };
+        // Two robots flying side by side 0.15 m apart: in contact at every step.
+        let l = layout(&[(0.0, 0.0), (0.0, 0.15)], &[(5.0, 0.0), (5.0, 0.15)], Obstacles::none());
+        let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, reward);
+        for _ in 0..3 {
+            let c = [go(&env, 0, Vec2::x()), go(&env, 1, Vec2::x())];
+            for o in env.step(&c).into_iter().map(|o| o.unwrap()) {
+                assert!(o.hit_robot && !o.done && o.reward < -99.0, "{o:?}");
+            }
+        }
+        assert!(!env.finished());
     }
 
     #[test]

@@ -16,7 +16,7 @@ use rpf_sim::Scenario;
 use serde::{Deserialize, Serialize};
 
 use crate::TrainError;
-use crate::env::{Progress, Reward, TrainEnv};
+use crate::env::{Collision, Progress, Reward, TrainEnv};
 use crate::net::{Batch, Net};
 use crate::ppo::{gae, gaussian_log_prob};
 
@@ -85,6 +85,8 @@ pub struct TrainConfig {
     pub arenas: Vec<String>,
     /// How the dense goal reward R_p is paid.
     pub progress: Progress,
+    /// What a collision does to the robot.
+    pub collision: Collision,
     /// Radius every circular obstacle is given, m; the paper trains vanilla PPO among
     /// obstacles of 0.1 m at the places of RPF's 0.5 m ones. `None` keeps the arena's.
     pub obstacle_radius: Option<f64>,
@@ -117,6 +119,7 @@ impl TrainConfig {
             checkpoint_every: 50,
             arenas: vec!["arena-dense-6".into(), "swap-6-r2".into()],
             progress: Progress::Paper,
+            collision: Collision::Terminal,
             obstacle_radius: match method {
                 TrainMethod::Rpf => None,
                 TrainMethod::Ppo => Some(0.1),
@@ -475,7 +478,12 @@ pub fn train(
         let scenario = &arenas[episode % arenas.len()];
         let mut rng = episode_rng(config.seed, episode);
         let layout = scenario.layout(rand::Rng::random(&mut rng))?;
-        let reward = Reward { progress: config.progress, gamma: config.gamma, ..Reward::default() };
+        let reward = Reward {
+            progress: config.progress,
+            collision: config.collision,
+            gamma: config.gamma,
+            ..Reward::default()
+        };
         let mut env = TrainEnv::new(&layout, scenario.dt, kind, reward);
         let n = env.len();
         let mut buffers: Vec<Vec<Transition>> =
