@@ -492,7 +492,7 @@ pub fn train(
         let (mut arrived, mut hit_r, mut hit_o) = (0usize, 0usize, 0usize);
         let (mut rollout_s, mut robot_steps) = (0.0f64, 0usize);
         let (mut update_s, mut updates, mut pl, mut vl) = (0.0f64, 0usize, 0.0f32, 0.0f32);
-        let log_std = learner.log_std()?;
+        let mut log_std = learner.log_std()?;
         let mut steps = 0;
         for t in 1..=config.steps {
             let t0 = Instant::now();
@@ -536,6 +536,7 @@ pub fn train(
                     pl += p;
                     vl += v;
                     updates += 1;
+                    log_std = learner.log_std()?;
                 }
                 update_s += u0.elapsed().as_secs_f64();
             }
