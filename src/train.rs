@@ -37,6 +37,9 @@ pub struct TrainArgs {
     /// flies on and is charged at every step of contact; docs/training.md).
     #[arg(long, value_parser = ["terminal", "continue"])]
     collisions: Option<String>,
+    /// Epochs per update K (the paper: 1).
+    #[arg(long)]
+    epochs: Option<usize>,
     /// Discount γ (the paper: 0.999).
     #[arg(long)]
     gamma: Option<f32>,
@@ -68,6 +71,12 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         Some("terminal") => config.collision = rpf_train::Collision::Terminal,
         Some("continue") => config.collision = rpf_train::Collision::Continue,
         _ => {}
+    }
+    if let Some(k) = args.epochs {
+        if k == 0 {
+            return Err(UsageError("--epochs must be at least 1".into()).into());
+        }
+        config.epochs = k;
     }
     if let Some(g) = args.gamma {
         if !(g > 0.0 && g <= 1.0) {
