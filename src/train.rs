@@ -37,6 +37,9 @@ pub struct TrainArgs {
     /// flies on and is charged at every step of contact; docs/training.md).
     #[arg(long, value_parser = ["terminal", "continue"])]
     collisions: Option<String>,
+    /// R_s, the reward for a heading change above 45° (the paper: −5).
+    #[arg(long, allow_negative_numbers = true)]
+    turn_penalty: Option<f32>,
     /// Epochs per update K (the paper: 1).
     #[arg(long)]
     epochs: Option<usize>,
@@ -71,6 +74,9 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         Some("terminal") => config.collision = rpf_train::Collision::Terminal,
         Some("continue") => config.collision = rpf_train::Collision::Continue,
         _ => {}
+    }
+    if let Some(t) = args.turn_penalty {
+        config.turn_penalty = t;
     }
     if let Some(k) = args.epochs {
         if k == 0 {

@@ -87,6 +87,8 @@ pub struct TrainConfig {
     pub progress: Progress,
     /// What a collision does to the robot.
     pub collision: Collision,
+    /// R_s, the reward for a heading change above 45° (the paper: −5).
+    pub turn_penalty: f32,
     /// Radius every circular obstacle is given, m; the paper trains vanilla PPO among
     /// obstacles of 0.1 m at the places of RPF's 0.5 m ones. `None` keeps the arena's.
     pub obstacle_radius: Option<f64>,
@@ -120,6 +122,7 @@ impl TrainConfig {
             arenas: vec!["arena-dense-6".into(), "swap-6-r2".into()],
             progress: Progress::Paper,
             collision: Collision::Terminal,
+            turn_penalty: -5.0,
             obstacle_radius: match method {
                 TrainMethod::Rpf => None,
                 TrainMethod::Ppo => Some(0.1),
