@@ -40,6 +40,9 @@ pub struct TrainArgs {
     /// R_s, the reward for a heading change above 45° (the paper: −5).
     #[arg(long, allow_negative_numbers = true)]
     turn_penalty: Option<f32>,
+    /// The reward for a collision with a robot or an obstacle (the paper: −100).
+    #[arg(long, allow_negative_numbers = true)]
+    collision_penalty: Option<f32>,
     /// Epochs per update K (the paper: 1).
     #[arg(long)]
     epochs: Option<usize>,
@@ -77,6 +80,9 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
     }
     if let Some(t) = args.turn_penalty {
         config.turn_penalty = t;
+    }
+    if let Some(c) = args.collision_penalty {
+        config.collision_penalty = c;
     }
     if let Some(k) = args.epochs {
         if k == 0 {

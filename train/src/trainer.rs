@@ -89,6 +89,9 @@ pub struct TrainConfig {
     pub collision: Collision,
     /// R_s, the reward for a heading change above 45° (the paper: −5).
     pub turn_penalty: f32,
+    /// R_o and R_c's collision term, the reward for a robot–robot or robot–obstacle
+    /// collision (the paper: −100).
+    pub collision_penalty: f32,
     /// Radius every circular obstacle is given, m; the paper trains vanilla PPO among
     /// obstacles of 0.1 m at the places of RPF's 0.5 m ones. `None` keeps the arena's.
     pub obstacle_radius: Option<f64>,
@@ -123,6 +126,7 @@ impl TrainConfig {
             progress: Progress::Paper,
             collision: Collision::Terminal,
             turn_penalty: -5.0,
+            collision_penalty: -100.0,
             obstacle_radius: match method {
                 TrainMethod::Rpf => None,
                 TrainMethod::Ppo => Some(0.1),
