@@ -135,6 +135,21 @@ impl TrainConfig {
     }
 }
 
+impl TrainConfig {
+    /// The reward these settings define.
+    pub fn reward(&self) -> Reward {
+        Reward {
+            progress: self.progress,
+            collision: self.collision,
+            gamma: self.gamma,
+            turn: self.turn_penalty,
+            robot_collision: self.collision_penalty,
+            obstacle_collision: self.collision_penalty,
+            ..Reward::default()
+        }
+    }
+}
+
 /// The arenas of `config`, loaded, with obstacles resized where asked.
 pub fn arenas(config: &TrainConfig) -> Result<Vec<Scenario>, TrainError> {
     let mut out = Vec::with_capacity(config.arenas.len());
@@ -485,13 +500,7 @@ pub fn train(
         let scenario = &arenas[episode % arenas.len()];
         let mut rng = episode_rng(config.seed, episode);
         let layout = scenario.layout(rand::Rng::random(&mut rng))?;
-        let reward = Reward {
-            progress: config.progress,
-            collision: config.collision,
-            gamma: config.gamma,
-            ..Reward::default()
-        };
-        let mut env = TrainEnv::new(&layout, scenario.dt, kind, reward);
+        let mut env = TrainEnv::new(&layout, scenario.dt, kind, config.reward());
         let n = env.len();
         let mut buffers: Vec<Vec<Transition>> =
             (0..n).map(|_| Vec::with_capacity(config.update_every)).collect();
@@ -584,4 +593,49 @@ pub fn train(
         None => learner.save(out, first)?,
     };
     Ok(TrainOutcome { policy, checkpoint, log })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_paper_settings_give_the_paper_reward() {
+        assert_eq!(TrainConfig::paper(TrainMethod::Rpf).reward(), Reward::default());
+    }
+
+    #[test]
+    fn every_reward_setting_reaches_the_reward() {
+        let c = TrainConfig {
+            progress: Progress::Potential,
+            collision: Collision::Continue,
+            gamma: 0.9,
+            turn_penalty: 0.0,
+            collision_penalty: -1000.0,
+            ..TrainConfig::paper(TrainMethod::Rpf)
+        };
+        let r = c.reward();
+        assert_eq!(
+            (r.progress, r.collision, r.gamma, r.turn),
+            (Progress::Potential, Collision::Continue, 0.9, 0.0)
+        );
+        assert_eq!((r.robot_collision, r.obstacle_collision), (-1000.0, -1000.0));
+    }
+
+    #[test]
+    fn vanilla_ppo_trains_among_small_obstacles() {
+        let a = arenas(&TrainConfig::paper(TrainMethod::Ppo)).unwrap();
+        assert_eq!(a[0].name, "arena-dense-6");
+        assert!(
+            a[0].obstacles.iter().all(
+                |o| matches!(o, rpf_sim::scenario::ObstacleSpec::Circle { radius, .. } if *radius == 0.1)
+            )
+        );
+        let r = arenas(&TrainConfig::paper(TrainMethod::Rpf)).unwrap();
+        assert!(
+            r[0].obstacles.iter().all(
+                |o| matches!(o, rpf_sim::scenario::ObstacleSpec::Circle { radius, .. } if *radius == 0.5)
+            )
+        );
+    }
 }
