@@ -154,3 +154,39 @@ impl Net {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rpf_planner::FastPolicy;
+
+    /// The gradient step must see the network the rollouts fly.
+    #[test]
+    fn candle_forward_equals_the_fast_forward() {
+        let dev = Device::Cpu;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for kind in [PolicyKind::Gains, PolicyKind::Turn] {
+            let w = PolicyWeights::random(kind, 9);
+            let net = Net::new(&w, &dev).unwrap();
+            assert_eq!(net.weights().unwrap(), w, "weights round trip");
+            let fast = FastPolicy::new(&w);
+            let obs: Vec<Observation> =
+                (0..=MAX_NEIGHBOURS).map(|n| Observation::random(&mut rng, n)).collect();
+            let refs: Vec<&Observation> = obs.iter().collect();
+            let y = net.forward(&Batch::new(&refs, &dev).unwrap()).unwrap().to_vec2::<f32>().unwrap();
+            for (o, row) in obs.iter().zip(&y) {
+                let f = fast.forward_raw(o);
+                for d in 0..kind.action_dim() {
+                    assert!(
+                        (f[d] - row[d]).abs() < 1e-4,
+                        "{kind:?}, {} neighbours: {} vs {}",
+                        o.neighbours.len(),
+                        f[d],
+                        row[d]
+                    );
+                }
+            }
+        }
+    }
+}

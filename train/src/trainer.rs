@@ -599,6 +599,43 @@ pub fn train(
 mod tests {
     use super::*;
 
+    /// A one-step bandit: reward grows with the first raw output, so PPO must raise its
+    /// mean; the same with the sign flipped must lower it.
+    #[test]
+    fn updates_move_the_mean_towards_higher_reward() {
+        use rand::SeedableRng;
+        for sign in [1.0f32, -1.0] {
+            let config = TrainConfig { lr: 1e-3, ..TrainConfig::paper(TrainMethod::Rpf) };
+            let mut learner = Learner::new(&config).unwrap();
+            let mut rng = ChaCha8Rng::seed_from_u64(1);
+            let obs = Observation::random(&mut rng, 3);
+            let start = learner.fast.forward_raw(&obs)[0];
+            for _ in 0..30 {
+                let mu = learner.fast.forward_raw(&obs);
+                let log_std = learner.log_std().unwrap();
+                let mut buffers: Vec<Vec<Transition>> = vec![Vec::new()];
+                for _ in 0..64 {
+                    let mut raw = [0.0f32; 2];
+                    for d in 0..2 {
+                        let e: f32 = StandardNormal.sample(&mut rng);
+                        raw[d] = mu[d] + log_std[d].exp() * e;
+                    }
+                    let log_prob = gaussian_log_prob(&raw, &mu[..2], &log_std) as f32;
+                    buffers[0].push(Transition {
+                        obs: obs.clone(),
+                        raw,
+                        log_prob,
+                        reward: sign * 100.0 * raw[0],
+                        done: true,
+                    });
+                }
+                learner.update(&mut buffers, &[None]).unwrap();
+            }
+            let end = learner.fast.forward_raw(&obs)[0];
+            assert!(sign * (end - start) > 0.1, "sign {sign}: mean moved from {start} to {end}");
+        }
+    }
+
     #[test]
     fn the_paper_settings_give_the_paper_reward() {
         assert_eq!(TrainConfig::paper(TrainMethod::Rpf).reward(), Reward::default());
