@@ -143,36 +143,31 @@ impl TrainEnv {
 
     /// Robot `i`'s observation and nearest obstacle surface.
     pub fn observe(&mut self, i: usize) -> (Observation, Option<Surface>) {
-        let me = self.world.robots[i];
-        let nearest = self.world.obstacles.nearest(&me.position);
-        self.others(i);
-        let s = Situation {
-            me,
-            goal: self.world.goals[i],
-            obstacles: &self.world.obstacles,
-            others: &self.scratch,
-        };
-        (Observation::new(&self.world.params, &s, nearest.as_ref()), nearest)
+        let p = self.world.params;
+        let s = self.situation(i);
+        let nearest = s.obstacles.nearest(&s.me.position);
+        (Observation::new(&p, &s, nearest.as_ref()), nearest)
     }
 
-    fn others(&mut self, i: usize) {
+    /// What robot `i` plans from: every other robot is a candidate neighbour.
+    fn situation(&mut self, i: usize) -> Situation<'_> {
         self.scratch.clear();
         let robots = &self.world.robots;
         self.scratch.extend(robots.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, r)| *r));
+        Situation {
+            me: robots[i],
+            goal: self.world.goals[i],
+            obstacles: &self.world.obstacles,
+            others: &self.scratch,
+        }
     }
 
     /// Robot `i`'s command for the bounded action `action` (η, λ or a).
     pub fn command(&mut self, i: usize, nearest: Option<&Surface>, action: &[f32; 2]) -> Command {
-        let me = self.world.robots[i];
-        self.others(i);
-        let s = Situation {
-            me,
-            goal: self.world.goals[i],
-            obstacles: &self.world.obstacles,
-            others: &self.scratch,
-        };
-        let p = &self.world.params;
-        match self.kind {
+        let (kind, p) = (self.kind, self.world.params);
+        let s = self.situation(i);
+        let p = &p;
+        match kind {
             PolicyKind::Gains => rpf_command(p, &s, nearest, f64::from(action[0]), f64::from(action[1])),
             PolicyKind::Turn => turn_command(p, &s, f64::from(action[0])),
         }
