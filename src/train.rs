@@ -43,6 +43,10 @@ pub struct TrainArgs {
     /// The reward for a collision with a robot or an obstacle (the paper: −100).
     #[arg(long, allow_negative_numbers = true)]
     collision_penalty: Option<f32>,
+    /// An arena to train in (built-in name or scenario file); repeat for several, which
+    /// episodes then cycle through. Default: arena-dense-6 and swap-6-r2, as the paper.
+    #[arg(long = "arena", value_name = "NAME|FILE")]
+    arenas: Vec<String>,
     /// Epochs per update K (the paper: 1).
     #[arg(long)]
     epochs: Option<usize>,
@@ -83,6 +87,9 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
     }
     if let Some(c) = args.collision_penalty {
         config.collision_penalty = c;
+    }
+    if !args.arenas.is_empty() {
+        config.arenas = args.arenas.clone();
     }
     if let Some(k) = args.epochs {
         if k == 0 {
