@@ -173,9 +173,9 @@ impl TrainEnv {
         }
     }
 
-    /// Moves every active robot by its command (inactive robots' commands are ignored)
-    /// and returns each robot's outcome; inactive robots get `None`.
-    pub fn step(&mut self, commands: &[Command]) -> Vec<Option<Outcome>> {
+    /// Moves every active robot by its command (robots without one, and inactive robots,
+    /// hold still) and returns each robot's outcome; inactive robots get `None`.
+    pub fn step(&mut self, commands: &[Option<Command>]) -> Vec<Option<Outcome>> {
         let n = self.len();
         let headings: Vec<f64> = self.world.robots.iter().map(|r| r.heading).collect();
         let before: Vec<f64> =
@@ -184,7 +184,10 @@ impl TrainEnv {
             .iter()
             .zip(&self.world.robots)
             .zip(&self.active)
-            .map(|((c, r), a)| if *a { *c } else { Command::hold(r) })
+            .map(|((c, r), a)| match c {
+                Some(c) if *a => *c,
+                _ => Command::hold(r),
+            })
             .collect();
         self.world.apply(&held);
         let p = self.world.params;
@@ -273,19 +276,19 @@ mod tests {
         let l = layout(&[(0.0, 0.0)], &[(0.12, 0.0)], Obstacles::none());
         let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, Reward::default());
         // One step of 0.05 m: d_g = 0.07 < r: arrived with d_a = 0.05, d_s = 0.12.
-        let o = env.step(&[go(&env, 0, Vec2::x())])[0].unwrap();
+        let o = env.step(&[Some(go(&env, 0, Vec2::x()))])[0].unwrap();
         let expected = 300.0 - 100.0 * (0.05 / 0.12) + (1.0 - 0.07 / 10.0);
         assert!((o.reward - expected as f32).abs() < 1e-4, "{o:?} vs {expected}");
         assert!(o.done && o.arrived && env.finished());
 
         let l = layout(&[(0.0, 0.0)], &[(4.0, 0.0)], Obstacles::none());
         let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, Reward::default());
-        let o = env.step(&[go(&env, 0, Vec2::x())])[0].unwrap();
+        let o = env.step(&[Some(go(&env, 0, Vec2::x()))])[0].unwrap();
         assert!((o.reward - (1.0 - 3.95 / 10.0)).abs() < 1e-5 && !o.done, "{o:?}");
         // Beyond d_m the dense term is zero; a sharp turn costs 5.
         let l = layout(&[(0.0, 0.0)], &[(20.0, 0.0)], Obstacles::none());
         let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, Reward::default());
-        let o = env.step(&[go(&env, 0, Vec2::y())])[0].unwrap();
+        let o = env.step(&[Some(go(&env, 0, Vec2::y()))])[0].unwrap();
         assert_eq!(o.reward, -5.0);
     }
 
@@ -296,7 +299,7 @@ mod tests {
         let l = layout(&[(0.0, 0.0), (0.0, 0.15)], &[(5.0, 0.0), (5.0, 0.15)], Obstacles::none());
         let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, reward);
         for _ in 0..3 {
-            let c = [go(&env, 0, Vec2::x()), go(&env, 1, Vec2::x())];
+            let c = [Some(go(&env, 0, Vec2::x())), Some(go(&env, 1, Vec2::x()))];
             for o in env.step(&c).into_iter().map(|o| o.unwrap()) {
                 assert!(o.hit_robot && !o.done && o.reward < -99.0, "{o:?}");
             }
@@ -310,10 +313,10 @@ mod tests {
         let l = layout(&[(0.0, 0.0)], &[(4.0, 0.0)], Obstacles::none());
         let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, reward);
         // Φ = (10 − d_g)/0.05: 120 at d_g = 4, 121 at 3.95; R_p = 0.999·121 − 120.
-        let o = env.step(&[go(&env, 0, Vec2::x())])[0].unwrap();
+        let o = env.step(&[Some(go(&env, 0, Vec2::x()))])[0].unwrap();
         assert!((o.reward - (0.999 * 121.0 - 120.0)).abs() < 1e-3, "{o:?}");
         // Flying away costs about as much.
-        let o = env.step(&[go(&env, 0, -Vec2::x())])[0].unwrap();
+        let o = env.step(&[Some(go(&env, 0, -Vec2::x()))])[0].unwrap();
         assert!((o.reward - (0.999 * 120.0 - 121.0 - 5.0)).abs() < 1e-3, "{o:?}");
     }
 
@@ -322,7 +325,7 @@ mod tests {
         let l = layout(&[(0.0, 0.0), (0.25, 0.0)], &[(5.0, 0.0), (-5.0, 0.0)], Obstacles::none());
         let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, Reward::default());
         // Head-on at 0.05 m each: 0.25 → 0.15 < 0.2.
-        let c = [go(&env, 0, Vec2::x()), go(&env, 1, -Vec2::x())];
+        let c = [Some(go(&env, 0, Vec2::x())), Some(go(&env, 1, -Vec2::x()))];
         let out = env.step(&c);
         // Robot 0 is at 0.05, 4.95 m from its goal; robot 1 at 0.2, 5.2 m from its goal.
         for (o, d_g) in out.iter().map(|o| o.unwrap()).zip([4.95f32, 5.2]) {
@@ -336,10 +339,10 @@ mod tests {
         let l = layout(&[(0.0, 0.0)], &[(5.0, 0.0)], wall);
         let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, Reward::default());
         // d_o = 0.18 − 0.05 = 0.13: within 2r, not r: −20 and still flying.
-        let o = env.step(&[go(&env, 0, Vec2::x())])[0].unwrap();
+        let o = env.step(&[Some(go(&env, 0, Vec2::x()))])[0].unwrap();
         assert!(!o.done && (o.reward - (-20.0 + 1.0 - 4.95 / 10.0)).abs() < 1e-4, "{o:?}");
         // Next step d_o = 0.08 < r: a collision.
-        let o = env.step(&[go(&env, 0, Vec2::x())])[0].unwrap();
+        let o = env.step(&[Some(go(&env, 0, Vec2::x()))])[0].unwrap();
         assert!(o.hit_obstacle && o.done);
     }
 }

@@ -512,8 +512,7 @@ pub fn train(
         let mut steps = 0;
         for t in 1..=config.steps {
             let t0 = Instant::now();
-            let mut commands =
-                vec![Command::hold(&rpf_planner::RobotState::at_rest(Default::default(), 0.0)); n];
+            let mut commands: Vec<Option<Command>> = vec![None; n];
             let mut pending: Vec<Option<(Observation, [f32; 2], f32)>> = (0..n).map(|_| None).collect();
             for i in 0..n {
                 if !env.is_active(i) {
@@ -527,7 +526,7 @@ pub fn train(
                     raw[d] = mu[d] + log_std[d].exp() * e;
                 }
                 let lp = gaussian_log_prob(&raw[..learner.dim], &mu[..learner.dim], &log_std) as f32;
-                commands[i] = env.command(i, nearest.as_ref(), &kind.squash(&raw));
+                commands[i] = Some(env.command(i, nearest.as_ref(), &kind.squash(&raw)));
                 pending[i] = Some((obs, raw, lp));
                 robot_steps += 1;
             }
