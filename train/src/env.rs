@@ -72,11 +72,55 @@ impl Default for Reward {
     }
 }
 
+/// A reward split into the paper's terms, to see what a policy is paid for.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Terms {
+    /// R_m, on arrival.
+    pub arrival: f32,
+    /// R_s, for sharp turns.
+    pub turn: f32,
+    /// R_o and R_c's collision part.
+    pub collision: f32,
+    /// R_c's part for r ≤ d_o < 2r.
+    pub near: f32,
+    /// R_p.
+    pub progress: f32,
+}
+
+impl Terms {
+    /// The total reward.
+    pub fn total(&self) -> f32 {
+        self.arrival + self.turn + self.collision + self.near + self.progress
+    }
+
+    /// Adds `other` term by term.
+    pub fn add(&mut self, other: &Terms) {
+        self.arrival += other.arrival;
+        self.turn += other.turn;
+        self.collision += other.collision;
+        self.near += other.near;
+        self.progress += other.progress;
+    }
+
+    /// Every term multiplied by `k`.
+    pub fn scaled(&self, k: f32) -> Terms {
+        Terms {
+            arrival: self.arrival * k,
+            turn: self.turn * k,
+            collision: self.collision * k,
+            near: self.near * k,
+            progress: self.progress * k,
+        }
+    }
+}
+
 /// What became of one robot in one step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Outcome {
     /// Its reward.
     pub reward: f32,
+    /// The reward by term.
+    pub terms: Terms,
     /// It reached a terminal state (arrived, or collided when collisions are terminal) and
     /// takes no more actions.
     pub done: bool,
@@ -195,48 +239,48 @@ impl TrainEnv {
         for i in (0..n).filter(|i| self.active[*i]) {
             let r = self.world.robots[i];
             self.path[i] += held[i].velocity.norm() * self.world.dt;
-            let mut o =
-                Outcome { reward: 0.0, done: false, arrived: false, hit_robot: false, hit_obstacle: false };
+            let mut t = Terms::default();
             if wrap_angle(r.heading - headings[i]).abs() > self.reward.turn_limit {
-                o.reward += self.reward.turn;
+                t.turn = self.reward.turn;
             }
             let d_g = (self.world.goals[i] - r.position).norm();
             if d_g < p.safety_radius {
                 let ratio = (self.path[i] / self.straight[i].max(p.safety_radius)) as f32;
-                o.reward += self.reward.arrival - self.reward.arrival_path * ratio;
-                o.arrived = true;
+                t.arrival = self.reward.arrival - self.reward.arrival_path * ratio;
             }
-            o.hit_robot = self
+            let arrived = d_g < p.safety_radius;
+            let hit_robot = self
                 .world
                 .robots
                 .iter()
                 .enumerate()
                 .any(|(j, q)| j != i && (q.position - r.position).norm() < 2.0 * p.safety_radius);
-            if o.hit_robot {
-                o.reward += self.reward.robot_collision;
+            if hit_robot {
+                t.collision += self.reward.robot_collision;
             }
+            let mut hit_obstacle = false;
             if let Some(s) = self.world.obstacles.nearest(&r.position) {
                 if s.distance < p.safety_radius {
-                    o.reward += self.reward.obstacle_collision;
-                    o.hit_obstacle = true;
+                    t.collision += self.reward.obstacle_collision;
+                    hit_obstacle = true;
                 } else if s.distance < 2.0 * p.safety_radius {
-                    o.reward += self.reward.obstacle_near;
+                    t.near = self.reward.obstacle_near;
                 }
             }
             match self.reward.progress {
                 Progress::Paper => {
                     if d_g < p.goal_range {
-                        o.reward += (1.0 - d_g / p.goal_range) as f32;
+                        t.progress = (1.0 - d_g / p.goal_range) as f32;
                     }
                 }
                 Progress::Potential => {
                     let phi = |d: f64| (p.goal_range - d.min(p.goal_range)) / (p.speed * self.world.dt);
-                    o.reward += (f64::from(self.reward.gamma) * phi(d_g) - phi(before[i])) as f32;
+                    t.progress = (f64::from(self.reward.gamma) * phi(d_g) - phi(before[i])) as f32;
                 }
             }
-            o.done = o.arrived
-                || (self.reward.collision == Collision::Terminal && (o.hit_robot || o.hit_obstacle));
-            out[i] = Some(o);
+            let done =
+                arrived || (self.reward.collision == Collision::Terminal && (hit_robot || hit_obstacle));
+            out[i] = Some(Outcome { reward: t.total(), terms: t, done, arrived, hit_robot, hit_obstacle });
         }
         for (i, o) in out.iter().enumerate() {
             if o.is_some_and(|o| o.done) {
@@ -280,6 +324,8 @@ mod tests {
         let expected = 300.0 - 100.0 * (0.05 / 0.12) + (1.0 - 0.07 / 10.0);
         assert!((o.reward - expected as f32).abs() < 1e-4, "{o:?} vs {expected}");
         assert!(o.done && o.arrived && env.finished());
+        assert_eq!(o.terms.total(), o.reward);
+        assert!((o.terms.arrival - (300.0 - 100.0 * (0.05 / 0.12)) as f32).abs() < 1e-4, "{o:?}");
 
         let l = layout(&[(0.0, 0.0)], &[(4.0, 0.0)], Obstacles::none());
         let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, Reward::default());

@@ -15,7 +15,7 @@ mod trainer;
 
 use std::path::PathBuf;
 
-pub use env::{Collision, Progress};
+pub use env::{Collision, Progress, Terms};
 pub use trainer::{EpisodeLog, Event, TrainConfig, TrainMethod, TrainOutcome, arenas, train};
 
 /// Why training stopped.

@@ -16,7 +16,7 @@ use rpf_sim::Scenario;
 use serde::{Deserialize, Serialize};
 
 use crate::TrainError;
-use crate::env::{Collision, Progress, Reward, TrainEnv};
+use crate::env::{Collision, Progress, Reward, Terms, TrainEnv};
 use crate::net::{Batch, Net};
 use crate::ppo::{gae, gaussian_log_prob};
 
@@ -179,6 +179,8 @@ pub struct EpisodeLog {
     pub scenario: String,
     /// Undiscounted return per robot, averaged over robots.
     pub return_mean: f32,
+    /// The same return split into the reward's terms.
+    pub terms: Terms,
     /// Every robot arrived and none collided.
     pub success: bool,
     /// Robots that arrived.
@@ -505,6 +507,7 @@ pub fn train(
         let mut buffers: Vec<Vec<Transition>> =
             (0..n).map(|_| Vec::with_capacity(config.update_every)).collect();
         let mut returns = vec![0.0f32; n];
+        let mut terms = Terms::default();
         let (mut arrived, mut hit_r, mut hit_o) = (0usize, 0usize, 0usize);
         let (mut rollout_s, mut robot_steps) = (0.0f64, 0usize);
         let (mut update_s, mut updates, mut pl, mut vl) = (0.0f64, 0usize, 0.0f32, 0.0f32);
@@ -535,6 +538,7 @@ pub fn train(
             for (i, (p, o)) in pending.into_iter().zip(outcomes).enumerate() {
                 if let (Some((obs, raw, log_prob)), Some(o)) = (p, o) {
                     returns[i] += o.reward;
+                    terms.add(&o.terms);
                     arrived += usize::from(o.arrived);
                     hit_r += usize::from(o.hit_robot);
                     hit_o += usize::from(o.hit_obstacle);
@@ -563,6 +567,7 @@ pub fn train(
             episode,
             scenario: scenario.name.clone(),
             return_mean: returns.iter().sum::<f32>() / n.max(1) as f32,
+            terms: terms.scaled(1.0 / n.max(1) as f32),
             success: arrived == n && hit_r == 0 && hit_o == 0,
             arrived,
             robots: n,
