@@ -72,6 +72,29 @@ pub struct Surface {
 }
 
 impl Obstacle {
+    /// The outline as a counter-clockwise polygon: a rectangle's four corners, or a
+    /// circle as the regular polygon of `circle_sides` sides (at least 3) circumscribed
+    /// about it, so the polygon contains the circle. ORCA's obstacles and the plots use it.
+    pub fn outline(&self, circle_sides: usize) -> Vec<Vec2> {
+        let box_corners = |center: &Vec2, h: Vec2, yaw: f64| {
+            let rot = Rotation2::new(yaw);
+            [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+                .iter()
+                .map(|(sx, sy)| rot * Vec2::new(sx * h.x, sy * h.y) + center)
+                .collect()
+        };
+        match self {
+            Obstacle::Circle { center, radius } => {
+                let sides = circle_sides.max(3);
+                let step = std::f64::consts::TAU / sides as f64;
+                let r = radius / (step / 2.0).cos();
+                (0..sides).map(|k| center + heading_vector(step * k as f64) * r).collect()
+            }
+            Obstacle::Rect { center, half_extents, yaw } => box_corners(center, *half_extents, *yaw),
+            Obstacle::Border { min, max } => box_corners(&((min + max) / 2.0), (max - min) / 2.0, 0.0),
+        }
+    }
+
     /// The nearest surface point to `p`.
     pub fn surface(&self, p: &Vec2) -> Surface {
         match self {

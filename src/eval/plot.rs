@@ -60,7 +60,8 @@ pub fn trajectories(
                     .draw_series(std::iter::once(PathElement::new(corners.to_vec(), grey.stroke_width(3))))?;
             }
             _ => {
-                chart.draw_series(std::iter::once(Polygon::new(outline(o), grey.mix(0.7).filled())))?;
+                let outline: Vec<(f64, f64)> = o.outline(48).iter().map(|p| (p.x, p.y)).collect();
+                chart.draw_series(std::iter::once(Polygon::new(outline, grey.mix(0.7).filled())))?;
             }
         }
     }
@@ -97,32 +98,4 @@ fn bounds(episode: &Episode) -> (Vec2, Vec2) {
     let center = (lo + hi) / 2.0;
     let half = ((hi - lo).max() / 2.0).max(0.5) * 1.08;
     (center - Vec2::repeat(half), center + Vec2::repeat(half))
-}
-
-/// An obstacle's outline as a polygon in metres.
-fn outline(o: &Obstacle) -> Vec<(f64, f64)> {
-    match o {
-        Obstacle::Circle { center, radius } => (0..48)
-            .map(|k| {
-                let a = std::f64::consts::TAU * k as f64 / 48.0;
-                (center.x + radius * a.cos(), center.y + radius * a.sin())
-            })
-            .collect(),
-        Obstacle::Rect { center, half_extents, yaw } => {
-            let rot = nalgebra_rotation(*yaw);
-            [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
-                .iter()
-                .map(|(sx, sy)| {
-                    let c = rot(Vec2::new(sx * half_extents.x, sy * half_extents.y)) + center;
-                    (c.x, c.y)
-                })
-                .collect()
-        }
-        Obstacle::Border { min, max } => vec![(min.x, min.y), (max.x, min.y), (max.x, max.y), (min.x, max.y)],
-    }
-}
-
-fn nalgebra_rotation(yaw: f64) -> impl Fn(Vec2) -> Vec2 {
-    let (s, c) = yaw.sin_cos();
-    move |v| Vec2::new(c * v.x - s * v.y, s * v.x + c * v.y)
 }

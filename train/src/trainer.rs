@@ -279,11 +279,10 @@ impl Learner {
         let critic = Net::new(&critic_w, &dev)?;
         let dim = kind.action_dim();
         let log_std = Var::from_vec(vec![config.init_log_std; dim], dim, &dev)?;
-        let mut vars = actor.vars();
-        vars.extend(critic.vars());
-        vars.push(log_std.clone());
-        let opt =
-            AdamW::new(vars, ParamsAdamW { lr: config.lr, weight_decay: 0.0, ..ParamsAdamW::default() })?;
+        let opt = AdamW::new(
+            trainable(&actor, &critic, &log_std),
+            ParamsAdamW { lr: config.lr, weight_decay: 0.0, ..ParamsAdamW::default() },
+        )?;
         Ok(Learner {
             config: config.clone(),
             dev,
@@ -384,10 +383,7 @@ impl Learner {
     }
 
     fn all_vars(&self) -> Vec<Var> {
-        let mut v = self.actor.vars();
-        v.extend(self.critic.vars());
-        v.push(self.log_std.clone());
-        v
+        trainable(&self.actor, &self.critic, &self.log_std)
     }
 
     fn save(&self, dir: &Path, episodes_done: usize) -> Result<(PathBuf, PathBuf), TrainError> {
@@ -435,6 +431,14 @@ impl Learner {
         self.refresh()?;
         Ok(meta.episodes_done)
     }
+}
+
+/// Every variable the optimiser updates.
+fn trainable(actor: &Net, critic: &Net, log_std: &Var) -> Vec<Var> {
+    let mut v = actor.vars();
+    v.extend(critic.vars());
+    v.push(log_std.clone());
+    v
 }
 
 /// The raw output whose squash is `fraction` of the action's scale.

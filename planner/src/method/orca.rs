@@ -81,35 +81,11 @@ fn dv(v: &Vec2) -> DVec2 {
 
 /// A dodgy obstacle: counter-clockwise vertices keep agents out, clockwise keep them in.
 fn polygon(o: &Obstacle, sides: usize) -> DodgyObstacle {
-    match o {
-        Obstacle::Circle { center, radius } => {
-            let sides = sides.max(3);
-            let step = std::f64::consts::TAU / sides as f64;
-            let r = radius / (step / 2.0).cos();
-            let vertices = (0..sides)
-                .map(|k| {
-                    let a = step * k as f64;
-                    dv(&(center + Vec2::new(a.cos(), a.sin()) * r))
-                })
-                .collect();
-            DodgyObstacle::Closed { vertices }
-        }
-        Obstacle::Rect { center, half_extents, yaw } => {
-            let rot = nalgebra::Rotation2::new(*yaw);
-            let (hx, hy) = (half_extents.x, half_extents.y);
-            let corners = [Vec2::new(-hx, -hy), Vec2::new(hx, -hy), Vec2::new(hx, hy), Vec2::new(-hx, hy)];
-            DodgyObstacle::Closed { vertices: corners.iter().map(|c| dv(&(rot * c + center))).collect() }
-        }
-        Obstacle::Border { min, max } => {
-            let corners = [
-                Vec2::new(min.x, min.y),
-                Vec2::new(min.x, max.y),
-                Vec2::new(max.x, max.y),
-                Vec2::new(max.x, min.y),
-            ];
-            DodgyObstacle::Closed { vertices: corners.iter().map(dv).collect() }
-        }
+    let mut vertices: Vec<DVec2> = o.outline(sides).iter().map(dv).collect();
+    if matches!(o, Obstacle::Border { .. }) {
+        vertices.reverse();
     }
+    DodgyObstacle::Closed { vertices }
 }
 
 impl Method for Orca {
