@@ -37,6 +37,10 @@ pub struct TrainArgs {
     /// flies on and is charged at every step of contact; docs/training.md).
     #[arg(long, value_parser = ["terminal", "continue"])]
     collisions: Option<String>,
+    /// What an arrived robot earns: `stay` (it sits on its goal and earns R_p there to the
+    /// end of the episode) or `leave` (nothing more; docs/training.md).
+    #[arg(long, value_parser = ["stay", "leave"])]
+    after_arrival: Option<String>,
     /// R_s, the reward for a heading change above 45° (the paper: −5).
     #[arg(long, allow_negative_numbers = true)]
     turn_penalty: Option<f32>,
@@ -44,7 +48,8 @@ pub struct TrainArgs {
     #[arg(long, allow_negative_numbers = true)]
     collision_penalty: Option<f32>,
     /// An arena to train in (built-in name or scenario file); repeat for several, which
-    /// episodes then cycle through. Default: arena-dense-6 and swap-6-r2, as the paper.
+    /// episodes then cycle through. Default: arena-dense-6 and swap-6-r2 (the paper's) and
+    /// swap-8-r4 (eight robots, as in the paper's evaluation).
     #[arg(long = "arena", value_name = "NAME|FILE")]
     arenas: Vec<String>,
     /// Epochs per update K (the paper: 1).
@@ -56,6 +61,16 @@ pub struct TrainArgs {
     /// The untrained policy's λ (RPF only; default 2.5, the middle of [0, 5]).
     #[arg(long)]
     init_lambda: Option<f32>,
+    /// Initial log standard deviation of the exploration noise on the raw outputs (default
+    /// −1.5). The exported policy is the noise-free mean, so a policy that only avoids
+    /// collisions thanks to the noise does not avoid them when flown (docs/training.md).
+    #[arg(long, allow_negative_numbers = true)]
+    init_log_std: Option<f32>,
+    /// Validation episodes per arena at every checkpoint, flown with the noise-free policy;
+    /// the best checkpoint by validation return is kept as DIR/best.onnx (default 2; 0: no
+    /// validation).
+    #[arg(long)]
+    validation_episodes: Option<usize>,
     /// Continue from a checkpoint (DIR/checkpoint.safetensors).
     #[arg(long, value_name = "CKPT")]
     resume: Option<PathBuf>,
@@ -80,6 +95,11 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
     match args.collisions.as_deref() {
         Some("terminal") => config.collision = rpf_train::Collision::Terminal,
         Some("continue") => config.collision = rpf_train::Collision::Continue,
+        _ => {}
+    }
+    match args.after_arrival.as_deref() {
+        Some("stay") => config.after_arrival = rpf_train::AfterArrival::Stay,
+        Some("leave") => config.after_arrival = rpf_train::AfterArrival::Leave,
         _ => {}
     }
     if let Some(t) = args.turn_penalty {
@@ -112,6 +132,15 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         }
         config.init_action[1] = l;
     }
+    if let Some(s) = args.init_log_std {
+        if !(-5.0..=1.0).contains(&s) {
+            return Err(UsageError(format!("--init-log-std must lie in [-5, 1], is {s}")).into());
+        }
+        config.init_log_std = s;
+    }
+    if let Some(v) = args.validation_episodes {
+        config.validation_episodes = v;
+    }
     if config.episodes == 0 || config.steps == 0 {
         return Err(UsageError("--episodes and --steps must be at least 1".into()).into());
     }
@@ -125,6 +154,15 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         .truncate(args.resume.is_none())
         .open(&log_path)
         .with_context(|| format!("opening {}", log_path.display()))?;
+
+    let val_path = out.join("validation.jsonl");
+    let mut val_file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(args.resume.is_some())
+        .write(true)
+        .truncate(args.resume.is_none())
+        .open(&val_path)
+        .with_context(|| format!("opening {}", val_path.display()))?;
 
     let bar = ProgressBar::new(config.episodes as u64).with_style(
         ProgressStyle::with_template(
@@ -161,6 +199,20 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         Event::Checkpoint { episodes, policy } => {
             bar.println(format!("checkpoint after {episodes} episodes: {}", policy.display()))
         }
+        Event::Validation(v) => {
+            bar.println(format!(
+                "  validation: return {:.1}, {}/{} successes, {} collisions{}",
+                v.return_mean,
+                v.successes,
+                v.runs,
+                v.collisions,
+                if v.best { " (best so far: best.onnx)" } else { "" }
+            ));
+            let line = serde_json::to_string(v).unwrap_or_default();
+            if let Err(err) = writeln!(val_file, "{line}") {
+                io_error.get_or_insert(err);
+            }
+        }
     });
     bar.finish_and_clear();
     let outcome = outcome.map_err(|e| anyhow::anyhow!(e))?;
@@ -178,6 +230,9 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
             last.env_steps_per_s,
             last.update_ms
         );
+    }
+    if let Some(best) = &outcome.best {
+        println!("best policy by validation: {} (validation log: {})", best.display(), val_path.display());
     }
     println!(
         "policy: {}\ncheckpoint: {}\nlog: {}\ncurve: {}",

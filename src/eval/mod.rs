@@ -103,7 +103,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
 
 fn load_scenarios(names: &[String]) -> anyhow::Result<Vec<Scenario>> {
     if names.is_empty() {
-        return Ok(Scenario::built_in());
+        return Ok(Scenario::evaluation());
     }
     names.iter().map(|n| Scenario::load(n).map_err(|e| UsageError(e.to_string()).into())).collect()
 }

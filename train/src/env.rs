@@ -30,11 +30,28 @@ pub enum Collision {
     Continue,
 }
 
+/// What an arrived robot earns for the rest of the episode.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AfterArrival {
+    /// It sits on its goal to the end of the episode and keeps earning R_p there (almost 1
+    /// per step with [`Progress::Paper`]). It takes no more actions, so what it would earn is
+    /// paid at arrival, discounted: `Σ_{k=1..n} γ^k R_p(d_g)` for the `n` steps left. Without
+    /// this a robot that arrives forfeits the R_p it would earn hovering next to its goal,
+    /// and hovering becomes the better policy (docs/training.md).
+    #[default]
+    Stay,
+    /// It leaves the episode and earns nothing more.
+    Leave,
+}
+
 /// Reward constants of the paper.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Reward {
     /// What a collision does.
     pub collision: Collision,
+    /// What an arrived robot earns afterwards.
+    pub after_arrival: AfterArrival,
     /// How R_p is paid.
     pub progress: Progress,
     /// γ, for [`Progress::Potential`].
@@ -59,6 +76,7 @@ impl Default for Reward {
     fn default() -> Self {
         Reward {
             collision: Collision::Terminal,
+            after_arrival: AfterArrival::Stay,
             progress: Progress::Paper,
             gamma: 0.999,
             arrival: 300.0,
@@ -138,6 +156,10 @@ pub struct TrainEnv {
     world: World,
     kind: PolicyKind,
     reward: Reward,
+    /// Steps the episode lasts, for what an arrived robot earns until its end.
+    horizon: usize,
+    /// Steps taken so far.
+    t: usize,
     active: Vec<bool>,
     path: Vec<f64>,
     straight: Vec<f64>,
@@ -145,8 +167,8 @@ pub struct TrainEnv {
 }
 
 impl TrainEnv {
-    /// An episode starting from `layout`.
-    pub fn new(layout: &Layout, dt: f64, kind: PolicyKind, reward: Reward) -> Self {
+    /// An episode of `horizon` steps starting from `layout`.
+    pub fn new(layout: &Layout, dt: f64, kind: PolicyKind, reward: Reward, horizon: usize) -> Self {
         let world = World::new(layout, dt);
         let n = world.robots.len();
         TrainEnv {
@@ -157,6 +179,8 @@ impl TrainEnv {
             world,
             kind,
             reward,
+            horizon,
+            t: 0,
         }
     }
 
@@ -234,6 +258,8 @@ impl TrainEnv {
             })
             .collect();
         self.world.apply(&held);
+        self.t += 1;
+        let left = self.horizon.saturating_sub(self.t);
         let p = self.world.params;
         let mut out = vec![None; n];
         for i in (0..n).filter(|i| self.active[*i]) {
@@ -267,16 +293,24 @@ impl TrainEnv {
                     t.near = self.reward.obstacle_near;
                 }
             }
-            match self.reward.progress {
-                Progress::Paper => {
-                    if d_g < p.goal_range {
-                        t.progress = (1.0 - d_g / p.goal_range) as f32;
-                    }
-                }
+            let gamma = f64::from(self.reward.gamma);
+            let progress = |from: f64, to: f64| match self.reward.progress {
+                Progress::Paper if to < p.goal_range => 1.0 - to / p.goal_range,
+                Progress::Paper => 0.0,
                 Progress::Potential => {
                     let phi = |d: f64| (p.goal_range - d.min(p.goal_range)) / (p.speed * self.world.dt);
-                    t.progress = (f64::from(self.reward.gamma) * phi(d_g) - phi(before[i])) as f32;
+                    gamma * phi(to) - phi(from)
                 }
+            };
+            t.progress = progress(before[i], d_g) as f32;
+            if arrived && self.reward.after_arrival == AfterArrival::Stay {
+                // Σ_{k=1..n} γ^k = γ(1 − γ^n)/(1 − γ).
+                let sum = if gamma < 1.0 {
+                    gamma * (1.0 - gamma.powi(left as i32)) / (1.0 - gamma)
+                } else {
+                    left as f64
+                };
+                t.progress += (sum * progress(d_g, d_g)) as f32;
             }
             let done =
                 arrived || (self.reward.collision == Collision::Terminal && (hit_robot || hit_obstacle));
@@ -318,7 +352,8 @@ mod tests {
     #[test]
     fn dense_reward_and_arrival_bonus() {
         let l = layout(&[(0.0, 0.0)], &[(0.12, 0.0)], Obstacles::none());
-        let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, Reward::default());
+        let leave = Reward { after_arrival: AfterArrival::Leave, ..Reward::default() };
+        let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, leave, 1000);
         // One step of 0.05 m: d_g = 0.07 < r: arrived with d_a = 0.05, d_s = 0.12.
         let o = env.step(&[Some(go(&env, 0, Vec2::x()))])[0].unwrap();
         let expected = 300.0 - 100.0 * (0.05 / 0.12) + (1.0 - 0.07 / 10.0);
@@ -328,14 +363,34 @@ mod tests {
         assert!((o.terms.arrival - (300.0 - 100.0 * (0.05 / 0.12)) as f32).abs() < 1e-4, "{o:?}");
 
         let l = layout(&[(0.0, 0.0)], &[(4.0, 0.0)], Obstacles::none());
-        let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, Reward::default());
+        let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, Reward::default(), 1000);
         let o = env.step(&[Some(go(&env, 0, Vec2::x()))])[0].unwrap();
         assert!((o.reward - (1.0 - 3.95 / 10.0)).abs() < 1e-5 && !o.done, "{o:?}");
         // Beyond d_m the dense term is zero; a sharp turn costs 5.
         let l = layout(&[(0.0, 0.0)], &[(20.0, 0.0)], Obstacles::none());
-        let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, Reward::default());
+        let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, Reward::default(), 1000);
         let o = env.step(&[Some(go(&env, 0, Vec2::y()))])[0].unwrap();
         assert_eq!(o.reward, -5.0);
+    }
+
+    #[test]
+    fn an_arrived_robot_is_paid_what_it_earns_on_its_goal() {
+        // The same one-step arrival as above, in an episode of 11 steps: 10 steps left,
+        // each worth R_p = 1 − 0.07/10, discounted by γ^1 … γ^10.
+        let l = layout(&[(0.0, 0.0)], &[(0.12, 0.0)], Obstacles::none());
+        let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, Reward::default(), 11);
+        let o = env.step(&[Some(go(&env, 0, Vec2::x()))])[0].unwrap();
+        let r_p = 1.0 - 0.07 / 10.0;
+        let stay: f64 = (1..=10).map(|k| 0.999f64.powi(k) * r_p).sum();
+        let expected = 300.0 - 100.0 * (0.05 / 0.12) + r_p + stay;
+        assert!((o.reward - expected as f32).abs() < 1e-3, "{o:?} vs {expected}");
+        assert!((o.terms.progress - (r_p + stay) as f32).abs() < 1e-3, "{o:?}");
+        assert!(o.done && o.arrived && env.finished());
+
+        // Arriving in the last step leaves nothing to earn.
+        let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, Reward::default(), 1);
+        let o = env.step(&[Some(go(&env, 0, Vec2::x()))])[0].unwrap();
+        assert!((o.terms.progress - r_p as f32).abs() < 1e-5, "{o:?}");
     }
 
     #[test]
@@ -343,7 +398,7 @@ mod tests {
         let reward = Reward { collision: Collision::Continue, ..Reward::default() };
         // Two robots flying side by side 0.15 m apart: in contact at every step.
         let l = layout(&[(0.0, 0.0), (0.0, 0.15)], &[(5.0, 0.0), (5.0, 0.15)], Obstacles::none());
-        let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, reward);
+        let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, reward, 1000);
         for _ in 0..3 {
             let c = [Some(go(&env, 0, Vec2::x())), Some(go(&env, 1, Vec2::x()))];
             for o in env.step(&c).into_iter().map(|o| o.unwrap()) {
@@ -357,7 +412,7 @@ mod tests {
     fn potential_shaping_pays_progress_not_hovering() {
         let reward = Reward { progress: Progress::Potential, ..Reward::default() };
         let l = layout(&[(0.0, 0.0)], &[(4.0, 0.0)], Obstacles::none());
-        let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, reward);
+        let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, reward, 1000);
         // Φ = (10 − d_g)/0.05: 120 at d_g = 4, 121 at 3.95; R_p = 0.999·121 − 120.
         let o = env.step(&[Some(go(&env, 0, Vec2::x()))])[0].unwrap();
         assert!((o.reward - (0.999 * 121.0 - 120.0)).abs() < 1e-3, "{o:?}");
@@ -369,7 +424,7 @@ mod tests {
     #[test]
     fn collisions_end_a_robot_with_a_penalty() {
         let l = layout(&[(0.0, 0.0), (0.25, 0.0)], &[(5.0, 0.0), (-5.0, 0.0)], Obstacles::none());
-        let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, Reward::default());
+        let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, Reward::default(), 1000);
         // Head-on at 0.05 m each: 0.25 → 0.15 < 0.2.
         let c = [Some(go(&env, 0, Vec2::x())), Some(go(&env, 1, -Vec2::x()))];
         let out = env.step(&c);
@@ -383,7 +438,7 @@ mod tests {
         let wall =
             Obstacles::new(vec![rpf_planner::Obstacle::Circle { center: Vec2::new(0.5, 0.0), radius: 0.32 }]);
         let l = layout(&[(0.0, 0.0)], &[(5.0, 0.0)], wall);
-        let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, Reward::default());
+        let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, Reward::default(), 1000);
         // d_o = 0.18 − 0.05 = 0.13: within 2r, not r: −20 and still flying.
         let o = env.step(&[Some(go(&env, 0, Vec2::x()))])[0].unwrap();
         assert!(!o.done && (o.reward - (-20.0 + 1.0 - 4.95 / 10.0)).abs() < 1e-4, "{o:?}");

@@ -15,8 +15,8 @@ mod trainer;
 
 use std::path::PathBuf;
 
-pub use env::{Collision, Progress, Terms};
-pub use trainer::{EpisodeLog, Event, TrainConfig, TrainMethod, TrainOutcome, arenas, train};
+pub use env::{AfterArrival, Collision, Progress, Terms};
+pub use trainer::{EpisodeLog, Event, TrainConfig, TrainMethod, TrainOutcome, Validation, arenas, train};
 
 /// Why training stopped.
 #[derive(Debug, thiserror::Error)]

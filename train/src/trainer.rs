@@ -16,7 +16,7 @@ use rpf_sim::Scenario;
 use serde::{Deserialize, Serialize};
 
 use crate::TrainError;
-use crate::env::{Collision, Progress, Reward, Terms, TrainEnv};
+use crate::env::{AfterArrival, Collision, Progress, Reward, Terms, TrainEnv};
 use crate::net::{Batch, Net};
 use crate::ppo::{gae, gaussian_log_prob};
 
@@ -80,13 +80,21 @@ pub struct TrainConfig {
     pub init_action: Vec<f32>,
     /// Episodes between checkpoints.
     pub checkpoint_every: usize,
+    /// Validation episodes per arena flown with the noise-free policy at every checkpoint
+    /// (0: none). The checkpoint with the best validation return is kept as `best.onnx`.
+    #[serde(default)]
+    pub validation_episodes: usize,
     /// The arenas episodes cycle through (built-in names or scenario files): the paper's
-    /// training arenas (a) `arena-dense-6` and (b) `swap-6-r2`.
+    /// training arenas (a) `arena-dense-6` and (b) `swap-6-r2`, and `swap-8-r4`, eight
+    /// robots as in the paper's evaluation (docs/training.md).
     pub arenas: Vec<String>,
     /// How the dense goal reward R_p is paid.
     pub progress: Progress,
     /// What a collision does to the robot.
     pub collision: Collision,
+    /// What an arrived robot earns for the rest of the episode.
+    #[serde(default)]
+    pub after_arrival: AfterArrival,
     /// R_s, the reward for a heading change above 45° (the paper: −5).
     pub turn_penalty: f32,
     /// R_o and R_c's collision term, the reward for a robot–robot or robot–obstacle
@@ -116,15 +124,17 @@ impl TrainConfig {
             epochs: 1,
             max_grad_norm: 0.5,
             reward_scale: 0.01,
-            init_log_std: -0.5,
+            init_log_std: -1.5,
             init_action: match method {
                 TrainMethod::Rpf => vec![0.05, 2.5],
                 TrainMethod::Ppo => vec![0.0],
             },
             checkpoint_every: 50,
-            arenas: vec!["arena-dense-6".into(), "swap-6-r2".into()],
+            validation_episodes: 2,
+            arenas: vec!["arena-dense-6".into(), "swap-6-r2".into(), "swap-8-r4".into()],
             progress: Progress::Paper,
             collision: Collision::Terminal,
+            after_arrival: AfterArrival::Stay,
             turn_penalty: -5.0,
             collision_penalty: -100.0,
             obstacle_radius: match method {
@@ -141,6 +151,7 @@ impl TrainConfig {
         Reward {
             progress: self.progress,
             collision: self.collision,
+            after_arrival: self.after_arrival,
             gamma: self.gamma,
             turn: self.turn_penalty,
             robot_collision: self.collision_penalty,
@@ -223,6 +234,26 @@ pub enum Event<'a> {
         /// The ONNX policy written with it.
         policy: &'a Path,
     },
+    /// The policy of a checkpoint was validated.
+    Validation(&'a Validation),
+}
+
+/// The noise-free policy of one checkpoint on the validation episodes: fixed layouts of
+/// every arena, drawn from a stream of their own, the same at every checkpoint.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Validation {
+    /// Episodes of training done.
+    pub episodes: usize,
+    /// Undiscounted return per robot, averaged over robots and episodes.
+    pub return_mean: f32,
+    /// Validation episodes in which every robot arrived and none collided.
+    pub successes: usize,
+    /// Validation episodes flown.
+    pub runs: usize,
+    /// Collisions (robot–robot and robot–obstacle) over all of them.
+    pub collisions: usize,
+    /// This checkpoint has the best validation return so far and is `best.onnx`.
+    pub best: bool,
 }
 
 /// Where training ended.
@@ -234,12 +265,19 @@ pub struct TrainOutcome {
     pub checkpoint: PathBuf,
     /// Every episode of this run.
     pub log: Vec<EpisodeLog>,
+    /// The checkpoint policy with the best validation return (`best.onnx`), if validated.
+    pub best: Option<PathBuf>,
+    /// Every validation of this run.
+    pub validations: Vec<Validation>,
 }
 
 #[derive(Serialize, Deserialize)]
 struct CheckpointMeta {
     config: TrainConfig,
     episodes_done: usize,
+    /// The best validation return so far, so a resumed run keeps `best.onnx` honest.
+    #[serde(default)]
+    best_validation: Option<f32>,
 }
 
 struct Transition {
@@ -386,13 +424,18 @@ impl Learner {
         trainable(&self.actor, &self.critic, &self.log_std)
     }
 
-    fn save(&self, dir: &Path, episodes_done: usize) -> Result<(PathBuf, PathBuf), TrainError> {
+    fn save(
+        &self,
+        dir: &Path,
+        episodes_done: usize,
+        best_validation: Option<f32>,
+    ) -> Result<(PathBuf, PathBuf), TrainError> {
         let mut tensors: HashMap<String, Tensor> = self.actor.named("actor");
         tensors.extend(self.critic.named("critic"));
         tensors.insert("log_std".into(), self.log_std.as_tensor().clone());
         let ckpt = dir.join("checkpoint.safetensors");
         candle_core::safetensors::save(&tensors, &ckpt)?;
-        let meta = CheckpointMeta { config: self.config.clone(), episodes_done };
+        let meta = CheckpointMeta { config: self.config.clone(), episodes_done, best_validation };
         let meta_path = dir.join("checkpoint.json");
         let text = serde_json::to_string_pretty(&meta)
             .map_err(|e| TrainError::Checkpoint { path: meta_path.clone(), reason: e.to_string() })?;
@@ -403,7 +446,7 @@ impl Learner {
         Ok((ckpt, policy))
     }
 
-    fn load(&mut self, ckpt: &Path) -> Result<usize, TrainError> {
+    fn load(&mut self, ckpt: &Path) -> Result<(usize, Option<f32>), TrainError> {
         let meta_path = ckpt.with_extension("json");
         let text = std::fs::read_to_string(&meta_path)
             .map_err(|source| TrainError::Io { path: meta_path.clone(), source })?;
@@ -429,7 +472,7 @@ impl Learner {
             .ok_or_else(|| TrainError::Checkpoint { path: ckpt.to_owned(), reason: "no log_std".into() })?;
         self.log_std.set(&ls.to_dtype(DType::F32)?).map_err(bad)?;
         self.refresh()?;
-        Ok(meta.episodes_done)
+        Ok((meta.episodes_done, meta.best_validation))
     }
 }
 
@@ -491,10 +534,13 @@ pub fn train(
 ) -> Result<TrainOutcome, TrainError> {
     std::fs::create_dir_all(out).map_err(|source| TrainError::Io { path: out.to_owned(), source })?;
     let mut learner = Learner::new(config)?;
-    let first = match resume {
+    let (first, mut best_return) = match resume {
         Some(ckpt) => learner.load(ckpt)?,
-        None => 0,
+        None => (0, None),
     };
+    let mut validations = Vec::new();
+    let mut best = out.join("best.onnx");
+    let mut have_best = best_return.is_some() && best.exists();
     let arenas = arenas(config)?;
     let kind = config.method.kind();
     let started = Instant::now();
@@ -506,7 +552,7 @@ pub fn train(
         let scenario = &arenas[episode % arenas.len()];
         let mut rng = episode_rng(config.seed, episode);
         let layout = scenario.layout(rand::Rng::random(&mut rng))?;
-        let mut env = TrainEnv::new(&layout, scenario.dt, kind, config.reward());
+        let mut env = TrainEnv::new(&layout, scenario.dt, kind, config.reward(), config.steps);
         let n = env.len();
         let mut buffers: Vec<Vec<Transition>> =
             (0..n).map(|_| Vec::with_capacity(config.update_every)).collect();
@@ -591,16 +637,90 @@ pub fn train(
         log.push(entry);
         let done = episode + 1;
         if done % config.checkpoint_every.max(1) == 0 || done == config.episodes {
-            let (ckpt, policy) = learner.save(out, done)?;
+            let mut validation = None;
+            if config.validation_episodes > 0 {
+                let mut v = validate(&learner, config, &arenas, done)?;
+                v.best = best_return.is_none_or(|b| v.return_mean > b);
+                if v.best {
+                    best_return = Some(v.return_mean);
+                }
+                validation = Some(v);
+            }
+            let (ckpt, policy) = learner.save(out, done, best_return)?;
             on_event(Event::Checkpoint { episodes: done, policy: &policy });
+            if let Some(v) = validation {
+                if v.best {
+                    best = out.join("best.onnx");
+                    std::fs::copy(&policy, &best)
+                        .map_err(|source| TrainError::Io { path: best.clone(), source })?;
+                    have_best = true;
+                }
+                on_event(Event::Validation(&v));
+                validations.push(v);
+            }
             paths = Some((ckpt, policy));
         }
     }
     let (checkpoint, policy) = match paths {
         Some(p) => p,
-        None => learner.save(out, first)?,
+        None => learner.save(out, first, best_return)?,
     };
-    Ok(TrainOutcome { policy, checkpoint, log })
+    Ok(TrainOutcome { policy, checkpoint, log, best: have_best.then_some(best), validations })
+}
+
+/// Salt of the validation layouts' stream, apart from every training episode's.
+const VALIDATION_STREAM: u64 = 0x5641_4C49_4441_5445;
+
+/// Flies `config.validation_episodes` episodes per arena with the noise-free policy, the
+/// one `policy.onnx` exports; it does not touch the learner or the training streams, so
+/// validating changes nothing about the policy trained.
+fn validate(
+    learner: &Learner,
+    config: &TrainConfig,
+    arenas: &[Scenario],
+    episodes: usize,
+) -> Result<Validation, TrainError> {
+    let kind = config.method.kind();
+    let (mut total, mut robots_runs, mut successes, mut runs, mut collisions) = (0.0f64, 0usize, 0, 0, 0);
+    for (a, scenario) in arenas.iter().enumerate() {
+        for k in 0..config.validation_episodes {
+            let mut rng = episode_rng(config.seed ^ VALIDATION_STREAM, a * 1000 + k);
+            let layout = scenario.layout(rand::Rng::random(&mut rng))?;
+            let mut env = TrainEnv::new(&layout, scenario.dt, kind, config.reward(), config.steps);
+            let n = env.len();
+            let (mut arrived, mut hits) = (0usize, 0usize);
+            for _ in 0..config.steps {
+                let mut commands: Vec<Option<Command>> = vec![None; n];
+                for (i, c) in commands.iter_mut().enumerate() {
+                    if env.is_active(i) {
+                        let (obs, nearest) = env.observe(i);
+                        let mu = learner.fast.forward_raw(&obs);
+                        *c = Some(env.command(i, nearest.as_ref(), &kind.squash(&mu)));
+                    }
+                }
+                for o in env.step(&commands).into_iter().flatten() {
+                    total += f64::from(o.reward);
+                    arrived += usize::from(o.arrived);
+                    hits += usize::from(o.hit_robot) + usize::from(o.hit_obstacle);
+                }
+                if env.finished() {
+                    break;
+                }
+            }
+            robots_runs += n;
+            runs += 1;
+            successes += usize::from(arrived == n && hits == 0);
+            collisions += hits;
+        }
+    }
+    Ok(Validation {
+        episodes,
+        return_mean: (total / robots_runs.max(1) as f64) as f32,
+        successes,
+        runs,
+        collisions,
+        best: false,
+    })
 }
 
 #[cfg(test)]
@@ -654,6 +774,7 @@ mod tests {
         let c = TrainConfig {
             progress: Progress::Potential,
             collision: Collision::Continue,
+            after_arrival: AfterArrival::Leave,
             gamma: 0.9,
             turn_penalty: 0.0,
             collision_penalty: -1000.0,
@@ -661,8 +782,8 @@ mod tests {
         };
         let r = c.reward();
         assert_eq!(
-            (r.progress, r.collision, r.gamma, r.turn),
-            (Progress::Potential, Collision::Continue, 0.9, 0.0)
+            (r.progress, r.collision, r.after_arrival, r.gamma, r.turn),
+            (Progress::Potential, Collision::Continue, AfterArrival::Leave, 0.9, 0.0)
         );
         assert_eq!((r.robot_collision, r.obstacle_collision), (-1000.0, -1000.0));
     }
