@@ -1,0 +1,328 @@
+//! The NatNet client as a sans-IO state machine.
+//!
+//! [`Session`] holds everything a NatNet client decides: when to send NAT_CONNECT and
+//! NAT_REQUEST_MODELDEF, when a unicast keepalive is due, which bitstream version decodes
+//! frames, which Streaming ID has which name, and which datagrams to drop. It never touches
+//! a socket or a clock: input is pushed with the time as an argument (`handle_*`), output is
+//! pulled (`poll_*`), as in quinn-proto. [`crate::LiveClient`] drives it over tokio sockets;
+//! replay drives it from recorded datagrams ([`Session::passive`]); tests drive it in
+//! virtual time.
+//!
+//! Polling order after any `handle_*` call: drain [`Session::poll_transmit`], then
+//! [`Session::poll_event`], then sleep until [`Session::poll_timeout`] and call
+//! [`Session::handle_timeout`].
+
+use std::collections::{HashMap, VecDeque};
+use std::net::SocketAddr;
+use std::sync::Arc;
+use std::time::Duration;
+
+use natnet::{DataSet, Decoder, Message, ModelDef, ParsePolicy, ServerInfo, Version};
+
+use crate::{Error, FrameStats, PoseFrame, UpAxis};
+
+/// How Motive transmits frames ("Transmission Type" in its streaming settings).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Mode {
+    /// Frames go to a multicast group (Motive's default); any number of clients listen.
+    #[default]
+    Multicast,
+    /// Frames go to the socket that sent NAT_CONNECT, for as long as it sends keepalives.
+    Unicast,
+}
+
+/// What a [`Session`] needs to know; every interval has a default that works with Motive.
+#[derive(Debug, Clone)]
+pub struct SessionConfig {
+    /// Motive's command address (port 1510 by default).
+    pub server: SocketAddr,
+    /// Multicast or unicast.
+    pub mode: Mode,
+    /// The stream's up axis; poses come out Z-up either way.
+    pub up_axis: UpAxis,
+    /// Resend NAT_CONNECT this often until SERVERINFO arrives (UDP may lose it).
+    pub connect_retry: Duration,
+    /// Unicast keepalive period. The natnet.md rule is "≤ 1 s"; 500 ms leaves room for one
+    /// lost keepalive before the SDK's 1 s cadence would have sent its second.
+    pub keepalive_interval: Duration,
+    /// Least time between two NAT_REQUEST_MODELDEF, so a stream full of unknown ids (a body
+    /// added in Motive but whose description is slow to come) does not flood the server.
+    pub modeldef_retry: Duration,
+}
+
+impl SessionConfig {
+    /// Defaults for a server at `server` (its command address).
+    pub fn new(server: SocketAddr, mode: Mode) -> Self {
+        Self {
+            server,
+            mode,
+            up_axis: UpAxis::Z,
+            connect_retry: Duration::from_secs(1),
+            keepalive_interval: Duration::from_millis(500),
+            modeldef_retry: Duration::from_secs(1),
+        }
+    }
+}
+
+/// A datagram for the server's command port.
+#[derive(Debug, Clone, PartialEq, Eq)]
+#[must_use]
+pub struct Transmit {
+    /// Where to send it.
+    pub destination: SocketAddr,
+    /// The whole NatNet datagram.
+    pub payload: Vec<u8>,
+}
+
+/// What the session learned from a datagram.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum Event {
+    /// SERVERINFO arrived: the server's name, versions and clock.
+    Connected(ServerInfo),
+    /// MODELDEF arrived and now names this many rigid bodies.
+    Models(usize),
+    /// A frame of data, decoded.
+    Frame(PoseFrame),
+}
+
+/// Counts of what the session received and did; nothing is dropped without being counted.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Counters {
+    /// Datagrams handed to the session.
+    pub datagrams: u64,
+    /// Datagrams dropped because they came from an address other than the server's.
+    pub foreign: u64,
+    /// Datagrams that did not decode.
+    pub decode_errors: u64,
+    /// Frames dropped because they came before SERVERINFO (bitstream version unknown).
+    pub early_frames: u64,
+    /// Frames decoded.
+    pub frames: u64,
+    /// Messages of other ids (responses, echoes, client requests seen in a capture).
+    pub other: u64,
+    /// NAT_CONNECT sent.
+    pub connects_sent: u64,
+    /// NAT_REQUEST_MODELDEF sent.
+    pub modeldef_requests: u64,
+    /// NAT_KEEPALIVE sent.
+    pub keepalives_sent: u64,
+}
+
+/// The client's state machine (see the module docs).
+#[derive(Debug)]
+pub struct Session {
+    config: SessionConfig,
+    passive: bool,
+    info: Option<ServerInfo>,
+    decoder: Option<Decoder>,
+    names: HashMap<i32, Arc<str>>,
+    transmits: VecDeque<Transmit>,
+    events: VecDeque<Event>,
+    next_connect: Option<Duration>,
+    next_keepalive: Option<Duration>,
+    last_modeldef_request: Option<Duration>,
+    counters: Counters,
+    stats: FrameStats,
+}
+
+impl Session {
+    /// A client of the server in `config`; call [`Self::handle_timeout`] once to start the
+    /// handshake.
+    pub fn new(config: SessionConfig) -> Self {
+        Self {
+            config,
+            passive: false,
+            info: None,
+            decoder: None,
+            names: HashMap::new(),
+            transmits: VecDeque::new(),
+            events: VecDeque::new(),
+            next_connect: Some(Duration::ZERO),
+            next_keepalive: None,
+            last_modeldef_request: None,
+            counters: Counters::default(),
+            stats: FrameStats::default(),
+        }
+    }
+
+    /// A listener that only decodes (replaying a recording or a capture): it sends nothing,
+    /// accepts datagrams from any address and, until a SERVERINFO is seen, decodes frames
+    /// with `version` if given.
+    pub fn passive(up_axis: UpAxis, version: Option<Version>) -> Result<Self, Error> {
+        let unspecified = SocketAddr::from(([0, 0, 0, 0], 0));
+        let mut s = Self::new(SessionConfig { up_axis, ..SessionConfig::new(unspecified, Mode::Multicast) });
+        s.passive = true;
+        s.next_connect = None;
+        if let Some(v) = version {
+            s.decoder = Some(decoder_for(v)?);
+        }
+        Ok(s)
+    }
+
+    /// SERVERINFO, once it arrived.
+    pub fn server_info(&self) -> Option<&ServerInfo> {
+        self.info.as_ref()
+    }
+
+    /// Streaming ID → rigid-body name, from the latest MODELDEF.
+    pub fn names(&self) -> &HashMap<i32, Arc<str>> {
+        &self.names
+    }
+
+    /// What was received and sent so far.
+    pub fn counters(&self) -> &Counters {
+        &self.counters
+    }
+
+    /// Gap, rate and latency statistics of the frames so far.
+    pub fn stats(&self) -> &FrameStats {
+        &self.stats
+    }
+
+    /// The configuration this session runs with.
+    pub fn config(&self) -> &SessionConfig {
+        &self.config
+    }
+
+    /// Handles one datagram received at `now` from `from`. A datagram from another address
+    /// than the server's is dropped and counted (Motive sends SERVERINFO from its command
+    /// port and frames from its data port, so only the IP address is compared). Errors are
+    /// also counted; the caller decides whether to log them.
+    pub fn handle_datagram(&mut self, now: Duration, from: SocketAddr, datagram: &[u8]) -> Result<(), Error> {
+        self.counters.datagrams += 1;
+        if !self.passive && from.ip() != self.config.server.ip() {
+            self.counters.foreign += 1;
+            return Ok(());
+        }
+        let result = self.decode(now, datagram);
+        if result.is_err() {
+            self.counters.decode_errors += 1;
+        }
+        result
+    }
+
+    fn decode(&mut self, now: Duration, datagram: &[u8]) -> Result<(), Error> {
+        let header = natnet::MessageHeader::parse(datagram).map_err(|e| Error::decode(datagram, e))?;
+        match header.message_id {
+            natnet::NAT_SERVERINFO => {
+                let info = ServerInfo::parse(datagram).map_err(|e| Error::decode(datagram, e))?;
+                self.decoder = Some(decoder_for(info.protocol_version)?);
+                self.next_connect = None;
+                if !self.passive {
+                    if self.config.mode == Mode::Unicast {
+                        self.next_keepalive = Some(now + self.config.keepalive_interval);
+                    }
+                    self.request_modeldef(now);
+                }
+                self.info = Some(info.clone());
+                self.events.push_back(Event::Connected(info));
+            }
+            natnet::NAT_MODELDEF => {
+                let Some(decoder) = self.decoder else { return Err(Error::VersionUnknown) };
+                // Compatible: only names and ids are needed, and it keeps descriptions of a
+                // newer layout (4.2's rotation offset) as opaque bytes instead of failing.
+                let model = ModelDef::parse(datagram, decoder.version()).map_err(|e| Error::decode(datagram, e))?;
+                self.names = rigid_body_names(&model);
+                self.events.push_back(Event::Models(self.names.len()));
+            }
+            natnet::NAT_FRAMEOFDATA => {
+                let Some(decoder) = self.decoder else {
+                    self.counters.early_frames += 1;
+                    return Ok(());
+                };
+                let decoded = decoder.parse(datagram).map_err(|e| Error::decode(datagram, e))?;
+                let Message::FrameOfData(frame) = decoded.message() else { return Ok(()) };
+                let clock_hz = self.info.as_ref().map_or(0, |i| i.high_res_clock_frequency);
+                let mut unknown = false;
+                let pose = PoseFrame::from_natnet(frame, now, clock_hz, self.config.up_axis, |id| {
+                    let name = self.names.get(&id).cloned();
+                    unknown |= name.is_none();
+                    name
+                });
+                if (unknown || pose.models_changed) && !self.passive {
+                    self.request_modeldef(now);
+                }
+                self.counters.frames += 1;
+                self.stats.observe(&pose);
+                self.events.push_back(Event::Frame(pose));
+            }
+            _ => self.counters.other += 1,
+        }
+        Ok(())
+    }
+
+    fn request_modeldef(&mut self, now: Duration) {
+        let due = self.last_modeldef_request.is_none_or(|t| now >= t + self.config.modeldef_retry);
+        if due {
+            self.last_modeldef_request = Some(now);
+            self.counters.modeldef_requests += 1;
+            self.send(vec![natnet::NAT_REQUEST_MODELDEF as u8, 0, 0, 0]);
+        }
+    }
+
+    fn send(&mut self, payload: Vec<u8>) {
+        self.transmits.push_back(Transmit { destination: self.config.server, payload });
+    }
+
+    /// Runs the timers due at `now`: NAT_CONNECT retries and unicast keepalives. Extra calls
+    /// are no-ops.
+    pub fn handle_timeout(&mut self, now: Duration) {
+        if let Some(at) = self.next_connect
+            && now >= at
+        {
+            self.counters.connects_sent += 1;
+            self.send(connect_datagram());
+            self.next_connect = Some(now + self.config.connect_retry);
+        }
+        if let Some(at) = self.next_keepalive
+            && now >= at
+        {
+            self.counters.keepalives_sent += 1;
+            self.send(natnet::command::keepalive_datagram().to_vec());
+            self.next_keepalive = Some(now + self.config.keepalive_interval);
+        }
+    }
+
+    /// When [`Self::handle_timeout`] should next be called.
+    pub fn poll_timeout(&self) -> Option<Duration> {
+        [self.next_connect, self.next_keepalive].into_iter().flatten().min()
+    }
+
+    /// The next datagram to send to the server.
+    pub fn poll_transmit(&mut self) -> Option<Transmit> {
+        self.transmits.pop_front()
+    }
+
+    /// The next thing learned.
+    pub fn poll_event(&mut self) -> Option<Event> {
+        self.events.pop_front()
+    }
+}
+
+/// NAT_CONNECT in the NatNet 4.x form (sender block, then "bitstream 0.0.0.0": stream the
+/// server's current version), which NatNet 3.x servers also accept.
+fn connect_datagram() -> Vec<u8> {
+    natnet::command::connect_request_with(natnet::command::ConnectOptions::default())
+        .map(|r| r.as_bytes().to_vec())
+        .unwrap_or_else(|_| vec![natnet::NAT_CONNECT as u8, 0, 0, 0])
+}
+
+/// The decoder for a server's bitstream version. NatNet 4.2 and later keep the 4.1 frame
+/// layout (only MODELDEF gained a rigid-body rotation offset, which we do not need), so they
+/// decode with the 4.1 layout; before 3.0 the frame layout differs and is rejected.
+fn decoder_for(version: Version) -> Result<Decoder, Error> {
+    let layout = if version.at_least(4, 2) { Version::V4_1 } else { version };
+    Decoder::new(layout).map(|d| d.with_policy(ParsePolicy::Strict)).map_err(|_| Error::UnsupportedVersion(version))
+}
+
+fn rigid_body_names(model: &ModelDef) -> HashMap<i32, Arc<str>> {
+    model
+        .datasets
+        .iter()
+        .filter_map(|d| match d {
+            DataSet::RigidBody(rb) => Some((rb.id, Arc::from(rb.name.as_str()))),
+            _ => None,
+        })
+        .collect()
+}
