@@ -3,12 +3,17 @@
 #![deny(missing_docs)]
 
 mod error;
+pub mod motive;
+mod net;
 mod pose;
 mod session;
 mod stats;
 
 pub use error::Error;
+pub use natnet;
+pub use net::{
+    ClientConfig, DEFAULT_COMMAND_PORT, DEFAULT_DATA_PORT, DEFAULT_MULTICAST_GROUP, LiveClient, now,
+};
 pub use pose::{BodyPose, PoseFrame, UpAxis};
 pub use session::{Counters, Event, Mode, Session, SessionConfig, Transmit};
 pub use stats::FrameStats;
-pub use natnet;

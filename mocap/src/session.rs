@@ -222,7 +222,8 @@ impl Session {
                 let Some(decoder) = self.decoder else { return Err(Error::VersionUnknown) };
                 // Compatible: only names and ids are needed, and it keeps descriptions of a
                 // newer layout (4.2's rotation offset) as opaque bytes instead of failing.
-                let model = ModelDef::parse(datagram, decoder.version()).map_err(|e| Error::decode(datagram, e))?;
+                let model =
+                    ModelDef::parse(datagram, decoder.version()).map_err(|e| Error::decode(datagram, e))?;
                 self.names = rigid_body_names(&model);
                 self.events.push_back(Event::Models(self.names.len()));
             }
@@ -313,7 +314,9 @@ fn connect_datagram() -> Vec<u8> {
 /// decode with the 4.1 layout; before 3.0 the frame layout differs and is rejected.
 fn decoder_for(version: Version) -> Result<Decoder, Error> {
     let layout = if version.at_least(4, 2) { Version::V4_1 } else { version };
-    Decoder::new(layout).map(|d| d.with_policy(ParsePolicy::Strict)).map_err(|_| Error::UnsupportedVersion(version))
+    Decoder::new(layout)
+        .map(|d| d.with_policy(ParsePolicy::Strict))
+        .map_err(|_| Error::UnsupportedVersion(version))
 }
 
 fn rigid_body_names(model: &ModelDef) -> HashMap<i32, Arc<str>> {

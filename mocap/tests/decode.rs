@@ -127,7 +127,9 @@ fn echo_and_request_fixtures_are_other_messages() {
         ("connect_packet_v3.bin", 0),
         ("discovery_packet_v3.bin", 14),
     ] {
-        let Message::Other { id: got, payload } = d.parse(&fixture(file)).unwrap().into_message() else { panic!() };
+        let Message::Other { id: got, payload } = d.parse(&fixture(file)).unwrap().into_message() else {
+            panic!()
+        };
         assert_eq!(got, id, "{file}");
         if id == 12 {
             assert_eq!(u64::from_le_bytes(payload[..8].try_into().unwrap()), 278_554_190);
@@ -243,7 +245,12 @@ fn decode_all(bytes: &[u8]) {
 
 #[test]
 fn every_truncation_of_every_fixture_is_an_error() {
-    for file in ["serverinfo_packet_v3.bin", "modeldef_packet_v3.bin", "mocapframe_packet_v3.bin", "mocapframe_packet_occluded_v3.bin"] {
+    for file in [
+        "serverinfo_packet_v3.bin",
+        "modeldef_packet_v3.bin",
+        "mocapframe_packet_v3.bin",
+        "mocapframe_packet_occluded_v3.bin",
+    ] {
         let bytes = fixture(file);
         let decoder = Decoder::new(V3).unwrap();
         for cut in 0..bytes.len() {

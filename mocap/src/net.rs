@@ -1,0 +1,203 @@
+//! The thin tokio adapter around [`Session`]: sockets, the clock, and a bounded driver loop.
+
+use std::net::{IpAddr, Ipv4Addr, SocketAddr, SocketAddrV4};
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
+
+use socket2::{Domain, Protocol, Socket, Type};
+use tokio::net::UdpSocket;
+
+use crate::{Error, Event, Mode, PoseFrame, Session, SessionConfig};
+
+/// NatNet's default command port (`NATNET_DEFAULT_PORT_COMMAND`).
+pub const DEFAULT_COMMAND_PORT: u16 = 1510;
+/// NatNet's default data port (`NATNET_DEFAULT_PORT_DATA`).
+pub const DEFAULT_DATA_PORT: u16 = 1511;
+/// NatNet's default multicast group.
+pub const DEFAULT_MULTICAST_GROUP: Ipv4Addr = Ipv4Addr::new(239, 255, 42, 99);
+
+/// Largest NatNet datagram (`MAX_PACKETSIZE` is 65503; a UDP payload is at most 65507).
+const MAX_DATAGRAM: usize = 65_536;
+
+/// How to reach Motive.
+#[derive(Debug, Clone)]
+pub struct ClientConfig {
+    /// The session: server command address, mode, up axis, intervals.
+    pub session: SessionConfig,
+    /// Local interface address: the multicast group is joined on it and the command socket
+    /// binds to it (0.0.0.0 = any interface, the OS's default route for multicast).
+    pub local: IpAddr,
+    /// Multicast data port to listen on (Motive's "Data Port", 1511).
+    pub data_port: u16,
+    /// Multicast group to join (Motive's "Multicast Interface", 239.255.42.99).
+    pub multicast_group: Ipv4Addr,
+}
+
+impl ClientConfig {
+    /// Motive's defaults for a server at `server` (its command address).
+    pub fn new(server: SocketAddr, mode: Mode) -> Self {
+        Self {
+            session: SessionConfig::new(server, mode),
+            local: IpAddr::V4(Ipv4Addr::UNSPECIFIED),
+            data_port: DEFAULT_DATA_PORT,
+            multicast_group: DEFAULT_MULTICAST_GROUP,
+        }
+    }
+}
+
+/// A live NatNet client: [`Session`] over tokio UDP sockets.
+///
+/// Unicast uses one socket (port 0): NAT_CONNECT, keepalives and the frames all go through
+/// it, since a unicast Motive streams to the socket that connected. Multicast adds a data
+/// socket bound to `0.0.0.0:data_port` with `SO_REUSEADDR` (several clients on one host can
+/// listen), joined to the group on the configured local interface.
+#[derive(Debug)]
+pub struct LiveClient {
+    session: Session,
+    command: UdpSocket,
+    data: Option<UdpSocket>,
+    buf: Vec<u8>,
+    data_buf: Vec<u8>,
+}
+
+/// The local clock the sessions run on: time since the UNIX epoch, so receive times in
+/// recordings are wall-clock times. (A clock step would only shift a keepalive or retry.)
+pub fn now() -> Duration {
+    SystemTime::now().duration_since(UNIX_EPOCH).unwrap_or_default()
+}
+
+pub(crate) fn socket_error(what: &str, addr: SocketAddr, source: std::io::Error) -> Error {
+    Error::Socket { what: what.to_string(), addr, source }
+}
+
+impl LiveClient {
+    /// Opens the sockets and starts the handshake; the first events tell when it finished.
+    pub async fn open(config: ClientConfig) -> Result<Self, Error> {
+        let bind = SocketAddr::new(config.local, 0);
+        let command =
+            UdpSocket::bind(bind).await.map_err(|e| socket_error("bind command socket", bind, e))?;
+        let data = match config.session.mode {
+            Mode::Unicast => None,
+            Mode::Multicast => Some(join_multicast(&config)?),
+        };
+        Ok(Self {
+            session: Session::new(config.session),
+            command,
+            data,
+            buf: vec![0; MAX_DATAGRAM],
+            data_buf: vec![0; MAX_DATAGRAM],
+        })
+    }
+
+    /// Opens the sockets and waits up to `timeout` for SERVERINFO.
+    pub async fn connect(config: ClientConfig, timeout: Duration) -> Result<Self, Error> {
+        let server = config.session.server;
+        let mut client = Self::open(config).await?;
+        let handshake = async {
+            loop {
+                if let Event::Connected(_) = client.next_event().await? {
+                    return Ok::<_, Error>(());
+                }
+            }
+        };
+        match tokio::time::timeout(timeout, handshake).await {
+            Ok(r) => r.map(|()| client),
+            Err(_) => Err(Error::ConnectTimeout { server, waited_ms: timeout.as_millis() as u64 }),
+        }
+    }
+
+    /// The local address of the command socket (the unicast frames' destination).
+    pub fn local_addr(&self) -> Result<SocketAddr, Error> {
+        let unspecified = SocketAddr::from(([0, 0, 0, 0], 0));
+        self.command.local_addr().map_err(|e| socket_error("local address", unspecified, e))
+    }
+
+    /// The session: server info, names, counters, statistics.
+    pub fn session(&self) -> &Session {
+        &self.session
+    }
+
+    /// The next event (SERVERINFO, MODELDEF, a frame). Drives sockets and timers until one
+    /// comes; a datagram that does not decode is counted and logged, never fatal.
+    pub async fn next_event(&mut self) -> Result<Event, Error> {
+        self.next_event_tapped(&mut |_, _| {}).await
+    }
+
+    /// The next frame, skipping other events.
+    pub async fn next_frame(&mut self) -> Result<PoseFrame, Error> {
+        loop {
+            if let Event::Frame(f) = self.next_event().await? {
+                return Ok(f);
+            }
+        }
+    }
+
+    /// Like [`Self::next_event`], but also hands every datagram accepted from the server
+    /// (foreign ones are not) with its receive time to `tap`, for recording.
+    pub async fn next_event_tapped(&mut self, tap: &mut dyn FnMut(Duration, &[u8])) -> Result<Event, Error> {
+        loop {
+            while let Some(t) = self.session.poll_transmit() {
+                // A lost request is retried by the session's timers; log, don't fail.
+                if let Err(e) = self.command.send_to(&t.payload, t.destination).await {
+                    tracing::warn!("NatNet send to {}: {e}", t.destination);
+                }
+            }
+            if let Some(event) = self.session.poll_event() {
+                return Ok(event);
+            }
+            let Some((from, n, on_data)) = self.receive().await else { continue };
+            let bytes = if on_data { &self.data_buf[..n] } else { &self.buf[..n] };
+            let t = now();
+            let foreign_before = self.session.counters().foreign;
+            let result = self.session.handle_datagram(t, from, bytes);
+            if self.session.counters().foreign == foreign_before {
+                tap(t, bytes);
+            }
+            if let Err(e) = result {
+                tracing::warn!("NatNet datagram from {from}: {e}");
+            }
+        }
+    }
+
+    /// Waits for one datagram (source, length, on the data socket?) or the session's next
+    /// deadline, whichever is first; `None` after running the timers or a receive error.
+    async fn receive(&mut self) -> Option<(SocketAddr, usize, bool)> {
+        let wait = self.session.poll_timeout().map(|t| t.saturating_sub(now()));
+        let sleep = async {
+            match wait {
+                Some(d) => tokio::time::sleep(d).await,
+                None => std::future::pending().await,
+            }
+        };
+        let data = async {
+            match &self.data {
+                Some(s) => s.recv_from(&mut self.data_buf).await,
+                None => std::future::pending().await,
+            }
+        };
+        let got = tokio::select! {
+            got = self.command.recv_from(&mut self.buf) => got.map(|(n, f)| (f, n, false)),
+            got = data => got.map(|(n, f)| (f, n, true)),
+            () = sleep => { self.session.handle_timeout(now()); return None }
+        };
+        got.map_err(|e| tracing::debug!("NatNet receive: {e}")).ok()
+    }
+}
+
+fn join_multicast(config: &ClientConfig) -> Result<UdpSocket, Error> {
+    let bind = SocketAddr::V4(SocketAddrV4::new(Ipv4Addr::UNSPECIFIED, config.data_port));
+    let group = config.multicast_group;
+    let interface = match config.local {
+        IpAddr::V4(ip) => ip,
+        IpAddr::V6(_) => return Err(Error::Config("NatNet multicast is IPv4: --local must be IPv4".into())),
+    };
+    let what = |w: &str| format!("{w} (multicast data socket, group {group} on {interface})");
+    let socket = Socket::new(Domain::IPV4, Type::DGRAM, Some(Protocol::UDP))
+        .map_err(|e| socket_error(&what("create"), bind, e))?;
+    socket.set_reuse_address(true).map_err(|e| socket_error(&what("SO_REUSEADDR"), bind, e))?;
+    #[cfg(unix)]
+    socket.set_reuse_port(true).map_err(|e| socket_error(&what("SO_REUSEPORT"), bind, e))?;
+    socket.bind(&bind.into()).map_err(|e| socket_error(&what("bind"), bind, e))?;
+    socket.join_multicast_v4(&group, &interface).map_err(|e| socket_error(&what("join"), bind, e))?;
+    socket.set_nonblocking(true).map_err(|e| socket_error(&what("non-blocking"), bind, e))?;
+    UdpSocket::from_std(socket.into()).map_err(|e| socket_error(&what("register"), bind, e))
+}
