@@ -6,6 +6,8 @@ mod error;
 pub mod motive;
 mod net;
 mod pose;
+mod record;
+mod replay;
 mod session;
 mod stats;
 
@@ -15,5 +17,7 @@ pub use net::{
     ClientConfig, DEFAULT_COMMAND_PORT, DEFAULT_DATA_PORT, DEFAULT_MULTICAST_GROUP, LiveClient, now,
 };
 pub use pose::{BodyPose, PoseFrame, UpAxis};
+pub use record::{DATAGRAM_TOPIC, NATNET_ENCODING, POSES_TOPIC, Recorder, TRANSFORMS_TOPIC, WORLD_FRAME};
+pub use replay::{Pacing, PoseSource, Recording, Replay};
 pub use session::{Counters, Event, Mode, Session, SessionConfig, Transmit};
 pub use stats::FrameStats;

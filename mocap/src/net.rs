@@ -133,7 +133,10 @@ impl LiveClient {
 
     /// Like [`Self::next_event`], but also hands every datagram accepted from the server
     /// (foreign ones are not) with its receive time to `tap`, for recording.
-    pub async fn next_event_tapped(&mut self, tap: &mut dyn FnMut(Duration, &[u8])) -> Result<Event, Error> {
+    pub async fn next_event_tapped(
+        &mut self,
+        tap: &mut (dyn FnMut(Duration, &[u8]) + Send),
+    ) -> Result<Event, Error> {
         loop {
             while let Some(t) = self.session.poll_transmit() {
                 // A lost request is retried by the session's timers; log, don't fail.

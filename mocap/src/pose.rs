@@ -92,6 +92,35 @@ pub struct PoseFrame {
 }
 
 impl PoseFrame {
+    /// The frame as one JSON object: `frame, t` (Motive's timestamp, s), `received` (s since
+    /// the UNIX epoch), `mid_exposure` and `server_latency` (s, or null), and
+    /// `bodies: [{id, name, pos, quat, valid, err}]` (`quat` is `[x, y, z, w]`; NaN is null).
+    /// The format of `rpf mocap listen --json` and of the `/mocap/poses` MCAP channel.
+    pub fn to_json(&self) -> serde_json::Value {
+        let bodies: Vec<_> = self
+            .bodies
+            .iter()
+            .map(|b| {
+                serde_json::json!({
+                    "id": b.id,
+                    "name": b.name.as_deref(),
+                    "pos": b.position,
+                    "quat": b.orientation,
+                    "valid": b.valid,
+                    "err": b.mean_marker_error,
+                })
+            })
+            .collect();
+        serde_json::json!({
+            "frame": self.frame_number,
+            "t": self.timestamp,
+            "received": self.received.as_secs_f64(),
+            "mid_exposure": self.mid_exposure,
+            "server_latency": self.server_latency,
+            "bodies": bodies,
+        })
+    }
+
     /// The body named `name`, if present in this frame.
     pub fn body(&self, name: &str) -> Option<&BodyPose> {
         self.bodies.iter().find(|b| b.name.as_deref() == Some(name))

@@ -1,5 +1,6 @@
 //! The real Motive 2.1 fixtures decode to the values their README lists; bad input gives
 //! errors, never panics.
+#![allow(clippy::excessive_precision, reason = "values are quoted as the fixture README prints them")]
 
 use std::net::SocketAddr;
 use std::path::PathBuf;

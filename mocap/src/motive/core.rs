@@ -97,7 +97,11 @@ impl MotiveConfig {
             )));
         }
         let i = &self.impairments;
-        if !(0.0..=1.0).contains(&i.loss) || !(i.position_noise >= 0.0) || self.clock_hz == 0 {
+        if !(0.0..=1.0).contains(&i.loss)
+            || i.position_noise.is_nan()
+            || i.position_noise < 0.0
+            || self.clock_hz == 0
+        {
             return Err(Error::Config("loss must be in [0, 1], noise ≥ 0 and the clock > 0".into()));
         }
         Ok(())

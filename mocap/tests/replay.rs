@@ -1,0 +1,194 @@
+//! Replay sources: the real pcapng capture, our MCAP recordings (whole and cut off), pacing.
+
+use std::collections::BTreeMap;
+use std::net::{IpAddr, Ipv4Addr, SocketAddr};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use rpf_mocap::motive::{FixedScene, MotiveConfig, SceneBody, SimMotive};
+use rpf_mocap::natnet::Version;
+use rpf_mocap::{
+    ClientConfig, Event, LiveClient, Mode, Pacing, PoseFrame, PoseSource, Recorder, Recording, Replay, UpAxis,
+};
+use tokio::time::{Instant, timeout};
+
+fn capture() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/natnet-motive21/raw/traffic.pcapng")
+}
+
+#[test]
+fn pcapng_gives_518_consecutive_frames_of_racequad() {
+    let rec = Recording::from_capture(&capture(), UpAxis::Y).unwrap();
+    assert_eq!(rec.truncated(), None);
+    assert_eq!(rec.counters().decode_errors, 0);
+    let span = rec.duration().as_secs_f64();
+    assert!((span - 4.3).abs() < 0.05, "recorded span {span} s");
+    let frames: Vec<PoseFrame> = rec.collect();
+    assert_eq!(frames.len(), 518);
+    assert_eq!(frames[0].frame_number, 162_734);
+    for pair in frames.windows(2) {
+        assert_eq!(pair[1].frame_number, pair[0].frame_number + 1);
+        assert!(pair[1].received >= pair[0].received);
+    }
+    for f in &frames {
+        assert_eq!(f.bodies.len(), 1);
+        let b = &f.bodies[0];
+        assert!(b.id == 2 && b.valid, "frame {}", f.frame_number);
+        // Y-up in the capture, Z-up out: the still body sits ~1.447 m up.
+        assert!((b.position[2] - 1.447).abs() < 0.01, "{:?}", b.position);
+    }
+    // MODELDEF is in the capture, after the first frames: from then on the body is named.
+    let first_named = frames.iter().position(|f| f.body("RaceQuad").is_some()).expect("named after MODELDEF");
+    assert!(frames[first_named..].iter().all(|f| f.body("RaceQuad").is_some()));
+    // Motive's latency in the capture: 5.41 ms mean (natnet.md §6).
+    let mean = frames.iter().map(|f| f.server_latency.unwrap()).sum::<f64>() / frames.len() as f64;
+    assert!((mean - 0.00541).abs() < 0.0002, "{mean}");
+}
+
+#[test]
+fn cut_captures_give_a_prefix_and_never_panic() {
+    let bytes = std::fs::read(capture()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let all: Vec<i32> =
+        Recording::from_capture(&capture(), UpAxis::Z).unwrap().map(|f| f.frame_number).collect();
+    for cut in (0..bytes.len()).step_by(4_999).chain([bytes.len() - 1]) {
+        let path = dir.path().join("cut.pcapng");
+        std::fs::write(&path, &bytes[..cut]).unwrap();
+        let Ok(rec) = Recording::from_capture(&path, UpAxis::Z) else { continue };
+        if cut > 1_000 {
+            assert!(rec.truncated().is_some(), "cut at {cut}");
+        }
+        let got: Vec<i32> = rec.map(|f| f.frame_number).collect();
+        assert_eq!(got[..], all[..got.len()], "cut at {cut}");
+    }
+}
+
+#[tokio::test(start_paused = true)]
+async fn replay_paces_by_recorded_time_in_virtual_time() {
+    for speed in [1.0, 4.0] {
+        let rec = Recording::from_capture(&capture(), UpAxis::Y).unwrap();
+        let span = rec.duration();
+        let mut replay = Replay::new(rec, Pacing::Speed(speed)).unwrap();
+        let start = Instant::now();
+        let mut n = 0;
+        while let Some(_f) = replay.next_frame().await.unwrap() {
+            n += 1;
+        }
+        let took = start.elapsed().as_secs_f64();
+        assert_eq!(n, 518);
+        let expected = span.as_secs_f64() / speed;
+        assert!((took - expected).abs() < 0.01, "speed {speed}: {took} s, expected {expected} s");
+    }
+}
+
+#[tokio::test]
+async fn replay_at_speed_on_the_real_clock_and_as_fast_as_possible() {
+    let rec = Recording::from_capture(&capture(), UpAxis::Y).unwrap();
+    let span = rec.duration();
+    let mut replay = Replay::new(rec.clone(), Pacing::Speed(20.0)).unwrap();
+    let start = std::time::Instant::now();
+    let mut last = None;
+    while let Some(f) = timeout(Duration::from_secs(5), replay.next_frame()).await.unwrap().unwrap() {
+        last = Some(f.frame_number);
+    }
+    // Sleeps never end early, so a paced replay cannot be quicker than its schedule.
+    assert!(start.elapsed() >= span.div_f64(20.0), "{:?}", start.elapsed());
+    assert_eq!(last, Some(163_251));
+
+    let mut fast = Replay::new(rec, Pacing::AsFastAsPossible).unwrap();
+    let mut numbers = Vec::new();
+    while let Some(f) = fast.next_frame().await.unwrap() {
+        numbers.push(f.frame_number);
+    }
+    assert_eq!(numbers, (162_734..=163_251).collect::<Vec<_>>());
+    assert!(Replay::new(Recording::default(), Pacing::Speed(0.0)).is_err());
+}
+
+/// Serves on loopback, records `n` frames' datagrams and poses to `path`, and returns the
+/// frames the live client produced.
+async fn record_live(path: &Path, n: usize, flush: Duration) -> Vec<PoseFrame> {
+    let localhost = IpAddr::V4(Ipv4Addr::LOCALHOST);
+    let scene =
+        FixedScene(vec![SceneBody::at(1, "cf1", [0.0, 0.0, 1.0]), SceneBody::at(2, "cf2", [1.0, 1.0, 0.5])]);
+    let mut config = MotiveConfig::new(Version::V4_1, 240.0, Mode::Unicast);
+    config.impairments.position_noise = 0.002;
+    let sim = SimMotive::spawn(config, scene, SocketAddr::new(localhost, 0)).await.unwrap();
+    let mut client_config = ClientConfig::new(sim.command_addr(), Mode::Unicast);
+    client_config.local = localhost;
+    let mut client = LiveClient::open(client_config).await.unwrap();
+    let mut recorder = Recorder::create(path, &BTreeMap::new()).unwrap();
+    recorder.set_flush_interval(flush);
+    let mut frames = Vec::new();
+    timeout(Duration::from_secs(10), async {
+        while frames.len() < n {
+            let mut datagrams = Vec::new();
+            let event = client.next_event_tapped(&mut |t, d| datagrams.push((t, d.to_vec()))).await.unwrap();
+            for (t, d) in datagrams {
+                recorder.record_datagram(t, &d).unwrap();
+            }
+            if let Event::Frame(f) = event {
+                recorder.record_frame(&f).unwrap();
+                frames.push(f);
+            }
+        }
+    })
+    .await
+    .unwrap();
+    recorder.finish().unwrap();
+    frames
+}
+
+#[tokio::test]
+async fn an_mcap_recording_replays_to_the_same_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("live.mcap");
+    let live = record_live(&path, 120, Duration::from_secs(1)).await;
+    let rec = Recording::from_mcap(&path, UpAxis::Z).unwrap();
+    assert_eq!(rec.truncated(), None);
+    let replayed: Vec<PoseFrame> = rec.collect();
+    assert_eq!(replayed, live);
+    assert!(replayed.last().unwrap().body("cf2").is_some());
+
+    // The file is a standard, indexed MCAP with the documented channels.
+    let bytes = std::fs::read(&path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().expect("summary");
+    let mut topics: Vec<_> =
+        summary.channels.values().map(|c| (c.topic.clone(), c.message_encoding.clone())).collect();
+    topics.sort();
+    assert_eq!(
+        topics,
+        [("/mocap/poses", "json"), ("/mocap/tf", "json"), ("/natnet/datagram", "natnet")]
+            .map(|(a, b)| (a.to_string(), b.to_string()))
+    );
+    let poses = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == "/mocap/poses")
+        .map(|m| serde_json::from_slice::<serde_json::Value>(&m.data).unwrap())
+        .collect::<Vec<_>>();
+    assert_eq!(poses.len(), live.len());
+    assert_eq!(poses[0]["frame"], live[0].frame_number);
+}
+
+#[tokio::test]
+async fn a_cut_off_mcap_replays_up_to_its_last_complete_chunk() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("live.mcap");
+    // A chunk every 50 ms of recording: ~12 frames per chunk at 240 Hz.
+    let live = record_live(&path, 240, Duration::from_millis(50)).await;
+    let bytes = std::fs::read(&path).unwrap();
+    let cut_path = dir.path().join("cut.mcap");
+    let mut previous = 0;
+    for fraction in [0.3, 0.6, 0.9] {
+        let cut = (bytes.len() as f64 * fraction) as usize;
+        std::fs::write(&cut_path, &bytes[..cut]).unwrap();
+        let rec = Recording::from_mcap(&cut_path, UpAxis::Z).unwrap();
+        assert!(rec.truncated().is_some(), "cut at {cut} of {}", bytes.len());
+        let got: Vec<PoseFrame> = rec.collect();
+        assert!(got.len() > previous, "more file, more frames: {} after {previous}", got.len());
+        assert_eq!(got[..], live[..got.len()]);
+        previous = got.len();
+    }
+    // At most one chunk (≤ 50 ms ≈ 12 frames, plus its datagram neighbours) is lost at 90 %.
+    assert!(previous + 40 > (live.len() as f64 * 0.9) as usize, "{previous} of {}", live.len());
+}
