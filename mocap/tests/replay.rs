@@ -192,3 +192,45 @@ async fn a_cut_off_mcap_replays_up_to_its_last_complete_chunk() {
     // At most one chunk (≤ 50 ms ≈ 12 frames, plus its datagram neighbours) is lost at 90 %.
     assert!(previous + 40 > (live.len() as f64 * 0.9) as usize, "{previous} of {}", live.len());
 }
+
+fn csv_fixture() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/motive-csv/take.csv")
+}
+
+#[test]
+fn motive_csv_export_gives_named_z_up_frames_in_metres() {
+    let rec = Recording::from_motive_csv(&csv_fixture(), UpAxis::Y).unwrap();
+    let frames: Vec<PoseFrame> = rec.collect();
+    assert_eq!(frames.iter().map(|f| f.frame_number).collect::<Vec<_>>(), [0, 1, 2, 3]);
+    assert!((frames[3].timestamp - 0.025).abs() < 1e-9);
+    let cf1 = frames[1].body("cf1").unwrap();
+    // Y-up mm (100.5, 1000, -200) → Z-up m (0.1005, 0.2, 1.0).
+    assert_eq!((cf1.id, cf1.valid), (1, true));
+    for (a, b) in cf1.position.iter().zip([0.1005, 0.2, 1.0]) {
+        assert!((a - b).abs() < 1e-6, "{:?}", cf1.position);
+    }
+    assert!((cf1.mean_marker_error - 0.00000021).abs() < 1e-9);
+    // The marker columns are skipped: two bodies only.
+    assert_eq!(frames[0].bodies.len(), 2);
+    // Empty cells: cf2 untracked in frame 1 only.
+    let valid: Vec<bool> = frames.iter().map(|f| f.body("cf2").unwrap().valid).collect();
+    assert_eq!(valid, [true, false, true, true]);
+    // 90° about Motive's Y (up) is 90° about Z in the Z-up world: q = (0, 0, 0.7071, 0.7071).
+    let q = frames[0].body("cf2").unwrap().orientation;
+    assert!(q[0].abs() < 1e-6 && q[1].abs() < 1e-6 && (q[2] - 0.707_107).abs() < 1e-5, "{q:?}");
+}
+
+#[test]
+fn bad_motive_csv_names_the_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = std::fs::read_to_string(csv_fixture()).unwrap();
+    let path = dir.path().join("bad.csv");
+    std::fs::write(&path, good.replace("2,0.016667", "2,zero")).unwrap();
+    let err = Recording::from_motive_csv(&path, UpAxis::Y).unwrap_err().to_string();
+    assert!(err.contains("bad.csv:10:") && err.contains("`zero` is not a number"), "{err}");
+    std::fs::write(&path, good.replace("Quaternion", "XYZ")).unwrap();
+    let err = Recording::from_motive_csv(&path, UpAxis::Y).unwrap_err().to_string();
+    assert!(err.contains("Rotation Type XYZ"), "{err}");
+    std::fs::write(&path, "Format Version,1.23\n").unwrap();
+    assert!(Recording::from_motive_csv(&path, UpAxis::Y).is_err());
+}
