@@ -6,6 +6,7 @@
 #![forbid(unsafe_code)]
 
 mod eval;
+mod mocap;
 mod train;
 
 use std::process::ExitCode;
@@ -26,6 +27,8 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Train the RPF policy (or the vanilla PPO baseline) with PPO.
     Train(train::TrainArgs),
+    /// Motion capture: probe a NatNet server, run a simulated Motive, record to MCAP.
+    Mocap(mocap::MocapArgs),
 }
 
 /// A failure the user can fix by changing the input; exits with code 2.
@@ -47,5 +50,6 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Eval(args) => eval::run(&args),
         Command::Train(args) => train::run(&args),
+        Command::Mocap(args) => mocap::run(&args),
     }
 }

@@ -182,3 +182,17 @@ fn natnet_4_2_server_is_decoded_with_the_4_1_layout() {
     let err = old.handle_datagram(Duration::ZERO, server, &info.to_datagram().unwrap()).unwrap_err();
     assert!(err.to_string().contains("2.10.0.0"), "{err}");
 }
+
+#[test]
+fn frame_rate_request_is_answered_and_unknown_requests_are_refused() {
+    let client: SocketAddr = CLIENT.parse().unwrap();
+    let mut core =
+        MotiveCore::new(MotiveConfig::new(Version::V4_1, 240.0, Mode::Multicast), Box::new(scene())).unwrap();
+    core.handle_datagram(Duration::ZERO, client, b"\x02\x00\x0a\x00FrameRate\x00").unwrap();
+    let reply = core.poll_reply().unwrap();
+    assert_eq!(reply.payload[..4], [3, 0, 4, 0]);
+    assert_eq!(f32::from_le_bytes(reply.payload[4..8].try_into().unwrap()), 240.0);
+    core.handle_datagram(Duration::ZERO, client, b"\x02\x00\x0c\x00TestRequest\x00").unwrap();
+    assert_eq!(core.poll_reply().unwrap().payload, [100, 0, 0, 0]);
+    assert!(core.handle_datagram(Duration::ZERO, client, &[2]).is_err(), "a truncated header is an error");
+}

@@ -1,6 +1,7 @@
 //! End-to-end tests: the `rpf` binary as a user runs it.
 
 mod eval;
+mod mocap;
 mod train;
 
 use std::path::Path;

@@ -1,0 +1,393 @@
+//! `rpf mocap`: the NatNet probe (`listen`), the simulated Motive (`serve`) and the recorder
+//! (`record`). The work is done by rpf-mocap; this module parses flags and prints.
+
+use std::collections::BTreeMap;
+use std::net::{IpAddr, Ipv4Addr, SocketAddr};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::Context;
+use rpf_mocap::motive::{FixedScene, Impairments, MotiveConfig, Occlusion, SceneBody, SimMotive};
+use rpf_mocap::natnet::Version;
+use rpf_mocap::{
+    ClientConfig, DEFAULT_COMMAND_PORT, DEFAULT_DATA_PORT, DEFAULT_MULTICAST_GROUP, Event, LiveClient, Mode,
+    PoseFrame, Recorder, UpAxis,
+};
+
+use crate::UsageError;
+
+/// Arguments of `rpf mocap`.
+#[derive(Debug, clap::Args)]
+pub struct MocapArgs {
+    #[command(subcommand)]
+    command: MocapCommand,
+}
+
+#[derive(Debug, clap::Subcommand)]
+enum MocapCommand {
+    /// Connect to Motive (or a simulated one), print the server and its bodies, then frames.
+    Listen(ListenArgs),
+    /// Run a simulated Motive streaming a fixed scene.
+    Serve(ServeArgs),
+    /// Record a live NatNet stream to an MCAP file (raw datagrams and decoded poses).
+    Record(RecordArgs),
+}
+
+/// How to reach the NatNet server (shared by `listen` and `record`).
+#[derive(Debug, clap::Args)]
+struct ConnectArgs {
+    /// Motive's address: IP, or IP:PORT for a command port other than 1510.
+    #[arg(long, value_name = "ADDR")]
+    server: String,
+    /// Local interface IP to join the multicast group on and send from (default: any).
+    #[arg(long, value_name = "ADDR")]
+    local: Option<IpAddr>,
+    /// Motive's Transmission Type.
+    #[arg(long, default_value = "multicast", value_parser = ["multicast", "unicast"])]
+    mode: String,
+    /// Multicast data port (Motive's Data Port).
+    #[arg(long, default_value_t = DEFAULT_DATA_PORT)]
+    data_port: u16,
+    /// Multicast group (Motive's Multicast Interface).
+    #[arg(long, default_value_t = DEFAULT_MULTICAST_GROUP)]
+    group: Ipv4Addr,
+    /// The stream's Up Axis; poses are printed and recorded Z-up either way.
+    #[arg(long, default_value = "z", value_parser = ["y", "z"])]
+    up: String,
+    /// Seconds to wait for the server's answer, and then for each frame.
+    #[arg(long, default_value_t = 5.0)]
+    timeout: f64,
+}
+
+#[derive(Debug, clap::Args)]
+struct ListenArgs {
+    #[command(flatten)]
+    connect: ConnectArgs,
+    /// Stop after this many frames (default: run until interrupted).
+    #[arg(long)]
+    count: Option<u64>,
+    /// One JSON object per frame on stdout (`frame, t, bodies:[{id,name,pos,quat,valid}]`,
+    /// plus receive time, latency and marker error); server and bodies go to stderr.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, clap::Args)]
+struct RecordArgs {
+    #[command(flatten)]
+    connect: ConnectArgs,
+    /// The MCAP file to write (see docs/recording.md).
+    #[arg(long, value_name = "FILE.mcap")]
+    out: PathBuf,
+    /// Stop after this many frames (default: run until interrupted).
+    #[arg(long)]
+    count: Option<u64>,
+}
+
+#[derive(Debug, clap::Args)]
+struct ServeArgs {
+    /// Command address to answer on.
+    #[arg(long, default_value = "127.0.0.1:1510", value_name = "ADDR")]
+    bind: SocketAddr,
+    /// Frames per second (100–360).
+    #[arg(long, default_value_t = 120.0)]
+    rate: f64,
+    /// Transmission type.
+    #[arg(long, default_value = "multicast", value_parser = ["multicast", "unicast"])]
+    mode: String,
+    /// NatNet bitstream version.
+    #[arg(long, default_value = "4.1", value_parser = ["3.0", "4.1"])]
+    natnet: String,
+    /// Multicast data port announced and streamed to.
+    #[arg(long, default_value_t = DEFAULT_DATA_PORT)]
+    data_port: u16,
+    /// Multicast group.
+    #[arg(long, default_value_t = DEFAULT_MULTICAST_GROUP)]
+    group: Ipv4Addr,
+    /// A rigid body, `NAME=X,Y,Z` in metres (Z-up); repeat for more. Streaming IDs are 1, 2, …
+    /// in order. Default: one body `cf1` at 0,0,0.
+    #[arg(long = "body", value_name = "NAME=X,Y,Z")]
+    bodies: Vec<String>,
+    /// Up Axis of the stream.
+    #[arg(long, default_value = "z", value_parser = ["y", "z"])]
+    up: String,
+    /// Gaussian position noise, standard deviation in metres.
+    #[arg(long, default_value_t = 0.0)]
+    noise: f32,
+    /// Probability that a frame is not sent.
+    #[arg(long, default_value_t = 0.0)]
+    loss: f64,
+    /// Mid-exposure → transmit latency in milliseconds.
+    #[arg(long, default_value_t = 5.0)]
+    latency_ms: f64,
+    /// Hide a body, `NAME=FROM-UNTIL` in seconds since start; repeatable.
+    #[arg(long = "occlude", value_name = "NAME=FROM-UNTIL")]
+    occlusions: Vec<String>,
+    /// Seed of the noise and loss.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Stop after this many seconds (default: run until interrupted).
+    #[arg(long)]
+    duration: Option<f64>,
+}
+
+/// Runs `rpf mocap …`.
+pub fn run(args: &MocapArgs) -> anyhow::Result<ExitCode> {
+    let runtime =
+        tokio::runtime::Builder::new_current_thread().enable_all().build().context("tokio runtime")?;
+    runtime.block_on(async {
+        match &args.command {
+            MocapCommand::Listen(a) => listen(a).await,
+            MocapCommand::Serve(a) => serve(a).await,
+            MocapCommand::Record(a) => record(a).await,
+        }
+    })
+}
+
+fn mode(name: &str) -> Mode {
+    if name == "unicast" { Mode::Unicast } else { Mode::Multicast }
+}
+
+fn up_axis(name: &str) -> UpAxis {
+    if name == "y" { UpAxis::Y } else { UpAxis::Z }
+}
+
+fn seconds(flag: &str, s: f64) -> Result<Duration, UsageError> {
+    Duration::try_from_secs_f64(s)
+        .map_err(|_| UsageError(format!("{flag} must be a non-negative number of seconds")))
+}
+
+impl ConnectArgs {
+    fn config(&self) -> Result<ClientConfig, UsageError> {
+        let server = match self.server.parse::<SocketAddr>() {
+            Ok(a) => a,
+            Err(_) => SocketAddr::new(
+                self.server
+                    .parse()
+                    .map_err(|_| UsageError(format!("--server {}: not an IP or IP:PORT", self.server)))?,
+                DEFAULT_COMMAND_PORT,
+            ),
+        };
+        let mut config = ClientConfig::new(server, mode(&self.mode));
+        if let Some(local) = self.local {
+            config.local = local;
+        }
+        config.data_port = self.data_port;
+        config.multicast_group = self.group;
+        config.session.up_axis = up_axis(&self.up);
+        Ok(config)
+    }
+
+    async fn connect(&self) -> anyhow::Result<LiveClient> {
+        let config = self.config()?;
+        let wait = seconds("--timeout", self.timeout)?;
+        let client = LiveClient::connect(config, wait)
+            .await
+            .with_context(|| format!("connecting to {}", self.server))?;
+        Ok(client)
+    }
+}
+
+fn describe_server(client: &LiveClient) -> String {
+    let Some(info) = client.session().server_info() else { return "server: (no SERVERINFO)".into() };
+    let c = &info.connection;
+    let transport = if c.multicast {
+        format!("multicast {}:{}", info.multicast_group(), c.data_port)
+    } else {
+        format!("unicast, data port {}", c.data_port)
+    };
+    format!(
+        "server: {} {}, NatNet {}, clock {} Hz, {transport}",
+        info.application_name, info.server_version, info.protocol_version, info.high_res_clock_frequency
+    )
+}
+
+fn describe_bodies(client: &LiveClient) -> String {
+    let mut names: Vec<_> = client.session().names().iter().map(|(id, n)| (*id, n.clone())).collect();
+    names.sort();
+    let list: Vec<String> = names.iter().map(|(id, n)| format!("{n} ({id})")).collect();
+    format!("bodies: {}", if list.is_empty() { "none".into() } else { list.join(", ") })
+}
+
+fn frame_line(f: &PoseFrame) -> String {
+    let latency = f.server_latency.map_or_else(|| "-".into(), |l| format!("{:.2} ms", l * 1e3));
+    let bodies: Vec<String> = f
+        .bodies
+        .iter()
+        .map(|b| {
+            let name = b.name.as_deref().map_or_else(|| format!("#{}", b.id), str::to_string);
+            if b.valid {
+                let [x, y, z] = b.position;
+                format!("{name} {x:.4} {y:.4} {z:.4}")
+            } else {
+                format!("{name} lost")
+            }
+        })
+        .collect();
+    format!("frame {} t {:.4} s latency {latency} | {}", f.frame_number, f.timestamp, bodies.join(" | "))
+}
+
+fn summary(client: &LiveClient) -> String {
+    let s = client.session().stats();
+    let c = client.session().counters();
+    let rate = s.receive_rate().map_or_else(|| "-".into(), |r| format!("{r:.1} Hz"));
+    format!(
+        "{} frames, {} missing ({:.1} %), {rate}; {} foreign and {} undecodable datagrams dropped",
+        s.frames,
+        s.gap_frames,
+        100.0 * s.loss_ratio(),
+        c.foreign,
+        c.decode_errors
+    )
+}
+
+async fn listen(args: &ListenArgs) -> anyhow::Result<ExitCode> {
+    let mut client = args.connect.connect().await?;
+    let say = |line: String| if args.json { eprintln!("{line}") } else { println!("{line}") };
+    say(describe_server(&client));
+    let wait = seconds("--timeout", args.connect.timeout)?;
+    let mut frames = 0;
+    while args.count.is_none_or(|n| frames < n) {
+        let event = tokio::select! {
+            e = tokio::time::timeout(wait, client.next_event()) => e.map_err(|_| anyhow::anyhow!("no data from {} for {wait:?}", args.connect.server))??,
+            _ = tokio::signal::ctrl_c() => break,
+        };
+        match event {
+            Event::Models(_) => say(describe_bodies(&client)),
+            Event::Frame(f) => {
+                frames += 1;
+                if args.json { println!("{}", f.to_json()) } else { println!("{}", frame_line(&f)) }
+            }
+            _ => {}
+        }
+    }
+    eprintln!("{}", summary(&client));
+    Ok(ExitCode::SUCCESS)
+}
+
+async fn record(args: &RecordArgs) -> anyhow::Result<ExitCode> {
+    let config = args.connect.config()?;
+    let wait = seconds("--timeout", args.connect.timeout)?;
+    let mut metadata = BTreeMap::new();
+    metadata.insert("server".to_string(), config.session.server.to_string());
+    metadata.insert("mode".to_string(), args.connect.mode.clone());
+    metadata.insert("up_axis_of_stream".to_string(), args.connect.up.clone());
+    let mut recorder =
+        Recorder::create(&args.out, &metadata).with_context(|| format!("creating {}", args.out.display()))?;
+    // Open without waiting, so SERVERINFO and MODELDEF are recorded too: a replay needs them.
+    let mut client = LiveClient::open(config).await?;
+    let mut frames = 0;
+    let mut failed = None;
+    while args.count.is_none_or(|n| frames < n) {
+        let mut taken = Vec::new();
+        let mut tap = |t, d: &[u8]| taken.push((t, d.to_vec()));
+        let event = tokio::select! {
+            e = tokio::time::timeout(wait, client.next_event_tapped(&mut tap)) => e,
+            _ = tokio::signal::ctrl_c() => break,
+        };
+        for (t, d) in taken {
+            recorder.record_datagram(t, &d).context("recording")?;
+        }
+        match event {
+            Ok(Ok(Event::Frame(f))) => {
+                frames += 1;
+                recorder.record_frame(&f).context("recording")?;
+            }
+            Ok(Ok(Event::Connected(_))) => eprintln!("{}", describe_server(&client)),
+            Ok(Ok(Event::Models(_))) => eprintln!("{}", describe_bodies(&client)),
+            Ok(Ok(_)) => {}
+            Ok(Err(e)) => {
+                failed = Some(anyhow::Error::new(e));
+                break;
+            }
+            Err(_) => {
+                failed = Some(anyhow::anyhow!("no data from {} for {wait:?}", args.connect.server));
+                break;
+            }
+        }
+    }
+    // Finish the file even after a failure: what was received stays readable and indexed.
+    recorder.finish().with_context(|| format!("finishing {}", args.out.display()))?;
+    eprintln!("{}; wrote {}", summary(&client), args.out.display());
+    match failed {
+        Some(e) => Err(e),
+        None => Ok(ExitCode::SUCCESS),
+    }
+}
+
+fn parse_body(spec: &str, id: i32) -> Result<SceneBody, UsageError> {
+    let bad = || UsageError(format!("--body {spec}: expected NAME=X,Y,Z (metres)"));
+    let (name, xyz) = spec.split_once('=').ok_or_else(bad)?;
+    let v: Vec<f32> =
+        xyz.split(',').map(|c| c.trim().parse()).collect::<Result<_, _>>().map_err(|_| bad())?;
+    let [x, y, z] = v[..] else { return Err(bad()) };
+    if name.is_empty() || ![x, y, z].iter().all(|c| c.is_finite()) {
+        return Err(bad());
+    }
+    Ok(SceneBody::at(id, name, [x, y, z]))
+}
+
+fn parse_occlusion(spec: &str, bodies: &[SceneBody]) -> Result<Occlusion, UsageError> {
+    let bad = |why: &str| UsageError(format!("--occlude {spec}: {why}"));
+    let (name, window) = spec.split_once('=').ok_or_else(|| bad("expected NAME=FROM-UNTIL"))?;
+    let body = bodies.iter().find(|b| b.name == name).ok_or_else(|| bad("no --body of that name"))?;
+    let (from, until) = window.split_once('-').ok_or_else(|| bad("expected FROM-UNTIL in seconds"))?;
+    let secs = |s: &str| s.trim().parse::<f64>().ok().and_then(|v| Duration::try_from_secs_f64(v).ok());
+    let (Some(from), Some(until)) = (secs(from), secs(until)) else {
+        return Err(bad("FROM and UNTIL must be seconds ≥ 0"));
+    };
+    Ok(Occlusion { id: body.id, from, until })
+}
+
+async fn serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
+    let version = if args.natnet == "3.0" { Version::new(3, 0, 0, 0) } else { Version::V4_1 };
+    let mut bodies = Vec::new();
+    for (i, spec) in args.bodies.iter().enumerate() {
+        bodies.push(parse_body(spec, i as i32 + 1)?);
+    }
+    if bodies.is_empty() {
+        bodies.push(SceneBody::at(1, "cf1", [0.0, 0.0, 0.0]));
+    }
+    let occlusions =
+        args.occlusions.iter().map(|o| parse_occlusion(o, &bodies)).collect::<Result<Vec<_>, _>>()?;
+    let mut config = MotiveConfig::new(version, args.rate, mode(&args.mode));
+    config.data_port = args.data_port;
+    config.multicast_group = args.group;
+    config.up_axis = up_axis(&args.up);
+    config.impairments = Impairments {
+        position_noise: args.noise,
+        occlusions,
+        loss: args.loss,
+        latency: seconds("--latency-ms", args.latency_ms / 1e3)?,
+        seed: args.seed,
+    };
+    let names: Vec<String> = bodies.iter().map(|b| format!("{} ({})", b.name, b.id)).collect();
+    let sim = SimMotive::spawn(config, FixedScene(bodies), args.bind).await.map_err(|e| match e {
+        rpf_mocap::Error::Config(why) => anyhow::Error::new(UsageError(why)),
+        other => anyhow::Error::new(other).context(format!("starting the simulated Motive on {}", args.bind)),
+    })?;
+    let transport = match mode(&args.mode) {
+        Mode::Multicast => format!("multicast to {}:{}", args.group, args.data_port),
+        Mode::Unicast => "unicast".to_string(),
+    };
+    eprintln!(
+        "simulated Motive on {}: NatNet {version}, {} Hz, {transport}; bodies: {}",
+        sim.command_addr(),
+        args.rate,
+        names.join(", ")
+    );
+    match args.duration {
+        Some(d) => {
+            let d = seconds("--duration", d)?;
+            tokio::select! { () = tokio::time::sleep(d) => {}, _ = tokio::signal::ctrl_c() => {} }
+        }
+        None => tokio::signal::ctrl_c().await.context("waiting for Ctrl-C")?,
+    }
+    let c = sim.counters();
+    eprintln!(
+        "{} frames, {} lost on purpose, {} datagrams sent, {} connects",
+        c.frames, c.lost, c.sent, c.connects
+    );
+    Ok(ExitCode::SUCCESS)
+}

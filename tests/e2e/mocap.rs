@@ -1,0 +1,111 @@
+//! `rpf mocap serve` and `rpf mocap listen` / `record` on loopback, as a user runs them.
+
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use rpf_mocap::{Recording, UpAxis};
+
+use crate::{rpf, stderr};
+
+fn free_port() -> u16 {
+    std::net::UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+}
+
+/// A `rpf mocap serve` child, killed when dropped (it also stops by itself after 20 s).
+struct Serve(Child);
+
+impl Drop for Serve {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn serve(mode: &str, natnet: &str, command_port: u16, data_port: u16) -> Serve {
+    let child = Command::new(env!("CARGO_BIN_EXE_rpf"))
+        .args([
+            "mocap",
+            "serve",
+            "--bind",
+            &format!("127.0.0.1:{command_port}"),
+            "--mode",
+            mode,
+            "--natnet",
+            natnet,
+        ])
+        .args(["--data-port", &data_port.to_string(), "--rate", "200", "--duration", "20"])
+        .args(["--body", "cf1=0.5,-0.25,1.0", "--body", "cf2=1,1,0.5", "--occlude", "cf2=0-0.2"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("rpf mocap serve starts");
+    Serve(child)
+}
+
+fn connect_args(mode: &str, command_port: u16, data_port: u16) -> Vec<String> {
+    let server = format!("127.0.0.1:{command_port}");
+    ["--server", &server, "--local", "127.0.0.1", "--mode", mode, "--data-port", &data_port.to_string()]
+        .map(str::to_string)
+        .to_vec()
+}
+
+#[test]
+fn serve_then_listen_json_in_both_modes() {
+    for (mode, natnet) in [("unicast", "4.1"), ("multicast", "3.0")] {
+        let (cmd, data) = (free_port(), free_port());
+        let _server = serve(mode, natnet, cmd, data);
+        let dir = tempfile::tempdir().unwrap();
+        let mut args: Vec<String> =
+            ["mocap", "listen", "--count", "40", "--json"].map(str::to_string).to_vec();
+        args.extend(connect_args(mode, cmd, data));
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let out = rpf(dir.path(), &args);
+        assert!(out.status.success(), "{mode}: {}", stderr(&out));
+        let err = stderr(&out);
+        assert!(err.contains(&format!("NatNet {natnet}.0.0")) && err.contains("cf1 (1), cf2 (2)"), "{err}");
+        let lines: Vec<serde_json::Value> =
+            String::from_utf8_lossy(&out.stdout).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+        assert_eq!(lines.len(), 40);
+        let last = &lines[39];
+        let cf1 = last["bodies"].as_array().unwrap().iter().find(|b| b["name"] == "cf1").unwrap();
+        assert_eq!(cf1["pos"], serde_json::json!([0.5, -0.25, 1.0]));
+        assert_eq!(cf1["valid"], true);
+        let frames: Vec<i64> = lines.iter().map(|l| l["frame"].as_i64().unwrap()).collect();
+        assert!(frames.windows(2).all(|w| w[1] == w[0] + 1), "{frames:?}");
+    }
+}
+
+#[test]
+fn record_then_replay_the_mcap() {
+    let (cmd, data) = (free_port(), free_port());
+    let _server = serve("unicast", "4.1", cmd, data);
+    let dir = tempfile::tempdir().unwrap();
+    let mut args: Vec<String> =
+        ["mocap", "record", "--out", "take.mcap", "--count", "100"].map(str::to_string).to_vec();
+    args.extend(connect_args("unicast", cmd, data));
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let started = Instant::now();
+    let out = rpf(dir.path(), &args);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(started.elapsed() < Duration::from_secs(15));
+    let rec = Recording::from_mcap(&dir.path().join("take.mcap"), UpAxis::Z).unwrap();
+    assert_eq!(rec.truncated(), None);
+    let frames: Vec<_> = rec.collect();
+    assert_eq!(frames.len(), 100);
+    assert!(frames.iter().all(|f| f.bodies.len() == 2));
+    assert!(frames.last().unwrap().body("cf2").is_some_and(|b| b.valid));
+}
+
+#[test]
+fn bad_flags_exit_2_with_the_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    let out =
+        rpf(dir.path(), &["mocap", "serve", "--rate", "1000", "--bind", "127.0.0.1:0", "--duration", "0"]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("outside 100–360 Hz"));
+    let out = rpf(dir.path(), &["mocap", "serve", "--body", "cf1=1,2", "--bind", "127.0.0.1:0"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("--body cf1=1,2"));
+    let out = rpf(dir.path(), &["mocap", "listen", "--server", "nowhere"]);
+    assert_eq!(out.status.code(), Some(2));
+}
