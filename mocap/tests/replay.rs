@@ -217,7 +217,7 @@ fn motive_csv_export_gives_named_z_up_frames_in_metres() {
     assert_eq!(valid, [true, false, true, true]);
     // 90° about Motive's Y (up) is 90° about Z in the Z-up world: q = (0, 0, 0.7071, 0.7071).
     let q = frames[0].body("cf2").unwrap().orientation;
-    assert!(q[0].abs() < 1e-6 && q[1].abs() < 1e-6 && (q[2] - 0.707_107).abs() < 1e-5, "{q:?}");
+    assert!(q[0].abs() < 1e-6 && q[1].abs() < 1e-6 && (q[2] - std::f32::consts::FRAC_1_SQRT_2).abs() < 1e-5, "{q:?}");
 }
 
 #[test]
