@@ -104,6 +104,6 @@ pub use net::{
 };
 pub use pose::{BodyPose, PoseFrame, UpAxis};
 pub use record::{DATAGRAM_TOPIC, NATNET_ENCODING, POSES_TOPIC, Recorder, TRANSFORMS_TOPIC, WORLD_FRAME};
-pub use replay::{Pacing, PoseSource, Recording, Replay};
+pub use replay::{AnySource, Pacing, PoseSource, Recording, Replay};
 pub use session::{Counters, Event, Mode, Session, SessionConfig, Transmit};
 pub use stats::FrameStats;

@@ -55,6 +55,7 @@ pub struct LiveClient {
     session: Session,
     command: UdpSocket,
     data: Option<UdpSocket>,
+    multicast: Option<(Ipv4Addr, u16)>,
     buf: Vec<u8>,
     data_buf: Vec<u8>,
 }
@@ -79,10 +80,12 @@ impl LiveClient {
             Mode::Unicast => None,
             Mode::Multicast => Some(join_multicast(&config)?),
         };
+        let multicast = data.is_some().then_some((config.multicast_group, config.data_port));
         Ok(Self {
             session: Session::new(config.session),
             command,
             data,
+            multicast,
             buf: vec![0; MAX_DATAGRAM],
             data_buf: vec![0; MAX_DATAGRAM],
         })
@@ -145,6 +148,9 @@ impl LiveClient {
                 }
             }
             if let Some(event) = self.session.poll_event() {
+                if let Event::Connected(info) = &event {
+                    self.check_announced(info);
+                }
                 return Ok(event);
             }
             let Some((from, n, on_data)) = self.receive().await else { continue };
@@ -158,6 +164,27 @@ impl LiveClient {
             if let Err(e) = result {
                 tracing::warn!("NatNet datagram from {from}: {e}");
             }
+        }
+    }
+
+    /// Warns when SERVERINFO announces another transport than we listen on: the usual cause
+    /// of a client that connects but never sees a frame.
+    fn check_announced(&self, info: &natnet::ServerInfo) {
+        let c = &info.connection;
+        let mode = self.session.config().mode;
+        if c.multicast != (mode == Mode::Multicast) {
+            tracing::warn!(
+                "Motive streams {}, but the client is in {mode:?} mode",
+                if c.multicast { "multicast" } else { "unicast" }
+            );
+        } else if let Some((group, port)) = self.multicast
+            && (info.multicast_group() != group || c.data_port != port)
+        {
+            tracing::warn!(
+                "Motive streams to {}:{}, but the client listens on {group}:{port}",
+                info.multicast_group(),
+                c.data_port
+            );
         }
     }
 

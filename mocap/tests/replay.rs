@@ -217,7 +217,10 @@ fn motive_csv_export_gives_named_z_up_frames_in_metres() {
     assert_eq!(valid, [true, false, true, true]);
     // 90° about Motive's Y (up) is 90° about Z in the Z-up world: q = (0, 0, 0.7071, 0.7071).
     let q = frames[0].body("cf2").unwrap().orientation;
-    assert!(q[0].abs() < 1e-6 && q[1].abs() < 1e-6 && (q[2] - std::f32::consts::FRAC_1_SQRT_2).abs() < 1e-5, "{q:?}");
+    assert!(
+        q[0].abs() < 1e-6 && q[1].abs() < 1e-6 && (q[2] - std::f32::consts::FRAC_1_SQRT_2).abs() < 1e-5,
+        "{q:?}"
+    );
 }
 
 #[test]
@@ -233,4 +236,16 @@ fn bad_motive_csv_names_the_line() {
     assert!(err.contains("Rotation Type XYZ"), "{err}");
     std::fs::write(&path, "Format Version,1.23\n").unwrap();
     assert!(Recording::from_motive_csv(&path, UpAxis::Y).is_err());
+}
+
+#[tokio::test]
+async fn any_source_plays_a_replay() {
+    let rec = Recording::from_capture(&capture(), UpAxis::Y).unwrap();
+    let mut source = rpf_mocap::AnySource::Replay(Replay::new(rec, Pacing::AsFastAsPossible).unwrap());
+    let mut n = 0;
+    while let Some(f) = source.next_frame().await.unwrap() {
+        assert_eq!(f.frame_number, 162_734 + n);
+        n += 1;
+    }
+    assert_eq!(n, 518);
 }

@@ -88,12 +88,24 @@ fn record_then_replay_the_mcap() {
     let out = rpf(dir.path(), &args);
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(started.elapsed() < Duration::from_secs(15));
-    let rec = Recording::from_mcap(&dir.path().join("take.mcap"), UpAxis::Z).unwrap();
+    let path = dir.path().join("take.mcap");
+    let rec = Recording::from_mcap(&path, UpAxis::Z).unwrap();
     assert_eq!(rec.truncated(), None);
     let frames: Vec<_> = rec.collect();
     assert_eq!(frames.len(), 100);
     assert!(frames.iter().all(|f| f.bodies.len() == 2));
     assert!(frames.last().unwrap().body("cf2").is_some_and(|b| b.valid));
+    // The replay (re-decoded from the raw datagrams) equals what `record` decoded live and
+    // wrote on /mocap/poses.
+    let bytes = std::fs::read(&path).unwrap();
+    let live: Vec<String> = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == rpf_mocap::POSES_TOPIC)
+        .map(|m| String::from_utf8(m.data.to_vec()).unwrap())
+        .collect();
+    let replayed: Vec<String> = frames.iter().map(|f| f.to_json().to_string()).collect();
+    assert_eq!(replayed, live);
 }
 
 #[test]

@@ -34,6 +34,25 @@ impl PoseSource for LiveClient {
     }
 }
 
+/// A live client or a replay, chosen at run time (`rpf fly` / `rpf sim` vs `rpf replay`):
+/// [`PoseSource`] is not object-safe, so the station holds this instead of a `dyn`.
+#[derive(Debug)]
+pub enum AnySource {
+    /// Motive or a simulated Motive.
+    Live(Box<LiveClient>),
+    /// A recording.
+    Replay(Replay),
+}
+
+impl PoseSource for AnySource {
+    async fn next_frame(&mut self) -> Result<Option<PoseFrame>, Error> {
+        match self {
+            Self::Live(client) => PoseSource::next_frame(client.as_mut()).await,
+            Self::Replay(replay) => replay.next_frame().await,
+        }
+    }
+}
+
 /// Recorded frames, decoded and in recorded order.
 #[derive(Debug, Clone, Default)]
 pub struct Recording {
