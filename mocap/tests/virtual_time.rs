@@ -196,3 +196,30 @@ fn frame_rate_request_is_answered_and_unknown_requests_are_refused() {
     assert_eq!(core.poll_reply().unwrap().payload, [100, 0, 0, 0]);
     assert!(core.handle_datagram(Duration::ZERO, client, &[2]).is_err(), "a truncated header is an error");
 }
+
+/// A closure as the scene (how `rpf sim` will stream its simulated drones): the body moves
+/// and the client sees it move.
+#[test]
+fn a_closure_scene_moves_bodies() {
+    use rpf_mocap::motive::FnScene;
+    let server: SocketAddr = SERVER.parse().unwrap();
+    let scene = FnScene(|t: Duration, out: &mut Vec<SceneBody>| {
+        out.push(SceneBody::at(1, "cf1", [t.as_secs_f32(), 0.0, 1.0]));
+    });
+    let mut core =
+        MotiveCore::new(MotiveConfig::new(Version::V4_1, 100.0, Mode::Multicast), Box::new(scene)).unwrap();
+    let mut session = Session::passive(UpAxis::Z, Some(Version::V4_1)).unwrap();
+    for k in 0..5u32 {
+        let now = core.period() * k;
+        core.handle_tick(now).unwrap();
+        let (frame, _) = core.poll_frame(now).unwrap();
+        session.handle_datagram(now, server, &frame).unwrap();
+    }
+    let xs: Vec<f32> = std::iter::from_fn(|| session.poll_event())
+        .filter_map(|e| if let Event::Frame(f) = e { Some(f.bodies[0].position[0]) } else { None })
+        .collect();
+    assert_eq!(xs.len(), 5);
+    for (k, x) in xs.iter().enumerate() {
+        assert!((x - k as f32 * 0.01).abs() < 1e-6, "{xs:?}");
+    }
+}
