@@ -1,0 +1,363 @@
+//! The checks across entries: duplicates, radio channel spacing and ids, the arena's geometry
+//! and the radio budget. Each pushes one diagnostic per problem, at the entry that repeats or
+//! breaks the rule, naming the other party.
+
+use std::collections::HashMap;
+use std::hash::Hash;
+use std::ops::Range;
+
+use crate::budget::{self, RadioLoad};
+use crate::build::Spans;
+use crate::diagnostic::Diagnostic;
+use crate::fleet::{Fleet, RigidBody};
+
+/// Runs every cross check.
+pub(crate) fn run(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
+    radios(fleet, spans, out);
+    duplicates(fleet, spans, out);
+    geometry(fleet, spans, out);
+    radio_budget(fleet, spans, out);
+    if fleet.enabled().next().is_none()
+        && let Some(s) = spans.drones.first()
+    {
+        out.push(Diagnostic::error(s.name.clone(), "no drone is enabled").help("set enabled = true on at least one [[drone]]"));
+    }
+}
+
+/// Reports each key seen before, at its second occurrence; `what(key, first owner, owner)`
+/// gives the message and help, or `None` when another check already reports the clash.
+fn unique<K: Eq + Hash>(
+    items: impl IntoIterator<Item = (K, Range<usize>, String)>,
+    out: &mut Vec<Diagnostic>,
+    what: impl Fn(&K, &str, &str) -> Option<(String, String)>,
+) {
+    let mut seen: HashMap<K, String> = HashMap::new();
+    for (key, span, owner) in items {
+        if let Some(first) = seen.get(&key) {
+            if let Some((message, help)) = what(&key, first, &owner) {
+                out.push(Diagnostic::error(span, message).help(help));
+            }
+        } else {
+            seen.insert(key, owner);
+        }
+    }
+}
+
+fn radios(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
+    let rs = fleet.radios.iter().zip(&spans.radios).enumerate();
+    unique(
+        rs.clone().map(|(i, (r, s))| (r.dongle, s.dongle.clone(), i.to_string())),
+        out,
+        |dongle, _, _| {
+            Some((
+                format!("dongle {dongle} is listed twice"),
+                "a dongle stays on one channel; give each [[radio]] its own dongle index".into(),
+            ))
+        },
+    );
+    for (i, (a, sa)) in rs.clone() {
+        for (b, _) in fleet.radios[..i].iter().zip(&spans.radios) {
+            if a.dongle == b.dongle {
+                continue;
+            }
+            let spacing = a.datarate.min_channel_spacing().max(b.datarate.min_channel_spacing());
+            if a.channel.abs_diff(b.channel) < spacing {
+                out.push(
+                    Diagnostic::error(sa.channel.clone(), format!(
+                        "channel {} is within {} MHz of dongle {}'s channel {}; at {} the radios interfere",
+                        a.channel, spacing - 1, b.dongle, b.channel, a.datarate
+                    ))
+                    .help(format!(
+                        "keep channels of {} radios at least {spacing} apart (docs/fleet.md, channel spacing), e.g. channel = {}",
+                        a.datarate,
+                        suggest_channel(fleet, spacing)
+                    )),
+                );
+            }
+        }
+        if fleet.on_radio(i).next().is_none() {
+            out.push(
+                Diagnostic::warning(sa.table.clone(), format!("no enabled drone uses dongle {} on channel {}", a.dongle, a.channel))
+                    .help("remove the [[radio]] or point a drone's URI at it"),
+            );
+        }
+    }
+}
+
+/// The lowest channel at least `spacing` from every radio's.
+fn suggest_channel(fleet: &Fleet, spacing: u8) -> u8 {
+    (0..=100u8).rev().find(|c| fleet.radios.iter().all(|r| r.channel.abs_diff(*c) >= spacing)).unwrap_or(100)
+}
+
+fn duplicates(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
+    let all = || fleet.drones.iter().zip(&spans.drones);
+    unique(all().map(|(d, s)| (d.name.clone(), s.name.clone(), d.name.clone())), out, |name, _, _| {
+        Some((format!("drone name \"{name}\" is used twice"), "give every [[drone]] its own name".into()))
+    });
+    // URIs, addresses and rigid bodies only matter among drones that fly: a spare may keep
+    // the address of the drone it stands in for.
+    let flying: Vec<_> = all().filter(|(d, s)| d.enabled && s.radio_ok).collect();
+    for (j, (b, sb)) in flying.iter().enumerate() {
+        // At most one report per drone, the most specific: the same URI, the same address
+        // through another dongle, or (with packed broadcasts) the same last address byte.
+        let clash = flying[..j].iter().find_map(|(a, _)| {
+            let (ua, ub) = (&a.uri, &b.uri);
+            if ua.channel != ub.channel {
+                return None;
+            }
+            if ua.address == ub.address && ua.dongle == ub.dongle {
+                Some((
+                    format!("URI {ub} is also drone \"{}\"'s", a.name),
+                    "each drone needs its own radio address; set one with cfclient".to_owned(),
+                ))
+            } else if ua.address == ub.address {
+                Some((
+                    format!(
+                        "address {:010X} on channel {} is also drone \"{}\"'s (through another dongle)",
+                        ub.address, ub.channel, a.name
+                    ),
+                    "two dongles cannot talk to one drone; give each drone its own address".to_owned(),
+                ))
+            } else if ua.id() == ub.id() && fleet.radios[b.radio].pose_broadcast {
+                // Packed broadcasts address a drone by the last byte of its address (crtp.md §4).
+                Some((
+                    format!(
+                        "address ends in {:02X} like drone \"{}\"'s on channel {}: packed pose broadcasts would reach both",
+                        ub.id(), a.name, ub.channel
+                    ),
+                    "the firmware takes the address's last byte as its id; make the last bytes differ on one channel"
+                        .to_owned(),
+                ))
+            } else {
+                None
+            }
+        });
+        if let Some((message, help)) = clash {
+            out.push(Diagnostic::error(sb.uri.clone(), message).help(help));
+        }
+    }
+    let bodies = || all().filter(|(d, _)| d.enabled);
+    unique(bodies().map(|(d, s)| (d.rigid_body.clone(), s.rigid_body.clone(), d.name.clone())), out, |rb, first, owner| {
+        // Two drones of one name share the default rigid body; the name check reports that.
+        if first == owner {
+            return None;
+        }
+        let rb = match rb {
+            RigidBody::Name(n) => format!("rigid body \"{n}\""),
+            RigidBody::Id(i) => format!("rigid body id {i}"),
+        };
+        Some((format!("{rb} is also drone \"{first}\"'s"), "each drone needs its own Motive rigid body (by default its name)".into()))
+    });
+}
+
+fn geometry(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
+    let (arena, safety, r) = (&fleet.arena, &fleet.safety, fleet.planner.params.safety_radius);
+    let top = arena.ceiling - safety.geofence_margin;
+    for (d, s) in fleet.drones.iter().zip(&spans.drones).filter(|(d, _)| d.enabled) {
+        if d.takeoff_height >= top {
+            out.push(
+                Diagnostic::error(s.takeoff_height.clone(), format!(
+                    "drone \"{}\" would fly at {} m, at or above the geofence's top ({} m ceiling − {} m margin)",
+                    d.name, d.takeoff_height, arena.ceiling, safety.geofence_margin
+                ))
+                .help(format!("lower takeoff_height below {top} m or raise the arena's ceiling")),
+            );
+        }
+        for (what, p, span) in [("start", d.start, &s.start), ("goal", d.goal, &s.goal)] {
+            if spans.arena_ok && !arena.contains(&p, safety.geofence_margin) {
+                out.push(
+                    Diagnostic::error(span.clone(), format!(
+                        "drone \"{}\"'s {what} [{}, {}] is outside the geofence (the arena shrunk by {} m)",
+                        d.name, p.x, p.y, safety.geofence_margin
+                    ))
+                    .help(format!(
+                        "keep x in [{}, {}] and y in [{}, {}]",
+                        arena.min.x + safety.geofence_margin,
+                        arena.max.x - safety.geofence_margin,
+                        arena.min.y + safety.geofence_margin,
+                        arena.max.y - safety.geofence_margin
+                    )),
+                );
+            }
+            for (k, o) in arena.obstacles.iter().enumerate() {
+                let dist = o.surface(&p).distance;
+                if dist < r {
+                    out.push(
+                        Diagnostic::error(span.clone(), format!(
+                            "drone \"{}\"'s {what} is {} obstacle {} (surface distance {:.3} m < r = {r} m)",
+                            d.name,
+                            if dist < 0.0 { "inside" } else { "too close to" },
+                            k + 1,
+                            dist
+                        ))
+                        .help(format!("move the {what} at least r = {r} m clear of the obstacle ([[arena.obstacles]] number {})", k + 1)),
+                    );
+                }
+            }
+        }
+    }
+    let enabled: Vec<_> = fleet.drones.iter().zip(&spans.drones).filter(|(d, _)| d.enabled).collect();
+    for (i, (a, sa)) in enabled.iter().enumerate() {
+        for (b, _) in &enabled[..i] {
+            for (what, pa, pb, span) in [("start", a.start, b.start, &sa.start), ("goal", a.goal, b.goal, &sa.goal)] {
+                let gap = (pa - pb).norm();
+                if gap < safety.min_separation {
+                    out.push(
+                        Diagnostic::error(span.clone(), format!(
+                            "drone \"{}\"'s {what} is {gap:.3} m from drone \"{}\"'s, below the minimum separation {} m",
+                            a.name, b.name, safety.min_separation
+                        ))
+                        .help(format!("move the {what}s at least {} m apart", safety.min_separation)),
+                    );
+                }
+            }
+        }
+    }
+}
+
+fn radio_budget(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
+    for (i, s) in spans.radios.iter().enumerate() {
+        let load = budget::load(fleet, i);
+        if load.total() > load.budget {
+            out.push(Diagnostic::error(s.table.clone(), over_budget_message(fleet, i, &load)).help(over_budget_help(fleet, i, &load)));
+        }
+    }
+}
+
+fn over_budget_message(fleet: &Fleet, i: usize, l: &RadioLoad) -> String {
+    let r = &fleet.radios[i];
+    format!(
+        "dongle {} (channel {}) needs {:.0} packets/s for {} drones, over its budget of {:.0}: poses {:.0} + setpoints {:.0} + logs {:.0}",
+        r.dongle, r.channel, l.total(), l.drones, l.budget, l.poses, l.setpoints, l.logs
+    )
+}
+
+fn over_budget_help(fleet: &Fleet, i: usize, l: &RadioLoad) -> String {
+    let r = &fleet.radios[i];
+    let fits = budget::drones_that_fit(fleet, i);
+    let mut ways = vec![format!("move {} drones to another [[radio]] (this one fits {fits})", l.drones.saturating_sub(fits))];
+    if !r.pose_broadcast {
+        ways.push("set pose_broadcast = true".into());
+    } else if r.pose_orientation {
+        ways.push("set pose_orientation = false (4 positions per packet instead of 2 poses)".into());
+    }
+    ways.push(format!("lower pose_rate_hz (now {} Hz)", r.pose_rate_hz));
+    format!("{} (docs/fleet.md, radio budget)", ways.join(", or "))
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::testkit::{BASE, edit, errors, one_error};
+    use crate::{budget, check_str};
+
+    #[test]
+    fn duplicate_names_uris_ids_and_bodies() {
+        let (l, m) = one_error(&edit("name = \"cf2\"", "name = \"cf1\""));
+        assert_eq!((l, m.as_str()), (28, "drone name \"cf1\" is used twice"));
+        let (l, m) = one_error(&edit("E7E7E7E702", "E7E7E7E701"));
+        assert_eq!((l, m.as_str()), (29, "URI radio://0/80/2M/E7E7E7E701 is also drone \"cf1\"'s"));
+        let (l, m) = one_error(&edit("E7E7E7E702", "E7E7E7E801"));
+        assert!(l == 29 && m.contains("address ends in 01 like drone \"cf1\"'s"), "{m}");
+        let (l, m) = one_error(&edit("name = \"cf2\"", "name = \"cf2\"\nrigid_body = \"cf1\""));
+        assert!(l == 29 && m == "rigid body \"cf1\" is also drone \"cf1\"'s", "{l} {m}");
+        let text = edit("name = \"cf1\"", "name = \"cf1\"\nrigid_body = 3").replacen(
+            "name = \"cf3\"",
+            "name = \"cf3\"\nrigid_body = 3",
+            1,
+        );
+        let (l, m) = one_error(&text);
+        assert!(l == 36 && m == "rigid body id 3 is also drone \"cf1\"'s", "{l} {m}");
+    }
+
+    #[test]
+    fn the_last_byte_may_repeat_without_pose_broadcasts() {
+        let text = edit("channel = 80", "channel = 80\npose_broadcast = false").replacen("E7E7E7E702", "E7E7E7E801", 1);
+        assert!(errors(&text).is_empty());
+    }
+
+    #[test]
+    fn a_disabled_spare_may_share_the_uri_but_not_the_name() {
+        let spare = "\n[[drone]]\nname = \"spare\"\nuri = \"radio://0/80/2M/E7E7E7E701\"\nstart = [-1.0, 1.5]\ngoal = [1.0, -1.5]\nenabled = false\n";
+        assert!(errors(&format!("{BASE}{spare}")).is_empty());
+        let (_, m) = one_error(&format!("{BASE}{}", spare.replace("\"spare\"", "\"cf3\"")));
+        assert_eq!(m, "drone name \"cf3\" is used twice");
+    }
+
+    #[test]
+    fn the_same_address_through_two_dongles_is_one_drone() {
+        let text = edit("channel = 90", "channel = 80").replacen("radio://1/90/2M/E7E7E7E703", "radio://1/80/2M/E7E7E7E701", 1);
+        let e = errors(&text);
+        assert!(e.iter().any(|(l, m)| *l == 35 && m.contains("address E7E7E7E701 on channel 80 is also drone \"cf1\"'s")), "{e:#?}");
+        assert!(e.iter().any(|(l, m)| *l == 10 && m.contains("channel 80 is within 1 MHz of dongle 0's channel 80")), "{e:#?}");
+    }
+
+    #[test]
+    fn radios_need_two_channels_between_them_at_2m() {
+        let (l, m) = one_error(&edit("channel = 90", "channel = 81").replace("radio://1/90", "radio://1/81"));
+        assert_eq!((l, m.as_str()), (10, "channel 81 is within 1 MHz of dongle 0's channel 80; at 2M the radios interfere"));
+        let text = edit("channel = 90", "channel = 82").replace("radio://1/90", "radio://1/82");
+        assert!(errors(&text).is_empty());
+        let (l, m) = one_error(&edit("dongle = 1", "dongle = 0").replace("radio://1/90", "radio://0/90"));
+        assert!(l == 9 && m == "dongle 0 is listed twice", "{l} {m}");
+    }
+
+    #[test]
+    fn starts_and_goals_stay_in_the_geofence_and_clear_of_obstacles() {
+        let (l, m) = one_error(&edit("goal = [1.0, 1.0]", "goal = [1.9, 1.0]"));
+        assert!(l == 25 && m.contains("goal [1.9, 1] is outside the geofence"), "{l} {m}");
+        let (l, m) = one_error(&edit("start = [0.0, -1.5]", "start = [0.1, 0.1]"));
+        assert!(l == 36 && m.contains("start is inside obstacle 1"), "{l} {m}");
+        let (l, m) = one_error(&edit("start = [0.0, -1.5]", "start = [0.0, -0.35]"));
+        assert!(l == 36 && m.contains("start is too close to obstacle 1"), "{l} {m}");
+        let (l, m) = one_error(&edit("start = [0.0, -1.5]", "start = [-0.9, -1.1]"));
+        assert!(l == 36 && m.contains("start is 0.141 m from drone \"cf1\"'s"), "{l} {m}");
+        let (l, m) = one_error(&edit("goal = [-1.0, 1.0]", "goal = [1.1, 1.0]"));
+        assert!(l == 31 && m.contains("goal is 0.100 m from drone \"cf1\"'s"), "{l} {m}");
+        let (l, m) = one_error(&edit("name = \"cf2\"", "name = \"cf2\"\ntakeoff_height = 1.9"));
+        assert!(l == 29 && m.contains("would fly at 1.9 m"), "{l} {m}");
+    }
+
+    #[test]
+    fn nothing_enabled_is_an_error() {
+        let text = BASE.replace("goal = [1.0, 1.0]", "goal = [1.0, 1.0]\nenabled = false")
+            .replace("goal = [-1.0, 1.0]", "goal = [-1.0, 1.0]\nenabled = false")
+            .replace("goal = [0.0, 1.5]", "goal = [0.0, 1.5]\nenabled = false");
+        let e = errors(&text);
+        assert!(e.iter().any(|(_, m)| m == "no drone is enabled"), "{e:#?}");
+    }
+
+    #[test]
+    fn the_budget_counts_poses_setpoints_and_logs() {
+        let f = check_str(BASE, "t.toml").fleet.unwrap();
+        let l = budget::load(&f, 0);
+        // 2 drones: one packed packet at 120 Hz, 2 × 10 setpoints, 2 × (10 + 1) log fetches.
+        assert_eq!((l.drones, l.poses, l.setpoints, l.logs), (2, 120.0, 20.0, 22.0));
+        let text = edit("channel = 80", "channel = 80\npose_orientation = true\npose_rate_hz = 100");
+        let l = budget::load(&check_str(&text, "t.toml").fleet.unwrap(), 0);
+        assert_eq!(l.poses, 100.0);
+        let text = edit("channel = 80", "channel = 80\npose_broadcast = false");
+        let f = check_str(&text, "t.toml").fleet.unwrap();
+        assert_eq!(budget::load(&f, 0).poses, 240.0);
+        // Unicast at 120 Hz: each drone costs 120 + 10 + 11 = 141 packets/s, so 7 fit in 1000.
+        assert_eq!(budget::drones_that_fit(&f, 0), 7);
+    }
+
+    #[test]
+    fn an_overloaded_radio_says_what_to_change() {
+        let mut text = edit("channel = 80", "channel = 80\npose_broadcast = false");
+        for k in 4..=9 {
+            text.push_str(&format!(
+                "\n[[drone]]\nname = \"cf{k}\"\nuri = \"radio://0/80/2M/E7E7E7E70{k}\"\nstart = [{x}, 1.7]\ngoal = [{x}, -1.7]\n",
+                x = -1.75 + 0.5 * (k - 4) as f64
+            ));
+        }
+        let c = check_str(&text, "t.toml");
+        let e: Vec<_> = c.diagnostics.items.iter().filter(|d| d.severity == crate::Severity::Error).collect();
+        assert_eq!(e.len(), 1, "{}", c.diagnostics);
+        let e = e.iter().find(|d| d.message.contains("packets/s")).unwrap();
+        assert_eq!(c.diagnostics.position(e).line, 4);
+        assert!(e.message.contains("needs 1128 packets/s for 8 drones, over its budget of 1000"), "{}", e.message);
+        let help = e.help.as_deref().unwrap_or("");
+        assert!(help.contains("move 1 drones") && help.contains("pose_broadcast = true"), "{help}");
+    }
+}

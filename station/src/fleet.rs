@@ -1,0 +1,236 @@
+//! The second layer of `fleet.toml`: the validated fleet, every default filled in, in SI
+//! units and the planner's types. Only [`crate::check`] builds one, so a `Fleet` in hand has
+//! passed every check.
+
+use std::net::{IpAddr, Ipv4Addr};
+use std::path::PathBuf;
+
+use rpf_planner::{MethodName, Obstacle, Obstacles, Params, Vec2};
+
+pub use crate::schema::{RigidBody, Transmission, UpAxis};
+use crate::uri::{Datarate, RadioUri};
+
+/// The defaults of keys a fleet file may leave out, gathered so docs/fleet.md and the code
+/// cannot drift apart silently (a test compares them).
+pub mod defaults {
+    /// NatNet's command port (natnet.md §1).
+    pub const COMMAND_PORT: u16 = 1510;
+    /// NatNet's data port.
+    pub const DATA_PORT: u16 = 1511;
+    /// NatNet's default multicast group.
+    pub const MULTICAST_GROUP: [u8; 4] = [239, 255, 42, 99];
+    /// Motive's default capture rate, Hz.
+    pub const MOCAP_RATE_HZ: f64 = 120.0;
+    /// Packets a Crazyradio sends per second before USB becomes the bottleneck: the dongle is
+    /// serviced in 1 ms USB intervals (Bitcraze, 2016, "Crazyswarm"; crtp.md §12).
+    pub const RADIO_BUDGET: f64 = 1000.0;
+    /// The policy the RPF method flies, relative to the fleet file.
+    pub const POLICY: &str = "models/rpf.onnx";
+    /// The planner's tick rate, Hz (the paper's dt = 0.1 s).
+    pub const PLANNER_RATE_HZ: f64 = 10.0;
+    /// Vanilla APF's fixed gains, as the paper compares it (η, λ).
+    pub const APF_GAINS: (f64, f64) = (0.05, 2.0);
+    /// Altitude the drones fly at, m.
+    pub const FLIGHT_ALTITUDE: f64 = 1.0;
+    /// A pose older than this is stale: the drone holds, s (12 frames at 120 Hz).
+    pub const POSE_STALE_S: f64 = 0.1;
+    /// A pose older than this is lost: the drone lands in place, s.
+    pub const POSE_LOST_S: f64 = 1.0;
+    /// No ack for this long and the link is lost, s: the firmware's own watchdog levels the
+    /// drone out at 0.5 s without setpoints (crtp.md §2.5), so we know by then.
+    pub const LINK_LOST_S: f64 = 0.5;
+    /// Battery warning, V (Crazyswarm2's `voltage_warning`).
+    pub const BATTERY_WARN_V: f64 = 3.8;
+    /// Battery critical: the drone lands, V (Crazyswarm2's `voltage_critical`).
+    pub const BATTERY_CRITICAL_V: f64 = 3.7;
+    /// The geofence lies this far inside the arena's bounds, m.
+    pub const GEOFENCE_MARGIN: f64 = 0.2;
+    /// Connecting and reading the parameter table, s.
+    pub const CONNECT_TIMEOUT_S: f64 = 10.0;
+    /// From the takeoff command to being at the takeoff height, s.
+    pub const TAKEOFF_TIMEOUT_S: f64 = 5.0;
+    /// From the land command to being on the floor, s.
+    pub const LAND_TIMEOUT_S: f64 = 10.0;
+    /// How far from its start a drone may sit before takeoff, m.
+    pub const START_TOLERANCE: f64 = 0.1;
+    /// The drone's state log block, Hz (Crazyswarm2's pose log default).
+    pub const LOG_RATE_HZ: f64 = 10.0;
+    /// The battery and supervisor log block, Hz (Crazyswarm2's status default).
+    pub const STATUS_RATE_HZ: f64 = 1.0;
+}
+
+/// A fleet: where poses come from, the radios, the arena, the planner, the safety limits and
+/// the drones.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Fleet {
+    /// The Motive connection.
+    pub mocap: Mocap,
+    /// The Crazyradios, in file order.
+    pub radios: Vec<Radio>,
+    /// The flight volume and its obstacles.
+    pub arena: Arena,
+    /// The planner every drone runs.
+    pub planner: Planner,
+    /// Failsafe thresholds.
+    pub safety: Safety,
+    /// Every drone, enabled or not, in file order.
+    pub drones: Vec<Drone>,
+}
+
+impl Fleet {
+    /// The drones that fly.
+    pub fn enabled(&self) -> impl Iterator<Item = &Drone> {
+        self.drones.iter().filter(|d| d.enabled)
+    }
+
+    /// The enabled drones on radio `radio` (an index into [`Fleet::radios`]).
+    pub fn on_radio(&self, radio: usize) -> impl Iterator<Item = &Drone> {
+        self.enabled().filter(move |d| d.radio == radio)
+    }
+}
+
+/// `[mocap]`: how to reach Motive.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mocap {
+    /// The Motive PC.
+    pub server: IpAddr,
+    /// The station's interface on the mocap network (0.0.0.0: let the OS pick).
+    pub local_interface: IpAddr,
+    /// Multicast or unicast, as set in Motive.
+    pub transmission: Transmission,
+    /// The multicast group Motive sends to.
+    pub multicast_group: Ipv4Addr,
+    /// NatNet command port.
+    pub command_port: u16,
+    /// NatNet data port.
+    pub data_port: u16,
+    /// Motive's streamed up axis.
+    pub up_axis: UpAxis,
+    /// The frame rate Motive is expected to stream at, Hz; the pose store warns below it.
+    pub rate_hz: f64,
+}
+
+/// `[[radio]]`: one Crazyradio and what it sends.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Radio {
+    /// USB index, as in the URIs' `radio://<dongle>/…`.
+    pub dongle: u8,
+    /// The one channel this dongle stays on.
+    pub channel: u8,
+    /// Air data rate.
+    pub datarate: Datarate,
+    /// Send external poses as packed broadcasts (several drones per packet, no ack) rather
+    /// than one unicast packet per drone.
+    pub pose_broadcast: bool,
+    /// Send orientation too (packed poses: 2 drones per packet) or position only (4 per
+    /// packet; the estimator takes yaw from its gyro).
+    pub pose_orientation: bool,
+    /// External poses per drone per second.
+    pub pose_rate_hz: f64,
+    /// Packets per second this radio may send ([`crate::budget`]).
+    pub budget: f64,
+}
+
+/// `[arena]`: the flight volume (its box is the geofence) and the static obstacles.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Arena {
+    /// Lower-left corner, m.
+    pub min: Vec2,
+    /// Upper-right corner, m.
+    pub max: Vec2,
+    /// Highest allowed altitude, m.
+    pub ceiling: f64,
+    /// Default altitude of flight (each drone's takeoff height), m.
+    pub flight_altitude: f64,
+    /// Whether the planner treats the border as an obstacle (a netted arena: yes).
+    pub border_is_obstacle: bool,
+    /// The obstacles, in the planner's shapes.
+    pub obstacles: Vec<Obstacle>,
+}
+
+impl Arena {
+    /// The obstacles the planner avoids: the listed ones, and the border if it repels.
+    pub fn planner_obstacles(&self) -> Obstacles {
+        let mut items = self.obstacles.clone();
+        if self.border_is_obstacle {
+            items.push(Obstacle::Border { min: self.min, max: self.max });
+        }
+        Obstacles::new(items)
+    }
+
+    /// Whether `p` lies inside the bounds shrunk by `margin` on every side.
+    pub fn contains(&self, p: &Vec2, margin: f64) -> bool {
+        p.x >= self.min.x + margin
+            && p.x <= self.max.x - margin
+            && p.y >= self.min.y + margin
+            && p.y <= self.max.y - margin
+    }
+}
+
+/// `[planner]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Planner {
+    /// Which planner.
+    pub method: MethodName,
+    /// The policy file (for `rpf` and `ppo`); relative paths are resolved against the fleet
+    /// file's directory by [`crate::check_file`].
+    pub policy: PathBuf,
+    /// Ticks per second.
+    pub rate_hz: f64,
+    /// Speed, safety radius r, detection range d_r, influence range ρ and the rest.
+    pub params: Params,
+    /// Vanilla APF's fixed gains (η, λ), used when `method = "apf"`.
+    pub apf_gains: (f64, f64),
+}
+
+/// `[safety]`: the thresholds of docs/failsafes.md.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Safety {
+    /// Pose age above which a drone holds, s.
+    pub pose_stale_s: f64,
+    /// Pose age above which a drone lands in place, s.
+    pub pose_lost_s: f64,
+    /// Time without an ack after which a link is lost, s.
+    pub link_lost_s: f64,
+    /// Battery voltage that raises a warning, V.
+    pub battery_warn_v: f64,
+    /// Battery voltage that lands the drone, V.
+    pub battery_critical_v: f64,
+    /// Distance inside the arena's bounds where the geofence lies, m.
+    pub geofence_margin: f64,
+    /// Distance between two drones below which both hold, m (default 2r).
+    pub min_separation: f64,
+    /// Bound on connecting and reading parameters, s.
+    pub connect_timeout_s: f64,
+    /// Bound on reaching the takeoff height, s.
+    pub takeoff_timeout_s: f64,
+    /// Bound on landing, s.
+    pub land_timeout_s: f64,
+}
+
+/// `[[drone]]`, with `[defaults]` applied.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Drone {
+    /// Its name in logs, status and recordings.
+    pub name: String,
+    /// Its radio URI.
+    pub uri: RadioUri,
+    /// Its Motive rigid body (by default the drone's name).
+    pub rigid_body: RigidBody,
+    /// Where it stands before takeoff, m.
+    pub start: Vec2,
+    /// How far from `start` Motive may see it and takeoff still be allowed, m.
+    pub start_tolerance: f64,
+    /// Where it flies to, m.
+    pub goal: Vec2,
+    /// The altitude it takes off to and flies at, m.
+    pub takeoff_height: f64,
+    /// Whether it flies (`enabled = false` keeps a spare in the file).
+    pub enabled: bool,
+    /// Rate of its state log block, Hz.
+    pub log_rate_hz: f64,
+    /// Rate of its battery/supervisor log block, Hz.
+    pub status_rate_hz: f64,
+    /// Index into [`Fleet::radios`] of the radio its URI names.
+    pub radio: usize,
+}

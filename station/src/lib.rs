@@ -1,0 +1,217 @@
+//! The sans-IO core of the rpf ground station.
+//!
+//! This crate reads and checks `fleet.toml` (the fleet a lab flies: Motive, Crazyradios, the
+//! arena, the planner, the safety thresholds and the drones) and computes each radio's
+//! packet budget. It does no networking and keeps no clock; the runtime in the `rpf` binary
+//! feeds it text and calls it. docs/fleet.md documents every key and check.
+//!
+//! A fleet file goes through two layers, like ripgrep's low and high arguments: the text is
+//! parsed into the file as written (every value with its span, each section on its own so
+//! every broken entry is reported), then built into a [`Fleet`] with defaults filled in,
+//! range checks where each value stands, and cross checks (duplicates, channels, geometry,
+//! radio budget). Every finding is a [`Diagnostic`] with a span, rendered with
+//! `file:line:column`, the line, a caret and what to change.
+//!
+//! ```
+//! let text = r#"
+//! [mocap]
+//! server = "192.168.1.10"
+//! [[radio]]
+//! dongle = 0
+//! channel = 80
+//! [arena]
+//! min = [-2.0, -2.0]
+//! max = [2.0, 2.0]
+//! ceiling = 2.0
+//! [planner]
+//! method = "apf"
+//! [[drone]]
+//! name = "cf1"
+//! uri = "radio://0/80/2M/E7E7E7E701"
+//! start = [-1.0, 0.0]
+//! goal = [1.0, 0.0]
+//! "#;
+//! let checked = rpf_station::check_str(text, "fleet.toml");
+//! let fleet = checked.fleet.expect("a valid fleet");
+//! assert_eq!(fleet.drones[0].uri.channel, 80);
+//! assert_eq!(rpf_station::budget::load(&fleet, 0).setpoints, 10.0);
+//!
+//! let broken = text.replace("channel = 80", "channel = 81");
+//! let checked = rpf_station::check_str(&broken, "fleet.toml");
+//! assert!(checked.fleet.is_none());
+//! assert!(checked.diagnostics.to_string().contains("fleet.toml:15:7"));
+//! ```
+#![forbid(unsafe_code)]
+#![deny(missing_docs)]
+
+pub mod budget;
+mod build;
+mod checks;
+mod diagnostic;
+pub mod fleet;
+mod schema;
+mod uri;
+
+use std::path::Path;
+
+pub use budget::RadioLoad;
+pub use diagnostic::{Diagnostic, Diagnostics, LineCol, Severity, line_col};
+pub use fleet::{Arena, Drone, Fleet, Mocap, Planner, Radio, RigidBody, Safety, Transmission, UpAxis};
+pub use uri::{Datarate, MAX_CHANNEL, RadioUri, UriError};
+
+/// The result of checking a fleet file: the fleet if there is no error, and every finding.
+#[derive(Clone, Debug)]
+pub struct Checked {
+    /// The fleet, present exactly when [`Checked::diagnostics`] holds no error.
+    pub fleet: Option<Fleet>,
+    /// Every error and warning, with the file's text to render them.
+    pub diagnostics: Diagnostics,
+}
+
+/// Why a fleet file could not be used.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum FleetError {
+    /// The file could not be read.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The fleet file.
+        path: std::path::PathBuf,
+        /// The operating system's reason.
+        source: std::io::Error,
+    },
+    /// The file has errors; the diagnostics say where and what to change.
+    #[error("{0}")]
+    Invalid(Diagnostics),
+}
+
+/// Checks the fleet file `text`; `origin` names it in messages. Pure: the policy file is
+/// not looked for (see [`check_file`]).
+pub fn check_str(text: &str, origin: &str) -> Checked {
+    let mut items = Vec::new();
+    let mut fleet = None;
+    if let Some(raw) = schema::parse(text, &mut items)
+        && let Some((f, spans)) = build::build(&raw, &mut items)
+    {
+        checks::run(&f, &spans, &mut items);
+        fleet = Some(f);
+    }
+    let diagnostics = Diagnostics { origin: origin.to_owned(), text: text.to_owned(), items };
+    if diagnostics.has_errors() {
+        fleet = None;
+    }
+    Checked { fleet, diagnostics }
+}
+
+/// Reads and checks the fleet file at `path`, resolves a relative policy path against the
+/// file's directory, and warns when a method that needs a policy has none on disk (only
+/// the commands that plan need it; `rpf check` still passes).
+pub fn check_file(path: &Path) -> Result<Checked, FleetError> {
+    let text =
+        std::fs::read_to_string(path).map_err(|source| FleetError::Io { path: path.to_owned(), source })?;
+    let mut checked = check_str(&text, &path.display().to_string());
+    if let Some(fleet) = &mut checked.fleet {
+        let dir = path.parent().unwrap_or(Path::new(""));
+        if fleet.planner.policy.is_relative() {
+            fleet.planner.policy = dir.join(&fleet.planner.policy);
+        }
+        if fleet.planner.method.needs_policy() && !fleet.planner.policy.is_file() {
+            let span = schema::policy_span(&text);
+            checked.diagnostics.items.push(
+                Diagnostic::warning(span, format!(
+                    "method {} needs a trained policy and {} does not exist",
+                    fleet.planner.method,
+                    fleet.planner.policy.display()
+                ))
+                .help("train one with `rpf train`, point `policy` at an ONNX file, or set method = \"apf\""),
+            );
+        }
+    }
+    Ok(checked)
+}
+
+impl Fleet {
+    /// The fleet in `text`, or every error in it.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Fleet, FleetError> {
+        let c = check_str(text, origin);
+        c.fleet.ok_or(FleetError::Invalid(c.diagnostics))
+    }
+
+    /// The fleet in the file at `path` (policy path resolved as by [`check_file`]).
+    pub fn load(path: &Path) -> Result<Fleet, FleetError> {
+        let c = check_file(path)?;
+        c.fleet.ok_or(FleetError::Invalid(c.diagnostics))
+    }
+}
+
+/// A small valid fleet and helpers the unit tests share.
+#[cfg(test)]
+pub(crate) mod testkit {
+    /// Two drones on one radio, one on a second radio, one obstacle.
+    pub const BASE: &str = r#"[mocap]
+server = "192.168.1.10"
+
+[[radio]]
+dongle = 0
+channel = 80
+
+[[radio]]
+dongle = 1
+channel = 90
+
+[arena]
+min = [-2.0, -2.0]
+max = [2.0, 2.0]
+ceiling = 2.0
+obstacles = [{ shape = "circle", center = [0.0, 0.0], radius = 0.3 }]
+
+[planner]
+method = "apf"
+
+[[drone]]
+name = "cf1"
+uri = "radio://0/80/2M/E7E7E7E701"
+start = [-1.0, -1.0]
+goal = [1.0, 1.0]
+
+[[drone]]
+name = "cf2"
+uri = "radio://0/80/2M/E7E7E7E702"
+start = [1.0, -1.0]
+goal = [-1.0, 1.0]
+
+[[drone]]
+name = "cf3"
+uri = "radio://1/90/2M/E7E7E7E703"
+start = [0.0, -1.5]
+goal = [0.0, 1.5]
+"#;
+
+    /// `BASE` with the first occurrence of `from` replaced by `to` (which must exist).
+    pub fn edit(from: &str, to: &str) -> String {
+        assert!(BASE.contains(from), "the base fleet has no `{from}`");
+        BASE.replacen(from, to, 1)
+    }
+
+    /// The errors of a text as (line, message), in file order.
+    pub fn errors(text: &str) -> Vec<(usize, String)> {
+        let c = crate::check_str(text, "t.toml");
+        let d = &c.diagnostics;
+        let mut v: Vec<_> = d
+            .items
+            .iter()
+            .filter(|i| i.severity == crate::Severity::Error)
+            .map(|i| (d.position(i).line, i.message.clone()))
+            .collect();
+        v.sort();
+        assert_eq!(c.fleet.is_some(), v.is_empty(), "a fleet is built exactly when there is no error");
+        v
+    }
+
+    /// The one error of a text, asserting there is exactly one.
+    pub fn one_error(text: &str) -> (usize, String) {
+        let e = errors(text);
+        assert_eq!(e.len(), 1, "expected one error, got {e:#?}");
+        e.into_iter().next().unwrap_or_default()
+    }
+}
