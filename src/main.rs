@@ -5,6 +5,7 @@
 //! usage or bad input (a scenario, a policy file).
 #![forbid(unsafe_code)]
 
+mod check;
 mod eval;
 mod train;
 
@@ -22,6 +23,8 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Validate a fleet file without flying; exits 2 on any error.
+    Check(check::CheckArgs),
     /// Run the paper's scenarios with each planner and write metrics, tables and plots.
     Eval(eval::EvalArgs),
     /// Train the RPF policy (or the vanilla PPO baseline) with PPO.
@@ -45,6 +48,7 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
+        Command::Check(args) => check::run(&args),
         Command::Eval(args) => eval::run(&args),
         Command::Train(args) => train::run(&args),
     }

@@ -80,15 +80,25 @@ fn checked(
 }
 
 fn positive(out: &mut Vec<Diagnostic>, key: &str, n: Num, default: f64, unit: &str) -> f64 {
-    checked(out, n, default, |v| v > 0.0, |v| {
-        (format!("`{key}` must be a positive number of {unit}, is {v}"), format!("set {key} = {default}"))
-    })
+    checked(
+        out,
+        n,
+        default,
+        |v| v > 0.0,
+        |v| {
+            (format!("`{key}` must be a positive number of {unit}, is {v}"), format!("set {key} = {default}"))
+        },
+    )
 }
 
 fn non_negative(out: &mut Vec<Diagnostic>, key: &str, n: Num, default: f64) -> f64 {
-    checked(out, n, default, |v| v >= 0.0, |v| {
-        (format!("`{key}` must be zero or positive, is {v}"), format!("set {key} = {default}"))
-    })
+    checked(
+        out,
+        n,
+        default,
+        |v| v >= 0.0,
+        |v| (format!("`{key}` must be zero or positive, is {v}"), format!("set {key} = {default}")),
+    )
 }
 
 fn span_of<T>(v: &Option<Spanned<T>>, fallback: &Range<usize>) -> Range<usize> {
@@ -103,20 +113,24 @@ fn missing(end: usize, section: &str, example: &str) -> Diagnostic {
 /// Builds the fleet; `None` only if a required section is missing.
 pub(crate) fn build(raw: &RawFleet, out: &mut Vec<Diagnostic>) -> Option<(Fleet, Spans)> {
     let end = raw.end;
-    let mut absent = false;
-    if raw.mocap.is_none() {
+    let mut absent = raw.failed("mocap") || raw.failed("arena");
+    if raw.mocap.is_none() && !raw.failed("mocap") {
         out.push(missing(end, "[mocap] section", "[mocap] server = \"192.168.1.10\""));
         absent = true;
     }
-    if raw.arena.is_none() {
-        out.push(missing(end, "[arena] section", "[arena] min = [-2.0, -2.0] max = [2.0, 2.0] ceiling = 2.0"));
+    if raw.arena.is_none() && !raw.failed("arena") {
+        out.push(missing(
+            end,
+            "[arena] section",
+            "[arena] min = [-2.0, -2.0] max = [2.0, 2.0] ceiling = 2.0",
+        ));
         absent = true;
     }
-    if raw.radios.is_empty() {
+    if raw.radios.is_empty() && !raw.failed("radio") {
         out.push(missing(end, "[[radio]]", "[[radio]] dongle = 0 channel = 80"));
         absent = true;
     }
-    if raw.drones.is_empty() {
+    if raw.drones.is_empty() && !raw.failed("drone") {
         out.push(missing(
             end,
             "[[drone]]",
@@ -156,7 +170,8 @@ fn build_mocap(m: &Spanned<crate::schema::MocapSpec>, out: &mut Vec<Diagnostic>)
     let m = m.get_ref();
     let any = IpAddr::V4(Ipv4Addr::UNSPECIFIED);
     let server = ip(out, "server", &m.server, "192.168.1.10").unwrap_or(any);
-    let local_interface = m.local_interface.as_ref().and_then(|v| ip(out, "local_interface", v, "192.168.1.20"));
+    let local_interface =
+        m.local_interface.as_ref().and_then(|v| ip(out, "local_interface", v, "192.168.1.20"));
     let group_default = Ipv4Addr::from(d::MULTICAST_GROUP);
     let multicast_group = match &m.multicast_group {
         None => group_default,
@@ -164,8 +179,11 @@ fn build_mocap(m: &Spanned<crate::schema::MocapSpec>, out: &mut Vec<Diagnostic>)
             Ok(a) if a.is_multicast() => a,
             _ => {
                 out.push(
-                    Diagnostic::error(g.span(), format!("`multicast_group` \"{}\" is not an IPv4 multicast address", g.get_ref()))
-                        .help(format!("use Motive's group, by default multicast_group = \"{group_default}\"")),
+                    Diagnostic::error(
+                        g.span(),
+                        format!("`multicast_group` \"{}\" is not an IPv4 multicast address", g.get_ref()),
+                    )
+                    .help(format!("use Motive's group, by default multicast_group = \"{group_default}\"")),
                 );
                 group_default
             }
@@ -175,14 +193,30 @@ fn build_mocap(m: &Spanned<crate::schema::MocapSpec>, out: &mut Vec<Diagnostic>)
     let data_port = m.data_port.as_ref().map_or(d::DATA_PORT, |p| *p.get_ref());
     if command_port == data_port || command_port == 0 || data_port == 0 {
         out.push(
-            Diagnostic::error(span_of(&m.data_port, &span_of(&m.command_port, &table)), "`command_port` and `data_port` must be two different non-zero ports")
-                .help(format!("Motive's defaults are command_port = {} and data_port = {}", d::COMMAND_PORT, d::DATA_PORT)),
+            Diagnostic::error(
+                span_of(&m.data_port, &span_of(&m.command_port, &table)),
+                "`command_port` and `data_port` must be two different non-zero ports",
+            )
+            .help(format!(
+                "Motive's defaults are command_port = {} and data_port = {}",
+                d::COMMAND_PORT,
+                d::DATA_PORT
+            )),
         );
     }
     let rate = num(&m.rate_hz, d::MOCAP_RATE_HZ, &table);
-    let rate_hz = checked(out, rate, d::MOCAP_RATE_HZ, |v| v > 0.0 && v <= 1000.0, |v| {
-        (format!("`rate_hz` must lie in (0, 1000] Hz, is {v}"), "set it to Motive's camera frame rate, e.g. rate_hz = 120".into())
-    });
+    let rate_hz = checked(
+        out,
+        rate,
+        d::MOCAP_RATE_HZ,
+        |v| v > 0.0 && v <= 1000.0,
+        |v| {
+            (
+                format!("`rate_hz` must lie in (0, 1000] Hz, is {v}"),
+                "set it to Motive's camera frame rate, e.g. rate_hz = 120".into(),
+            )
+        },
+    );
     Mocap {
         server,
         local_interface: local_interface.unwrap_or(any),
@@ -206,13 +240,17 @@ fn build_radio(
     let channel = *r.channel.get_ref();
     if channel > MAX_CHANNEL {
         out.push(
-            Diagnostic::error(r.channel.span(), format!("channel {channel} is above {MAX_CHANNEL}"))
-                .help("pick a channel from 0 to 100 (the Crazyradio 2.0 stops at 100, crazyflie-link at 125)"),
+            Diagnostic::error(r.channel.span(), format!("channel {channel} is above {MAX_CHANNEL}")).help(
+                "pick a channel from 0 to 100 (the Crazyradio 2.0 stops at 100, crazyflie-link at 125)",
+            ),
         );
     } else if channel > 100 {
         out.push(
-            Diagnostic::warning(r.channel.span(), format!("channel {channel} is above 100, which a Crazyradio 2.0 cannot use"))
-                .help("pick a channel from 0 to 100 unless every dongle is a Crazyradio PA"),
+            Diagnostic::warning(
+                r.channel.span(),
+                format!("channel {channel} is above 100, which a Crazyradio 2.0 cannot use"),
+            )
+            .help("pick a channel from 0 to 100 unless every dongle is a Crazyradio PA"),
         );
     }
     let datarate = match &r.datarate {
@@ -233,13 +271,25 @@ fn build_radio(
         },
     };
     let pose_rate = num(&r.pose_rate_hz, mocap.rate_hz, &table);
-    let pose_rate_hz = checked(out, pose_rate, mocap.rate_hz, |v| v > 0.0 && v <= mocap.rate_hz, |v| {
-        (
-            format!("`pose_rate_hz` must lie in (0, {}] Hz (the mocap rate), is {v}", mocap.rate_hz),
-            "forward poses at most as often as Motive sends them; 50 to 100 Hz is plenty".into(),
-        )
-    });
-    let budget = positive(out, "budget", num(&r.budget, d::RADIO_BUDGET, &table), d::RADIO_BUDGET, "packets per second");
+    let pose_rate_hz = checked(
+        out,
+        pose_rate,
+        mocap.rate_hz,
+        |v| v > 0.0 && v <= mocap.rate_hz,
+        |v| {
+            (
+                format!("`pose_rate_hz` must lie in (0, {}] Hz (the mocap rate), is {v}", mocap.rate_hz),
+                "forward poses at most as often as Motive sends them; 50 to 100 Hz is plenty".into(),
+            )
+        },
+    );
+    let budget = positive(
+        out,
+        "budget",
+        num(&r.budget, d::RADIO_BUDGET, &table),
+        d::RADIO_BUDGET,
+        "packets per second",
+    );
     spans.radios.push(RadioSpans { table, dongle: r.dongle.span(), channel: r.channel.span() });
     Radio {
         dongle: *r.dongle.get_ref(),
@@ -259,14 +309,22 @@ fn build_arena(a: &Spanned<crate::schema::ArenaSpec>, spans: &mut Spans, out: &m
     spans.arena_ok = min.iter().chain(&max).all(|v| v.is_finite()) && min[0] < max[0] && min[1] < max[1];
     if !spans.arena_ok {
         out.push(
-            Diagnostic::error(a.max.span(), format!("arena `max` {max:?} must lie above and right of `min` {min:?}"))
-                .help("give min = [x, y] the lower-left corner and max = [x, y] the upper-right one, in metres"),
+            Diagnostic::error(
+                a.max.span(),
+                format!("arena `max` {max:?} must lie above and right of `min` {min:?}"),
+            )
+            .help("give min = [x, y] the lower-left corner and max = [x, y] the upper-right one, in metres"),
         );
     }
     spans.ceiling = a.ceiling.span();
     let ceiling = positive(out, "ceiling", num(&Some(a.ceiling.clone()), 2.0, &table), 2.0, "metres");
-    let flight_altitude =
-        positive(out, "flight_altitude", num(&a.flight_altitude, d::FLIGHT_ALTITUDE, &table), d::FLIGHT_ALTITUDE, "metres");
+    let flight_altitude = positive(
+        out,
+        "flight_altitude",
+        num(&a.flight_altitude, d::FLIGHT_ALTITUDE, &table),
+        d::FLIGHT_ALTITUDE,
+        "metres",
+    );
     let mut obstacles = Vec::new();
     for o in &a.obstacles {
         spans.obstacles.push(o.span());
@@ -282,7 +340,10 @@ fn build_arena(a: &Spanned<crate::schema::ArenaSpec>, spans: &mut Spans, out: &m
                 obstacles.push(Obstacle::Circle { center: v2(*center), radius: *radius });
             }
             ObstacleSpec::Rect { center, size, yaw_deg } => {
-                if !(center.iter().chain(size).all(|v| v.is_finite()) && size.iter().all(|s| *s > 0.0) && yaw_deg.is_finite()) {
+                if !(center.iter().chain(size).all(|v| v.is_finite())
+                    && size.iter().all(|s| *s > 0.0)
+                    && yaw_deg.is_finite())
+                {
                     out.push(bad(&format!("rect at {center:?} of size {size:?} is not a rectangle")));
                 }
                 obstacles.push(Obstacle::Rect {
@@ -313,7 +374,10 @@ fn build_planner(raw: &RawFleet, out: &mut Vec<Diagnostic>) -> Planner {
     let method = match &p.method {
         None => MethodName::Rpf,
         Some(m) => MethodName::from_str(m.get_ref()).unwrap_or_else(|e| {
-            out.push(Diagnostic::error(m.span(), e).help("set method = \"rpf\" (or \"apf\" to fly without a policy)"));
+            out.push(
+                Diagnostic::error(m.span(), e)
+                    .help("set method = \"rpf\" (or \"apf\" to fly without a policy)"),
+            );
             MethodName::Rpf
         }),
     };
@@ -322,15 +386,29 @@ fn build_planner(raw: &RawFleet, out: &mut Vec<Diagnostic>) -> Planner {
         positive(out, key, num(v, def, &table), def, unit)
     };
     let rate = num(&p.rate_hz, d::PLANNER_RATE_HZ, &table);
-    let rate_hz = checked(out, rate, d::PLANNER_RATE_HZ, |v| v > 0.0 && v <= 100.0, |v| {
-        (format!("`rate_hz` must lie in (0, 100] Hz, is {v}"), format!("set rate_hz = {}", d::PLANNER_RATE_HZ))
-    });
+    let rate_hz = checked(
+        out,
+        rate,
+        d::PLANNER_RATE_HZ,
+        |v| v > 0.0 && v <= 100.0,
+        |v| {
+            (
+                format!("`rate_hz` must lie in (0, 100] Hz, is {v}"),
+                format!("set rate_hz = {}", d::PLANNER_RATE_HZ),
+            )
+        },
+    );
     let params = Params {
         speed: pos(out, "speed", &p.speed, dp.speed, "m/s"),
         safety_radius: pos(out, "safety_radius", &p.safety_radius, dp.safety_radius, "metres"),
         detection_range: pos(out, "detection_range", &p.detection_range, dp.detection_range, "metres"),
         influence_range: pos(out, "influence_range", &p.influence_range, dp.influence_range, "metres"),
-        wall_threshold: non_negative(out, "wall_threshold", num(&p.wall_threshold, dp.wall_threshold, &table), dp.wall_threshold),
+        wall_threshold: non_negative(
+            out,
+            "wall_threshold",
+            num(&p.wall_threshold, dp.wall_threshold, &table),
+            dp.wall_threshold,
+        ),
         goal_range: pos(out, "goal_range", &p.goal_range, dp.goal_range, "metres"),
     };
     let eta = non_negative(out, "eta", num(&p.eta, d::APF_GAINS.0, &table), d::APF_GAINS.0);
@@ -353,16 +431,32 @@ fn build_safety(
     };
     let pose_stale_s = secs(out, "pose_stale_s", &s.pose_stale_s, d::POSE_STALE_S);
     let lost = num(&s.pose_lost_s, d::POSE_LOST_S.max(pose_stale_s), &table);
-    let pose_lost_s = checked(out, lost, d::POSE_LOST_S.max(pose_stale_s), |v| v > pose_stale_s, |v| {
-        (
-            format!("`pose_lost_s` ({v} s) must be longer than `pose_stale_s` ({pose_stale_s} s)"),
-            "a drone first holds on a stale pose, then lands when it is lost; set pose_lost_s = 1.0".into(),
-        )
-    });
+    let pose_lost_s = checked(
+        out,
+        lost,
+        d::POSE_LOST_S.max(pose_stale_s),
+        |v| v > pose_stale_s,
+        |v| {
+            (
+                format!("`pose_lost_s` ({v} s) must be longer than `pose_stale_s` ({pose_stale_s} s)"),
+                "a drone first holds on a stale pose, then lands when it is lost; set pose_lost_s = 1.0"
+                    .into(),
+            )
+        },
+    );
     let volts = |out: &mut Vec<Diagnostic>, key: &str, v: &Option<Spanned<f64>>, def: f64| {
-        checked(out, num(v, def, &table), def, |v| (3.0..=4.3).contains(&v), |v| {
-            (format!("`{key}` must be a one-cell LiPo voltage from 3.0 to 4.3 V, is {v}"), format!("set {key} = {def} (volts, not millivolts)"))
-        })
+        checked(
+            out,
+            num(v, def, &table),
+            def,
+            |v| (3.0..=4.3).contains(&v),
+            |v| {
+                (
+                    format!("`{key}` must be a one-cell LiPo voltage from 3.0 to 4.3 V, is {v}"),
+                    format!("set {key} = {def} (volts, not millivolts)"),
+                )
+            },
+        )
     };
     let battery_warn_v = volts(out, "battery_warn_v", &s.battery_warn_v, d::BATTERY_WARN_V);
     let crit = num(&s.battery_critical_v, d::BATTERY_CRITICAL_V, &table);
@@ -377,17 +471,34 @@ fn build_safety(
     spans.geofence_margin = span_of(&s.geofence_margin, &table);
     let half_side = ((arena.max - arena.min) / 2.0).min();
     let margin = num(&s.geofence_margin, d::GEOFENCE_MARGIN.min(half_side / 2.0).max(0.0), &table);
-    let geofence_margin = checked(out, margin, 0.0, |v| v >= 0.0 && (!spans.arena_ok || v < half_side), |v| {
-        (format!("`geofence_margin` must be at least 0 and less than half the arena's narrower side ({half_side} m), is {v}"), format!("set geofence_margin = {}", d::GEOFENCE_MARGIN))
-    });
+    let geofence_margin = checked(
+        out,
+        margin,
+        0.0,
+        |v| v >= 0.0 && (!spans.arena_ok || v < half_side),
+        |v| {
+            (
+                format!(
+                    "`geofence_margin` must be at least 0 and less than half the arena's narrower side ({half_side} m), is {v}"
+                ),
+                format!("set geofence_margin = {}", d::GEOFENCE_MARGIN),
+            )
+        },
+    );
     spans.min_separation = span_of(&s.min_separation, &table);
     let two_r = 2.0 * params.safety_radius;
-    let min_separation = checked(out, num(&s.min_separation, two_r, &table), two_r, |v| v >= two_r - 1e-12, |v| {
-        (
-            format!("`min_separation` ({v} m) is below 2r = {two_r} m, where two drones already collide"),
-            format!("leave it out (it defaults to 2r) or set min_separation = {two_r} or more"),
-        )
-    });
+    let min_separation = checked(
+        out,
+        num(&s.min_separation, two_r, &table),
+        two_r,
+        |v| v >= two_r - 1e-12,
+        |v| {
+            (
+                format!("`min_separation` ({v} m) is below 2r = {two_r} m, where two drones already collide"),
+                format!("leave it out (it defaults to 2r) or set min_separation = {two_r} or more"),
+            )
+        },
+    );
     Safety {
         pose_stale_s,
         pose_lost_s,
@@ -415,23 +526,39 @@ fn build_drone(
     let empty = crate::schema::DefaultsSpec::default();
     let (df, df_table) = raw.defaults.as_ref().map_or((&empty, table.clone()), |x| (x.get_ref(), x.span()));
     // The drone's own key wins, then [defaults], then the built-in default.
-    let pick = |own: &Option<Spanned<f64>>, shared: &Option<Spanned<f64>>, def: f64, def_span: &Range<usize>| {
-        if own.is_some() { num(own, def, &table) } else { num(shared, def, if shared.is_some() { &df_table } else { def_span }) }
-    };
+    let pick =
+        |own: &Option<Spanned<f64>>, shared: &Option<Spanned<f64>>, def: f64, def_span: &Range<usize>| {
+            if own.is_some() {
+                num(own, def, &table)
+            } else {
+                num(shared, def, if shared.is_some() { &df_table } else { def_span })
+            }
+        };
     let name = dr.name.get_ref().clone();
     if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
         out.push(
-            Diagnostic::error(dr.name.span(), format!("drone name \"{name}\" must be letters, digits, `_` or `-`"))
-                .help("the name appears in commands such as `--occlude NAME:T0-T1`; e.g. name = \"cf1\""),
+            Diagnostic::error(
+                dr.name.span(),
+                format!("drone name \"{name}\" must be letters, digits, `_` or `-`"),
+            )
+            .help("the name appears in commands such as `--occlude NAME:T0-T1`; e.g. name = \"cf1\""),
         );
     }
     let (uri, radio) = match dr.uri.get_ref().parse::<RadioUri>() {
         Err(e) => {
-            out.push(Diagnostic::error(dr.uri.span(), format!("bad URI: {e}")).help("e.g. uri = \"radio://0/80/2M/E7E7E7E701\""));
+            out.push(
+                Diagnostic::error(dr.uri.span(), format!("bad URI: {e}"))
+                    .help("e.g. uri = \"radio://0/80/2M/E7E7E7E701\""),
+            );
             (None, None)
         }
         Ok(u) => {
-            let radio = find_radio(&u, radios, dr.uri.span(), out);
+            // With a [[radio]] that did not parse, "no such radio" would only mislead; and a
+            // disabled spare may name a radio that is not plugged in today.
+            let enabled = dr.enabled.as_ref().is_none_or(|b| *b.get_ref());
+            let mut sink = Vec::new();
+            let sink = if raw.failed("radio") || !enabled { &mut sink } else { &mut *out };
+            let radio = find_radio(&u, radios, dr.uri.span(), sink);
             (Some(u), radio)
         }
     };
@@ -443,21 +570,28 @@ fn build_drone(
     let log = pick(&dr.log_rate_hz, &df.log_rate_hz, d::LOG_RATE_HZ, &table);
     let log_rate_hz = non_negative(out, "log_rate_hz", log, d::LOG_RATE_HZ);
     let status = pick(&dr.status_rate_hz, &df.status_rate_hz, d::STATUS_RATE_HZ, &table);
-    let status_rate_hz = positive(out, "status_rate_hz", status, d::STATUS_RATE_HZ, "Hz (the battery is read from it)");
+    let status_rate_hz =
+        positive(out, "status_rate_hz", status, d::STATUS_RATE_HZ, "Hz (the battery is read from it)");
     for (key, v) in [("start", &dr.start), ("goal", &dr.goal)] {
         if !v.get_ref().iter().all(|x| x.is_finite()) {
-            out.push(Diagnostic::error(v.span(), format!("`{key}` must be finite, is {:?}", v.get_ref())).help("give [x, y] in metres"));
+            out.push(
+                Diagnostic::error(v.span(), format!("`{key}` must be finite, is {:?}", v.get_ref()))
+                    .help("give [x, y] in metres"),
+            );
         }
     }
     let rigid_body = match &dr.rigid_body {
         None => RigidBody::Name(name.clone()),
         Some(rb) => {
             match rb.get_ref() {
-                RigidBody::Name(n) if n.is_empty() => out.push(
-                    Diagnostic::error(rb.span(), "`rigid_body` is empty").help("give the asset's name in Motive, or leave the key out to use the drone's name"),
-                ),
+                RigidBody::Name(n) if n.is_empty() => {
+                    out.push(Diagnostic::error(rb.span(), "`rigid_body` is empty").help(
+                        "give the asset's name in Motive, or leave the key out to use the drone's name",
+                    ))
+                }
                 RigidBody::Id(i) if *i < 0 => out.push(
-                    Diagnostic::error(rb.span(), format!("rigid body id {i} is negative")).help("Motive's streaming ids are positive"),
+                    Diagnostic::error(rb.span(), format!("rigid body id {i} is negative"))
+                        .help("Motive's streaming ids are positive"),
                 ),
                 _ => {}
             }
@@ -475,7 +609,13 @@ fn build_drone(
     });
     Drone {
         name,
-        uri: uri.unwrap_or(RadioUri { dongle: 0, channel: 0, datarate: Datarate::M2, address: 0, query: None }),
+        uri: uri.unwrap_or(RadioUri {
+            dongle: 0,
+            channel: 0,
+            datarate: Datarate::M2,
+            address: 0,
+            query: None,
+        }),
         rigid_body,
         start: v2(*dr.start.get_ref()),
         start_tolerance,
@@ -490,12 +630,23 @@ fn build_drone(
 
 /// The `[[radio]]` a URI goes through: same dongle and channel. A dongle stays on one channel,
 /// because retuning costs about a millisecond per switch (crtp.md §11), a whole packet slot.
-fn find_radio(u: &RadioUri, radios: &[Radio], span: Range<usize>, out: &mut Vec<Diagnostic>) -> Option<usize> {
+fn find_radio(
+    u: &RadioUri,
+    radios: &[Radio],
+    span: Range<usize>,
+    out: &mut Vec<Diagnostic>,
+) -> Option<usize> {
     if let Some(i) = radios.iter().position(|r| r.dongle == u.dongle && r.channel == u.channel) {
         if radios[i].datarate != u.datarate {
             out.push(
-                Diagnostic::error(span, format!("the URI's datarate {} differs from radio {}'s {}", u.datarate, u.dongle, radios[i].datarate))
-                    .help(format!("write {} in the URI", radios[i].datarate)),
+                Diagnostic::error(
+                    span,
+                    format!(
+                        "the URI's datarate {} differs from radio {}'s {}",
+                        u.datarate, u.dongle, radios[i].datarate
+                    ),
+                )
+                .help(format!("write {} in the URI", radios[i].datarate)),
             );
             return None;
         }
@@ -506,9 +657,15 @@ fn find_radio(u: &RadioUri, radios: &[Radio], span: Range<usize>, out: &mut Vec<
             "dongle {} is on channel {}: move the drone to channel {} (URI and drone config), or add a [[radio]] with another dongle on channel {}",
             r.dongle, r.channel, r.channel, u.channel
         ),
-        None => format!("add a [[radio]] with dongle = {} and channel = {}, or change the URI", u.dongle, u.channel),
+        None => format!(
+            "add a [[radio]] with dongle = {} and channel = {}, or change the URI",
+            u.dongle, u.channel
+        ),
     };
-    out.push(Diagnostic::error(span, format!("no [[radio]] has dongle {} on channel {}", u.dongle, u.channel)).help(help));
+    out.push(
+        Diagnostic::error(span, format!("no [[radio]] has dongle {} on channel {}", u.dongle, u.channel))
+            .help(help),
+    );
     None
 }
 
@@ -541,8 +698,11 @@ mod tests {
 
     #[test]
     fn a_drone_overrides_the_defaults_section() {
-        let text = format!("{BASE}\n[defaults]\ntakeoff_height = 0.8\nlog_rate_hz = 5\n")
-            .replacen("name = \"cf2\"", "name = \"cf2\"\ntakeoff_height = 1.2", 1);
+        let text = format!("{BASE}\n[defaults]\ntakeoff_height = 0.8\nlog_rate_hz = 5\n").replacen(
+            "name = \"cf2\"",
+            "name = \"cf2\"\ntakeoff_height = 1.2",
+            1,
+        );
         let f = check_str(&text, "t.toml").fleet.unwrap();
         let h: Vec<_> = f.drones.iter().map(|d| (d.takeoff_height, d.log_rate_hz)).collect();
         assert_eq!(h, [(0.8, 5.0), (1.2, 5.0), (0.8, 5.0)]);
@@ -552,21 +712,45 @@ mod tests {
     fn out_of_range_values_name_their_key() {
         let cases = [
             (edit("method = \"apf\"", "method = \"apf\"\nrate_hz = 0"), 20, "`rate_hz` must lie in (0, 100]"),
-            (edit("method = \"apf\"", "method = \"apf\"\nspeed = -0.5"), 20, "`speed` must be a positive number"),
+            (
+                edit("method = \"apf\"", "method = \"apf\"\nspeed = -0.5"),
+                20,
+                "`speed` must be a positive number",
+            ),
             (edit("method = \"apf\"", "method = \"astar\""), 19, "unknown method `astar`"),
             (edit("ceiling = 2.0", "ceiling = 0.0"), 15, "`ceiling` must be a positive number"),
             (edit("max = [2.0, 2.0]", "max = [-3.0, 2.0]"), 14, "must lie above and right of"),
             (edit("radius = 0.3", "radius = -0.3"), 16, "is not a circle"),
-            (edit("server = \"192.168.1.10\"", "server = \"motive.lab\""), 2, "`server` must be an IP address"),
-            (edit("server = \"192.168.1.10\"", "server = \"192.168.1.10\"\nrate_hz = 5000"), 3, "`rate_hz` must lie in (0, 1000]"),
+            (
+                edit("server = \"192.168.1.10\"", "server = \"motive.lab\""),
+                2,
+                "`server` must be an IP address",
+            ),
+            (
+                edit("server = \"192.168.1.10\"", "server = \"192.168.1.10\"\nrate_hz = 5000"),
+                3,
+                "`rate_hz` must lie in (0, 1000]",
+            ),
             (edit("channel = 90", "channel = 90\ndatarate = \"1M\""), 11, "crazyflie-link talks 2M only"),
-            (edit("channel = 90", "channel = 90\npose_rate_hz = 200"), 11, "`pose_rate_hz` must lie in (0, 120]"),
+            (
+                edit("channel = 90", "channel = 90\npose_rate_hz = 200"),
+                11,
+                "`pose_rate_hz` must lie in (0, 120]",
+            ),
             (edit("name = \"cf1\"", "name = \"cf 1\""), 22, "must be letters, digits"),
-            (edit("name = \"cf1\"", "name = \"cf1\"\nstart_tolerance = 0"), 23, "`start_tolerance` must be a positive"),
+            (
+                edit("name = \"cf1\"", "name = \"cf1\"\nstart_tolerance = 0"),
+                23,
+                "`start_tolerance` must be a positive",
+            ),
             (edit("name = \"cf1\"", "name = \"cf1\"\nrigid_body = -4"), 23, "rigid body id -4 is negative"),
             (format!("{BASE}[safety]\nbattery_critical_v = 3700\n"), 39, "from 3.0 to 4.3 V, is 3700"),
             (format!("{BASE}[safety]\nbattery_warn_v = 3.6\n"), 38, "must be below `battery_warn_v`"),
-            (format!("{BASE}[safety]\npose_stale_s = 0.5\npose_lost_s = 0.2\n"), 40, "must be longer than `pose_stale_s`"),
+            (
+                format!("{BASE}[safety]\npose_stale_s = 0.5\npose_lost_s = 0.2\n"),
+                40,
+                "must be longer than `pose_stale_s`",
+            ),
             (format!("{BASE}[safety]\nmin_separation = 0.1\n"), 39, "is below 2r = 0.2 m"),
             (format!("{BASE}[safety]\ngeofence_margin = 2.5\n"), 39, "`geofence_margin` must be at least 0"),
             (format!("{BASE}[mocap2]\n"), 38, "unknown section"),

@@ -20,7 +20,10 @@ pub(crate) fn run(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
     if fleet.enabled().next().is_none()
         && let Some(s) = spans.drones.first()
     {
-        out.push(Diagnostic::error(s.name.clone(), "no drone is enabled").help("set enabled = true on at least one [[drone]]"));
+        out.push(
+            Diagnostic::error(s.name.clone(), "no drone is enabled")
+                .help("set enabled = true on at least one [[drone]]"),
+        );
     }
 }
 
@@ -45,16 +48,12 @@ fn unique<K: Eq + Hash>(
 
 fn radios(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
     let rs = fleet.radios.iter().zip(&spans.radios).enumerate();
-    unique(
-        rs.clone().map(|(i, (r, s))| (r.dongle, s.dongle.clone(), i.to_string())),
-        out,
-        |dongle, _, _| {
-            Some((
-                format!("dongle {dongle} is listed twice"),
-                "a dongle stays on one channel; give each [[radio]] its own dongle index".into(),
-            ))
-        },
-    );
+    unique(rs.clone().map(|(i, (r, s))| (r.dongle, s.dongle.clone(), i.to_string())), out, |dongle, _, _| {
+        Some((
+            format!("dongle {dongle} is listed twice"),
+            "a dongle stays on one channel; give each [[radio]] its own dongle index".into(),
+        ))
+    });
     for (i, (a, sa)) in rs.clone() {
         for (b, _) in fleet.radios[..i].iter().zip(&spans.radios) {
             if a.dongle == b.dongle {
@@ -77,8 +76,11 @@ fn radios(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
         }
         if fleet.on_radio(i).next().is_none() {
             out.push(
-                Diagnostic::warning(sa.table.clone(), format!("no enabled drone uses dongle {} on channel {}", a.dongle, a.channel))
-                    .help("remove the [[radio]] or point a drone's URI at it"),
+                Diagnostic::warning(
+                    sa.table.clone(),
+                    format!("no enabled drone uses dongle {} on channel {}", a.dongle, a.channel),
+                )
+                .help("remove the [[radio]] or point a drone's URI at it"),
             );
         }
     }
@@ -137,17 +139,24 @@ fn duplicates(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
         }
     }
     let bodies = || all().filter(|(d, _)| d.enabled);
-    unique(bodies().map(|(d, s)| (d.rigid_body.clone(), s.rigid_body.clone(), d.name.clone())), out, |rb, first, owner| {
-        // Two drones of one name share the default rigid body; the name check reports that.
-        if first == owner {
-            return None;
-        }
-        let rb = match rb {
-            RigidBody::Name(n) => format!("rigid body \"{n}\""),
-            RigidBody::Id(i) => format!("rigid body id {i}"),
-        };
-        Some((format!("{rb} is also drone \"{first}\"'s"), "each drone needs its own Motive rigid body (by default its name)".into()))
-    });
+    unique(
+        bodies().map(|(d, s)| (d.rigid_body.clone(), s.rigid_body.clone(), d.name.clone())),
+        out,
+        |rb, first, owner| {
+            // Two drones of one name share the default rigid body; the name check reports that.
+            if first == owner {
+                return None;
+            }
+            let rb = match rb {
+                RigidBody::Name(n) => format!("rigid body \"{n}\""),
+                RigidBody::Id(i) => format!("rigid body id {i}"),
+            };
+            Some((
+                format!("{rb} is also drone \"{first}\"'s"),
+                "each drone needs its own Motive rigid body (by default its name)".into(),
+            ))
+        },
+    );
 }
 
 fn geometry(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
@@ -199,7 +208,9 @@ fn geometry(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
     let enabled: Vec<_> = fleet.drones.iter().zip(&spans.drones).filter(|(d, _)| d.enabled).collect();
     for (i, (a, sa)) in enabled.iter().enumerate() {
         for (b, _) in &enabled[..i] {
-            for (what, pa, pb, span) in [("start", a.start, b.start, &sa.start), ("goal", a.goal, b.goal, &sa.goal)] {
+            for (what, pa, pb, span) in
+                [("start", a.start, b.start, &sa.start), ("goal", a.goal, b.goal, &sa.goal)]
+            {
                 let gap = (pa - pb).norm();
                 if gap < safety.min_separation {
                     out.push(
@@ -219,7 +230,10 @@ fn radio_budget(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
     for (i, s) in spans.radios.iter().enumerate() {
         let load = budget::load(fleet, i);
         if load.total() > load.budget {
-            out.push(Diagnostic::error(s.table.clone(), over_budget_message(fleet, i, &load)).help(over_budget_help(fleet, i, &load)));
+            out.push(
+                Diagnostic::error(s.table.clone(), over_budget_message(fleet, i, &load))
+                    .help(over_budget_help(fleet, i, &load)),
+            );
         }
     }
 }
@@ -228,14 +242,24 @@ fn over_budget_message(fleet: &Fleet, i: usize, l: &RadioLoad) -> String {
     let r = &fleet.radios[i];
     format!(
         "dongle {} (channel {}) needs {:.0} packets/s for {} drones, over its budget of {:.0}: poses {:.0} + setpoints {:.0} + logs {:.0}",
-        r.dongle, r.channel, l.total(), l.drones, l.budget, l.poses, l.setpoints, l.logs
+        r.dongle,
+        r.channel,
+        l.total(),
+        l.drones,
+        l.budget,
+        l.poses,
+        l.setpoints,
+        l.logs
     )
 }
 
 fn over_budget_help(fleet: &Fleet, i: usize, l: &RadioLoad) -> String {
     let r = &fleet.radios[i];
     let fits = budget::drones_that_fit(fleet, i);
-    let mut ways = vec![format!("move {} drones to another [[radio]] (this one fits {fits})", l.drones.saturating_sub(fits))];
+    let mut ways = vec![format!(
+        "move {} drones to another [[radio]] (this one fits {fits})",
+        l.drones.saturating_sub(fits)
+    )];
     if !r.pose_broadcast {
         ways.push("set pose_broadcast = true".into());
     } else if r.pose_orientation {
@@ -271,7 +295,11 @@ mod tests {
 
     #[test]
     fn the_last_byte_may_repeat_without_pose_broadcasts() {
-        let text = edit("channel = 80", "channel = 80\npose_broadcast = false").replacen("E7E7E7E702", "E7E7E7E801", 1);
+        let text = edit("channel = 80", "channel = 80\npose_broadcast = false").replacen(
+            "E7E7E7E702",
+            "E7E7E7E801",
+            1,
+        );
         assert!(errors(&text).is_empty());
     }
 
@@ -285,16 +313,32 @@ mod tests {
 
     #[test]
     fn the_same_address_through_two_dongles_is_one_drone() {
-        let text = edit("channel = 90", "channel = 80").replacen("radio://1/90/2M/E7E7E7E703", "radio://1/80/2M/E7E7E7E701", 1);
+        let text = edit("channel = 90", "channel = 80").replacen(
+            "radio://1/90/2M/E7E7E7E703",
+            "radio://1/80/2M/E7E7E7E701",
+            1,
+        );
         let e = errors(&text);
-        assert!(e.iter().any(|(l, m)| *l == 35 && m.contains("address E7E7E7E701 on channel 80 is also drone \"cf1\"'s")), "{e:#?}");
-        assert!(e.iter().any(|(l, m)| *l == 10 && m.contains("channel 80 is within 1 MHz of dongle 0's channel 80")), "{e:#?}");
+        assert!(
+            e.iter()
+                .any(|(l, m)| *l == 35
+                    && m.contains("address E7E7E7E701 on channel 80 is also drone \"cf1\"'s")),
+            "{e:#?}"
+        );
+        assert!(
+            e.iter()
+                .any(|(l, m)| *l == 10 && m.contains("channel 80 is within 1 MHz of dongle 0's channel 80")),
+            "{e:#?}"
+        );
     }
 
     #[test]
     fn radios_need_two_channels_between_them_at_2m() {
         let (l, m) = one_error(&edit("channel = 90", "channel = 81").replace("radio://1/90", "radio://1/81"));
-        assert_eq!((l, m.as_str()), (10, "channel 81 is within 1 MHz of dongle 0's channel 80; at 2M the radios interfere"));
+        assert_eq!(
+            (l, m.as_str()),
+            (10, "channel 81 is within 1 MHz of dongle 0's channel 80; at 2M the radios interfere")
+        );
         let text = edit("channel = 90", "channel = 82").replace("radio://1/90", "radio://1/82");
         assert!(errors(&text).is_empty());
         let (l, m) = one_error(&edit("dongle = 1", "dongle = 0").replace("radio://1/90", "radio://0/90"));
@@ -319,7 +363,8 @@ mod tests {
 
     #[test]
     fn nothing_enabled_is_an_error() {
-        let text = BASE.replace("goal = [1.0, 1.0]", "goal = [1.0, 1.0]\nenabled = false")
+        let text = BASE
+            .replace("goal = [1.0, 1.0]", "goal = [1.0, 1.0]\nenabled = false")
             .replace("goal = [-1.0, 1.0]", "goal = [-1.0, 1.0]\nenabled = false")
             .replace("goal = [0.0, 1.5]", "goal = [0.0, 1.5]\nenabled = false");
         let e = errors(&text);
@@ -356,7 +401,11 @@ mod tests {
         assert_eq!(e.len(), 1, "{}", c.diagnostics);
         let e = e.iter().find(|d| d.message.contains("packets/s")).unwrap();
         assert_eq!(c.diagnostics.position(e).line, 4);
-        assert!(e.message.contains("needs 1128 packets/s for 8 drones, over its budget of 1000"), "{}", e.message);
+        assert!(
+            e.message.contains("needs 1128 packets/s for 8 drones, over its budget of 1000"),
+            "{}",
+            e.message
+        );
         let help = e.help.as_deref().unwrap_or("");
         assert!(help.contains("move 1 drones") && help.contains("pose_broadcast = true"), "{help}");
     }

@@ -111,7 +111,8 @@ impl Diagnostics {
         let gutter = " ".repeat(line.to_string().len());
         let start_char = column - 1;
         let src_chars = src_line.chars().count();
-        let span_chars = self.text.get(d.span.clone()).map_or(0, |s| s.lines().next().unwrap_or("").chars().count());
+        let span_chars =
+            self.text.get(d.span.clone()).map_or(0, |s| s.lines().next().unwrap_or("").chars().count());
         let width = span_chars.clamp(1, src_chars.saturating_sub(start_char).max(1));
         let mut out = format!(
             "{kind}: {}\n{gutter}--> {}:{line}:{column}\n{gutter} |\n{line} | {src_line}\n{gutter} | {}{}\n",

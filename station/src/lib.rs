@@ -118,11 +118,14 @@ pub fn check_file(path: &Path) -> Result<Checked, FleetError> {
         if fleet.planner.method.needs_policy() && !fleet.planner.policy.is_file() {
             let span = schema::policy_span(&text);
             checked.diagnostics.items.push(
-                Diagnostic::warning(span, format!(
-                    "method {} needs a trained policy and {} does not exist",
-                    fleet.planner.method,
-                    fleet.planner.policy.display()
-                ))
+                Diagnostic::warning(
+                    span,
+                    format!(
+                        "method {} needs a trained policy and {} does not exist",
+                        fleet.planner.method,
+                        fleet.planner.policy.display()
+                    ),
+                )
                 .help("train one with `rpf train`, point `policy` at an ONNX file, or set method = \"apf\""),
             );
         }

@@ -163,7 +163,9 @@ impl<'de> Deserialize<'de> for RigidBody {
                 Ok(RigidBody::Name(v.to_owned()))
             }
             fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<RigidBody, E> {
-                i32::try_from(v).map(RigidBody::Id).map_err(|_| E::custom(format!("rigid body id {v} is out of range")))
+                i32::try_from(v)
+                    .map(RigidBody::Id)
+                    .map_err(|_| E::custom(format!("rigid body id {v} is out of range")))
             }
         }
         d.deserialize_any(V)
@@ -198,15 +200,24 @@ pub(crate) struct RawFleet {
     pub drones: Vec<Spanned<DroneSpec>>,
     /// Where each missing section would go: the end of the file.
     pub end: usize,
+    /// The sections with an entry that did not deserialise (already reported): the checks
+    /// that need them are skipped rather than reporting them missing.
+    pub failed: Vec<&'static str>,
+}
+
+impl RawFleet {
+    pub fn failed(&self, section: &str) -> bool {
+        self.failed.contains(&section)
+    }
 }
 
 /// The top-level sections, for "unknown section" messages.
 const SECTIONS: [&str; 7] = ["mocap", "radio", "arena", "planner", "safety", "defaults", "drone"];
 
 /// Parses `text`, pushing one diagnostic per syntax error or per failing section or entry.
-/// Returns the file only if every part deserialised.
+/// Returns `None` on a syntax error; otherwise the parts that deserialised, with the others
+/// listed in [`RawFleet::failed`].
 pub(crate) fn parse(text: &str, out: &mut Vec<Diagnostic>) -> Option<RawFleet> {
-    let before = out.len();
     let (root, errors) = DeTable::parse_recoverable(text);
     if !errors.is_empty() {
         // The recovering parser often reports a mistake twice (`a = = 1`: the extra `=`, then
@@ -225,21 +236,52 @@ pub(crate) fn parse(text: &str, out: &mut Vec<Diagnostic>) -> Option<RawFleet> {
     let mut raw = RawFleet { end: text.len(), ..RawFleet::default() };
     for (key, value) in root.into_inner() {
         let span = key.span();
-        match key.get_ref().as_ref() {
-            "mocap" => raw.mocap = one(value, out),
-            "arena" => raw.arena = one(value, out),
-            "planner" => raw.planner = one(value, out),
-            "safety" => raw.safety = one(value, out),
-            "defaults" => raw.defaults = one(value, out),
-            "radio" => raw.radios = many("radio", value, out),
-            "drone" => raw.drones = many("drone", value, out),
-            other => out.push(unknown_section(other, span)),
+        let before = out.len();
+        let section = match key.get_ref().as_ref() {
+            "mocap" => {
+                raw.mocap = one(value, out);
+                "mocap"
+            }
+            "arena" => {
+                raw.arena = one(value, out);
+                "arena"
+            }
+            "planner" => {
+                raw.planner = one(value, out);
+                "planner"
+            }
+            "safety" => {
+                raw.safety = one(value, out);
+                "safety"
+            }
+            "defaults" => {
+                raw.defaults = one(value, out);
+                "defaults"
+            }
+            "radio" => {
+                raw.radios = many("radio", value, out);
+                "radio"
+            }
+            "drone" => {
+                raw.drones = many("drone", value, out);
+                "drone"
+            }
+            other => {
+                out.push(unknown_section(other, span));
+                continue;
+            }
+        };
+        if out.len() > before {
+            raw.failed.push(section);
         }
     }
-    (out.len() == before).then_some(raw)
+    Some(raw)
 }
 
-fn one<T: for<'de> Deserialize<'de>>(value: Spanned<DeValue<'_>>, out: &mut Vec<Diagnostic>) -> Option<Spanned<T>> {
+fn one<T: for<'de> Deserialize<'de>>(
+    value: Spanned<DeValue<'_>>,
+    out: &mut Vec<Diagnostic>,
+) -> Option<Spanned<T>> {
     let start = value.span().start;
     Spanned::<T>::deserialize(ValueDeserializer::from(value))
         .map_err(|e| out.push(from_toml_error(&e, start)))
@@ -338,6 +380,22 @@ mod tests {
         assert!(e[0].1.contains("unknown field `speeed`"), "{e:#?}");
         assert_eq!(e[1].0, 36);
         assert!(e[1].1.contains("unknown field `colour`"), "{e:#?}");
+    }
+
+    #[test]
+    fn a_broken_section_does_not_hide_the_cross_checks() {
+        let text = edit("method = \"apf\"", "method = \"apf\"\nsped = 1.0").replacen(
+            "name = \"cf2\"",
+            "name = \"cf1\"",
+            1,
+        );
+        let e = errors(&text);
+        assert_eq!(e.len(), 2, "{e:#?}");
+        assert!(e[0].0 == 20 && e[0].1.contains("unknown field `sped`"), "{e:#?}");
+        assert!(e[1].0 == 29 && e[1].1 == "drone name \"cf1\" is used twice", "{e:#?}");
+        // A radio that failed is not reported again as missing by its drones.
+        let e = errors(&edit("channel = 90", "channel = 90\nchanel = 91"));
+        assert_eq!(e.len(), 1, "{e:#?}");
     }
 
     #[test]
