@@ -410,3 +410,19 @@ mod tests {
         assert!(help.contains("move 1 drones") && help.contains("pose_broadcast = true"), "{help}");
     }
 }
+
+#[cfg(test)]
+mod default_fleet {
+    /// The repository's fleet.toml, the default of every command, passes every check.
+    #[test]
+    fn the_repository_fleet_is_valid() {
+        let c = crate::check_str(include_str!("../../fleet.toml"), "fleet.toml");
+        assert!(!c.diagnostics.has_errors(), "{}", c.diagnostics);
+        let f = c.fleet.unwrap();
+        assert_eq!((f.enabled().count(), f.radios.len()), (6, 2));
+        for i in 0..f.radios.len() {
+            let l = crate::budget::load(&f, i);
+            assert!(l.total() < 0.2 * l.budget, "radio {i}: {l:?}");
+        }
+    }
+}

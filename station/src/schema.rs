@@ -224,7 +224,7 @@ pub(crate) fn parse(text: &str, out: &mut Vec<Diagnostic>) -> Option<RawFleet> {
         // the stray value); the first report of each line is the useful one.
         let mut last_line = 0;
         for e in &errors {
-            let d = from_toml_error(e, text.len());
+            let d = from_toml_error(e, text.len()).help("fix the TOML syntax here (https://toml.io)");
             let line = crate::diagnostic::line_col(text, d.span.start).line;
             if line != last_line {
                 out.push(d);

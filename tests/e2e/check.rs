@@ -1,0 +1,72 @@
+//! `rpf check`: the default fleet passes; every file of the broken corpus fails with exit
+//! code 2 and a diagnostic at the line its header names.
+
+use std::path::{Path, PathBuf};
+
+use crate::{rpf, stderr};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The `# expect: LINE: FRAGMENT` headers of a corpus file.
+fn expectations(path: &Path) -> Vec<(usize, String)> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut v = Vec::new();
+    for l in text.lines().take_while(|l| l.starts_with('#')) {
+        if let Some(rest) = l.strip_prefix("# expect: ") {
+            let (line, fragment) = rest.split_once(": ").expect("`# expect: LINE: FRAGMENT`");
+            v.push((line.parse().expect("a line number"), fragment.to_owned()));
+        }
+    }
+    assert!(text.starts_with("# broken: "), "{}: no `# broken:` header", path.display());
+    assert!(!v.is_empty(), "{}: no `# expect:` header", path.display());
+    v
+}
+
+#[test]
+fn the_default_fleet_passes() {
+    let o = rpf(&root(), &["check"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.starts_with("fleet.toml: ok: 6 drones (+1 disabled) on 2 radios"), "{out}");
+    assert!(out.contains("0/80/2M") && out.contains("1/90/2M"), "{out}");
+    assert!(!stderr(&o).contains("error"), "{}", stderr(&o));
+}
+
+#[test]
+fn every_broken_fleet_fails_at_its_line() {
+    let dir = root().join("tests/fleet-broken");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 20, "the corpus has {} files", files.len());
+    for path in files {
+        let name = path.file_name().unwrap().to_str().unwrap().to_owned();
+        let o = rpf(&dir, &["check", &name]);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+        assert!(o.stdout.is_empty(), "{name}: printed a summary");
+        // Diagnostics are separated by blank lines; one of them must hold both the
+        // position and the message.
+        for (line, fragment) in expectations(&path) {
+            let at = format!("--> {name}:{line}:");
+            assert!(
+                err.split("\n\n").any(|block| block.contains(&at) && block.contains(&fragment)),
+                "{name}: no diagnostic `{fragment}` at line {line} in:\n{err}"
+            );
+        }
+        assert!(err.contains("nothing takes off"), "{name}: {err}");
+    }
+}
+
+#[test]
+fn a_missing_file_is_a_usage_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = rpf(dir.path(), &["check"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("fleet.toml"), "{}", stderr(&o));
+}
