@@ -48,6 +48,9 @@ pub(crate) struct DroneSpans {
     pub radio_ok: bool,
 }
 
+/// The highest channel whose 2 MHz-wide signal (±1 MHz) stays inside the 2400–2483.5 MHz band.
+pub(crate) const MAX_BAND_CHANNEL: u8 = 82;
+
 /// A number with where it came from.
 #[derive(Clone, Debug)]
 struct Num {
@@ -246,11 +249,13 @@ fn build_radio(
         );
     } else if channel > 100 {
         out.push(
-            Diagnostic::warning(
-                r.channel.span(),
-                format!("channel {channel} is above 100, which a Crazyradio 2.0 cannot use"),
-            )
-            .help("pick a channel from 0 to 100 unless every dongle is a Crazyradio PA"),
+            Diagnostic::warning(r.channel.span(), format!("channel {channel} is above 100, which a Crazyradio 2.0 cannot use, and outside the 2.4 GHz band"))
+                .help(format!("pick a channel from 0 to {MAX_BAND_CHANNEL} (2400–2483.5 MHz)")),
+        );
+    } else if channel > MAX_BAND_CHANNEL {
+        out.push(
+            Diagnostic::warning(r.channel.span(), format!("channel {channel} ({} MHz) is outside the 2400–2483.5 MHz band", 2400 + u32::from(channel)))
+                .help(format!("pick a channel from 0 to {MAX_BAND_CHANNEL}: ETSI EN 300 328 (EU) and FCC §15.247 (US) end the band at 2483.5 MHz")),
         );
     }
     let datarate = match &r.datarate {
@@ -731,9 +736,9 @@ mod tests {
                 3,
                 "`rate_hz` must lie in (0, 1000]",
             ),
-            (edit("channel = 90", "channel = 90\ndatarate = \"1M\""), 11, "crazyflie-link talks 2M only"),
+            (edit("channel = 76", "channel = 76\ndatarate = \"1M\""), 11, "crazyflie-link talks 2M only"),
             (
-                edit("channel = 90", "channel = 90\npose_rate_hz = 200"),
+                edit("channel = 76", "channel = 76\npose_rate_hz = 200"),
                 11,
                 "`pose_rate_hz` must lie in (0, 120]",
             ),
@@ -763,8 +768,21 @@ mod tests {
     }
 
     #[test]
+    fn channels_outside_the_band_warn() {
+        let c = check_str(
+            &edit("channel = 76", "channel = 90").replace("radio://1/76", "radio://1/90"),
+            "t.toml",
+        );
+        assert!(c.fleet.is_some());
+        let w = &c.diagnostics.items[0];
+        assert_eq!(w.severity, crate::Severity::Warning);
+        assert!(w.message.contains("channel 90 (2490 MHz) is outside the 2400–2483.5 MHz band"), "{w:?}");
+        assert!(check_str(BASE, "t.toml").diagnostics.items.is_empty());
+    }
+
+    #[test]
     fn channels_above_125_are_refused() {
-        let e = errors(&edit("channel = 90", "channel = 126"));
+        let e = errors(&edit("channel = 76", "channel = 126"));
         assert!(e.contains(&(10, "channel 126 is above 125".to_owned())), "{e:#?}");
     }
 

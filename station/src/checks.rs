@@ -86,9 +86,10 @@ fn radios(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
     }
 }
 
-/// The lowest channel at least `spacing` from every radio's.
+/// The highest in-band channel at least `spacing` from every radio's.
 fn suggest_channel(fleet: &Fleet, spacing: u8) -> u8 {
-    (0..=100u8).rev().find(|c| fleet.radios.iter().all(|r| r.channel.abs_diff(*c) >= spacing)).unwrap_or(100)
+    let top = crate::build::MAX_BAND_CHANNEL;
+    (0..=top).rev().find(|c| fleet.radios.iter().all(|r| r.channel.abs_diff(*c) >= spacing)).unwrap_or(top)
 }
 
 fn duplicates(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
@@ -313,8 +314,8 @@ mod tests {
 
     #[test]
     fn the_same_address_through_two_dongles_is_one_drone() {
-        let text = edit("channel = 90", "channel = 80").replacen(
-            "radio://1/90/2M/E7E7E7E703",
+        let text = edit("channel = 76", "channel = 80").replacen(
+            "radio://1/76/2M/E7E7E7E703",
             "radio://1/80/2M/E7E7E7E701",
             1,
         );
@@ -334,14 +335,14 @@ mod tests {
 
     #[test]
     fn radios_need_two_channels_between_them_at_2m() {
-        let (l, m) = one_error(&edit("channel = 90", "channel = 81").replace("radio://1/90", "radio://1/81"));
+        let (l, m) = one_error(&edit("channel = 76", "channel = 81").replace("radio://1/76", "radio://1/81"));
         assert_eq!(
             (l, m.as_str()),
             (10, "channel 81 is within 1 MHz of dongle 0's channel 80; at 2M the radios interfere")
         );
-        let text = edit("channel = 90", "channel = 82").replace("radio://1/90", "radio://1/82");
+        let text = edit("channel = 76", "channel = 82").replace("radio://1/76", "radio://1/82");
         assert!(errors(&text).is_empty());
-        let (l, m) = one_error(&edit("dongle = 1", "dongle = 0").replace("radio://1/90", "radio://0/90"));
+        let (l, m) = one_error(&edit("dongle = 1", "dongle = 0").replace("radio://1/76", "radio://0/76"));
         assert!(l == 9 && m == "dongle 0 is listed twice", "{l} {m}");
     }
 

@@ -10,8 +10,8 @@ use rpf_planner::{MethodName, Obstacle, Obstacles, Params, Vec2};
 pub use crate::schema::{RigidBody, Transmission, UpAxis};
 use crate::uri::{Datarate, RadioUri};
 
-/// The defaults of keys a fleet file may leave out, gathered so docs/fleet.md and the code
-/// cannot drift apart silently (a test compares them).
+/// The defaults of keys a fleet file may leave out, in one place (docs/fleet.md lists them
+/// with the keys).
 pub mod defaults {
     /// NatNet's command port (natnet.md §1).
     pub const COMMAND_PORT: u16 = 1510;

@@ -160,7 +160,7 @@ channel = 80
 
 [[radio]]
 dongle = 1
-channel = 90
+channel = 76
 
 [arena]
 min = [-2.0, -2.0]
@@ -185,7 +185,7 @@ goal = [-1.0, 1.0]
 
 [[drone]]
 name = "cf3"
-uri = "radio://1/90/2M/E7E7E7E703"
+uri = "radio://1/76/2M/E7E7E7E703"
 start = [0.0, -1.5]
 goal = [0.0, 1.5]
 "#;

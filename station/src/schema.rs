@@ -394,13 +394,13 @@ mod tests {
         assert!(e[0].0 == 20 && e[0].1.contains("unknown field `sped`"), "{e:#?}");
         assert!(e[1].0 == 29 && e[1].1 == "drone name \"cf1\" is used twice", "{e:#?}");
         // A radio that failed is not reported again as missing by its drones.
-        let e = errors(&edit("channel = 90", "channel = 90\nchanel = 91"));
+        let e = errors(&edit("channel = 76", "channel = 76\nchanel = 91"));
         assert_eq!(e.len(), 1, "{e:#?}");
     }
 
     #[test]
     fn syntax_errors_name_their_line() {
-        let (line, msg) = one_error(&edit("channel = 90", "channel = = 90"));
+        let (line, msg) = one_error(&edit("channel = 76", "channel = = 90"));
         assert_eq!(line, 10, "{msg}");
     }
 
@@ -426,7 +426,7 @@ mod tests {
 
     #[test]
     fn wrong_types_and_missing_keys_point_at_the_entry() {
-        let (line, msg) = one_error(&edit("channel = 90", "channel = \"ninety\""));
+        let (line, msg) = one_error(&edit("channel = 76", "channel = \"ninety\""));
         assert_eq!(line, 10);
         assert!(msg.contains("invalid type"), "{msg}");
         let (line, msg) = one_error(&edit("goal = [1.0, 1.0]\n", ""));

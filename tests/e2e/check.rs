@@ -30,7 +30,7 @@ fn the_default_fleet_passes() {
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(out.starts_with("fleet.toml: ok: 6 drones (+1 disabled) on 2 radios"), "{out}");
-    assert!(out.contains("0/80/2M") && out.contains("1/90/2M"), "{out}");
+    assert!(out.contains("0/80/2M") && out.contains("1/76/2M"), "{out}");
     assert!(!stderr(&o).contains("error"), "{}", stderr(&o));
 }
 
