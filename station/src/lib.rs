@@ -49,6 +49,8 @@ mod build;
 mod checks;
 mod diagnostic;
 pub mod fleet;
+pub mod pose_store;
+pub mod safety;
 mod schema;
 mod uri;
 
@@ -57,6 +59,8 @@ use std::path::Path;
 pub use budget::RadioLoad;
 pub use diagnostic::{Diagnostic, Diagnostics, LineCol, Severity, line_col};
 pub use fleet::{Arena, Drone, Fleet, Mocap, Planner, Radio, RigidBody, Safety, Transmission, UpAxis};
+pub use pose_store::{Freshness, Pose, PoseRejected, PoseStore, Vec3};
+pub use safety::{DroneTick, HoldReason, LandReason, SafetyEvent, SafetyFilter, Verdict};
 pub use uri::{Datarate, MAX_CHANNEL, RadioUri, UriError};
 
 /// The result of checking a fleet file: the fleet if there is no error, and every finding.

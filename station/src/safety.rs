@@ -1,0 +1,293 @@
+//! The safety filter: between the planner and the radio, it turns each drone's planned
+//! setpoint into fly, hold or land, from the pose ages, battery voltages, geofence and the
+//! distances between drones. docs/failsafes.md is the table of its rules.
+//!
+//! Pure and stateless: one call per planner tick over the whole fleet, no clock (pose ages
+//! arrive as [`Freshness`]), no allocation. Landing is final, but latching it is the mission
+//! state machine's job ([`crate::mission`]); the filter reports the condition every tick it
+//! holds, and the runtime logs the changes.
+
+use crate::fleet::{Fleet, Safety};
+use crate::pose_store::{Freshness, Vec3};
+
+/// What the filter knows of one drone this tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DroneTick {
+    /// Whether it is flying at all (on the ground or landed drones are only obstacles).
+    pub airborne: bool,
+    /// How fresh its mocap pose is.
+    pub freshness: Freshness,
+    /// Its latest mocap position, however old.
+    pub position: Option<Vec3>,
+    /// Its latest battery voltage.
+    pub battery_v: Option<f64>,
+    /// The planner's setpoint for this tick.
+    pub planned: Vec3,
+    /// The setpoint sent last tick, which a hold repeats.
+    pub last_setpoint: Vec3,
+}
+
+/// Why a drone lands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LandReason {
+    /// No pose for `pose_lost_s`.
+    PoseLost,
+    /// Battery at or below `battery_critical_v`.
+    BatteryCritical,
+    /// It is outside the geofence or its setpoint would take it out.
+    Geofence,
+}
+
+/// Why a drone holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum HoldReason {
+    /// Its pose is older than `pose_stale_s`.
+    PoseStale,
+    /// The planner gave a NaN or infinite setpoint.
+    NonFinite,
+    /// Another drone is closer than `min_separation`.
+    Separation,
+}
+
+/// The filter's decision for one drone.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Verdict {
+    /// Send this setpoint.
+    Fly(Vec3),
+    /// Send this setpoint (the last one again) and do not advance.
+    Hold(Vec3, HoldReason),
+    /// Land in place.
+    Land(LandReason),
+    /// Not airborne: send nothing.
+    Ground,
+}
+
+/// What the filter saw, for the log and the recording.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SafetyEvent {
+    /// Battery at or below `battery_warn_v`.
+    BatteryLow {
+        /// The drone.
+        drone: usize,
+        /// Its voltage, V.
+        volts: f64,
+    },
+    /// A drone lands.
+    Land {
+        /// The drone.
+        drone: usize,
+        /// Why.
+        reason: LandReason,
+    },
+    /// A drone holds.
+    Hold {
+        /// The drone.
+        drone: usize,
+        /// Why.
+        reason: HoldReason,
+    },
+    /// Two drones closer than `min_separation` (horizontal distance, as the planner sees it).
+    Separation {
+        /// One drone.
+        a: usize,
+        /// The other.
+        b: usize,
+        /// Their horizontal distance, m.
+        distance: f64,
+    },
+}
+
+/// The fleet's failsafe rules with its thresholds and geofence.
+#[derive(Clone, Debug)]
+pub struct SafetyFilter {
+    safety: Safety,
+    fence_min: Vec3,
+    fence_max: Vec3,
+}
+
+impl SafetyFilter {
+    /// The filter of `fleet`: its geofence is the arena shrunk by `geofence_margin`, from the
+    /// floor up to `ceiling − geofence_margin`.
+    pub fn new(fleet: &Fleet) -> Self {
+        let (a, m) = (&fleet.arena, fleet.safety.geofence_margin);
+        SafetyFilter {
+            safety: fleet.safety.clone(),
+            fence_min: Vec3::new(a.min.x + m, a.min.y + m, f64::NEG_INFINITY),
+            fence_max: Vec3::new(a.max.x - m, a.max.y - m, a.ceiling - m),
+        }
+    }
+
+    /// Whether `p` lies inside the geofence.
+    pub fn inside_fence(&self, p: &Vec3) -> bool {
+        (0..3).all(|i| p[i] >= self.fence_min[i] && p[i] <= self.fence_max[i])
+    }
+
+    /// Decides every drone's verdict (`out[i]` for `ticks[i]`) and reports what it saw to
+    /// `events`. Separation is checked over all pairs, O(N²): 1225 distance checks at 50
+    /// drones, well under the planner's own cost.
+    ///
+    /// # Panics
+    /// If `out` is not as long as `ticks`.
+    pub fn filter(&self, ticks: &[DroneTick], out: &mut [Verdict], mut events: impl FnMut(SafetyEvent)) {
+        assert_eq!(ticks.len(), out.len(), "one verdict per drone");
+        for (drone, (t, v)) in ticks.iter().zip(out.iter_mut()).enumerate() {
+            *v = self.one(drone, t, &mut events);
+        }
+        for (a, ta) in ticks.iter().enumerate() {
+            for (b, tb) in ticks.iter().enumerate().skip(a + 1) {
+                let (Some(pa), Some(pb)) = (ta.position, tb.position) else { continue };
+                if !(ta.airborne && tb.airborne) {
+                    continue;
+                }
+                let distance = (pa.xy() - pb.xy()).norm();
+                if distance < self.safety.min_separation {
+                    events(SafetyEvent::Separation { a, b, distance });
+                    for (drone, t) in [(a, ta), (b, tb)] {
+                        if let Verdict::Fly(_) = out[drone] {
+                            out[drone] = Verdict::Hold(t.last_setpoint, HoldReason::Separation);
+                            events(SafetyEvent::Hold { drone, reason: HoldReason::Separation });
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// One drone's verdict before separation: land beats hold beats fly.
+    fn one(&self, drone: usize, t: &DroneTick, events: &mut impl FnMut(SafetyEvent)) -> Verdict {
+        if !t.airborne {
+            return Verdict::Ground;
+        }
+        let land = if t.battery_v.is_some_and(|v| v <= self.safety.battery_critical_v) {
+            Some(LandReason::BatteryCritical)
+        } else if matches!(t.freshness, Freshness::Lost | Freshness::Never) {
+            Some(LandReason::PoseLost)
+        } else {
+            None
+        };
+        if let Some(volts) = t.battery_v
+            && volts > self.safety.battery_critical_v
+            && volts <= self.safety.battery_warn_v
+        {
+            events(SafetyEvent::BatteryLow { drone, volts });
+        }
+        let planned_ok = t.planned.iter().all(|v| v.is_finite());
+        let outside = t.position.is_some_and(|p| !self.inside_fence(&p))
+            || (planned_ok && !self.inside_fence(&t.planned));
+        let land = land.or(outside.then_some(LandReason::Geofence));
+        if let Some(reason) = land {
+            events(SafetyEvent::Land { drone, reason });
+            return Verdict::Land(reason);
+        }
+        let hold = if t.freshness == Freshness::Stale {
+            Some(HoldReason::PoseStale)
+        } else if !planned_ok {
+            Some(HoldReason::NonFinite)
+        } else {
+            None
+        };
+        if let Some(reason) = hold {
+            events(SafetyEvent::Hold { drone, reason });
+            return Verdict::Hold(t.last_setpoint, reason);
+        }
+        Verdict::Fly(t.planned)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn filter() -> SafetyFilter {
+        // Arena ±2 m, ceiling 2 m, margin 0.2 m, r = 0.1 m: the fence is ±1.8 m up to 1.8 m.
+        SafetyFilter::new(&crate::check_str(crate::testkit::BASE, "t.toml").fleet.unwrap())
+    }
+
+    fn flying(x: f64, y: f64) -> DroneTick {
+        let p = Vec3::new(x, y, 1.0);
+        DroneTick {
+            airborne: true,
+            freshness: Freshness::Fresh,
+            position: Some(p),
+            battery_v: Some(4.0),
+            planned: p + Vec3::new(0.05, 0.0, 0.0),
+            last_setpoint: p,
+        }
+    }
+
+    fn run(ticks: &[DroneTick]) -> (Vec<Verdict>, Vec<SafetyEvent>) {
+        let mut out = vec![Verdict::Ground; ticks.len()];
+        let mut events = Vec::new();
+        filter().filter(ticks, &mut out, |e| events.push(e));
+        (out, events)
+    }
+
+    #[test]
+    fn a_healthy_fleet_flies_its_plan() {
+        let ticks = [flying(-1.0, 0.0), flying(1.0, 0.0)];
+        let (out, events) = run(&ticks);
+        assert_eq!(out, [Verdict::Fly(ticks[0].planned), Verdict::Fly(ticks[1].planned)]);
+        assert!(events.is_empty());
+    }
+
+    #[test]
+    fn a_setpoint_leaving_the_fence_lands() {
+        let mut t = flying(1.78, 0.0);
+        assert_eq!(run(&[t]).0, [Verdict::Land(LandReason::Geofence)]);
+        t = flying(0.0, 0.0);
+        t.planned.z = 1.85;
+        assert_eq!(run(&[t]).0, [Verdict::Land(LandReason::Geofence)]);
+        t = flying(0.0, 0.0);
+        t.position = Some(Vec3::new(0.0, -1.9, 1.0));
+        let (out, events) = run(&[t]);
+        assert_eq!(out, [Verdict::Land(LandReason::Geofence)]);
+        assert_eq!(events, [SafetyEvent::Land { drone: 0, reason: LandReason::Geofence }]);
+    }
+
+    #[test]
+    fn non_finite_plans_hold() {
+        let mut t = flying(0.0, 0.0);
+        t.planned.x = f64::NAN;
+        assert_eq!(run(&[t]).0, [Verdict::Hold(t.last_setpoint, HoldReason::NonFinite)]);
+    }
+
+    #[test]
+    fn stale_poses_hold_and_lost_ones_land() {
+        let mut t = flying(0.0, 0.0);
+        t.freshness = Freshness::Stale;
+        assert_eq!(run(&[t]).0, [Verdict::Hold(t.last_setpoint, HoldReason::PoseStale)]);
+        t.freshness = Freshness::Lost;
+        assert_eq!(run(&[t]).0, [Verdict::Land(LandReason::PoseLost)]);
+        t.freshness = Freshness::Never;
+        assert_eq!(run(&[t]).0, [Verdict::Land(LandReason::PoseLost)]);
+    }
+
+    #[test]
+    fn batteries_warn_then_land() {
+        let mut t = flying(0.0, 0.0);
+        t.battery_v = Some(3.75);
+        let (out, events) = run(&[t]);
+        assert_eq!(out, [Verdict::Fly(t.planned)]);
+        assert_eq!(events, [SafetyEvent::BatteryLow { drone: 0, volts: 3.75 }]);
+        t.battery_v = Some(3.7);
+        assert_eq!(run(&[t]).0, [Verdict::Land(LandReason::BatteryCritical)]);
+    }
+
+    #[test]
+    fn a_close_pair_holds_and_the_third_flies() {
+        let ticks = [flying(0.0, 0.0), flying(0.5, 0.0), flying(0.0, 0.15)];
+        let (out, events) = run(&ticks);
+        assert_eq!(out[0], Verdict::Hold(ticks[0].last_setpoint, HoldReason::Separation));
+        assert_eq!(out[1], Verdict::Fly(ticks[1].planned));
+        assert_eq!(out[2], Verdict::Hold(ticks[2].last_setpoint, HoldReason::Separation));
+        assert!(events.iter().any(|e| matches!(e, SafetyEvent::Separation { a: 0, b: 2, distance } if (distance - 0.15).abs() < 1e-12)));
+        // A landing drone keeps landing when it is also too close.
+        let mut low = ticks;
+        low[2].battery_v = Some(3.5);
+        assert_eq!(run(&low).0[2], Verdict::Land(LandReason::BatteryCritical));
+        // Drones on the ground neither hold others nor get a setpoint.
+        low[2].airborne = false;
+        let (out, _) = run(&low);
+        assert_eq!((out[0], out[2]), (Verdict::Fly(low[0].planned), Verdict::Ground));
+    }
+}
