@@ -1,0 +1,225 @@
+//! `[arena]`, `[planner]` and `[safety]`: the flight volume, the planner's constants and the
+//! failsafe thresholds.
+
+use std::path::PathBuf;
+use std::str::FromStr;
+
+use rpf_planner::{MethodName, Obstacle, Params, Vec2};
+
+use toml::Spanned;
+
+use super::{Spans, checked, non_negative, num, positive};
+use crate::diagnostic::Diagnostic;
+use crate::fleet::{Arena, Planner, Safety, defaults as d};
+use crate::schema::{ObstacleSpec, RawFleet};
+
+pub(super) fn arena(
+    a: &Spanned<crate::schema::ArenaSpec>,
+    spans: &mut Spans,
+    out: &mut Vec<Diagnostic>,
+) -> Arena {
+    let table = a.span();
+    let a = a.get_ref();
+    let (min, max) = (*a.min.get_ref(), *a.max.get_ref());
+    spans.arena_ok = min.iter().chain(&max).all(|v| v.is_finite()) && min[0] < max[0] && min[1] < max[1];
+    if !spans.arena_ok {
+        out.push(
+            Diagnostic::error(
+                a.max.span(),
+                format!("arena `max` {max:?} must lie above and right of `min` {min:?}"),
+            )
+            .help("give min = [x, y] the lower-left corner and max = [x, y] the upper-right one, in metres"),
+        );
+    }
+    let ceiling = positive(out, "ceiling", num(&Some(a.ceiling.clone()), 2.0, &table), 2.0, "metres");
+    let flight_altitude = positive(
+        out,
+        "flight_altitude",
+        num(&a.flight_altitude, d::FLIGHT_ALTITUDE, &table),
+        d::FLIGHT_ALTITUDE,
+        "metres",
+    );
+    let mut obstacles = Vec::new();
+    for o in &a.obstacles {
+        let bad = |what: &str| {
+            Diagnostic::error(o.span(), format!("obstacle: {what}"))
+                .help("centres are [x, y] in metres; radius and both sizes must be positive")
+        };
+        match o.get_ref() {
+            ObstacleSpec::Circle { center, radius } => {
+                if !(center.iter().all(|v| v.is_finite()) && radius.is_finite() && *radius > 0.0) {
+                    out.push(bad(&format!("circle at {center:?} with radius {radius} is not a circle")));
+                }
+                obstacles.push(Obstacle::Circle { center: v2(*center), radius: *radius });
+            }
+            ObstacleSpec::Rect { center, size, yaw_deg } => {
+                if !(center.iter().chain(size).all(|v| v.is_finite())
+                    && size.iter().all(|s| *s > 0.0)
+                    && yaw_deg.is_finite())
+                {
+                    out.push(bad(&format!("rect at {center:?} of size {size:?} is not a rectangle")));
+                }
+                obstacles.push(Obstacle::Rect {
+                    center: v2(*center),
+                    half_extents: v2(*size) / 2.0,
+                    yaw: yaw_deg.to_radians(),
+                });
+            }
+        }
+    }
+    Arena {
+        min: v2(min),
+        max: v2(max),
+        ceiling,
+        flight_altitude,
+        border_is_obstacle: a.border_is_obstacle.as_ref().is_some_and(|b| *b.get_ref()),
+        obstacles,
+    }
+}
+
+pub(super) fn v2(a: [f64; 2]) -> Vec2 {
+    Vec2::new(a[0], a[1])
+}
+
+pub(super) fn planner(raw: &RawFleet, out: &mut Vec<Diagnostic>) -> Planner {
+    let empty = crate::schema::PlannerSpec::default();
+    let (p, table) = raw.planner.as_ref().map_or((&empty, raw.end..raw.end), |p| (p.get_ref(), p.span()));
+    let method = match &p.method {
+        None => MethodName::Rpf,
+        Some(m) => MethodName::from_str(m.get_ref()).unwrap_or_else(|e| {
+            out.push(
+                Diagnostic::error(m.span(), e)
+                    .help("set method = \"rpf\" (or \"apf\" to fly without a policy)"),
+            );
+            MethodName::Rpf
+        }),
+    };
+    let dp = Params::default();
+    let pos = |out: &mut Vec<Diagnostic>, key: &str, v: &Option<Spanned<f64>>, def: f64, unit: &str| {
+        positive(out, key, num(v, def, &table), def, unit)
+    };
+    let rate = num(&p.rate_hz, d::PLANNER_RATE_HZ, &table);
+    let rate_hz = checked(
+        out,
+        rate,
+        d::PLANNER_RATE_HZ,
+        |v| v > 0.0 && v <= 100.0,
+        |v| {
+            (
+                format!("`rate_hz` must lie in (0, 100] Hz, is {v}"),
+                format!("set rate_hz = {}", d::PLANNER_RATE_HZ),
+            )
+        },
+    );
+    let params = Params {
+        speed: pos(out, "speed", &p.speed, dp.speed, "m/s"),
+        safety_radius: pos(out, "safety_radius", &p.safety_radius, dp.safety_radius, "metres"),
+        detection_range: pos(out, "detection_range", &p.detection_range, dp.detection_range, "metres"),
+        influence_range: pos(out, "influence_range", &p.influence_range, dp.influence_range, "metres"),
+        wall_threshold: non_negative(
+            out,
+            "wall_threshold",
+            num(&p.wall_threshold, dp.wall_threshold, &table),
+            dp.wall_threshold,
+        ),
+        goal_range: pos(out, "goal_range", &p.goal_range, dp.goal_range, "metres"),
+    };
+    let eta = non_negative(out, "eta", num(&p.eta, d::APF_GAINS.0, &table), d::APF_GAINS.0);
+    let lambda = non_negative(out, "lambda", num(&p.lambda, d::APF_GAINS.1, &table), d::APF_GAINS.1);
+    let policy = PathBuf::from(p.policy.as_ref().map_or(d::POLICY, |s| s.get_ref().as_str()));
+    Planner { method, policy, rate_hz, params, apf_gains: (eta, lambda) }
+}
+
+pub(super) fn safety(
+    raw: &RawFleet,
+    params: &Params,
+    arena: &Arena,
+    spans: &mut Spans,
+    out: &mut Vec<Diagnostic>,
+) -> Safety {
+    let empty = crate::schema::SafetySpec::default();
+    let (s, table) = raw.safety.as_ref().map_or((&empty, raw.end..raw.end), |s| (s.get_ref(), s.span()));
+    let secs = |out: &mut Vec<Diagnostic>, key: &str, v: &Option<Spanned<f64>>, def: f64| {
+        positive(out, key, num(v, def, &table), def, "seconds")
+    };
+    let pose_stale_s = secs(out, "pose_stale_s", &s.pose_stale_s, d::POSE_STALE_S);
+    let lost = num(&s.pose_lost_s, d::POSE_LOST_S.max(pose_stale_s), &table);
+    let pose_lost_s = checked(
+        out,
+        lost,
+        d::POSE_LOST_S.max(pose_stale_s),
+        |v| v > pose_stale_s,
+        |v| {
+            (
+                format!("`pose_lost_s` ({v} s) must be longer than `pose_stale_s` ({pose_stale_s} s)"),
+                "a drone first holds on a stale pose, then lands when it is lost; set pose_lost_s = 1.0"
+                    .into(),
+            )
+        },
+    );
+    let volts = |out: &mut Vec<Diagnostic>, key: &str, v: &Option<Spanned<f64>>, def: f64| {
+        checked(
+            out,
+            num(v, def, &table),
+            def,
+            |v| (3.0..=4.3).contains(&v),
+            |v| {
+                (
+                    format!("`{key}` must be a one-cell LiPo voltage from 3.0 to 4.3 V, is {v}"),
+                    format!("set {key} = {def} (volts, not millivolts)"),
+                )
+            },
+        )
+    };
+    let battery_warn_v = volts(out, "battery_warn_v", &s.battery_warn_v, d::BATTERY_WARN_V);
+    let crit = num(&s.battery_critical_v, d::BATTERY_CRITICAL_V, &table);
+    let crit_span = crit.span.clone();
+    let battery_critical_v = volts(out, "battery_critical_v", &s.battery_critical_v, d::BATTERY_CRITICAL_V);
+    if battery_critical_v >= battery_warn_v {
+        out.push(
+            Diagnostic::error(crit_span, format!("`battery_critical_v` ({battery_critical_v} V) must be below `battery_warn_v` ({battery_warn_v} V)"))
+                .help("the warning comes first, then the landing; e.g. battery_warn_v = 3.8 and battery_critical_v = 3.7"),
+        );
+    }
+    let half_side = ((arena.max - arena.min) / 2.0).min();
+    let margin = num(&s.geofence_margin, d::GEOFENCE_MARGIN.min(half_side / 2.0).max(0.0), &table);
+    let geofence_margin = checked(
+        out,
+        margin,
+        0.0,
+        |v| v >= 0.0 && (!spans.arena_ok || v < half_side),
+        |v| {
+            (
+                format!(
+                    "`geofence_margin` must be at least 0 and less than half the arena's narrower side ({half_side} m), is {v}"
+                ),
+                format!("set geofence_margin = {}", d::GEOFENCE_MARGIN),
+            )
+        },
+    );
+    let two_r = 2.0 * params.safety_radius;
+    let min_separation = checked(
+        out,
+        num(&s.min_separation, two_r, &table),
+        two_r,
+        |v| v >= two_r - 1e-12,
+        |v| {
+            (
+                format!("`min_separation` ({v} m) is below 2r = {two_r} m, where two drones already collide"),
+                format!("leave it out (it defaults to 2r) or set min_separation = {two_r} or more"),
+            )
+        },
+    );
+    Safety {
+        pose_stale_s,
+        pose_lost_s,
+        link_lost_s: secs(out, "link_lost_s", &s.link_lost_s, d::LINK_LOST_S),
+        battery_warn_v,
+        battery_critical_v,
+        geofence_margin,
+        min_separation,
+        connect_timeout_s: secs(out, "connect_timeout_s", &s.connect_timeout_s, d::CONNECT_TIMEOUT_S),
+        takeoff_timeout_s: secs(out, "takeoff_timeout_s", &s.takeoff_timeout_s, d::TAKEOFF_TIMEOUT_S),
+        land_timeout_s: secs(out, "land_timeout_s", &s.land_timeout_s, d::LAND_TIMEOUT_S),
+    }
+}

@@ -1,0 +1,293 @@
+//! From the file as written to a [`Fleet`]: defaults filled in, every value range-checked
+//! where it stands. A bad value is reported and replaced by its default, so the cross checks
+//! of [`crate::checks`] still run and the user sees every error at once; what could not be
+//! built at all (a URI that does not parse) is marked so those checks skip it.
+
+mod drone;
+mod flight;
+mod hardware;
+
+use std::ops::Range;
+
+use toml::Spanned;
+
+use crate::diagnostic::Diagnostic;
+use crate::fleet::Fleet;
+use crate::schema::RawFleet;
+
+pub(crate) use hardware::MAX_BAND_CHANNEL;
+
+/// The spans the cross checks point at, parallel to the fleet's lists.
+#[derive(Debug, Default)]
+pub(crate) struct Spans {
+    pub radios: Vec<RadioSpans>,
+    pub drones: Vec<DroneSpans>,
+    /// Whether the arena's bounds are usable for geometry checks.
+    pub arena_ok: bool,
+}
+
+#[derive(Debug, Default)]
+pub(crate) struct RadioSpans {
+    pub table: Range<usize>,
+    pub dongle: Range<usize>,
+    pub channel: Range<usize>,
+}
+
+#[derive(Debug, Default)]
+pub(crate) struct DroneSpans {
+    pub name: Range<usize>,
+    pub uri: Range<usize>,
+    pub rigid_body: Range<usize>,
+    pub start: Range<usize>,
+    pub goal: Range<usize>,
+    pub takeoff_height: Range<usize>,
+    /// The URI parsed and names a `[[radio]]`; `Drone::radio` and `Drone::uri` are real.
+    pub radio_ok: bool,
+}
+
+/// A number with where it came from.
+#[derive(Clone, Debug)]
+pub(super) struct Num {
+    pub value: f64,
+    pub span: Range<usize>,
+}
+
+pub(super) fn num(v: &Option<Spanned<f64>>, default: f64, fallback: &Range<usize>) -> Num {
+    match v {
+        Some(s) => Num { value: *s.get_ref(), span: s.span() },
+        None => Num { value: default, span: fallback.clone() },
+    }
+}
+
+/// Checks a number against `ok`; on failure reports `what` and returns `default`.
+pub(super) fn checked(
+    out: &mut Vec<Diagnostic>,
+    n: Num,
+    default: f64,
+    ok: impl Fn(f64) -> bool,
+    what: impl FnOnce(f64) -> (String, String),
+) -> f64 {
+    if n.value.is_finite() && ok(n.value) {
+        n.value
+    } else {
+        let (message, help) = what(n.value);
+        out.push(Diagnostic::error(n.span, message).help(help));
+        default
+    }
+}
+
+pub(super) fn positive(out: &mut Vec<Diagnostic>, key: &str, n: Num, default: f64, unit: &str) -> f64 {
+    checked(
+        out,
+        n,
+        default,
+        |v| v > 0.0,
+        |v| {
+            (format!("`{key}` must be a positive number of {unit}, is {v}"), format!("set {key} = {default}"))
+        },
+    )
+}
+
+pub(super) fn non_negative(out: &mut Vec<Diagnostic>, key: &str, n: Num, default: f64) -> f64 {
+    checked(
+        out,
+        n,
+        default,
+        |v| v >= 0.0,
+        |v| (format!("`{key}` must be zero or positive, is {v}"), format!("set {key} = {default}")),
+    )
+}
+
+pub(super) fn span_of<T>(v: &Option<Spanned<T>>, fallback: &Range<usize>) -> Range<usize> {
+    v.as_ref().map_or(fallback.clone(), Spanned::span)
+}
+
+pub(super) fn missing(end: usize, section: &str, example: &str) -> Diagnostic {
+    Diagnostic::error(end..end, format!("the fleet file has no {section}"))
+        .help(format!("add it, e.g. {example} (docs/fleet.md)"))
+}
+
+/// Builds the fleet; `None` only if a required section is missing.
+pub(crate) fn build(raw: &RawFleet, out: &mut Vec<Diagnostic>) -> Option<(Fleet, Spans)> {
+    let end = raw.end;
+    let mut absent = raw.failed("mocap") || raw.failed("arena");
+    if raw.mocap.is_none() && !raw.failed("mocap") {
+        out.push(missing(end, "[mocap] section", "[mocap] server = \"192.168.1.10\""));
+        absent = true;
+    }
+    if raw.arena.is_none() && !raw.failed("arena") {
+        out.push(missing(
+            end,
+            "[arena] section",
+            "[arena] min = [-2.0, -2.0] max = [2.0, 2.0] ceiling = 2.0",
+        ));
+        absent = true;
+    }
+    if raw.radios.is_empty() && !raw.failed("radio") {
+        out.push(missing(end, "[[radio]]", "[[radio]] dongle = 0 channel = 80"));
+        absent = true;
+    }
+    if raw.drones.is_empty() && !raw.failed("drone") {
+        out.push(missing(
+            end,
+            "[[drone]]",
+            "[[drone]] name = \"cf1\" uri = \"radio://0/80/2M/E7E7E7E701\" start = [0.0, 0.0] goal = [1.0, 0.0]",
+        ));
+        absent = true;
+    }
+    let (Some(mocap), Some(arena)) = (&raw.mocap, &raw.arena) else { return None };
+    if absent {
+        return None;
+    }
+    let mut spans = Spans::default();
+    let mocap = hardware::mocap(mocap, out);
+    let arena = flight::arena(arena, &mut spans, out);
+    let planner = flight::planner(raw, out);
+    let safety = flight::safety(raw, &planner.params, &arena, &mut spans, out);
+    let radios = raw.radios.iter().map(|r| hardware::radio(r, &mocap, &mut spans, out)).collect::<Vec<_>>();
+    let drones =
+        raw.drones.iter().map(|dr| drone::drone(raw, dr, &arena, &radios, &mut spans, out)).collect();
+    Some((Fleet { mocap, radios, arena, planner, safety, drones }, spans))
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::fleet::defaults as d;
+    use crate::testkit::{BASE, edit, errors, one_error};
+    use crate::{Datarate, RigidBody, Transmission, UpAxis, check_str};
+
+    #[test]
+    fn defaults_fill_every_key_left_out() {
+        let f = check_str(BASE, "t.toml").fleet.unwrap();
+        assert_eq!(f.mocap.transmission, Transmission::Multicast);
+        assert_eq!(f.mocap.up_axis, UpAxis::Z);
+        assert_eq!((f.mocap.command_port, f.mocap.data_port), (1510, 1511));
+        assert_eq!(f.mocap.multicast_group.octets(), d::MULTICAST_GROUP);
+        let r = &f.radios[0];
+        assert_eq!((r.datarate, r.pose_broadcast, r.pose_orientation), (Datarate::M2, true, false));
+        assert_eq!((r.pose_rate_hz, r.budget), (d::MOCAP_RATE_HZ, d::RADIO_BUDGET));
+        assert_eq!(f.planner.rate_hz, 10.0);
+        assert_eq!(f.planner.policy.to_str(), Some(d::POLICY));
+        assert_eq!(f.planner.apf_gains, d::APF_GAINS);
+        assert_eq!(f.safety.min_separation, 2.0 * f.planner.params.safety_radius);
+        let cf1 = &f.drones[0];
+        assert_eq!(cf1.rigid_body, RigidBody::Name("cf1".into()));
+        assert_eq!((cf1.takeoff_height, cf1.start_tolerance), (d::FLIGHT_ALTITUDE, d::START_TOLERANCE));
+        assert!(cf1.enabled);
+        assert_eq!((f.drones[1].radio, f.drones[2].radio), (0, 1));
+    }
+
+    #[test]
+    fn a_drone_overrides_the_defaults_section() {
+        let text = format!("{BASE}\n[defaults]\ntakeoff_height = 0.8\nlog_rate_hz = 5\n").replacen(
+            "name = \"cf2\"",
+            "name = \"cf2\"\ntakeoff_height = 1.2",
+            1,
+        );
+        let f = check_str(&text, "t.toml").fleet.unwrap();
+        let h: Vec<_> = f.drones.iter().map(|d| (d.takeoff_height, d.log_rate_hz)).collect();
+        assert_eq!(h, [(0.8, 5.0), (1.2, 5.0), (0.8, 5.0)]);
+    }
+
+    #[test]
+    fn out_of_range_values_name_their_key() {
+        let cases = [
+            (edit("method = \"apf\"", "method = \"apf\"\nrate_hz = 0"), 20, "`rate_hz` must lie in (0, 100]"),
+            (
+                edit("method = \"apf\"", "method = \"apf\"\nspeed = -0.5"),
+                20,
+                "`speed` must be a positive number",
+            ),
+            (edit("method = \"apf\"", "method = \"astar\""), 19, "unknown method `astar`"),
+            (edit("ceiling = 2.0", "ceiling = 0.0"), 15, "`ceiling` must be a positive number"),
+            (edit("max = [2.0, 2.0]", "max = [-3.0, 2.0]"), 14, "must lie above and right of"),
+            (edit("radius = 0.3", "radius = -0.3"), 16, "is not a circle"),
+            (
+                edit("server = \"192.168.1.10\"", "server = \"motive.lab\""),
+                2,
+                "`server` must be an IP address",
+            ),
+            (
+                edit("server = \"192.168.1.10\"", "server = \"192.168.1.10\"\nrate_hz = 5000"),
+                3,
+                "`rate_hz` must lie in (0, 1000]",
+            ),
+            (edit("channel = 76", "channel = 76\ndatarate = \"1M\""), 11, "crazyflie-link talks 2M only"),
+            (
+                edit("channel = 76", "channel = 76\npose_rate_hz = 200"),
+                11,
+                "`pose_rate_hz` must lie in (0, 120]",
+            ),
+            (edit("name = \"cf1\"", "name = \"cf 1\""), 22, "must be letters, digits"),
+            (
+                edit("name = \"cf1\"", "name = \"cf1\"\nstart_tolerance = 0"),
+                23,
+                "`start_tolerance` must be a positive",
+            ),
+            (edit("name = \"cf1\"", "name = \"cf1\"\nrigid_body = -4"), 23, "rigid body id -4 is negative"),
+            (format!("{BASE}[safety]\nbattery_critical_v = 3700\n"), 39, "from 3.0 to 4.3 V, is 3700"),
+            (format!("{BASE}[safety]\nbattery_warn_v = 3.6\n"), 38, "must be below `battery_warn_v`"),
+            (
+                format!("{BASE}[safety]\npose_stale_s = 0.5\npose_lost_s = 0.2\n"),
+                40,
+                "must be longer than `pose_stale_s`",
+            ),
+            (format!("{BASE}[safety]\nmin_separation = 0.1\n"), 39, "is below 2r = 0.2 m"),
+            (format!("{BASE}[safety]\ngeofence_margin = 2.5\n"), 39, "`geofence_margin` must be at least 0"),
+            (format!("{BASE}[mocap2]\n"), 38, "unknown section"),
+        ];
+        for (text, line, fragment) in cases {
+            let (l, msg) = one_error(&text);
+            assert!(msg.contains(fragment), "expected `{fragment}`, got `{msg}`");
+            assert_eq!(l, line, "{msg}");
+        }
+    }
+
+    #[test]
+    fn channels_outside_the_band_warn() {
+        let c = check_str(
+            &edit("channel = 76", "channel = 90").replace("radio://1/76", "radio://1/90"),
+            "t.toml",
+        );
+        assert!(c.fleet.is_some());
+        let w = &c.diagnostics.items[0];
+        assert_eq!(w.severity, crate::Severity::Warning);
+        assert!(w.message.contains("channel 90 (2490 MHz) is outside the 2400–2483.5 MHz band"), "{w:?}");
+        assert!(check_str(BASE, "t.toml").diagnostics.items.is_empty());
+    }
+
+    #[test]
+    fn channels_above_125_are_refused() {
+        let e = errors(&edit("channel = 76", "channel = 126"));
+        assert!(e.contains(&(10, "channel 126 is above 125".to_owned())), "{e:#?}");
+    }
+
+    #[test]
+    fn uris_must_parse_and_name_a_radio() {
+        let (l, m) = one_error(&edit("E7E7E7E701", "E7E7E7E7E701"));
+        assert!(l == 23 && m.contains("bad URI: address"), "{l} {m}");
+        let (l, m) = one_error(&edit("radio://0/80/2M/E7E7E7E702", "radio://2/80/2M/E7E7E7E702"));
+        assert!(l == 29 && m == "no [[radio]] has dongle 2 on channel 80", "{l} {m}");
+        let c = check_str(&edit("radio://0/80/2M/E7E7E7E702", "radio://0/84/2M/E7E7E7E702"), "t.toml");
+        let d = &c.diagnostics.items[0];
+        assert!(d.help.as_deref().unwrap_or("").contains("dongle 0 is on channel 80"), "{d:?}");
+        let (l, m) = one_error(&edit("radio://0/80/2M/E7E7E7E702", "radio://0/80/1M/E7E7E7E702"));
+        assert!(l == 29 && m.contains("datarate 1M differs"), "{l} {m}");
+    }
+
+    #[test]
+    fn missing_sections_are_named_together() {
+        let text = "[planner]\nmethod = \"apf\"\n";
+        let e = errors(text);
+        let msgs: Vec<_> = e.iter().map(|(_, m)| m.as_str()).collect();
+        assert_eq!(
+            msgs,
+            [
+                "the fleet file has no [[drone]]",
+                "the fleet file has no [[radio]]",
+                "the fleet file has no [arena] section",
+                "the fleet file has no [mocap] section",
+            ]
+        );
+    }
+}
