@@ -1,6 +1,6 @@
 //! The second layer of `fleet.toml`: the validated fleet, every default filled in, in SI
-//! units and the planner's types. Only [`crate::check`] builds one, so a `Fleet` in hand has
-//! passed every check.
+//! units and the planner's types. [`crate::check_str`] builds one only when every check
+//! passes; the fields are public so tests and simulations can build fleets of their own.
 
 use std::net::{IpAddr, Ipv4Addr};
 use std::path::PathBuf;

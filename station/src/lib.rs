@@ -1,16 +1,24 @@
 //! The sans-IO core of the rpf ground station.
 //!
-//! This crate reads and checks `fleet.toml` (the fleet a lab flies: Motive, Crazyradios, the
-//! arena, the planner, the safety thresholds and the drones) and computes each radio's
-//! packet budget. It does no networking and keeps no clock; the runtime in the `rpf` binary
-//! feeds it text and calls it. docs/fleet.md documents every key and check.
+//! - [`check_str`] / [`check_file`] / [`Fleet::load`]: `fleet.toml` (Motive, Crazyradios,
+//!   the arena, the planner, the safety thresholds and the drones), parsed and checked, every
+//!   finding a [`Diagnostic`] with file, line and column. docs/fleet.md documents every key.
+//! - [`budget`]: the packets per second each radio must send, against its budget.
+//! - [`PoseStore`]: the latest mocap pose per drone, its age, a velocity estimate.
+//! - [`SafetyFilter`]: fly, hold or land for every planned setpoint (docs/failsafes.md).
+//! - [`Mission`]: one drone's mission from connecting to disarming, as a state machine.
+//!
+//! What this crate does not do: no networking, no threads, no async, no clock. Time is the
+//! station's monotonic clock in seconds, passed into every call, so tests and replay run in
+//! virtual time; the tokio runtime in the `rpf` binary feeds these cores and sends what they
+//! return.
 //!
 //! A fleet file goes through two layers, like ripgrep's low and high arguments: the text is
 //! parsed into the file as written (every value with its span, each section on its own so
 //! every broken entry is reported), then built into a [`Fleet`] with defaults filled in,
 //! range checks where each value stands, and cross checks (duplicates, channels, geometry,
-//! radio budget). Every finding is a [`Diagnostic`] with a span, rendered with
-//! `file:line:column`, the line, a caret and what to change.
+//! radio budget). A [`Diagnostic`] renders rustc-style: `file:line:column`, the line, a
+//! caret and what to change.
 //!
 //! ```
 //! let text = r#"
