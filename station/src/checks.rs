@@ -163,17 +163,34 @@ fn duplicates(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
 fn geometry(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
     let (arena, safety, r) = (&fleet.arena, &fleet.safety, fleet.planner.params.safety_radius);
     let top = arena.ceiling - safety.geofence_margin;
+    // Drones that inherit one height share its span: one error names them all.
+    let mut too_high: Vec<(Range<usize>, Vec<&str>, f64)> = Vec::new();
     for (d, s) in fleet.drones.iter().zip(&spans.drones).filter(|(d, _)| d.enabled) {
         if d.takeoff_height >= top {
-            out.push(
-                Diagnostic::error(s.takeoff_height.clone(), format!(
-                    "drone \"{}\" would fly at {} m, at or above the geofence's top ({} m ceiling − {} m margin)",
-                    d.name, d.takeoff_height, arena.ceiling, safety.geofence_margin
-                ))
-                .help(format!("lower takeoff_height below {top} m or raise the arena's ceiling")),
-            );
+            match too_high.iter_mut().find(|(span, _, _)| *span == s.takeoff_height) {
+                Some((_, names, _)) => names.push(&d.name),
+                None => too_high.push((s.takeoff_height.clone(), vec![&d.name], d.takeoff_height)),
+            }
         }
+    }
+    for (span, names, height) in too_high {
+        out.push(
+            Diagnostic::error(span, format!(
+                "drone{} \"{}\" would fly at {height} m, at or above the geofence's top ({} m ceiling − {} m margin)",
+                if names.len() == 1 { "" } else { "s" },
+                names.join("\", \""),
+                arena.ceiling,
+                safety.geofence_margin
+            ))
+            .help(format!("lower the height below {top} m or raise the arena's ceiling")),
+        );
+    }
+    for (d, s) in fleet.drones.iter().zip(&spans.drones).filter(|(d, _)| d.enabled) {
         for (what, p, span) in [("start", d.start, &s.start), ("goal", d.goal, &s.goal)] {
+            // A non-finite point is reported where it is built.
+            if !(p.x.is_finite() && p.y.is_finite()) {
+                continue;
+            }
             if spans.arena_ok && !arena.contains(&p, safety.geofence_margin) {
                 out.push(
                     Diagnostic::error(span.clone(), format!(

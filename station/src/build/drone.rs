@@ -62,7 +62,12 @@ pub(super) fn drone(
             (Some(u), radio)
         }
     };
-    let takeoff = pick(&dr.takeoff_height, &df.takeoff_height, arena.flight_altitude, &table);
+    // A height inherited from the arena points there, so one bad altitude is one error.
+    let altitude_span = raw
+        .arena
+        .as_ref()
+        .map_or(table.clone(), |a| a.get_ref().flight_altitude.as_ref().map_or(a.span(), Spanned::span));
+    let takeoff = pick(&dr.takeoff_height, &df.takeoff_height, arena.flight_altitude, &altitude_span);
     let takeoff_span = takeoff.span.clone();
     let takeoff_height = positive(out, "takeoff_height", takeoff, arena.flight_altitude, "metres");
     let tol = pick(&dr.start_tolerance, &df.start_tolerance, d::START_TOLERANCE, &table);

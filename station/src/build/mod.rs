@@ -235,6 +235,45 @@ mod tests {
             (format!("{BASE}[safety]\nmin_separation = 0.1\n"), 39, "is below 2r = 0.2 m"),
             (format!("{BASE}[safety]\ngeofence_margin = 2.5\n"), 39, "`geofence_margin` must be at least 0"),
             (format!("{BASE}[mocap2]\n"), 38, "unknown section"),
+            (
+                edit(
+                    "server = \"192.168.1.10\"",
+                    "server = \"192.168.1.10\"\nmulticast_group = \"10.0.0.1\"",
+                ),
+                3,
+                "is not an IPv4 multicast address",
+            ),
+            (
+                edit("server = \"192.168.1.10\"", "server = \"192.168.1.10\"\ncommand_port = 1511"),
+                3,
+                "two different non-zero ports",
+            ),
+            (edit("method = \"apf\"", "method = \"apf\"\neta = -1"), 20, "`eta` must be zero or positive"),
+            (
+                edit("method = \"apf\"", "method = \"apf\"\nwall_threshold = nan"),
+                20,
+                "`wall_threshold` must be zero or positive",
+            ),
+            (
+                format!("{BASE}[safety]\nlink_lost_s = 0\n"),
+                39,
+                "`link_lost_s` must be a positive number of seconds",
+            ),
+            (
+                edit("name = \"cf1\"", "name = \"cf1\"\nstatus_rate_hz = 0"),
+                23,
+                "`status_rate_hz` must be a positive",
+            ),
+            (edit("start = [-1.0, -1.0]", "start = [nan, -1.0]"), 24, "`start` must be finite"),
+            (edit("name = \"cf1\"", "name = \"cf1\"\nrigid_body = \"\""), 23, "`rigid_body` is empty"),
+            (
+                edit(
+                    "radius = 0.3 }]",
+                    "radius = 0.3 }, { shape = \"rect\", center = [1.5, 0.0], size = [0.0, 1.0] }]",
+                ),
+                16,
+                "is not a rectangle",
+            ),
         ];
         for (text, line, fragment) in cases {
             let (l, msg) = one_error(&text);
@@ -260,6 +299,15 @@ mod tests {
     fn channels_above_125_are_refused() {
         let e = errors(&edit("channel = 76", "channel = 126"));
         assert!(e.contains(&(10, "channel 126 is above 125".to_owned())), "{e:#?}");
+    }
+
+    #[test]
+    fn one_bad_altitude_is_one_error_naming_every_drone() {
+        let (l, m) = one_error(&edit("ceiling = 2.0", "ceiling = 2.0\nflight_altitude = 1.9"));
+        assert_eq!(l, 16);
+        assert!(m.starts_with("drones \"cf1\", \"cf2\", \"cf3\" would fly at 1.9 m"), "{m}");
+        let (l, m) = one_error(&format!("{BASE}[defaults]\ntakeoff_height = 1.85\n"));
+        assert!(l == 39 && m.contains("would fly at 1.85 m"), "{l} {m}");
     }
 
     #[test]
