@@ -74,20 +74,18 @@ pub(crate) struct ArenaSpec {
     pub obstacles: Vec<Spanned<ObstacleSpec>>,
 }
 
-/// An obstacle, in the shapes and keys of the scenario files (`sim/src/scenario`).
-#[derive(Clone, Debug, Deserialize, PartialEq)]
-#[serde(tag = "shape", rename_all = "kebab-case", deny_unknown_fields)]
-pub(crate) enum ObstacleSpec {
-    Circle {
-        center: [f64; 2],
-        radius: f64,
-    },
-    Rect {
-        center: [f64; 2],
-        size: [f64; 2],
-        #[serde(default)]
-        yaw_deg: f64,
-    },
+/// An obstacle, in the shapes and keys of the scenario files (`sim/src/scenario`):
+/// `shape = "circle"` with `center` and `radius`, or `shape = "rect"` with `center`, `size`
+/// and `yaw_deg`. A flat struct rather than a tagged enum so every key keeps its span; the
+/// build layer checks which keys each shape takes.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct ObstacleSpec {
+    pub shape: Spanned<String>,
+    pub center: Spanned<[f64; 2]>,
+    pub radius: Opt<f64>,
+    pub size: Opt<[f64; 2]>,
+    pub yaw_deg: Opt<f64>,
 }
 
 /// `[planner]`.

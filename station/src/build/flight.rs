@@ -39,34 +39,7 @@ pub(super) fn arena(
         d::FLIGHT_ALTITUDE,
         "metres",
     );
-    let mut obstacles = Vec::new();
-    for o in &a.obstacles {
-        let bad = |what: &str| {
-            Diagnostic::error(o.span(), format!("obstacle: {what}"))
-                .help("centres are [x, y] in metres; radius and both sizes must be positive")
-        };
-        match o.get_ref() {
-            ObstacleSpec::Circle { center, radius } => {
-                if !(center.iter().all(|v| v.is_finite()) && radius.is_finite() && *radius > 0.0) {
-                    out.push(bad(&format!("circle at {center:?} with radius {radius} is not a circle")));
-                }
-                obstacles.push(Obstacle::Circle { center: v2(*center), radius: *radius });
-            }
-            ObstacleSpec::Rect { center, size, yaw_deg } => {
-                if !(center.iter().chain(size).all(|v| v.is_finite())
-                    && size.iter().all(|s| *s > 0.0)
-                    && yaw_deg.is_finite())
-                {
-                    out.push(bad(&format!("rect at {center:?} of size {size:?} is not a rectangle")));
-                }
-                obstacles.push(Obstacle::Rect {
-                    center: v2(*center),
-                    half_extents: v2(*size) / 2.0,
-                    yaw: yaw_deg.to_radians(),
-                });
-            }
-        }
-    }
+    let obstacles = a.obstacles.iter().filter_map(|o| obstacle(o, out)).collect();
     Arena {
         min: v2(min),
         max: v2(max),
@@ -74,6 +47,93 @@ pub(super) fn arena(
         flight_altitude,
         border_is_obstacle: a.border_is_obstacle.as_ref().is_some_and(|b| *b.get_ref()),
         obstacles,
+    }
+}
+
+/// One obstacle in the planner's shape, or `None` (reported) when its keys do not make one.
+fn obstacle(o: &Spanned<ObstacleSpec>, out: &mut Vec<Diagnostic>) -> Option<Obstacle> {
+    let o = o.get_ref();
+    let center = *o.center.get_ref();
+    if !center.iter().all(|v| v.is_finite()) {
+        out.push(
+            Diagnostic::error(o.center.span(), "obstacle `center` must be finite")
+                .help("give [x, y] in metres"),
+        );
+        return None;
+    }
+    let positive = |v: &Spanned<f64>, key: &str, out: &mut Vec<Diagnostic>| {
+        let ok = v.get_ref().is_finite() && *v.get_ref() > 0.0;
+        if !ok {
+            out.push(
+                Diagnostic::error(
+                    v.span(),
+                    format!("obstacle `{key}` must be a positive number of metres, is {}", v.get_ref()),
+                )
+                .help("sizes are in metres"),
+            );
+        }
+        ok
+    };
+    let stray = |key: &str, span: Option<std::ops::Range<usize>>, shape: &str, out: &mut Vec<Diagnostic>| {
+        if let Some(span) = span {
+            out.push(Diagnostic::error(span, format!("a {shape} has no `{key}`")).help(match shape {
+                "circle" => "a circle takes center and radius; for a box write shape = \"rect\" with size",
+                _ => "a rect takes center, size and yaw_deg; for a cylinder write shape = \"circle\" with radius",
+            }));
+        }
+    };
+    match o.shape.get_ref().as_str() {
+        "circle" => {
+            stray("size", o.size.as_ref().map(Spanned::span), "circle", out);
+            stray("yaw_deg", o.yaw_deg.as_ref().map(Spanned::span), "circle", out);
+            let Some(radius) = &o.radius else {
+                out.push(
+                    Diagnostic::error(o.shape.span(), "a circle needs a `radius`")
+                        .help("add radius = <metres>"),
+                );
+                return None;
+            };
+            positive(radius, "radius", out)
+                .then(|| Obstacle::Circle { center: v2(center), radius: *radius.get_ref() })
+        }
+        "rect" => {
+            stray("radius", o.radius.as_ref().map(Spanned::span), "rect", out);
+            let Some(size) = &o.size else {
+                out.push(
+                    Diagnostic::error(o.shape.span(), "a rect needs a `size`")
+                        .help("add size = [width, depth] in metres"),
+                );
+                return None;
+            };
+            let s = *size.get_ref();
+            if !s.iter().all(|v| v.is_finite() && *v > 0.0) {
+                out.push(
+                    Diagnostic::error(
+                        size.span(),
+                        format!("obstacle `size` must be two positive lengths, is {s:?}"),
+                    )
+                    .help("give [width, depth] in metres"),
+                );
+                return None;
+            }
+            let yaw_deg = o.yaw_deg.as_ref().map_or(0.0, |y| *y.get_ref());
+            if !yaw_deg.is_finite() {
+                out.push(Diagnostic::error(
+                    o.yaw_deg.as_ref().map_or(o.shape.span(), Spanned::span),
+                    "obstacle `yaw_deg` must be finite",
+                ));
+                return None;
+            }
+            Some(Obstacle::Rect { center: v2(center), half_extents: v2(s) / 2.0, yaw: yaw_deg.to_radians() })
+        }
+        other => {
+            out.push(
+                Diagnostic::error(o.shape.span(), format!("unknown obstacle shape `{other}`")).help(
+                    "use shape = \"circle\" (center, radius) or shape = \"rect\" (center, size, yaw_deg)",
+                ),
+            );
+            None
+        }
     }
 }
 

@@ -201,7 +201,10 @@ mod tests {
             (edit("method = \"apf\"", "method = \"astar\""), 19, "unknown method `astar`"),
             (edit("ceiling = 2.0", "ceiling = 0.0"), 15, "`ceiling` must be a positive number"),
             (edit("max = [2.0, 2.0]", "max = [-3.0, 2.0]"), 14, "must lie above and right of"),
-            (edit("radius = 0.3", "radius = -0.3"), 16, "is not a circle"),
+            (edit("radius = 0.3", "radius = -0.3"), 16, "`radius` must be a positive number"),
+            (edit("radius = 0.3", "radius = 0.3, size = [1.0, 1.0]"), 16, "a circle has no `size`"),
+            (edit("shape = \"circle\"", "shape = \"cylinder\""), 16, "unknown obstacle shape `cylinder`"),
+            (edit(", radius = 0.3", ""), 16, "a circle needs a `radius`"),
             (
                 edit("server = \"192.168.1.10\"", "server = \"motive.lab\""),
                 2,
@@ -272,7 +275,7 @@ mod tests {
                     "radius = 0.3 }, { shape = \"rect\", center = [1.5, 0.0], size = [0.0, 1.0] }]",
                 ),
                 16,
-                "is not a rectangle",
+                "`size` must be two positive lengths",
             ),
         ];
         for (text, line, fragment) in cases {
