@@ -161,6 +161,30 @@ impl Fleet {
     }
 }
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn check_file_resolves_the_policy_next_to_the_fleet_and_warns_when_absent() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("lab.toml");
+        let text = testkit::BASE.replace("method = \"apf\"", "method = \"rpf\"\npolicy = \"p.onnx\"");
+        std::fs::write(&path, &text).unwrap();
+        let c = check_file(&path).unwrap();
+        let w = &c.diagnostics.items[0];
+        assert_eq!((w.severity, c.diagnostics.position(w).line), (Severity::Warning, 20));
+        assert!(w.message.contains("needs a trained policy"), "{w:?}");
+        assert_eq!(c.fleet.unwrap().planner.policy, dir.path().join("p.onnx"));
+        std::fs::write(dir.path().join("p.onnx"), b"").unwrap();
+        assert!(check_file(&path).unwrap().diagnostics.items.is_empty());
+        let e = Fleet::load(&dir.path().join("absent.toml")).unwrap_err();
+        assert!(matches!(e, FleetError::Io { .. }) && e.to_string().contains("absent.toml"), "{e}");
+        let e = Fleet::from_toml(&text.replace("channel = 80", "channel = 81"), "lab.toml").unwrap_err();
+        assert!(e.to_string().ends_with("lab.toml: 2 errors, 1 warning"), "{e}");
+    }
+}
+
 /// A small valid fleet and helpers the unit tests share.
 #[cfg(test)]
 pub(crate) mod testkit {

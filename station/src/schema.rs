@@ -443,6 +443,39 @@ mod tests {
         assert!(msg.contains("rigid body name"), "{msg}");
     }
 
+    /// The keys a section accepts, read back from serde's "unknown field" message.
+    fn keys<T: for<'de> serde::Deserialize<'de> + std::fmt::Debug>() -> Vec<String> {
+        let e = toml::from_str::<T>("zzz_unknown = 1").unwrap_err();
+        let msg = e.message().to_owned();
+        let expected = msg.split_once("expected").map_or("", |(_, rest)| rest);
+        expected.split('`').skip(1).step_by(2).map(str::to_owned).collect()
+    }
+
+    #[test]
+    fn docs_fleet_md_documents_every_key() {
+        let docs = include_str!("../../docs/fleet.md");
+        let rows: Vec<&str> = docs.lines().filter(|l| l.starts_with("| `")).collect();
+        let sections = [
+            ("mocap", keys::<super::MocapSpec>()),
+            ("radio", keys::<super::RadioSpec>()),
+            ("arena", keys::<super::ArenaSpec>()),
+            ("obstacle", keys::<super::ObstacleSpec>()),
+            ("planner", keys::<super::PlannerSpec>()),
+            ("safety", keys::<super::SafetySpec>()),
+            ("defaults", keys::<super::DefaultsSpec>()),
+            ("drone", keys::<super::DroneSpec>()),
+        ];
+        for (section, keys) in sections {
+            assert!(keys.len() >= 4, "{section}: read {keys:?}");
+            for key in keys {
+                let quoted = format!("`{key}`");
+                let documented =
+                    rows.iter().any(|r| r.split('|').nth(1).is_some_and(|c| c.contains(&quoted)));
+                assert!(documented, "docs/fleet.md has no row for [{section}] {key}");
+            }
+        }
+    }
+
     #[test]
     fn edit_distance_counts_edits() {
         assert_eq!(super::edit_distance("safety", "saftey"), 2);

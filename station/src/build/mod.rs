@@ -239,6 +239,11 @@ mod tests {
             (format!("{BASE}[safety]\ngeofence_margin = 2.5\n"), 39, "`geofence_margin` must be at least 0"),
             (format!("{BASE}[mocap2]\n"), 38, "unknown section"),
             (
+                edit("server = \"192.168.1.10\"", "server = \"192.168.1.10\"\ntransmission = \"broadcast\""),
+                3,
+                "unknown variant `broadcast`",
+            ),
+            (
                 edit(
                     "server = \"192.168.1.10\"",
                     "server = \"192.168.1.10\"\nmulticast_group = \"10.0.0.1\"",
