@@ -165,6 +165,26 @@ impl Fleet {
 mod tests {
     use super::*;
 
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(200))]
+
+        /// Bad input never panics: any cut and insertion into a valid file yields a fleet or
+        /// diagnostics whose spans lie inside the text.
+        #[test]
+        fn mangled_fleets_never_panic(at in 0usize..1000, cut in 0usize..40, insert in "[ -~\n]{0,12}") {
+            let base = testkit::BASE;
+            let at = at % base.len();
+            let end = (at + cut).min(base.len());
+            let text = format!("{}{insert}{}", &base[..at], &base[end..]);
+            let c = check_str(&text, "m.toml");
+            proptest::prop_assert_eq!(c.fleet.is_some(), !c.diagnostics.has_errors());
+            for d in &c.diagnostics.items {
+                proptest::prop_assert!(d.span.end <= text.len() && d.span.start <= d.span.end, "{:?}", d);
+                let _ = c.diagnostics.render(d);
+            }
+        }
+    }
+
     #[test]
     fn check_file_resolves_the_policy_next_to_the_fleet_and_warns_when_absent() {
         let dir = tempfile::tempdir().unwrap();

@@ -187,6 +187,20 @@ mod tests {
         assert!(matches!(err("radio://0/80/2M/E7?fast=1"), UriError::Query(_)));
     }
 
+    proptest::proptest! {
+        #[test]
+        fn display_parses_back(dongle: u8, channel in 0u8..=MAX_CHANNEL, rate in 0usize..3, address in 0u64..(1 << 40)) {
+            let datarate = [Datarate::K250, Datarate::M1, Datarate::M2][rate];
+            let u = RadioUri { dongle, channel, datarate, address, query: None };
+            proptest::prop_assert_eq!(u.to_string().parse::<RadioUri>(), Ok(u));
+        }
+
+        #[test]
+        fn any_text_parses_or_errs_without_panicking(s in "radio://[0-9a-z/?=&]{0,30}") {
+            let _ = s.parse::<RadioUri>();
+        }
+    }
+
     #[test]
     fn spacing_follows_the_signal_width() {
         assert_eq!(Datarate::M2.min_channel_spacing(), 2);
