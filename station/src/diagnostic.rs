@@ -107,7 +107,8 @@ impl Diagnostics {
             Severity::Error => "error",
             Severity::Warning => "warning",
         };
-        let src_line = self.text.lines().nth(line - 1).unwrap_or("");
+        // Tabs print as one space so the caret, counted in characters, stays under the span.
+        let src_line = self.text.lines().nth(line - 1).unwrap_or("").replace('\t', " ");
         let gutter = " ".repeat(line.to_string().len());
         let start_char = column - 1;
         let src_chars = src_line.chars().count();

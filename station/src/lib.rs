@@ -5,6 +5,7 @@
 //!   finding a [`Diagnostic`] with file, line and column. docs/fleet.md documents every key.
 //! - [`budget`]: the packets per second each radio must send, against its budget.
 //! - [`PoseStore`]: the latest mocap pose per drone, its age, a velocity estimate.
+//! - [`Pace`]: which mocap frames a radio forwards, to hold its `pose_rate_hz`.
 //! - [`SafetyFilter`]: fly, hold or land for every planned setpoint (docs/failsafes.md).
 //! - [`Mission`]: one drone's mission from connecting to disarming, as a state machine.
 //!
@@ -58,6 +59,7 @@ mod checks;
 mod diagnostic;
 pub mod fleet;
 pub mod mission;
+mod pace;
 pub mod pose_store;
 pub mod safety;
 mod schema;
@@ -69,6 +71,7 @@ pub use budget::RadioLoad;
 pub use diagnostic::{Diagnostic, Diagnostics, LineCol, Severity, line_col};
 pub use fleet::{Arena, Drone, Fleet, Mocap, Planner, Radio, RigidBody, Safety, Transmission, UpAxis};
 pub use mission::{Mission, MissionCommand, MissionInput, Phase, Refusal};
+pub use pace::Pace;
 pub use pose_store::{Freshness, Pose, PoseRejected, PoseStore, Vec3};
 pub use safety::{DroneTick, HoldReason, LandReason, SafetyEvent, SafetyFilter, Verdict};
 pub use uri::{Datarate, MAX_CHANNEL, RadioUri, UriError};
