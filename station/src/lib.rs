@@ -113,6 +113,9 @@ pub fn check_str(text: &str, origin: &str) -> Checked {
         checks::run(&f, &spans, &mut items);
         fleet = Some(f);
     }
+    // A bad value in [defaults] is found once per drone that inherits it; say it once.
+    let mut seen = std::collections::HashSet::new();
+    items.retain(|d| seen.insert((d.span.clone(), d.message.clone())));
     let diagnostics = Diagnostics { origin: origin.to_owned(), text: text.to_owned(), items };
     if diagnostics.has_errors() {
         fleet = None;

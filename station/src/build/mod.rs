@@ -310,6 +310,12 @@ mod tests {
     }
 
     #[test]
+    fn a_bad_default_is_reported_once() {
+        let (l, m) = one_error(&format!("{BASE}[defaults]\nstart_tolerance = -1\n"));
+        assert!(l == 39 && m.contains("`start_tolerance` must be a positive"), "{l} {m}");
+    }
+
+    #[test]
     fn one_bad_altitude_is_one_error_naming_every_drone() {
         let (l, m) = one_error(&edit("ceiling = 2.0", "ceiling = 2.0\nflight_altitude = 1.9"));
         assert_eq!(l, 16);
