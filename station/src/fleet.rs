@@ -231,6 +231,7 @@ pub struct Drone {
     pub log_rate_hz: f64,
     /// Rate of its battery/supervisor log block, Hz.
     pub status_rate_hz: f64,
-    /// Index into [`Fleet::radios`] of the radio its URI names.
+    /// Index into [`Fleet::radios`] of the radio its URI names; `usize::MAX` for a disabled
+    /// drone whose radio is not in the file (an enabled drone always has one).
     pub radio: usize,
 }
