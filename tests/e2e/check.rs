@@ -70,3 +70,33 @@ fn a_missing_file_is_a_usage_error() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("fleet.toml"), "{}", stderr(&o));
 }
+
+/// Several mistakes in one file: each is reported at its line, with the count at the end.
+#[test]
+fn every_error_is_reported_at_once() {
+    let text = std::fs::read_to_string(root().join("fleet.toml")).unwrap();
+    let broken = text
+        .replacen("speed = 0.5 ", "sped = 0.5 ", 1)
+        .replacen("name = \"cf5\"", "name = \"cf4\"", 1)
+        .replacen("goal = [0.7, 1.21]", "goal = [0.7, 2.21]", 1);
+    let line_of = |needle: &str| broken.lines().position(|l| l.contains(needle)).unwrap() + 1;
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("fleet.toml"), &broken).unwrap();
+    let o = rpf(dir.path(), &["check"]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    let cf4_twice =
+        broken.match_indices("name = \"cf4\"").nth(1).map(|(i, _)| broken[..i].lines().count() + 1);
+    for (line, fragment) in [
+        (line_of("sped = 0.5"), "unknown field `sped`"),
+        (cf4_twice.unwrap(), "drone name \"cf4\" is used twice"),
+        (line_of("goal = [0.7, 2.21]"), "is outside the geofence"),
+    ] {
+        let at = format!("--> fleet.toml:{line}:");
+        assert!(
+            err.split("\n\n").any(|b| b.contains(&at) && b.contains(fragment)),
+            "`{fragment}` at {line}:\n{err}"
+        );
+    }
+    assert!(err.contains("fleet.toml: 3 errors"), "{err}");
+}
