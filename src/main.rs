@@ -1,7 +1,8 @@
 //! `rpf`: the one command of the rpf ground station.
 //!
-//! The binary only wires the crates: `rpf-planner` plans, `rpf-sim` simulates, and each
-//! subcommand is a module here. Exit codes: 0 success, 1 failure while running, 2 bad
+//! The binary only wires the crates: `rpf-planner` plans, `rpf-sim` simulates,
+//! `rpf-train` trains, `rpf-mocap` speaks NatNet, `rpf-station` reads and checks the fleet
+//! file, and each subcommand is a module here. Exit codes: 0 success, 1 failure while running, 2 bad
 //! usage or bad input (a scenario, a policy file).
 #![forbid(unsafe_code)]
 
