@@ -20,16 +20,27 @@ fn a_short_run_exports_a_policy_that_passes_the_cross_check() {
         let dir = tempfile::tempdir().unwrap();
         let mut episodes = 0;
         let mut checkpoints = Vec::new();
+        let mut validated = Vec::new();
         let out = train(&short(method), dir.path(), None, &mut |e| match e {
             Event::Episode(log) => {
                 episodes += 1;
                 assert!(log.return_mean.is_finite() && log.updates >= 1, "{log:?}");
             }
             Event::Checkpoint { episodes, .. } => checkpoints.push(episodes),
+            Event::Validation(v) => validated.push(v.clone()),
         })
         .unwrap();
         assert_eq!(episodes, 3);
         assert_eq!(checkpoints, [2, 3]);
+        // Every checkpoint is validated on two episodes of each of the three arenas; the
+        // first is the best so far by definition, and best.onnx is one of the checkpoints.
+        assert_eq!(validated.iter().map(|v| v.episodes).collect::<Vec<_>>(), [2, 3]);
+        assert!(validated.iter().all(|v| v.runs == 6 && v.return_mean.is_finite()), "{validated:?}");
+        assert!(validated[0].best);
+        assert_eq!(validated[1].best, validated[1].return_mean > validated[0].return_mean);
+        assert_eq!(out.validations, validated);
+        let best = out.best.as_ref().expect("best.onnx");
+        assert!(load_policy(best).unwrap().max_diff <= 1e-4);
         let loaded = load_policy(&out.policy).unwrap();
         assert_eq!(loaded.weights.kind, method.kind());
         assert!(loaded.max_diff <= 1e-4);
@@ -47,6 +58,13 @@ fn same_seed_same_policy_and_resume_continues() {
     let pa = train(&c, a.path(), None, &mut |_| {}).unwrap();
     let pb = train(&c, b.path(), None, &mut |_| {}).unwrap();
     assert_eq!(load_policy(&pa.policy).unwrap().weights, load_policy(&pb.policy).unwrap().weights);
+
+    // Validation flies episodes of its own and leaves training alone.
+    let d = tempfile::tempdir().unwrap();
+    let quiet =
+        train(&TrainConfig { validation_episodes: 0, ..c.clone() }, d.path(), None, &mut |_| {}).unwrap();
+    assert_eq!(load_policy(&quiet.policy).unwrap().weights, load_policy(&pb.policy).unwrap().weights);
+    assert!(quiet.best.is_none() && quiet.validations.is_empty());
 
     // Resume from the checkpoint after 3 episodes for 2 more.
     let more = TrainConfig { episodes: 5, ..c.clone() };
