@@ -1,0 +1,713 @@
+//! Packets a ground station sends to a Crazyflie.
+
+use super::{DecodeError, MAX_PAYLOAD, Reader, header, is_null, open, port, put_f32s, quat, to_mm};
+
+/// One packet from the ground station to a Crazyflie.
+///
+/// Positions are metres in the world frame, quaternions `[x, y, z, w]` (the wire order);
+/// a field whose unit is not SI says so in its name.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum Uplink {
+    /// A streamed setpoint (port 7 channel 0).
+    Setpoint(Setpoint),
+    /// Hands control back from streamed setpoints to the high-level commander (port 7
+    /// channel 1). The firmware ignores the validity, which is kept for wire compatibility.
+    NotifySetpointsStop {
+        /// How long the last setpoint should stay valid, ms (ignored by the firmware).
+        remain_valid_ms: u32,
+    },
+    /// External position from motion capture (port 6 channel 0).
+    ExternalPosition {
+        /// Position, m.
+        position_m: [f32; 3],
+    },
+    /// External pose from motion capture (port 6 channel 1, type 8).
+    ExternalPose {
+        /// Position, m.
+        position_m: [f32; 3],
+        /// Attitude `[x, y, z, w]`.
+        quat_xyzw: [f32; 4],
+    },
+    /// Up to four positions for several drones in one broadcast (port 6 channel 2).
+    PackedPositions(heapless::Vec<PackedPosition, 4>),
+    /// Up to two poses for several drones in one broadcast (port 6 channel 1, type 9).
+    PackedPoses(heapless::Vec<PackedPose, 2>),
+    /// A high-level commander command (port 8).
+    HighLevel(HighLevel),
+    /// A supervisor command or query (port 9).
+    Supervisor(SupervisorCommand),
+    /// Asks for the CRTP protocol version (port 13 channel 1, `[0x00]`).
+    GetProtocolVersion,
+    /// Asks the link service who answers (port 15 channel 1, `[0x00]`); cflib sends it first.
+    LinkServiceSource,
+    /// A null packet (header `0xFF`): an empty poll, a scan probe or a radio side command.
+    Null(heapless::Vec<u8, MAX_PAYLOAD>),
+    /// Asks for the size and CRC of the log (port 5) or param (port 2) table of contents.
+    TocInfo {
+        /// [`port::LOG`] or [`port::PARAM`].
+        port: u8,
+    },
+    /// Asks for one entry of a table of contents.
+    TocItem {
+        /// [`port::LOG`] or [`port::PARAM`].
+        port: u8,
+        /// Entry index.
+        id: u16,
+    },
+    /// Asks how many memories the drone has (port 4 channel 0, `[0x01]`).
+    MemoryCount,
+    /// Log block control (port 5 channel 1).
+    LogControl(LogControl),
+    /// Reads a parameter (port 2 channel 1).
+    ParamRead {
+        /// Param TOC index.
+        id: u16,
+    },
+    /// Writes a parameter (port 2 channel 2); the value is little-endian in the param's type.
+    ParamWrite {
+        /// Param TOC index.
+        id: u16,
+        /// Value bytes (1 to 8).
+        value: heapless::Vec<u8, 8>,
+    },
+}
+
+/// Generic-commander setpoints (port 7 channel 0). Only type 7 takes yaw, in degrees.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub enum Setpoint {
+    /// Type 0: zero setpoint, motors stop.
+    Stop,
+    /// Type 7: absolute position and yaw, no velocity feed-forward.
+    Position {
+        /// Position, m.
+        position_m: [f32; 3],
+        /// Yaw, degrees.
+        yaw_deg: f32,
+    },
+    /// Type 8: world-frame velocity.
+    VelocityWorld {
+        /// Velocity, m/s.
+        velocity_mps: [f32; 3],
+        /// Yaw rate, deg/s.
+        yaw_rate_deg_s: f32,
+    },
+    /// Type 10: body-frame horizontal velocity at a height.
+    Hover {
+        /// Body-frame forward velocity, m/s.
+        vx_body_mps: f32,
+        /// Body-frame leftward velocity, m/s.
+        vy_body_mps: f32,
+        /// Yaw rate, deg/s.
+        yaw_rate_deg_s: f32,
+        /// Height above ground, m.
+        z_distance_m: f32,
+    },
+}
+
+/// One drone's position in a packed broadcast; the firmware keeps the item whose id is the
+/// last byte of its radio address and treats the others as peers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PackedPosition {
+    /// Last byte of the drone's radio address.
+    pub id: u8,
+    /// Position, m (millimetre resolution, ±32.767 m on the wire).
+    pub position_m: [f32; 3],
+}
+
+/// One drone's pose in a packed broadcast.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PackedPose {
+    /// Last byte of the drone's radio address.
+    pub id: u8,
+    /// Position, m (millimetre resolution, ±32.767 m on the wire).
+    pub position_m: [f32; 3],
+    /// Attitude `[x, y, z, w]`, sent compressed to 32 bits ([`quat::compress`]).
+    pub quat_xyzw: [f32; 4],
+}
+
+/// High-level commander commands (port 8; yaw in radians here). A group mask of 0 means
+/// every drone; otherwise the drone acts if it shares a bit with `hlCommander.groupmask`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub enum HighLevel {
+    /// Id 0: set the drone's group mask (deprecated in favour of the param).
+    SetGroupMask {
+        /// The new mask.
+        group_mask: u8,
+    },
+    /// Id 3: stop the plan, motors off.
+    Stop {
+        /// Groups addressed.
+        group_mask: u8,
+    },
+    /// Id 7 (TAKEOFF_2): rise to an absolute height.
+    Takeoff {
+        /// Groups addressed.
+        group_mask: u8,
+        /// Absolute target height, m.
+        height_m: f32,
+        /// Target yaw, rad (ignored when `use_current_yaw`).
+        yaw_rad: f32,
+        /// Keep the present yaw.
+        use_current_yaw: bool,
+        /// Duration of the manoeuvre, s.
+        duration_s: f32,
+    },
+    /// Id 8 (LAND_2): descend to an absolute height.
+    Land {
+        /// Groups addressed.
+        group_mask: u8,
+        /// Absolute target height, m.
+        height_m: f32,
+        /// Target yaw, rad (ignored when `use_current_yaw`).
+        yaw_rad: f32,
+        /// Keep the present yaw.
+        use_current_yaw: bool,
+        /// Duration of the manoeuvre, s.
+        duration_s: f32,
+    },
+    /// Id 12 (GO_TO_2): fly to a point.
+    GoTo {
+        /// Groups addressed.
+        group_mask: u8,
+        /// Target relative to the present position.
+        relative: bool,
+        /// Straight-line (linear) rather than smooth polynomial profile.
+        linear: bool,
+        /// Target, m.
+        position_m: [f32; 3],
+        /// Target yaw, rad.
+        yaw_rad: f32,
+        /// Duration, s.
+        duration_s: f32,
+    },
+}
+
+/// Supervisor commands (port 9 channel 1) and queries (channel 0).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum SupervisorCommand {
+    /// `[0x01, arm]`: arm or disarm; answered with the arming state.
+    Arm {
+        /// Arm (true) or disarm.
+        arm: bool,
+    },
+    /// `[0x02]`: recover from a crash.
+    RecoverCrash,
+    /// `[0x03]`: emergency stop; the drone locks until rebooted. Also decoded from the
+    /// deprecated port 6 channel 1 `[0x03]`.
+    EmergencyStop,
+    /// `[0x04]`: emergency-stop watchdog keepalive; after the first, the drone stops itself
+    /// when 1000 ms pass without one. Also decoded from port 6 channel 1 `[0x04]`.
+    EmergencyStopWatchdog,
+    /// `[0x0C]` on channel 0: asks for the 16-bit state bitfield.
+    GetStateBitfield,
+}
+
+/// Log block control (port 5 channel 1); every command is answered with
+/// [`super::Downlink::LogControlAck`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum LogControl {
+    /// `[0x06, block, vars…]`: create a block (crazyflie-lib sends it empty, then appends).
+    CreateBlock {
+        /// Block id chosen by the host.
+        block: u8,
+        /// Variables to log.
+        variables: heapless::Vec<LogVariable, 9>,
+    },
+    /// `[0x07, block, vars…]`: add variables to a block.
+    AppendBlock {
+        /// Block id.
+        block: u8,
+        /// Variables to add.
+        variables: heapless::Vec<LogVariable, 9>,
+    },
+    /// `[0x02, block]`: delete a block.
+    DeleteBlock {
+        /// Block id.
+        block: u8,
+    },
+    /// `[0x03, block, period]`: start streaming a block.
+    StartBlock {
+        /// Block id.
+        block: u8,
+        /// Period in units of 10 ms.
+        period_10ms: u8,
+    },
+    /// `[0x04, block]`: stop streaming a block.
+    StopBlock {
+        /// Block id.
+        block: u8,
+    },
+    /// `[0x05]`: delete every block.
+    Reset,
+}
+
+/// A variable in a log block request: its TOC index and the type byte (low nibble the
+/// storage type of the TOC, high nibble an optional type to convert to, 0 = same).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LogVariable {
+    /// Type byte as sent.
+    pub log_type: u8,
+    /// Log TOC index.
+    pub id: u16,
+}
+
+const CH_SETPOINT: u8 = 0;
+const CH_META: u8 = 1;
+const CH_EXT_POSITION: u8 = 0;
+const CH_LOC_GENERIC: u8 = 1;
+const CH_EXT_POSITION_PACKED: u8 = 2;
+const LOC_EMERGENCY_STOP: u8 = 3;
+const LOC_EMERGENCY_STOP_WATCHDOG: u8 = 4;
+const LOC_EXT_POSE: u8 = 8;
+const LOC_EXT_POSE_PACKED: u8 = 9;
+const TOC_GET_ITEM: u8 = 2;
+const TOC_INFO: u8 = 3;
+
+impl Uplink {
+    /// Appends header and payload to `out`.
+    pub fn encode(&self, out: &mut Vec<u8>) {
+        match self {
+            Uplink::Setpoint(s) => {
+                out.push(header(port::COMMANDER_GENERIC, CH_SETPOINT));
+                match *s {
+                    Setpoint::Stop => out.push(0),
+                    Setpoint::Position { position_m, yaw_deg } => {
+                        out.push(7);
+                        put_f32s(out, &position_m);
+                        put_f32s(out, &[yaw_deg]);
+                    }
+                    Setpoint::VelocityWorld { velocity_mps, yaw_rate_deg_s } => {
+                        out.push(8);
+                        put_f32s(out, &velocity_mps);
+                        put_f32s(out, &[yaw_rate_deg_s]);
+                    }
+                    Setpoint::Hover { vx_body_mps, vy_body_mps, yaw_rate_deg_s, z_distance_m } => {
+                        out.push(10);
+                        put_f32s(out, &[vx_body_mps, vy_body_mps, yaw_rate_deg_s, z_distance_m]);
+                    }
+                }
+            }
+            Uplink::NotifySetpointsStop { remain_valid_ms } => {
+                out.extend_from_slice(&[header(port::COMMANDER_GENERIC, CH_META), 0]);
+                out.extend_from_slice(&remain_valid_ms.to_le_bytes());
+            }
+            Uplink::ExternalPosition { position_m } => {
+                out.push(header(port::LOCALIZATION, CH_EXT_POSITION));
+                put_f32s(out, position_m);
+            }
+            Uplink::ExternalPose { position_m, quat_xyzw } => {
+                out.extend_from_slice(&[header(port::LOCALIZATION, CH_LOC_GENERIC), LOC_EXT_POSE]);
+                put_f32s(out, position_m);
+                put_f32s(out, quat_xyzw);
+            }
+            Uplink::PackedPositions(items) => {
+                out.push(header(port::LOCALIZATION, CH_EXT_POSITION_PACKED));
+                for item in items {
+                    out.push(item.id);
+                    for c in item.position_m {
+                        out.extend_from_slice(&to_mm(c).to_le_bytes());
+                    }
+                }
+            }
+            Uplink::PackedPoses(items) => {
+                out.extend_from_slice(&[header(port::LOCALIZATION, CH_LOC_GENERIC), LOC_EXT_POSE_PACKED]);
+                for item in items {
+                    out.push(item.id);
+                    for c in item.position_m {
+                        out.extend_from_slice(&to_mm(c).to_le_bytes());
+                    }
+                    out.extend_from_slice(&quat::compress(item.quat_xyzw).to_le_bytes());
+                }
+            }
+            Uplink::HighLevel(hl) => encode_high_level(hl, out),
+            Uplink::Supervisor(cmd) => match cmd {
+                SupervisorCommand::Arm { arm } => {
+                    out.extend_from_slice(&[header(port::SUPERVISOR, 1), 0x01, u8::from(*arm)])
+                }
+                SupervisorCommand::RecoverCrash => {
+                    out.extend_from_slice(&[header(port::SUPERVISOR, 1), 0x02])
+                }
+                SupervisorCommand::EmergencyStop => {
+                    out.extend_from_slice(&[header(port::SUPERVISOR, 1), 0x03])
+                }
+                SupervisorCommand::EmergencyStopWatchdog => {
+                    out.extend_from_slice(&[header(port::SUPERVISOR, 1), 0x04])
+                }
+                SupervisorCommand::GetStateBitfield => {
+                    out.extend_from_slice(&[header(port::SUPERVISOR, 0), 0x0C])
+                }
+            },
+            Uplink::GetProtocolVersion => out.extend_from_slice(&[header(port::PLATFORM, 1), 0x00]),
+            Uplink::LinkServiceSource => out.extend_from_slice(&[header(port::LINK, 1), 0x00]),
+            Uplink::Null(data) => {
+                out.push(0xFF);
+                out.extend_from_slice(data);
+            }
+            Uplink::TocInfo { port } => out.extend_from_slice(&[header(*port, 0), TOC_INFO]),
+            Uplink::TocItem { port, id } => {
+                out.extend_from_slice(&[header(*port, 0), TOC_GET_ITEM]);
+                out.extend_from_slice(&id.to_le_bytes());
+            }
+            Uplink::MemoryCount => out.extend_from_slice(&[header(port::MEM, 0), 0x01]),
+            Uplink::LogControl(control) => {
+                out.push(header(port::LOG, 1));
+                match control {
+                    LogControl::CreateBlock { block, variables } => {
+                        out.extend_from_slice(&[0x06, *block]);
+                        put_variables(out, variables);
+                    }
+                    LogControl::AppendBlock { block, variables } => {
+                        out.extend_from_slice(&[0x07, *block]);
+                        put_variables(out, variables);
+                    }
+                    LogControl::DeleteBlock { block } => out.extend_from_slice(&[0x02, *block]),
+                    LogControl::StartBlock { block, period_10ms } => {
+                        out.extend_from_slice(&[0x03, *block, *period_10ms])
+                    }
+                    LogControl::StopBlock { block } => out.extend_from_slice(&[0x04, *block]),
+                    LogControl::Reset => out.push(0x05),
+                }
+            }
+            Uplink::ParamRead { id } => {
+                out.push(header(port::PARAM, 1));
+                out.extend_from_slice(&id.to_le_bytes());
+            }
+            Uplink::ParamWrite { id, value } => {
+                out.push(header(port::PARAM, 2));
+                out.extend_from_slice(&id.to_le_bytes());
+                out.extend_from_slice(value);
+            }
+        }
+    }
+
+    /// Decodes one whole packet, header first.
+    pub fn decode(bytes: &[u8]) -> Result<Self, DecodeError> {
+        let (p, ch) = open(bytes)?;
+        if is_null(bytes[0]) {
+            let mut data = heapless::Vec::new();
+            // `open` capped the packet at 31 bytes, so the payload fits.
+            let _ = data.extend_from_slice(&bytes[1..]);
+            return Ok(Uplink::Null(data));
+        }
+        let unknown_kind =
+            |kind: u8, offset: usize| DecodeError::UnknownKind { port: p, channel: ch, kind, offset };
+        let kind = Reader::new(bytes, "packet").u8(1);
+        match (p, ch) {
+            (port::COMMANDER_GENERIC, CH_SETPOINT) => decode_setpoint(bytes).map(Uplink::Setpoint),
+            (port::COMMANDER_GENERIC, CH_META) => {
+                let r = Reader::new(bytes, "notify-setpoints-stop");
+                match r.u8(1)? {
+                    0 => {
+                        r.exact(6)?;
+                        Ok(Uplink::NotifySetpointsStop { remain_valid_ms: r.u32(2)? })
+                    }
+                    k => Err(unknown_kind(k, 1)),
+                }
+            }
+            (port::LOCALIZATION, CH_EXT_POSITION) => {
+                let r = Reader::new(bytes, "external position");
+                r.exact(13)?;
+                Ok(Uplink::ExternalPosition { position_m: r.f32s(1)? })
+            }
+            (port::LOCALIZATION, CH_LOC_GENERIC) => match kind? {
+                LOC_EXT_POSE => {
+                    let r = Reader::new(bytes, "external pose");
+                    r.exact(30)?;
+                    Ok(Uplink::ExternalPose { position_m: r.f32s(2)?, quat_xyzw: r.f32s(14)? })
+                }
+                LOC_EXT_POSE_PACKED => decode_packed_poses(bytes),
+                LOC_EMERGENCY_STOP => {
+                    Reader::new(bytes, "legacy emergency stop").exact(2)?;
+                    Ok(Uplink::Supervisor(SupervisorCommand::EmergencyStop))
+                }
+                LOC_EMERGENCY_STOP_WATCHDOG => {
+                    Reader::new(bytes, "legacy emergency-stop watchdog").exact(2)?;
+                    Ok(Uplink::Supervisor(SupervisorCommand::EmergencyStopWatchdog))
+                }
+                k => Err(unknown_kind(k, 1)),
+            },
+            (port::LOCALIZATION, CH_EXT_POSITION_PACKED) => decode_packed_positions(bytes),
+            (port::SETPOINT_HL, _) => decode_high_level(bytes).map(Uplink::HighLevel),
+            (port::SUPERVISOR, 1) => {
+                let what = "supervisor command";
+                let r = Reader::new(bytes, what);
+                let cmd = match r.u8(1)? {
+                    0x01 => {
+                        r.exact(3)?;
+                        SupervisorCommand::Arm { arm: r.u8(2)? != 0 }
+                    }
+                    0x02 => SupervisorCommand::RecoverCrash,
+                    0x03 => SupervisorCommand::EmergencyStop,
+                    0x04 => SupervisorCommand::EmergencyStopWatchdog,
+                    k => return Err(unknown_kind(k, 1)),
+                };
+                if !matches!(cmd, SupervisorCommand::Arm { .. }) {
+                    r.exact(2)?;
+                }
+                Ok(Uplink::Supervisor(cmd))
+            }
+            (port::SUPERVISOR, 0) => match kind? {
+                0x0C => {
+                    Reader::new(bytes, "supervisor state query").exact(2)?;
+                    Ok(Uplink::Supervisor(SupervisorCommand::GetStateBitfield))
+                }
+                k => Err(unknown_kind(k, 1)),
+            },
+            (port::PLATFORM, 1) => match kind? {
+                0x00 => {
+                    Reader::new(bytes, "protocol-version request").exact(2)?;
+                    Ok(Uplink::GetProtocolVersion)
+                }
+                k => Err(unknown_kind(k, 1)),
+            },
+            (port::LINK, 1) => match kind? {
+                0x00 => {
+                    Reader::new(bytes, "link-service source request").exact(2)?;
+                    Ok(Uplink::LinkServiceSource)
+                }
+                k => Err(unknown_kind(k, 1)),
+            },
+            (port::LOG | port::PARAM, 0) => match kind? {
+                TOC_INFO => {
+                    Reader::new(bytes, "TOC info request").exact(2)?;
+                    Ok(Uplink::TocInfo { port: p })
+                }
+                TOC_GET_ITEM => {
+                    let r = Reader::new(bytes, "TOC item request");
+                    r.exact(4)?;
+                    Ok(Uplink::TocItem { port: p, id: r.u16(2)? })
+                }
+                k => Err(unknown_kind(k, 1)),
+            },
+            (port::MEM, 0) => match kind? {
+                0x01 => {
+                    Reader::new(bytes, "memory count request").exact(2)?;
+                    Ok(Uplink::MemoryCount)
+                }
+                k => Err(unknown_kind(k, 1)),
+            },
+            (port::LOG, 1) => decode_log_control(bytes).map(Uplink::LogControl),
+            (port::PARAM, 1) => {
+                let r = Reader::new(bytes, "param read");
+                r.exact(3)?;
+                Ok(Uplink::ParamRead { id: r.u16(1)? })
+            }
+            (port::PARAM, 2) => {
+                let r = Reader::new(bytes, "param write");
+                r.at_least(4)?;
+                let mut value = heapless::Vec::new();
+                if value.extend_from_slice(r.rest(3)).is_err() {
+                    return Err(DecodeError::Length { what: "param write", expected: 11, got: bytes.len() });
+                }
+                Ok(Uplink::ParamWrite { id: r.u16(1)?, value })
+            }
+            _ => Err(DecodeError::UnknownChannel { port: p, channel: ch }),
+        }
+    }
+}
+
+fn put_variables(out: &mut Vec<u8>, variables: &[LogVariable]) {
+    for v in variables {
+        out.push(v.log_type);
+        out.extend_from_slice(&v.id.to_le_bytes());
+    }
+}
+
+fn encode_high_level(hl: &HighLevel, out: &mut Vec<u8>) {
+    out.push(header(port::SETPOINT_HL, 0));
+    match *hl {
+        HighLevel::SetGroupMask { group_mask } => out.extend_from_slice(&[0, group_mask]),
+        HighLevel::Stop { group_mask } => out.extend_from_slice(&[3, group_mask]),
+        HighLevel::Takeoff { group_mask, height_m, yaw_rad, use_current_yaw, duration_s }
+        | HighLevel::Land { group_mask, height_m, yaw_rad, use_current_yaw, duration_s } => {
+            let id = if matches!(hl, HighLevel::Takeoff { .. }) { 7 } else { 8 };
+            out.extend_from_slice(&[id, group_mask]);
+            put_f32s(out, &[height_m, yaw_rad]);
+            out.push(u8::from(use_current_yaw));
+            put_f32s(out, &[duration_s]);
+        }
+        HighLevel::GoTo { group_mask, relative, linear, position_m, yaw_rad, duration_s } => {
+            out.extend_from_slice(&[12, group_mask, u8::from(relative), u8::from(linear)]);
+            put_f32s(out, &position_m);
+            put_f32s(out, &[yaw_rad, duration_s]);
+        }
+    }
+}
+
+fn decode_setpoint(bytes: &[u8]) -> Result<Setpoint, DecodeError> {
+    let r = Reader::new(bytes, "setpoint");
+    let kind = r.u8(1)?;
+    let four = || -> Result<[f32; 4], DecodeError> {
+        let r = Reader::new(bytes, "setpoint of four floats");
+        r.exact(18)?;
+        r.f32s(2)
+    };
+    Ok(match kind {
+        0 => {
+            Reader::new(bytes, "stop setpoint").exact(2)?;
+            Setpoint::Stop
+        }
+        7 => {
+            let [x, y, z, yaw_deg] = four()?;
+            Setpoint::Position { position_m: [x, y, z], yaw_deg }
+        }
+        8 => {
+            let [vx, vy, vz, yaw_rate_deg_s] = four()?;
+            Setpoint::VelocityWorld { velocity_mps: [vx, vy, vz], yaw_rate_deg_s }
+        }
+        10 => {
+            let [vx_body_mps, vy_body_mps, yaw_rate_deg_s, z_distance_m] = four()?;
+            Setpoint::Hover { vx_body_mps, vy_body_mps, yaw_rate_deg_s, z_distance_m }
+        }
+        k => {
+            return Err(DecodeError::UnknownKind {
+                port: port::COMMANDER_GENERIC,
+                channel: CH_SETPOINT,
+                kind: k,
+                offset: 1,
+            });
+        }
+    })
+}
+
+fn decode_high_level(bytes: &[u8]) -> Result<HighLevel, DecodeError> {
+    let r = Reader::new(bytes, "high-level command");
+    let id = r.u8(1)?;
+    Ok(match id {
+        0 | 3 => {
+            let r = Reader::new(bytes, "high-level group-mask or stop command");
+            r.exact(3)?;
+            let group_mask = r.u8(2)?;
+            if id == 0 { HighLevel::SetGroupMask { group_mask } } else { HighLevel::Stop { group_mask } }
+        }
+        7 | 8 => {
+            let r = Reader::new(bytes, "high-level takeoff or land");
+            r.exact(16)?;
+            let group_mask = r.u8(2)?;
+            let height_m = r.f32(3)?;
+            let yaw_rad = r.f32(7)?;
+            let use_current_yaw = r.bool(11)?;
+            let duration_s = r.f32(12)?;
+            if id == 7 {
+                HighLevel::Takeoff { group_mask, height_m, yaw_rad, use_current_yaw, duration_s }
+            } else {
+                HighLevel::Land { group_mask, height_m, yaw_rad, use_current_yaw, duration_s }
+            }
+        }
+        12 => {
+            let r = Reader::new(bytes, "high-level go-to");
+            r.exact(25)?;
+            HighLevel::GoTo {
+                group_mask: r.u8(2)?,
+                relative: r.bool(3)?,
+                linear: r.bool(4)?,
+                position_m: r.f32s(5)?,
+                yaw_rad: r.f32(17)?,
+                duration_s: r.f32(21)?,
+            }
+        }
+        k => {
+            let (p, ch) = super::split_header(bytes[0]);
+            return Err(DecodeError::UnknownKind { port: p, channel: ch, kind: k, offset: 1 });
+        }
+    })
+}
+
+/// Metres from the packed broadcasts' millimetres.
+fn mm_at(r: &Reader<'_>, offset: usize) -> Result<[f32; 3], DecodeError> {
+    let mut out = [0.0; 3];
+    for (i, slot) in out.iter_mut().enumerate() {
+        *slot = f32::from(r.i16(offset + 2 * i)?) / 1000.0;
+    }
+    Ok(out)
+}
+
+fn decode_packed_positions(bytes: &[u8]) -> Result<Uplink, DecodeError> {
+    let what = "packed external positions";
+    let r = Reader::new(bytes, what);
+    let body = bytes.len() - 1;
+    if body == 0 || !body.is_multiple_of(7) || body / 7 > 4 {
+        let expected = (body / 7).clamp(1, 4) * 7 + 1;
+        return Err(DecodeError::Length { what, expected, got: bytes.len() });
+    }
+    let mut items = heapless::Vec::new();
+    for i in 0..body / 7 {
+        let at = 1 + 7 * i;
+        let item = PackedPosition { id: r.u8(at)?, position_m: mm_at(&r, at + 1)? };
+        // At most four items: checked above.
+        let _ = items.push(item);
+    }
+    Ok(Uplink::PackedPositions(items))
+}
+
+fn decode_packed_poses(bytes: &[u8]) -> Result<Uplink, DecodeError> {
+    let what = "packed external poses";
+    let r = Reader::new(bytes, what);
+    let body = bytes.len() - 2;
+    if body == 0 || !body.is_multiple_of(11) || body / 11 > 2 {
+        let expected = (body / 11).clamp(1, 2) * 11 + 2;
+        return Err(DecodeError::Length { what, expected, got: bytes.len() });
+    }
+    let mut items = heapless::Vec::new();
+    for i in 0..body / 11 {
+        let at = 2 + 11 * i;
+        let item = PackedPose {
+            id: r.u8(at)?,
+            position_m: mm_at(&r, at + 1)?,
+            quat_xyzw: quat::decompress(r.u32(at + 7)?),
+        };
+        // At most two items: checked above.
+        let _ = items.push(item);
+    }
+    Ok(Uplink::PackedPoses(items))
+}
+
+fn decode_log_control(bytes: &[u8]) -> Result<LogControl, DecodeError> {
+    let r = Reader::new(bytes, "log control");
+    let cmd = r.u8(1)?;
+    let block = |what| {
+        let r = Reader::new(bytes, what);
+        r.exact(3)?;
+        r.u8(2)
+    };
+    Ok(match cmd {
+        0x02 => LogControl::DeleteBlock { block: block("log delete-block")? },
+        0x04 => LogControl::StopBlock { block: block("log stop-block")? },
+        0x03 => {
+            let r = Reader::new(bytes, "log start-block");
+            r.exact(4)?;
+            LogControl::StartBlock { block: r.u8(2)?, period_10ms: r.u8(3)? }
+        }
+        0x05 => {
+            Reader::new(bytes, "log reset").exact(2)?;
+            LogControl::Reset
+        }
+        0x06 | 0x07 => {
+            let what = if cmd == 0x06 { "log create-block" } else { "log append-block" };
+            let r = Reader::new(bytes, what);
+            r.at_least(3)?;
+            let body = bytes.len() - 3;
+            if !body.is_multiple_of(3) {
+                return Err(DecodeError::Length { what, expected: 3 + body / 3 * 3, got: bytes.len() });
+            }
+            let mut variables = heapless::Vec::new();
+            for i in 0..body / 3 {
+                let at = 3 + 3 * i;
+                // At most nine variables fit in 31 bytes.
+                let _ = variables.push(LogVariable { log_type: r.u8(at)?, id: r.u16(at + 1)? });
+            }
+            let block = r.u8(2)?;
+            if cmd == 0x06 {
+                LogControl::CreateBlock { block, variables }
+            } else {
+                LogControl::AppendBlock { block, variables }
+            }
+        }
+        k => return Err(DecodeError::UnknownKind { port: port::LOG, channel: 1, kind: k, offset: 1 }),
+    })
+}

@@ -1,0 +1,5 @@
+//! The radio link to Crazyflies.
+#![forbid(unsafe_code)]
+#![deny(missing_docs)]
+
+pub mod codec;
