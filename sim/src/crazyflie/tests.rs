@@ -1,0 +1,224 @@
+//! The firmware behaviours of the simulated Crazyflie, in virtual time.
+
+use super::*;
+
+fn ms(t: u64) -> Duration {
+    Duration::from_millis(t)
+}
+
+fn v(x: f64, y: f64, z: f64) -> Vector3<f64> {
+    Vector3::new(x, y, z)
+}
+
+fn armed_drone() -> SimCrazyflie {
+    let mut cf =
+        SimCrazyflie::new(CrazyflieConfig { requires_arming: true, ..Default::default() }, v(0.0, 0.0, 0.0));
+    assert_eq!(cf.state(), FlightState::Idle);
+    assert!(cf.handle(ms(0), Command::Arm(true)));
+    assert_eq!(cf.state(), FlightState::Armed);
+    cf
+}
+
+/// Takes off to 1 m over 2 s and returns at t = 3 s, hovering.
+fn hovering_drone() -> SimCrazyflie {
+    let mut cf = armed_drone();
+    assert!(cf.handle(ms(0), Command::Takeoff { height: 1.0, yaw: None, duration_s: 2.0 }));
+    assert_eq!(cf.state(), FlightState::TakingOff);
+    cf.advance(ms(3000));
+    assert_eq!(cf.state(), FlightState::Flying);
+    cf
+}
+
+fn close(a: Vector3<f64>, b: Vector3<f64>, tolerance: f64) -> bool {
+    (a - b).norm() < tolerance
+}
+
+#[test]
+fn a_disarmed_drone_ignores_flight_commands() {
+    let mut cf =
+        SimCrazyflie::new(CrazyflieConfig { requires_arming: true, ..Default::default() }, v(0.0, 0.0, 0.0));
+    assert!(!cf.handle(ms(0), Command::Takeoff { height: 1.0, yaw: None, duration_s: 2.0 }));
+    assert!(!cf.handle(ms(0), Command::Position { position: v(0.0, 0.0, 1.0), yaw: 0.0 }));
+    cf.advance(ms(2000));
+    assert_eq!(cf.position(), v(0.0, 0.0, 0.0));
+    assert_eq!(cf.supervisor_bits() & 0b10, 0, "not armed");
+}
+
+#[test]
+fn a_stock_crazyflie_2_1_boots_armed() {
+    let cf = SimCrazyflie::new(CrazyflieConfig::default(), v(1.0, 2.0, 0.0));
+    assert_eq!(cf.state(), FlightState::Armed);
+    assert_ne!(cf.supervisor_bits() & (1 << 2), 0, "auto-armed");
+}
+
+#[test]
+fn takeoff_rises_to_the_height_and_hovers() {
+    let cf = hovering_drone();
+    assert!(close(cf.position(), v(0.0, 0.0, 1.0), 0.01), "{:?}", cf.position());
+    assert_ne!(cf.supervisor_bits() & (1 << 4), 0, "flying");
+    assert_ne!(cf.supervisor_bits() & (1 << 9), 0, "trajectory finished");
+}
+
+#[test]
+fn go_to_reaches_its_target_and_lands() {
+    let mut cf = hovering_drone();
+    assert!(cf.handle(
+        ms(3000),
+        Command::GoTo {
+            position: v(1.0, -0.5, 1.2),
+            yaw: 0.0,
+            duration_s: 3.0,
+            relative: false,
+            linear: false
+        }
+    ));
+    cf.advance(ms(7000));
+    assert!(close(cf.position(), v(1.0, -0.5, 1.2), 0.02), "{:?}", cf.position());
+    assert!(cf.handle(ms(7000), Command::Land { height: 0.0, yaw: None, duration_s: 2.0 }));
+    assert_eq!(cf.state(), FlightState::Landing);
+    cf.advance(ms(9500));
+    assert_eq!(cf.state(), FlightState::Armed);
+    assert!(close(cf.position(), v(1.0, -0.5, 0.0), 0.05), "{:?}", cf.position());
+}
+
+#[test]
+fn streamed_setpoints_disable_the_high_level_commander_until_notify_stop() {
+    let mut cf = hovering_drone();
+    let mut t = 3000;
+    // 10 Hz along x to 1.45 m, then the final setpoint for another second to settle.
+    for i in 0..40 {
+        let x = 0.05 * f64::from(i.min(29));
+        assert!(cf.handle(ms(t), Command::Position { position: v(x, 0.0, 1.0), yaw: 0.0 }));
+        t += 100;
+    }
+    assert_ne!(cf.supervisor_bits() & (1 << 10), 0, "high level disabled");
+    assert!(!cf.handle(ms(t), Command::Land { height: 0.0, yaw: None, duration_s: 2.0 }), "ignored");
+    assert!(cf.handle(ms(t), Command::NotifySetpointsStop));
+    assert!(cf.handle(ms(t), Command::Land { height: 0.0, yaw: None, duration_s: 2.0 }));
+    cf.advance(ms(t + 3000));
+    assert_eq!(cf.state(), FlightState::Armed);
+    assert!(close(cf.position(), v(1.45, 0.0, 0.0), 0.03), "{:?}", cf.position());
+}
+
+#[test]
+fn after_500_ms_without_a_setpoint_it_levels_out_and_holds_height() {
+    let mut cf = hovering_drone();
+    cf.handle(ms(3000), Command::Velocity { velocity: v(0.5, 0.0, 0.0), yaw_rate: 0.0 });
+    cf.advance(ms(3500));
+    assert!(!cf.is_leveling_out(), "exactly 500 ms is still fresh");
+    let z = cf.position().z;
+    cf.advance(ms(3510));
+    assert!(cf.is_leveling_out());
+    let speed = cf.velocity().x;
+    cf.advance(ms(4500));
+    assert_eq!(cf.state(), FlightState::Flying);
+    assert!((cf.position().z - z).abs() < 0.01, "height held");
+    assert!(cf.velocity().x < speed, "no tilt: the drone coasts and slows");
+    // A fresh setpoint takes over again.
+    cf.handle(ms(4500), Command::Position { position: v(1.0, 0.0, 1.0), yaw: 0.0 });
+    assert!(!cf.is_leveling_out());
+}
+
+#[test]
+fn after_2_s_without_a_setpoint_the_motors_cut_and_it_locks_until_reboot() {
+    let mut cf = hovering_drone();
+    cf.handle(ms(3000), Command::Position { position: v(0.0, 0.0, 1.0), yaw: 0.0 });
+    cf.advance(ms(4990));
+    assert_eq!(cf.state(), FlightState::Flying);
+    cf.advance(ms(5010));
+    assert_eq!(cf.state(), FlightState::Locked);
+    assert_eq!(cf.lock_reason(), Some(LockReason::SetpointTimeout));
+    cf.advance(ms(6000));
+    assert_eq!(cf.position().z, 0.0, "fell");
+    assert!(!cf.handle(ms(6000), Command::NotifySetpointsStop), "notify-stop does not unlock");
+    assert!(!cf.handle(ms(6000), Command::Takeoff { height: 1.0, yaw: None, duration_s: 2.0 }));
+    assert_ne!(cf.supervisor_bits() & (1 << 6), 0, "locked bit");
+    cf.reboot(ms(7000));
+    assert_eq!(cf.state(), FlightState::Idle);
+    assert!(cf.handle(ms(7000), Command::Arm(true)));
+}
+
+#[test]
+fn notify_stop_alone_leaves_the_watchdog_running() {
+    let mut cf = hovering_drone();
+    cf.handle(ms(3000), Command::Position { position: v(0.0, 0.0, 1.0), yaw: 0.0 });
+    cf.handle(ms(3000), Command::NotifySetpointsStop);
+    cf.advance(ms(5100));
+    assert_eq!(cf.state(), FlightState::Locked);
+}
+
+#[test]
+fn a_high_level_flight_never_trips_the_watchdog() {
+    let mut cf = hovering_drone();
+    cf.advance(ms(20_000));
+    assert_eq!(cf.state(), FlightState::Flying);
+}
+
+#[test]
+fn a_stop_setpoint_on_the_ground_does_not_lock() {
+    let mut cf = armed_drone();
+    cf.handle(ms(0), Command::StopSetpoint);
+    cf.advance(ms(5000));
+    assert_eq!(cf.state(), FlightState::Armed);
+}
+
+#[test]
+fn emergency_stop_drops_and_locks() {
+    let mut cf = hovering_drone();
+    cf.handle(ms(3000), Command::EmergencyStop);
+    cf.advance(ms(4000));
+    assert_eq!(cf.state(), FlightState::Locked);
+    assert_eq!(cf.lock_reason(), Some(LockReason::EmergencyStop));
+    assert_eq!(cf.position().z, 0.0);
+}
+
+#[test]
+fn the_emergency_stop_watchdog_trips_after_a_missed_keepalive() {
+    let mut cf = hovering_drone();
+    for t in [3000, 3900, 4800] {
+        cf.handle(ms(t), Command::EmergencyStopKeepalive);
+    }
+    cf.advance(ms(5700));
+    assert_eq!(cf.state(), FlightState::Flying);
+    cf.advance(ms(5900));
+    assert_eq!(cf.lock_reason(), Some(LockReason::EmergencyStopWatchdog));
+}
+
+#[test]
+fn external_poses_move_the_estimate_and_so_the_drone() {
+    let mut cf = hovering_drone();
+    // Mocap says the drone is 0.1 m further in x than the truth: the estimate follows and
+    // the controller brings the estimate (not the truth) back to the plan's end point.
+    for i in 0..50 {
+        let t = 3000 + 10 * i;
+        cf.advance(ms(t));
+        cf.handle(ms(t), Command::ExternalPosition(cf.position() + v(0.1, 0.0, 0.0)));
+    }
+    cf.advance(ms(6000));
+    assert!(close(cf.estimate(), v(0.0, 0.0, 1.0), 0.01), "{:?}", cf.estimate());
+    assert!(close(cf.position(), v(-0.1, 0.0, 1.0), 0.01), "{:?}", cf.position());
+}
+
+#[test]
+fn flying_drains_the_battery_faster_than_idling() {
+    let mut idle = armed_drone();
+    let mut flying = hovering_drone();
+    idle.advance(ms(60_000));
+    flying.advance(ms(60_000));
+    assert!(flying.battery_voltage() < idle.battery_voltage() - 0.2);
+    assert_eq!(flying.power_state(), PowerState::Battery);
+}
+
+#[test]
+fn the_same_inputs_give_the_same_flight() {
+    let run = || {
+        let mut cf = hovering_drone();
+        for i in 0..20u32 {
+            let t = 3000 + 100 * u64::from(i);
+            cf.handle(ms(t), Command::Position { position: v(0.1 * f64::from(i), 0.0, 1.0), yaw: 0.3 });
+        }
+        cf.advance(ms(6000));
+        (cf.position(), cf.velocity(), cf.yaw())
+    };
+    assert_eq!(run(), run());
+}
