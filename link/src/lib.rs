@@ -3,3 +3,4 @@
 #![deny(missing_docs)]
 
 pub mod codec;
+pub mod loopback;

@@ -160,7 +160,6 @@ pub struct CrazyflieConfig {
     pub battery: BatteryConfig,
 }
 
-
 /// Who feeds the position controller.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Control {

@@ -1,0 +1,5 @@
+//! The loopback backend: simulated Crazyflies reached through crazyflie-lib exactly like
+//! real ones, with only the radio replaced by a model of it.
+
+pub mod firmware;
+pub mod toc;
