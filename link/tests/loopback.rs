@@ -67,3 +67,135 @@ async fn arm_take_off_stream_notify_stop_land() {
     assert_eq!(landed.0, FlightState::Armed);
     assert!((landed.1 - Vector3::new(1.0, 0.5, 0.0)).norm() < 0.05, "{:?}", landed.1);
 }
+
+mod drone_link {
+    use super::*;
+    use async_trait::async_trait;
+    use crazyflie_lib::crazyflie_link::{
+        self, ConnectionStatus, ConnectionTrait, Packet, RadioLinkStatistics,
+    };
+    use rpf_link::client::{ConnectError, DroneLink, LinkError, Timeouts};
+    use rpf_link::codec::{Setpoint, supervisor_bits};
+
+    const URI: &str = "radio://0/80/2M/E7E7E7E701";
+
+    /// A peer that takes every packet and never answers.
+    struct Silent;
+
+    #[async_trait]
+    impl ConnectionTrait for Silent {
+        async fn wait_close(&self) -> String {
+            std::future::pending().await
+        }
+        async fn close(&self) {}
+        async fn status(&self) -> ConnectionStatus {
+            ConnectionStatus::Connected
+        }
+        async fn wait_disconnect(&self) {
+            std::future::pending().await
+        }
+        async fn send_packet(&self, _: Packet) -> crazyflie_link::error::Result<()> {
+            Ok(())
+        }
+        async fn recv_packet(&self) -> crazyflie_link::error::Result<Packet> {
+            std::future::pending().await
+        }
+        async fn link_statistics(&self) -> Option<RadioLinkStatistics> {
+            None
+        }
+    }
+
+    async fn loopback(radio: &LoopbackRadio, config: CrazyflieConfig) -> (DroneLink, LoopbackDrone) {
+        let firmware = SimFirmware::new(SimCrazyflie::new(config, Vector3::zeros()), 1);
+        let (link, drone) = radio.connect(firmware);
+        let timeouts = Timeouts { connect: CONNECT_TIMEOUT, ..Timeouts::default() };
+        let link = DroneLink::connect_from_link(link, URI, NoTocCache, timeouts).await.expect("connects");
+        (link, drone)
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn a_peer_that_never_answers_times_out() {
+        let link = crazyflie_link::Connection::new(Box::new(Silent));
+        let timeouts = Timeouts { connect: Duration::from_secs(3), ..Timeouts::default() };
+        let outcome = tokio::time::timeout(
+            Duration::from_secs(60),
+            DroneLink::connect_from_link(link, URI, NoTocCache, timeouts),
+        )
+        .await
+        .expect("bounded by the connect timeout, not the test's");
+        match outcome {
+            Err(error @ ConnectError::Timeout { .. }) => {
+                assert!(error.to_string().contains("E7E7E7E701"), "{error}");
+            }
+            Err(other) => panic!("expected a timeout, got {other}"),
+            Ok(_) => panic!("a silent peer cannot complete a handshake"),
+        }
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn telemetry_reports_battery_and_supervisor_state() {
+        let radio = LoopbackRadio::new(RadioConfig::default());
+        let (link, _drone) = loopback(&radio, CrazyflieConfig::default()).await;
+        link.take_off(0.5, Duration::from_secs(1)).await.expect("take off");
+        let telemetry = link.start_telemetry(Duration::from_millis(100)).await.expect("telemetry");
+        tokio::time::sleep(Duration::from_secs(2)).await;
+        let sample = telemetry.next().await.expect("a sample");
+        assert!((3.5..4.2).contains(&sample.battery_v), "{sample:?}");
+        assert_eq!(sample.power_state, 0);
+        assert_ne!(sample.supervisor_bits & supervisor_bits::IS_FLYING, 0, "{sample:?}");
+        link.set_param("locSrv.extPosStdDev", 0.002f32).await.expect("param write confirmed");
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn a_powered_off_drone_raises_the_disconnected_event() {
+        let radio = LoopbackRadio::new(RadioConfig::default());
+        let (link, drone) = loopback(&radio, CrazyflieConfig::default()).await;
+        drone.power_off();
+        let reason = tokio::time::timeout(Duration::from_secs(30), link.disconnected()).await.expect("event");
+        assert!(reason.contains("off"), "{reason}");
+        let after = link.set_param("stabilizer.estimator", 2u8).await;
+        assert!(matches!(after, Err(LinkError::Lib { .. } | LinkError::Timeout { .. })), "{after:?}");
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn the_watchdog_timeouts_through_the_whole_stack() {
+        let radio = LoopbackRadio::new(RadioConfig::default());
+        let (link, drone) = loopback(&radio, CrazyflieConfig::default()).await;
+        link.take_off(1.0, Duration::from_secs(2)).await.expect("take off");
+        tokio::time::sleep(Duration::from_secs(3)).await;
+        let hold = Setpoint::Position { position_m: [0.0, 0.0, 1.0], yaw_deg: 0.0 };
+        link.send_setpoint(hold).await.expect("setpoint");
+        tokio::time::sleep(Duration::from_millis(800)).await;
+        assert!(drone.with(|fw| fw.drone().is_leveling_out()), "levelled out after 500 ms");
+        assert_eq!(drone.with(|fw| fw.drone().state()), FlightState::Flying);
+        tokio::time::sleep(Duration::from_millis(1500)).await;
+        assert_eq!(drone.with(|fw| fw.drone().state()), FlightState::Locked, "locked after 2 s");
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn loss_and_budget_show_in_link_statistics() {
+        // A lossy radio: retries and link quality.
+        let lossy = LoopbackRadio::new(RadioConfig { loss: 0.3, seed: 1, ..RadioConfig::default() });
+        let (link, _drone) = loopback(&lossy, CrazyflieConfig::default()).await;
+        for _ in 0..100 {
+            link.send_setpoint(Setpoint::Stop).await.expect("queued");
+            tokio::time::sleep(Duration::from_millis(5)).await;
+        }
+        let stats = link.link_statistics().await;
+        let quality = stats.link_quality.expect("radio links report quality");
+        assert!((0.55..0.85).contains(&quality), "{stats:?}");
+        assert!(stats.avg_retries.expect("retries") > 0.2, "{stats:?}");
+
+        // A radio with a 200 packet/s budget offered 1000 packets/s: the excess is dropped.
+        let slow = LoopbackRadio::new(RadioConfig { packets_per_second: 200.0, ..RadioConfig::default() });
+        let (link, _drone) = loopback(&slow, CrazyflieConfig::default()).await;
+        for _ in 0..500 {
+            link.send_setpoint(Setpoint::Stop).await.expect("queued");
+            tokio::time::sleep(Duration::from_millis(1)).await;
+        }
+        let stats = link.link_statistics().await;
+        let sent = stats.radio_send_rate.expect("rate");
+        assert!(sent <= 201.0, "the budget caps transactions: {stats:?}");
+        assert!(slow.stats().counters.dropped_overload > 200, "{:?}", slow.stats());
+    }
+}

@@ -122,7 +122,10 @@ impl Driver {
         let reason = loop {
             if !*self.power.borrow() {
                 tokio::time::sleep(LINK_TIMEOUT).await;
-                break format!("no acknowledgement for {} ms: the simulated Crazyflie is off", LINK_TIMEOUT.as_millis());
+                break format!(
+                    "no acknowledgement for {} ms: the simulated Crazyflie is off",
+                    LINK_TIMEOUT.as_millis()
+                );
             }
             let now = self.boot.elapsed();
             let radio_now = self.radio.now();

@@ -178,14 +178,19 @@ impl RadioModel {
         let window: Vec<&Event> = self.recent.iter().filter(|e| e.at + WINDOW >= now).collect();
         let attempts: u32 = window.iter().map(|e| e.attempts).sum();
         let acked = window.iter().filter(|e| e.delivered).count() as u32;
-        let delivered = |d: Direction| window.iter().filter(|e| e.delivered && e.direction == d).count() as f32;
+        let delivered =
+            |d: Direction| window.iter().filter(|e| e.delivered && e.direction == d).count() as f32;
         RadioStats {
             counters: self.counters,
             link_quality: if attempts == 0 { 1.0 } else { acked as f32 / attempts as f32 },
             uplink_rate: delivered(Direction::Up),
             downlink_rate: delivered(Direction::Down),
             radio_send_rate: attempts as f32,
-            avg_retries: if acked == 0 { 0.0 } else { (attempts - acked.min(attempts)) as f32 / acked as f32 },
+            avg_retries: if acked == 0 {
+                0.0
+            } else {
+                (attempts - acked.min(attempts)) as f32 / acked as f32
+            },
         }
     }
 }

@@ -1,0 +1,345 @@
+//! The per-drone link the station uses: crazyflie-lib's `Crazyflie` with every await that
+//! could hang bounded, typed errors, telemetry through the log subsystem and a clear
+//! disconnected event. The same type drives a real radio link and a loopback one.
+
+use std::time::Duration;
+
+use crazyflie_lib::crazyflie_link::{self, LinkContext};
+use crazyflie_lib::subsystems::log::{LogPeriod, LogStream};
+use crazyflie_lib::{Crazyflie, TocCache, Value};
+use nalgebra::{UnitQuaternion, Vector3};
+
+use crate::codec::Setpoint;
+
+/// Bounds on the awaits of a [`DroneLink`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Timeouts {
+    /// The whole handshake. crazyflie-lib's protocol-version and TOC waits never time out
+    /// on their own; over radio an uncached TOC download takes seconds, hence 10 s.
+    pub connect: Duration,
+    /// One request that waits for an answer (param write, log block set-up). The firmware
+    /// answers within milliseconds; 2 s covers a congested radio's retries.
+    pub request: Duration,
+}
+
+impl Default for Timeouts {
+    fn default() -> Self {
+        Self { connect: Duration::from_secs(10), request: Duration::from_secs(2) }
+    }
+}
+
+/// Why a connection could not be made.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ConnectError {
+    /// The peer did not finish the handshake in time (a drone that is off, out of range,
+    /// or a peer that never answers).
+    #[error("{uri}: no complete handshake within {after:?} (is the Crazyflie on and in range?)")]
+    Timeout {
+        /// The drone.
+        uri: String,
+        /// The bound that passed.
+        after: Duration,
+    },
+    /// No Crazyradio is plugged in (or it is not accessible).
+    #[error(
+        "{uri}: no Crazyradio found (looked for USB 1915:7777, radio index {radio}); plug one in, \
+         check the udev rules, or fly in simulation"
+    )]
+    NoRadio {
+        /// The drone.
+        uri: String,
+        /// The radio index the URI named.
+        radio: String,
+    },
+    /// crazyflie-lib or crazyflie-link refused the connection.
+    #[error("{uri}: {source}")]
+    Link {
+        /// The drone.
+        uri: String,
+        /// What the library said.
+        source: crazyflie_lib::Error,
+    },
+}
+
+/// Why a command failed on a connected drone.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum LinkError {
+    /// The drone did not answer in time.
+    #[error("{uri}: {what}: no answer within {after:?}")]
+    Timeout {
+        /// The drone.
+        uri: String,
+        /// The operation.
+        what: &'static str,
+        /// The bound that passed.
+        after: Duration,
+    },
+    /// The library reported an error (including a lost link).
+    #[error("{uri}: {what}: {source}")]
+    Lib {
+        /// The drone.
+        uri: String,
+        /// The operation.
+        what: &'static str,
+        /// What the library said.
+        source: crazyflie_lib::Error,
+    },
+}
+
+/// A link statistics snapshot; `None` where the link type has no such measure (USB).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LinkStatistics {
+    /// Share of packets acknowledged, 0..1.
+    pub link_quality: Option<f32>,
+    /// Data packets sent per second.
+    pub uplink_rate: Option<f32>,
+    /// Packets received per second.
+    pub downlink_rate: Option<f32>,
+    /// Radio transactions per second, null packets included.
+    pub radio_send_rate: Option<f32>,
+    /// Mean retries per acknowledged packet.
+    pub avg_retries: Option<f32>,
+}
+
+/// One telemetry sample from the log subsystem.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Telemetry {
+    /// Drone time of the sample, ms.
+    pub timestamp_ms: u32,
+    /// `pm.vbat`, V.
+    pub battery_v: f32,
+    /// `pm.state` (0 battery, 1 charging, 2 charged, 3 low power, 4 shutdown).
+    pub power_state: i8,
+    /// `supervisor.info`: bits as in [`crate::codec::supervisor_bits`].
+    pub supervisor_bits: u16,
+}
+
+/// Variables of the telemetry block, in [`Telemetry`]'s order.
+pub const TELEMETRY_VARIABLES: [&str; 3] = ["pm.vbat", "pm.state", "supervisor.info"];
+
+/// A connected drone.
+pub struct DroneLink {
+    cf: Crazyflie,
+    uri: String,
+    timeouts: Timeouts,
+}
+
+impl DroneLink {
+    /// Runs crazyflie-lib's handshake over an open link, bounded by `timeouts.connect`.
+    pub async fn connect_from_link<T: TocCache>(
+        link: crazyflie_link::Connection,
+        uri: &str,
+        toc_cache: T,
+        timeouts: Timeouts,
+    ) -> Result<Self, ConnectError> {
+        let handshake = Crazyflie::connect_from_link(link, toc_cache);
+        match tokio::time::timeout(timeouts.connect, handshake).await {
+            Err(_) => Err(ConnectError::Timeout { uri: uri.to_owned(), after: timeouts.connect }),
+            Ok(Err(source)) => Err(ConnectError::Link { uri: uri.to_owned(), source }),
+            Ok(Ok(cf)) => Ok(Self { cf, uri: uri.to_owned(), timeouts }),
+        }
+    }
+
+    /// Opens a radio (or USB) link by URI, e.g. `radio://0/80/2M/E7E7E7E701`, and connects.
+    /// Opening the link and the handshake together are bounded by `timeouts.connect`.
+    pub async fn connect_uri<T: TocCache>(
+        context: &LinkContext,
+        uri: &str,
+        toc_cache: T,
+        timeouts: Timeouts,
+    ) -> Result<Self, ConnectError> {
+        let opened = tokio::time::timeout(timeouts.connect, context.open_link(uri))
+            .await
+            .map_err(|_| ConnectError::Timeout { uri: uri.to_owned(), after: timeouts.connect })?;
+        let link = opened.map_err(|e| link_open_error(uri, e))?;
+        Self::connect_from_link(link, uri, toc_cache, timeouts).await
+    }
+
+    /// The URI this link was opened with.
+    pub fn uri(&self) -> &str {
+        &self.uri
+    }
+
+    /// The underlying crazyflie-lib handle, for what this type does not wrap.
+    pub fn crazyflie(&self) -> &Crazyflie {
+        &self.cf
+    }
+
+    fn lib(&self, what: &'static str) -> impl FnOnce(crazyflie_lib::Error) -> LinkError + '_ {
+        move |source| LinkError::Lib { uri: self.uri.clone(), what, source }
+    }
+
+    async fn bounded<T>(
+        &self,
+        what: &'static str,
+        future: impl Future<Output = crazyflie_lib::Result<T>>,
+    ) -> Result<T, LinkError> {
+        match tokio::time::timeout(self.timeouts.request, future).await {
+            Err(_) => Err(LinkError::Timeout { uri: self.uri.clone(), what, after: self.timeouts.request }),
+            Ok(result) => result.map_err(self.lib(what)),
+        }
+    }
+
+    /// Streams one setpoint. Returns once queued: setpoints are not acknowledged.
+    pub async fn send_setpoint(&self, setpoint: Setpoint) -> Result<(), LinkError> {
+        let c = &self.cf.commander;
+        let sent = match setpoint {
+            Setpoint::Position { position_m: [x, y, z], yaw_deg } => {
+                c.setpoint_position(x, y, z, yaw_deg).await
+            }
+            Setpoint::VelocityWorld { velocity_mps: [vx, vy, vz], yaw_rate_deg_s } => {
+                c.setpoint_velocity_world(vx, vy, vz, yaw_rate_deg_s).await
+            }
+            Setpoint::Hover { vx_body_mps, vy_body_mps, yaw_rate_deg_s, z_distance_m } => {
+                c.setpoint_hover(vx_body_mps, vy_body_mps, yaw_rate_deg_s, z_distance_m).await
+            }
+            Setpoint::Stop => c.setpoint_stop().await,
+        };
+        sent.map_err(self.lib("send setpoint"))
+    }
+
+    /// Hands control back to the high-level commander after streamed setpoints; send it
+    /// before a high-level land, or the setpoint watchdog locks the drone.
+    pub async fn notify_setpoint_stop(&self) -> Result<(), LinkError> {
+        self.cf.commander.notify_setpoint_stop(0).await.map_err(self.lib("notify setpoint stop"))
+    }
+
+    /// Sends a motion-capture pose to the drone's estimator (port 6, full floats).
+    pub async fn send_external_pose(
+        &self,
+        position: Vector3<f32>,
+        attitude: UnitQuaternion<f32>,
+    ) -> Result<(), LinkError> {
+        let q = attitude.quaternion();
+        let pose =
+            self.cf.localization.external_pose.send_external_pose(position.into(), [q.i, q.j, q.k, q.w]);
+        pose.await.map_err(self.lib("send external pose"))
+    }
+
+    /// High-level take-off to an absolute height, keeping the present yaw.
+    pub async fn take_off(&self, height_m: f32, duration: Duration) -> Result<(), LinkError> {
+        let hl = &self.cf.high_level_commander;
+        hl.take_off(height_m, None, duration.as_secs_f32(), None).await.map_err(self.lib("take off"))
+    }
+
+    /// High-level landing to an absolute height, keeping the present yaw.
+    pub async fn land(&self, height_m: f32, duration: Duration) -> Result<(), LinkError> {
+        let hl = &self.cf.high_level_commander;
+        hl.land(height_m, None, duration.as_secs_f32(), None).await.map_err(self.lib("land"))
+    }
+
+    /// High-level go-to an absolute position and yaw (radians).
+    pub async fn go_to(
+        &self,
+        position_m: Vector3<f32>,
+        yaw_rad: f32,
+        duration: Duration,
+    ) -> Result<(), LinkError> {
+        let [x, y, z] = position_m.into();
+        let hl = &self.cf.high_level_commander;
+        let go = hl.go_to(x, y, z, yaw_rad, duration.as_secs_f32(), false, false, None);
+        go.await.map_err(self.lib("go to"))
+    }
+
+    /// Arms (or disarms) the motors.
+    pub async fn arm(&self, arm: bool) -> Result<(), LinkError> {
+        self.cf.supervisor.send_arming_request(arm).await.map_err(self.lib("arm"))
+    }
+
+    /// Emergency stop: motors off, the drone locks until rebooted.
+    pub async fn emergency_stop(&self) -> Result<(), LinkError> {
+        self.cf.supervisor.send_emergency_stop().await.map_err(self.lib("emergency stop"))
+    }
+
+    /// Writes a param and waits for the drone's confirmation.
+    pub async fn set_param(&self, name: &str, value: impl Into<Value>) -> Result<(), LinkError> {
+        let value = value.into();
+        self.bounded("set param", self.cf.param.set(name, value)).await
+    }
+
+    /// Starts a telemetry log block (battery, power state, supervisor state) at `period`
+    /// (10 ms to 2.55 s).
+    pub async fn start_telemetry(&self, period: Duration) -> Result<TelemetryStream<'_>, LinkError> {
+        let mut block = self.bounded("create telemetry block", self.cf.log.create_block()).await?;
+        for name in TELEMETRY_VARIABLES {
+            self.bounded("add telemetry variable", block.add_variable(name)).await?;
+        }
+        let period = LogPeriod::from_millis(period.as_millis().try_into().unwrap_or(u64::MAX))
+            .map_err(self.lib("telemetry period"))?;
+        let stream = self.bounded("start telemetry", block.start(period)).await?;
+        Ok(TelemetryStream { link: self, stream })
+    }
+
+    /// Link statistics now.
+    pub async fn link_statistics(&self) -> LinkStatistics {
+        let s = self.cf.link_service.get_statistics().await;
+        LinkStatistics {
+            link_quality: s.link_quality,
+            uplink_rate: s.uplink_rate,
+            downlink_rate: s.downlink_rate,
+            radio_send_rate: s.radio_send_rate,
+            avg_retries: s.avg_retries,
+        }
+    }
+
+    /// Resolves when the link is lost or closed, with the reason: the station's
+    /// "disconnected" event. Cancel-safe; it waits as long as the link lives.
+    pub async fn disconnected(&self) -> String {
+        self.cf.wait_disconnect().await
+    }
+
+    /// Closes the link.
+    pub async fn disconnect(self) {
+        self.cf.disconnect().await;
+    }
+}
+
+/// Started telemetry; dropping it deletes the log block on the drone.
+pub struct TelemetryStream<'a> {
+    link: &'a DroneLink,
+    stream: LogStream,
+}
+
+impl TelemetryStream<'_> {
+    /// The next sample. Bounded by the request timeout plus nothing else: a log stream
+    /// that stops (lost link) gives a timeout error instead of waiting forever.
+    pub async fn next(&self) -> Result<Telemetry, LinkError> {
+        let data = self.link.bounded("telemetry sample", self.stream.next()).await?;
+        let value = |name: &str| data.data.get(name).map(Value::to_f64_lossy).unwrap_or(f64::NAN);
+        Ok(Telemetry {
+            timestamp_ms: data.timestamp,
+            battery_v: value("pm.vbat") as f32,
+            power_state: value("pm.state") as i8,
+            supervisor_bits: value("supervisor.info") as u16,
+        })
+    }
+}
+
+fn link_open_error(uri: &str, error: crazyflie_link::Error) -> ConnectError {
+    use crazyflie_link::crazyradio;
+    match error {
+        crazyflie_link::Error::CrazyradioError(crazyradio::Error::NotFound) => ConnectError::NoRadio {
+            uri: uri.to_owned(),
+            radio: uri.strip_prefix("radio://").and_then(|r| r.split('/').next()).unwrap_or("?").to_owned(),
+        },
+        other => ConnectError::Link { uri: uri.to_owned(), source: crazyflie_lib::Error::LinkError(other) },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn no_radio_names_what_was_looked_for() {
+        let error = link_open_error(
+            "radio://0/80/2M/E7E7E7E701",
+            crazyflie_link::Error::CrazyradioError(crazyflie_link::crazyradio::Error::NotFound),
+        );
+        let message = error.to_string();
+        assert!(message.contains("no Crazyradio found"), "{message}");
+        assert!(message.contains("1915:7777") && message.contains("radio index 0"), "{message}");
+    }
+}
