@@ -5,3 +5,4 @@
 pub mod client;
 pub mod codec;
 pub mod loopback;
+pub mod udp;

@@ -1,0 +1,89 @@
+//! The simulated drones over UDP, as a cflib `udp://` client sees them.
+
+use std::time::Duration;
+
+use nalgebra::Vector3;
+use rpf_link::codec::{Downlink, HighLevel, Uplink};
+use rpf_link::loopback::firmware::SimFirmware;
+use rpf_link::udp::{UdpServer, serve};
+use rpf_sim::crazyflie::{CrazyflieConfig, FlightState, SimCrazyflie};
+use tokio::net::UdpSocket;
+use tokio::time::timeout;
+
+const WAIT: Duration = Duration::from_secs(10);
+
+fn drones(n: u8) -> Vec<SimFirmware> {
+    (0..n)
+        .map(|i| {
+            SimFirmware::new(
+                SimCrazyflie::new(CrazyflieConfig::default(), Vector3::new(f64::from(i), 0.0, 0.0)),
+                i,
+            )
+        })
+        .collect()
+}
+
+/// Serves on a free run of ports: asks the OS for a free port and retries if a
+/// neighbour is taken meanwhile.
+async fn serve_somewhere(n: u8) -> UdpServer {
+    for _ in 0..20 {
+        let probe = std::net::UdpSocket::bind("127.0.0.1:0").expect("bind probe");
+        let base = probe.local_addr().expect("probe address").port();
+        drop(probe);
+        if base < 65000
+            && let Ok(server) = serve(drones(n), base).await
+        {
+            return server;
+        }
+    }
+    panic!("no free run of UDP ports");
+}
+
+async fn exchange(client: &UdpSocket, bytes: &[u8]) -> Vec<u8> {
+    client.send(bytes).await.expect("send");
+    let mut buf = [0u8; 64];
+    let len = timeout(WAIT, client.recv(&mut buf)).await.expect("an answer in time").expect("recv");
+    buf[..len].to_vec()
+}
+
+#[tokio::test]
+async fn drone_n_listens_on_base_plus_n_and_answers_the_null_probe() {
+    let server = serve_somewhere(2).await;
+    let [a, b] = server.addresses() else { panic!("two drones") };
+    assert_eq!(b.port(), a.port() + 1);
+    assert!(a.ip().is_loopback());
+    let client = UdpSocket::bind("127.0.0.1:0").await.expect("client");
+    client.connect(b).await.expect("connect");
+    assert_eq!(Downlink::decode(&exchange(&client, &[0xFF]).await), Ok(Downlink::Null));
+    let mut request = Vec::new();
+    Uplink::GetProtocolVersion.encode(&mut request);
+    assert_eq!(Downlink::decode(&exchange(&client, &request).await), Ok(Downlink::ProtocolVersion(12)));
+}
+
+#[tokio::test]
+async fn raw_crtp_packets_fly_the_drone() {
+    let server = serve_somewhere(1).await;
+    let client = UdpSocket::bind("127.0.0.1:0").await.expect("client");
+    client.connect(server.addresses()[0]).await.expect("connect");
+    let takeoff = Uplink::HighLevel(HighLevel::Takeoff {
+        group_mask: 0,
+        height_m: 0.3,
+        yaw_rad: 0.0,
+        use_current_yaw: true,
+        duration_s: 0.2,
+    });
+    let mut bytes = Vec::new();
+    takeoff.encode(&mut bytes);
+    let answer = Downlink::decode(&exchange(&client, &bytes).await);
+    assert_eq!(answer, Ok(Downlink::HighLevelAck { command: 7, ret: 0 }));
+    let state = server.with_drone(0, |fw| fw.drone().state()).expect("drone 0");
+    assert_eq!(state, FlightState::TakingOff);
+}
+
+#[tokio::test]
+async fn a_taken_port_is_a_clear_error() {
+    let taken = std::net::UdpSocket::bind("127.0.0.1:0").expect("bind");
+    let port = taken.local_addr().expect("address").port();
+    let error = serve(drones(1), port).await.err().expect("port in use");
+    assert!(error.to_string().contains(&format!("127.0.0.1:{port}")), "{error}");
+}
