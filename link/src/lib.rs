@@ -5,4 +5,5 @@
 pub mod client;
 pub mod codec;
 pub mod loopback;
+pub mod radio;
 pub mod udp;

@@ -199,3 +199,24 @@ mod drone_link {
         assert!(slow.stats().counters.dropped_overload > 200, "{:?}", slow.stats());
     }
 }
+
+#[tokio::test(start_paused = true)]
+async fn a_toc_cache_on_disk_spares_the_second_connection_the_toc_download() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let cache = rpf_link::radio::FileTocCache::new(dir.path()).expect("cache");
+    let radio = LoopbackRadio::new(RadioConfig::default());
+    let mut handled = Vec::new();
+    for _ in 0..2 {
+        let firmware = SimFirmware::new(SimCrazyflie::new(CrazyflieConfig::default(), Vector3::zeros()), 1);
+        let (link, drone) = radio.connect(firmware);
+        let cf = tokio::time::timeout(CONNECT_TIMEOUT, Crazyflie::connect_from_link(link, cache.clone()))
+            .await
+            .expect("in time")
+            .expect("connects");
+        assert!(cf.log.names().iter().any(|n| n == "pm.vbat"), "the cached TOC is complete");
+        handled.push(drone.with(|fw| fw.counters().handled));
+        cf.disconnect().await;
+    }
+    let tocs = rpf_link::loopback::toc::LOG_TOC.len() + rpf_link::loopback::toc::PARAM_TOC.len();
+    assert_eq!(handled[0] - handled[1], tocs as u64, "one TOC_ITEM request per entry, only the first time");
+}

@@ -1,0 +1,148 @@
+//! The real-radio side that crazyflie-lib does not provide: a TOC cache on disk, and
+//! packed external-pose broadcasts through a Crazyradio's no-ack send.
+
+use std::io;
+use std::path::{Path, PathBuf};
+
+use crazyflie_lib::TocCache;
+use crazyflie_lib::crazyflie_link::LinkContext;
+use crazyflie_lib::crazyflie_link::crazyradio::{self, Channel, SharedCrazyradio};
+
+use crate::codec::{PackedPose, Uplink};
+
+/// The nRF's broadcast pipe address (pipe 1, `0xFFE7E7E7E7`); never acknowledged, and
+/// received by every drone on the channel.
+pub const BROADCAST_ADDRESS: [u8; 5] = [0xFF, 0xE7, 0xE7, 0xE7, 0xE7];
+
+/// TOCs cached as files in a directory, one per TOC key (a version byte and the TOC's
+/// CRC), so a reconnect skips the seconds-long download. Cache failures are logged and
+/// fall back to downloading: a cache never stops a connection.
+#[derive(Clone, Debug)]
+pub struct FileTocCache {
+    dir: PathBuf,
+}
+
+impl FileTocCache {
+    /// A cache in `dir`, created if missing.
+    pub fn new(dir: impl Into<PathBuf>) -> io::Result<Self> {
+        let dir = dir.into();
+        std::fs::create_dir_all(&dir)?;
+        Ok(Self { dir })
+    }
+
+    /// The directory.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    fn path(&self, key: &[u8]) -> PathBuf {
+        let name: String = key.iter().map(|b| format!("{b:02x}")).collect();
+        self.dir.join(format!("toc-{name}.json"))
+    }
+}
+
+impl TocCache for FileTocCache {
+    fn get_toc(&self, key: &[u8]) -> Option<String> {
+        std::fs::read_to_string(self.path(key)).ok()
+    }
+
+    fn store_toc(&self, key: &[u8], toc: &str) {
+        let path = self.path(key);
+        // Write then rename, so a crash never leaves half a TOC to be trusted next time.
+        let tmp = path.with_extension("json.tmp");
+        if let Err(error) = std::fs::write(&tmp, toc).and_then(|()| std::fs::rename(&tmp, &path)) {
+            tracing::warn!(%error, path = %path.display(), "could not cache a TOC");
+        }
+    }
+}
+
+/// Why a broadcast could not be sent.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum BroadcastError {
+    /// The radio index does not name an attached Crazyradio.
+    #[error("no Crazyradio found at index {radio} (looked for USB 1915:7777): {source}")]
+    NoRadio {
+        /// Radio index.
+        radio: usize,
+        /// What crazyflie-link said.
+        source: crazyflie_lib::crazyflie_link::Error,
+    },
+    /// The channel is outside 0..=125.
+    #[error("radio channel {channel} is outside 0..=125")]
+    Channel {
+        /// The channel.
+        channel: u8,
+    },
+    /// The radio refused the packet (unplugged, USB error).
+    #[error("radio {radio}: {source}")]
+    Radio {
+        /// Radio index.
+        radio: usize,
+        /// What crazyradio said.
+        source: crazyradio::Error,
+    },
+}
+
+/// Sends packed external poses to every drone on one radio channel, two poses per packet.
+pub struct PoseBroadcaster {
+    radio: SharedCrazyradio,
+    radio_index: usize,
+    channel: Channel,
+    packet: Vec<u8>,
+}
+
+impl PoseBroadcaster {
+    /// Shares radio `radio_index` of `context` (the one the drones' links use) on `channel`.
+    pub async fn new(context: &LinkContext, radio_index: usize, channel: u8) -> Result<Self, BroadcastError> {
+        let channel_number = channel;
+        let channel =
+            Channel::from_number(channel).map_err(|_| BroadcastError::Channel { channel: channel_number })?;
+        let radio = context
+            .get_radio(radio_index)
+            .await
+            .map_err(|source| BroadcastError::NoRadio { radio: radio_index, source })?;
+        Ok(Self { radio, radio_index, channel, packet: Vec::with_capacity(crate::codec::MAX_PACKET) })
+    }
+
+    /// Broadcasts `poses` (drone id = last address byte), two per packet, the last packet
+    /// holding only the poses left. Unacknowledged: a lost packet is simply lost, the next
+    /// mocap frame replaces it.
+    pub async fn send(&mut self, poses: &[PackedPose]) -> Result<(), BroadcastError> {
+        for pair in poses.chunks(2) {
+            self.packet.clear();
+            let items = heapless::Vec::from_slice(pair).unwrap_or_default();
+            Uplink::PackedPoses(items).encode(&mut self.packet);
+            self.radio
+                .send_packet_no_ack_async(self.channel, BROADCAST_ADDRESS, self.packet.clone())
+                .await
+                .map_err(|source| BroadcastError::Radio { radio: self.radio_index, source })?;
+        }
+        Ok(())
+    }
+}
+
+/// Lists the Crazyflies the attached radios hear on `address` (crazyflie-link scans radio 0
+/// on every channel, and USB-attached drones).
+pub async fn scan(
+    context: &LinkContext,
+    address: [u8; 5],
+) -> Result<Vec<String>, crazyflie_lib::crazyflie_link::Error> {
+    context.scan(address).await
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cached_toc_survives_a_new_cache_on_the_same_directory() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let cache = FileTocCache::new(dir.path().join("tocs")).expect("cache");
+        assert_eq!(cache.get_toc(&[1, 2, 3]), None);
+        cache.store_toc(&[1, 2, 3], "{\"pm.vbat\":[0,7]}");
+        let again = FileTocCache::new(dir.path().join("tocs")).expect("cache");
+        assert_eq!(again.get_toc(&[1, 2, 3]).as_deref(), Some("{\"pm.vbat\":[0,7]}"));
+        assert_eq!(again.get_toc(&[1, 2, 4]), None, "another CRC is another TOC");
+    }
+}
