@@ -253,6 +253,12 @@ impl DroneLink {
         self.cf.supervisor.send_emergency_stop().await.map_err(self.lib("emergency stop"))
     }
 
+    /// Emergency-stop watchdog keepalive: after the first, the drone stops itself when
+    /// 1000 ms pass without one, a guard against the station itself dying.
+    pub async fn emergency_stop_keepalive(&self) -> Result<(), LinkError> {
+        self.cf.supervisor.send_emergency_stop_watchdog().await.map_err(self.lib("emergency-stop keepalive"))
+    }
+
     /// Writes a param and waits for the drone's confirmation.
     pub async fn set_param(&self, name: &str, value: impl Into<Value>) -> Result<(), LinkError> {
         let value = value.into();

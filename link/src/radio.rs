@@ -110,9 +110,7 @@ impl PoseBroadcaster {
     /// mocap frame replaces it.
     pub async fn send(&mut self, poses: &[PackedPose]) -> Result<(), BroadcastError> {
         for pair in poses.chunks(2) {
-            self.packet.clear();
-            let items = heapless::Vec::from_slice(pair).unwrap_or_default();
-            Uplink::PackedPoses(items).encode(&mut self.packet);
+            encode_pose_pair(pair, &mut self.packet);
             self.radio
                 .send_packet_no_ack_async(self.channel, BROADCAST_ADDRESS, self.packet.clone())
                 .await
@@ -120,6 +118,14 @@ impl PoseBroadcaster {
         }
         Ok(())
     }
+}
+
+/// Encodes up to two poses as one packed-pose packet into `out` (cleared first); the
+/// broadcaster calls it for each pair of a frame's poses.
+pub fn encode_pose_pair(pair: &[PackedPose], out: &mut Vec<u8>) {
+    out.clear();
+    let items = heapless::Vec::from_slice(&pair[..pair.len().min(2)]).unwrap_or_default();
+    Uplink::PackedPoses(items).encode(out);
 }
 
 /// Lists the Crazyflies the attached radios hear on `address` (crazyflie-link scans radio 0
@@ -134,6 +140,23 @@ pub async fn scan(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn poses_go_out_two_per_packet_with_a_short_last_packet() {
+        let pose = |id| PackedPose { id, position_m: [1.0, 2.0, 0.5], quat_xyzw: [0.0, 0.0, 0.0, 1.0] };
+        let poses = [pose(1), pose(2), pose(3)];
+        let packets: Vec<Vec<u8>> = poses
+            .chunks(2)
+            .map(|pair| {
+                let mut out = vec![0xAA];
+                encode_pose_pair(pair, &mut out);
+                out
+            })
+            .collect();
+        assert_eq!(packets.len(), 2);
+        assert_eq!(packets[0].len(), 2 + 2 * 11);
+        assert_eq!(packets[1], [0x6D, 0x09, 3, 0xE8, 0x03, 0xD0, 0x07, 0xF4, 0x01, 0, 0, 0, 0xC0]);
+    }
 
     #[test]
     fn a_cached_toc_survives_a_new_cache_on_the_same_directory() {

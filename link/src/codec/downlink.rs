@@ -14,6 +14,8 @@ pub enum Downlink {
     ProtocolVersion(u8),
     /// Port 15 channel 1: the link-service source string ("Bitcraze Crazyflie").
     LinkServiceSource(heapless::String<MAX_PAYLOAD>),
+    /// Port 15 channel 0: an echoed payload.
+    Echo(heapless::Vec<u8, MAX_PAYLOAD>),
     /// Size and CRC of the log or param TOC (`[0x03, n u16, crc u32, …]`); the log
     /// answer adds the block limits, which crazyflie-lib ignores.
     TocInfo {
@@ -129,6 +131,10 @@ impl Downlink {
                 out.push(header(port::LINK, 1));
                 out.extend_from_slice(s.as_bytes());
             }
+            Downlink::Echo(data) => {
+                out.push(header(port::LINK, 0));
+                out.extend_from_slice(data);
+            }
             Downlink::TocInfo { port, count, crc, log_limits } => {
                 out.extend_from_slice(&[header(*port, 0), 0x03]);
                 out.extend_from_slice(&count.to_le_bytes());
@@ -206,6 +212,12 @@ impl Downlink {
                     }
                     k => Err(unknown_kind(k)),
                 }
+            }
+            (port::LINK, 0) => {
+                let mut data = heapless::Vec::new();
+                // `open` capped the packet at 31 bytes, so the payload fits.
+                let _ = data.extend_from_slice(r.rest(1));
+                Ok(Downlink::Echo(data))
             }
             (port::LINK, 1) => {
                 let text = std::str::from_utf8(r.rest(1)).map_err(|e| DecodeError::Field {

@@ -259,6 +259,7 @@ fn downlink_round_trips() {
         Downlink::ArmAck { success: true, armed: true },
         Downlink::RecoverAck { success: true, recovered: false },
         Downlink::StateBitfield(supervisor_bits::IS_ARMED | supervisor_bits::IS_FLYING),
+        Downlink::Echo(heapless::Vec::from_slice(&[0xAA; 30]).unwrap()),
     ];
     for packet in packets {
         let mut out = Vec::new();
@@ -282,6 +283,7 @@ fn uplink_round_trips() {
         Uplink::ParamWrite { id: 1, value: heapless::Vec::from_slice(&[1]).unwrap() },
         Uplink::Supervisor(SupervisorCommand::RecoverCrash),
         Uplink::Supervisor(SupervisorCommand::Arm { arm: false }),
+        Uplink::Echo(heapless::Vec::from_slice(&[1, 2, 3]).unwrap()),
     ];
     for packet in packets {
         assert_eq!(Uplink::decode(&encoded(&packet)), Ok(packet));

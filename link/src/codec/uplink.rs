@@ -41,6 +41,9 @@ pub enum Uplink {
     GetProtocolVersion,
     /// Asks the link service who answers (port 15 channel 1, `[0x00]`); cflib sends it first.
     LinkServiceSource,
+    /// Link-service echo (port 15 channel 0): the drone sends the payload back
+    /// (crazyflie-lib's latency measurement).
+    Echo(heapless::Vec<u8, MAX_PAYLOAD>),
     /// A null packet (header `0xFF`): an empty poll, a scan probe or a radio side command.
     Null(heapless::Vec<u8, MAX_PAYLOAD>),
     /// Asks for the size and CRC of the log (port 5) or param (port 2) table of contents.
@@ -344,6 +347,10 @@ impl Uplink {
             },
             Uplink::GetProtocolVersion => out.extend_from_slice(&[header(port::PLATFORM, 1), 0x00]),
             Uplink::LinkServiceSource => out.extend_from_slice(&[header(port::LINK, 1), 0x00]),
+            Uplink::Echo(data) => {
+                out.push(header(port::LINK, 0));
+                out.extend_from_slice(data);
+            }
             Uplink::Null(data) => {
                 out.push(0xFF);
                 out.extend_from_slice(data);
@@ -472,6 +479,12 @@ impl Uplink {
                 }
                 k => Err(unknown_kind(k, 1)),
             },
+            (port::LINK, 0) => {
+                let mut data = heapless::Vec::new();
+                // `open` capped the packet at 31 bytes, so the payload fits.
+                let _ = data.extend_from_slice(&bytes[1..]);
+                Ok(Uplink::Echo(data))
+            }
             (port::LOG | port::PARAM, 0) => match kind? {
                 TOC_INFO => {
                     Reader::new(bytes, "TOC info request").exact(2)?;

@@ -188,6 +188,7 @@ impl SimFirmware {
             Uplink::LinkServiceSource => {
                 self.send(Downlink::LinkServiceSource("Bitcraze Crazyflie".try_into().unwrap_or_default()))
             }
+            Uplink::Echo(data) => self.send(Downlink::Echo(data)),
             Uplink::Null(_) => {}
             Uplink::TocInfo { port: p } => {
                 let (count, id, log_limits) = if p == port::LOG {
