@@ -18,6 +18,7 @@
 //! [`udp::serve`]). Protocol notes and the simulator's behaviour: `docs/link.md`.
 //!
 //! ```
+//! # #[cfg(feature = "loopback")] {
 //! use std::time::Duration;
 //! use nalgebra::Vector3;
 //! use rpf_link::client::{DroneLink, Timeouts};
@@ -34,14 +35,17 @@
 //!     .expect("the simulated drone answers the handshake");
 //! cf.take_off(0.5, Duration::from_secs(2)).await.expect("queued");
 //! # }
+//! # }
 //! ```
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
 pub mod client;
 pub mod codec;
+#[cfg(feature = "loopback")]
 pub mod loopback;
 pub mod radio;
+#[cfg(feature = "loopback")]
 pub mod udp;
 
 pub use client::{ConnectError, DroneLink, LinkError, LinkStatistics, Telemetry, Timeouts};
