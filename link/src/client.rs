@@ -259,6 +259,25 @@ impl DroneLink {
         self.cf.supervisor.send_emergency_stop_watchdog().await.map_err(self.lib("emergency-stop keepalive"))
     }
 
+    /// Carries out one [`crate::session::Action`].
+    pub async fn apply(&self, action: crate::session::Action) -> Result<(), LinkError> {
+        use crate::session::{Action, DroneCommand};
+        match action {
+            Action::NotifySetpointStop => self.notify_setpoint_stop().await,
+            Action::Keepalive => self.emergency_stop_keepalive().await,
+            Action::Command(command) => match command {
+                DroneCommand::Setpoint(setpoint) => self.send_setpoint(setpoint).await,
+                DroneCommand::TakeOff { height_m, duration } => self.take_off(height_m, duration).await,
+                DroneCommand::Land { height_m, duration } => self.land(height_m, duration).await,
+                DroneCommand::GoTo { position_m, yaw_rad, duration } => {
+                    self.go_to(position_m.into(), yaw_rad, duration).await
+                }
+                DroneCommand::Arm(arm) => self.arm(arm).await,
+                DroneCommand::EmergencyStop => self.emergency_stop().await,
+            },
+        }
+    }
+
     /// Writes a param and waits for the drone's confirmation.
     pub async fn set_param(&self, name: &str, value: impl Into<Value>) -> Result<(), LinkError> {
         let value = value.into();

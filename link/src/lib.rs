@@ -5,6 +5,8 @@
 //!   byte-identical to cflib's and crazyflie-lib's; decoding never panics.
 //! - [`client`]: [`client::DroneLink`] wraps crazyflie-lib's `Crazyflie`, bounding every
 //!   await that could hang (crazyflie-lib's handshake waits have no timeout of their own).
+//! - [`session`]: the sans-IO per-drone decisions (hand-over rule, emergency-stop
+//!   keepalive, lost/locked/low-battery events) between the station and a `DroneLink`.
 //! - [`radio`]: a TOC cache on disk, packed external-pose broadcasts through the shared
 //!   Crazyradio's no-ack send, scan.
 //! - [`loopback`]: a `crazyflie-link` `ConnectionTrait` over a model of the radio
@@ -45,6 +47,7 @@ pub mod codec;
 #[cfg(feature = "loopback")]
 pub mod loopback;
 pub mod radio;
+pub mod session;
 #[cfg(feature = "loopback")]
 pub mod udp;
 

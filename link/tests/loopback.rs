@@ -220,3 +220,55 @@ async fn a_toc_cache_on_disk_spares_the_second_connection_the_toc_download() {
     let tocs = rpf_link::loopback::toc::LOG_TOC.len() + rpf_link::loopback::toc::PARAM_TOC.len();
     assert_eq!(handled[0] - handled[1], tocs as u64, "one TOC_ITEM request per entry, only the first time");
 }
+
+#[tokio::test(start_paused = true)]
+async fn a_session_hands_over_from_streaming_to_landing_by_itself() {
+    use rpf_link::client::{DroneLink, Timeouts};
+    use rpf_link::codec::Setpoint;
+    use rpf_link::session::{DroneCommand, Session, SessionConfig};
+
+    let radio = LoopbackRadio::new(RadioConfig::default());
+    let firmware = SimFirmware::new(SimCrazyflie::new(CrazyflieConfig::default(), Vector3::zeros()), 1);
+    let (link, drone) = radio.connect(firmware);
+    let timeouts = Timeouts { connect: CONNECT_TIMEOUT, ..Timeouts::default() };
+    let link = DroneLink::connect_from_link(link, "radio://0/80/2M/E7E7E7E701", NoTocCache, timeouts)
+        .await
+        .expect("connects");
+    let start = tokio::time::Instant::now();
+    let config = SessionConfig { keepalive: Some(Duration::from_millis(250)), ..SessionConfig::default() };
+    let mut session = Session::new(config, Duration::ZERO);
+    // The station's loop: a command (if any), then the session's due work, every 100 ms.
+    async fn tick(
+        link: &DroneLink,
+        session: &mut Session,
+        start: tokio::time::Instant,
+        c: Option<DroneCommand>,
+    ) {
+        if let Some(c) = c {
+            session.handle_command(start.elapsed(), c);
+        }
+        session.handle_timeout(start.elapsed());
+        while let Some(action) = session.poll_action() {
+            link.apply(action).await.expect("sent");
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    let takeoff = DroneCommand::TakeOff { height_m: 1.0, duration: Duration::from_secs(2) };
+    tick(&link, &mut session, start, Some(takeoff)).await;
+    for _ in 0..30 {
+        tick(&link, &mut session, start, None).await;
+    }
+    let hold = DroneCommand::Setpoint(Setpoint::Position { position_m: [0.5, 0.0, 1.0], yaw_deg: 0.0 });
+    for _ in 0..20 {
+        tick(&link, &mut session, start, Some(hold)).await;
+    }
+    // No explicit notify-stop: the session inserts it before the land.
+    let land = DroneCommand::Land { height_m: 0.0, duration: Duration::from_secs(2) };
+    tick(&link, &mut session, start, Some(land)).await;
+    for _ in 0..30 {
+        tick(&link, &mut session, start, None).await;
+    }
+    let (state, position) = drone.with(|fw| (fw.drone().state(), fw.drone().position()));
+    assert_eq!(state, FlightState::Armed, "landed, not locked by either watchdog");
+    assert!((position - Vector3::new(0.5, 0.0, 0.0)).norm() < 0.05, "{position:?}");
+}
