@@ -26,11 +26,13 @@ pub struct UdpServer {
 }
 
 /// Binds one socket per drone on 127.0.0.1 from `base_port` up and starts serving them.
-/// Fails, naming the port, if any port is taken; nothing keeps running then.
+/// A `base_port` of 0 lets the OS pick every port (see [`UdpServer::addresses`]), for
+/// tests. Fails, naming the port, if any port is taken; nothing keeps running then.
 pub async fn serve(drones: Vec<SimFirmware>, base_port: u16) -> io::Result<UdpServer> {
     let mut sockets = Vec::with_capacity(drones.len());
     for n in 0..drones.len() {
-        let port = u16::try_from(n).ok().and_then(|n| base_port.checked_add(n)).ok_or_else(|| {
+        let offset = if base_port == 0 { Some(0) } else { u16::try_from(n).ok() };
+        let port = offset.and_then(|n| base_port.checked_add(n)).ok_or_else(|| {
             io::Error::new(
                 io::ErrorKind::InvalidInput,
                 format!("drone {n}: port {base_port} + {n} exceeds 65535"),

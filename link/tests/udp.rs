@@ -81,6 +81,16 @@ async fn raw_crtp_packets_fly_the_drone() {
 }
 
 #[tokio::test]
+async fn base_port_zero_lets_the_os_pick_each_port() {
+    let server = serve(drones(3), 0).await.expect("free ports");
+    let ports: Vec<u16> = server.addresses().iter().map(|a| a.port()).collect();
+    assert!(ports.iter().all(|&p| p != 0), "{ports:?}");
+    let client = UdpSocket::bind("127.0.0.1:0").await.expect("client");
+    client.connect(server.addresses()[2]).await.expect("connect");
+    assert_eq!(Downlink::decode(&exchange(&client, &[0xFF]).await), Ok(Downlink::Null));
+}
+
+#[tokio::test]
 async fn a_taken_port_is_a_clear_error() {
     let taken = std::net::UdpSocket::bind("127.0.0.1:0").expect("bind");
     let port = taken.local_addr().expect("address").port();

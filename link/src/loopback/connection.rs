@@ -211,7 +211,8 @@ impl LoopbackConnection {
 impl ConnectionTrait for LoopbackConnection {
     async fn wait_close(&self) -> String {
         self.wait_disconnect().await;
-        self.reason().unwrap_or_default()
+        // No reason recorded: the driver was stopped by `close`.
+        self.reason().unwrap_or_else(|| "closed by the host".to_owned())
     }
 
     async fn close(&self) {
