@@ -7,6 +7,7 @@ use std::time::Duration;
 use crazyflie_lib::crazyflie_link::{self, LinkContext};
 use crazyflie_lib::subsystems::log::{LogPeriod, LogStream};
 use crazyflie_lib::{Crazyflie, TocCache, Value};
+use futures::FutureExt;
 use nalgebra::{UnitQuaternion, Vector3};
 
 use crate::codec::Setpoint;
@@ -51,6 +52,15 @@ pub enum ConnectError {
         uri: String,
         /// The radio index the URI named.
         radio: String,
+    },
+    /// USB could not be used at all (libusb failed to start: no USB bus, no permission);
+    /// crazyflie-link panics on this, and the panic is turned into this error.
+    #[error("{uri}: USB unavailable, so no Crazyradio can be found (looked for USB 1915:7777): {reason}")]
+    Usb {
+        /// The drone.
+        uri: String,
+        /// What libusb or crazyradio reported.
+        reason: String,
     },
     /// crazyflie-lib or crazyflie-link refused the connection.
     #[error("{uri}: {source}")]
@@ -150,9 +160,14 @@ impl DroneLink {
         toc_cache: T,
         timeouts: Timeouts,
     ) -> Result<Self, ConnectError> {
-        let opened = tokio::time::timeout(timeouts.connect, context.open_link(uri))
+        // rusb panics when libusb cannot start (no USB bus, e.g. in a container), and
+        // crazyradio unwraps the dead radio thread's channel: catch that at this edge.
+        let open = std::panic::AssertUnwindSafe(context.open_link(uri)).catch_unwind();
+        let opened = tokio::time::timeout(timeouts.connect, open)
             .await
             .map_err(|_| ConnectError::Timeout { uri: uri.to_owned(), after: timeouts.connect })?;
+        let opened =
+            opened.map_err(|panic| ConnectError::Usb { uri: uri.to_owned(), reason: panic_text(&panic) })?;
         let link = opened.map_err(|e| link_open_error(uri, e))?;
         Self::connect_from_link(link, uri, toc_cache, timeouts).await
     }
@@ -340,6 +355,14 @@ impl TelemetryStream<'_> {
             supervisor_bits: value("supervisor.info") as u16,
         })
     }
+}
+
+fn panic_text(panic: &(dyn std::any::Any + Send)) -> String {
+    panic
+        .downcast_ref::<String>()
+        .cloned()
+        .or_else(|| panic.downcast_ref::<&str>().map(|s| (*s).to_owned()))
+        .unwrap_or_else(|| "crazyflie-link panicked".to_owned())
 }
 
 fn link_open_error(uri: &str, error: crazyflie_link::Error) -> ConnectError {

@@ -8,6 +8,8 @@ use crazyflie_lib::TocCache;
 use crazyflie_lib::crazyflie_link::LinkContext;
 use crazyflie_lib::crazyflie_link::crazyradio::{self, Channel, SharedCrazyradio};
 
+use futures::FutureExt;
+
 use crate::codec::{PackedPose, Uplink};
 
 /// The nRF's broadcast pipe address (pipe 1, `0xFFE7E7E7E7`); never acknowledged, and
@@ -68,6 +70,12 @@ pub enum BroadcastError {
         /// What crazyflie-link said.
         source: crazyflie_lib::crazyflie_link::Error,
     },
+    /// libusb could not start (no USB bus, no permission).
+    #[error("radio {radio}: USB unavailable, so no Crazyradio can be found (looked for USB 1915:7777)")]
+    Usb {
+        /// Radio index.
+        radio: usize,
+    },
     /// The channel is outside 0..=125.
     #[error("radio channel {channel} is outside 0..=125")]
     Channel {
@@ -98,9 +106,11 @@ impl PoseBroadcaster {
         let channel_number = channel;
         let channel =
             Channel::from_number(channel).map_err(|_| BroadcastError::Channel { channel: channel_number })?;
-        let radio = context
-            .get_radio(radio_index)
+        // As in `DroneLink::connect_uri`: crazyflie-link panics when libusb cannot start.
+        let radio = std::panic::AssertUnwindSafe(context.get_radio(radio_index))
+            .catch_unwind()
             .await
+            .map_err(|_| BroadcastError::Usb { radio: radio_index })?
             .map_err(|source| BroadcastError::NoRadio { radio: radio_index, source })?;
         Ok(Self { radio, radio_index, channel, packet: Vec::with_capacity(crate::codec::MAX_PACKET) })
     }
@@ -130,11 +140,26 @@ pub fn encode_pose_pair(pair: &[PackedPose], out: &mut Vec<u8>) {
 
 /// Lists the Crazyflies the attached radios hear on `address` (crazyflie-link scans radio 0
 /// on every channel, and USB-attached drones).
-pub async fn scan(
-    context: &LinkContext,
-    address: [u8; 5],
-) -> Result<Vec<String>, crazyflie_lib::crazyflie_link::Error> {
-    context.scan(address).await
+///
+/// `Err(Usb)` when libusb cannot start, which crazyflie-link reports by panicking.
+pub async fn scan(context: &LinkContext, address: [u8; 5]) -> Result<Vec<String>, ScanError> {
+    std::panic::AssertUnwindSafe(context.scan(address))
+        .catch_unwind()
+        .await
+        .map_err(|_| ScanError::Usb)?
+        .map_err(ScanError::Link)
+}
+
+/// Why a scan failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ScanError {
+    /// libusb could not start (no USB bus, no permission).
+    #[error("USB unavailable, so no Crazyradio can be found (looked for USB 1915:7777)")]
+    Usb,
+    /// crazyflie-link failed (e.g. no Crazyradio: `Crazyradio not found`).
+    #[error("scan failed: {0}")]
+    Link(crazyflie_lib::crazyflie_link::Error),
 }
 
 #[cfg(test)]
