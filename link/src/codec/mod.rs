@@ -12,14 +12,16 @@
 //! from crazyflie-lib (bits `00`) and radio packets carrying safelink counters decode the
 //! same. Layouts and vectors: `docs/link.md` and the tests below.
 
+mod commands;
 mod downlink;
 pub mod quat;
 mod uplink;
 
-pub use downlink::{Downlink, TocItemName};
-pub use uplink::{
-    HighLevel, LogControl, LogVariable, PackedPose, PackedPosition, Setpoint, SupervisorCommand, Uplink,
+pub use commands::{
+    HighLevel, LogControl, LogVariable, PackedPose, PackedPosition, Setpoint, SupervisorCommand,
 };
+pub use downlink::{Downlink, TocItemName};
+pub use uplink::Uplink;
 
 /// The largest CRTP packet: one header byte and 30 payload bytes (`CRTP_MAX_DATA_SIZE`).
 pub const MAX_PACKET: usize = 31;
