@@ -272,3 +272,38 @@ async fn a_session_hands_over_from_streaming_to_landing_by_itself() {
     assert_eq!(state, FlightState::Armed, "landed, not locked by either watchdog");
     assert!((position - Vector3::new(0.5, 0.0, 0.0)).norm() < 0.05, "{position:?}");
 }
+
+#[tokio::test(start_paused = true)]
+async fn drones_on_one_radio_share_its_budget() {
+    use rpf_link::client::{DroneLink, Timeouts};
+    use rpf_link::codec::Setpoint;
+
+    // 300 transactions/s shared by two drones each offered 250 setpoints/s.
+    let shared = LoopbackRadio::new(RadioConfig { packets_per_second: 300.0, ..RadioConfig::default() });
+    let mut links = Vec::new();
+    for id in 1..=2u8 {
+        let firmware = SimFirmware::new(SimCrazyflie::new(CrazyflieConfig::default(), Vector3::zeros()), id);
+        let (link, _drone) = shared.connect(firmware);
+        let timeouts = Timeouts { connect: CONNECT_TIMEOUT, ..Timeouts::default() };
+        let uri = format!("radio://0/80/2M/E7E7E7E70{id}");
+        links.push(DroneLink::connect_from_link(link, &uri, NoTocCache, timeouts).await.expect("connects"));
+    }
+    let before = shared.stats().counters;
+    let start = tokio::time::Instant::now();
+    for _ in 0..500 {
+        for link in &links {
+            link.send_setpoint(Setpoint::Stop).await.expect("queued");
+        }
+        tokio::time::sleep(Duration::from_millis(4)).await;
+    }
+    let after = shared.stats().counters;
+    let delivered = after.delivered - before.delivered;
+    let elapsed = start.elapsed().as_secs_f64();
+    assert!(
+        delivered as f64 <= 300.0 * (elapsed + 0.1) + 1.0,
+        "{elapsed} s at 300/s (plus the queue) at most: {before:?} {after:?}"
+    );
+    assert!(after.dropped_overload - before.dropped_overload > 300, "{after:?}");
+    let stats = links[0].link_statistics().await;
+    assert!(stats.radio_send_rate.expect("rate") <= 301.0, "{stats:?}");
+}

@@ -119,6 +119,7 @@ impl Driver {
     async fn run(mut self) {
         let mut uplink: std::collections::VecDeque<(Duration, Vec<u8>)> = Default::default();
         let mut downlink: std::collections::VecDeque<(Duration, Vec<u8>)> = Default::default();
+        let mut power_switch = true;
         let reason = loop {
             if !*self.power.borrow() {
                 tokio::time::sleep(LINK_TIMEOUT).await;
@@ -172,7 +173,9 @@ impl Driver {
                     None => break "closed by the host".to_owned(),
                 },
                 _ = sleep_until(next) => {}
-                _ = self.power.changed() => {}
+                // With every `LoopbackDrone` handle dropped nobody can cut the power; stop
+                // watching, or the closed channel would wake this loop forever.
+                changed = self.power.changed(), if power_switch => power_switch = changed.is_ok(),
             }
         };
         self.finish(reason);

@@ -155,3 +155,31 @@ fn garbage_is_counted_not_fatal() {
     assert_eq!(fw.counters().undecodable, 2);
     assert!(fw.poll_transmit().is_none());
 }
+
+#[test]
+fn velocity_and_hover_setpoints_move_the_drone() {
+    let mut fw = firmware();
+    let takeoff = HighLevel::Takeoff {
+        group_mask: 0,
+        height_m: 1.0,
+        yaw_rad: 0.0,
+        use_current_yaw: true,
+        duration_s: 1.0,
+    };
+    send(&mut fw, 0, Uplink::HighLevel(takeoff));
+    fw.handle_timeout(Duration::from_millis(2000));
+    let forward =
+        Setpoint::Hover { vx_body_mps: 0.5, vy_body_mps: 0.0, yaw_rate_deg_s: 0.0, z_distance_m: 1.2 };
+    for t in (2000..4000).step_by(100) {
+        send(&mut fw, t, Uplink::Setpoint(forward));
+    }
+    fw.handle_timeout(Duration::from_millis(4000));
+    let p = fw.drone().position();
+    assert!(p.x > 0.7 && p.y.abs() < 1e-6 && (p.z - 1.2).abs() < 0.05, "{p:?}");
+    let up = Setpoint::VelocityWorld { velocity_mps: [0.0, 0.0, -0.5], yaw_rate_deg_s: 0.0 };
+    for t in (4000..5000).step_by(100) {
+        send(&mut fw, t, Uplink::Setpoint(up));
+    }
+    fw.handle_timeout(Duration::from_millis(5000));
+    assert!(fw.drone().position().z < 0.9, "{:?}", fw.drone().position());
+}
