@@ -97,3 +97,30 @@ async fn a_taken_port_is_a_clear_error() {
     let error = serve(drones(1), port).await.err().expect("port in use");
     assert!(error.to_string().contains(&format!("127.0.0.1:{port}")), "{error}");
 }
+
+#[tokio::test]
+async fn log_blocks_stream_to_the_udp_client() {
+    use rpf_link::codec::{LogControl, LogVariable};
+
+    let server = serve(drones(1), 0).await.expect("free port");
+    let client = UdpSocket::bind("127.0.0.1:0").await.expect("client");
+    client.connect(server.addresses()[0]).await.expect("connect");
+    let vbat = LogVariable { log_type: 7, id: 0 };
+    let create = LogControl::CreateBlock { block: 1, variables: heapless::Vec::from_slice(&[vbat]).unwrap() };
+    for (control, ack) in [(create, 6), (LogControl::StartBlock { block: 1, period_10ms: 1 }, 3)] {
+        let mut bytes = Vec::new();
+        Uplink::LogControl(control).encode(&mut bytes);
+        let answer = Downlink::decode(&exchange(&client, &bytes).await);
+        assert_eq!(answer, Ok(Downlink::LogControlAck { command: ack, block: 1, error: 0 }));
+    }
+    // Samples every 10 ms, pushed without polling, as cflib's receive thread expects.
+    let mut buf = [0u8; 64];
+    for _ in 0..3 {
+        let len = timeout(WAIT, client.recv(&mut buf)).await.expect("a sample in time").expect("recv");
+        let Ok(Downlink::LogData { block: 1, values, .. }) = Downlink::decode(&buf[..len]) else {
+            panic!("log data expected, got {:02x?}", &buf[..len]);
+        };
+        let volts = f32::from_le_bytes(values[..4].try_into().expect("a float"));
+        assert!((4.0..=4.2).contains(&volts), "{volts}");
+    }
+}
