@@ -48,8 +48,8 @@ pub struct TrainArgs {
     #[arg(long, allow_negative_numbers = true)]
     collision_penalty: Option<f32>,
     /// An arena to train in (built-in name or scenario file); repeat for several, which
-    /// episodes then cycle through. Default: arena-dense-6 and swap-6-r2 (the paper's) and
-    /// swap-8-r4 (eight robots, as in the paper's evaluation).
+    /// episodes then cycle through. Default: arena-dense-6 and swap-6-r2 (the paper's),
+    /// swap-8-r4 and swap-8-r7 (eight robots, as in the paper's evaluation).
     #[arg(long = "arena", value_name = "NAME|FILE")]
     arenas: Vec<String>,
     /// Epochs per update K (the paper: 1).

@@ -85,8 +85,8 @@ pub struct TrainConfig {
     #[serde(default)]
     pub validation_episodes: usize,
     /// The arenas episodes cycle through (built-in names or scenario files): the paper's
-    /// training arenas (a) `arena-dense-6` and (b) `swap-6-r2`, and `swap-8-r4`, eight
-    /// robots as in the paper's evaluation (docs/training.md).
+    /// training arenas (a) `arena-dense-6` and (b) `swap-6-r2`, and `swap-8-r4` and
+    /// `swap-8-r7`, eight robots as in the paper's evaluation (docs/training.md).
     pub arenas: Vec<String>,
     /// How the dense goal reward R_p is paid.
     pub progress: Progress,
@@ -131,7 +131,7 @@ impl TrainConfig {
             },
             checkpoint_every: 50,
             validation_episodes: 2,
-            arenas: vec!["arena-dense-6".into(), "swap-6-r2".into(), "swap-8-r4".into()],
+            arenas: vec!["arena-dense-6".into(), "swap-6-r2".into(), "swap-8-r4".into(), "swap-8-r7".into()],
             progress: Progress::Paper,
             collision: Collision::Terminal,
             after_arrival: AfterArrival::Stay,
