@@ -1,7 +1,7 @@
 //! `rpf`: the one command of the rpf ground station.
 //!
 //! The binary only wires the crates: `rpf-planner` plans, `rpf-sim` simulates,
-//! `rpf-train` trains, `rpf-mocap` speaks NatNet, `rpf-station` reads and checks the fleet
+//! `rpf-train` trains, `rpf-mocap` speaks NatNet, `rpf-link` speaks CRTP, `rpf-station` reads and checks the fleet
 //! file, and each subcommand is a module here. Exit codes: 0 success, 1 failure while running, 2 bad
 //! usage or bad input (a scenario, a policy file).
 #![forbid(unsafe_code)]
@@ -9,6 +9,7 @@
 mod check;
 mod eval;
 mod mocap;
+mod sim;
 mod train;
 
 use std::process::ExitCode;
@@ -33,6 +34,8 @@ enum Command {
     Train(train::TrainArgs),
     /// Motion capture: probe a NatNet server, run a simulated Motive, record to MCAP.
     Mocap(mocap::MocapArgs),
+    /// Simulation: `--serve` runs a fleet's simulated Crazyflies on UDP and a simulated Motive.
+    Sim(sim::SimArgs),
 }
 
 /// A failure the user can fix by changing the input; exits with code 2.
@@ -56,5 +59,6 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Eval(args) => eval::run(&args),
         Command::Train(args) => train::run(&args),
         Command::Mocap(args) => mocap::run(&args),
+        Command::Sim(args) => sim::run(&args),
     }
 }

@@ -3,6 +3,7 @@
 mod check;
 mod eval;
 mod mocap;
+mod sim;
 mod train;
 
 use std::path::Path;
