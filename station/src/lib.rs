@@ -8,6 +8,9 @@
 //! - [`Pace`]: which mocap frames a radio forwards, to hold its `pose_rate_hz`.
 //! - [`SafetyFilter`]: fly, hold or land for every planned setpoint (docs/failsafes.md).
 //! - [`Mission`]: one drone's mission from connecting to disarming, as a state machine.
+//! - [`Planning`]: the 10 Hz planner tick: one snapshot of every drone, the configured
+//!   planner, position setpoints, the safety filter, and an [`Action`] per drone
+//!   (docs/station.md).
 //!
 //! What this crate does not do: no networking, no threads, no async, no clock. Time is the
 //! station's monotonic clock in seconds, passed into every call, so tests and replay run in
@@ -60,6 +63,7 @@ mod diagnostic;
 pub mod fleet;
 pub mod mission;
 mod pace;
+pub mod planning;
 pub mod pose_store;
 pub mod safety;
 mod schema;
@@ -72,6 +76,7 @@ pub use diagnostic::{Diagnostic, Diagnostics, LineCol, Severity, line_col};
 pub use fleet::{Arena, Drone, Fleet, Mocap, Planner, Radio, RigidBody, Safety, Transmission, UpAxis};
 pub use mission::{Mission, MissionCommand, MissionInput, Phase, Refusal};
 pub use pace::Pace;
+pub use planning::{Action, MethodError, Planning, Setpoint, configured_method, method_with_policy};
 pub use pose_store::{Freshness, Pose, PoseRejected, PoseStore, Vec3};
 pub use safety::{DroneTick, HoldReason, LandReason, SafetyEvent, SafetyFilter, Verdict};
 pub use uri::{Datarate, MAX_CHANNEL, RadioUri, UriError};

@@ -1,0 +1,428 @@
+//! The station's planner tick: one snapshot of the fleet, the configured planner, the
+//! setpoints, the safety filter and the mission hand-offs, once per `1/rate_hz`.
+//!
+//! [`Planning::tick`] is the sans-IO heart of the 10 Hz loop that `rpf fly`, `rpf sim` and
+//! `rpf replay` share: the runtime pushes the time, the [`PoseStore`], the missions and the
+//! battery voltages in, then pulls each drone's [`Action`], the [`SafetyEvent`]s and the
+//! planner's gains out. docs/station.md describes the loop.
+//!
+//! - **One snapshot, latest value wins.** Every drone with a pose, however old, enters the
+//!   snapshot at its latest position: drones on the ground, taking off, landing, arrived or
+//!   with a lost link are neighbours the others plan around. Only drones in
+//!   [`Phase::Flying`] are planned.
+//! - **Setpoints.** A planned command (a 2-D velocity at the configured speed) becomes a
+//!   position one step ahead of where Motive sees the drone, `p + v / rate_hz`, at the
+//!   drone's flight altitude, with the yaw it had when it started streaming.
+//! - **Failsafes.** The [`SafetyFilter`] turns each setpoint into fly, hold or land. A land
+//!   verdict is latched at once by the drone's [`Mission`] ([`Mission::land`]), whose
+//!   [`Mission::poll_command`] then yields the landing; arrival is reported with
+//!   [`Mission::arrived`].
+//! - **No allocation per tick** once built (tests/alloc.rs), with the RPF, APF and PPO
+//!   methods; ORCA allocates inside `dodgy_2d`.
+
+use std::sync::Arc;
+
+use rpf_planner::{
+    Apf, Command, FastPolicy, Method, MethodName, Obstacles, Orca, OrcaOptions, Params, PolicyError, Ppo,
+    RobotState, Rpf, Vec2, load_policy,
+};
+
+use rpf_planner::method::KindMismatch;
+
+use crate::fleet::{Fleet, Planner};
+use crate::mission::{Mission, Phase};
+use crate::pose_store::{PoseStore, Vec3};
+use crate::safety::{DroneTick, HoldReason, LandReason, SafetyEvent, SafetyFilter, Verdict};
+
+/// A position setpoint for the drone's commander.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Setpoint {
+    /// Where to be, m, Z-up world frame.
+    pub position: Vec3,
+    /// Heading to keep, rad, counter-clockwise from +x (the link converts to degrees).
+    pub yaw: f64,
+}
+
+/// What the runtime sends one drone this tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Action {
+    /// Stream this setpoint: the planner's next step.
+    Fly(Setpoint),
+    /// Stream this setpoint, the last one sent, again.
+    Hold(Setpoint, HoldReason),
+    /// The drone lands: its [`Mission`] was told, and its [`Mission::poll_command`] now yields
+    /// the notify-setpoint-stop and the landing to send. No setpoint this tick.
+    Land(LandReason),
+    /// Send no setpoint: the drone is on the ground, in a high-level takeoff or landing, or
+    /// out of reach (link lost).
+    Idle,
+}
+
+impl Action {
+    /// The setpoint to stream, if any.
+    pub fn setpoint(&self) -> Option<&Setpoint> {
+        match self {
+            Action::Fly(s) | Action::Hold(s, _) => Some(s),
+            Action::Land(_) | Action::Idle => None,
+        }
+    }
+}
+
+/// Why the configured planner could not be built.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum MethodError {
+    /// The policy file could not be loaded (the error names it).
+    #[error(transparent)]
+    Policy(#[from] PolicyError),
+    /// The policy is of the other kind (a `turn` policy for `rpf`, a `gains` one for `ppo`).
+    #[error("{}: {source}", path.display())]
+    Kind {
+        /// The configured policy file.
+        path: std::path::PathBuf,
+        /// What was expected and found.
+        source: KindMismatch,
+    },
+    /// A method that needs a policy was given none.
+    #[error("method {0} needs a trained policy and none was given")]
+    NoPolicy(MethodName),
+}
+
+/// The planner `[planner]` names, ready to tick: `rpf` and `ppo` load `planner.policy` here,
+/// once, with [`load_policy`] (which cross-checks it against tract); `apf` takes the fixed
+/// gains; `orca` steps at the planner's rate.
+pub fn configured_method(planner: &Planner) -> Result<Box<dyn Method + Send>, MethodError> {
+    let policy =
+        if planner.method.needs_policy() { Some(Arc::new(load_policy(&planner.policy)?.fast)) } else { None };
+    method_with_policy(planner, policy)
+}
+
+/// As [`configured_method`] with the policy already in memory (`None` for `apf` and `orca`,
+/// which ignore it). Simulations and tests pass [`rpf_planner::PolicyWeights::random`] or a
+/// policy they trained.
+pub fn method_with_policy(
+    planner: &Planner,
+    policy: Option<Arc<FastPolicy>>,
+) -> Result<Box<dyn Method + Send>, MethodError> {
+    let kind = |source| MethodError::Kind { path: planner.policy.clone(), source };
+    let policy = || policy.clone().ok_or(MethodError::NoPolicy(planner.method));
+    Ok(match planner.method {
+        MethodName::Apf => Box::new(Apf { eta: planner.apf_gains.0, lambda: planner.apf_gains.1 }),
+        MethodName::Orca => {
+            Box::new(Orca::new(OrcaOptions { time_step: 1.0 / planner.rate_hz, ..OrcaOptions::default() }))
+        }
+        MethodName::Rpf => Box::new(Rpf::new(policy()?).map_err(kind)?),
+        MethodName::Ppo => Box::new(Ppo::new(policy()?).map_err(kind)?),
+    })
+}
+
+/// How the tick treats a drone, from its mission phase.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Role {
+    /// Flying: planned; the tick streams its setpoints and applies every verdict.
+    Flying,
+    /// Arrived: holding its last setpoint, with every verdict applied.
+    Holding,
+    /// In the high-level takeoff: nothing to stream, but a land verdict lands it.
+    TakingOff,
+    /// In the air out of the tick's hands (landing, link lost, landing timed out): an
+    /// obstacle and a separation partner only.
+    Passenger,
+    /// On the ground.
+    Ground,
+}
+
+impl Role {
+    fn streams(self) -> bool {
+        matches!(self, Role::Flying | Role::Holding)
+    }
+
+    fn of(phase: Phase) -> Role {
+        match phase {
+            Phase::Flying => Role::Flying,
+            Phase::Holding => Role::Holding,
+            Phase::TakingOff => Role::TakingOff,
+            Phase::Landing | Phase::LinkLost | Phase::LandTimeout => Role::Passenger,
+            _ => Role::Ground,
+        }
+    }
+}
+
+/// What the tick remembers of a drone between ticks.
+#[derive(Clone, Copy, Debug)]
+struct Memory {
+    /// The planner's heading, kept while it hovers (the observation's local frame).
+    heading: f64,
+    /// The setpoint last streamed, which a hold repeats; `None` until it streams.
+    last: Option<Setpoint>,
+}
+
+/// The station's planner tick over a fleet, with method `M` (by default the one
+/// `[planner]` names, boxed). Every buffer is sized for the fleet at construction.
+///
+/// Drone `i` is `fleet.drones[i]` everywhere: in the [`PoseStore`], the missions, the
+/// batteries and the outputs.
+pub struct Planning<M = Box<dyn Method + Send>> {
+    method: M,
+    planner: rpf_planner::Fleet,
+    filter: SafetyFilter,
+    params: Params,
+    step_s: f64,
+    obstacles: Obstacles,
+    goals: Vec<Vec2>,
+    heights: Vec<f64>,
+    starts: Vec<Vec2>,
+    memory: Vec<Memory>,
+    // The snapshot: robot k is drone `snapshot_drone[k]`.
+    robots: Vec<RobotState>,
+    robot_goals: Vec<Vec2>,
+    commands: Vec<Command>,
+    snapshot_drone: Vec<usize>,
+    // Per drone: its index in the snapshot, its role, the filter's input and output.
+    slot: Vec<Option<usize>>,
+    roles: Vec<Role>,
+    ticks: Vec<DroneTick>,
+    yaws: Vec<f64>,
+    verdicts: Vec<Verdict>,
+    // The outputs of the last tick.
+    actions: Vec<Action>,
+    gains: Vec<Option<(f64, f64)>>,
+    events: Vec<SafetyEvent>,
+    now: Option<f64>,
+}
+
+impl<M> std::fmt::Debug for Planning<M> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Planning")
+            .field("drones", &self.goals.len())
+            .field("now", &self.now)
+            .field("actions", &self.actions)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Planning {
+    /// The tick of `fleet` with its configured method ([`configured_method`]: the policy is
+    /// loaded here, never on the tick path).
+    pub fn new(fleet: &Fleet) -> Result<Self, MethodError> {
+        Ok(Planning::with_method(fleet, configured_method(&fleet.planner)?))
+    }
+}
+
+impl<M: Method> Planning<M> {
+    /// The tick of `fleet` with `method` (tests inject their own; simulations pass a policy
+    /// through [`method_with_policy`]).
+    pub fn with_method(fleet: &Fleet, method: M) -> Self {
+        let n = fleet.drones.len();
+        let memory = fleet
+            .drones
+            .iter()
+            .map(|d| Memory { heading: RobotState::facing(d.start, d.goal).heading, last: None })
+            .collect();
+        // The filter emits at most two events per drone (a battery warning and a hold or a
+        // landing) and one per pair: with this capacity the event buffer never grows.
+        let events = n * n.saturating_sub(1) / 2 + 2 * n;
+        Planning {
+            method,
+            planner: rpf_planner::Fleet::with_capacity(n),
+            filter: SafetyFilter::new(fleet),
+            params: fleet.planner.params,
+            step_s: 1.0 / fleet.planner.rate_hz,
+            obstacles: fleet.arena.planner_obstacles(),
+            goals: fleet.drones.iter().map(|d| d.goal).collect(),
+            heights: fleet.drones.iter().map(|d| d.takeoff_height).collect(),
+            starts: fleet.drones.iter().map(|d| d.start).collect(),
+            memory,
+            robots: Vec::with_capacity(n),
+            robot_goals: Vec::with_capacity(n),
+            commands: Vec::with_capacity(n),
+            snapshot_drone: Vec::with_capacity(n),
+            slot: vec![None; n],
+            roles: vec![Role::Ground; n],
+            ticks: Vec::with_capacity(n),
+            yaws: vec![0.0; n],
+            verdicts: vec![Verdict::Ground; n],
+            actions: vec![Action::Idle; n],
+            gains: vec![None; n],
+            events: Vec::with_capacity(events),
+            now: None,
+        }
+    }
+
+    /// One planner tick at `now` (station clock, s) over the latest poses, the missions
+    /// (`missions[i]` for drone `i`) and the latest battery voltages. Afterwards
+    /// [`Planning::actions`], [`Planning::events`] and [`Planning::gains`] hold this tick's
+    /// outputs, and missions that arrived or must land have been told.
+    ///
+    /// Allocation-free when `M` is (RPF, APF, PPO).
+    ///
+    /// # Panics
+    /// If `poses`, `missions` or `batteries` is not as long as the fleet.
+    pub fn tick(&mut self, now: f64, poses: &PoseStore, missions: &mut [Mission], batteries: &[Option<f64>]) {
+        let n = self.goals.len();
+        assert!(
+            poses.len() == n && missions.len() == n && batteries.len() == n,
+            "one pose slot, mission and battery per drone of the fleet"
+        );
+        self.now = Some(now);
+        self.snapshot(poses, missions);
+        self.planner.tick(
+            &mut self.method,
+            &self.params,
+            &self.obstacles,
+            &self.robots,
+            &self.robot_goals,
+            &mut self.commands,
+        );
+        self.filter_input(now, poses, batteries);
+        let roles = &self.roles;
+        let events = &mut self.events;
+        events.clear();
+        self.filter.filter(&self.ticks, &mut self.verdicts, |e| {
+            let keep = match e {
+                SafetyEvent::Separation { .. } | SafetyEvent::BatteryLow { .. } => true,
+                SafetyEvent::Hold { drone, .. } => roles[drone].streams(),
+                SafetyEvent::Land { drone, .. } => roles[drone].streams() || roles[drone] == Role::TakingOff,
+            };
+            if keep {
+                events.push(e);
+            }
+        });
+        self.apply(now, missions);
+    }
+
+    /// Fills the snapshot: every drone with a pose, at its latest position; goals only for
+    /// the drones that fly, the others get their own position as goal, which
+    /// [`rpf_planner::plan`] answers with a hold without asking the method.
+    fn snapshot(&mut self, poses: &PoseStore, missions: &[Mission]) {
+        self.robots.clear();
+        self.robot_goals.clear();
+        self.snapshot_drone.clear();
+        for (i, mission) in missions.iter().enumerate() {
+            self.roles[i] = Role::of(mission.phase());
+            self.slot[i] = None;
+            let Some(pose) = poses.latest(i) else { continue };
+            let position = pose.position.xy();
+            self.slot[i] = Some(self.robots.len());
+            self.robots.push(RobotState {
+                position,
+                heading: self.memory[i].heading,
+                velocity: poses.velocity(i).xy(),
+            });
+            let planned = self.roles[i] == Role::Flying;
+            self.robot_goals.push(if planned { self.goals[i] } else { position });
+            self.snapshot_drone.push(i);
+        }
+        self.commands.clear();
+        self.commands.extend(self.robots.iter().map(Command::hold));
+    }
+
+    /// The planned setpoint of drone `i` and what the filter must know of it.
+    fn filter_input(&mut self, now: f64, poses: &PoseStore, batteries: &[Option<f64>]) {
+        self.ticks.clear();
+        for i in 0..self.goals.len() {
+            let position = poses.latest(i).map(|p| p.position);
+            let height = self.heights[i];
+            let here = position.map_or_else(
+                || Vec3::new(self.starts[i].x, self.starts[i].y, height),
+                |p| Vec3::new(p.x, p.y, height),
+            );
+            let last = self.memory[i].last.map_or(here, |s| s.position);
+            // The yaw held: the one the drone had when it began to stream.
+            self.yaws[i] = self.memory[i].last.map_or_else(
+                || poses.latest(i).and_then(|p| p.orientation).map_or(0.0, |q| q.euler_angles().2),
+                |s| s.yaw,
+            );
+            let planned = match (self.roles[i], self.slot[i]) {
+                (Role::Flying, Some(k)) => {
+                    // One step of the planned velocity ahead of where Motive sees the drone.
+                    let v = self.commands[k].velocity * self.step_s;
+                    Vec3::new(here.x + v.x, here.y + v.y, height)
+                }
+                (Role::Flying | Role::Holding, _) => last,
+                // Not streamed: only the drone's own position goes through the geofence.
+                _ => position.unwrap_or(here),
+            };
+            self.ticks.push(DroneTick {
+                airborne: self.roles[i] != Role::Ground,
+                freshness: poses.freshness(i, now),
+                position,
+                battery_v: batteries[i],
+                planned,
+                last_setpoint: last,
+            });
+        }
+    }
+
+    /// Turns the verdicts into actions, and tells the missions.
+    fn apply(&mut self, now: f64, missions: &mut [Mission]) {
+        for (i, mission) in missions.iter_mut().enumerate() {
+            let flying = self.roles[i] == Role::Flying;
+            let command = self.slot[i].filter(|_| flying).map(|k| self.commands[k]);
+            self.gains[i] = command.and_then(|c| c.info.gains);
+            let yaw = self.yaws[i];
+            let height = self.ticks[i].position.map_or(self.heights[i], |p| p.z);
+            self.actions[i] = match (self.roles[i], self.verdicts[i]) {
+                (Role::Flying | Role::Holding, Verdict::Fly(position)) => {
+                    let setpoint = Setpoint { position, yaw };
+                    self.memory[i].last = Some(setpoint);
+                    if let Some(c) = command {
+                        if c.heading.is_finite() {
+                            self.memory[i].heading = c.heading;
+                        }
+                        if c.info.arrived {
+                            mission.arrived(now);
+                        }
+                    }
+                    Action::Fly(setpoint)
+                }
+                (Role::Flying | Role::Holding, Verdict::Hold(position, reason)) => {
+                    let setpoint = Setpoint { position, yaw };
+                    self.memory[i].last = Some(setpoint);
+                    Action::Hold(setpoint, reason)
+                }
+                (Role::Flying | Role::Holding | Role::TakingOff, Verdict::Land(reason)) => {
+                    mission.land(now, height);
+                    Action::Land(reason)
+                }
+                _ => Action::Idle,
+            };
+        }
+    }
+
+    /// What to send drone `drone` this tick.
+    ///
+    /// # Panics
+    /// If `drone` is not in the fleet.
+    pub fn action(&self, drone: usize) -> Action {
+        self.actions[drone]
+    }
+
+    /// What to send every drone this tick, by drone index.
+    pub fn actions(&self) -> &[Action] {
+        &self.actions
+    }
+
+    /// What the safety filter saw this tick (conditions are reported on every tick they
+    /// hold; the runtime logs changes). Holds and landings are reported only for the drones
+    /// the tick commands; separations and battery warnings for every drone in the air.
+    pub fn events(&self) -> &[SafetyEvent] {
+        &self.events
+    }
+
+    /// The gains (η, λ) the planner used for each drone this tick (`None` for drones not
+    /// planned, and for methods without gains).
+    pub fn gains(&self) -> &[Option<(f64, f64)>] {
+        &self.gains
+    }
+
+    /// The time of the last tick.
+    pub fn now(&self) -> Option<f64> {
+        self.now
+    }
+
+    /// The method, for a simulation or test that changes it between ticks.
+    pub fn method_mut(&mut self) -> &mut M {
+        &mut self.method
+    }
+}
