@@ -1,0 +1,194 @@
+//! The planner tick flown tick by tick in virtual time: whole flights, and every safety
+//! verdict reached through the tick.
+
+mod support;
+
+use rpf_planner::method::Info;
+use rpf_planner::{Command, Method, Orca, Params, Situation, Vec2};
+use rpf_station::{Action, HoldReason, LandReason, Phase, SafetyEvent, Vec3, configured_method};
+use support::{Flight, six};
+
+/// A method the test steers: the wrapped planner, or a fixed velocity, or NaN.
+struct Scripted {
+    inner: Orca,
+    velocity: Option<Vec2>,
+    calls: Vec<(Vec2, usize)>,
+}
+
+impl Scripted {
+    fn new() -> Self {
+        Scripted { inner: Orca::default(), velocity: None, calls: Vec::new() }
+    }
+}
+
+impl Method for Scripted {
+    fn plan(&mut self, params: &Params, s: &Situation<'_>) -> Command {
+        self.calls.push((s.me.position, s.others.len()));
+        match self.velocity {
+            None => self.inner.plan(params, s),
+            Some(velocity) => {
+                Command { velocity, heading: velocity.y.atan2(velocity.x), info: Info::default() }
+            }
+        }
+    }
+}
+
+fn flying_six() -> Flight<Scripted> {
+    let mut f = Flight::new(six("orca"), Scripted::new());
+    f.take_off();
+    f.run_until(1.0, |_| false);
+    f
+}
+
+fn all_holding<M>(f: &Flight<M>) -> bool {
+    f.missions.iter().all(|m| m.phase() == Phase::Holding)
+}
+
+#[test]
+fn six_drones_reach_their_goals_without_coming_closer_than_2r_and_land() {
+    let fleet = six("orca");
+    let method = configured_method(&fleet.planner).unwrap();
+    let r = fleet.planner.params.safety_radius;
+    let mut f = Flight::new(fleet, method);
+    f.take_off();
+    assert!(f.run_until(60.0, all_holding), "not all arrived: {:?}", f.phases());
+    for i in 0..6 {
+        assert!(f.to_goal(i) < r, "drone {i} is {} m from its goal", f.to_goal(i));
+        assert!(matches!(f.action(i), Action::Fly(s) if s.position.z == 1.0), "{:?}", f.action(i));
+    }
+    assert!(f.min_separation >= 2.0 * r, "two drones came within {} m", f.min_separation);
+    assert!(f.events.is_empty(), "{:?}", f.events);
+    // Arrived drones hold still until the fleet lands them.
+    let held = f.positions.clone();
+    f.run_until(2.0, |_| false);
+    assert_eq!(f.positions, held);
+    let now = f.now;
+    f.missions.iter_mut().for_each(|m| m.land(now, 1.0));
+    assert!(f.run_until(10.0, |f| f.missions.iter().all(|m| m.phase() == Phase::Done)), "{:?}", f.phases());
+    assert!((0..6).all(|i| f.action(i) == Action::Idle));
+}
+
+#[test]
+fn only_flying_drones_are_planned_and_every_tracked_drone_is_a_neighbour() {
+    let mut f = Flight::new(six("orca"), Scripted::new());
+    f.go = false;
+    assert!(f.run_until(2.0, |f| f.missions.iter().all(|m| m.phase() == Phase::Ready)));
+    f.step();
+    assert!(f.planning.method_mut().calls.is_empty(), "drones on the ground were planned");
+    assert!((0..6).all(|i| f.action(i) == Action::Idle));
+    f.go = true;
+    f.take_off();
+    f.missions[2].handle_input(f.now, rpf_station::MissionInput::LinkLost);
+    f.linked[2] = false;
+    let now = f.now;
+    f.missions[3].land(now, 1.0);
+    f.step();
+    f.planning.method_mut().calls.clear();
+    f.step();
+    assert_eq!(f.missions[2].phase(), Phase::LinkLost);
+    assert!(matches!(f.missions[3].phase(), Phase::Disarming | Phase::Done));
+    let calls = std::mem::take(&mut f.planning.method_mut().calls);
+    let planned: Vec<Vec2> = calls.iter().map(|c| c.0).collect();
+    let expected: Vec<Vec2> = [0, 1, 4, 5].iter().map(|&i| f.fleet.drones[i].start).collect();
+    assert_eq!(planned.len(), 4, "{calls:?}");
+    for (p, e) in planned.iter().zip(&expected) {
+        assert!((p - e).norm() < 0.2, "planned {p} for a drone starting at {e}");
+    }
+    assert!(calls.iter().all(|c| c.1 == 5), "each saw the five others: {calls:?}");
+    for i in [2, 3] {
+        assert_eq!(f.action(i), Action::Idle);
+        assert_eq!(f.planning.gains()[i], None);
+    }
+}
+
+#[test]
+fn a_stale_pose_holds_then_lands_in_place() {
+    let mut f = flying_six();
+    let safety = f.fleet.safety.clone();
+    let Action::Fly(last) = f.action(0) else { panic!("{:?}", f.action(0)) };
+    f.tracked[0] = false;
+    let seen = f.now;
+    assert!(f.run_until(1.0, |f| !matches!(f.action(0), Action::Fly(_))));
+    assert_eq!(f.action(0), Action::Hold(last, HoldReason::PoseStale));
+    assert!(f.now - seen > safety.pose_stale_s && f.now - seen <= safety.pose_stale_s + f.dt + 1e-9);
+    assert!(f.last_events().contains(&SafetyEvent::Hold { drone: 0, reason: HoldReason::PoseStale }));
+    assert!(matches!(f.action(1), Action::Fly(_)), "the others fly on");
+    assert!(f.run_until(2.0, |f| !matches!(f.action(0), Action::Hold(..))));
+    assert_eq!(f.action(0), Action::Land(LandReason::PoseLost));
+    assert!(f.now - seen > safety.pose_lost_s && f.now - seen <= safety.pose_lost_s + f.dt + 1e-9);
+    assert_eq!(f.missions[0].phase(), Phase::Landing);
+    assert!(f.last_events().contains(&SafetyEvent::Land { drone: 0, reason: LandReason::PoseLost }));
+    // Latched: the landing goes on, and without poses it ends by its duration.
+    f.step();
+    assert_eq!(f.action(0), Action::Idle);
+    assert!(f.run_until(10.0, |f| f.missions[0].phase() == Phase::Done), "{:?}", f.phases());
+}
+
+#[test]
+fn a_drone_or_a_setpoint_outside_the_geofence_lands() {
+    // The six-drone arena is ±2 m with the default 0.2 m margin: the fence is ±1.8 m.
+    let mut f = flying_six();
+    f.positions[0] = Vec3::new(1.85, 0.0, 1.0);
+    f.step();
+    assert_eq!(f.action(0), Action::Land(LandReason::Geofence));
+    assert_eq!(f.missions[0].phase(), Phase::Landing);
+    assert!(f.last_events().contains(&SafetyEvent::Land { drone: 0, reason: LandReason::Geofence }));
+    assert!(matches!(f.action(1), Action::Fly(_)));
+    // Inside, but the planned step would leave: 1.78 + 0.5 m/s × 0.1 s = 1.83 m.
+    let mut f = flying_six();
+    f.positions[1] = Vec3::new(1.78, 0.5, 1.0);
+    f.planning.method_mut().velocity = Some(Vec2::new(0.5, 0.0));
+    f.step();
+    assert_eq!(f.action(1), Action::Land(LandReason::Geofence));
+    assert!(matches!(f.action(0), Action::Fly(_)), "{:?}", f.action(0));
+}
+
+#[test]
+fn non_finite_planner_output_holds_the_last_setpoint() {
+    let mut f = flying_six();
+    let before: Vec<_> = (0..6).map(|i| *f.action(i).setpoint().unwrap()).collect();
+    f.planning.method_mut().velocity = Some(Vec2::new(f64::NAN, 0.0));
+    f.step();
+    for (i, last) in before.iter().enumerate() {
+        assert_eq!(f.action(i), Action::Hold(*last, HoldReason::NonFinite));
+        assert!(f.last_events().contains(&SafetyEvent::Hold { drone: i, reason: HoldReason::NonFinite }));
+    }
+    assert_eq!(f.positions, before.iter().map(|s| s.position).collect::<Vec<_>>());
+    f.planning.method_mut().velocity = None;
+    f.step();
+    assert!((0..6).all(|i| matches!(f.action(i), Action::Fly(_))));
+}
+
+#[test]
+fn a_pair_closer_than_2r_is_reported_and_holds() {
+    let mut f = flying_six();
+    let last = [0, 3].map(|i| *f.action(i).setpoint().unwrap());
+    let p = f.positions[0];
+    f.positions[3] = p + Vec3::new(0.0, 0.15, 0.0);
+    f.step();
+    let close = f.last_events().into_iter().find_map(|e| match e {
+        SafetyEvent::Separation { a: 0, b: 3, distance } => Some(distance),
+        _ => None,
+    });
+    assert!(close.is_some_and(|d| (d - 0.15).abs() < 1e-9), "{:?}", f.last_events());
+    for (i, last) in [0, 3].into_iter().zip(last) {
+        assert_eq!(f.action(i), Action::Hold(last, HoldReason::Separation));
+        assert!(f.last_events().contains(&SafetyEvent::Hold { drone: i, reason: HoldReason::Separation }));
+    }
+    assert!([1, 2, 4, 5].iter().all(|&i| matches!(f.action(i), Action::Fly(_))));
+}
+
+#[test]
+fn a_low_battery_warns_and_a_critical_one_lands() {
+    let mut f = flying_six();
+    f.batteries[2] = Some(3.75);
+    f.step();
+    assert!(matches!(f.action(2), Action::Fly(_)));
+    assert!(f.last_events().contains(&SafetyEvent::BatteryLow { drone: 2, volts: 3.75 }));
+    f.batteries[2] = Some(3.6);
+    f.step();
+    assert_eq!(f.action(2), Action::Land(LandReason::BatteryCritical));
+    assert_eq!(f.missions[2].phase(), Phase::Landing);
+    assert!(f.run_until(5.0, |f| f.missions[2].phase() == Phase::Done), "{:?}", f.phases());
+    assert!(matches!(f.action(1), Action::Fly(_)));
+}
