@@ -192,3 +192,121 @@ fn a_low_battery_warns_and_a_critical_one_lands() {
     assert!(f.run_until(5.0, |f| f.missions[2].phase() == Phase::Done), "{:?}", f.phases());
     assert!(matches!(f.action(1), Action::Fly(_)));
 }
+
+/// Drone 0 crosses the arena along y = 0; drone 1 hovers just off its path, at (0, 0.05).
+fn crossing(method: &str) -> rpf_station::Fleet {
+    let mut fleet = six(method);
+    fleet.arena.obstacles.clear();
+    fleet.drones.truncate(2);
+    fleet.drones[0].start = Vec2::new(-1.4, 0.0);
+    fleet.drones[0].goal = Vec2::new(1.4, 0.0);
+    fleet.drones[1].start = Vec2::new(0.0, 0.05);
+    fleet.drones[1].goal = Vec2::new(0.0, 0.05);
+    fleet
+}
+
+/// Flies `crossing`, the hovering drone's link lost right after takeoff and, if `seen`,
+/// its last pose known (else Motive never saw it: the control case). Returns the flyer's
+/// closest approach to the lost drone and whether it arrived.
+fn fly_past_a_lost_link(method: &str, seen: bool, occluded: bool) -> (f64, bool) {
+    let fleet = crossing(method);
+    let planner = configured_method(&fleet.planner).unwrap();
+    let mut f = Flight::new(fleet, planner);
+    f.take_off();
+    f.missions[1].handle_input(f.now, rpf_station::MissionInput::LinkLost);
+    f.linked[1] = false;
+    f.tracked[1] = !occluded;
+    if !seen {
+        // A fresh store without drone 1: as if Motive had never reported it.
+        f.poses = rpf_station::PoseStore::new(2, &f.fleet.safety);
+        f.tracked[1] = false;
+    }
+    let mut closest = f64::INFINITY;
+    let arrived = f.run_until(30.0, |f| {
+        assert_eq!(f.action(1), Action::Idle, "a drone without link gets nothing");
+        assert!(
+            f.planning.events().iter().all(|e| !matches!(
+                e,
+                SafetyEvent::Hold { drone: 1, .. } | SafetyEvent::Land { drone: 1, .. }
+            )),
+            "no verdict is reported for a drone the station cannot command"
+        );
+        closest = closest.min((f.positions[0].xy() - f.positions[1].xy()).norm());
+        f.missions[0].phase() == Phase::Holding
+    });
+    (closest, arrived)
+}
+
+#[test]
+fn a_drone_with_a_lost_link_stays_a_neighbour_the_others_avoid() {
+    let two_r = 2.0 * six("apf").planner.params.safety_radius;
+    for method in ["apf", "orca"] {
+        // Tracked or occluded since (its last pose stands), the flyer goes around it.
+        for occluded in [false, true] {
+            let (closest, arrived) = fly_past_a_lost_link(method, true, occluded);
+            assert!(closest >= two_r && arrived, "{method}, occluded {occluded}: {closest} m, {arrived}");
+        }
+        // The control: a drone the snapshot lacks is flown through.
+        let (closest, _) = fly_past_a_lost_link(method, false, false);
+        assert!(closest < two_r, "{method}: the path does not cross the lost drone ({closest} m)");
+    }
+}
+
+#[test]
+fn the_yaw_a_drone_had_when_it_began_to_stream_is_held() {
+    let mut f = Flight::new(six("orca"), Scripted::new());
+    f.yaws[0] = Some(0.7);
+    f.take_off();
+    f.yaws[0] = Some(1.2);
+    f.run_until(1.0, |_| false);
+    assert!((f.action(0).setpoint().unwrap().yaw - 0.7).abs() < 1e-12, "{:?}", f.action(0));
+    assert_eq!(f.action(1).setpoint().unwrap().yaw, 0.0, "no orientation streamed: yaw 0");
+}
+
+#[test]
+fn a_critical_battery_during_the_takeoff_lands() {
+    let mut f = Flight::new(six("orca"), Scripted::new());
+    f.go = false;
+    assert!(f.run_until(2.0, |f| f.missions.iter().all(|m| m.phase() == Phase::Ready)));
+    f.batteries[4] = Some(3.6);
+    f.go = true;
+    f.step();
+    assert_eq!(f.action(4), Action::Land(LandReason::BatteryCritical));
+    assert_eq!(f.missions[4].phase(), Phase::Landing);
+    assert_eq!(f.missions[5].phase(), Phase::TakingOff);
+    assert_eq!(f.action(5), Action::Idle, "the high-level commander flies the takeoff");
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(48))]
+
+    /// Wherever Motive sees the drones, a flown setpoint is at most one step (v / rate)
+    /// ahead of the drone, at its flight altitude; a held one repeats the last setpoint.
+    #[test]
+    fn setpoints_are_one_step_ahead_at_flight_altitude(
+        xy in proptest::collection::vec((-1.7f64..1.7, -1.7f64..1.7, 0.7f64..1.3), 6)
+    ) {
+        let mut f = flying_six();
+        let last: Vec<_> = (0..6).map(|i| *f.action(i).setpoint().unwrap()).collect();
+        for (p, (x, y, z)) in f.positions.iter_mut().zip(&xy) {
+            *p = Vec3::new(*x, *y, *z);
+        }
+        let seen = f.positions.clone();
+        f.step();
+        let params = f.fleet.planner.params;
+        let step = params.speed / f.fleet.planner.rate_hz;
+        for i in 0..6 {
+            match f.action(i) {
+                Action::Fly(s) => {
+                    // ORCA computes in f32.
+                    let ahead = (s.position.xy() - seen[i].xy()).norm();
+                    proptest::prop_assert!(ahead <= step * (1.0 + 1e-6), "{} m ahead", ahead);
+                    proptest::prop_assert_eq!(s.position.z, f.fleet.drones[i].takeoff_height);
+                }
+                Action::Hold(s, _) => proptest::prop_assert_eq!(s, last[i]),
+                Action::Land(_) => proptest::prop_assert_eq!(f.missions[i].phase(), Phase::Landing),
+                Action::Idle => proptest::prop_assert!(false, "drone {} got nothing", i),
+            }
+        }
+    }
+}

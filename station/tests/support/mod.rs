@@ -3,6 +3,7 @@
 //! command at once, and a Motive that sees every drone not occluded.
 #![allow(dead_code)] // each test binary uses a different part
 
+use nalgebra::UnitQuaternion;
 use rpf_planner::{Method, Vec2};
 use rpf_station::{
     Action, Fleet, Mission, MissionCommand, MissionInput, Phase, Planning, Pose, PoseStore, SafetyEvent, Vec3,
@@ -115,6 +116,8 @@ pub struct Flight<M> {
     pub batteries: Vec<Option<f64>>,
     /// Where each drone really is.
     pub positions: Vec<Vec3>,
+    /// The yaw Motive reports for each drone (`None`: no orientation in the stream), rad.
+    pub yaws: Vec<Option<f64>>,
     /// Whether Motive sees each drone.
     pub tracked: Vec<bool>,
     /// Whether each drone's link is up.
@@ -146,6 +149,7 @@ impl<M: Method> Flight<M> {
             missions,
             batteries: vec![Some(4.1); n],
             positions,
+            yaws: vec![None; n],
             tracked: vec![true; n],
             linked: vec![true; n],
             go: true,
@@ -161,7 +165,8 @@ impl<M: Method> Flight<M> {
         let now = self.now;
         for i in 0..self.positions.len() {
             if self.tracked[i] {
-                let pose = Pose { time: now, position: self.positions[i], orientation: None };
+                let orientation = self.yaws[i].map(|y| UnitQuaternion::from_euler_angles(0.0, 0.0, y));
+                let pose = Pose { time: now, position: self.positions[i], orientation };
                 self.poses.handle_pose(i, pose).expect("a fresh, finite pose");
             }
             let (latest, freshness) = (self.poses.latest(i).copied(), self.poses.freshness(i, now));
@@ -195,9 +200,9 @@ impl<M: Method> Flight<M> {
         false
     }
 
-    /// Ticks until every drone is flying.
+    /// Ticks until every drone streams setpoints (flying, or arrived at once).
     pub fn take_off(&mut self) {
-        let up = self.run_until(10.0, |f| f.missions.iter().all(|m| m.phase() == Phase::Flying));
+        let up = self.run_until(10.0, |f| f.missions.iter().all(Mission::streams_setpoints));
         assert!(up, "not all drones took off: {:?}", self.phases());
     }
 
