@@ -161,6 +161,18 @@ impl<M: Method> Flight<M> {
 
     /// One tick: Motive, the missions and the link, the planner tick, the ideal drones.
     pub fn step(&mut self) {
+        self.before_tick();
+        self.tick();
+        self.after_tick();
+    }
+
+    /// The planner tick alone, at [`Flight::now`].
+    pub fn tick(&mut self) {
+        self.planning.tick(self.now, &self.poses, &mut self.missions, &self.batteries);
+    }
+
+    /// Advances the clock; Motive, the missions and the link.
+    pub fn before_tick(&mut self) {
         self.now += self.dt;
         let now = self.now;
         for i in 0..self.positions.len() {
@@ -178,7 +190,11 @@ impl<M: Method> Flight<M> {
                 self.missions[i].take_off(now);
             }
         }
-        self.planning.tick(now, &self.poses, &mut self.missions, &self.batteries);
+    }
+
+    /// The ideal drones reach their setpoints; the events are kept.
+    pub fn after_tick(&mut self) {
+        let now = self.now;
         self.events.extend(self.planning.events().iter().map(|e| (now, *e)));
         for (i, action) in self.planning.actions().iter().enumerate() {
             if let (Some(s), true) = (action.setpoint(), self.linked[i]) {
