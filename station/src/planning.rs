@@ -320,7 +320,7 @@ impl<M: Method> Planning<M> {
     /// The planned setpoint of drone `i` and what the filter must know of it.
     fn filter_input(&mut self, now: f64, poses: &PoseStore, batteries: &[Option<f64>]) {
         self.ticks.clear();
-        for i in 0..self.goals.len() {
+        for (i, &battery_v) in batteries.iter().enumerate() {
             let position = poses.latest(i).map(|p| p.position);
             let height = self.heights[i];
             let here = position.map_or_else(
@@ -347,7 +347,7 @@ impl<M: Method> Planning<M> {
                 airborne: self.roles[i] != Role::Ground,
                 freshness: poses.freshness(i, now),
                 position,
-                battery_v: batteries[i],
+                battery_v,
                 planned,
                 last_setpoint: last,
             });
