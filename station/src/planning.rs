@@ -24,10 +24,8 @@ use std::sync::Arc;
 
 use rpf_planner::{
     Apf, Command, FastPolicy, Method, MethodName, Obstacles, Orca, OrcaOptions, Params, PolicyError, Ppo,
-    RobotState, Rpf, Vec2, load_policy,
+    RobotState, Rpf, Vec2, load_policy, method::KindMismatch,
 };
-
-use rpf_planner::method::KindMismatch;
 
 use crate::fleet::{Fleet, Planner};
 use crate::mission::{Mission, Phase};
@@ -161,7 +159,14 @@ struct Memory {
 /// `[planner]` names, boxed). Every buffer is sized for the fleet at construction.
 ///
 /// Drone `i` is `fleet.drones[i]` everywhere: in the [`PoseStore`], the missions, the
-/// batteries and the outputs.
+/// batteries and the outputs. A disabled drone keeps a mission that is never driven (it
+/// stays [`Phase::Connecting`], so it is never planned); if Motive reports it anyway, it is
+/// a neighbour like any other body in the arena.
+///
+/// The runtime's order every `1/rate_hz` (docs/station.md): feed the missions their poses
+/// and timeouts, call [`Planning::tick`], stream each [`Action::setpoint`], send what each
+/// mission's [`Mission::poll_command`] yields (the landings the tick latched among them),
+/// record [`Planning::events`] and [`Planning::gains`].
 pub struct Planning<M = Box<dyn Method + Send>> {
     method: M,
     planner: rpf_planner::Fleet,
@@ -173,12 +178,12 @@ pub struct Planning<M = Box<dyn Method + Send>> {
     heights: Vec<f64>,
     starts: Vec<Vec2>,
     memory: Vec<Memory>,
-    // The snapshot: robot k is drone `snapshot_drone[k]`.
+    // The snapshot, the goals the planner sees and its commands, one per drone with a pose.
     robots: Vec<RobotState>,
     robot_goals: Vec<Vec2>,
     commands: Vec<Command>,
-    snapshot_drone: Vec<usize>,
-    // Per drone: its index in the snapshot, its role, the filter's input and output.
+    // Per drone: its index in the snapshot, its role, the filter's input, the yaw it holds
+    // and the filter's verdict.
     slot: Vec<Option<usize>>,
     roles: Vec<Role>,
     ticks: Vec<DroneTick>,
@@ -236,7 +241,6 @@ impl<M: Method> Planning<M> {
             robots: Vec::with_capacity(n),
             robot_goals: Vec::with_capacity(n),
             commands: Vec::with_capacity(n),
-            snapshot_drone: Vec::with_capacity(n),
             slot: vec![None; n],
             roles: vec![Role::Ground; n],
             ticks: Vec::with_capacity(n),
@@ -297,7 +301,6 @@ impl<M: Method> Planning<M> {
     fn snapshot(&mut self, poses: &PoseStore, missions: &[Mission]) {
         self.robots.clear();
         self.robot_goals.clear();
-        self.snapshot_drone.clear();
         for (i, mission) in missions.iter().enumerate() {
             self.roles[i] = Role::of(mission.phase());
             self.slot[i] = None;
@@ -311,7 +314,6 @@ impl<M: Method> Planning<M> {
             });
             let planned = self.roles[i] == Role::Flying;
             self.robot_goals.push(if planned { self.goals[i] } else { position });
-            self.snapshot_drone.push(i);
         }
         self.commands.clear();
         self.commands.extend(self.robots.iter().map(Command::hold));
@@ -424,5 +426,47 @@ impl<M: Method> Planning<M> {
     /// The method, for a simulation or test that changes it between ticks.
     pub fn method_mut(&mut self) -> &mut M {
         &mut self.method
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rpf_planner::PolicyWeights;
+
+    fn planner(method: &str) -> Planner {
+        let text = crate::testkit::edit("method = \"apf\"", &format!("method = \"{method}\""));
+        crate::check_str(&text, "t.toml").fleet.unwrap().planner
+    }
+
+    fn policy(kind: rpf_planner::PolicyKind) -> Option<Arc<FastPolicy>> {
+        Some(Arc::new(FastPolicy::new(&PolicyWeights::random(kind, 0))))
+    }
+
+    #[test]
+    fn the_configured_method_needs_the_right_policy() {
+        use rpf_planner::PolicyKind::{Gains, Turn};
+        assert!(method_with_policy(&planner("apf"), None).is_ok());
+        assert!(method_with_policy(&planner("orca"), policy(Gains)).is_ok());
+        assert!(method_with_policy(&planner("rpf"), policy(Gains)).is_ok());
+        assert!(method_with_policy(&planner("ppo"), policy(Turn)).is_ok());
+        let e = method_with_policy(&planner("rpf"), None).err().unwrap();
+        assert_eq!(e.to_string(), "method rpf needs a trained policy and none was given");
+        let e = method_with_policy(&planner("ppo"), policy(Gains)).err().unwrap();
+        assert!(
+            e.to_string().ends_with("rpf.onnx: the ppo method needs a `turn` policy, got a `gains` one"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_missing_policy_file_is_an_error_naming_it() {
+        let mut p = planner("rpf");
+        p.policy = "no/such/policy.onnx".into();
+        let e = configured_method(&p).err().unwrap();
+        assert!(matches!(e, MethodError::Policy(_)) && e.to_string().contains("no/such/policy.onnx"), "{e}");
+        // APF never reads it.
+        p.method = MethodName::Apf;
+        assert!(configured_method(&p).is_ok());
     }
 }
