@@ -19,6 +19,51 @@
 //!   [`Mission::arrived`].
 //! - **No allocation per tick** once built (tests/alloc.rs), with the RPF, APF and PPO
 //!   methods; ORCA allocates inside `dodgy_2d`.
+//!
+//! ```
+//! use rpf_station::{Action, Fleet, Mission, MissionInput, Planning, Pose, PoseStore, Vec3};
+//!
+//! let fleet = Fleet::from_toml(r#"
+//! [mocap]
+//! server = "192.168.1.10"
+//! [[radio]]
+//! dongle = 0
+//! channel = 80
+//! [arena]
+//! min = [-2.0, -2.0]
+//! max = [2.0, 2.0]
+//! ceiling = 2.0
+//! [planner]
+//! method = "apf"
+//! [[drone]]
+//! name = "cf1"
+//! uri = "radio://0/80/2M/E7E7E7E701"
+//! start = [-1.0, 0.0]
+//! goal = [1.0, 0.0]
+//! "#, "fleet.toml")?;
+//! let mut planning = Planning::new(&fleet)?; // APF: no policy to load
+//! let mut poses = PoseStore::new(1, &fleet.safety);
+//! let mut missions = vec![Mission::new(&fleet.drones[0], &fleet.safety, 0.0)];
+//! let mut seen = |poses: &mut PoseStore, t: f64, z: f64| {
+//!     poses.handle_pose(0, Pose { time: t, position: Vec3::new(-1.0, 0.0, z), orientation: None })
+//! };
+//! // The link and Motive take the mission to `Flying`.
+//! missions[0].handle_input(0.1, MissionInput::Connected);
+//! missions[0].handle_input(0.2, MissionInput::Configured);
+//! seen(&mut poses, 0.3, 0.03)?;
+//! missions[0].handle_pose(0.3, poses.latest(0), poses.freshness(0, 0.3));
+//! missions[0].handle_input(0.4, MissionInput::Armed);
+//! missions[0].take_off(0.5);
+//! planning.tick(0.5, &poses, &mut missions, &[Some(4.1)]);
+//! assert_eq!(planning.action(0), Action::Idle); // the high-level takeoff flies itself
+//! seen(&mut poses, 3.0, 1.0)?;
+//! missions[0].handle_pose(3.0, poses.latest(0), poses.freshness(0, 3.0));
+//! planning.tick(3.0, &poses, &mut missions, &[Some(4.1)]);
+//! // One step at 0.5 m/s and 10 Hz towards the goal, at the flight altitude.
+//! let Action::Fly(setpoint) = planning.action(0) else { panic!("{:?}", planning.action(0)) };
+//! assert!((setpoint.position - Vec3::new(-0.95, 0.0, 1.0)).norm() < 1e-9);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 use std::sync::Arc;
 
