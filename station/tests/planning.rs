@@ -310,3 +310,24 @@ proptest::proptest! {
         }
     }
 }
+
+#[test]
+fn the_snapshot_takes_the_latest_pose_of_each_drone() {
+    let mut f = flying_six();
+    f.before_tick();
+    // Two more Motive frames arrive before the tick runs: only the newest counts.
+    let now = f.now;
+    for (k, x) in [(1, 0.3), (2, 0.4)] {
+        let pose = rpf_station::Pose {
+            time: now + 0.01 * f64::from(k),
+            position: Vec3::new(x, 1.0, 1.0),
+            orientation: None,
+        };
+        f.poses.handle_pose(0, pose).unwrap();
+    }
+    f.tick();
+    let s = f.action(0).setpoint().copied().unwrap();
+    let step = f.fleet.planner.params.speed / f.fleet.planner.rate_hz;
+    assert!((s.position.xy() - Vec2::new(0.4, 1.0)).norm() <= step * (1.0 + 1e-6), "{s:?}");
+    assert!(f.planning.method_mut().calls.iter().any(|c| c.0 == Vec2::new(0.4, 1.0)));
+}
