@@ -67,7 +67,7 @@ pub struct TrainArgs {
     #[arg(long, allow_negative_numbers = true)]
     init_log_std: Option<f32>,
     /// Validation episodes per arena at every checkpoint, flown with the noise-free policy;
-    /// the best checkpoint by validation return is kept as DIR/best.onnx (default 2; 0: no
+    /// the best checkpoint by validation return is kept as DIR/best.onnx (default 4; 0: no
     /// validation).
     #[arg(long)]
     validation_episodes: Option<usize>,

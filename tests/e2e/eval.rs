@@ -160,3 +160,60 @@ fn bad_input_is_a_clear_error() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("unknown method `magic`"), "{}", stderr(&o));
 }
+
+/// The shipped policy, run from the repository root as on a clean checkout: `rpf eval
+/// --scenario circle-8-r3 --scenario circle-8-r8 --method apf --method rpf`. What holds
+/// (docs/results.md): no collision in either circle; in circle-8-r3 every robot arrives
+/// and RPF's paths are shorter and smoother than APF's. In circle-8-r8 the shipped policy
+/// jams in 3 of 20 seeds (seed 1 among the five here), which this test records rather than
+/// hides.
+#[test]
+fn the_shipped_policy_against_apf_on_the_circles() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = rpf(
+        root,
+        &[
+            "eval",
+            "--scenario",
+            "circle-8-r3",
+            "--scenario",
+            "circle-8-r8",
+            "--method",
+            "apf",
+            "--method",
+            "rpf",
+            "--seeds",
+            "5",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let runs = records(&out);
+    let of = |scenario: &str, method: &str| -> Vec<&Value> {
+        runs.iter().filter(|r| r["scenario"] == scenario && r["method"] == method).collect()
+    };
+    let mean =
+        |rs: &[&Value], key: &str| rs.iter().map(|r| r[key].as_f64().unwrap()).sum::<f64>() / rs.len() as f64;
+    for scenario in ["circle-8-r3", "circle-8-r8"] {
+        for r in of(scenario, "rpf") {
+            assert_eq!(
+                (r["collisions_robot"].as_u64(), r["collisions_obstacle"].as_u64()),
+                (Some(0), Some(0)),
+                "{r}"
+            );
+        }
+    }
+    let (rpf3, apf3) = (of("circle-8-r3", "rpf"), of("circle-8-r3", "apf"));
+    assert!(rpf3.iter().all(|r| r["success"] == true), "circle-8-r3: every RPF run succeeds");
+    assert!(mean(&rpf3, "travel_distance") < mean(&apf3, "travel_distance"));
+    assert!(mean(&rpf3, "smoothness") < mean(&apf3, "smoothness"));
+    let r8 = of("circle-8-r8", "rpf");
+    assert_eq!(
+        r8.iter().filter(|r| r["success"] == true).count(),
+        4,
+        "circle-8-r8: seeds 0, 2, 3, 4 succeed"
+    );
+}

@@ -130,7 +130,7 @@ impl TrainConfig {
                 TrainMethod::Ppo => vec![0.0],
             },
             checkpoint_every: 50,
-            validation_episodes: 2,
+            validation_episodes: 4,
             arenas: vec!["arena-dense-6".into(), "swap-6-r2".into(), "swap-8-r4".into(), "swap-8-r7".into()],
             progress: Progress::Paper,
             collision: Collision::Terminal,

@@ -32,10 +32,10 @@ fn a_short_run_exports_a_policy_that_passes_the_cross_check() {
         .unwrap();
         assert_eq!(episodes, 3);
         assert_eq!(checkpoints, [2, 3]);
-        // Every checkpoint is validated on two episodes of each of the four arenas; the
+        // Every checkpoint is validated on four episodes of each of the four arenas; the
         // first is the best so far by definition, and best.onnx is one of the checkpoints.
         assert_eq!(validated.iter().map(|v| v.episodes).collect::<Vec<_>>(), [2, 3]);
-        assert!(validated.iter().all(|v| v.runs == 8 && v.return_mean.is_finite()), "{validated:?}");
+        assert!(validated.iter().all(|v| v.runs == 16 && v.return_mean.is_finite()), "{validated:?}");
         assert!(validated[0].best);
         assert_eq!(validated[1].best, validated[1].return_mean > validated[0].return_mean);
         assert_eq!(out.validations, validated);
