@@ -109,6 +109,10 @@ struct ServeArgs {
     /// in order. Default: one body `cf1` at 0,0,0.
     #[arg(long = "body", value_name = "NAME=X,Y,Z")]
     bodies: Vec<String>,
+    /// The bodies of a fleet file instead of `--body`: every enabled drone's rigid body,
+    /// standing on the floor at its start (what Motive shows before takeoff).
+    #[arg(long, value_name = "FILE", conflicts_with = "bodies")]
+    fleet: Option<std::path::PathBuf>,
     /// Up Axis of the stream.
     #[arg(long, default_value = "z", value_parser = ["y", "z"])]
     up: String,
@@ -345,6 +349,13 @@ async fn serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
     let mut bodies = Vec::new();
     for (i, spec) in args.bodies.iter().enumerate() {
         bodies.push(parse_body(spec, i as i32 + 1)?);
+    }
+    if let Some(path) = &args.fleet {
+        let fleet = rpf_station::Fleet::load(path).map_err(|e| UsageError(e.to_string()))?;
+        for (i, d) in fleet.drones.iter().filter(|d| d.enabled).enumerate() {
+            let (id, name) = crate::sim::body_of(i, d);
+            bodies.push(SceneBody::at(id, name, [d.start.x as f32, d.start.y as f32, 0.0]));
+        }
     }
     if bodies.is_empty() {
         bodies.push(SceneBody::at(1, "cf1", [0.0, 0.0, 0.0]));

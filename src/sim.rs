@@ -60,7 +60,7 @@ pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
 }
 
 /// A drone's body in the simulated Motive: its rigid body id and name from the fleet file.
-fn body_of(index: usize, drone: &rpf_station::Drone) -> (i32, String) {
+pub fn body_of(index: usize, drone: &rpf_station::Drone) -> (i32, String) {
     let fallback = i32::try_from(index + 1).unwrap_or(i32::MAX);
     match &drone.rigid_body {
         RigidBody::Name(name) => (fallback, name.clone()),

@@ -121,3 +121,38 @@ fn bad_flags_exit_2_with_the_reason() {
     let out = rpf(dir.path(), &["mocap", "listen", "--server", "nowhere"]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+/// `rpf mocap serve --fleet`: the default fleet's enabled drones stream where fleet.toml
+/// starts them, on the floor.
+#[test]
+fn serve_the_bodies_of_a_fleet_file() {
+    let (cmd, data) = (free_port(), free_port());
+    let fleet = concat!(env!("CARGO_MANIFEST_DIR"), "/fleet.toml");
+    let child = Command::new(env!("CARGO_BIN_EXE_rpf"))
+        .args(["mocap", "serve", "--bind", &format!("127.0.0.1:{cmd}"), "--mode", "unicast"])
+        .args(["--data-port", &data.to_string(), "--duration", "20", "--fleet", fleet])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("rpf mocap serve starts");
+    let _server = Serve(child);
+    let dir = tempfile::tempdir().unwrap();
+    let mut args: Vec<String> = ["mocap", "listen", "--count", "3", "--json"].map(str::to_string).to_vec();
+    args.extend(connect_args("unicast", cmd, data));
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = rpf(dir.path(), &args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    let frame: serde_json::Value = serde_json::from_str(out.lines().last().unwrap()).unwrap();
+    let names: Vec<&str> =
+        frame["bodies"].as_array().unwrap().iter().map(|b| b["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["cf1", "cf2", "cf3", "cf4", "cf5", "cf6"], "the enabled drones, in file order");
+    let fleet = rpf_station::Fleet::load(std::path::Path::new(fleet)).unwrap();
+    for (body, drone) in
+        frame["bodies"].as_array().unwrap().iter().zip(fleet.drones.iter().filter(|d| d.enabled))
+    {
+        let p = &body["pos"];
+        assert!((p[0].as_f64().unwrap() - drone.start.x).abs() < 1e-4, "{body} vs {}", drone.name);
+        assert!((p[1].as_f64().unwrap() - drone.start.y).abs() < 1e-4 && p[2].as_f64().unwrap().abs() < 1e-6);
+    }
+}
