@@ -69,7 +69,7 @@ pub fn body_of(index: usize, drone: &rpf_station::Drone) -> (i32, String) {
 }
 
 async fn serve(args: &SimArgs, fleet: &Fleet) -> anyhow::Result<ExitCode> {
-    let drones: Vec<&rpf_station::Drone> = fleet.drones.iter().filter(|d| d.enabled).collect();
+    let drones: Vec<&rpf_station::Drone> = fleet.enabled().collect();
     if drones.is_empty() {
         return Err(UsageError(format!("{}: no enabled [[drone]] to serve", args.file.display())).into());
     }
