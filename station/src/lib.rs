@@ -8,6 +8,9 @@
 //! - [`Pace`]: which mocap frames a radio forwards, to hold its `pose_rate_hz`.
 //! - [`SafetyFilter`]: fly, hold or land for every planned setpoint (docs/failsafes.md).
 //! - [`Mission`]: one drone's mission from connecting to disarming, as a state machine.
+//! - [`Flight`]: the whole flight, every drone's mission, the poses, the tick and the
+//!   fleet-wide decisions (take off together, land together, stop, emergency stop), fed
+//!   mocap frames, link reports and the clock.
 //! - [`Planning`]: the 10 Hz planner tick: one snapshot of every drone, the configured
 //!   planner, position setpoints, the safety filter, and an [`Action`] per drone
 //!   (docs/station.md).
@@ -61,6 +64,7 @@ mod build;
 mod checks;
 mod diagnostic;
 pub mod fleet;
+pub mod flight;
 pub mod mission;
 mod pace;
 pub mod planning;
@@ -74,6 +78,7 @@ use std::path::Path;
 pub use budget::RadioLoad;
 pub use diagnostic::{Diagnostic, Diagnostics, LineCol, Severity, line_col};
 pub use fleet::{Arena, Drone, Fleet, Mocap, Planner, Radio, RigidBody, Safety, Transmission, UpAxis};
+pub use flight::{BodySample, Flight, FlightEvent, Forward, LinkCommand, LinkReport};
 pub use mission::{Mission, MissionCommand, MissionInput, Phase, Refusal};
 pub use pace::Pace;
 pub use planning::{Action, MethodError, Planning, Setpoint, configured_method, method_with_policy};
