@@ -11,6 +11,7 @@
 //! - [`Planning`]: the 10 Hz planner tick: one snapshot of every drone, the configured
 //!   planner, position setpoints, the safety filter, and an [`Action`] per drone
 //!   (docs/station.md).
+//! - [`status`]: the live status table and the safety events as log lines.
 //!
 //! What this crate does not do: no networking, no threads, no async, no clock. Time is the
 //! station's monotonic clock in seconds, passed into every call, so tests and replay run in
@@ -67,6 +68,7 @@ pub mod planning;
 pub mod pose_store;
 pub mod safety;
 mod schema;
+pub mod status;
 mod uri;
 
 use std::path::Path;
@@ -79,6 +81,7 @@ pub use pace::Pace;
 pub use planning::{Action, MethodError, Planning, Setpoint, configured_method, method_with_policy};
 pub use pose_store::{Freshness, Pose, PoseRejected, PoseStore, Vec3};
 pub use safety::{DroneTick, HoldReason, LandReason, SafetyEvent, SafetyFilter, Verdict};
+pub use status::{StatusRow, describe_event, render_table};
 pub use uri::{Datarate, MAX_CHANNEL, RadioUri, UriError};
 
 /// The result of checking a fleet file: the fleet if there is no error, and every finding.
