@@ -12,6 +12,8 @@
 //!   planner, position setpoints, the safety filter, and an [`Action`] per drone
 //!   (docs/station.md).
 //! - [`status`]: the live status table and the safety events as log lines.
+//! - [`summary`]: a flight's figures (arrivals, collisions, separation, distance,
+//!   smoothness) as text, JSON and an SVG of the trajectories (docs/station.md).
 //!
 //! What this crate does not do: no networking, no threads, no async, no clock. Time is the
 //! station's monotonic clock in seconds, passed into every call, so tests and replay run in
@@ -69,6 +71,7 @@ pub mod pose_store;
 pub mod safety;
 mod schema;
 pub mod status;
+pub mod summary;
 mod uri;
 
 use std::path::Path;
@@ -82,6 +85,7 @@ pub use planning::{Action, MethodError, Planning, Setpoint, configured_method, m
 pub use pose_store::{Freshness, Pose, PoseRejected, PoseStore, Vec3};
 pub use safety::{DroneTick, HoldReason, LandReason, SafetyEvent, SafetyFilter, Verdict};
 pub use status::{StatusRow, describe_event, render_table};
+pub use summary::{DroneSummary, FlightLog, Summary, SvgError};
 pub use uri::{Datarate, MAX_CHANNEL, RadioUri, UriError};
 
 /// The result of checking a fleet file: the fleet if there is no error, and every finding.

@@ -1,0 +1,388 @@
+//! What a flight measured: a [`FlightLog`] the runtime feeds once per planner tick, and the
+//! [`Summary`] it prints, writes as `--summary FILE.json` and draws as an SVG at the end of
+//! `rpf fly`, `rpf sim` and `rpf replay`.
+//!
+//! The figures follow the paper's metrics as `rpf eval` computes them in simulation
+//! (`rpf_sim::Metrics`), measured here on the mocap positions rather than on a model:
+//!
+//! - **Distance**: the horizontal path length between successive ticks, summed over the
+//!   steps that began with the drone in the air ([`Phase::TakingOff`] through
+//!   [`Phase::Landing`], and [`Phase::LinkLost`] / [`Phase::LandTimeout`]); the *flying*
+//!   distance sums only the steps that began in [`Phase::Flying`], the part the planner
+//!   flew, which is what the paper's travelling distance l measures. A step counts for the
+//!   phase it began in because that phase decided the setpoint the drone flew it under.
+//! - **Smoothness** ξ: Σ_t ‖v_t − v_{t−1}‖ / ‖v_t‖ over a drone's T steps of motion while
+//!   flying, divided by T, with velocities from successive positions (0 for straight lines).
+//! - **Collisions**: two airborne drones closer than 2r horizontally (r the planner's safety
+//!   radius) count once per contact: again only after they have separated.
+//! - **Minimum separation**: the least horizontal distance between two drones that are both
+//!   airborne, over the fleet and per drone.
+//!
+//! The log keeps every drone's trajectory for the plot, so it grows with the flight: it is
+//! fed after [`crate::Planning::tick`], outside the tick's allocation-free path, and reserves
+//! [`TRAJECTORY_RESERVE_S`] of samples up front so a typical flight never reallocates.
+
+use std::fmt;
+
+use rpf_planner::Vec2;
+use serde::{Deserialize, Serialize};
+
+use crate::fleet::Fleet;
+use crate::mission::Phase;
+use crate::pose_store::Vec3;
+
+mod svg;
+
+pub use svg::SvgError;
+
+/// Flight time the trajectories have room for before they first grow, s: a lab flight
+/// across a 4 m arena at 0.5 m/s takes well under a minute; two leaves room for takeoff,
+/// holds and landing.
+pub const TRAJECTORY_RESERVE_S: f64 = 120.0;
+
+/// Below this speed a flying step is a hover, m/s: Motive's sub-millimetre noise over a
+/// 0.1 s tick is about 1 cm/s in a random direction, which would count as a turn of up to
+/// 2 per step in ξ. A tenth of the default planner speed keeps hovers (separation holds,
+/// stale poses) out of ξ while every step at cruise speed counts.
+pub const MOVING_SPEED: f64 = 0.05;
+
+/// Whether a drone in `phase` may be in the air (as [`crate::Mission::airborne`]).
+fn airborne(phase: Phase) -> bool {
+    matches!(
+        phase,
+        Phase::TakingOff
+            | Phase::Flying
+            | Phase::Holding
+            | Phase::Landing
+            | Phase::LinkLost
+            | Phase::LandTimeout
+    )
+}
+
+/// One drone's measurements so far.
+#[derive(Clone, Debug)]
+struct Track {
+    /// Horizontal positions while airborne, one per tick.
+    path: Vec<Vec2>,
+    /// Position and phase at the previous tick.
+    last: Option<(Vec3, Phase)>,
+    distance: f64,
+    flying_distance: f64,
+    /// The last velocity above [`MOVING_SPEED`] while flying: the one the next is compared to.
+    velocity: Option<Vec2>,
+    turning: f64,
+    moving_steps: usize,
+    flew: bool,
+    arrived: bool,
+    min_separation: Option<f64>,
+    position: Option<Vec3>,
+}
+
+/// The measurements of a flight, accumulated tick by tick ([`FlightLog::observe`]).
+#[derive(Clone, Debug)]
+pub struct FlightLog {
+    names: Vec<String>,
+    enabled: Vec<bool>,
+    /// Collision distance: 2r.
+    contact_distance: f64,
+    tracks: Vec<Track>,
+    /// `contacts[a * n + b]` for a < b: whether the pair was in contact at the last tick.
+    contacts: Vec<bool>,
+    collisions: usize,
+    min_separation: Option<f64>,
+    first: Option<f64>,
+    now: Option<f64>,
+}
+
+impl FlightLog {
+    /// An empty log of `fleet`; drone `i` is `fleet.drones[i]` in every call.
+    pub fn new(fleet: &Fleet) -> Self {
+        let n = fleet.drones.len();
+        let samples = (TRAJECTORY_RESERVE_S * fleet.planner.rate_hz).ceil() as usize;
+        let tracks = fleet
+            .drones
+            .iter()
+            .map(|d| Track {
+                path: Vec::with_capacity(if d.enabled { samples } else { 0 }),
+                last: None,
+                distance: 0.0,
+                flying_distance: 0.0,
+                velocity: None,
+                turning: 0.0,
+                moving_steps: 0,
+                flew: false,
+                arrived: false,
+                min_separation: None,
+                position: None,
+            })
+            .collect();
+        FlightLog {
+            names: fleet.drones.iter().map(|d| d.name.clone()).collect(),
+            enabled: fleet.drones.iter().map(|d| d.enabled).collect(),
+            contact_distance: 2.0 * fleet.planner.params.safety_radius,
+            tracks,
+            contacts: vec![false; n * n],
+            collisions: 0,
+            min_separation: None,
+            first: None,
+            now: None,
+        }
+    }
+
+    /// One tick at `now` (station clock, s): every drone's latest mocap position (`None`
+    /// until Motive has seen it) and its mission's phase after the tick.
+    ///
+    /// # Panics
+    /// If `positions` or `phases` is not as long as the fleet.
+    pub fn observe(&mut self, now: f64, positions: &[Option<Vec3>], phases: &[Phase]) {
+        let n = self.tracks.len();
+        assert!(positions.len() == n && phases.len() == n, "one position and phase per drone of the fleet");
+        let dt = self.now.map(|t| now - t);
+        self.first.get_or_insert(now);
+        self.now = Some(now);
+        for (track, (&position, &phase)) in self.tracks.iter_mut().zip(positions.iter().zip(phases)) {
+            track.step(dt, position, phase);
+        }
+        self.separations(positions, phases);
+    }
+
+    /// Distances between the drones in the air, and contact onsets.
+    fn separations(&mut self, positions: &[Option<Vec3>], phases: &[Phase]) {
+        let n = self.tracks.len();
+        for a in 0..n {
+            for b in a + 1..n {
+                let pair = match (positions[a], positions[b]) {
+                    (Some(pa), Some(pb)) if airborne(phases[a]) && airborne(phases[b]) => {
+                        Some((pa.xy() - pb.xy()).norm())
+                    }
+                    _ => None,
+                };
+                let touching = pair.is_some_and(|d| d < self.contact_distance);
+                let was = std::mem::replace(&mut self.contacts[a * n + b], touching);
+                if touching && !was {
+                    self.collisions += 1;
+                }
+                if let Some(d) = pair {
+                    let least = |m: Option<f64>| Some(m.map_or(d, |m| m.min(d)));
+                    self.min_separation = least(self.min_separation);
+                    self.tracks[a].min_separation = least(self.tracks[a].min_separation);
+                    self.tracks[b].min_separation = least(self.tracks[b].min_separation);
+                }
+            }
+        }
+    }
+
+    /// The figures so far, with `phases` (every mission's phase at the end) deciding which
+    /// drones landed and how each mission ended. [`Summary::recording`] is left for the
+    /// caller, which knows where the recording went.
+    ///
+    /// # Panics
+    /// If `phases` is not as long as the fleet.
+    pub fn summary(&self, phases: &[Phase]) -> Summary {
+        assert_eq!(phases.len(), self.tracks.len(), "one phase per drone of the fleet");
+        let drones: Vec<DroneSummary> = self
+            .tracks
+            .iter()
+            .zip(&self.names)
+            .zip(&self.enabled)
+            .zip(phases)
+            .map(|(((t, name), &enabled), &phase)| DroneSummary {
+                name: name.clone(),
+                enabled,
+                outcome: outcome(enabled, phase, t.arrived),
+                arrived: t.arrived,
+                landed: enabled && matches!(phase, Phase::Done | Phase::Disarming),
+                distance_m: t.distance,
+                flying_distance_m: t.flying_distance,
+                smoothness: (t.moving_steps > 0).then(|| t.turning / t.moving_steps as f64),
+                min_separation_m: t.min_separation,
+                final_position: t.position.map(|p| [p.x, p.y, p.z]),
+            })
+            .collect();
+        let flown: Vec<f64> = self.tracks.iter().filter(|t| t.flew).map(|t| t.flying_distance).collect();
+        let smooth: Vec<f64> = drones.iter().filter_map(|d| d.smoothness).collect();
+        Summary {
+            duration_s: self.now.zip(self.first).map_or(0.0, |(last, first)| last - first),
+            arrived: drones.iter().filter(|d| d.arrived).count(),
+            landed: drones.iter().filter(|d| d.landed).count(),
+            collisions: self.collisions,
+            min_separation_m: self.min_separation,
+            mean_flying_distance_m: mean(&flown),
+            mean_smoothness: mean(&smooth),
+            recording: None,
+            drones,
+        }
+    }
+
+    /// The horizontal positions of drone `drone` while airborne, one per tick.
+    ///
+    /// # Panics
+    /// If `drone` is not in the fleet.
+    pub fn trajectory(&self, drone: usize) -> &[Vec2] {
+        &self.tracks[drone].path
+    }
+}
+
+impl Track {
+    /// The step from the previous tick (`dt` s ago, `None` at the first tick) to this one.
+    fn step(&mut self, dt: Option<f64>, position: Option<Vec3>, phase: Phase) {
+        let last = self.last.take();
+        if position.is_some() {
+            self.position = position;
+        }
+        self.arrived |= phase == Phase::Holding;
+        self.flew |= phase == Phase::Flying;
+        let Some(p) = position else { return };
+        self.last = Some((p, phase));
+        let was = last.map(|(_, phase)| phase);
+        if airborne(phase) || was.is_some_and(airborne) {
+            self.path.push(p.xy());
+        }
+        let (Some((q, was)), Some(dt)) = (last, dt) else { return };
+        let moved = p.xy() - q.xy();
+        if airborne(was) {
+            self.distance += moved.norm();
+        }
+        if was != Phase::Flying || dt <= 0.0 {
+            return;
+        }
+        self.flying_distance += moved.norm();
+        let v = moved / dt;
+        let speed = v.norm();
+        if speed < MOVING_SPEED {
+            return;
+        }
+        // The first step of flight follows a vertical takeoff: it counts in T but has no
+        // previous velocity to turn from (rpf_sim charges it against the initial heading).
+        self.moving_steps += 1;
+        if let Some(u) = self.velocity {
+            self.turning += (v - u).norm() / speed;
+        }
+        self.velocity = Some(v);
+    }
+}
+
+fn mean(values: &[f64]) -> Option<f64> {
+    (!values.is_empty()).then(|| values.iter().sum::<f64>() / values.len() as f64)
+}
+
+/// How a drone's mission ended, in a few words.
+fn outcome(enabled: bool, phase: Phase, arrived: bool) -> String {
+    if !enabled {
+        return "disabled".to_owned();
+    }
+    match phase {
+        Phase::Done | Phase::Disarming if arrived => "landed".to_owned(),
+        Phase::Done | Phase::Disarming => "landed short of its goal".to_owned(),
+        Phase::LinkLost => "link lost in flight".to_owned(),
+        Phase::LandTimeout => "landing timed out".to_owned(),
+        Phase::Refused(_) => phase.to_string(),
+        Phase::TakingOff | Phase::Flying | Phase::Holding | Phase::Landing => format!("still {phase}"),
+        Phase::Connecting | Phase::Configuring | Phase::AwaitingPose | Phase::Arming | Phase::Ready => {
+            format!("ended while {phase}")
+        }
+    }
+}
+
+/// What a flight measured, for the terminal ([`fmt::Display`]) and `--summary FILE.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// From the first tick observed to the last, s.
+    pub duration_s: f64,
+    /// Every drone, enabled or not, in file order.
+    pub drones: Vec<DroneSummary>,
+    /// Drones that reached their goal (within r: the mission held there).
+    pub arrived: usize,
+    /// Drones that took off and ended landed and disarmed.
+    pub landed: usize,
+    /// Robot–robot contacts (closer than 2r while both airborne), each counted once.
+    pub collisions: usize,
+    /// Least horizontal distance between two airborne drones, m.
+    pub min_separation_m: Option<f64>,
+    /// The planner's travelling distance averaged over the drones that flew, m.
+    pub mean_flying_distance_m: Option<f64>,
+    /// Smoothness ξ averaged over the drones that moved while flying.
+    pub mean_smoothness: Option<f64>,
+    /// Where the flight was recorded (set by the caller).
+    pub recording: Option<String>,
+}
+
+/// One drone's part of a [`Summary`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DroneSummary {
+    /// Its name in the fleet file.
+    pub name: String,
+    /// Whether it was meant to fly.
+    pub enabled: bool,
+    /// How its mission ended ("landed", "refused: not at its start (0.32 m)", "link lost in
+    /// flight", "landing timed out", "disabled", …).
+    pub outcome: String,
+    /// Whether it reached its goal.
+    pub arrived: bool,
+    /// Whether it took off and ended landed.
+    pub landed: bool,
+    /// Horizontal distance flown while airborne, m.
+    pub distance_m: f64,
+    /// Horizontal distance flown while the planner flew it, m (the paper's l).
+    pub flying_distance_m: f64,
+    /// Its smoothness ξ, if it moved while flying.
+    pub smoothness: Option<f64>,
+    /// Least horizontal distance to another airborne drone while it was airborne, m.
+    pub min_separation_m: Option<f64>,
+    /// Its last mocap position, m.
+    pub final_position: Option<[f64; 3]>,
+}
+
+impl fmt::Display for Summary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let enabled = self.drones.iter().filter(|d| d.enabled).count();
+        write!(
+            f,
+            "flight of {:.1} s: {}/{enabled} arrived, {}/{enabled} landed, {} collision{}",
+            self.duration_s,
+            self.arrived,
+            self.landed,
+            self.collisions,
+            if self.collisions == 1 { "" } else { "s" }
+        )?;
+        if let Some(m) = self.min_separation_m {
+            write!(f, ", min separation {m:.2} m")?;
+        }
+        writeln!(f)?;
+        let name_w = self.drones.iter().map(|d| d.name.chars().count()).max().unwrap_or(0);
+        let outcome_w = self.drones.iter().map(|d| d.outcome.chars().count()).max().unwrap_or(0);
+        for d in &self.drones {
+            let line = format!("  {:<name_w$}  {:<outcome_w$}", d.name, d.outcome);
+            if d.distance_m > 0.0 || d.arrived || d.landed {
+                write!(
+                    f,
+                    "{line}  {:<11}  {:.2} m ({:.2} m flying)",
+                    if d.arrived { "arrived" } else { "not arrived" },
+                    d.distance_m,
+                    d.flying_distance_m
+                )?;
+                if let Some(s) = d.smoothness {
+                    write!(f, "  ξ {s:.3}")?;
+                }
+                if let Some(m) = d.min_separation_m {
+                    write!(f, "  sep {m:.2} m")?;
+                }
+                writeln!(f)?;
+            } else {
+                writeln!(f, "{}", line.trim_end())?;
+            }
+        }
+        if let (Some(l), Some(xi)) = (self.mean_flying_distance_m, self.mean_smoothness) {
+            writeln!(f, "  mean flying distance {l:.2} m, mean smoothness ξ {xi:.3}")?;
+        } else if let Some(l) = self.mean_flying_distance_m {
+            writeln!(f, "  mean flying distance {l:.2} m")?;
+        }
+        if let Some(r) = &self.recording {
+            writeln!(f, "  recording: {r}")?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests;
