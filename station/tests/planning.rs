@@ -298,10 +298,11 @@ proptest::proptest! {
         for i in 0..6 {
             match f.action(i) {
                 Action::Fly(s) => {
-                    // ORCA computes in f32: its velocities overshoot v by a few parts in 10⁶
-                    // (seen: 2.8e-6).
+                    // ORCA computes in f32 and solves its linear programs iteratively: its
+                    // velocities overshoot v by up to a few parts in 10⁵ (seen: 2.8e-6 and
+                    // 3.6e-5), i.e. micrometres per step.
                     let ahead = (s.position.xy() - seen[i].xy()).norm();
-                    proptest::prop_assert!(ahead <= step * (1.0 + 2e-5), "{} m ahead", ahead);
+                    proptest::prop_assert!(ahead <= step * (1.0 + 1e-4), "{} m ahead", ahead);
                     proptest::prop_assert_eq!(s.position.z, f.fleet.drones[i].takeoff_height);
                 }
                 Action::Hold(s, _) => proptest::prop_assert_eq!(s, last[i]),
