@@ -150,6 +150,15 @@ impl<W: Write + Seek> Recorder<W> {
         Ok(())
     }
 
+    /// Writes an MCAP metadata record `name`: facts about the whole file (the station stores
+    /// its fleet file and clock origin so a replay can rebuild the flight). Metadata records
+    /// sit between chunks, not in one, so one written at the start survives a crash that cuts
+    /// the file later, and `mcap list metadata` and Foxglove show it without reading messages.
+    pub fn write_metadata(&mut self, name: &str, metadata: &BTreeMap<String, String>) -> Result<(), Error> {
+        let record = mcap::records::Metadata { name: name.to_owned(), metadata: metadata.clone() };
+        self.writer.write_metadata(&record).map_err(mcap_error(format!("write metadata {name}")))
+    }
+
     /// Records a raw NatNet datagram received at `received`.
     pub fn record_datagram(&mut self, received: Duration, datagram: &[u8]) -> Result<(), Error> {
         self.write(self.datagrams, received, datagram)

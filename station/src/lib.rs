@@ -11,6 +11,9 @@
 //! - [`Planning`]: the 10 Hz planner tick: one snapshot of every drone, the configured
 //!   planner, position setpoints, the safety filter, and an [`Action`] per drone
 //!   (docs/station.md).
+//! - [`record`]: the flight recording: the station's channels (setpoints, CRTP bytes, gains,
+//!   phases, events) and the fleet in the MCAP file beside the mocap ones, read back and
+//!   compared with a replay's setpoints (docs/recording.md); this module writes files.
 //!
 //! What this crate does not do: no networking, no threads, no async, no clock. Time is the
 //! station's monotonic clock in seconds, passed into every call, so tests and replay run in
@@ -65,6 +68,7 @@ pub mod mission;
 mod pace;
 pub mod planning;
 pub mod pose_store;
+pub mod record;
 pub mod safety;
 mod schema;
 mod uri;

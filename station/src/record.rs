@@ -1,0 +1,388 @@
+//! The flight recording: the station's channels in the MCAP file of a flight, and reading them
+//! back.
+//!
+//! A flight is one MCAP file. [`FlightRecorder`] wraps rpf-mocap's [`Recorder`], which writes
+//! the motion capture (the raw NatNet datagrams, the record of truth, and the decoded poses),
+//! and adds what the station decided and sent: the setpoints, the raw CRTP packets per drone,
+//! the planner's gains, the mission phases and the events, plus a metadata record with the
+//! fleet file and the station's clock origin, so a replay rebuilds the same fleet and runs
+//! it on the same clock. docs/recording.md lists every channel and key.
+//!
+//! [`FlightRecord::read`] reads the station's side back (`rpf_mocap::Recording::from_mcap`
+//! reads the mocap side of the same file); [`compare_setpoints`] pairs the recorded setpoints
+//! with those a replay produced and reports the largest difference.
+//!
+//! Unlike the rest of this crate this module does I/O: it writes and reads files. It keeps
+//! no clock: every record takes its log time (since the UNIX epoch, the mocap channels'
+//! clock) and its station time `t` as arguments.
+
+mod compare;
+mod read;
+#[cfg(test)]
+mod tests;
+
+use std::collections::{BTreeMap, HashMap};
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use rpf_mocap::{PoseFrame, Recorder};
+use serde::Serialize;
+
+use crate::planning::Action;
+use crate::safety::HoldReason;
+
+pub use compare::{SetpointComparison, compare_setpoints};
+pub use read::{FlightRecord, RecordedEvent, RecordedGains, RecordedPhase, RecordedSetpoint};
+
+/// Topic of the setpoints streamed to the drones (JSON, schema `rpf.station.Setpoint`).
+pub const SETPOINTS_TOPIC: &str = "/station/setpoints";
+/// Topic of the planner's gains per drone and tick (JSON, schema `rpf.station.Gains`).
+pub const GAINS_TOPIC: &str = "/station/gains";
+/// Topic of the drones' mission phases (JSON, schema `rpf.station.Phase`).
+pub const PHASES_TOPIC: &str = "/station/phases";
+/// Topic of the station's events (JSON, schema `rpf.station.Event`).
+pub const EVENTS_TOPIC: &str = "/station/events";
+/// Prefix of the per-drone CRTP topics: `/crtp/<drone name>`.
+pub const CRTP_TOPIC_PREFIX: &str = "/crtp/";
+/// Message encoding of the CRTP topics: one whole packet as sent, header byte first.
+pub const CRTP_ENCODING: &str = "crtp";
+/// Name of the MCAP metadata record holding the keys below.
+pub const METADATA_NAME: &str = "rpf.station";
+/// Metadata key: the fleet file's text, byte for byte.
+pub const FLEET_TEXT_KEY: &str = "fleet_text";
+/// Metadata key: where the fleet file came from (its path as given), for messages.
+pub const FLEET_ORIGIN_KEY: &str = "fleet_origin";
+/// Metadata key: station time 0 in nanoseconds since the UNIX epoch (decimal integer).
+pub const CLOCK_ORIGIN_KEY: &str = "clock_origin_ns";
+
+const SETPOINT_SCHEMA: &str = r#"{"title":"rpf.station.Setpoint","type":"object","properties":{
+"t":{"type":"number","description":"station time, s"},
+"drone":{"type":"integer","description":"index in the fleet file"},
+"name":{"type":"string","description":"drone name"},
+"kind":{"type":"string","enum":["fly","hold"]},
+"reason":{"type":"string","enum":["pose_stale","non_finite","separation"],"description":"why it holds (hold only)"},
+"x":{"type":"number","description":"m, Z-up world"},"y":{"type":"number"},"z":{"type":"number"},
+"yaw":{"type":"number","description":"rad, counter-clockwise from +x"}}}"#;
+
+const GAINS_SCHEMA: &str = r#"{"title":"rpf.station.Gains","type":"object","properties":{
+"t":{"type":"number","description":"station time, s"},
+"drone":{"type":"integer"},"name":{"type":"string"},
+"eta":{"type":"number","description":"repulsive gain"},
+"lambda":{"type":"number","description":"attractive gain"}}}"#;
+
+const PHASE_SCHEMA: &str = r#"{"title":"rpf.station.Phase","type":"object","properties":{
+"t":{"type":"number","description":"station time, s"},
+"drone":{"type":"integer"},"name":{"type":"string"},
+"phase":{"type":"string","description":"the phase the drone entered"}}}"#;
+
+const EVENT_SCHEMA: &str = r#"{"title":"rpf.station.Event","type":"object","properties":{
+"t":{"type":"number","description":"station time, s"},
+"kind":{"type":"string"},
+"drone":{"type":["string","null"],"description":"drone name, null for the whole station"},
+"text":{"type":"string"}}}"#;
+
+/// Why a flight recording could not be written or read. Every variant names the file.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RecordError {
+    /// Writing failed (disk full, file removed, …); `what` says which record.
+    #[error("{}: {what}: {source}", path.display())]
+    Write {
+        /// The recording.
+        path: PathBuf,
+        /// What was being written ("setpoint", "CRTP packet for cf2", …).
+        what: String,
+        /// rpf-mocap's error, with the MCAP or OS error inside.
+        #[source]
+        source: rpf_mocap::Error,
+    },
+    /// The file could not be read.
+    #[error("{}: {source}", path.display())]
+    Read {
+        /// The recording.
+        path: PathBuf,
+        /// The operating system's reason.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file is not an MCAP file, or its records contradict each other.
+    #[error("{}: {reason}", path.display())]
+    Mcap {
+        /// The recording.
+        path: PathBuf,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A message on a station topic is not the JSON its schema describes.
+    #[error("{}: message {index} on {topic}: {source}", path.display())]
+    Message {
+        /// The recording.
+        path: PathBuf,
+        /// The topic.
+        topic: String,
+        /// Index of the message among that topic's messages, from 0 in file order.
+        index: usize,
+        /// What serde_json found, with line and column inside the message.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// A record could not be turned into JSON (not expected: the records are plain numbers
+    /// and strings).
+    #[error("{}: {what} as JSON: {source}", path.display())]
+    Encode {
+        /// The recording.
+        path: PathBuf,
+        /// What was being written.
+        what: String,
+        /// serde_json's reason.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// A key of the `rpf.station` metadata record has a value that does not parse.
+    #[error("{}: metadata {key} = {value:?} is not {expected}", path.display())]
+    Metadata {
+        /// The recording.
+        path: PathBuf,
+        /// The key.
+        key: &'static str,
+        /// Its value.
+        value: String,
+        /// What it should be.
+        expected: &'static str,
+    },
+}
+
+/// A flight being recorded: the mocap channels of [`Recorder`] and the station's own.
+///
+/// Chunks are closed every second of log time (see [`Self::set_flush_interval`]), so a crash
+/// loses at most the last second; [`Self::finish`] writes the index.
+pub struct FlightRecorder {
+    path: PathBuf,
+    recorder: Recorder<BufWriter<File>>,
+    setpoints: u16,
+    gains: u16,
+    phases: u16,
+    events: u16,
+    /// One channel per drone, created when its first packet is recorded.
+    crtp: HashMap<String, u16>,
+}
+
+#[derive(Serialize)]
+struct SetpointOut<'a> {
+    t: f64,
+    drone: usize,
+    name: &'a str,
+    kind: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    reason: Option<&'static str>,
+    x: f64,
+    y: f64,
+    z: f64,
+    yaw: f64,
+}
+
+#[derive(Serialize)]
+struct GainsOut<'a> {
+    t: f64,
+    drone: usize,
+    name: &'a str,
+    eta: f64,
+    lambda: f64,
+}
+
+#[derive(Serialize)]
+struct PhaseOut<'a> {
+    t: f64,
+    drone: usize,
+    name: &'a str,
+    phase: &'a str,
+}
+
+#[derive(Serialize)]
+struct EventOut<'a> {
+    t: f64,
+    kind: &'a str,
+    drone: Option<&'a str>,
+    text: &'a str,
+}
+
+/// The label of a hold reason on [`SETPOINTS_TOPIC`].
+fn hold_label(reason: HoldReason) -> &'static str {
+    match reason {
+        HoldReason::PoseStale => "pose_stale",
+        HoldReason::NonFinite => "non_finite",
+        HoldReason::Separation => "separation",
+    }
+}
+
+impl FlightRecorder {
+    /// Creates (or truncates) the recording at `path`. The fleet file's text and origin and
+    /// the clock origin (station time 0, since the UNIX epoch) go into the `rpf.station`
+    /// metadata record; `mocap_metadata` goes on the `/natnet/datagram` channel, as
+    /// `rpf mocap record` writes it (`server`, `mode`, `up_axis_of_stream`).
+    pub fn create(
+        path: &Path,
+        fleet_text: &str,
+        fleet_origin: &str,
+        clock_origin: Duration,
+        mocap_metadata: &BTreeMap<String, String>,
+    ) -> Result<Self, RecordError> {
+        let err = |what: &str| {
+            let what = what.to_owned();
+            move |source| RecordError::Write { path: path.to_owned(), what, source }
+        };
+        let mut recorder = Recorder::create(path, mocap_metadata).map_err(err("create"))?;
+        let metadata = BTreeMap::from([
+            (FLEET_TEXT_KEY.to_owned(), fleet_text.to_owned()),
+            (FLEET_ORIGIN_KEY.to_owned(), fleet_origin.to_owned()),
+            (CLOCK_ORIGIN_KEY.to_owned(), clock_origin.as_nanos().to_string()),
+        ]);
+        recorder.write_metadata(METADATA_NAME, &metadata).map_err(err("metadata"))?;
+        let mut json = |topic: &str, schema: &str, data: &str| {
+            recorder
+                .add_channel(topic, "json", Some((schema, "jsonschema", data.as_bytes())), &BTreeMap::new())
+                .map_err(err(topic))
+        };
+        let setpoints = json(SETPOINTS_TOPIC, "rpf.station.Setpoint", SETPOINT_SCHEMA)?;
+        let gains = json(GAINS_TOPIC, "rpf.station.Gains", GAINS_SCHEMA)?;
+        let phases = json(PHASES_TOPIC, "rpf.station.Phase", PHASE_SCHEMA)?;
+        let events = json(EVENTS_TOPIC, "rpf.station.Event", EVENT_SCHEMA)?;
+        Ok(Self { path: path.to_owned(), recorder, setpoints, gains, phases, events, crtp: HashMap::new() })
+    }
+
+    /// How much log time may sit in an open chunk (default 1 s): what a crash can lose.
+    pub fn set_flush_interval(&mut self, interval: Duration) {
+        self.recorder.set_flush_interval(interval);
+    }
+
+    fn error(&self, what: impl Into<String>) -> impl FnOnce(rpf_mocap::Error) -> RecordError {
+        let (path, what) = (self.path.clone(), what.into());
+        move |source| RecordError::Write { path, what, source }
+    }
+
+    fn write_json(
+        &mut self,
+        channel: u16,
+        log_time: Duration,
+        what: &str,
+        value: &impl Serialize,
+    ) -> Result<(), RecordError> {
+        // A NaN is written as null, which the reader takes back as NaN.
+        let json = serde_json::to_vec(value).map_err(|source| RecordError::Encode {
+            path: self.path.clone(),
+            what: what.to_owned(),
+            source,
+        })?;
+        self.recorder.write(channel, log_time, &json).map_err(self.error(what))
+    }
+
+    /// Records a raw NatNet datagram received at `received` (see [`Recorder::record_datagram`]).
+    pub fn record_datagram(&mut self, received: Duration, datagram: &[u8]) -> Result<(), RecordError> {
+        self.recorder.record_datagram(received, datagram).map_err(self.error("NatNet datagram"))
+    }
+
+    /// Records a decoded frame on the pose and transform channels (see [`Recorder::record_frame`]).
+    pub fn record_frame(&mut self, frame: &PoseFrame) -> Result<(), RecordError> {
+        self.recorder.record_frame(frame).map_err(self.error(format!("frame {}", frame.frame_number)))
+    }
+
+    /// Records the setpoint of `action` for drone `drone` (`name`) at station time `t`: a
+    /// [`Action::Fly`] or [`Action::Hold`] (with its reason). [`Action::Land`] and
+    /// [`Action::Idle`] stream no setpoint and record nothing; the phases and events say why.
+    pub fn record_setpoint(
+        &mut self,
+        log_time: Duration,
+        t: f64,
+        drone: usize,
+        name: &str,
+        action: &Action,
+    ) -> Result<(), RecordError> {
+        let (setpoint, kind, reason) = match action {
+            Action::Fly(s) => (s, "fly", None),
+            Action::Hold(s, reason) => (s, "hold", Some(hold_label(*reason))),
+            Action::Land(_) | Action::Idle => return Ok(()),
+        };
+        let p = setpoint.position;
+        let out = SetpointOut { t, drone, name, kind, reason, x: p.x, y: p.y, z: p.z, yaw: setpoint.yaw };
+        self.write_json(self.setpoints, log_time, "setpoint", &out)
+    }
+
+    /// Records one CRTP packet the station sent to drone `name`, header byte first, on
+    /// `/crtp/<name>`.
+    pub fn record_crtp(&mut self, log_time: Duration, name: &str, packet: &[u8]) -> Result<(), RecordError> {
+        let channel = match self.crtp.get(name) {
+            Some(&channel) => channel,
+            None => {
+                let topic = format!("{CRTP_TOPIC_PREFIX}{name}");
+                let metadata = BTreeMap::from([("drone".to_owned(), name.to_owned())]);
+                let channel = self
+                    .recorder
+                    .add_channel(&topic, CRTP_ENCODING, None, &metadata)
+                    .map_err(self.error(format!("channel {topic}")))?;
+                self.crtp.insert(name.to_owned(), channel);
+                channel
+            }
+        };
+        self.recorder.write(channel, log_time, packet).map_err(self.error(format!("CRTP packet for {name}")))
+    }
+
+    /// Records the gains (η, λ) the planner used for drone `drone` at station time `t`.
+    pub fn record_gains(
+        &mut self,
+        log_time: Duration,
+        t: f64,
+        drone: usize,
+        name: &str,
+        eta: f64,
+        lambda: f64,
+    ) -> Result<(), RecordError> {
+        self.write_json(self.gains, log_time, "gains", &GainsOut { t, drone, name, eta, lambda })
+    }
+
+    /// Records that drone `drone` entered `phase` (the station's label for it) at time `t`.
+    pub fn record_phase(
+        &mut self,
+        log_time: Duration,
+        t: f64,
+        drone: usize,
+        name: &str,
+        phase: &str,
+    ) -> Result<(), RecordError> {
+        self.write_json(self.phases, log_time, "phase", &PhaseOut { t, drone, name, phase })
+    }
+
+    /// Records an event of `kind` ("hold", "battery_low", "link_lost", …) at time `t`, about
+    /// drone `drone` or (`None`) the whole station.
+    pub fn record_event(
+        &mut self,
+        log_time: Duration,
+        t: f64,
+        kind: &str,
+        drone: Option<&str>,
+        text: &str,
+    ) -> Result<(), RecordError> {
+        self.write_json(self.events, log_time, "event", &EventOut { t, kind, drone, text })
+    }
+
+    /// Closes the open chunk and hands it to the OS: everything so far survives a crash.
+    pub fn flush(&mut self) -> Result<(), RecordError> {
+        self.recorder.flush().map_err(self.error("flush"))
+    }
+
+    /// Writes the summary and index: a complete file.
+    pub fn finish(self) -> Result<(), RecordError> {
+        let path = self.path;
+        let mut file = self.recorder.finish().map_err(|source| RecordError::Write {
+            path: path.clone(),
+            what: "finish".into(),
+            source,
+        })?;
+        file.flush().map_err(|source| RecordError::Write {
+            path: path.clone(),
+            what: "finish".into(),
+            source: rpf_mocap::Error::File { path: path.clone(), source },
+        })
+    }
+}

@@ -1,0 +1,321 @@
+//! Reading the station's side of a flight recording back.
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::Path;
+use std::time::Duration;
+
+use mcap::records::Record;
+use serde::{Deserialize, Deserializer};
+
+use super::{
+    CLOCK_ORIGIN_KEY, CRTP_TOPIC_PREFIX, EVENTS_TOPIC, FLEET_ORIGIN_KEY, FLEET_TEXT_KEY, GAINS_TOPIC,
+    METADATA_NAME, PHASES_TOPIC, RecordError, SETPOINTS_TOPIC,
+};
+use crate::planning::Action;
+
+/// A setpoint read from [`SETPOINTS_TOPIC`], or produced by a replay for comparison.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RecordedSetpoint {
+    /// Station time, s.
+    pub t: f64,
+    /// Index of the drone in the fleet file.
+    pub drone: usize,
+    /// The drone's name.
+    pub name: String,
+    /// A hold (the last setpoint again) rather than a planned step.
+    pub hold: bool,
+    /// m, Z-up world frame.
+    pub position: [f64; 3],
+    /// rad, counter-clockwise from +x.
+    pub yaw: f64,
+}
+
+impl RecordedSetpoint {
+    /// The setpoint `action` streams, as [`FlightRecorder::record_setpoint`](super::FlightRecorder::record_setpoint) records it, or
+    /// `None` for actions that stream none: what a replay compares with the recording.
+    pub fn from_action(t: f64, drone: usize, name: &str, action: &Action) -> Option<Self> {
+        let hold = matches!(action, Action::Hold(..));
+        action.setpoint().map(|s| Self {
+            t,
+            drone,
+            name: name.to_owned(),
+            hold,
+            position: s.position.into(),
+            yaw: s.yaw,
+        })
+    }
+}
+
+/// A phase change read from [`PHASES_TOPIC`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct RecordedPhase {
+    /// Station time, s.
+    pub t: f64,
+    /// Index of the drone in the fleet file.
+    pub drone: usize,
+    /// The drone's name.
+    pub name: String,
+    /// The phase's label.
+    pub phase: String,
+}
+
+/// Gains read from [`GAINS_TOPIC`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct RecordedGains {
+    /// Station time, s.
+    pub t: f64,
+    /// Index of the drone in the fleet file.
+    pub drone: usize,
+    /// The drone's name.
+    pub name: String,
+    /// Repulsive gain η.
+    pub eta: f64,
+    /// Attractive gain λ.
+    pub lambda: f64,
+}
+
+/// An event read from [`EVENTS_TOPIC`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct RecordedEvent {
+    /// Station time, s.
+    pub t: f64,
+    /// What kind of event.
+    pub kind: String,
+    /// The drone's name, `None` for the whole station.
+    pub drone: Option<String>,
+    /// What happened, for people.
+    pub text: String,
+}
+
+/// The station's side of a flight recording: metadata and the `/station/*` and `/crtp/*`
+/// channels, in file order. A recording of motion capture only (`rpf mocap record`) gives
+/// `None`s and empty lists.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FlightRecord {
+    /// The fleet file's text, to rebuild the fleet.
+    pub fleet_text: Option<String>,
+    /// Where the fleet file came from.
+    pub fleet_origin: Option<String>,
+    /// Station time 0, since the UNIX epoch.
+    pub clock_origin: Option<Duration>,
+    /// The setpoints streamed.
+    pub setpoints: Vec<RecordedSetpoint>,
+    /// The planner's gains.
+    pub gains: Vec<RecordedGains>,
+    /// The phase changes.
+    pub phases: Vec<RecordedPhase>,
+    /// The events.
+    pub events: Vec<RecordedEvent>,
+    /// CRTP packets sent, per drone name.
+    pub crtp_packets: BTreeMap<String, usize>,
+    /// Where and why reading stopped early, for a file cut off mid-write (a crash, a kill, a
+    /// full disk): everything before its last complete chunk was read.
+    pub truncated: Option<String>,
+}
+
+/// A null (a NaN when written) reads as NaN.
+fn number<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+#[derive(Deserialize)]
+#[serde(rename_all = "lowercase")]
+enum SetpointKind {
+    Fly,
+    Hold,
+}
+
+#[derive(Deserialize)]
+struct SetpointIn {
+    #[serde(deserialize_with = "number")]
+    t: f64,
+    drone: usize,
+    name: String,
+    kind: SetpointKind,
+    #[serde(deserialize_with = "number")]
+    x: f64,
+    #[serde(deserialize_with = "number")]
+    y: f64,
+    #[serde(deserialize_with = "number")]
+    z: f64,
+    #[serde(deserialize_with = "number")]
+    yaw: f64,
+}
+
+#[derive(Deserialize)]
+struct GainsIn {
+    #[serde(deserialize_with = "number")]
+    t: f64,
+    drone: usize,
+    name: String,
+    #[serde(deserialize_with = "number")]
+    eta: f64,
+    #[serde(deserialize_with = "number")]
+    lambda: f64,
+}
+
+#[derive(Deserialize)]
+struct PhaseIn {
+    #[serde(deserialize_with = "number")]
+    t: f64,
+    drone: usize,
+    name: String,
+    phase: String,
+}
+
+#[derive(Deserialize)]
+struct EventIn {
+    #[serde(deserialize_with = "number")]
+    t: f64,
+    kind: String,
+    drone: Option<String>,
+    text: String,
+}
+
+/// What a channel of the file holds, for the reader.
+enum Content {
+    Setpoints,
+    Gains,
+    Phases,
+    Events,
+    Crtp(String),
+    Other,
+}
+
+struct Channel {
+    topic: String,
+    content: Content,
+    /// Messages seen so far: the next message's index.
+    messages: usize,
+}
+
+impl FlightRecord {
+    /// Reads the station's channels and metadata of the recording at `path`, skipping the
+    /// mocap ones. A file cut off mid-write reads up to its last complete chunk and says so
+    /// in [`Self::truncated`]; a message that is not the JSON of its topic is an error.
+    pub fn read(path: &Path) -> Result<Self, RecordError> {
+        let bytes =
+            std::fs::read(path).map_err(|source| RecordError::Read { path: path.to_owned(), source })?;
+        Self::from_bytes(&bytes, path)
+    }
+
+    pub(super) fn from_bytes(bytes: &[u8], path: &Path) -> Result<Self, RecordError> {
+        let mcap_error = |reason: String| RecordError::Mcap { path: path.to_owned(), reason };
+        // The reader reports a bad magic like a cut: tell "not a recording" from "cut short".
+        if !bytes.starts_with(mcap::MAGIC) {
+            return Err(mcap_error("not an MCAP file (no MCAP magic at the start)".to_owned()));
+        }
+        let records =
+            mcap::read::ChunkFlattener::new_with_options(bytes, mcap::read::Options::IgnoreEndMagic.into())
+                .map_err(|e| mcap_error(format!("not an MCAP file: {e}")))?;
+        let mut record = FlightRecord::default();
+        let mut channels: HashMap<u16, Channel> = HashMap::new();
+        let mut data_end = false;
+        for r in records {
+            let r = match r {
+                Ok(r) => r,
+                Err(e) => {
+                    record.truncated = Some(format!("{}: {e}", path.display()));
+                    break;
+                }
+            };
+            match r {
+                Record::Metadata(m) if m.name == METADATA_NAME => record.metadata(&m.metadata, path)?,
+                Record::Channel(c) => {
+                    let content = match c.topic.as_str() {
+                        SETPOINTS_TOPIC => Content::Setpoints,
+                        GAINS_TOPIC => Content::Gains,
+                        PHASES_TOPIC => Content::Phases,
+                        EVENTS_TOPIC => Content::Events,
+                        topic => match topic.strip_prefix(CRTP_TOPIC_PREFIX) {
+                            Some(name) => {
+                                Content::Crtp(c.metadata.get("drone").map_or(name, |d| d).to_owned())
+                            }
+                            None => Content::Other,
+                        },
+                    };
+                    channels.insert(c.id, Channel { topic: c.topic, content, messages: 0 });
+                }
+                Record::Message { header, data } => {
+                    let Some(channel) = channels.get_mut(&header.channel_id) else {
+                        return Err(mcap_error(format!(
+                            "message {} on channel {}, which no channel record defines",
+                            header.sequence, header.channel_id
+                        )));
+                    };
+                    record.message(channel, &data, path)?;
+                    channel.messages += 1;
+                }
+                // The summary after it repeats the channels; the messages are all read.
+                Record::DataEnd(_) => {
+                    data_end = true;
+                    break;
+                }
+                _ => {}
+            }
+        }
+        if !data_end && record.truncated.is_none() {
+            record.truncated = Some(format!("{}: ends before its data end record", path.display()));
+        }
+        Ok(record)
+    }
+
+    fn metadata(&mut self, m: &BTreeMap<String, String>, path: &Path) -> Result<(), RecordError> {
+        self.fleet_text = m.get(FLEET_TEXT_KEY).cloned();
+        self.fleet_origin = m.get(FLEET_ORIGIN_KEY).cloned();
+        if let Some(value) = m.get(CLOCK_ORIGIN_KEY) {
+            let ns = value.parse::<u64>().map_err(|_| RecordError::Metadata {
+                path: path.to_owned(),
+                key: CLOCK_ORIGIN_KEY,
+                value: value.clone(),
+                expected: "a whole number of nanoseconds",
+            })?;
+            self.clock_origin = Some(Duration::from_nanos(ns));
+        }
+        Ok(())
+    }
+
+    fn message(&mut self, channel: &Channel, data: &[u8], path: &Path) -> Result<(), RecordError> {
+        fn parse<'a, T: Deserialize<'a>>(
+            data: &'a [u8],
+            channel: &Channel,
+            path: &Path,
+        ) -> Result<T, RecordError> {
+            serde_json::from_slice(data).map_err(|source| RecordError::Message {
+                path: path.to_owned(),
+                topic: channel.topic.clone(),
+                index: channel.messages,
+                source,
+            })
+        }
+        match &channel.content {
+            Content::Setpoints => {
+                let s: SetpointIn = parse(data, channel, path)?;
+                self.setpoints.push(RecordedSetpoint {
+                    t: s.t,
+                    drone: s.drone,
+                    name: s.name,
+                    hold: matches!(s.kind, SetpointKind::Hold),
+                    position: [s.x, s.y, s.z],
+                    yaw: s.yaw,
+                });
+            }
+            Content::Gains => {
+                let g: GainsIn = parse(data, channel, path)?;
+                let GainsIn { t, drone, name, eta, lambda } = g;
+                self.gains.push(RecordedGains { t, drone, name, eta, lambda });
+            }
+            Content::Phases => {
+                let PhaseIn { t, drone, name, phase } = parse(data, channel, path)?;
+                self.phases.push(RecordedPhase { t, drone, name, phase });
+            }
+            Content::Events => {
+                let EventIn { t, kind, drone, text } = parse(data, channel, path)?;
+                self.events.push(RecordedEvent { t, kind, drone, text });
+            }
+            Content::Crtp(name) => *self.crtp_packets.entry(name.clone()).or_default() += 1,
+            Content::Other => {}
+        }
+        Ok(())
+    }
+}
