@@ -8,8 +8,11 @@
 
 mod check;
 mod eval;
+mod fly;
 mod mocap;
+mod replay;
 mod sim;
+mod station_run;
 mod train;
 
 use std::process::ExitCode;
@@ -34,8 +37,12 @@ enum Command {
     Train(train::TrainArgs),
     /// Motion capture: probe a NatNet server, run a simulated Motive, record to MCAP.
     Mocap(mocap::MocapArgs),
-    /// Simulation: `--serve` runs a fleet's simulated Crazyflies on UDP and a simulated Motive.
+    /// Fly the fleet: Motive's poses, the Crazyradios, the planner; Ctrl-C lands all.
+    Fly(fly::FlyArgs),
+    /// The dry run: the same station flying simulated Crazyflies under a simulated Motive.
     Sim(sim::SimArgs),
+    /// Drive the station from recorded poses (MCAP, pcapng, Motive CSV).
+    Replay(replay::ReplayArgs),
 }
 
 /// A failure the user can fix by changing the input; exits with code 2.
@@ -44,6 +51,14 @@ enum Command {
 pub struct UsageError(String);
 
 fn main() -> ExitCode {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(console::Term::stderr().is_term())
+        .with_target(false)
+        .init();
     match run(Cli::parse()) {
         Ok(code) => code,
         Err(e) => {
@@ -59,6 +74,8 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Eval(args) => eval::run(&args),
         Command::Train(args) => train::run(&args),
         Command::Mocap(args) => mocap::run(&args),
+        Command::Fly(args) => fly::run(&args),
         Command::Sim(args) => sim::run(&args),
+        Command::Replay(args) => replay::run(&args),
     }
 }

@@ -1,7 +1,10 @@
-//! `rpf sim --serve`: the simulated drones of a fleet file on UDP, and a simulated Motive
-//! streaming their poses, with no station, so stock cflib scripts and other clients fly
-//! them (docs/link.md). The station's own dry run, `rpf sim` without `--serve`, is not
-//! built yet.
+//! `rpf sim`: the dry run. The station flies the fleet file's drones as simulated
+//! Crazyflies behind loopback radios, through crazyflie-lib, while a simulated Motive
+//! streams their poses over NatNet on loopback: the same station code as `rpf fly`, with
+//! faults to inject (docs/failsafes.md).
+//!
+//! `rpf sim --serve`: the simulated drones on UDP and the simulated Motive, with no
+//! station, so stock cflib scripts and other clients fly them (docs/link.md).
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -11,15 +14,18 @@ use std::time::Duration;
 
 use anyhow::Context as _;
 use nalgebra::Vector3;
+use rpf::runtime::Poses;
+use rpf::runtime::sim::{Faults, body_of};
 use rpf_link::loopback::firmware::SimFirmware;
 use rpf_link::udp::{self, DEFAULT_BASE_PORT};
 use rpf_mocap::motive::{FnScene, MotiveConfig, SceneBody, SimMotive};
 use rpf_mocap::natnet::Version;
 use rpf_mocap::{Mode, UpAxis};
 use rpf_sim::crazyflie::{CrazyflieConfig, SimCrazyflie};
-use rpf_station::{Fleet, RigidBody, Transmission};
+use rpf_station::{Fleet, Transmission};
 
 use crate::UsageError;
+use crate::station_run::{self, RunArgs};
 
 /// Arguments of `rpf sim`.
 #[derive(Debug, clap::Args)]
@@ -38,33 +44,107 @@ pub struct SimArgs {
     /// The simulated Motive's command address (its data port is the fleet's `data_port`).
     #[arg(long, default_value = "127.0.0.1:1510")]
     motive: SocketAddr,
-    /// Stop after this many seconds (default: at Ctrl-C).
+    /// With --serve: stop after this many seconds (default: at Ctrl-C).
     #[arg(long, value_name = "S")]
     duration: Option<f64>,
+    /// Probability that a mocap frame is lost.
+    #[arg(long, value_name = "P", default_value_t = 0.0)]
+    mocap_loss: f64,
+    /// Probability that a radio packet is lost (each try; the radio retries).
+    #[arg(long, value_name = "P", default_value_t = 0.0)]
+    radio_loss: f64,
+    /// Hide a drone from the cameras from T0 to T1 seconds (repeatable).
+    #[arg(long, value_name = "DRONE:T0-T1")]
+    occlude: Vec<String>,
+    /// Cut a drone's radio link at T seconds (repeatable).
+    #[arg(long, value_name = "DRONE:T")]
+    kill_link: Vec<String>,
+    /// A full battery of this drone lasts S seconds of flight (repeatable; a real one lasts
+    /// about 420 s), so it runs low during the run.
+    #[arg(long, value_name = "DRONE:S")]
+    battery_life: Vec<String>,
+    #[command(flatten)]
+    run: RunArgs,
 }
 
 /// Runs `rpf sim`.
 pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
-    if !args.serve {
-        return Err(UsageError(
-            "the station's dry run (`rpf sim` without --serve) is not built yet; \
-             `rpf sim --serve` serves the simulated drones and Motive for other clients"
-                .into(),
-        )
-        .into());
-    }
     let fleet = Fleet::load(&args.file).map_err(|e| UsageError(e.to_string()))?;
+    if !args.serve {
+        let faults = args.faults()?;
+        let options = args.run.options("sim", fleet.clone(), &args.file, false)?;
+        let planning = station_run::planning(&fleet)?;
+        let runtime = station_run::runtime()?;
+        let outcome = runtime.block_on(async {
+            let (world, connectors, client) = rpf::runtime::sim::start(&fleet, &faults).await?;
+            let signals = station_run::signals();
+            let outcome = rpf::runtime::run(
+                options,
+                planning,
+                Poses::Live(Box::new(client)),
+                connectors,
+                vec![],
+                signals,
+            )
+            .await;
+            drop(world);
+            outcome
+        })?;
+        return args.run.report(&outcome);
+    }
     let runtime =
         tokio::runtime::Builder::new_current_thread().enable_all().build().context("tokio runtime")?;
     runtime.block_on(serve(args, &fleet))
 }
 
-/// A drone's body in the simulated Motive: its rigid body id and name from the fleet file.
-pub fn body_of(index: usize, drone: &rpf_station::Drone) -> (i32, String) {
-    let fallback = i32::try_from(index + 1).unwrap_or(i32::MAX);
-    match &drone.rigid_body {
-        RigidBody::Name(name) => (fallback, name.clone()),
-        RigidBody::Id(id) => (*id, drone.name.clone()),
+impl SimArgs {
+    fn faults(&self) -> anyhow::Result<Faults> {
+        let probability = |flag: &str, p: f64| {
+            if (0.0..=1.0).contains(&p) {
+                Ok(p)
+            } else {
+                Err(UsageError(format!("{flag} {p}: a probability is between 0 and 1")))
+            }
+        };
+        let mut faults = Faults {
+            mocap_loss: probability("--mocap-loss", self.mocap_loss)?,
+            radio_loss: probability("--radio-loss", self.radio_loss)?,
+            ..Faults::default()
+        };
+        for o in &self.occlude {
+            let (drone, span) = split("--occlude", o, "DRONE:T0-T1")?;
+            let (a, b) = span
+                .split_once('-')
+                .ok_or_else(|| UsageError(format!("--occlude {o}: expected DRONE:T0-T1, e.g. cf2:5-7")))?;
+            let (a, b) = (seconds("--occlude", o, a)?, seconds("--occlude", o, b)?);
+            if b <= a {
+                return Err(UsageError(format!("--occlude {o}: T1 must come after T0")).into());
+            }
+            faults.occlusions.push((drone, a, b));
+        }
+        for k in &self.kill_link {
+            let (drone, t) = split("--kill-link", k, "DRONE:T")?;
+            faults.kill_links.push((drone, seconds("--kill-link", k, &t)?));
+        }
+        for b in &self.battery_life {
+            let (drone, s) = split("--battery-life", b, "DRONE:S")?;
+            faults.battery_life.push((drone, seconds("--battery-life", b, &s)?));
+        }
+        Ok(faults)
+    }
+}
+
+fn split(flag: &str, value: &str, form: &str) -> Result<(String, String), UsageError> {
+    value
+        .split_once(':')
+        .map(|(d, rest)| (d.to_owned(), rest.to_owned()))
+        .ok_or_else(|| UsageError(format!("{flag} {value}: expected {form}")))
+}
+
+fn seconds(flag: &str, value: &str, s: &str) -> Result<f64, UsageError> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(UsageError(format!("{flag} {value}: {s:?} is not a number of seconds"))),
     }
 }
 

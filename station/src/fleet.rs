@@ -28,6 +28,10 @@ pub mod defaults {
     pub const POLICY: &str = "models/rpf.onnx";
     /// The planner's tick rate, Hz (the paper's dt = 0.1 s).
     pub const PLANNER_RATE_HZ: f64 = 10.0;
+    /// How far ahead of the drone a setpoint leads, s of travel at v: the Crazyflie's
+    /// position controller closes about 1/0.5 s of the error per second (`posCtlPid` xKp
+    /// = 2), so a setpoint v · 0.5 s ahead makes it fly at about v.
+    pub const LOOKAHEAD_S: f64 = 0.5;
     /// Vanilla APF's fixed gains, as the paper compares it (η, λ).
     pub const APF_GAINS: (f64, f64) = (0.05, 2.0);
     /// Altitude the drones fly at, m.
@@ -177,6 +181,9 @@ pub struct Planner {
     pub policy: PathBuf,
     /// Ticks per second.
     pub rate_hz: f64,
+    /// A setpoint leads the drone by its planned velocity times this, s (at least one
+    /// tick): the drone's position controller turns the lead into speed.
+    pub lookahead_s: f64,
     /// Speed, safety radius r, detection range d_r, influence range ρ and the rest.
     pub params: Params,
     /// Vanilla APF's fixed gains (η, λ), used when `method = "apf"`.

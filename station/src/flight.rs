@@ -529,7 +529,9 @@ mod tests {
 
     impl Ideal {
         fn new(text: &str) -> Self {
-            let fleet = crate::check_str(text, "t.toml").fleet.expect("valid");
+            let mut fleet = crate::check_str(text, "t.toml").fleet.expect("valid");
+            // Ideal drones reach each setpoint by the next tick: lead by one tick only.
+            fleet.planner.lookahead_s = 0.0;
             let planning = Planning::new(&fleet).expect("apf");
             let at = fleet.drones.iter().map(|d| Vec3::new(d.start.x, d.start.y, 0.03)).collect();
             let n = fleet.drones.len();

@@ -11,7 +11,7 @@
 //!   with a lost link are neighbours the others plan around. Only drones in
 //!   [`Phase::Flying`] are planned.
 //! - **Setpoints.** A planned command (a 2-D velocity at the configured speed) becomes a
-//!   position one step ahead of where Motive sees the drone, `p + v / rate_hz`, at the
+//!   position ahead of where Motive sees the drone, `p + v · lookahead_s`, at the
 //!   drone's flight altitude, with the yaw it had when it started streaming.
 //! - **Failsafes.** The [`SafetyFilter`] turns each setpoint into fly, hold or land. A land
 //!   verdict is latched at once by the drone's [`Mission`] ([`Mission::land`]), whose
@@ -59,9 +59,9 @@
 //! seen(&mut poses, 3.0, 1.0)?;
 //! missions[0].handle_pose(3.0, poses.latest(0), poses.freshness(0, 3.0));
 //! planning.tick(3.0, &poses, &mut missions, &[Some(4.1)]);
-//! // One step at 0.5 m/s and 10 Hz towards the goal, at the flight altitude.
+//! // Half a second at 0.5 m/s (lookahead_s) towards the goal, at the flight altitude.
 //! let Action::Fly(setpoint) = planning.action(0) else { panic!("{:?}", planning.action(0)) };
-//! assert!((setpoint.position - Vec3::new(-0.95, 0.0, 1.0)).norm() < 1e-9);
+//! assert!((setpoint.position - Vec3::new(-0.75, 0.0, 1.0)).norm() < 1e-9);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
@@ -217,7 +217,8 @@ pub struct Planning<M = Box<dyn Method + Send>> {
     planner: rpf_planner::Fleet,
     filter: SafetyFilter,
     params: Params,
-    step_s: f64,
+    lead_s: f64,
+    tick_s: f64,
     obstacles: Obstacles,
     goals: Vec<Vec2>,
     heights: Vec<f64>,
@@ -277,7 +278,8 @@ impl<M: Method> Planning<M> {
             planner: rpf_planner::Fleet::with_capacity(n),
             filter: SafetyFilter::new(fleet),
             params: fleet.planner.params,
-            step_s: 1.0 / fleet.planner.rate_hz,
+            lead_s: fleet.planner.lookahead_s.max(1.0 / fleet.planner.rate_hz),
+            tick_s: 1.0 / fleet.planner.rate_hz,
             obstacles: fleet.arena.planner_obstacles(),
             goals: fleet.drones.iter().map(|d| d.goal).collect(),
             heights: fleet.drones.iter().map(|d| d.takeoff_height).collect(),
@@ -382,9 +384,28 @@ impl<M: Method> Planning<M> {
             );
             let planned = match (self.roles[i], self.slot[i]) {
                 (Role::Flying, Some(k)) => {
-                    // One step of the planned velocity ahead of where Motive sees the drone.
-                    let v = self.commands[k].velocity * self.step_s;
-                    Vec3::new(here.x + v.x, here.y + v.y, height)
+                    // The planned velocity times the lead, ahead of where Motive sees the
+                    // drone. The lead is a control device, not a plan: where the drone gets
+                    // to in one tick stays inside the fence, only the lead reaches out, the
+                    // setpoint is pulled back in (the drone slows at the fence) rather than
+                    // landing it. A one-tick step out of the fence still lands.
+                    let velocity = self.commands[k].velocity;
+                    let lead = Vec3::new(
+                        here.x + velocity.x * self.lead_s,
+                        here.y + velocity.y * self.lead_s,
+                        height,
+                    );
+                    let step = Vec3::new(
+                        here.x + velocity.x * self.tick_s,
+                        here.y + velocity.y * self.tick_s,
+                        height,
+                    );
+                    let finite = lead.iter().all(|c| c.is_finite());
+                    if finite && !self.filter.inside_fence(&lead) && self.filter.inside_fence(&step) {
+                        self.filter.clamp_to_fence(lead)
+                    } else {
+                        lead
+                    }
                 }
                 (Role::Flying | Role::Holding, _) => last,
                 // Not streamed: only the drone's own position goes through the geofence.

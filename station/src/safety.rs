@@ -122,6 +122,11 @@ impl SafetyFilter {
         (0..3).all(|i| p[i] >= self.fence_min[i] && p[i] <= self.fence_max[i])
     }
 
+    /// `p` moved into the geofence, each coordinate clamped to its bounds.
+    pub fn clamp_to_fence(&self, p: Vec3) -> Vec3 {
+        Vec3::from_fn(|i, _| p[i].clamp(self.fence_min[i], self.fence_max[i]))
+    }
+
     /// Decides every drone's verdict (`out[i]` for `ticks[i]`) and reports what it saw to
     /// `events`. Separation is checked over all pairs, O(N²): 1225 distance checks at 50
     /// drones, well under the planner's own cost.

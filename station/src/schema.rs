@@ -95,6 +95,7 @@ pub(crate) struct PlannerSpec {
     pub method: Opt<String>,
     pub policy: Opt<String>,
     pub rate_hz: Opt<f64>,
+    pub lookahead_s: Opt<f64>,
     pub speed: Opt<f64>,
     pub safety_radius: Opt<f64>,
     pub detection_range: Opt<f64>,

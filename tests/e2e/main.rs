@@ -4,6 +4,7 @@ mod check;
 mod eval;
 mod mocap;
 mod sim;
+mod station;
 mod train;
 
 use std::path::Path;

@@ -187,7 +187,9 @@ pub(super) fn planner(raw: &RawFleet, out: &mut Vec<Diagnostic>) -> Planner {
     let eta = non_negative(out, "eta", num(&p.eta, d::APF_GAINS.0, &table), d::APF_GAINS.0);
     let lambda = non_negative(out, "lambda", num(&p.lambda, d::APF_GAINS.1, &table), d::APF_GAINS.1);
     let policy = PathBuf::from(p.policy.as_ref().map_or(d::POLICY, |s| s.get_ref().as_str()));
-    Planner { method, policy, rate_hz, params, apf_gains: (eta, lambda) }
+    let lookahead = num(&p.lookahead_s, d::LOOKAHEAD_S, &table);
+    let lookahead_s = non_negative(out, "lookahead_s", lookahead, d::LOOKAHEAD_S);
+    Planner { method, policy, rate_hz, lookahead_s, params, apf_gains: (eta, lambda) }
 }
 
 pub(super) fn safety(

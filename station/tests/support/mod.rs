@@ -35,6 +35,8 @@ obstacles = [
 
 [planner]
 method = "orca"
+# The ideal drones reach each setpoint by the next tick: lead by one tick only.
+lookahead_s = 0.0
 
 [[drone]]
 name = "cf1"

@@ -1,0 +1,118 @@
+//! `rpf fly`: the fleet file's drones over their Crazyradios, under the configured Motive.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::time::Duration;
+
+use anyhow::Context as _;
+use crazyflie_lib::crazyflie_link::LinkContext;
+use rpf::runtime::Poses;
+use rpf::runtime::drone::Connector;
+use rpf_link::client::{DroneLink, Timeouts};
+use rpf_link::radio::{FileTocCache, PoseBroadcaster};
+use rpf_mocap::{ClientConfig, LiveClient, Mode, UpAxis};
+use rpf_station::{Fleet, Transmission};
+
+use crate::station_run::{self, RunArgs};
+
+/// Arguments of `rpf fly`.
+#[derive(Debug, clap::Args)]
+pub struct FlyArgs {
+    /// The fleet file.
+    #[arg(default_value = "fleet.toml")]
+    file: PathBuf,
+    /// Where crazyflie-lib's TOCs are cached, so reconnecting skips the download.
+    #[arg(long, value_name = "DIR", default_value = ".rpf/toc")]
+    toc_cache: PathBuf,
+    #[command(flatten)]
+    run: RunArgs,
+}
+
+/// Runs `rpf fly`.
+pub fn run(args: &FlyArgs) -> anyhow::Result<ExitCode> {
+    let fleet = station_run::load_fleet(&args.file)?;
+    let options = args.run.options("fly", fleet.clone(), &args.file, false)?;
+    let planning = station_run::planning(&fleet)?;
+    let cache = FileTocCache::new(&args.toc_cache)
+        .with_context(|| format!("the TOC cache {}", args.toc_cache.display()))?;
+    let runtime = station_run::runtime()?;
+    let outcome = runtime.block_on(async {
+        let context = Arc::new(LinkContext::new());
+        let client = connect_motive(&fleet).await?;
+        let connectors = radio_connectors(&fleet, &cache, &context);
+        let broadcasters = broadcasters(&fleet, &context).await?;
+        let signals = station_run::signals();
+        let poses = Poses::Live(Box::new(client));
+        rpf::runtime::run(options, planning, poses, connectors, broadcasters, signals).await
+    })?;
+    args.run.report(&outcome)
+}
+
+/// The NatNet client `[mocap]` describes, its handshake started (the station loop records
+/// it and warns when Motive does not answer).
+pub async fn connect_motive(fleet: &Fleet) -> anyhow::Result<LiveClient> {
+    let m = &fleet.mocap;
+    let mode = match m.transmission {
+        Transmission::Multicast => Mode::Multicast,
+        Transmission::Unicast => Mode::Unicast,
+    };
+    let server = std::net::SocketAddr::new(m.server, m.command_port);
+    let mut config = ClientConfig::new(server, mode);
+    config.local = m.local_interface;
+    config.data_port = m.data_port;
+    config.multicast_group = m.multicast_group;
+    config.session.up_axis = match m.up_axis {
+        rpf_station::UpAxis::Z => UpAxis::Z,
+        rpf_station::UpAxis::Y => UpAxis::Y,
+    };
+    LiveClient::open(config).await.with_context(|| {
+        format!("opening the NatNet client for Motive at {server} (is local_interface this PC's address?)")
+    })
+}
+
+/// A packed-pose broadcaster for each radio with `pose_broadcast = true`.
+pub async fn broadcasters(
+    fleet: &Fleet,
+    context: &LinkContext,
+) -> anyhow::Result<Vec<Option<PoseBroadcaster>>> {
+    let mut out = Vec::with_capacity(fleet.radios.len());
+    for r in &fleet.radios {
+        if r.pose_broadcast {
+            let b =
+                PoseBroadcaster::new(context, usize::from(r.dongle), r.channel).await.with_context(|| {
+                    format!("[[radio]] dongle {} channel {}: pose broadcasts", r.dongle, r.channel)
+                })?;
+            out.push(Some(b));
+        } else {
+            out.push(None);
+        }
+    }
+    Ok(out)
+}
+
+/// One Crazyradio connector per enabled drone.
+pub fn radio_connectors(
+    fleet: &Fleet,
+    cache: &FileTocCache,
+    context: &Arc<LinkContext>,
+) -> Vec<Option<Connector>> {
+    let timeouts =
+        Timeouts { connect: Duration::from_secs_f64(fleet.safety.connect_timeout_s), ..Timeouts::default() };
+    fleet
+        .drones
+        .iter()
+        .map(|d| {
+            if !d.enabled {
+                return None;
+            }
+            let uri = d.uri.to_string();
+            let context = Arc::clone(context);
+            let cache = cache.clone();
+            let connect: Connector = Box::new(move || {
+                Box::pin(async move { DroneLink::connect_uri(&context, &uri, cache, timeouts).await })
+            });
+            Some(connect)
+        })
+        .collect()
+}

@@ -1,0 +1,186 @@
+//! `rpf replay REC`: recorded poses drive the station. The frames play on the recording's
+//! timeline, with the planner ticking at the recorded tick instants when the recording is
+//! one of ours, so every tick plans from the very poses the flight planned from; the
+//! setpoints go to simulated drones or, with `--radio real`, to real ones kept disarmed.
+//! When the recording holds the flight's setpoints, the largest difference between the
+//! recorded and the replayed ones is reported.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::Context as _;
+use rpf::recording::{FlightRecord, RecordedSetpoint, compare_setpoints};
+use rpf::runtime::Poses;
+use rpf_mocap::{Recording, UpAxis};
+use rpf_station::{Action, Fleet};
+
+use crate::UsageError;
+use crate::station_run::{self, RunArgs};
+
+/// Where the replayed setpoints go.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RadioKind {
+    /// Simulated Crazyflies behind loopback radios.
+    Sim,
+    /// The fleet's real drones over their Crazyradios, never armed (bench test).
+    Real,
+}
+
+/// Arguments of `rpf replay`.
+#[derive(Debug, clap::Args)]
+pub struct ReplayArgs {
+    /// The recording: an rpf MCAP file, a pcap/pcapng capture of NatNet, or a Motive CSV export.
+    recording: PathBuf,
+    /// The fleet file (default: the one stored in an rpf recording, else fleet.toml).
+    #[arg(long, value_name = "FILE")]
+    fleet: Option<PathBuf>,
+    /// Playback speed (1 = as recorded).
+    #[arg(long, default_value_t = 1.0)]
+    speed: f64,
+    /// Where the setpoints go.
+    #[arg(long, value_enum, default_value_t = RadioKind::Sim)]
+    radio: RadioKind,
+    /// Fail (exit 1) if a replayed setpoint differs from the recorded one by more than this, m.
+    #[arg(long, value_name = "M")]
+    max_difference: Option<f64>,
+    #[command(flatten)]
+    run: RunArgs,
+}
+
+/// Runs `rpf replay`.
+pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
+    if !(args.speed.is_finite() && args.speed > 0.0) {
+        return Err(UsageError(format!("--speed {}: must be a positive number", args.speed)).into());
+    }
+    let path = &args.recording;
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let record = if ext == "mcap" {
+        Some(FlightRecord::read(path).map_err(|e| UsageError(e.to_string()))?)
+    } else {
+        None
+    };
+    // The fleet: --fleet, else the recording's own, else fleet.toml.
+    let dir = tempfile_dir()?;
+    let fleet_path = match (&args.fleet, record.as_ref().and_then(|r| r.fleet_text.as_ref())) {
+        (Some(p), _) => p.clone(),
+        (None, Some(text)) => {
+            let origin = record.as_ref().and_then(|r| r.fleet_origin.clone()).unwrap_or_default();
+            // The stored fleet's policy path is relative to where it was; resolve it from here.
+            let p = dir.join("fleet.toml");
+            std::fs::write(&p, text).context("writing the recording's fleet file")?;
+            eprintln!("fleet: the recording's copy of {origin}");
+            let base = Path::new(&origin).parent().map(Path::to_path_buf).unwrap_or_default();
+            return replay(args, &p, Some(base), record, &ext);
+        }
+        (None, None) => PathBuf::from("fleet.toml"),
+    };
+    replay(args, &fleet_path, None, record, &ext)
+}
+
+fn tempfile_dir() -> anyhow::Result<PathBuf> {
+    let dir = std::env::temp_dir().join(format!("rpf-replay-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    Ok(dir)
+}
+
+fn replay(
+    args: &ReplayArgs,
+    fleet_path: &Path,
+    policy_base: Option<PathBuf>,
+    record: Option<FlightRecord>,
+    ext: &str,
+) -> anyhow::Result<ExitCode> {
+    let mut fleet = station_run::load_fleet(fleet_path)?;
+    if let Some(base) = policy_base {
+        // A stored fleet names its policy relative to the original file.
+        let stored = fleet.planner.policy.strip_prefix(fleet_path.parent().unwrap_or(Path::new(""))).ok();
+        if let Some(rel) = stored.map(Path::to_path_buf) {
+            fleet.planner.policy = base.join(rel);
+        }
+    }
+    let up = match fleet.mocap.up_axis {
+        rpf_station::UpAxis::Z => UpAxis::Z,
+        rpf_station::UpAxis::Y => UpAxis::Y,
+    };
+    let path = &args.recording;
+    let recording = match ext {
+        "mcap" => Recording::from_mcap(path, up),
+        "pcap" | "pcapng" => Recording::from_capture(path, up),
+        "csv" => Recording::from_motive_csv(path, up),
+        _ => {
+            return Err(UsageError(format!(
+                "{}: not a recording rpf reads (.mcap, .pcap, .pcapng or .csv)",
+                path.display()
+            ))
+            .into());
+        }
+    }
+    .map_err(|e| UsageError(format!("{}: {e}", path.display())))?;
+    if let Some(why) = recording.truncated() {
+        eprintln!("warning: {} is cut short ({why}); replaying what it holds", path.display());
+    }
+    if recording.is_empty() {
+        return Err(UsageError(format!("{}: no mocap frames to replay", path.display())).into());
+    }
+    let options = args.run.options("replay", fleet.clone(), fleet_path, args.radio == RadioKind::Real)?;
+    let planning = station_run::planning(&fleet)?;
+    let (origin, ticks) = match &record {
+        Some(r) => (r.clock_origin, r.ticks.clone()),
+        None => (None, Vec::new()),
+    };
+    let frames = recording.collect();
+    let poses = Poses::Replay { frames, origin, ticks, speed: args.speed };
+    let runtime = station_run::runtime()?;
+    let outcome = runtime.block_on(async {
+        let signals = station_run::signals();
+        match args.radio {
+            RadioKind::Sim => {
+                // Simulated drones take the setpoints; Motive is the recording, so the
+                // world's own simulated Motive is not used.
+                let (world, connectors, _client) =
+                    rpf::runtime::sim::start(&fleet, &rpf::runtime::sim::Faults::default()).await?;
+                let outcome = rpf::runtime::run(options, planning, poses, connectors, vec![], signals).await;
+                drop(world);
+                outcome
+            }
+            RadioKind::Real => {
+                let cache =
+                    rpf_link::radio::FileTocCache::new(".rpf/toc").context("the TOC cache .rpf/toc")?;
+                let context = std::sync::Arc::new(crazyflie_lib::crazyflie_link::LinkContext::new());
+                let connectors = crate::fly::radio_connectors(&fleet, &cache, &context);
+                rpf::runtime::run(options, planning, poses, connectors, vec![], signals).await
+            }
+        }
+    })?;
+    let mut code = args.run.report(&outcome)?;
+    if let Some(record) = record.filter(|r| !r.setpoints.is_empty()) {
+        let replayed = replayed_setpoints(&fleet, &outcome.setpoints);
+        let tolerance = 0.5 / fleet.planner.rate_hz;
+        let comparison = compare_setpoints(&record.setpoints, &replayed, tolerance);
+        println!("setpoints: {comparison}");
+        if let Some(max) = args.max_difference
+            && (comparison.max_position_diff_m > max || comparison.compared == 0)
+        {
+            eprintln!("error: replayed setpoints differ by more than --max-difference {max} m");
+            code = ExitCode::FAILURE;
+        }
+    }
+    Ok(code)
+}
+
+fn replayed_setpoints(fleet: &Fleet, setpoints: &[(f64, usize, Action)]) -> Vec<RecordedSetpoint> {
+    setpoints
+        .iter()
+        .filter_map(|(t, i, action)| {
+            let s = action.setpoint()?;
+            Some(RecordedSetpoint {
+                t: *t,
+                drone: *i,
+                name: fleet.drones[*i].name.clone(),
+                hold: matches!(action, Action::Hold(..)),
+                position: [s.position.x, s.position.y, s.position.z],
+                yaw: s.yaw,
+            })
+        })
+        .collect()
+}

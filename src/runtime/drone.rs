@@ -1,0 +1,274 @@
+//! One task per drone: it owns the drone's `DroneLink` and carries out, in order, the
+//! link commands the flight issues, streams the latest setpoint and external pose (latest
+//! value wins: a watch channel holds one value, so a slow radio skips stale ones instead of
+//! queueing them), and reports link results, battery samples and a lost link.
+
+use std::future::Future;
+use std::pin::Pin;
+use std::time::Duration;
+
+use nalgebra::{UnitQuaternion, Vector3};
+use rpf_link::codec::{HighLevel, Setpoint as LinkSetpoint, SupervisorCommand, Uplink};
+use rpf_link::{ConnectError, DroneLink, LinkError};
+use rpf_station::{LinkCommand, LinkReport, MissionCommand, MissionInput, Vec3};
+use tokio::sync::{mpsc, watch};
+use tokio::time::Instant;
+
+use super::record::{Record, RecordTx};
+
+/// Bound on one link command (a param write, an arming request) that waits for an answer;
+/// the mission's own timeouts decide what a failure means.
+const COMMAND_TIMEOUT: Duration = Duration::from_secs(5);
+
+/// Opens a drone's link when its mission says so.
+pub type Connector =
+    Box<dyn FnOnce() -> Pin<Box<dyn Future<Output = Result<DroneLink, ConnectError>> + Send>> + Send>;
+
+/// A pose for the drone's estimator.
+pub type PoseOut = (Vec3, UnitQuaternion<f64>);
+
+/// The station's ends of one drone's channels.
+pub struct DroneHandle {
+    /// Link commands, in order.
+    pub commands: mpsc::UnboundedSender<LinkCommand>,
+    /// The setpoint to stream; `None` streams nothing.
+    pub setpoint: watch::Sender<Option<LinkSetpoint>>,
+    /// The external pose to send (unicast); unused for drones on a broadcasting radio.
+    pub pose: watch::Sender<Option<PoseOut>>,
+}
+
+/// What a drone task needs besides its channels.
+pub struct DroneConfig {
+    /// Index in `fleet.drones`.
+    pub index: usize,
+    /// Opens the link.
+    pub connect: Connector,
+    /// Telemetry period (the fleet's `log_rate_hz`).
+    pub telemetry: Duration,
+    /// Silence after which the link counts as lost (`link_lost_s`, at least three
+    /// telemetry periods).
+    pub link_lost: Duration,
+    /// Bench mode (`rpf replay --radio real`): never arm, take off or land; setpoints and
+    /// poses still go out, which a disarmed Crazyflie ignores.
+    pub bench: bool,
+    /// Send external poses on this link (false when the radio broadcasts them).
+    pub unicast_poses: bool,
+}
+
+/// Starts drone `config.index`'s task; reports go to `reports` tagged with its index.
+pub fn spawn(
+    config: DroneConfig,
+    reports: mpsc::UnboundedSender<(usize, LinkReport)>,
+    records: Option<RecordTx>,
+) -> (DroneHandle, tokio::task::JoinHandle<()>) {
+    let (commands, commands_rx) = mpsc::unbounded_channel();
+    let (setpoint, setpoint_rx) = watch::channel(None);
+    let (pose, pose_rx) = watch::channel(None);
+    let DroneConfig { index, connect, telemetry, link_lost, bench, unicast_poses } = config;
+    let settings = Settings { index, telemetry, link_lost, bench, unicast_poses };
+    let task = Task {
+        config: settings,
+        commands: commands_rx,
+        setpoint: setpoint_rx,
+        pose: pose_rx,
+        reports,
+        records,
+    };
+    let join = tokio::spawn(task.run(connect));
+    (DroneHandle { commands, setpoint, pose }, join)
+}
+
+/// [`DroneConfig`] without the connector, which is used once, first.
+struct Settings {
+    index: usize,
+    telemetry: Duration,
+    link_lost: Duration,
+    bench: bool,
+    unicast_poses: bool,
+}
+
+struct Task {
+    config: Settings,
+    commands: mpsc::UnboundedReceiver<LinkCommand>,
+    setpoint: watch::Receiver<Option<LinkSetpoint>>,
+    pose: watch::Receiver<Option<PoseOut>>,
+    reports: mpsc::UnboundedSender<(usize, LinkReport)>,
+    records: Option<RecordTx>,
+}
+
+impl Task {
+    fn report(&self, report: LinkReport) {
+        // The station has ended if nobody listens.
+        let _ = self.reports.send((self.config.index, report));
+    }
+
+    fn record(&self, packet: &Uplink) {
+        if let Some(tx) = &self.records {
+            let mut bytes = Vec::with_capacity(32);
+            packet.encode(&mut bytes);
+            tx.send(Record::Crtp { drone: self.config.index, bytes });
+        }
+    }
+
+    async fn run(mut self, connect: Connector) {
+        // The first command is always Connect; anything else before it means the mission
+        // was cancelled.
+        match self.commands.recv().await {
+            Some(LinkCommand::Mission(MissionCommand::Connect)) => {}
+            _ => return,
+        }
+        let link = match connect().await {
+            Ok(link) => link,
+            Err(e) => {
+                tracing::warn!("{e}");
+                self.report(LinkReport::Input(MissionInput::LinkLost));
+                return;
+            }
+        };
+        self.report(LinkReport::Input(MissionInput::Connected));
+        let reason = self.fly(&link).await;
+        if let Some(reason) = reason {
+            tracing::warn!("{}: link lost: {reason}", link.uri());
+            self.report(LinkReport::Input(MissionInput::LinkLost));
+        }
+        link.disconnect().await;
+    }
+
+    /// Serves the connected link until the station ends (`None`) or the link is lost.
+    async fn fly(&mut self, link: &DroneLink) -> Option<String> {
+        let telemetry = match link.start_telemetry(self.config.telemetry).await {
+            Ok(t) => Some(t),
+            Err(e) => {
+                tracing::warn!("{e}: no battery or link-loss telemetry");
+                None
+            }
+        };
+        let mut heard = Instant::now();
+        let mut streaming = true;
+        let mut quality_at = Instant::now();
+        loop {
+            let silence = heard + self.config.link_lost;
+            tokio::select! {
+                biased;
+                reason = link.disconnected() => return Some(reason),
+                command = self.commands.recv() => match command {
+                    None => return None,
+                    Some(c) => {
+                        if matches!(c, LinkCommand::Mission(MissionCommand::NotifySetpointStop)) {
+                            // No setpoint may follow: it would take the commander back from the
+                            // high-level landing.
+                            streaming = false;
+                        }
+                        match tokio::time::timeout(COMMAND_TIMEOUT, self.command(link, c)).await {
+                            Ok(Ok(())) => {}
+                            Ok(Err(e)) => tracing::warn!("{e}"),
+                            Err(_) => tracing::warn!("{}: {c:?}: no answer within {COMMAND_TIMEOUT:?}", link.uri()),
+                        }
+                    }
+                },
+                changed = self.setpoint.changed(), if streaming => {
+                    if changed.is_err() { return None; }
+                    let setpoint = *self.setpoint.borrow_and_update();
+                    if let Some(s) = setpoint {
+                        self.record(&Uplink::Setpoint(s));
+                        if let Err(e) = link.send_setpoint(s).await {
+                            tracing::debug!("{e}");
+                        }
+                    }
+                },
+                changed = self.pose.changed(), if self.config.unicast_poses => {
+                    if changed.is_err() { return None; }
+                    let pose = *self.pose.borrow_and_update();
+                    if let Some((p, q)) = pose {
+                        let position = Vector3::new(p.x as f32, p.y as f32, p.z as f32);
+                        let q32 = q.cast::<f32>();
+                        let c = q32.quaternion();
+                        self.record(&Uplink::ExternalPose { position_m: position.into(), quat_xyzw: [c.i, c.j, c.k, c.w] });
+                        if let Err(e) = link.send_external_pose(position, q32).await {
+                            tracing::debug!("{e}");
+                        }
+                    }
+                },
+                sample = async { telemetry.as_ref()?.next().await.ok() }, if telemetry.is_some() => {
+                    if let Some(s) = sample {
+                        heard = Instant::now();
+                        self.report(LinkReport::Battery(f64::from(s.battery_v)));
+                    }
+                    if quality_at.elapsed() >= Duration::from_millis(500) {
+                        quality_at = Instant::now();
+                        if let Some(q) = link.link_statistics().await.link_quality {
+                            self.report(LinkReport::Quality(f64::from(q)));
+                        }
+                    }
+                },
+                () = tokio::time::sleep_until(silence), if telemetry.is_some() => {
+                    return Some(format!("no telemetry for {:?}", self.config.link_lost));
+                }
+            }
+        }
+    }
+
+    async fn command(&self, link: &DroneLink, command: LinkCommand) -> Result<(), LinkError> {
+        let bench = self.config.bench;
+        match command {
+            LinkCommand::Mission(MissionCommand::Connect) => {}
+            LinkCommand::Mission(MissionCommand::Configure) => {
+                // The Kalman filter (2) fuses the external poses; the high-level commander
+                // flies takeoffs and landings; the reset starts the filter at the mocap pose.
+                link.set_param("stabilizer.estimator", 2u8).await?;
+                link.set_param("commander.enHighLevel", 1u8).await?;
+                link.set_param("kalman.resetEstimation", 1u8).await?;
+                tokio::time::sleep(Duration::from_millis(100)).await;
+                link.set_param("kalman.resetEstimation", 0u8).await?;
+                self.report(LinkReport::Input(MissionInput::Configured));
+            }
+            LinkCommand::Mission(MissionCommand::Arm) => {
+                if !bench {
+                    self.record(&Uplink::Supervisor(SupervisorCommand::Arm { arm: true }));
+                    link.arm(true).await?;
+                }
+                self.report(LinkReport::Input(MissionInput::Armed));
+            }
+            LinkCommand::Mission(MissionCommand::Takeoff { height, duration_s }) => {
+                if !bench {
+                    self.record(&Uplink::HighLevel(HighLevel::Takeoff {
+                        group_mask: 0,
+                        height_m: height as f32,
+                        yaw_rad: 0.0,
+                        use_current_yaw: true,
+                        duration_s: duration_s as f32,
+                    }));
+                    link.take_off(height as f32, Duration::from_secs_f64(duration_s)).await?;
+                }
+            }
+            LinkCommand::Mission(MissionCommand::NotifySetpointStop) => {
+                self.record(&Uplink::NotifySetpointsStop { remain_valid_ms: 0 });
+                link.notify_setpoint_stop().await?;
+            }
+            LinkCommand::Mission(MissionCommand::Land { duration_s }) => {
+                if !bench {
+                    self.record(&Uplink::HighLevel(HighLevel::Land {
+                        group_mask: 0,
+                        height_m: 0.0,
+                        yaw_rad: 0.0,
+                        use_current_yaw: true,
+                        duration_s: duration_s as f32,
+                    }));
+                    link.land(0.0, Duration::from_secs_f64(duration_s)).await?;
+                }
+            }
+            LinkCommand::Mission(MissionCommand::Disarm) => {
+                if !bench {
+                    self.record(&Uplink::Supervisor(SupervisorCommand::Arm { arm: false }));
+                    link.arm(false).await?;
+                }
+                self.report(LinkReport::Input(MissionInput::Disarmed));
+            }
+            LinkCommand::EmergencyStop => {
+                self.record(&Uplink::Supervisor(SupervisorCommand::EmergencyStop));
+                link.emergency_stop().await?;
+            }
+        }
+        Ok(())
+    }
+}

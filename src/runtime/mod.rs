@@ -1,0 +1,494 @@
+//! The station loop: one task that owns the [`Flight`] and feeds it, in the order things
+//! happen, mocap frames, planner ticks, link reports and the operator's signals; after
+//! each it sends the commands, setpoints and poses the flight decided, and logs and records
+//! its events. Being one task, it needs no lock, and the order it saw things in is the
+//! order a replay sees them in: every frame handled before a tick was received before it.
+//!
+//! Around it: one task per drone link ([`drone`]), the recorder thread ([`record`]), the
+//! live status ([`output`]) and, in the dry run, the simulated world ([`sim`]).
+
+mod broadcast;
+pub mod drone;
+pub mod output;
+pub mod record;
+pub mod sim;
+
+use std::collections::VecDeque;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::Context as _;
+use rpf_link::codec::Setpoint as LinkSetpoint;
+use rpf_link::radio::PoseBroadcaster;
+use rpf_mocap::{Event, LiveClient, PoseFrame};
+use rpf_station::summary::{FlightLog, Summary};
+use rpf_station::{Action, BodySample, Fleet, Flight, FlightEvent, LinkReport, Planning};
+use tokio::sync::mpsc;
+use tokio::time::Instant;
+
+use drone::{Connector, DroneConfig, DroneHandle};
+use output::Output;
+use record::{Record, RecordTx, Recorder};
+
+pub use output::StatusMode;
+
+/// What the operator did.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Signal {
+    /// Ctrl-C or SIGTERM: land all (a second one is an emergency stop).
+    Stop,
+}
+
+/// How a station run is set up.
+pub struct Options {
+    /// The fleet.
+    pub fleet: Fleet,
+    /// The fleet file's text and name, kept in the recording.
+    pub fleet_text: String,
+    /// The fleet file's name.
+    pub fleet_origin: String,
+    /// Where to record the flight, if anywhere.
+    pub record: Option<PathBuf>,
+    /// How to show progress.
+    pub status: StatusMode,
+    /// Bench mode: drones are never armed (see [`drone::DroneConfig::bench`]).
+    pub bench: bool,
+    /// Land all once the flight has lasted this long, s (a bound for unattended runs).
+    pub time_limit: Option<f64>,
+}
+
+/// Where poses come from.
+pub enum Poses {
+    /// Motive or a simulated Motive, through the NatNet client.
+    Live(Box<LiveClient>),
+    /// Recorded frames, played on the recording's own timeline.
+    Replay {
+        /// The frames, in recorded order.
+        frames: VecDeque<PoseFrame>,
+        /// The station's clock origin in the recording (UNIX epoch), if it holds one;
+        /// otherwise the first frame's receive time is station time 0.
+        origin: Option<Duration>,
+        /// The recorded tick times, if the recording holds them (a station recording);
+        /// otherwise the replay ticks every `1/rate_hz` from the first frame.
+        ticks: Vec<f64>,
+        /// Playback speed (1 = as recorded).
+        speed: f64,
+    },
+}
+
+/// How a run ended.
+#[derive(Debug)]
+pub struct Outcome {
+    /// What the flight measured.
+    pub summary: Summary,
+    /// The flight's trajectories as SVG.
+    pub svg: Option<String>,
+    /// The recording's path, if one was written.
+    pub recording: Option<PathBuf>,
+    /// The operator stopped it.
+    pub stopped: bool,
+    /// An emergency stop was sent.
+    pub emergency: bool,
+    /// Every enabled drone's mission ended on the ground: landed and disarmed, or never
+    /// taken off.
+    pub on_the_ground: bool,
+    /// The setpoints the ticks decided: (station time, drone, action).
+    pub setpoints: Vec<(f64, usize, Action)>,
+}
+
+impl Outcome {
+    /// Every enabled drone arrived and landed, nothing collided, and nobody stopped it.
+    pub fn success(&self) -> bool {
+        let s = &self.summary;
+        !self.stopped
+            && !self.emergency
+            && s.collisions == 0
+            && s.drones.iter().filter(|d| d.enabled).all(|d| d.arrived && d.landed)
+    }
+}
+
+/// How long Motive may take to answer the NatNet handshake before the operator is warned.
+const MOTIVE_ANSWER: Duration = Duration::from_secs(5);
+
+struct Station {
+    flight: Flight,
+    names: Vec<String>,
+    drones: Vec<Option<DroneHandle>>,
+    radios: Vec<Option<broadcast::RadioPoses>>,
+    ids: Vec<u8>,
+    joins: Vec<tokio::task::JoinHandle<()>>,
+    reports: mpsc::UnboundedReceiver<(usize, LinkReport)>,
+    records: Option<RecordTx>,
+    log: FlightLog,
+    output: Output,
+    time_limit: Option<f64>,
+    stops: u32,
+    setpoints: Vec<(f64, usize, Action)>,
+    keep_setpoints: bool,
+    positions: Vec<Option<rpf_station::Vec3>>,
+    phases: Vec<rpf_station::Phase>,
+}
+
+/// Runs the station until every mission has finished (or an emergency stop).
+///
+/// `broadcasters[r]`, when present, sends the external poses of radio `r`'s drones as
+/// packed broadcasts (`pose_broadcast = true` on a real Crazyradio); the drones of other
+/// radios get theirs on their own links.
+pub async fn run(
+    options: Options,
+    planning: Planning,
+    poses: Poses,
+    connectors: Vec<Option<Connector>>,
+    broadcasters: Vec<Option<PoseBroadcaster>>,
+    mut signals: mpsc::UnboundedReceiver<Signal>,
+) -> anyhow::Result<Outcome> {
+    let fleet = &options.fleet;
+    let names: Vec<String> = fleet.drones.iter().map(|d| d.name.clone()).collect();
+    let (origin, replay) = match &poses {
+        Poses::Live(_) => (rpf_mocap::now(), false),
+        Poses::Replay { frames, origin, .. } => {
+            (origin.or_else(|| frames.front().map(|f| f.received)).unwrap_or_default(), true)
+        }
+    };
+    let recorder = match &options.record {
+        Some(path) => {
+            Some(Recorder::start(path, &options.fleet_text, &options.fleet_origin, names.clone(), origin)?)
+        }
+        None => None,
+    };
+    let records = recorder.as_ref().map(Recorder::sender);
+    let (reports_tx, reports) = mpsc::unbounded_channel();
+    let mut radios = Vec::with_capacity(fleet.radios.len());
+    let mut joins = Vec::new();
+    let mut broadcasters = broadcasters.into_iter();
+    for r in 0..fleet.radios.len() {
+        match broadcasters.next().flatten() {
+            Some(b) => {
+                let (tx, join) = broadcast::spawn(b, r, records.clone());
+                radios.push(Some(broadcast::RadioPoses::new(tx)));
+                joins.push(join);
+            }
+            None => radios.push(None),
+        }
+    }
+    let mut drones = Vec::with_capacity(fleet.drones.len());
+    for (i, (d, connect)) in fleet.drones.iter().zip(connectors).enumerate() {
+        let Some(connect) = connect.filter(|_| d.enabled) else {
+            drones.push(None);
+            continue;
+        };
+        let telemetry = Duration::from_secs_f64(1.0 / d.log_rate_hz.max(0.4));
+        let link_lost = Duration::from_secs_f64(fleet.safety.link_lost_s).max(telemetry * 3);
+        let unicast_poses = radios.get(d.radio).is_none_or(Option::is_none);
+        let config =
+            DroneConfig { index: i, connect, telemetry, link_lost, bench: options.bench, unicast_poses };
+        let (handle, join) = drone::spawn(config, reports_tx.clone(), records.clone());
+        drones.push(Some(handle));
+        joins.push(join);
+    }
+    drop(reports_tx);
+    let start_t = if replay {
+        match &poses {
+            Poses::Replay { frames, .. } => {
+                frames.front().map_or(0.0, |f| f.received.saturating_sub(origin).as_secs_f64())
+            }
+            Poses::Live(_) => 0.0,
+        }
+    } else {
+        0.0
+    };
+    let n = fleet.drones.len();
+    let mut station = Station {
+        flight: Flight::new(fleet, planning, start_t),
+        names: names.clone(),
+        drones,
+        radios,
+        ids: fleet.drones.iter().map(|d| d.uri.id()).collect(),
+        joins,
+        reports,
+        records,
+        log: FlightLog::new(fleet),
+        output: Output::new(options.status, names),
+        time_limit: options.time_limit,
+        stops: 0,
+        setpoints: Vec::new(),
+        keep_setpoints: true,
+        positions: vec![None; n],
+        phases: vec![rpf_station::Phase::Connecting; n],
+    };
+    let period = 1.0 / fleet.planner.rate_hz;
+    match poses {
+        Poses::Live(client) => station.run_live(*client, origin, period, &mut signals).await,
+        Poses::Replay { frames, ticks, speed, .. } => {
+            station.run_replay(frames, origin, ticks, start_t, period, speed, &mut signals).await
+        }
+    }
+    station.finish(fleet, recorder).await
+}
+
+impl Station {
+    /// Sends what the flight decided and reports what happened.
+    fn pump(&mut self) {
+        while let Some((i, command)) = self.flight.poll_command() {
+            if let Some(Some(d)) = self.drones.get(i) {
+                let _ = d.commands.send(command);
+            }
+        }
+        while let Some((t, event)) = self.flight.poll_event() {
+            let (kind, drone) = match event {
+                FlightEvent::Phase { drone, phase } => {
+                    if let Some(r) = &self.records {
+                        r.send(Record::Phase { t, drone, phase });
+                    }
+                    ("phase", Some(drone))
+                }
+                FlightEvent::Safety(_) => ("safety", None),
+                FlightEvent::Stop | FlightEvent::EmergencyStop | FlightEvent::StopTimeout => {
+                    ("operator", None)
+                }
+                _ => ("fleet", None),
+            };
+            let text = output::describe(&event, &self.names);
+            if let Some(r) = &self.records {
+                r.send(Record::Event { t, kind, drone, text: text.clone() });
+            }
+            self.output.event(t, &text);
+        }
+    }
+
+    fn on_frame(&mut self, t: f64, frame: PoseFrame) {
+        let drones = &self.drones;
+        let radios = &mut self.radios;
+        let ids = &self.ids;
+        let bodies = frame.bodies.iter().map(|b| BodySample {
+            id: b.id,
+            name: b.name.as_deref(),
+            position: b.position,
+            orientation: b.orientation,
+            valid: b.valid,
+        });
+        self.flight.handle_frame(t, bodies, |f| match radios.get_mut(f.radio) {
+            Some(Some(radio)) => radio.push(ids[f.drone], &f),
+            _ => {
+                if let Some(Some(d)) = drones.get(f.drone) {
+                    d.pose.send_replace(Some((f.position, f.orientation)));
+                }
+            }
+        });
+        for radio in self.radios.iter_mut().flatten() {
+            radio.flush();
+        }
+        if let Some(r) = &self.records {
+            r.send(Record::Frame(frame));
+        }
+    }
+
+    fn on_tick(&mut self, t: f64) {
+        if let Some(limit) = self.time_limit
+            && t >= limit
+            && !self.flight.stopping()
+        {
+            self.output.event(t, &format!("time limit of {limit} s reached: landing all"));
+            self.flight.stop(t);
+        }
+        self.flight.tick(t);
+        if let Some(r) = &self.records {
+            r.send(Record::Tick { t });
+        }
+        for (i, action) in self.flight.actions().iter().enumerate() {
+            if let (Some(s), Some(Some(d))) = (action.setpoint(), self.drones.get(i)) {
+                let [x, y, z] = [s.position.x, s.position.y, s.position.z].map(|v| v as f32);
+                let yaw_deg = s.yaw.to_degrees() as f32;
+                d.setpoint.send_replace(Some(LinkSetpoint::Position { position_m: [x, y, z], yaw_deg }));
+                if let Some(r) = &self.records {
+                    r.send(Record::Setpoint { t, drone: i, action: *action });
+                }
+                if self.keep_setpoints {
+                    self.setpoints.push((t, i, *action));
+                }
+            }
+        }
+        if let Some(r) = &self.records {
+            for (i, g) in self.flight.gains().iter().enumerate() {
+                if let Some((eta, lambda)) = *g {
+                    r.send(Record::Gains { t, drone: i, eta, lambda });
+                }
+            }
+        }
+        for (i, m) in self.flight.missions().iter().enumerate() {
+            self.positions[i] = self.flight.poses().latest(i).map(|p| p.position);
+            self.phases[i] = m.phase();
+        }
+        self.log.observe(t, &self.positions, &self.phases);
+        self.output.tick(t, &self.flight);
+    }
+
+    fn on_signal(&mut self, t: f64) {
+        self.stops += 1;
+        if self.stops == 1 {
+            self.output.event(t, "stop: landing every drone (Ctrl-C again for an emergency stop)");
+            self.flight.stop(t);
+        } else {
+            self.output.event(t, "emergency stop: motors off");
+            self.flight.emergency_stop(t);
+        }
+    }
+
+    async fn run_live(
+        &mut self,
+        mut client: LiveClient,
+        origin: Duration,
+        period: f64,
+        signals: &mut mpsc::UnboundedReceiver<Signal>,
+    ) {
+        let now = move || rpf_mocap::now().saturating_sub(origin).as_secs_f64();
+        let mut ticks = tokio::time::interval(Duration::from_secs_f64(period));
+        ticks.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+        let records = self.records.clone();
+        let mut connected = false;
+        let server = client.session().config().server;
+        let handshake = tokio::time::sleep(MOTIVE_ANSWER);
+        tokio::pin!(handshake);
+        let mut tap = move |received: Duration, bytes: &[u8]| {
+            if let Some(r) = &records {
+                r.send(Record::Datagram { received, bytes: bytes.to_vec() });
+            }
+        };
+        loop {
+            self.pump();
+            if self.flight.finished() {
+                return;
+            }
+            tokio::select! {
+                event = client.next_event_tapped(&mut tap) => match event {
+                    Ok(Event::Frame(frame)) => {
+                        let t = frame.received.saturating_sub(origin).as_secs_f64();
+                        self.on_frame(t, frame);
+                    }
+                    Ok(Event::Connected(info)) => {
+                        connected = true;
+                        let v = info.protocol_version;
+                        let text = format!(
+                            "motion capture: {} at {server}, NatNet {}.{}",
+                            info.application_name, v.major, v.minor
+                        );
+                        self.output.event(now(), &text);
+                    }
+                    Ok(_) => {}
+                    Err(e) => {
+                        tracing::warn!("motion capture: {e}");
+                        tokio::time::sleep(Duration::from_millis(10)).await;
+                    }
+                },
+                _ = ticks.tick() => self.on_tick(now()),
+                Some((i, report)) = self.reports.recv() => self.flight.handle_link(now(), i, report),
+                Some(Signal::Stop) = signals.recv() => self.on_signal(now()),
+                () = &mut handshake, if !connected => {
+                    connected = true; // warn once
+                    tracing::warn!(
+                        "motion capture: no answer from Motive at {server} within {MOTIVE_ANSWER:?} (is Motive \
+                         streaming, with this PC's address as a unicast client or the multicast interface \
+                         right?); drones wait for their poses up to connect_timeout_s"
+                    );
+                }
+            }
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    async fn run_replay(
+        &mut self,
+        mut frames: VecDeque<PoseFrame>,
+        origin: Duration,
+        recorded_ticks: Vec<f64>,
+        start_t: f64,
+        period: f64,
+        speed: f64,
+        signals: &mut mpsc::UnboundedReceiver<Signal>,
+    ) {
+        let real_start = Instant::now();
+        let now = move || start_t + real_start.elapsed().as_secs_f64() * speed;
+        let at = move |t: f64| real_start + Duration::from_secs_f64(((t - start_t) / speed).max(0.0));
+        let mut recorded = recorded_ticks.into_iter().filter(|&t| t >= start_t).peekable();
+        let mut grid = start_t;
+        let mut ended = false;
+        loop {
+            self.pump();
+            if self.flight.finished() {
+                return;
+            }
+            let frame_t = frames.front().map(|f| f.received.saturating_sub(origin).as_secs_f64());
+            let tick_t = match recorded.peek() {
+                Some(&t) => t,
+                None => grid,
+            };
+            if frame_t.is_none() && !ended {
+                // The recording is over: whatever still flies lands.
+                ended = true;
+                self.output.event(now(), "end of the recording: landing every drone");
+                self.flight.stop(tick_t);
+            }
+            let (t, is_frame) = match frame_t {
+                Some(f) if f <= tick_t => (f, true),
+                _ => (tick_t, false),
+            };
+            tokio::select! {
+                () = tokio::time::sleep_until(at(t)) => {
+                    if is_frame {
+                        if let Some(frame) = frames.pop_front() {
+                            self.on_frame(t, frame);
+                        }
+                    } else {
+                        self.on_tick(t);
+                        if recorded.peek() == Some(&t) {
+                            recorded.next();
+                        }
+                        grid = t + period;
+                    }
+                }
+                Some((i, report)) = self.reports.recv() => self.flight.handle_link(now(), i, report),
+                Some(Signal::Stop) = signals.recv() => self.on_signal(now()),
+            }
+        }
+    }
+
+    async fn finish(mut self, fleet: &Fleet, recorder: Option<Recorder>) -> anyhow::Result<Outcome> {
+        self.pump();
+        // Closing the command channels ends the drone tasks once they have sent what is
+        // queued (an emergency stop included); a link that hangs is not waited for long.
+        self.drones.clear();
+        self.radios.clear();
+        for join in self.joins.drain(..) {
+            let _ = tokio::time::timeout(Duration::from_secs(3), join).await;
+        }
+        self.records = None;
+        for (i, m) in self.flight.missions().iter().enumerate() {
+            self.phases[i] = m.phase();
+        }
+        let recording = match recorder {
+            Some(r) => Some(tokio::task::spawn_blocking(move || r.finish()).await.context("recorder")??),
+            None => None,
+        };
+        let mut summary = self.log.summary(&self.phases);
+        summary.recording = recording.as_ref().map(|p| p.display().to_string());
+        let svg = match self.log.trajectories_svg(fleet) {
+            Ok(svg) => Some(svg),
+            Err(e) => {
+                tracing::warn!("trajectory plot: {e}");
+                None
+            }
+        };
+        self.output.finish();
+        Ok(Outcome {
+            summary,
+            svg,
+            recording,
+            stopped: self.stops > 0,
+            emergency: self.flight.emergency(),
+            on_the_ground: self.flight.missions().iter().zip(&fleet.drones).all(|(m, d)| {
+                !d.enabled || matches!(m.phase(), rpf_station::Phase::Done | rpf_station::Phase::Refused(_))
+            }),
+            setpoints: self.setpoints,
+        })
+    }
+}

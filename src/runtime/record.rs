@@ -1,0 +1,171 @@
+//! The recorder: a thread that writes what the station hands it to an MCAP file through
+//! `crate::recording::FlightRecorder`, so file I/O never stalls the station loop. The
+//! station sends and moves on; the channel is unbounded because dropping a record would
+//! lose data, and the writer keeps up with a fleet's few hundred messages per second.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use crate::recording::FlightRecorder;
+use anyhow::Context as _;
+use rpf_mocap::PoseFrame;
+use rpf_station::{Action, Phase};
+use tokio::sync::mpsc;
+
+/// One thing to record.
+#[derive(Debug)]
+pub enum Record {
+    /// A raw NatNet datagram with its receive time (UNIX epoch).
+    Datagram {
+        /// When it arrived.
+        received: Duration,
+        /// Its bytes.
+        bytes: Vec<u8>,
+    },
+    /// A decoded mocap frame.
+    Frame(PoseFrame),
+    /// A setpoint the tick decided for a drone.
+    Setpoint {
+        /// Station time, s.
+        t: f64,
+        /// The drone.
+        drone: usize,
+        /// A fly or hold action.
+        action: Action,
+    },
+    /// A CRTP packet sent to a drone, as bytes (header first).
+    Crtp {
+        /// The drone.
+        drone: usize,
+        /// The packet.
+        bytes: Vec<u8>,
+    },
+    /// A packed-pose broadcast sent on a radio, as bytes (recorded as drone `radio<N>`).
+    Broadcast {
+        /// The radio's index in `[[radio]]`.
+        radio: usize,
+        /// The packet.
+        bytes: Vec<u8>,
+    },
+    /// The planner's gains for a drone this tick.
+    Gains {
+        /// Station time, s.
+        t: f64,
+        /// The drone.
+        drone: usize,
+        /// η.
+        eta: f64,
+        /// λ.
+        lambda: f64,
+    },
+    /// A drone's mission moved on.
+    Phase {
+        /// Station time, s.
+        t: f64,
+        /// The drone.
+        drone: usize,
+        /// The new phase.
+        phase: Phase,
+    },
+    /// Something the operator was told.
+    Event {
+        /// Station time, s.
+        t: f64,
+        /// A short kind: "safety", "fleet", "link", "operator".
+        kind: &'static str,
+        /// The drone concerned, if one.
+        drone: Option<usize>,
+        /// The message.
+        text: String,
+    },
+    /// A planner tick ran at this station time (a replay ticks at the same instants).
+    Tick {
+        /// Station time, s.
+        t: f64,
+    },
+}
+
+/// The station's end of the recorder; cheap to clone. Sending never blocks.
+#[derive(Clone, Debug)]
+pub struct RecordTx {
+    tx: mpsc::UnboundedSender<(Duration, Record)>,
+}
+
+impl RecordTx {
+    /// Queues `record`, stamped with the wall clock.
+    pub fn send(&self, record: Record) {
+        // After the recorder failed its error is reported at the end; nothing to do here.
+        let _ = self.tx.send((rpf_mocap::now(), record));
+    }
+}
+
+/// A running recorder: [`Recorder::finish`] waits for everything sent to be written.
+pub struct Recorder {
+    tx: RecordTx,
+    thread: std::thread::JoinHandle<anyhow::Result<PathBuf>>,
+}
+
+impl Recorder {
+    /// Starts writing `path` (its directory is created). The fleet file's text and name and
+    /// the station clock's origin go into the file's metadata, so a replay can rebuild the
+    /// same fleet and timeline.
+    pub fn start(
+        path: &Path,
+        fleet_text: &str,
+        fleet_origin: &str,
+        names: Vec<String>,
+        clock_origin: Duration,
+    ) -> anyhow::Result<Self> {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+        let mut metadata = BTreeMap::new();
+        metadata.insert("rpf_version".to_owned(), env!("CARGO_PKG_VERSION").to_owned());
+        let mut recorder = FlightRecorder::create(path, fleet_text, fleet_origin, clock_origin, &metadata)
+            .with_context(|| format!("creating the recording {}", path.display()))?;
+        let (tx, mut rx) = mpsc::unbounded_channel::<(Duration, Record)>();
+        let path = path.to_owned();
+        let thread = std::thread::Builder::new()
+            .name("recorder".into())
+            .spawn(move || {
+                while let Some((log, record)) = rx.blocking_recv() {
+                    write(&mut recorder, &names, log, record)
+                        .with_context(|| format!("writing the recording {}", path.display()))?;
+                }
+                recorder.finish().with_context(|| format!("finishing the recording {}", path.display()))?;
+                Ok(path)
+            })
+            .context("starting the recorder thread")?;
+        Ok(Self { tx: RecordTx { tx }, thread })
+    }
+
+    /// A sender for the station and the drone tasks.
+    pub fn sender(&self) -> RecordTx {
+        self.tx.clone()
+    }
+
+    /// Closes the channel (every sender must be dropped) and waits for the file.
+    pub fn finish(self) -> anyhow::Result<PathBuf> {
+        drop(self.tx);
+        self.thread.join().map_err(|_| anyhow::anyhow!("the recorder thread panicked"))?
+    }
+}
+
+fn write(r: &mut FlightRecorder, names: &[String], log: Duration, record: Record) -> anyhow::Result<()> {
+    let name = |i: usize| names.get(i).map_or("?", String::as_str);
+    match record {
+        Record::Datagram { received, bytes } => r.record_datagram(received, &bytes)?,
+        Record::Frame(frame) => r.record_frame(&frame)?,
+        Record::Setpoint { t, drone, action } => r.record_setpoint(log, t, drone, name(drone), &action)?,
+        Record::Crtp { drone, bytes } => r.record_crtp(log, name(drone), &bytes)?,
+        Record::Broadcast { radio, bytes } => r.record_crtp(log, &format!("radio{radio}"), &bytes)?,
+        Record::Gains { t, drone, eta, lambda } => r.record_gains(log, t, drone, name(drone), eta, lambda)?,
+        Record::Phase { t, drone, phase } => {
+            r.record_phase(log, t, drone, name(drone), &phase.to_string())?
+        }
+        Record::Event { t, kind, drone, text } => r.record_event(log, t, kind, drone.map(name), &text)?,
+        Record::Tick { t } => r.record_tick(log, t)?,
+    }
+    Ok(())
+}

@@ -1,0 +1,211 @@
+//! The station end to end: `rpf sim` flies the default fleet, its recording replays with
+//! the same setpoints, SIGINT lands everything, and each injected fault triggers its
+//! failsafe (docs/failsafes.md).
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+use crate::stderr;
+
+fn repo(path: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
+}
+
+/// A running `rpf`, killed if the test ends first; its log lines (stderr) stream in.
+struct Running {
+    child: Child,
+    lines: mpsc::Receiver<String>,
+    seen: Vec<String>,
+}
+
+impl Running {
+    fn start(cwd: &Path, args: &[&str]) -> Self {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_rpf"))
+            .current_dir(cwd)
+            .args(args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("rpf starts");
+        let stderr = child.stderr.take().unwrap();
+        let (tx, lines) = mpsc::channel();
+        std::thread::spawn(move || {
+            for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+                if tx.send(line).is_err() {
+                    return;
+                }
+            }
+        });
+        Running { child, lines, seen: Vec::new() }
+    }
+
+    /// Waits (at most `within`) for a log line containing `text`.
+    fn wait_for(&mut self, text: &str, within: Duration) {
+        let deadline = Instant::now() + within;
+        while Instant::now() < deadline {
+            if let Ok(line) = self.lines.recv_timeout(Duration::from_millis(100)) {
+                let found = line.contains(text);
+                self.seen.push(line);
+                if found {
+                    return;
+                }
+            }
+        }
+        panic!("no log line with {text:?} within {within:?}:\n{}", self.seen.join("\n"));
+    }
+
+    fn signal(&self, name: &str) {
+        let ok = Command::new("kill").args([name, &self.child.id().to_string()]).status().unwrap();
+        assert!(ok.success());
+    }
+
+    /// Waits (at most `within`) for the exit; returns its status and every log line.
+    fn wait(mut self, within: Duration) -> (ExitStatus, String) {
+        let deadline = Instant::now() + within;
+        loop {
+            if let Some(status) = self.child.try_wait().unwrap() {
+                // The reader thread ends at EOF.
+                while let Ok(line) = self.lines.recv_timeout(Duration::from_millis(500)) {
+                    self.seen.push(line);
+                }
+                return (status, self.seen.join("\n"));
+            }
+            while let Ok(line) = self.lines.try_recv() {
+                self.seen.push(line);
+            }
+            assert!(
+                Instant::now() < deadline,
+                "rpf did not exit within {within:?}:\n{}",
+                self.seen.join("\n")
+            );
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+}
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn summary(path: &Path) -> Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap()
+}
+
+fn drone<'a>(s: &'a Value, name: &str) -> &'a Value {
+    s["drones"].as_array().unwrap().iter().find(|d| d["name"] == name).unwrap()
+}
+
+/// `rpf sim` with `extra` arguments on the default fleet, in `dir`, bounded in time.
+fn sim(dir: &Path, extra: &[&str]) -> Running {
+    let fleet = repo("fleet.toml");
+    let summary = dir.join("summary.json");
+    let mut args = vec!["sim", fleet.to_str().unwrap(), "--summary", summary.to_str().unwrap()];
+    args.extend_from_slice(&["--time-limit", "60"]);
+    args.extend_from_slice(extra);
+    Running::start(dir, &args)
+}
+
+#[test]
+fn sim_flies_the_default_fleet_and_replaying_its_recording_reproduces_its_setpoints() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("flight.mcap");
+    let run = sim(dir.path(), &["--record", rec.to_str().unwrap()]);
+    let (status, log) = run.wait(Duration::from_secs(120));
+    assert_eq!(status.code(), Some(0), "{log}");
+    let s = summary(&dir.path().join("summary.json"));
+    assert_eq!(s["arrived"], 6, "{s:#}");
+    assert_eq!(s["landed"], 6);
+    assert_eq!(s["collisions"], 0);
+    assert!(s["min_separation_m"].as_f64().unwrap() >= 0.2, "{s:#}");
+    assert!(drone(&s, "cf7")["enabled"] == false);
+    assert!(rec.is_file() && dir.path().join("flight.svg").is_file());
+
+    // The recording drives the station again: the same setpoints, tick for tick.
+    let replay = dir.path().join("replay.json");
+    let o = Command::new(env!("CARGO_BIN_EXE_rpf"))
+        .current_dir(dir.path())
+        .args(["replay", rec.to_str().unwrap(), "--no-record", "--quiet", "--max-difference", "1e-6"])
+        .args(["--summary", replay.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out}\n{}", stderr(&o));
+    let line = out.lines().find(|l| l.starts_with("setpoints:")).unwrap_or_else(|| panic!("{out}"));
+    assert!(line.contains("largest difference 0.0000 m"), "{line}");
+    assert!(line.contains("0 only recorded, 0 only replayed"), "{line}");
+}
+
+#[test]
+fn sigint_lands_every_drone_and_exits_130() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut run = sim(dir.path(), &["--no-record"]);
+    run.wait_for("cf1: flying", Duration::from_secs(60));
+    run.signal("-INT");
+    run.wait_for("stop: landing every drone", Duration::from_secs(10));
+    let (status, log) = run.wait(Duration::from_secs(60));
+    assert_eq!(status.code(), Some(130), "{log}");
+    let s = summary(&dir.path().join("summary.json"));
+    assert_eq!(s["landed"], 6, "{s:#}");
+    assert_eq!(s["arrived"], 0, "stopped in flight: {s:#}");
+}
+
+#[test]
+fn a_second_sigint_is_an_emergency_stop() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut run = sim(dir.path(), &["--no-record"]);
+    run.wait_for("cf1: flying", Duration::from_secs(60));
+    run.signal("-INT");
+    run.wait_for("stop: landing every drone", Duration::from_secs(10));
+    run.signal("-INT");
+    let (status, log) = run.wait(Duration::from_secs(30));
+    assert_eq!(status.code(), Some(1), "{log}");
+    assert!(log.contains("emergency stop"), "{log}");
+}
+
+#[test]
+fn an_occluded_drone_holds_then_lands_and_the_others_fly_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut run = sim(dir.path(), &["--no-record", "--occlude", "cf2:5-30"]);
+    run.wait_for("cf2 holds: pose stale", Duration::from_secs(60));
+    run.wait_for("cf2 lands: pose lost", Duration::from_secs(10));
+    let (status, log) = run.wait(Duration::from_secs(90));
+    assert_eq!(status.code(), Some(1), "{log}");
+    let s = summary(&dir.path().join("summary.json"));
+    assert_eq!(drone(&s, "cf2")["arrived"], false, "{s:#}");
+    assert_eq!(s["arrived"], 5, "{s:#}");
+    assert_eq!(s["collisions"], 0);
+}
+
+#[test]
+fn a_killed_link_is_reported_and_the_others_land() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut run = sim(dir.path(), &["--no-record", "--kill-link", "cf3:5"]);
+    run.wait_for("cf3: link lost", Duration::from_secs(60));
+    let (status, log) = run.wait(Duration::from_secs(90));
+    assert_eq!(status.code(), Some(1), "{log}");
+    let s = summary(&dir.path().join("summary.json"));
+    assert!(drone(&s, "cf3")["outcome"].as_str().unwrap().contains("link lost"), "{s:#}");
+    assert_eq!(s["landed"], 5, "{s:#}");
+}
+
+#[test]
+fn a_critical_battery_lands_its_drone() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut run = sim(dir.path(), &["--no-record", "--battery-life", "cf4:6"]);
+    run.wait_for("cf4 lands: battery critical", Duration::from_secs(60));
+    let (status, log) = run.wait(Duration::from_secs(90));
+    assert_eq!(status.code(), Some(1), "{log}");
+    assert!(log.contains("cf4 battery low"), "{log}");
+    let s = summary(&dir.path().join("summary.json"));
+    assert_eq!(drone(&s, "cf4")["landed"], true, "{s:#}");
+    assert_eq!(drone(&s, "cf4")["arrived"], false, "{s:#}");
+}
