@@ -59,6 +59,9 @@ pub struct SimArgs {
     /// Cut a drone's radio link at T seconds (repeatable).
     #[arg(long, value_name = "DRONE:T")]
     kill_link: Vec<String>,
+    /// A gust moves a drone by DX, DY metres at T seconds (repeatable).
+    #[arg(long, value_name = "DRONE:T:DX,DY", allow_hyphen_values = true)]
+    gust: Vec<String>,
     /// A full battery of this drone lasts S seconds of flight (repeatable; a real one lasts
     /// about 420 s), so it runs low during the run.
     #[arg(long, value_name = "DRONE:S")]
@@ -125,6 +128,26 @@ impl SimArgs {
         for k in &self.kill_link {
             let (drone, t) = split("--kill-link", k, "DRONE:T")?;
             faults.kill_links.push((drone, seconds("--kill-link", k, &t)?));
+        }
+        for g in &self.gust {
+            let form = "DRONE:T:DX,DY, e.g. cf1:4:0.5,0";
+            let mut parts = g.splitn(3, ':');
+            let (Some(drone), Some(t), Some(d)) = (parts.next(), parts.next(), parts.next()) else {
+                return Err(UsageError(format!("--gust {g}: expected {form}")).into());
+            };
+            let t = seconds("--gust", g, t)?;
+            let d: Vec<f64> = d
+                .split(',')
+                .map(|v| v.trim().parse::<f64>())
+                .collect::<Result<_, _>>()
+                .map_err(|_| UsageError(format!("--gust {g}: {d:?} is not DX,DY in metres ({form})")))?;
+            let [dx, dy] = d[..] else {
+                return Err(UsageError(format!("--gust {g}: expected {form}")).into());
+            };
+            if !(dx.is_finite() && dy.is_finite()) {
+                return Err(UsageError(format!("--gust {g}: DX,DY must be finite")).into());
+            }
+            faults.gusts.push((drone.to_owned(), t, [dx, dy]));
         }
         for b in &self.battery_life {
             let (drone, s) = split("--battery-life", b, "DRONE:S")?;

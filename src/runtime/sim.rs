@@ -5,7 +5,7 @@
 //!
 //! Faults `rpf sim` can inject, each one a failsafe's trigger (docs/failsafes.md): mocap
 //! frame loss, radio packet loss, a drone hidden from the cameras for a while, a drone's
-//! radio link cut, and a battery that runs down fast.
+//! radio link cut, a gust that shoves a drone, and a battery that runs down fast.
 
 use std::net::{Ipv4Addr, SocketAddr};
 use std::time::Duration;
@@ -35,6 +35,8 @@ pub struct Faults {
     pub occlusions: Vec<(String, f64, f64)>,
     /// (drone, at): the drone's radio link is cut for good.
     pub kill_links: Vec<(String, f64)>,
+    /// (drone, at, displacement): a gust moves the drone by this much, m.
+    pub gusts: Vec<(String, f64, [f64; 2])>,
     /// (drone, seconds): a full battery lasts this long in flight (a Crazyflie 2.1's lasts
     /// about 7 minutes), so it runs low during the run.
     pub battery_life: Vec<(String, f64)>,
@@ -165,6 +167,18 @@ pub async fn start(
         tasks.push(tokio::spawn(async move {
             tokio::time::sleep(at).await;
             drone.power_off();
+        }));
+    }
+    for (name, at, [dx, dy]) in &faults.gusts {
+        let i = drone_index(fleet, name, "--gust")?;
+        let Some(drone) = drones[i].clone() else { continue };
+        let (at, push) = (Duration::from_secs_f64(at.max(0.0)), Vector3::new(*dx, *dy, 0.0));
+        tasks.push(tokio::spawn(async move {
+            tokio::time::sleep(at).await;
+            drone.with(|f| {
+                let now = f.drone().time();
+                f.drone_mut().push(now, push);
+            });
         }));
     }
     for (name, _) in &faults.battery_life {

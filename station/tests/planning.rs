@@ -144,6 +144,27 @@ fn a_drone_or_a_setpoint_outside_the_geofence_lands() {
 }
 
 #[test]
+fn a_setpoints_lead_is_pulled_inside_the_fence_while_the_next_step_stays_inside() {
+    // With the default half-second lead, a drone 0.2 m inside the fence heading out at
+    // 0.5 m/s has its setpoint 0.25 m ahead, beyond the fence; one tick takes it only
+    // 0.05 m. The setpoint is clamped to the fence and the drone flies on.
+    let mut fleet = six("orca");
+    fleet.planner.lookahead_s = 0.5;
+    let mut f = Flight::new(fleet, Scripted::new());
+    f.take_off();
+    f.run_until(1.0, |_| false);
+    f.positions[1] = Vec3::new(1.6, 0.5, 1.0);
+    f.planning.method_mut().velocity = Some(Vec2::new(0.5, 0.0));
+    let seen = f.positions[0];
+    f.step();
+    let Action::Fly(s) = f.action(1) else { panic!("{:?}", f.action(1)) };
+    assert!((s.position.x - 1.8).abs() < 1e-12 && (s.position.y - 0.5).abs() < 1e-12, "{s:?}");
+    // Away from the fence the lead is the whole half second.
+    let Action::Fly(s0) = f.action(0) else { panic!("{:?}", f.action(0)) };
+    assert!(((s0.position.xy() - seen.xy()).norm() - 0.25).abs() < 1e-9, "{s0:?} from {seen:?}");
+}
+
+#[test]
 fn non_finite_planner_output_holds_the_last_setpoint() {
     let mut f = flying_six();
     let before: Vec<_> = (0..6).map(|i| *f.action(i).setpoint().unwrap()).collect();

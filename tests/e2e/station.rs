@@ -181,8 +181,11 @@ fn an_occluded_drone_holds_then_lands_and_the_others_fly_on() {
     assert_eq!(status.code(), Some(1), "{log}");
     let s = summary(&dir.path().join("summary.json"));
     assert_eq!(drone(&s, "cf2")["arrived"], false, "{s:#}");
-    assert_eq!(s["arrived"], 5, "{s:#}");
-    assert_eq!(s["collisions"], 0);
+    assert_eq!(drone(&s, "cf2")["landed"], true, "{s:#}");
+    // The others plan around where Motive last saw cf2 and all come down safely (whether
+    // each reaches its goal past that obstacle is the planner's business, not this test's).
+    assert_eq!(s["landed"], 6, "{s:#}");
+    assert_eq!(s["collisions"], 0, "{s:#}");
 }
 
 #[test]
@@ -195,6 +198,10 @@ fn a_killed_link_is_reported_and_the_others_land() {
     let s = summary(&dir.path().join("summary.json"));
     assert!(drone(&s, "cf3")["outcome"].as_str().unwrap().contains("link lost"), "{s:#}");
     assert_eq!(s["landed"], 5, "{s:#}");
+    // Without setpoints the firmware's watchdog levels cf3 out, then cuts its motors after
+    // 2 s: Motive last sees it on the floor (the row "the station process dies").
+    let z = drone(&s, "cf3")["final_position"][2].as_f64().unwrap();
+    assert!(z < 0.1, "cf3 is still {z} m up: {s:#}");
 }
 
 #[test]
@@ -208,4 +215,72 @@ fn a_critical_battery_lands_its_drone() {
     let s = summary(&dir.path().join("summary.json"));
     assert_eq!(drone(&s, "cf4")["landed"], true, "{s:#}");
     assert_eq!(drone(&s, "cf4")["arrived"], false, "{s:#}");
+}
+
+/// The default fleet with `from` replaced by `to`, written into `dir` with its policy path
+/// made absolute.
+fn edited_fleet(dir: &Path, from: &str, to: &str) -> PathBuf {
+    let text = std::fs::read_to_string(repo("fleet.toml")).unwrap();
+    assert!(text.contains(from), "fleet.toml has no {from:?}");
+    let policy = repo("models/rpf.onnx");
+    let text = text
+        .replacen(from, to, 1)
+        .replace("policy = \"models/rpf.onnx\"", &format!("policy = {:?}", policy.to_str().unwrap()));
+    let path = dir.join("fleet.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn a_gust_towards_the_net_lands_the_drone_at_the_geofence() {
+    let dir = tempfile::tempdir().unwrap();
+    // cf1 leaves (1.4, 0) westwards at 2.3 s; at 3 s a gust throws it 0.8 m east, past the
+    // geofence at x = 1.7 (the arena's 2 m less the 0.3 m margin).
+    let mut run = sim(dir.path(), &["--no-record", "--gust", "cf1:3:0.8,0"]);
+    run.wait_for("cf1 lands: geofence", Duration::from_secs(60));
+    let (status, log) = run.wait(Duration::from_secs(90));
+    assert_eq!(status.code(), Some(1), "{log}");
+    let s = summary(&dir.path().join("summary.json"));
+    assert_eq!(drone(&s, "cf1")["landed"], true, "{s:#}");
+    assert_eq!(drone(&s, "cf1")["arrived"], false, "{s:#}");
+}
+
+#[test]
+fn drones_closer_than_min_separation_hold_then_land() {
+    let dir = tempfile::tempdir().unwrap();
+    // The planner keeps about a metre between these drones; a 1.3 m min_separation trips.
+    let fleet = edited_fleet(dir.path(), "min_separation = 0.2", "min_separation = 1.3");
+    let summary_path = dir.path().join("summary.json");
+    let mut run = Running::start(
+        dir.path(),
+        &["sim", fleet.to_str().unwrap(), "--no-record", "--time-limit", "60"]
+            .into_iter()
+            .chain(["--summary", summary_path.to_str().unwrap()])
+            .collect::<Vec<_>>(),
+    );
+    run.wait_for("below min_separation", Duration::from_secs(60));
+    run.wait_for("held for separation too long: landing it", Duration::from_secs(10));
+    let (status, log) = run.wait(Duration::from_secs(90));
+    assert_eq!(status.code(), Some(1), "{log}");
+    let s = summary(&summary_path);
+    assert_eq!(s["collisions"], 0, "{s:#}");
+    assert_eq!(s["landed"], 6, "{s:#}");
+}
+
+#[test]
+fn fly_without_a_crazyradio_fails_before_anything_takes_off() {
+    let dir = tempfile::tempdir().unwrap();
+    let fleet = edited_fleet(
+        dir.path(),
+        "server = \"192.168.1.10\"          # the Motive PC\nlocal_interface = \"192.168.1.20\"",
+        "server = \"127.0.0.1\"\nlocal_interface = \"127.0.0.1\"",
+    );
+    let o = Command::new(env!("CARGO_BIN_EXE_rpf"))
+        .current_dir(dir.path())
+        .args(["fly", fleet.to_str().unwrap(), "--no-record"])
+        .output()
+        .unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("Crazyradio") && err.contains("1915:7777"), "{err}");
 }

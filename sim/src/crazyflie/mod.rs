@@ -383,6 +383,17 @@ impl SimCrazyflie {
         matches!(self.control, Control::Streamed { level_out_z: Some(_), .. })
     }
 
+    /// A gust (or a hand) moves the drone by `displacement` at `now`, instantly. Its state
+    /// estimate moves with it (the external poses keep it on the truth), so the controller
+    /// then flies it back towards its setpoint, as a real one does.
+    pub fn push(&mut self, now: Duration, displacement: Vector3<f64>) {
+        self.advance(now);
+        if displacement.iter().all(|c| c.is_finite()) {
+            self.body.position += displacement;
+            self.body.position.z = self.body.position.z.max(0.0);
+        }
+    }
+
     /// True position, m.
     pub fn position(&self) -> Vector3<f64> {
         self.body.position
