@@ -49,7 +49,9 @@ fn fleet(n: usize) -> Fleet {
     fleet.drones = (0..n)
         .map(|k| {
             let start = Vec2::new((k % 10) as f64 - 5.0, (k / 10) as f64 - 5.0);
-            rpf_station::Drone { name: format!("cf{k}"), start, radio: k / 10, ..template.clone() }
+            let name = format!("cf{k}");
+            let rigid_body = rpf_station::RigidBody::Name(name.clone());
+            rpf_station::Drone { name, rigid_body, start, radio: k / 10, ..template.clone() }
         })
         .collect();
     fleet

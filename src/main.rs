@@ -12,6 +12,7 @@ mod fly;
 mod mocap;
 mod replay;
 mod sim;
+mod sim_bench;
 mod station_run;
 mod train;
 

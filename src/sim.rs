@@ -66,6 +66,16 @@ pub struct SimArgs {
     /// about 420 s), so it runs low during the run.
     #[arg(long, value_name = "DRONE:S")]
     battery_life: Vec<String>,
+    /// Measure the station's latency from a NatNet datagram to the CRTP packets it causes,
+    /// with rings of simulated drones flying the fleet file's planner, and print p50/p99.
+    #[arg(long)]
+    bench: bool,
+    /// Fleet sizes for --bench.
+    #[arg(long, value_name = "N", value_delimiter = ',', default_value = "10,50", requires = "bench")]
+    bench_drones: Vec<usize>,
+    /// How long each --bench fleet flies, s.
+    #[arg(long, value_name = "S", default_value_t = 10.0, requires = "bench")]
+    bench_seconds: f64,
     #[command(flatten)]
     run: RunArgs,
 }
@@ -73,6 +83,9 @@ pub struct SimArgs {
 /// Runs `rpf sim`.
 pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
     let fleet = Fleet::load(&args.file).map_err(|e| UsageError(e.to_string()))?;
+    if args.bench {
+        return crate::sim_bench::run(&fleet, &args.bench_drones, args.bench_seconds);
+    }
     if !args.serve {
         let faults = args.faults()?;
         let options = args.run.options("sim", fleet.clone(), &args.file, false)?;

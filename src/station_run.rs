@@ -67,6 +67,7 @@ impl RunArgs {
             status: if self.quiet { StatusMode::Quiet } else { StatusMode::detect() },
             bench,
             time_limit: self.time_limit,
+            latency: None,
         })
     }
 

@@ -24,8 +24,13 @@ const COMMAND_TIMEOUT: Duration = Duration::from_secs(5);
 pub type Connector =
     Box<dyn FnOnce() -> Pin<Box<dyn Future<Output = Result<DroneLink, ConnectError>> + Send>> + Send>;
 
-/// A pose for the drone's estimator.
-pub type PoseOut = (Vec3, UnitQuaternion<f64>);
+/// A pose for the drone's estimator, with the receive time (UNIX epoch) of the NatNet
+/// datagram it came in, for the latency probe.
+pub type PoseOut = (Vec3, UnitQuaternion<f64>, Duration);
+
+/// Datagram-to-CRTP latencies: for each external pose sent, the time from its NatNet
+/// datagram's arrival to crazyflie-lib taking the packet (`rpf sim --bench`).
+pub type LatencyProbe = std::sync::Arc<std::sync::Mutex<Vec<Duration>>>;
 
 /// The station's ends of one drone's channels.
 pub struct DroneHandle {
@@ -53,6 +58,8 @@ pub struct DroneConfig {
     pub bench: bool,
     /// Send external poses on this link (false when the radio broadcasts them).
     pub unicast_poses: bool,
+    /// Where to note each pose's latency, if anywhere.
+    pub probe: Option<LatencyProbe>,
 }
 
 /// Starts drone `config.index`'s task; reports go to `reports` tagged with its index.
@@ -64,8 +71,8 @@ pub fn spawn(
     let (commands, commands_rx) = mpsc::unbounded_channel();
     let (setpoint, setpoint_rx) = watch::channel(None);
     let (pose, pose_rx) = watch::channel(None);
-    let DroneConfig { index, connect, telemetry, link_lost, bench, unicast_poses } = config;
-    let settings = Settings { index, telemetry, link_lost, bench, unicast_poses };
+    let DroneConfig { index, connect, telemetry, link_lost, bench, unicast_poses, probe } = config;
+    let settings = Settings { index, telemetry, link_lost, bench, unicast_poses, probe };
     let task = Task {
         config: settings,
         commands: commands_rx,
@@ -85,6 +92,7 @@ struct Settings {
     link_lost: Duration,
     bench: bool,
     unicast_poses: bool,
+    probe: Option<LatencyProbe>,
 }
 
 struct Task {
@@ -179,13 +187,16 @@ impl Task {
                 changed = self.pose.changed(), if self.config.unicast_poses => {
                     if changed.is_err() { return None; }
                     let pose = *self.pose.borrow_and_update();
-                    if let Some((p, q)) = pose {
+                    if let Some((p, q, received)) = pose {
                         let position = Vector3::new(p.x as f32, p.y as f32, p.z as f32);
                         let q32 = q.cast::<f32>();
                         let c = q32.quaternion();
                         self.record(&Uplink::ExternalPose { position_m: position.into(), quat_xyzw: [c.i, c.j, c.k, c.w] });
                         if let Err(e) = link.send_external_pose(position, q32).await {
                             tracing::debug!("{e}");
+                        } else if let Some(probe) = &self.config.probe {
+                            let latency = rpf_mocap::now().saturating_sub(received);
+                            probe.lock().unwrap_or_else(|p| p.into_inner()).push(latency);
                         }
                     }
                 },

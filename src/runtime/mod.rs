@@ -55,6 +55,8 @@ pub struct Options {
     pub bench: bool,
     /// Land all once the flight has lasted this long, s (a bound for unattended runs).
     pub time_limit: Option<f64>,
+    /// Note every external pose's datagram-to-CRTP latency here (`rpf sim --bench`).
+    pub latency: Option<drone::LatencyProbe>,
 }
 
 /// Where poses come from.
@@ -180,8 +182,9 @@ pub async fn run(
         let telemetry = Duration::from_secs_f64(1.0 / d.log_rate_hz.max(0.4));
         let link_lost = Duration::from_secs_f64(fleet.safety.link_lost_s).max(telemetry * 3);
         let unicast_poses = radios.get(d.radio).is_none_or(Option::is_none);
-        let config =
-            DroneConfig { index: i, connect, telemetry, link_lost, bench: options.bench, unicast_poses };
+        let probe = options.latency.clone();
+        let bench = options.bench;
+        let config = DroneConfig { index: i, connect, telemetry, link_lost, bench, unicast_poses, probe };
         let (handle, join) = drone::spawn(config, reports_tx.clone(), records.clone());
         drones.push(Some(handle));
         joins.push(join);
@@ -257,6 +260,7 @@ impl Station {
     }
 
     fn on_frame(&mut self, t: f64, frame: PoseFrame) {
+        let received = frame.received;
         let drones = &self.drones;
         let radios = &mut self.radios;
         let ids = &self.ids;
@@ -271,7 +275,7 @@ impl Station {
             Some(Some(radio)) => radio.push(ids[f.drone], &f),
             _ => {
                 if let Some(Some(d)) = drones.get(f.drone) {
-                    d.pose.send_replace(Some((f.position, f.orientation)));
+                    d.pose.send_replace(Some((f.position, f.orientation, received)));
                 }
             }
         });
@@ -360,6 +364,9 @@ impl Station {
                 return;
             }
             tokio::select! {
+                // Frames first: the latency from a datagram to its CRTP packets is the
+                // station's tightest path; every other input waits microseconds at most.
+                biased;
                 event = client.next_event_tapped(&mut tap) => match event {
                     Ok(Event::Frame(frame)) => {
                         let t = frame.received.saturating_sub(origin).as_secs_f64();

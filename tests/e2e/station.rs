@@ -284,3 +284,26 @@ fn fly_without_a_crazyradio_fails_before_anything_takes_off() {
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(err.contains("Crazyradio") && err.contains("1915:7777"), "{err}");
 }
+
+#[test]
+fn sim_bench_reports_the_datagram_to_crtp_latency() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_rpf"))
+        .current_dir(dir.path())
+        .args(["sim", repo("fleet.toml").to_str().unwrap(), "--bench", "--bench-drones", "3"])
+        .args(["--bench-seconds", "2"])
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out}\n{}", stderr(&o));
+    let line =
+        out.lines().find(|l| l.starts_with("datagram → CRTP, 3 drones")).unwrap_or_else(|| panic!("{out}"));
+    let number = |key: &str| -> f64 {
+        let rest = &line[line.find(key).unwrap() + key.len()..];
+        rest.split_whitespace().next().unwrap().parse().unwrap()
+    };
+    let (p50, p99) = (number("p50 "), number("p99 "));
+    assert!(p50 > 0.0 && p50 <= p99, "{line}");
+    let poses: f64 = line.split(" over ").nth(1).unwrap().split_whitespace().next().unwrap().parse().unwrap();
+    assert!(poses > 3.0 * 30.0, "3 drones for 2 s at 60 Hz send more poses than that: {line}");
+}
