@@ -60,7 +60,8 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
         None
     };
     // The fleet: --fleet, else the recording's own, else fleet.toml.
-    let dir = tempfile_dir()?;
+    let dir = tempfile::tempdir().context("a temporary directory for the recording's fleet file")?;
+    let dir = dir.path();
     let fleet_path = match (&args.fleet, record.as_ref().and_then(|r| r.fleet_text.as_ref())) {
         (Some(p), _) => p.clone(),
         (None, Some(text)) => {
@@ -75,12 +76,6 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
         (None, None) => PathBuf::from("fleet.toml"),
     };
     replay(args, &fleet_path, None, record, &ext)
-}
-
-fn tempfile_dir() -> anyhow::Result<PathBuf> {
-    let dir = std::env::temp_dir().join(format!("rpf-replay-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    Ok(dir)
 }
 
 fn replay(

@@ -87,7 +87,7 @@ pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
         return crate::sim_bench::run(&fleet, &args.bench_drones, args.bench_seconds);
     }
     if !args.serve {
-        let faults = args.faults()?;
+        let faults = args.faults(&fleet)?;
         let options = args.run.options("sim", fleet.clone(), &args.file, false)?;
         let planning = station_run::planning(&fleet)?;
         let runtime = station_run::runtime()?;
@@ -114,7 +114,7 @@ pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
 }
 
 impl SimArgs {
-    fn faults(&self) -> anyhow::Result<Faults> {
+    fn faults(&self, fleet: &Fleet) -> anyhow::Result<Faults> {
         let probability = |flag: &str, p: f64| {
             if (0.0..=1.0).contains(&p) {
                 Ok(p)
@@ -165,6 +165,23 @@ impl SimArgs {
         for b in &self.battery_life {
             let (drone, s) = split("--battery-life", b, "DRONE:S")?;
             faults.battery_life.push((drone, seconds("--battery-life", b, &s)?));
+        }
+        let enabled = |name: &str| fleet.enabled().any(|d| d.name == name);
+        let named = faults
+            .occlusions
+            .iter()
+            .map(|(d, ..)| ("--occlude", d))
+            .chain(faults.kill_links.iter().map(|(d, _)| ("--kill-link", d)))
+            .chain(faults.gusts.iter().map(|(d, ..)| ("--gust", d)))
+            .chain(faults.battery_life.iter().map(|(d, _)| ("--battery-life", d)));
+        for (flag, drone) in named {
+            if !enabled(drone) {
+                return Err(UsageError(format!(
+                    "{flag}: no enabled drone named {drone:?} in {}",
+                    self.file.display()
+                ))
+                .into());
+            }
         }
         Ok(faults)
     }

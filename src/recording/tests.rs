@@ -89,6 +89,8 @@ fn fly(path: &Path, ticks: usize, flush: Duration) -> (FlightRecord, Vec<PoseFra
         while let Some(f) = unrecorded.next_if(|f| f.received <= log) {
             rec.record_frame(f).unwrap();
         }
+        rec.record_tick(log, t).unwrap();
+        expected.ticks.push(t);
         for (i, name) in NAMES.into_iter().enumerate() {
             let s = Setpoint { position: Vec3::new(t, i as f64, 1.0 + 0.01 * k as f64), yaw: 0.1 * i as f64 };
             let action = match (k + i) % 5 {
@@ -133,6 +135,7 @@ fn a_flight_reads_back_and_its_poses_still_replay() {
     let got = FlightRecord::read(&path).unwrap();
     assert_eq!(got, expected);
     assert_eq!(got.setpoints.len(), 20 * 3 - 8, "Land and Idle record no setpoint");
+    assert_eq!(got.ticks, (0..20).map(|k| k as f64 * 0.1).collect::<Vec<_>>());
     assert_eq!(got.setpoints.iter().filter(|s| s.hold).count(), 12);
     assert_eq!(got.crtp_packets, BTreeMap::from(NAMES.map(|n| (n.to_owned(), 20))));
 
@@ -147,7 +150,8 @@ fn a_flight_reads_back_and_its_poses_still_replay() {
     let mut topics: Vec<_> = summary.channels.values().map(|c| c.topic.as_str()).collect();
     topics.sort();
     let station = ["/crtp/cf1", "/crtp/cf2", "/crtp/cf3", "/mocap/poses", "/mocap/tf", "/natnet/datagram"];
-    let json = ["/station/events", "/station/gains", "/station/phases", "/station/setpoints"];
+    let json =
+        ["/station/events", "/station/gains", "/station/phases", "/station/setpoints", "/station/ticks"];
     assert_eq!(topics, [&station[..], &json[..]].concat());
     for c in summary.channels.values().filter(|c| c.topic.starts_with("/station/")) {
         let schema = c.schema.as_ref().expect("a schema");

@@ -79,9 +79,20 @@ fn serve_runs_the_fleet_on_udp_and_streams_its_poses() {
 }
 
 #[test]
-fn sim_without_serve_says_what_exists() {
+fn sim_without_a_fleet_file_says_which_file_is_missing() {
     let dir = tempfile::tempdir().unwrap();
     let o = rpf(dir.path(), &["sim"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("--serve"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("fleet.toml"), "{}", stderr(&o));
+}
+
+#[test]
+fn a_malformed_fault_is_a_usage_error_naming_the_flag() {
+    let fleet = concat!(env!("CARGO_MANIFEST_DIR"), "/fleet.toml");
+    let dir = tempfile::tempdir().unwrap();
+    for (flag, value) in [("--occlude", "cf1:5"), ("--kill-link", "cf9:3"), ("--gust", "cf1:2:x,0")] {
+        let o = rpf(dir.path(), &["sim", fleet, "--no-record", flag, value]);
+        assert_eq!(o.status.code(), Some(2), "{flag} {value}: {}", stderr(&o));
+        assert!(stderr(&o).contains(flag), "{flag} {value}: {}", stderr(&o));
+    }
 }

@@ -307,3 +307,45 @@ fn sim_bench_reports_the_datagram_to_crtp_latency() {
     let poses: f64 = line.split(" over ").nth(1).unwrap().split_whitespace().next().unwrap().parse().unwrap();
     assert!(poses > 3.0 * 30.0, "3 drones for 2 s at 60 Hz send more poses than that: {line}");
 }
+
+#[test]
+fn a_natnet_capture_drives_the_station() {
+    // Motive 2.1 traffic (Y-up) of one still rigid body "RaceQuad", 1.45 m up at
+    // (0.174, 0.734) in Z-up: the station matches it to its drone and sees it on its start.
+    let dir = tempfile::tempdir().unwrap();
+    let fleet = dir.path().join("bench.toml");
+    std::fs::write(
+        &fleet,
+        r#"[mocap]
+server = "127.0.0.1"
+up_axis = "y"
+[[radio]]
+dongle = 0
+channel = 80
+pose_broadcast = false
+[arena]
+min = [-2.0, -2.0]
+max = [2.0, 2.0]
+ceiling = 2.5
+[planner]
+method = "apf"
+[[drone]]
+name = "cf1"
+uri = "radio://0/80/2M/E7E7E7E701"
+rigid_body = "RaceQuad"
+start = [0.17, 0.73]
+goal = [1.0, 0.73]
+"#,
+    )
+    .unwrap();
+    let capture = repo("mocap/tests/fixtures/natnet-motive21/raw/traffic.pcapng");
+    let mut run = Running::start(
+        dir.path(),
+        &["replay", capture.to_str().unwrap(), "--fleet", fleet.to_str().unwrap(), "--no-record"],
+    );
+    run.wait_for("cf1: arming", Duration::from_secs(30));
+    let (status, log) = run.wait(Duration::from_secs(60));
+    // The capture ends 4.3 s in, long before a flight could: everything lands, exit 1.
+    assert_eq!(status.code(), Some(1), "{log}");
+    assert!(log.contains("end of the recording"), "{log}");
+}
