@@ -59,6 +59,9 @@ pub const FLEET_TEXT_KEY: &str = "fleet_text";
 pub const FLEET_ORIGIN_KEY: &str = "fleet_origin";
 /// Metadata key: station time 0 in nanoseconds since the UNIX epoch (decimal integer).
 pub const CLOCK_ORIGIN_KEY: &str = "clock_origin_ns";
+/// Metadata key: how many station seconds passed per second of the recording machine's
+/// clock (`rpf sim --speed`; 1 for a real flight), decimal.
+pub const CLOCK_SPEED_KEY: &str = "clock_speed";
 
 const SETPOINT_SCHEMA: &str = r#"{"title":"rpf.station.Setpoint","type":"object","properties":{
 "t":{"type":"number","description":"station time, s"},
@@ -234,6 +237,7 @@ impl FlightRecorder {
         fleet_text: &str,
         fleet_origin: &str,
         clock_origin: Duration,
+        clock_speed: f64,
         mocap_metadata: &BTreeMap<String, String>,
     ) -> Result<Self, RecordError> {
         let err = |what: &str| {
@@ -245,6 +249,7 @@ impl FlightRecorder {
             (FLEET_TEXT_KEY.to_owned(), fleet_text.to_owned()),
             (FLEET_ORIGIN_KEY.to_owned(), fleet_origin.to_owned()),
             (CLOCK_ORIGIN_KEY.to_owned(), clock_origin.as_nanos().to_string()),
+            (CLOCK_SPEED_KEY.to_owned(), clock_speed.to_string()),
         ]);
         recorder.write_metadata(METADATA_NAME, &metadata).map_err(err("metadata"))?;
         let mut json = |topic: &str, schema: &str, data: &str| {

@@ -119,12 +119,12 @@ fn replay(
     }
     let options = args.run.options("replay", fleet.clone(), fleet_path, args.radio == RadioKind::Real)?;
     let planning = station_run::planning(&fleet)?;
-    let (origin, ticks) = match &record {
-        Some(r) => (r.clock_origin, r.ticks.clone()),
-        None => (None, Vec::new()),
+    let (origin, ticks, recorded_speed) = match &record {
+        Some(r) => (r.clock_origin, r.ticks.clone(), r.clock_speed.unwrap_or(1.0)),
+        None => (None, Vec::new(), 1.0),
     };
     let frames = recording.collect();
-    let poses = Poses::Replay { frames, origin, ticks, speed: args.speed };
+    let poses = Poses::Replay { frames, origin, ticks, speed: args.speed, recorded_speed };
     let runtime = station_run::runtime()?;
     let outcome = runtime.block_on(async {
         let signals = station_run::signals();
@@ -133,7 +133,7 @@ fn replay(
                 // Simulated drones take the setpoints; Motive is the recording, so the
                 // world's own simulated Motive is not used.
                 let (world, connectors, _client) =
-                    rpf::runtime::sim::start(&fleet, &rpf::runtime::sim::Faults::default()).await?;
+                    rpf::runtime::sim::start(&fleet, &rpf::runtime::sim::Faults::default(), 1.0).await?;
                 let outcome = rpf::runtime::run(options, planning, poses, connectors, vec![], signals).await;
                 drop(world);
                 outcome

@@ -47,6 +47,10 @@ pub struct SimArgs {
     /// With --serve: stop after this many seconds (default: at Ctrl-C).
     #[arg(long, value_name = "S")]
     duration: Option<f64>,
+    /// Run the simulated drones, Motive and the station's clock this many times faster than
+    /// real time (a long mission's dry run in less time; 1 = real time).
+    #[arg(long, value_name = "X", default_value_t = 1.0)]
+    speed: f64,
     /// Probability that a mocap frame is lost.
     #[arg(long, value_name = "P", default_value_t = 0.0)]
     mocap_loss: f64,
@@ -88,11 +92,15 @@ pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
     }
     if !args.serve {
         let faults = args.faults(&fleet)?;
-        let options = args.run.options("sim", fleet.clone(), &args.file, false)?;
+        if !(args.speed.is_finite() && (0.1..=20.0).contains(&args.speed)) {
+            return Err(UsageError(format!("--speed {}: must lie in [0.1, 20]", args.speed)).into());
+        }
+        let mut options = args.run.options("sim", fleet.clone(), &args.file, false)?;
+        options.speed = args.speed;
         let planning = station_run::planning(&fleet)?;
         let runtime = station_run::runtime()?;
         let outcome = runtime.block_on(async {
-            let (world, connectors, client) = rpf::runtime::sim::start(&fleet, &faults).await?;
+            let (world, connectors, client) = rpf::runtime::sim::start(&fleet, &faults, args.speed).await?;
             let signals = station_run::signals();
             let outcome = rpf::runtime::run(
                 options,

@@ -89,10 +89,11 @@ pub fn run(fleet: &Fleet, sizes: &[usize], seconds: f64) -> anyhow::Result<ExitC
             bench: false,
             time_limit: Some(seconds),
             latency: Some(Arc::clone(&probe)),
+            speed: 1.0,
         };
         runtime.block_on(async {
             let faults = rpf::runtime::sim::Faults::default();
-            let (world, connectors, client) = rpf::runtime::sim::start(&fleet, &faults).await?;
+            let (world, connectors, client) = rpf::runtime::sim::start(&fleet, &faults, 1.0).await?;
             let (_keep, signals) = tokio::sync::mpsc::unbounded_channel();
             let outcome = rpf::runtime::run(
                 options,

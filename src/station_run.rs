@@ -68,6 +68,7 @@ impl RunArgs {
             bench,
             time_limit: self.time_limit,
             latency: None,
+            speed: 1.0,
         })
     }
 

@@ -307,3 +307,21 @@ async fn drones_on_one_radio_share_its_budget() {
     let stats = links[0].link_statistics().await;
     assert!(stats.radio_send_rate.expect("rate") <= 301.0, "{stats:?}");
 }
+
+#[tokio::test(start_paused = true)]
+async fn a_sped_up_radio_runs_its_drones_firmware_faster() {
+    let radio = LoopbackRadio::new(RadioConfig::default()).with_speed(4.0);
+    let config = CrazyflieConfig::default();
+    let (cf, drone) = connect(&radio, config).await;
+    let before = drone.with(|f| f.drone().time());
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let after = drone.with(|f| f.drone().time());
+    let ran = after.saturating_sub(before).as_secs_f64();
+    assert!((ran - 2.0).abs() < 1e-3, "half a second of tokio time is {ran} s of firmware time");
+    // A takeoff of 2 s (firmware time) is done after half a real second.
+    let hl = &cf.high_level_commander;
+    hl.take_off(0.5, None, 2.0, None).await.unwrap();
+    tokio::time::sleep(Duration::from_millis(700)).await;
+    let z = drone.with(|f| f.drone().position().z);
+    assert!((z - 0.5).abs() < 0.05, "at {z} m");
+}

@@ -8,8 +8,8 @@ use mcap::records::Record;
 use serde::{Deserialize, Deserializer};
 
 use super::{
-    CLOCK_ORIGIN_KEY, CRTP_TOPIC_PREFIX, EVENTS_TOPIC, FLEET_ORIGIN_KEY, FLEET_TEXT_KEY, GAINS_TOPIC,
-    METADATA_NAME, PHASES_TOPIC, RecordError, SETPOINTS_TOPIC, TICKS_TOPIC,
+    CLOCK_ORIGIN_KEY, CLOCK_SPEED_KEY, CRTP_TOPIC_PREFIX, EVENTS_TOPIC, FLEET_ORIGIN_KEY, FLEET_TEXT_KEY,
+    GAINS_TOPIC, METADATA_NAME, PHASES_TOPIC, RecordError, SETPOINTS_TOPIC, TICKS_TOPIC,
 };
 use rpf_station::Action;
 
@@ -98,6 +98,8 @@ pub struct FlightRecord {
     pub fleet_origin: Option<String>,
     /// Station time 0, since the UNIX epoch.
     pub clock_origin: Option<Duration>,
+    /// Station seconds per second of the recording machine's clock (`rpf sim --speed`).
+    pub clock_speed: Option<f64>,
     /// The setpoints streamed.
     pub setpoints: Vec<RecordedSetpoint>,
     /// The planner's gains.
@@ -275,6 +277,16 @@ impl FlightRecord {
                 expected: "a whole number of nanoseconds",
             })?;
             self.clock_origin = Some(Duration::from_nanos(ns));
+        }
+        if let Some(value) = m.get(CLOCK_SPEED_KEY) {
+            let speed = value.parse::<f64>().ok().filter(|s| s.is_finite() && *s > 0.0);
+            let speed = speed.ok_or_else(|| RecordError::Metadata {
+                path: path.to_owned(),
+                key: CLOCK_SPEED_KEY,
+                value: value.clone(),
+                expected: "a positive number",
+            })?;
+            self.clock_speed = Some(speed);
         }
         Ok(())
     }

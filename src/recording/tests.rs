@@ -64,12 +64,14 @@ fn fly(path: &Path, ticks: usize, flush: Duration) -> (FlightRecord, Vec<PoseFra
     let (datagrams, frames) = natnet(ticks * 10);
     let mocap_metadata = BTreeMap::from([("mode".to_owned(), "unicast".to_owned())]);
     let fleet = FLEET;
-    let mut rec = FlightRecorder::create(path, fleet, "lab/fleet.toml", ORIGIN, &mocap_metadata).unwrap();
+    let mut rec =
+        FlightRecorder::create(path, fleet, "lab/fleet.toml", ORIGIN, 1.0, &mocap_metadata).unwrap();
     rec.set_flush_interval(flush);
     let mut expected = FlightRecord {
         fleet_text: Some(fleet.to_owned()),
         fleet_origin: Some("lab/fleet.toml".to_owned()),
         clock_origin: Some(ORIGIN),
+        clock_speed: Some(1.0),
         ..FlightRecord::default()
     };
     let event = |rec: &mut FlightRecorder, t: f64, kind: &str, drone: Option<&str>, text: &str| {

@@ -57,6 +57,9 @@ pub struct Options {
     pub time_limit: Option<f64>,
     /// Note every external pose's datagram-to-CRTP latency here (`rpf sim --bench`).
     pub latency: Option<drone::LatencyProbe>,
+    /// Station seconds per real second: 1 except in a sped-up dry run (`rpf sim --speed`),
+    /// whose simulated drones and Motive run as fast.
+    pub speed: f64,
 }
 
 /// Where poses come from.
@@ -75,6 +78,8 @@ pub enum Poses {
         ticks: Vec<f64>,
         /// Playback speed (1 = as recorded).
         speed: f64,
+        /// Station seconds per second of the recording's clock (a sped-up dry run's).
+        recorded_speed: f64,
     },
 }
 
@@ -107,6 +112,15 @@ impl Outcome {
             && s.collisions == 0
             && s.drones.iter().filter(|d| d.enabled).all(|d| d.arrived && d.landed)
     }
+}
+
+/// A replay's timeline: station time of a recorded receive time, and the playback speed.
+#[derive(Clone, Copy)]
+struct ReplayClock {
+    origin: Duration,
+    recorded_speed: f64,
+    start_t: f64,
+    speed: f64,
 }
 
 /// How long Motive may take to answer the NatNet handshake before the operator is warned.
@@ -146,16 +160,21 @@ pub async fn run(
 ) -> anyhow::Result<Outcome> {
     let fleet = &options.fleet;
     let names: Vec<String> = fleet.drones.iter().map(|d| d.name.clone()).collect();
-    let (origin, replay) = match &poses {
-        Poses::Live(_) => (rpf_mocap::now(), false),
+    let origin = match &poses {
+        Poses::Live(_) => rpf_mocap::now(),
         Poses::Replay { frames, origin, .. } => {
-            (origin.or_else(|| frames.front().map(|f| f.received)).unwrap_or_default(), true)
+            origin.or_else(|| frames.front().map(|f| f.received)).unwrap_or_default()
         }
     };
     let recorder = match &options.record {
-        Some(path) => {
-            Some(Recorder::start(path, &options.fleet_text, &options.fleet_origin, names.clone(), origin)?)
-        }
+        Some(path) => Some(Recorder::start(
+            path,
+            &options.fleet_text,
+            &options.fleet_origin,
+            names.clone(),
+            origin,
+            options.speed,
+        )?),
         None => None,
     };
     let records = recorder.as_ref().map(Recorder::sender);
@@ -190,15 +209,16 @@ pub async fn run(
         joins.push(join);
     }
     drop(reports_tx);
-    let start_t = if replay {
-        match &poses {
-            Poses::Replay { frames, .. } => {
-                frames.front().map_or(0.0, |f| f.received.saturating_sub(origin).as_secs_f64())
-            }
-            Poses::Live(_) => 0.0,
+    // Station time of a receive time: seconds since the origin, times the clock's speed.
+    let clock_speed = match &poses {
+        Poses::Live(_) => options.speed,
+        Poses::Replay { recorded_speed, .. } => *recorded_speed,
+    };
+    let start_t = match &poses {
+        Poses::Replay { frames, .. } => {
+            frames.front().map_or(0.0, |f| f.received.saturating_sub(origin).as_secs_f64() * clock_speed)
         }
-    } else {
-        0.0
+        Poses::Live(_) => 0.0,
     };
     let n = fleet.drones.len();
     let mut station = Station {
@@ -221,9 +241,10 @@ pub async fn run(
     };
     let period = 1.0 / fleet.planner.rate_hz;
     match poses {
-        Poses::Live(client) => station.run_live(*client, origin, period, &mut signals).await,
+        Poses::Live(client) => station.run_live(*client, origin, clock_speed, period, &mut signals).await,
         Poses::Replay { frames, ticks, speed, .. } => {
-            station.run_replay(frames, origin, ticks, start_t, period, speed, &mut signals).await
+            let clock = ReplayClock { origin, recorded_speed: clock_speed, start_t, speed };
+            station.run_replay(frames, clock, ticks, period, &mut signals).await
         }
     }
     station.finish(fleet, recorder).await
@@ -342,11 +363,13 @@ impl Station {
         &mut self,
         mut client: LiveClient,
         origin: Duration,
+        speed: f64,
         period: f64,
         signals: &mut mpsc::UnboundedReceiver<Signal>,
     ) {
-        let now = move || rpf_mocap::now().saturating_sub(origin).as_secs_f64();
-        let mut ticks = tokio::time::interval(Duration::from_secs_f64(period));
+        let at = move |received: Duration| received.saturating_sub(origin).as_secs_f64() * speed;
+        let now = move || at(rpf_mocap::now());
+        let mut ticks = tokio::time::interval(Duration::from_secs_f64(period / speed));
         ticks.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
         let records = self.records.clone();
         let mut connected = false;
@@ -369,7 +392,7 @@ impl Station {
                 biased;
                 event = client.next_event_tapped(&mut tap) => match event {
                     Ok(Event::Frame(frame)) => {
-                        let t = frame.received.saturating_sub(origin).as_secs_f64();
+                        let t = at(frame.received);
                         self.on_frame(t, frame);
                     }
                     Ok(Event::Connected(info)) => {
@@ -402,17 +425,15 @@ impl Station {
         }
     }
 
-    #[allow(clippy::too_many_arguments)]
     async fn run_replay(
         &mut self,
         mut frames: VecDeque<PoseFrame>,
-        origin: Duration,
+        clock: ReplayClock,
         recorded_ticks: Vec<f64>,
-        start_t: f64,
         period: f64,
-        speed: f64,
         signals: &mut mpsc::UnboundedReceiver<Signal>,
     ) {
+        let ReplayClock { origin, recorded_speed, start_t, speed } = clock;
         let real_start = Instant::now();
         let now = move || start_t + real_start.elapsed().as_secs_f64() * speed;
         let at = move |t: f64| real_start + Duration::from_secs_f64(((t - start_t) / speed).max(0.0));
@@ -424,7 +445,8 @@ impl Station {
             if self.flight.finished() {
                 return;
             }
-            let frame_t = frames.front().map(|f| f.received.saturating_sub(origin).as_secs_f64());
+            let frame_t =
+                frames.front().map(|f| f.received.saturating_sub(origin).as_secs_f64() * recorded_speed);
             let tick_t = match recorded.peek() {
                 Some(&t) => t,
                 None => grid,

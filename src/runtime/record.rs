@@ -116,14 +116,16 @@ impl Recorder {
         fleet_origin: &str,
         names: Vec<String>,
         clock_origin: Duration,
+        clock_speed: f64,
     ) -> anyhow::Result<Self> {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         }
         let mut metadata = BTreeMap::new();
         metadata.insert("rpf_version".to_owned(), env!("CARGO_PKG_VERSION").to_owned());
-        let mut recorder = FlightRecorder::create(path, fleet_text, fleet_origin, clock_origin, &metadata)
-            .with_context(|| format!("creating the recording {}", path.display()))?;
+        let mut recorder =
+            FlightRecorder::create(path, fleet_text, fleet_origin, clock_origin, clock_speed, &metadata)
+                .with_context(|| format!("creating the recording {}", path.display()))?;
         let (tx, mut rx) = mpsc::unbounded_channel::<(Duration, Record)>();
         let path = path.to_owned();
         let thread = std::thread::Builder::new()

@@ -81,10 +81,16 @@ fn drone_index(fleet: &Fleet, name: &str, flag: &str) -> anyhow::Result<usize> {
 /// Starts the world for `fleet`: its drones on their starts, on the floor. Returns the
 /// world, a connector per drone for the station, and a NatNet client of the simulated
 /// Motive, its handshake started.
+///
+/// With `speed` above 1 the world runs that many times faster than real time: the drones'
+/// firmware and the faults' times (the station's clock must be sped
+/// up to match: [`super::Options::speed`]).
 pub async fn start(
     fleet: &Fleet,
     faults: &Faults,
+    speed: f64,
 ) -> anyhow::Result<(World, Vec<Option<Connector>>, LiveClient)> {
+    let real = move |s: f64| Duration::from_secs_f64(s.max(0.0) / speed);
     let radios: Vec<LoopbackRadio> = fleet
         .radios
         .iter()
@@ -95,6 +101,7 @@ pub async fn start(
                 seed: i as u64 + 1,
                 ..RadioConfig::default()
             })
+            .with_speed(speed)
         })
         .collect();
     let mut drones = Vec::with_capacity(fleet.drones.len());
@@ -140,17 +147,15 @@ pub async fn start(
             }
         }
     });
+    // Motive keeps its real frame rate (the simulated one accepts camera rates only): a
+    // sped-up run sees rate_hz / speed frames per simulated second.
     let mut config = MotiveConfig::new(Version::V4_1, fleet.mocap.rate_hz, Mode::Unicast);
     config.impairments.loss = faults.mocap_loss;
     config.impairments.seed = 7;
     for (name, from, until) in &faults.occlusions {
         let i = drone_index(fleet, name, "--occlude")?;
         let Some((id, _)) = bodies[i] else { continue };
-        config.impairments.occlusions.push(Occlusion {
-            id,
-            from: Duration::from_secs_f64(from.max(0.0)),
-            until: Duration::from_secs_f64(until.max(0.0)),
-        });
+        config.impairments.occlusions.push(Occlusion { id, from: real(*from), until: real(*until) });
     }
     let localhost = SocketAddr::from((Ipv4Addr::LOCALHOST, 0));
     let motive = SimMotive::spawn(config, scene, localhost).await.context("starting the simulated Motive")?;
@@ -163,7 +168,7 @@ pub async fn start(
     for (name, at) in &faults.kill_links {
         let i = drone_index(fleet, name, "--kill-link")?;
         let Some(drone) = drones[i].clone() else { continue };
-        let at = Duration::from_secs_f64(at.max(0.0));
+        let at = real(*at);
         tasks.push(tokio::spawn(async move {
             tokio::time::sleep(at).await;
             drone.power_off();
@@ -172,7 +177,7 @@ pub async fn start(
     for (name, at, [dx, dy]) in &faults.gusts {
         let i = drone_index(fleet, name, "--gust")?;
         let Some(drone) = drones[i].clone() else { continue };
-        let (at, push) = (Duration::from_secs_f64(at.max(0.0)), Vector3::new(*dx, *dy, 0.0));
+        let (at, push) = (real(*at), Vector3::new(*dx, *dy, 0.0));
         tasks.push(tokio::spawn(async move {
             tokio::time::sleep(at).await;
             drone.with(|f| {

@@ -174,7 +174,8 @@ fn a_second_sigint_is_an_emergency_stop() {
 #[test]
 fn an_occluded_drone_holds_then_lands_and_the_others_fly_on() {
     let dir = tempfile::tempdir().unwrap();
-    let mut run = sim(dir.path(), &["--no-record", "--occlude", "cf2:5-30"]);
+    // At 8 s cf2 is flying even on a loaded machine (it flies from about 2.3 s).
+    let mut run = sim(dir.path(), &["--no-record", "--occlude", "cf2:8-30"]);
     run.wait_for("cf2 holds: pose stale", Duration::from_secs(60));
     run.wait_for("cf2 lands: pose lost", Duration::from_secs(10));
     let (status, log) = run.wait(Duration::from_secs(90));
@@ -234,9 +235,10 @@ fn edited_fleet(dir: &Path, from: &str, to: &str) -> PathBuf {
 #[test]
 fn a_gust_towards_the_net_lands_the_drone_at_the_geofence() {
     let dir = tempfile::tempdir().unwrap();
-    // cf1 leaves (1.4, 0) westwards at 2.3 s; at 3 s a gust throws it 0.8 m east, past the
-    // geofence at x = 1.7 (the arena's 2 m less the 0.3 m margin).
-    let mut run = sim(dir.path(), &["--no-record", "--gust", "cf1:3:0.8,0"]);
+    // cf1 leaves (1.4, 0) westwards at about 2.3 s; at 4 s, a metre or less on, a gust
+    // throws it 1.2 m east, past the geofence at x = 1.7 (the arena's 2 m less the 0.3 m
+    // margin). On a loaded machine it may still be climbing at 4 s: it lands all the same.
+    let mut run = sim(dir.path(), &["--no-record", "--gust", "cf1:4:1.2,0"]);
     run.wait_for("cf1 lands: geofence", Duration::from_secs(60));
     let (status, log) = run.wait(Duration::from_secs(90));
     assert_eq!(status.code(), Some(1), "{log}");
@@ -348,4 +350,31 @@ goal = [1.0, 0.73]
     // The capture ends 4.3 s in, long before a flight could: everything lands, exit 1.
     assert_eq!(status.code(), Some(1), "{log}");
     assert!(log.contains("end of the recording"), "{log}");
+}
+
+#[test]
+fn a_sped_up_dry_run_flies_and_replays_at_its_speed() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("fast.mcap");
+    let started = Instant::now();
+    let run = sim(dir.path(), &["--record", rec.to_str().unwrap(), "--speed", "4", "--quiet"]);
+    let (status, log) = run.wait(Duration::from_secs(60));
+    assert_eq!(status.code(), Some(0), "{log}");
+    let s = summary(&dir.path().join("summary.json"));
+    assert_eq!((s["arrived"].clone(), s["landed"].clone()), (6.into(), 6.into()), "{s:#}");
+    let flown = s["duration_s"].as_f64().unwrap();
+    // About 20 s of simulated flight; wall time is far less (bounded loosely for CI).
+    assert!(flown > 10.0 && started.elapsed().as_secs_f64() < flown, "{flown} s in {:?}", started.elapsed());
+    let o = Command::new(env!("CARGO_BIN_EXE_rpf"))
+        .current_dir(dir.path())
+        .args(["replay", rec.to_str().unwrap(), "--no-record", "--quiet", "--speed", "4"])
+        .args(["--max-difference", "1e-6"])
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out}\n{}", stderr(&o));
+    assert!(
+        out.contains("largest difference 0.0000 m") && out.contains("0 only recorded, 0 only replayed"),
+        "{out}"
+    );
 }

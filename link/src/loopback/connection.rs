@@ -5,7 +5,9 @@
 //! book them on the radio, hand them to the firmware when they arrive, book the firmware's
 //! answers and log samples, and deliver those to crazyflie-lib when they arrive. Time is
 //! tokio's clock (so tests may pause it), measured from the connection's creation, which
-//! is the simulated drone's boot.
+//! is the simulated drone's boot. A radio made [`LoopbackRadio::with_speed`] runs its drones'
+//! firmware that many times faster than tokio's clock (a sped-up dry run); the radio's
+//! airtime stays in real time.
 
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
@@ -27,12 +29,20 @@ pub const LINK_TIMEOUT: Duration = Duration::from_millis(1000);
 pub struct LoopbackRadio {
     model: Arc<Mutex<RadioModel>>,
     epoch: Instant,
+    speed: f64,
 }
 
 impl LoopbackRadio {
     /// A radio with the given airtime model.
     pub fn new(config: RadioConfig) -> Self {
-        Self { model: Arc::new(Mutex::new(RadioModel::new(config))), epoch: Instant::now() }
+        Self { model: Arc::new(Mutex::new(RadioModel::new(config))), epoch: Instant::now(), speed: 1.0 }
+    }
+
+    /// The drones this radio connects run their firmware `speed` times faster than real
+    /// time (positive and finite; anything else is taken as 1).
+    pub fn with_speed(mut self, speed: f64) -> Self {
+        self.speed = if speed.is_finite() && speed > 0.0 { speed } else { 1.0 };
+        self
     }
 
     fn model(&self) -> MutexGuard<'_, RadioModel> {
@@ -76,7 +86,7 @@ impl LoopbackRadio {
             radio: self.clone(),
             task: tokio::sync::Mutex::new(Some(task)),
         };
-        let drone = LoopbackDrone { firmware, power: Arc::new(power_tx), boot };
+        let drone = LoopbackDrone { firmware, power: Arc::new(power_tx), boot, speed: self.speed };
         (crazyflie_link::Connection::new(Box::new(connection)), drone)
     }
 }
@@ -87,6 +97,7 @@ pub struct LoopbackDrone {
     firmware: Arc<Mutex<SimFirmware>>,
     power: Arc<watch::Sender<bool>>,
     boot: Instant,
+    speed: f64,
 }
 
 impl LoopbackDrone {
@@ -94,7 +105,7 @@ impl LoopbackDrone {
     /// (the driver only advances it when packets or log samples are due).
     pub fn with<R>(&self, f: impl FnOnce(&mut SimFirmware) -> R) -> R {
         let mut fw = self.firmware.lock().unwrap_or_else(|p| p.into_inner());
-        fw.drone_mut().advance(self.boot.elapsed());
+        fw.drone_mut().advance(self.boot.elapsed().mul_f64(self.speed));
         f(&mut fw)
     }
 
@@ -128,7 +139,7 @@ impl Driver {
                     LINK_TIMEOUT.as_millis()
                 );
             }
-            let now = self.boot.elapsed();
+            let now = self.boot.elapsed().mul_f64(self.radio.speed);
             let radio_now = self.radio.now();
             // Deliver what has arrived, run the firmware, book its answers.
             {
@@ -157,7 +168,7 @@ impl Driver {
             let next = [
                 uplink.front().map(|(at, _)| self.radio.epoch + *at),
                 downlink.front().map(|(at, _)| self.radio.epoch + *at),
-                firmware_due.map(|at| self.boot + at),
+                firmware_due.map(|at| self.boot + at.div_f64(self.radio.speed)),
             ]
             .into_iter()
             .flatten()
