@@ -99,7 +99,7 @@ pub struct Outcome {
     /// Every enabled drone's mission ended on the ground: landed and disarmed, or never
     /// taken off.
     pub on_the_ground: bool,
-    /// The setpoints the ticks decided: (station time, drone, action).
+    /// The setpoints the ticks decided: (station time, drone, action); kept by replays only.
     pub setpoints: Vec<(f64, usize, Action)>,
 }
 
@@ -221,6 +221,8 @@ pub async fn run(
         Poses::Live(_) => 0.0,
     };
     let n = fleet.drones.len();
+    // Only a replay compares its setpoints with the recording's; a flight need not keep them.
+    let keep_setpoints = matches!(poses, Poses::Replay { .. });
     let mut station = Station {
         flight: Flight::new(fleet, planning, start_t),
         names: names.clone(),
@@ -235,7 +237,7 @@ pub async fn run(
         time_limit: options.time_limit,
         stops: 0,
         setpoints: Vec::new(),
-        keep_setpoints: true,
+        keep_setpoints,
         positions: vec![None; n],
         phases: vec![rpf_station::Phase::Connecting; n],
     };

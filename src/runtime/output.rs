@@ -32,6 +32,7 @@ pub struct Output {
     last_table: f64,
     last_log: f64,
     drawn: usize,
+    table: String,
     term: console::Term,
 }
 
@@ -49,6 +50,7 @@ impl Output {
             last_table: f64::NEG_INFINITY,
             last_log: f64::NEG_INFINITY,
             drawn: 0,
+            table: String::new(),
             term: console::Term::stdout(),
         }
     }
@@ -64,8 +66,10 @@ impl Output {
     pub fn event(&mut self, t: f64, text: &str) {
         match self.mode {
             StatusMode::Table => {
+                // The event goes above the table, which is drawn again below it.
                 self.clear();
                 let _ = writeln!(&self.term, "{t:8.2} s  {text}");
+                self.draw();
             }
             StatusMode::Log => tracing::info!("{t:8.2} s  {text}"),
             StatusMode::Quiet => {}
@@ -90,14 +94,19 @@ impl Output {
         if self.mode == StatusMode::Table {
             self.last_table = t;
             self.clear();
-            let _ = self.term.write_str(&table);
-            self.drawn = table.lines().count();
+            self.table = table;
+            self.draw();
         } else {
             self.last_log = t;
             for line in table.lines() {
                 tracing::info!("{line}");
             }
         }
+    }
+
+    fn draw(&mut self) {
+        let _ = self.term.write_str(&self.table);
+        self.drawn = self.table.lines().count();
     }
 
     /// The run is over: leave the last table on screen.
