@@ -11,8 +11,8 @@ use rpf::runtime::Poses;
 use rpf::runtime::drone::Connector;
 use rpf_link::client::{DroneLink, Timeouts};
 use rpf_link::radio::{FileTocCache, PoseBroadcaster};
-use rpf_mocap::{ClientConfig, LiveClient, Mode, UpAxis};
-use rpf_station::{Fleet, Transmission};
+use rpf_mocap::{ClientConfig, LiveClient};
+use rpf_station::Fleet;
 
 use crate::station_run::{self, RunArgs};
 
@@ -53,19 +53,12 @@ pub fn run(args: &FlyArgs) -> anyhow::Result<ExitCode> {
 /// it and warns when Motive does not answer).
 pub async fn connect_motive(fleet: &Fleet) -> anyhow::Result<LiveClient> {
     let m = &fleet.mocap;
-    let mode = match m.transmission {
-        Transmission::Multicast => Mode::Multicast,
-        Transmission::Unicast => Mode::Unicast,
-    };
     let server = std::net::SocketAddr::new(m.server, m.command_port);
-    let mut config = ClientConfig::new(server, mode);
+    let mut config = ClientConfig::new(server, rpf::runtime::mode(fleet));
     config.local = m.local_interface;
     config.data_port = m.data_port;
     config.multicast_group = m.multicast_group;
-    config.session.up_axis = match m.up_axis {
-        rpf_station::UpAxis::Z => UpAxis::Z,
-        rpf_station::UpAxis::Y => UpAxis::Y,
-    };
+    config.session.up_axis = rpf::runtime::up_axis(fleet);
     LiveClient::open(config).await.with_context(|| {
         format!("opening the NatNet client for Motive at {server} (is local_interface this PC's address?)")
     })

@@ -11,7 +11,7 @@ use std::process::ExitCode;
 use anyhow::Context as _;
 use rpf::recording::{FlightRecord, RecordedSetpoint, compare_setpoints};
 use rpf::runtime::Poses;
-use rpf_mocap::{Recording, UpAxis};
+use rpf_mocap::Recording;
 use rpf_station::{Action, Fleet};
 
 use crate::UsageError;
@@ -93,10 +93,7 @@ fn replay(
             fleet.planner.policy = base.join(rel);
         }
     }
-    let up = match fleet.mocap.up_axis {
-        rpf_station::UpAxis::Z => UpAxis::Z,
-        rpf_station::UpAxis::Y => UpAxis::Y,
-    };
+    let up = rpf::runtime::up_axis(&fleet);
     let path = &args.recording;
     let recording = match ext {
         "mcap" => Recording::from_mcap(path, up),

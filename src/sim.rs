@@ -20,9 +20,8 @@ use rpf_link::loopback::firmware::SimFirmware;
 use rpf_link::udp::{self, DEFAULT_BASE_PORT};
 use rpf_mocap::motive::{FnScene, MotiveConfig, SceneBody, SimMotive};
 use rpf_mocap::natnet::Version;
-use rpf_mocap::{Mode, UpAxis};
 use rpf_sim::crazyflie::{CrazyflieConfig, SimCrazyflie};
-use rpf_station::{Fleet, Transmission};
+use rpf_station::Fleet;
 
 use crate::UsageError;
 use crate::station_run::{self, RunArgs};
@@ -233,17 +232,10 @@ async fn serve(args: &SimArgs, fleet: &Fleet) -> anyhow::Result<ExitCode> {
             }
         }
     });
-    let mode = match fleet.mocap.transmission {
-        Transmission::Multicast => Mode::Multicast,
-        Transmission::Unicast => Mode::Unicast,
-    };
-    let mut config = MotiveConfig::new(Version::V4_1, fleet.mocap.rate_hz, mode);
+    let mut config = MotiveConfig::new(Version::V4_1, fleet.mocap.rate_hz, rpf::runtime::mode(fleet));
     config.data_port = fleet.mocap.data_port;
     config.multicast_group = fleet.mocap.multicast_group;
-    config.up_axis = match fleet.mocap.up_axis {
-        rpf_station::UpAxis::Z => UpAxis::Z,
-        rpf_station::UpAxis::Y => UpAxis::Y,
-    };
+    config.up_axis = rpf::runtime::up_axis(fleet);
     let motive = SimMotive::spawn(config, scene, args.motive).await.map_err(|e| match e {
         rpf_mocap::Error::Config(why) => anyhow::Error::new(UsageError(why)),
         other => {

@@ -32,6 +32,22 @@ use record::{Record, RecordTx, Recorder};
 
 pub use output::StatusMode;
 
+/// The up axis `[mocap]` says Motive streams, in rpf-mocap's terms.
+pub fn up_axis(fleet: &Fleet) -> rpf_mocap::UpAxis {
+    match fleet.mocap.up_axis {
+        rpf_station::UpAxis::Z => rpf_mocap::UpAxis::Z,
+        rpf_station::UpAxis::Y => rpf_mocap::UpAxis::Y,
+    }
+}
+
+/// The transmission `[mocap]` says Motive uses, in rpf-mocap's terms.
+pub fn mode(fleet: &Fleet) -> rpf_mocap::Mode {
+    match fleet.mocap.transmission {
+        rpf_station::Transmission::Multicast => rpf_mocap::Mode::Multicast,
+        rpf_station::Transmission::Unicast => rpf_mocap::Mode::Unicast,
+    }
+}
+
 /// What the operator did.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Signal {
