@@ -157,24 +157,15 @@ impl<M: Method> Flight<M> {
     /// mission begins by connecting; disabled drones are never driven.
     pub fn new(fleet: &Fleet, planning: Planning<M>, now: f64) -> Self {
         let n = fleet.drones.len();
-        let missions: Vec<Mission> =
+        let mut missions: Vec<Mission> =
             fleet.drones.iter().map(|d| Mission::new(d, &fleet.safety, now)).collect();
-        let mut commands = VecDeque::with_capacity(4 * n);
-        for (i, d) in fleet.drones.iter().enumerate() {
-            if d.enabled {
-                commands.push_back((i, LinkCommand::Mission(MissionCommand::Connect)));
-            }
-        }
-        let mut missions = missions;
         for (m, d) in missions.iter_mut().zip(&fleet.drones) {
-            // The Connect command is queued above for enabled drones only.
-            let _ = m.poll_command();
             if !d.enabled {
                 m.land(now, 0.0); // cancels: a disabled drone's mission is over
             }
         }
         let phases = missions.iter().map(Mission::phase).collect();
-        Flight {
+        let mut flight = Flight {
             bodies: fleet.drones.iter().map(|d| d.rigid_body.clone()).collect(),
             radios: fleet.drones.iter().map(|d| d.radio).collect(),
             enabled: fleet.drones.iter().map(|d| d.enabled).collect(),
@@ -193,9 +184,14 @@ impl<M: Method> Flight<M> {
             land_timeout_s: fleet.safety.land_timeout_s,
             stop: Stop::Flying,
             unknown_bodies: 0,
-            commands,
+            commands: VecDeque::with_capacity(4 * n),
             events: VecDeque::with_capacity(4 * n),
+        };
+        // Each enabled mission's first command, Connect.
+        for i in 0..n {
+            flight.drain(i);
         }
+        flight
     }
 
     /// The drone a mocap body belongs to, by the rigid body name or id `fleet.toml` gives.
