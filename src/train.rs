@@ -49,7 +49,8 @@ pub struct TrainArgs {
     collision_penalty: Option<f32>,
     /// An arena to train in (built-in name or scenario file); repeat for several, which
     /// episodes then cycle through. Default: arena-dense-6 and swap-6-r2 (the paper's),
-    /// swap-8-r4 and swap-8-r7 (eight robots, as in the paper's evaluation).
+    /// swap-8-r4, swap-8-r7 and swap-8-r10 (eight robots, as in the paper's evaluation) and
+    /// room-6 (six robots in a lab-sized room).
     #[arg(long = "arena", value_name = "NAME|FILE")]
     arenas: Vec<String>,
     /// Epochs per update K (the paper: 1).
@@ -67,8 +68,8 @@ pub struct TrainArgs {
     #[arg(long, allow_negative_numbers = true)]
     init_log_std: Option<f32>,
     /// Validation episodes per arena at every checkpoint, flown with the noise-free policy;
-    /// the best checkpoint by validation return is kept as DIR/best.onnx (default 4; 0: no
-    /// validation).
+    /// the checkpoint that solves the most, by return among equals, is kept as DIR/best.onnx
+    /// (default 10; 0: no validation).
     #[arg(long)]
     validation_episodes: Option<usize>,
     /// Continue from a checkpoint (DIR/checkpoint.safetensors).

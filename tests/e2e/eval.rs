@@ -163,10 +163,10 @@ fn bad_input_is_a_clear_error() {
 
 /// The shipped policy, run from the repository root as on a clean checkout: `rpf eval
 /// --scenario circle-8-r3 --scenario circle-8-r8 --method apf --method rpf`. What holds
-/// (docs/results.md): no collision in either circle; in circle-8-r3 every robot arrives
-/// and RPF's paths are shorter and smoother than APF's. In circle-8-r8 the shipped policy
-/// jams in 3 of 20 seeds (seed 1 among the five here), which this test records rather than
-/// hides.
+/// (docs/results.md): in both circles every RPF run brings all eight robots home without a
+/// collision, and in circle-8-r3 RPF's paths are smoother than APF's. They are not shorter:
+/// the shipped policy flies circle-8-r3 3 % longer than APF on the mean of 20 seeds (and of
+/// the five here), so this test does not claim it.
 #[test]
 fn the_shipped_policy_against_apf_on_the_circles() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -206,14 +206,37 @@ fn the_shipped_policy_against_apf_on_the_circles() {
             );
         }
     }
+    for scenario in ["circle-8-r3", "circle-8-r8"] {
+        let rpf = of(scenario, "rpf");
+        assert_eq!(rpf.len(), 5);
+        assert!(rpf.iter().all(|r| r["success"] == true && r["arrived"] == 8), "{scenario}: {rpf:?}");
+    }
     let (rpf3, apf3) = (of("circle-8-r3", "rpf"), of("circle-8-r3", "apf"));
-    assert!(rpf3.iter().all(|r| r["success"] == true), "circle-8-r3: every RPF run succeeds");
-    assert!(mean(&rpf3, "travel_distance") < mean(&apf3, "travel_distance"));
     assert!(mean(&rpf3, "smoothness") < mean(&apf3, "smoothness"));
-    let r8 = of("circle-8-r8", "rpf");
+}
+
+/// `lab-6` is the default fleet's dry run as a scenario, so `rpf eval --scenario lab-6`
+/// says whether a policy flies `rpf sim`; this keeps the two from drifting apart.
+#[test]
+fn the_lab_6_scenario_is_the_default_fleet() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let fleet = rpf_station::Fleet::load(&root.join("fleet.toml")).unwrap();
+    let scenario = rpf_sim::scenario::Scenario::load("lab-6").unwrap();
+    assert_eq!(scenario.obstacles(), fleet.arena.planner_obstacles());
+    let rpf_sim::scenario::RobotsSpec::List { robots } = &scenario.robots else {
+        panic!("lab-6 lists its robots: {:?}", scenario.robots)
+    };
+    let fleet_legs: Vec<_> = fleet.enabled().map(|d| (d.start, d.goal)).collect();
+    let scenario_legs: Vec<_> = robots
+        .iter()
+        .map(|r| {
+            (rpf_planner::Vec2::new(r.start[0], r.start[1]), rpf_planner::Vec2::new(r.goal[0], r.goal[1]))
+        })
+        .collect();
+    assert_eq!(scenario_legs, fleet_legs);
+    let arena = scenario.arena.as_ref().expect("lab-6 has an arena");
     assert_eq!(
-        r8.iter().filter(|r| r["success"] == true).count(),
-        4,
-        "circle-8-r8: seeds 0, 2, 3, 4 succeed"
+        (arena.min, arena.max),
+        ([fleet.arena.min.x, fleet.arena.min.y], [fleet.arena.max.x, fleet.arena.max.y])
     );
 }

@@ -16,7 +16,9 @@ mod trainer;
 use std::path::PathBuf;
 
 pub use env::{AfterArrival, Collision, Progress, Terms};
-pub use trainer::{EpisodeLog, Event, TrainConfig, TrainMethod, TrainOutcome, Validation, arenas, train};
+pub use trainer::{
+    EpisodeLog, Event, Score, TrainConfig, TrainMethod, TrainOutcome, Validation, arenas, train,
+};
 
 /// Why training stopped.
 #[derive(Debug, thiserror::Error)]

@@ -81,12 +81,14 @@ pub struct TrainConfig {
     /// Episodes between checkpoints.
     pub checkpoint_every: usize,
     /// Validation episodes per arena flown with the noise-free policy at every checkpoint
-    /// (0: none). The checkpoint with the best validation return is kept as `best.onnx`.
+    /// (0: none). The checkpoint that validates best is kept as `best.onnx`.
     #[serde(default)]
     pub validation_episodes: usize,
     /// The arenas episodes cycle through (built-in names or scenario files): the paper's
-    /// training arenas (a) `arena-dense-6` and (b) `swap-6-r2`, and `swap-8-r4` and
-    /// `swap-8-r7`, eight robots as in the paper's evaluation (docs/training.md).
+    /// training arenas (a) `arena-dense-6` and (b) `swap-6-r2`; `swap-8-r4`, `swap-8-r7`
+    /// and `swap-8-r10`, eight robots as in the paper's evaluation, the last starting out of
+    /// each other's sight; and `room-6`, six robots in a room the size of a lab's
+    /// (docs/training.md).
     pub arenas: Vec<String>,
     /// How the dense goal reward R_p is paid.
     pub progress: Progress,
@@ -130,8 +132,11 @@ impl TrainConfig {
                 TrainMethod::Ppo => vec![0.0],
             },
             checkpoint_every: 50,
-            validation_episodes: 4,
-            arenas: vec!["arena-dense-6".into(), "swap-6-r2".into(), "swap-8-r4".into(), "swap-8-r7".into()],
+            validation_episodes: 10,
+            arenas: ["arena-dense-6", "swap-6-r2", "swap-8-r4", "swap-8-r7", "swap-8-r10", "room-6"]
+                .into_iter()
+                .map(String::from)
+                .collect(),
             progress: Progress::Paper,
             collision: Collision::Terminal,
             after_arrival: AfterArrival::Stay,
@@ -252,8 +257,35 @@ pub struct Validation {
     pub runs: usize,
     /// Collisions (robot–robot and robot–obstacle) over all of them.
     pub collisions: usize,
-    /// This checkpoint has the best validation return so far and is `best.onnx`.
+    /// This checkpoint is the best validated so far (see [`Validation::score`]) and is
+    /// `best.onnx`.
     pub best: bool,
+}
+
+impl Validation {
+    /// What ranks checkpoints: solved episodes first, the return only among equals.
+    ///
+    /// The return alone can rank a policy that orbits its goal above one that arrives:
+    /// R_p pays about 1 per step near the goal (docs/training.md, finding 13).
+    pub fn score(&self) -> Score {
+        Score { successes: self.successes, return_mean: self.return_mean }
+    }
+}
+
+/// A checkpoint's rank by validation: [`Validation::score`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Score {
+    /// Validation episodes solved.
+    pub successes: usize,
+    /// Return per robot.
+    pub return_mean: f32,
+}
+
+impl Score {
+    /// Solves more episodes, or as many with a higher return.
+    pub fn beats(&self, other: &Score) -> bool {
+        (self.successes, self.return_mean) > (other.successes, other.return_mean)
+    }
 }
 
 /// Where training ended.
@@ -265,7 +297,7 @@ pub struct TrainOutcome {
     pub checkpoint: PathBuf,
     /// Every episode of this run.
     pub log: Vec<EpisodeLog>,
-    /// The checkpoint policy with the best validation return (`best.onnx`), if validated.
+    /// The checkpoint policy that validated best (`best.onnx`), if validated.
     pub best: Option<PathBuf>,
     /// Every validation of this run.
     pub validations: Vec<Validation>,
@@ -275,9 +307,13 @@ pub struct TrainOutcome {
 struct CheckpointMeta {
     config: TrainConfig,
     episodes_done: usize,
-    /// The best validation return so far, so a resumed run keeps `best.onnx` honest.
+    /// The best validation return so far (kept for checkpoints written before
+    /// `best_score`), so a resumed run keeps `best.onnx` honest.
     #[serde(default)]
     best_validation: Option<f32>,
+    /// The best validation score so far.
+    #[serde(default)]
+    best_score: Option<Score>,
 }
 
 struct Transition {
@@ -428,14 +464,19 @@ impl Learner {
         &self,
         dir: &Path,
         episodes_done: usize,
-        best_validation: Option<f32>,
+        best: Option<Score>,
     ) -> Result<(PathBuf, PathBuf), TrainError> {
         let mut tensors: HashMap<String, Tensor> = self.actor.named("actor");
         tensors.extend(self.critic.named("critic"));
         tensors.insert("log_std".into(), self.log_std.as_tensor().clone());
         let ckpt = dir.join("checkpoint.safetensors");
         candle_core::safetensors::save(&tensors, &ckpt)?;
-        let meta = CheckpointMeta { config: self.config.clone(), episodes_done, best_validation };
+        let meta = CheckpointMeta {
+            config: self.config.clone(),
+            episodes_done,
+            best_validation: best.map(|b| b.return_mean),
+            best_score: best,
+        };
         let meta_path = dir.join("checkpoint.json");
         let text = serde_json::to_string_pretty(&meta)
             .map_err(|e| TrainError::Checkpoint { path: meta_path.clone(), reason: e.to_string() })?;
@@ -446,7 +487,7 @@ impl Learner {
         Ok((ckpt, policy))
     }
 
-    fn load(&mut self, ckpt: &Path) -> Result<(usize, Option<f32>), TrainError> {
+    fn load(&mut self, ckpt: &Path) -> Result<(usize, Option<Score>), TrainError> {
         let meta_path = ckpt.with_extension("json");
         let text = std::fs::read_to_string(&meta_path)
             .map_err(|source| TrainError::Io { path: meta_path.clone(), source })?;
@@ -472,7 +513,10 @@ impl Learner {
             .ok_or_else(|| TrainError::Checkpoint { path: ckpt.to_owned(), reason: "no log_std".into() })?;
         self.log_std.set(&ls.to_dtype(DType::F32)?).map_err(bad)?;
         self.refresh()?;
-        Ok((meta.episodes_done, meta.best_validation))
+        // An older checkpoint knows only the best return: any checkpoint that solves a
+        // validation episode outranks it.
+        let best = meta.best_score.or(meta.best_validation.map(|r| Score { successes: 0, return_mean: r }));
+        Ok((meta.episodes_done, best))
     }
 }
 
@@ -534,13 +578,13 @@ pub fn train(
 ) -> Result<TrainOutcome, TrainError> {
     std::fs::create_dir_all(out).map_err(|source| TrainError::Io { path: out.to_owned(), source })?;
     let mut learner = Learner::new(config)?;
-    let (first, mut best_return) = match resume {
+    let (first, mut best_score) = match resume {
         Some(ckpt) => learner.load(ckpt)?,
         None => (0, None),
     };
     let mut validations = Vec::new();
     let mut best = out.join("best.onnx");
-    let mut have_best = best_return.is_some() && best.exists();
+    let mut have_best = best_score.is_some() && best.exists();
     let arenas = arenas(config)?;
     let kind = config.method.kind();
     let started = Instant::now();
@@ -640,13 +684,13 @@ pub fn train(
             let mut validation = None;
             if config.validation_episodes > 0 {
                 let mut v = validate(&learner, config, &arenas, done)?;
-                v.best = best_return.is_none_or(|b| v.return_mean > b);
+                v.best = best_score.is_none_or(|b| v.score().beats(&b));
                 if v.best {
-                    best_return = Some(v.return_mean);
+                    best_score = Some(v.score());
                 }
                 validation = Some(v);
             }
-            let (ckpt, policy) = learner.save(out, done, best_return)?;
+            let (ckpt, policy) = learner.save(out, done, best_score)?;
             on_event(Event::Checkpoint { episodes: done, policy: &policy });
             if let Some(v) = validation {
                 if v.best {
@@ -663,7 +707,7 @@ pub fn train(
     }
     let (checkpoint, policy) = match paths {
         Some(p) => p,
-        None => learner.save(out, first, best_return)?,
+        None => learner.save(out, first, best_score)?,
     };
     Ok(TrainOutcome { policy, checkpoint, log, best: have_best.then_some(best), validations })
 }
@@ -726,6 +770,17 @@ fn validate(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn checkpoints_rank_by_episodes_solved_then_return() {
+        let score = |successes, return_mean| Score { successes, return_mean };
+        // The shipped PPO run's validation at episodes 950 and 900 (finding 13): the higher
+        // return solves far fewer episodes.
+        assert!(score(33, 743.4).beats(&score(12, 762.5)));
+        assert!(!score(12, 762.5).beats(&score(33, 743.4)));
+        assert!(score(50, 746.7).beats(&score(50, 720.2)));
+        assert!(!score(50, 720.2).beats(&score(50, 720.2)), "a tie keeps the earlier checkpoint");
+    }
 
     /// A one-step bandit: reward grows with the first raw output, so PPO must raise its
     /// mean; the same with the sign flipped must lower it.

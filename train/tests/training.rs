@@ -10,6 +10,7 @@ fn short(method: TrainMethod) -> TrainConfig {
         steps: 60,
         update_every: 20,
         checkpoint_every: 2,
+        validation_episodes: 2,
         ..TrainConfig::paper(method)
     }
 }
@@ -32,12 +33,12 @@ fn a_short_run_exports_a_policy_that_passes_the_cross_check() {
         .unwrap();
         assert_eq!(episodes, 3);
         assert_eq!(checkpoints, [2, 3]);
-        // Every checkpoint is validated on four episodes of each of the four arenas; the
+        // Every checkpoint is validated on two episodes of each of the six arenas; the
         // first is the best so far by definition, and best.onnx is one of the checkpoints.
         assert_eq!(validated.iter().map(|v| v.episodes).collect::<Vec<_>>(), [2, 3]);
-        assert!(validated.iter().all(|v| v.runs == 16 && v.return_mean.is_finite()), "{validated:?}");
+        assert!(validated.iter().all(|v| v.runs == 12 && v.return_mean.is_finite()), "{validated:?}");
         assert!(validated[0].best);
-        assert_eq!(validated[1].best, validated[1].return_mean > validated[0].return_mean);
+        assert_eq!(validated[1].best, validated[1].score().beats(&validated[0].score()));
         assert_eq!(out.validations, validated);
         let best = out.best.as_ref().expect("best.onnx");
         assert!(load_policy(best).unwrap().max_diff <= 1e-4);

@@ -15,17 +15,21 @@ pub use layout::Layout;
 pub const MAX_START_PERTURBATION: f64 = 0.01;
 
 /// The scenarios built in by name, each the TOML file of the same name in `scenarios/`.
-pub const BUILT_IN: [(&str, &str); 6] = [
+pub const BUILT_IN: [(&str, &str); 9] = [
     ("circle-8-r3", include_str!("../../../scenarios/circle-8-r3.toml")),
     ("circle-8-r8", include_str!("../../../scenarios/circle-8-r8.toml")),
     ("swap-6-r2", include_str!("../../../scenarios/swap-6-r2.toml")),
     ("arena-dense-6", include_str!("../../../scenarios/arena-dense-6.toml")),
     ("swap-8-r4", include_str!("../../../scenarios/swap-8-r4.toml")),
     ("swap-8-r7", include_str!("../../../scenarios/swap-8-r7.toml")),
+    ("swap-8-r10", include_str!("../../../scenarios/swap-8-r10.toml")),
+    ("room-6", include_str!("../../../scenarios/room-6.toml")),
+    ("lab-6", include_str!("../../../scenarios/lab-6.toml")),
 ];
 
-/// The paper's evaluation: the scenarios `rpf eval` runs by default. `swap-8-r4` and
-/// `swap-8-r7` are built in as training arenas only (docs/training.md).
+/// The paper's evaluation: the scenarios `rpf eval` runs by default. `swap-8-r4`,
+/// `swap-8-r7`, `swap-8-r10` and `room-6` are built in as training arenas only
+/// (docs/training.md), `lab-6` as the default fleet's dry run held out of training.
 pub const EVALUATION: [&str; 4] = ["circle-8-r3", "circle-8-r8", "swap-6-r2", "arena-dense-6"];
 
 /// Why a scenario could not be loaded or laid out.
