@@ -67,6 +67,13 @@ fn same_seed_same_policy_and_resume_continues() {
     assert_eq!(load_policy(&quiet.policy).unwrap().weights, load_policy(&pb.policy).unwrap().weights);
     assert!(quiet.best.is_none() && quiet.validations.is_empty());
 
+    // The checkpoint keeps the best validation score, so a resumed run ranks against it.
+    let before = pa.validations.iter().rfind(|v| v.best).expect("a best checkpoint").score();
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(a.path().join("checkpoint.json")).unwrap()).unwrap();
+    assert_eq!(meta["best_score"]["successes"], before.successes);
+    assert_eq!(meta["best_score"]["return_mean"].as_f64().map(|r| r as f32), Some(before.return_mean));
+
     // Resume from the checkpoint after 3 episodes for 2 more.
     let more = TrainConfig { episodes: 5, ..c.clone() };
     let resumed = train(&more, a.path(), Some(&pa.checkpoint), &mut |_| {}).unwrap();
@@ -75,6 +82,8 @@ fn same_seed_same_policy_and_resume_continues() {
     let w = load_policy(&resumed.policy).unwrap().weights;
     assert_eq!(w.kind, PolicyKind::Gains);
     assert_ne!(w, load_policy(&pb.policy).unwrap().weights, "resumed training changed nothing");
+    let after = &resumed.validations[0];
+    assert_eq!(after.best, after.score().beats(&before), "{after:?} against {before:?}");
 
     // A checkpoint of the other method is refused.
     let ppo = TrainConfig { episodes: 4, ..short(TrainMethod::Ppo) };
