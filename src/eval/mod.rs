@@ -14,6 +14,7 @@ use rpf_planner::{
     Apf, FastPolicy, Method, MethodName, Orca, OrcaOptions, PolicyError, PolicyKind, Ppo, Rpf, load_policy,
 };
 use rpf_sim::{Scenario, run_episode};
+use rpf_train::{TrainConfig, TrainMethod, path_return};
 
 use crate::UsageError;
 pub use report::Record;
@@ -64,21 +65,26 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
         )
         .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
+    // Every run is also scored as `rpf train` would pay it, with the default settings.
+    let train = TrainConfig::paper(TrainMethod::Rpf);
+    let reward = train.reward();
     let mut records = Vec::with_capacity(total as usize);
     for scenario in &scenarios {
         for &method in &planners.methods {
             bar.set_message(format!("{} × {method}", scenario.name));
             for seed in 0..args.seeds {
                 let mut planner = planners.build(method);
-                // Paths are kept for the first seed only: that run is the one plotted.
-                let episode = run_episode(scenario, seed, planner.as_mut(), seed == 0)
+                // Paths are kept for scoring under the training reward; the first seed's run
+                // is also plotted.
+                let episode = run_episode(scenario, seed, planner.as_mut(), true)
                     .with_context(|| format!("scenario {} with {method}, seed {seed}", scenario.name))?;
+                let paid = path_return(&episode.layout, &episode.paths, &reward, scenario.dt, train.steps);
                 if seed == 0 {
                     let path = args.out.join(format!("{}-{method}.svg", scenario.name));
                     plot::trajectories(&path, scenario, method, seed, &episode)
                         .map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))?;
                 }
-                records.push(Record::new(scenario, method, seed, &episode.metrics));
+                records.push(Record::new(scenario, method, seed, &episode.metrics, &paid));
                 bar.inc(1);
             }
         }

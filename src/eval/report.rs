@@ -6,6 +6,7 @@ use std::path::Path;
 
 use rpf_planner::MethodName;
 use rpf_sim::{Metrics, Scenario};
+use rpf_train::{PathReturn, Terms};
 use serde::Serialize;
 
 /// One run, as stored in `results.json`.
@@ -41,11 +42,17 @@ pub struct Record {
     pub min_clearance: Option<f64>,
     /// Steps simulated.
     pub steps: usize,
+    /// What `rpf train` (default settings) would have paid for these paths: the paper's
+    /// reward, discounted from the start as the learner sees it, per robot
+    /// (`rpf_train::path_return`).
+    pub reward: f64,
+    /// Its terms, per robot, discounted: R_m, R_s, R_o + R_c, R_c near, R_p.
+    pub reward_terms: Terms,
 }
 
 impl Record {
     /// The record of one episode.
-    pub fn new(scenario: &Scenario, method: MethodName, seed: u64, m: &Metrics) -> Self {
+    pub fn new(scenario: &Scenario, method: MethodName, seed: u64, m: &Metrics, paid: &PathReturn) -> Self {
         let finite = |v: f64| v.is_finite().then_some(v);
         Record {
             scenario: scenario.name.clone(),
@@ -63,6 +70,8 @@ impl Record {
             robots: m.robots,
             min_clearance: finite(m.min_clearance),
             steps: m.steps,
+            reward: paid.discounted,
+            reward_terms: paid.terms,
         }
     }
 }
@@ -99,7 +108,8 @@ pub fn markdown(records: &[Record], methods: &[String], command: &str) -> String
         out,
         "Mean ± sample standard deviation over seeds. Success: every robot arrived with no collision. \
          Travel: the paper's traveling distance per robot (m). ξ: the paper's motion smoothness (lower is \
-         smoother). Collisions: contacts per run, robot–robot / robot–obstacle. Min sep.: least centre \
+         smoother). Reward: what `rpf train` would pay for the paths, the paper's reward discounted from \
+         the start, per robot (higher is better; docs/training.md). Collisions: contacts per run, robot–robot / robot–obstacle. Min sep.: least centre \
          distance between two robots (collision below 0.2 m). Step: planner time per robot-step.\n"
     );
     for m in methods {
@@ -107,9 +117,9 @@ pub fn markdown(records: &[Record], methods: &[String], command: &str) -> String
     }
     let _ = writeln!(
         out,
-        "\n| scenario | method | runs | success | arrived | travel (m) | ξ | makespan (s) | collisions r/o | min sep. (m) | step (µs) |"
+        "\n| scenario | method | runs | success | arrived | travel (m) | ξ | reward | makespan (s) | collisions r/o | min sep. (m) | step (µs) |"
     );
-    let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut keys: Vec<(&str, &str)> = Vec::new();
     for r in records {
         if !keys.contains(&(&r.scenario, &r.method)) {
@@ -125,9 +135,10 @@ pub fn markdown(records: &[Record], methods: &[String], command: &str) -> String
         let robots: usize = runs.iter().map(|r| r.robots).sum();
         let _ = writeln!(
             out,
-            "| {scenario} | {method} | {n} | {successes}/{n} | {arrived}/{robots} | {} | {} | {} | {} / {} | {} | {} |",
+            "| {scenario} | {method} | {n} | {successes}/{n} | {arrived}/{robots} | {} | {} | {} | {} | {} / {} | {} | {} |",
             cell(runs.iter().map(|r| r.travel_distance), 2),
             cell(runs.iter().map(|r| r.smoothness), 3),
+            cell(runs.iter().map(|r| r.reward), 1),
             cell(runs.iter().map(|r| r.makespan_s), 1),
             cell(runs.iter().map(|r| r.collisions_robot as f64), 1),
             cell(runs.iter().map(|r| r.collisions_obstacle as f64), 1),

@@ -5,7 +5,7 @@ use serde_json::Value;
 
 use crate::{rpf, stderr};
 
-const FIELDS: [&str; 11] = [
+const FIELDS: [&str; 13] = [
     "scenario",
     "method",
     "seed",
@@ -17,6 +17,8 @@ const FIELDS: [&str; 11] = [
     "smoothness",
     "makespan_s",
     "step_us",
+    "reward",
+    "reward_terms",
 ];
 
 fn records(dir: &std::path::Path) -> Vec<Value> {
@@ -164,9 +166,11 @@ fn bad_input_is_a_clear_error() {
 /// The shipped policy, run from the repository root as on a clean checkout: `rpf eval
 /// --scenario circle-8-r3 --scenario circle-8-r8 --method apf --method rpf`. What holds
 /// (docs/results.md): in both circles every RPF run brings all eight robots home without a
-/// collision, and in circle-8-r3 RPF's paths are smoother than APF's. They are not shorter:
-/// the shipped policy flies circle-8-r3 3 % longer than APF on the mean of 20 seeds (and of
-/// the five here), so this test does not claim it.
+/// collision, in circle-8-r3 RPF's paths are smoother than APF's, and the training reward
+/// pays more for RPF's flights than for APF's in both circles. They are not shorter: the
+/// shipped policy flies circle-8-r3 3 % longer than APF on the mean of 20 seeds (and of the
+/// five here), so this test does not claim it; the reward would pay more for shorter ones
+/// (docs/training.md, finding 15).
 #[test]
 fn the_shipped_policy_against_apf_on_the_circles() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -213,6 +217,10 @@ fn the_shipped_policy_against_apf_on_the_circles() {
     }
     let (rpf3, apf3) = (of("circle-8-r3", "rpf"), of("circle-8-r3", "apf"));
     assert!(mean(&rpf3, "smoothness") < mean(&apf3, "smoothness"));
+    for scenario in ["circle-8-r3", "circle-8-r8"] {
+        let (rpf, apf) = (mean(&of(scenario, "rpf"), "reward"), mean(&of(scenario, "apf"), "reward"));
+        assert!(rpf > apf, "{scenario}: the reward pays {rpf} for RPF, {apf} for APF");
+    }
 }
 
 /// `lab-6` is the default fleet's dry run as a scenario, so `rpf eval --scenario lab-6`

@@ -90,6 +90,75 @@ impl Default for Reward {
     }
 }
 
+/// What one robot's step did, as far as the reward is concerned: the facts
+/// [`Reward::pay`] needs, so that training and the scoring of flown paths
+/// ([`crate::score`]) pay by the same rule.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Step {
+    /// Heading change over the step, rad, in [0, π].
+    pub turn: f64,
+    /// Distance to the goal before the step, m.
+    pub goal_before: f64,
+    /// Distance to the goal after it, m.
+    pub goal_after: f64,
+    /// Path flown from the start, this step included, m (R_m's d_a).
+    pub path: f64,
+    /// Start–goal distance, m (R_m's d_s).
+    pub straight: f64,
+    /// It ended the step closer than 2r to another robot.
+    pub hit_robot: bool,
+    /// Distance to the nearest obstacle surface after the step, m, if there is one.
+    pub obstacle: Option<f64>,
+    /// Steps of the episode after this one, for what an arrived robot earns until its end.
+    pub steps_left: usize,
+}
+
+impl Reward {
+    /// The reward of one step: the paper's R_m, R_s, R_o, R_c and R_p.
+    pub fn pay(&self, p: &Params, dt: f64, s: &Step) -> Outcome {
+        let mut t = Terms::default();
+        if s.turn > self.turn_limit {
+            t.turn = self.turn;
+        }
+        let arrived = s.goal_after < p.safety_radius;
+        if arrived {
+            let ratio = (s.path / s.straight.max(p.safety_radius)) as f32;
+            t.arrival = self.arrival - self.arrival_path * ratio;
+        }
+        if s.hit_robot {
+            t.collision += self.robot_collision;
+        }
+        let mut hit_obstacle = false;
+        match s.obstacle {
+            Some(d) if d < p.safety_radius => {
+                t.collision += self.obstacle_collision;
+                hit_obstacle = true;
+            }
+            Some(d) if d < 2.0 * p.safety_radius => t.near = self.obstacle_near,
+            _ => {}
+        }
+        let gamma = f64::from(self.gamma);
+        let progress = |from: f64, to: f64| match self.progress {
+            Progress::Paper if to < p.goal_range => 1.0 - to / p.goal_range,
+            Progress::Paper => 0.0,
+            Progress::Potential => {
+                let phi = |d: f64| (p.goal_range - d.min(p.goal_range)) / (p.speed * dt);
+                gamma * phi(to) - phi(from)
+            }
+        };
+        t.progress = progress(s.goal_before, s.goal_after) as f32;
+        if arrived && self.after_arrival == AfterArrival::Stay {
+            // Σ_{k=1..n} γ^k = γ(1 − γ^n)/(1 − γ).
+            let n = s.steps_left;
+            let sum =
+                if gamma < 1.0 { gamma * (1.0 - gamma.powi(n as i32)) / (1.0 - gamma) } else { n as f64 };
+            t.progress += (sum * progress(s.goal_after, s.goal_after)) as f32;
+        }
+        let done = arrived || (self.collision == Collision::Terminal && (s.hit_robot || hit_obstacle));
+        Outcome { reward: t.total(), terms: t, done, arrived, hit_robot: s.hit_robot, hit_obstacle }
+    }
+}
+
 /// A reward split into the paper's terms, to see what a policy is paid for.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Terms {
@@ -204,6 +273,11 @@ impl TrainEnv {
         !self.active.iter().any(|a| *a)
     }
 
+    /// Where robot `i` is.
+    pub fn position(&self, i: usize) -> Vec2 {
+        self.world.robots[i].position
+    }
+
     /// The planner constants.
     pub fn params(&self) -> &Params {
         &self.world.params
@@ -265,56 +339,22 @@ impl TrainEnv {
         for i in (0..n).filter(|i| self.active[*i]) {
             let r = self.world.robots[i];
             self.path[i] += held[i].velocity.norm() * self.world.dt;
-            let mut t = Terms::default();
-            if wrap_angle(r.heading - headings[i]).abs() > self.reward.turn_limit {
-                t.turn = self.reward.turn;
-            }
-            let d_g = (self.world.goals[i] - r.position).norm();
-            if d_g < p.safety_radius {
-                let ratio = (self.path[i] / self.straight[i].max(p.safety_radius)) as f32;
-                t.arrival = self.reward.arrival - self.reward.arrival_path * ratio;
-            }
-            let arrived = d_g < p.safety_radius;
-            let hit_robot = self
-                .world
-                .robots
-                .iter()
-                .enumerate()
-                .any(|(j, q)| j != i && (q.position - r.position).norm() < 2.0 * p.safety_radius);
-            if hit_robot {
-                t.collision += self.reward.robot_collision;
-            }
-            let mut hit_obstacle = false;
-            if let Some(s) = self.world.obstacles.nearest(&r.position) {
-                if s.distance < p.safety_radius {
-                    t.collision += self.reward.obstacle_collision;
-                    hit_obstacle = true;
-                } else if s.distance < 2.0 * p.safety_radius {
-                    t.near = self.reward.obstacle_near;
-                }
-            }
-            let gamma = f64::from(self.reward.gamma);
-            let progress = |from: f64, to: f64| match self.reward.progress {
-                Progress::Paper if to < p.goal_range => 1.0 - to / p.goal_range,
-                Progress::Paper => 0.0,
-                Progress::Potential => {
-                    let phi = |d: f64| (p.goal_range - d.min(p.goal_range)) / (p.speed * self.world.dt);
-                    gamma * phi(to) - phi(from)
-                }
+            let step = Step {
+                turn: wrap_angle(r.heading - headings[i]).abs(),
+                goal_before: before[i],
+                goal_after: (self.world.goals[i] - r.position).norm(),
+                path: self.path[i],
+                straight: self.straight[i],
+                hit_robot: self
+                    .world
+                    .robots
+                    .iter()
+                    .enumerate()
+                    .any(|(j, q)| j != i && (q.position - r.position).norm() < 2.0 * p.safety_radius),
+                obstacle: self.world.obstacles.nearest(&r.position).map(|s| s.distance),
+                steps_left: left,
             };
-            t.progress = progress(before[i], d_g) as f32;
-            if arrived && self.reward.after_arrival == AfterArrival::Stay {
-                // Σ_{k=1..n} γ^k = γ(1 − γ^n)/(1 − γ).
-                let sum = if gamma < 1.0 {
-                    gamma * (1.0 - gamma.powi(left as i32)) / (1.0 - gamma)
-                } else {
-                    left as f64
-                };
-                t.progress += (sum * progress(d_g, d_g)) as f32;
-            }
-            let done =
-                arrived || (self.reward.collision == Collision::Terminal && (hit_robot || hit_obstacle));
-            out[i] = Some(Outcome { reward: t.total(), terms: t, done, arrived, hit_robot, hit_obstacle });
+            out[i] = Some(self.reward.pay(&p, self.world.dt, &step));
         }
         for (i, o) in out.iter().enumerate() {
             if o.is_some_and(|o| o.done) {
@@ -330,11 +370,12 @@ impl TrainEnv {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use rpf_planner::Obstacles;
 
-    fn layout(starts: &[(f64, f64)], goals: &[(f64, f64)], obstacles: Obstacles) -> Layout {
+    /// A layout of single robots from start and goal points, for hand-computed rewards.
+    pub(crate) fn layout(starts: &[(f64, f64)], goals: &[(f64, f64)], obstacles: Obstacles) -> Layout {
         Layout {
             params: Params::default(),
             starts: starts.iter().map(|p| Vec2::new(p.0, p.1)).collect(),

@@ -11,11 +11,13 @@
 pub mod env;
 mod net;
 pub mod ppo;
+pub mod score;
 mod trainer;
 
 use std::path::PathBuf;
 
-pub use env::{AfterArrival, Collision, Progress, Terms};
+pub use env::{AfterArrival, Collision, Progress, Reward, Terms};
+pub use score::{PathReturn, path_return};
 pub use trainer::{
     EpisodeLog, Event, Score, TrainConfig, TrainMethod, TrainOutcome, Validation, arenas, train,
 };
