@@ -59,6 +59,18 @@ pub struct TrainArgs {
     /// Discount γ (the paper: 0.999).
     #[arg(long)]
     gamma: Option<f32>,
+    /// GAE parameter τ (the paper: 0.9): how far back an advantage reaches; a reward k
+    /// steps later weighs (γτ)^k in it.
+    #[arg(long)]
+    gae_tau: Option<f32>,
+    /// Share of each robot's advantage taken from the robots it senses, in [0, 1] (default
+    /// 0, the paper's independent credit; docs/training.md finding 17).
+    #[arg(long)]
+    team_credit: Option<f32>,
+    /// What the critic sees: `local` (the actor's observation, neighbours within d_r) or
+    /// `global` (every robot of the arena, however far; docs/training.md finding 17).
+    #[arg(long, value_parser = ["local", "global"])]
+    critic: Option<String>,
     /// The untrained policy's λ (RPF only; default 2.5, the middle of [0, 5]).
     #[arg(long)]
     init_lambda: Option<f32>,
@@ -67,6 +79,10 @@ pub struct TrainArgs {
     /// collisions thanks to the noise does not avoid them when flown (docs/training.md).
     #[arg(long, allow_negative_numbers = true)]
     init_log_std: Option<f32>,
+    /// Schedule the noise instead of learning it: its log standard deviation moves linearly
+    /// from --init-log-std to this over the run (docs/training.md finding 17).
+    #[arg(long, allow_negative_numbers = true)]
+    final_log_std: Option<f32>,
     /// Validation episodes per arena at every checkpoint, flown with the noise-free policy;
     /// the checkpoint that solves the most, by return among equals, is kept as DIR/best.onnx
     /// (default 10; 0: no validation).
@@ -123,6 +139,29 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
             return Err(UsageError(format!("--gamma must lie in (0, 1], is {g}")).into());
         }
         config.gamma = g;
+    }
+    if let Some(w) = args.team_credit {
+        if !(0.0..=1.0).contains(&w) {
+            return Err(UsageError(format!("--team-credit must lie in [0, 1], is {w}")).into());
+        }
+        config.team_credit = w;
+    }
+    match args.critic.as_deref() {
+        Some("local") => config.critic = rpf_train::CriticView::Local,
+        Some("global") => config.critic = rpf_train::CriticView::Global,
+        _ => {}
+    }
+    if let Some(s) = args.final_log_std {
+        if !(-5.0..=1.0).contains(&s) {
+            return Err(UsageError(format!("--final-log-std must lie in [-5, 1], is {s}")).into());
+        }
+        config.final_log_std = Some(s);
+    }
+    if let Some(t) = args.gae_tau {
+        if !(0.0..=1.0).contains(&t) {
+            return Err(UsageError(format!("--gae-tau must lie in [0, 1], is {t}")).into());
+        }
+        config.gae_lambda = t;
     }
     if let Some(l) = args.init_lambda {
         if method != TrainMethod::Rpf || !(0.0..=5.0).contains(&l) {

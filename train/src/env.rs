@@ -1,8 +1,11 @@
 //! The paper's training environment: the simulated world, the robots' observations and
 //! the reward of the section "Optimization by PPO".
 
-use rpf_planner::geometry::wrap_angle;
+use std::f64::consts::PI;
+
+use rpf_planner::geometry::{azimuth, wrap_angle};
 use rpf_planner::method::{rpf_command, turn_command};
+use rpf_planner::observation::MAX_NEIGHBOURS;
 use rpf_planner::{Command, Observation, Params, PolicyKind, RobotState, Situation, Surface, Vec2};
 use rpf_sim::{Layout, World};
 
@@ -43,6 +46,20 @@ pub enum AfterArrival {
     Stay,
     /// It leaves the episode and earns nothing more.
     Leave,
+}
+
+/// What the critic sees. The actor always sees the paper's observation: neighbours within
+/// d_r only. The critic only steers learning and never flies, so it may see more.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CriticView {
+    /// The actor's observation.
+    #[default]
+    Local,
+    /// The actor's `o_loc` and every other robot of the arena, nearest first (at most
+    /// [`MAX_NEIGHBOURS`]), however far: a value that sees who is coming before the robot
+    /// senses them (a centralised critic, docs/training.md finding 17).
+    Global,
 }
 
 /// Reward constants of the paper.
@@ -291,6 +308,39 @@ impl TrainEnv {
         (Observation::new(&p, &s, nearest.as_ref()), nearest)
     }
 
+    /// The other active robots within d_r of robot `i`: the ones it senses.
+    pub fn sensed(&self, i: usize) -> Vec<usize> {
+        let (dr, me) = (self.world.params.detection_range, self.world.robots[i].position);
+        (0..self.len())
+            .filter(|&j| j != i && self.active[j] && (self.world.robots[j].position - me).norm() < dr)
+            .collect()
+    }
+
+    /// What the critic sees of robot `i` under `view`.
+    pub fn critic_observe(&mut self, i: usize, view: CriticView) -> Observation {
+        let (mut obs, _) = self.observe(i);
+        if view == CriticView::Global {
+            let dr = self.world.params.detection_range;
+            let me = self.world.robots[i];
+            let mut others: Vec<(f64, &RobotState)> = (self.world.robots.iter().enumerate())
+                .filter(|(j, _)| *j != i)
+                .map(|(_, r)| ((r.position - me.position).norm(), r))
+                .collect();
+            others.sort_by(|a, b| a.0.total_cmp(&b.0));
+            obs.neighbours.clear();
+            for (d, o) in others.into_iter().take(MAX_NEIGHBOURS) {
+                let w = [
+                    (d / dr) as f32,
+                    (azimuth(&me.position, me.heading, &o.position) / PI) as f32,
+                    (wrap_angle(o.heading - me.heading) / PI) as f32,
+                ];
+                // Cannot fail: at most MAX_NEIGHBOURS are taken.
+                let _ = obs.neighbours.push(w);
+            }
+        }
+        obs
+    }
+
     /// What robot `i` plans from: every other robot is a candidate neighbour.
     fn situation(&mut self, i: usize) -> Situation<'_> {
         self.scratch.clear();
@@ -388,6 +438,29 @@ pub(crate) mod tests {
     fn go(env: &TrainEnv, i: usize, dir: Vec2) -> Command {
         let me = env.world.robots[i];
         Command::along(env.params(), &me, &dir, Default::default())
+    }
+
+    #[test]
+    fn the_global_critic_sees_robots_beyond_the_sensing_range() {
+        // Robot 1 is 3 m ahead-right of robot 0 (within d_r = 6 m), robot 2 10 m to its left.
+        let l = layout(
+            &[(0.0, 0.0), (3.0, 0.0), (0.0, 10.0)],
+            &[(1.0, 0.0), (3.0, 5.0), (5.0, 10.0)],
+            Obstacles::none(),
+        );
+        let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, Reward::default(), 1000);
+        let (actor, _) = env.observe(0);
+        assert_eq!(env.critic_observe(0, CriticView::Local), actor);
+        assert_eq!(actor.neighbours.len(), 1);
+        assert_eq!(env.sensed(0), vec![1], "what team credit counts as sensed");
+        let global = env.critic_observe(0, CriticView::Global);
+        assert_eq!(global.local, actor.local);
+        assert_eq!(global.neighbours.len(), 2);
+        assert_eq!(global.neighbours[0], actor.neighbours[0], "the nearest first, scaled as the actor's");
+        let far = global.neighbours[1];
+        assert!((far[0] - 10.0 / 6.0).abs() < 1e-6, "{far:?}: distance over d_r, beyond 1");
+        assert!((far[1] - 0.5).abs() < 1e-6, "{far:?}: to the left, a quarter turn");
+        assert!(far[2].abs() < 1e-6, "{far:?}: flying the same way");
     }
 
     #[test]

@@ -16,7 +16,7 @@ mod trainer;
 
 use std::path::PathBuf;
 
-pub use env::{AfterArrival, Collision, Progress, Reward, Terms};
+pub use env::{AfterArrival, Collision, CriticView, Progress, Reward, Terms};
 pub use score::{PathReturn, path_return};
 pub use trainer::{
     EpisodeLog, Event, Score, TrainConfig, TrainMethod, TrainOutcome, Validation, arenas, train,

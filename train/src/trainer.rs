@@ -16,7 +16,7 @@ use rpf_sim::Scenario;
 use serde::{Deserialize, Serialize};
 
 use crate::TrainError;
-use crate::env::{AfterArrival, Collision, Progress, Reward, Terms, TrainEnv};
+use crate::env::{AfterArrival, Collision, CriticView, Progress, Reward, Terms, TrainEnv};
 use crate::net::{Batch, Net};
 use crate::ppo::{gae, gaussian_log_prob};
 
@@ -75,6 +75,12 @@ pub struct TrainConfig {
     pub reward_scale: f32,
     /// Initial log standard deviation of the exploration noise on raw outputs.
     pub init_log_std: f32,
+    /// With a value, the log standard deviation is not learned but moves linearly from
+    /// `init_log_std` at the first episode to this at the last, so that what training
+    /// optimises late in a run is close to the noise-free policy that flies (our choice,
+    /// docs/training.md finding 17). `None`: learned, from `init_log_std`.
+    #[serde(default)]
+    pub final_log_std: Option<f32>,
     /// The action the untrained policy takes everywhere, in action units: (η, λ) for RPF
     /// (default the middle of the range, 0.05 and 2.5), a for PPO (default 0).
     pub init_action: Vec<f32>,
@@ -102,6 +108,16 @@ pub struct TrainConfig {
     /// R_o and R_c's collision term, the reward for a robot–robot or robot–obstacle
     /// collision (the paper: −100).
     pub collision_penalty: f32,
+    /// Share of a robot's advantage taken from the robots it senses (our choice, 0 the
+    /// paper's independent credit): the advantage of robot i's action at step t becomes
+    /// `(1 − w)·A_i + w·mean(A_j)` over i and the robots within d_r of it then. Without it
+    /// a robot is paid for not dodging while its neighbours pay for the dodge
+    /// (docs/training.md finding 17).
+    #[serde(default)]
+    pub team_credit: f32,
+    /// What the critic sees (the paper is silent; default the actor's observation).
+    #[serde(default)]
+    pub critic: CriticView,
     /// Radius every circular obstacle is given, m; the paper trains vanilla PPO among
     /// obstacles of 0.1 m at the places of RPF's 0.5 m ones. `None` keeps the arena's.
     pub obstacle_radius: Option<f64>,
@@ -127,6 +143,7 @@ impl TrainConfig {
             max_grad_norm: 0.5,
             reward_scale: 0.01,
             init_log_std: -1.5,
+            final_log_std: None,
             init_action: match method {
                 TrainMethod::Rpf => vec![0.05, 2.5],
                 TrainMethod::Ppo => vec![0.0],
@@ -142,6 +159,8 @@ impl TrainConfig {
             after_arrival: AfterArrival::Stay,
             turn_penalty: -5.0,
             collision_penalty: -100.0,
+            critic: CriticView::Local,
+            team_credit: 0.0,
             obstacle_radius: match method {
                 TrainMethod::Rpf => None,
                 TrainMethod::Ppo => Some(0.1),
@@ -318,6 +337,10 @@ struct CheckpointMeta {
 
 struct Transition {
     obs: Observation,
+    /// What the critic sees in the same state.
+    value_obs: Observation,
+    /// The robots within d_r of this one when it acted (indices into the episode's robots).
+    near: Vec<usize>,
     raw: [f32; 2],
     log_prob: f32,
     reward: f32,
@@ -354,7 +377,7 @@ impl Learner {
         let dim = kind.action_dim();
         let log_std = Var::from_vec(vec![config.init_log_std; dim], dim, &dev)?;
         let opt = AdamW::new(
-            trainable(&actor, &critic, &log_std),
+            trainable(&actor, &critic, &log_std, config.final_log_std.is_none()),
             ParamsAdamW { lr: config.lr, weight_decay: 0.0, ..ParamsAdamW::default() },
         )?;
         Ok(Learner {
@@ -386,8 +409,8 @@ impl Learner {
         Ok(v.flatten_all()?.to_vec1::<f32>()?)
     }
 
-    /// One PPO update on the transitions of every robot; `bootstrap[i]` is the current
-    /// observation of robot i if it is still acting.
+    /// One PPO update on the transitions of every robot; `bootstrap[i]` is what the critic
+    /// sees of robot i now if it is still acting.
     fn update(
         &mut self,
         buffers: &mut [Vec<Transition>],
@@ -399,11 +422,12 @@ impl Learner {
             return Ok(None);
         }
         let obs: Vec<&Observation> = all.iter().map(|t| &t.obs).collect();
-        let values = self.values(&obs)?;
+        let value_obs: Vec<&Observation> = all.iter().map(|t| &t.value_obs).collect();
+        let values = self.values(&value_obs)?;
         let boots: Vec<&Observation> = bootstrap.iter().flatten().collect();
         let boot_values = self.values(&boots)?;
         let mut boot_iter = boot_values.into_iter();
-        let (mut adv, mut ret) = (Vec::with_capacity(all.len()), Vec::with_capacity(all.len()));
+        let (mut per_robot, mut ret) = (Vec::with_capacity(buffers.len()), Vec::with_capacity(all.len()));
         let mut at = 0;
         for (buf, boot) in buffers.iter().zip(bootstrap) {
             let next = if boot.is_some() { boot_iter.next().unwrap_or(0.0) } else { 0.0 };
@@ -411,10 +435,11 @@ impl Learner {
             let rewards: Vec<f32> = buf.iter().map(|t| t.reward * c.reward_scale).collect();
             let dones: Vec<bool> = buf.iter().map(|t| t.done).collect();
             let (a, r) = gae(&rewards, &values[at..at + n], &dones, next, c.gamma, c.gae_lambda);
-            adv.extend(a);
+            per_robot.push(a);
             ret.extend(r);
             at += n;
         }
+        let mut adv = team_advantages(buffers, &per_robot, c.team_credit);
         // Advantages normalised over the batch (our choice, docs/training.md).
         let n = adv.len() as f32;
         let mean = adv.iter().sum::<f32>() / n;
@@ -423,6 +448,7 @@ impl Learner {
 
         let b = all.len();
         let batch = Batch::new(&obs, &self.dev)?;
+        let value_batch = Batch::new(&value_obs, &self.dev)?;
         let raw: Vec<f32> = all.iter().flat_map(|t| t.raw[..self.dim].to_vec()).collect();
         let raw = Tensor::from_vec(raw, (b, self.dim), &self.dev)?;
         let old = Tensor::from_vec(all.iter().map(|t| t.log_prob).collect::<Vec<_>>(), b, &self.dev)?;
@@ -439,7 +465,7 @@ impl Learner {
             let s1 = ratio.mul(&adv)?;
             let s2 = ratio.clamp(1.0 - c.clip, 1.0 + c.clip)?.mul(&adv)?;
             let policy_loss = s1.minimum(&s2)?.mean_all()?.neg()?;
-            let v = self.critic.forward(&batch)?.flatten_all()?;
+            let v = self.critic.forward(&value_batch)?.flatten_all()?;
             let value_loss = v.sub(&ret)?.sqr()?.mean_all()?;
             let entropy = (ls.sum_all()? + (0.5 + crate::ppo::LN_SQRT_2PI_F32 as f64) * self.dim as f64)?;
             let loss = ((&policy_loss + (&value_loss * f64::from(c.value_coef))?)?
@@ -457,7 +483,18 @@ impl Learner {
     }
 
     fn all_vars(&self) -> Vec<Var> {
-        trainable(&self.actor, &self.critic, &self.log_std)
+        trainable(&self.actor, &self.critic, &self.log_std, self.config.final_log_std.is_none())
+    }
+
+    /// Sets the scheduled noise of `episode`, if the noise is scheduled.
+    fn schedule_noise(&mut self, episode: usize) -> Result<(), TrainError> {
+        if let Some(last) = self.config.final_log_std {
+            let span = self.config.episodes.saturating_sub(1).max(1) as f32;
+            let f = (episode as f32 / span).min(1.0);
+            let v = self.config.init_log_std + f * (last - self.config.init_log_std);
+            self.log_std.set(&Tensor::from_vec(vec![v; self.dim], self.dim, &self.dev)?)?;
+        }
+        Ok(())
     }
 
     fn save(
@@ -521,11 +558,38 @@ impl Learner {
 }
 
 /// Every variable the optimiser updates.
-fn trainable(actor: &Net, critic: &Net, log_std: &Var) -> Vec<Var> {
+fn trainable(actor: &Net, critic: &Net, log_std: &Var, learn_noise: bool) -> Vec<Var> {
     let mut v = actor.vars();
     v.extend(critic.vars());
-    v.push(log_std.clone());
+    if learn_noise {
+        v.push(log_std.clone());
+    }
     v
+}
+
+/// Every transition's advantage, in buffer order, with `w` of it taken from the robots it
+/// sensed when it acted: `(1 − w)·A_i(k) + w·mean(A_i(k), A_j(k)…)`. Buffers start at the
+/// same step of the episode and a robot that left it never comes back, so entry k of every
+/// buffer is the same step.
+fn team_advantages(buffers: &[Vec<Transition>], per_robot: &[Vec<f32>], w: f32) -> Vec<f32> {
+    let mut out = Vec::with_capacity(per_robot.iter().map(Vec::len).sum());
+    for (buf, own) in buffers.iter().zip(per_robot) {
+        for (k, (t, a)) in buf.iter().zip(own).enumerate() {
+            if w == 0.0 {
+                out.push(*a);
+                continue;
+            }
+            let (mut sum, mut count) = (*a, 1usize);
+            for &j in &t.near {
+                if let Some(b) = per_robot.get(j).and_then(|v| v.get(k)) {
+                    sum += b;
+                    count += 1;
+                }
+            }
+            out.push((1.0 - w) * a + w * sum / count as f32);
+        }
+    }
+    out
 }
 
 /// The raw output whose squash is `fraction` of the action's scale.
@@ -594,6 +658,7 @@ pub fn train(
         let lr = config.lr * config.lr_decay.powi(episode as i32);
         learner.opt.set_learning_rate(lr);
         let scenario = &arenas[episode % arenas.len()];
+        learner.schedule_noise(episode)?;
         let mut rng = episode_rng(config.seed, episode);
         let layout = scenario.layout(rand::Rng::random(&mut rng))?;
         let mut env = TrainEnv::new(&layout, scenario.dt, kind, config.reward(), config.steps);
@@ -610,7 +675,8 @@ pub fn train(
         for t in 1..=config.steps {
             let t0 = Instant::now();
             let mut commands: Vec<Option<Command>> = vec![None; n];
-            let mut pending: Vec<Option<(Observation, [f32; 2], f32)>> = (0..n).map(|_| None).collect();
+            // This step's transitions, whose reward the step has yet to pay.
+            let mut pending: Vec<Option<Transition>> = (0..n).map(|_| None).collect();
             for i in 0..n {
                 if !env.is_active(i) {
                     continue;
@@ -624,19 +690,27 @@ pub fn train(
                 }
                 let lp = gaussian_log_prob(&raw[..learner.dim], &mu[..learner.dim], &log_std) as f32;
                 commands[i] = Some(env.command(i, nearest.as_ref(), &kind.squash(&raw)));
-                pending[i] = Some((obs, raw, lp));
+                let value_obs = match config.critic {
+                    CriticView::Local => obs.clone(),
+                    view => env.critic_observe(i, view),
+                };
+                let near = if config.team_credit > 0.0 { env.sensed(i) } else { Vec::new() };
+                pending[i] =
+                    Some(Transition { obs, value_obs, near, raw, log_prob: lp, reward: 0.0, done: false });
                 robot_steps += 1;
             }
             let outcomes = env.step(&commands);
             rollout_s += t0.elapsed().as_secs_f64();
             for (i, (p, o)) in pending.into_iter().zip(outcomes).enumerate() {
-                if let (Some((obs, raw, log_prob)), Some(o)) = (p, o) {
+                if let (Some(mut transition), Some(o)) = (p, o) {
                     returns[i] += o.reward;
                     terms.add(&o.terms);
                     arrived += usize::from(o.arrived);
                     hit_r += usize::from(o.hit_robot);
                     hit_o += usize::from(o.hit_obstacle);
-                    buffers[i].push(Transition { obs, raw, log_prob, reward: o.reward, done: o.done });
+                    transition.reward = o.reward;
+                    transition.done = o.done;
+                    buffers[i].push(transition);
                 }
             }
             steps = t;
@@ -644,7 +718,7 @@ pub fn train(
             if t % config.update_every == 0 || last {
                 let u0 = Instant::now();
                 let bootstrap: Vec<Option<Observation>> =
-                    (0..n).map(|i| env.is_active(i).then(|| env.observe(i).0)).collect();
+                    (0..n).map(|i| env.is_active(i).then(|| env.critic_observe(i, config.critic))).collect();
                 if let Some((p, v)) = learner.update(&mut buffers, &bootstrap)? {
                     pl += p;
                     vl += v;
@@ -772,6 +846,28 @@ mod tests {
     use super::*;
 
     #[test]
+    fn team_credit_mixes_in_the_advantages_of_the_robots_sensed_at_the_same_step() {
+        let t = |near: &[usize]| Transition {
+            obs: Observation::default(),
+            value_obs: Observation::default(),
+            near: near.to_vec(),
+            raw: [0.0; 2],
+            log_prob: 0.0,
+            reward: 0.0,
+            done: false,
+        };
+        // Robot 0 senses robot 1 at both steps, robot 1 (which left after one step) senses
+        // robot 0, robot 2 senses robot 0 at step 1, when robot 1 has no transition.
+        let buffers = vec![vec![t(&[1]), t(&[1])], vec![t(&[0])], vec![t(&[]), t(&[0, 1])]];
+        let per_robot = vec![vec![1.0, 2.0], vec![-3.0], vec![5.0, 8.0]];
+        assert_eq!(team_advantages(&buffers, &per_robot, 0.0), vec![1.0, 2.0, -3.0, 5.0, 8.0]);
+        let full = team_advantages(&buffers, &per_robot, 1.0);
+        assert_eq!(full, vec![-1.0, 2.0, -1.0, 5.0, 5.0]);
+        let half = team_advantages(&buffers, &per_robot, 0.5);
+        assert_eq!(half, vec![0.0, 2.0, -2.0, 5.0, 6.5]);
+    }
+
+    #[test]
     fn checkpoints_rank_by_episodes_solved_then_return() {
         let score = |successes, return_mean| Score { successes, return_mean };
         // The shipped PPO run's validation at episodes 950 and 900 (finding 13): the higher
@@ -806,6 +902,8 @@ mod tests {
                     let log_prob = gaussian_log_prob(&raw, &mu[..2], &log_std) as f32;
                     buffers[0].push(Transition {
                         obs: obs.clone(),
+                        value_obs: obs.clone(),
+                        near: Vec::new(),
                         raw,
                         log_prob,
                         reward: sign * 100.0 * raw[0],

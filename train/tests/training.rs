@@ -110,3 +110,27 @@ fn learning_improves_the_return() {
     println!("return: first ten {first:.1}, last ten {last:.1}");
     assert!(last > first + 100.0, "no learning: first ten {first:.1}, last ten {last:.1}");
 }
+
+#[test]
+fn the_learner_options_of_finding_17_train_and_scheduled_noise_is_not_learned() {
+    let config = TrainConfig {
+        team_credit: 1.0,
+        critic: rpf_train::CriticView::Global,
+        final_log_std: Some(-3.0),
+        ..short(TrainMethod::Rpf)
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let out = train(&config, dir.path(), None, &mut |_| {}).unwrap();
+    assert!(out.log.iter().all(|l| l.return_mean.is_finite() && l.updates >= 1), "{:?}", out.log);
+    // Three episodes: log σ is −1.5, −2.25 and −3 in them, whatever the updates did.
+    for (log, expected) in out.log.iter().zip([-1.5f32, -2.25, -3.0]) {
+        let entropy = rpf_train::ppo::gaussian_entropy(&[expected, expected]) as f32;
+        assert!(
+            (log.entropy - entropy).abs() < 1e-5,
+            "episode {}: {} vs {entropy}",
+            log.episode,
+            log.entropy
+        );
+    }
+    assert!(load_policy(&out.policy).unwrap().max_diff <= 1e-4);
+}
