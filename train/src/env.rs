@@ -316,9 +316,9 @@ impl TrainEnv {
             .collect()
     }
 
-    /// What the critic sees of robot `i` under `view`.
-    pub fn critic_observe(&mut self, i: usize, view: CriticView) -> Observation {
-        let (mut obs, _) = self.observe(i);
+    /// What the critic sees of robot `i` under `view`, given what its actor sees.
+    pub fn critic_observation(&self, i: usize, view: CriticView, actor: Observation) -> Observation {
+        let mut obs = actor;
         if view == CriticView::Global {
             let dr = self.world.params.detection_range;
             let me = self.world.robots[i];
@@ -450,10 +450,10 @@ pub(crate) mod tests {
         );
         let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, Reward::default(), 1000);
         let (actor, _) = env.observe(0);
-        assert_eq!(env.critic_observe(0, CriticView::Local), actor);
+        assert_eq!(env.critic_observation(0, CriticView::Local, actor.clone()), actor);
         assert_eq!(actor.neighbours.len(), 1);
         assert_eq!(env.sensed(0), vec![1], "what team credit counts as sensed");
-        let global = env.critic_observe(0, CriticView::Global);
+        let global = env.critic_observation(0, CriticView::Global, actor.clone());
         assert_eq!(global.local, actor.local);
         assert_eq!(global.neighbours.len(), 2);
         assert_eq!(global.neighbours[0], actor.neighbours[0], "the nearest first, scaled as the actor's");

@@ -690,10 +690,7 @@ pub fn train(
                 }
                 let lp = gaussian_log_prob(&raw[..learner.dim], &mu[..learner.dim], &log_std) as f32;
                 commands[i] = Some(env.command(i, nearest.as_ref(), &kind.squash(&raw)));
-                let value_obs = match config.critic {
-                    CriticView::Local => obs.clone(),
-                    view => env.critic_observe(i, view),
-                };
+                let value_obs = env.critic_observation(i, config.critic, obs.clone());
                 let near = if config.team_credit > 0.0 { env.sensed(i) } else { Vec::new() };
                 pending[i] =
                     Some(Transition { obs, value_obs, near, raw, log_prob: lp, reward: 0.0, done: false });
@@ -717,8 +714,14 @@ pub fn train(
             let last = env.finished() || t == config.steps;
             if t % config.update_every == 0 || last {
                 let u0 = Instant::now();
-                let bootstrap: Vec<Option<Observation>> =
-                    (0..n).map(|i| env.is_active(i).then(|| env.critic_observe(i, config.critic))).collect();
+                let bootstrap: Vec<Option<Observation>> = (0..n)
+                    .map(|i| {
+                        env.is_active(i).then(|| {
+                            let (obs, _) = env.observe(i);
+                            env.critic_observation(i, config.critic, obs)
+                        })
+                    })
+                    .collect();
                 if let Some((p, v)) = learner.update(&mut buffers, &bootstrap)? {
                     pl += p;
                     vl += v;
