@@ -5,7 +5,8 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use rpf_station::{Fleet, Severity, budget};
+use rpf_planner::MethodName;
+use rpf_station::{Fleet, Gains, Severity, budget};
 
 use crate::UsageError;
 
@@ -58,7 +59,12 @@ fn summary(origin: &str, fleet: &Fleet) -> String {
         if spares > 0 { format!(" (+{spares} disabled)") } else { String::new() },
         fleet.radios.len(),
         if fleet.radios.len() == 1 { "" } else { "s" },
-        fleet.planner.method,
+        match (fleet.planner.method, fleet.planner.gains) {
+            (MethodName::Rpf, Gains::Sampled { correlation_s, .. }) =>
+                format!("rpf (gains sampled over {correlation_s} s)"),
+            (MethodName::Rpf, Gains::Mean) => "rpf (gains its mean)".to_owned(),
+            (m, _) => m.to_string(),
+        },
         fleet.planner.rate_hz,
         fleet.arena.max.x - fleet.arena.min.x,
         fleet.arena.max.y - fleet.arena.min.y,

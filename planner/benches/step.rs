@@ -1,6 +1,7 @@
 //! One drone's step and whole fleet ticks.
 //!
 //! * `drone_step`: `plan` with RPF (observation, fast forward, forces, wall-following).
+//! * `drone_step_sampled`: the same step with sampled gains (the default in flight).
 //! * `drone_step_tract`: the same step with the policy run by tract instead.
 //! * `policy_forward/{fast,tract}`: the network alone on the same observation.
 //! * `fleet_tick/rpf/N`: `Fleet::tick` for N robots at one robot per 10 m².
@@ -14,11 +15,12 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rpf_planner::apf::Forces;
 use rpf_planner::method::Info;
+use rpf_planner::method::Method;
 use rpf_planner::policy::TractPolicy;
 use rpf_planner::wall::soft_wall_following;
 use rpf_planner::{
-    Command, FastPolicy, Fleet, Observation, Obstacle, Obstacles, Params, PolicyKind, PolicyWeights,
-    RobotState, Rpf, Situation, Vec2, load_policy, plan, save_policy,
+    Command, Correlated, FastPolicy, Fleet, Observation, Obstacle, Obstacles, Params, PolicyKind,
+    PolicyWeights, RobotState, Rpf, Sampling, Situation, Vec2, load_policy, plan, save_policy,
 };
 
 /// A drone at the origin bound for (12, 3), eight neighbours within 5 m, a cylinder just
@@ -56,7 +58,7 @@ impl Drone {
     }
 
     fn situation(&self) -> Situation<'_> {
-        Situation { me: self.me, goal: self.goal, obstacles: &self.obstacles, others: &self.others }
+        Situation { robot: 0, me: self.me, goal: self.goal, obstacles: &self.obstacles, others: &self.others }
     }
 }
 
@@ -96,6 +98,12 @@ fn drone(c: &mut Criterion) {
     assert!((a.velocity - b.velocity).norm() < 1e-4, "{a:?} vs {b:?}");
 
     c.bench_function("drone_step", |bench| bench.iter(|| plan(&mut rpf, &d.params, black_box(&s))));
+    let c5 = Correlated::new(Some([-1.5; 2]), Correlated::DEFAULT_CORRELATION_S, 0.1, 0).expect("noise");
+    let mut sampled = Rpf::with_sampling(fast.clone(), Sampling::Correlated(c5)).expect("a gains policy");
+    sampled.reserve(1);
+    c.bench_function("drone_step_sampled", |bench| {
+        bench.iter(|| plan(&mut sampled, &d.params, black_box(&s)))
+    });
     c.bench_function("drone_step_tract", |bench| {
         bench.iter(|| tract_step(&mut loaded.tract, &d.params, black_box(&s)))
     });

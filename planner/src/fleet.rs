@@ -39,7 +39,9 @@ impl Fleet {
     }
 
     /// Plans every robot of the snapshot `robots` (goal `goals[i]` for robot i) with
-    /// `method`, writing robot i's command into `out[i]`.
+    /// `method`, writing robot i's command into `out[i]`. Robot i is robot i to the method
+    /// too ([`Situation::robot`]); when the snapshot leaves robots out, give their fleet
+    /// indices with [`Fleet::tick_with_ids`].
     ///
     /// Allocation-free once the buffers have reached the fleet's size.
     ///
@@ -51,6 +53,41 @@ impl Fleet {
         params: &Params,
         obstacles: &Obstacles,
         robots: &[RobotState],
+        goals: &[Vec2],
+        out: &mut [Command],
+    ) {
+        self.run(method, params, obstacles, robots, |i| i, goals, out);
+    }
+
+    /// As [`Fleet::tick`], with robot i of the snapshot known to the method as `ids[i]`:
+    /// the station's snapshot holds only the drones Motive sees, and a drone must keep its
+    /// per-robot state when another drops out.
+    ///
+    /// # Panics
+    /// If `ids`, `goals` or `out` is not as long as `robots`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn tick_with_ids(
+        &mut self,
+        method: &mut (impl Method + ?Sized),
+        params: &Params,
+        obstacles: &Obstacles,
+        robots: &[RobotState],
+        ids: &[usize],
+        goals: &[Vec2],
+        out: &mut [Command],
+    ) {
+        assert!(ids.len() == robots.len(), "one id per robot");
+        self.run(method, params, obstacles, robots, |i| ids[i], goals, out);
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn run(
+        &mut self,
+        method: &mut (impl Method + ?Sized),
+        params: &Params,
+        obstacles: &Obstacles,
+        robots: &[RobotState],
+        id: impl Fn(usize) -> usize,
         goals: &[Vec2],
         out: &mut [Command],
     ) {
@@ -79,7 +116,7 @@ impl Fleet {
                     }
                 }
             }
-            let s = Situation { me: *me, goal: goals[i], obstacles, others: &self.neighbours };
+            let s = Situation { robot: id(i), me: *me, goal: goals[i], obstacles, others: &self.neighbours };
             out[i] = plan(method, params, &s);
         }
     }
@@ -155,6 +192,31 @@ mod tests {
         }
     }
 
+    /// A method that records which robot it plans.
+    struct Who(Vec<usize>);
+    impl Method for Who {
+        fn plan(&mut self, _: &Params, s: &Situation<'_>) -> Command {
+            self.0.push(s.robot);
+            Command::hold(&s.me)
+        }
+    }
+
+    #[test]
+    fn the_method_knows_each_robot_by_its_fleet_index() {
+        let params = Params::default();
+        let robots: Vec<_> = (0..3).map(|k| RobotState::at_rest(Vec2::new(k as f64, 0.0), 0.0)).collect();
+        let goals = vec![Vec2::new(9.0, 9.0); 3];
+        let mut out = vec![Command::hold(&robots[0]); 3];
+        let mut who = Who(Vec::new());
+        let mut fleet = Fleet::with_capacity(3);
+        fleet.tick(&mut who, &params, &Obstacles::none(), &robots, &goals, &mut out);
+        assert_eq!(who.0, [0, 1, 2]);
+        // Drone 1 of four dropped out of the snapshot: the others keep their indices.
+        who.0.clear();
+        fleet.tick_with_ids(&mut who, &params, &Obstacles::none(), &robots, &[0, 2, 3], &goals, &mut out);
+        assert_eq!(who.0, [0, 2, 3]);
+    }
+
     #[test]
     fn spatial_hash_finds_exactly_the_brute_force_neighbours() {
         let params = Params::default();
@@ -194,8 +256,13 @@ mod tests {
         for i in 0..12 {
             let others: Vec<_> =
                 robots.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, r)| *r).collect();
-            let s =
-                Situation { me: robots[i], goal: goals[i], obstacles: &Obstacles::none(), others: &others };
+            let s = Situation {
+                robot: i,
+                me: robots[i],
+                goal: goals[i],
+                obstacles: &Obstacles::none(),
+                others: &others,
+            };
             let alone = plan(&mut Apf::default(), &params, &s);
             assert!((alone.velocity - out[i].velocity).norm() < 1e-12, "robot {i}");
         }

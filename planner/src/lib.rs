@@ -46,5 +46,8 @@ pub use geometry::{Obstacle, Obstacles, Surface, Vec2};
 pub use method::{Apf, Command, Method, MethodName, Orca, OrcaOptions, Ppo, Rpf, plan};
 pub use observation::Observation;
 pub use params::{MIN_DISTANCE, Params};
-pub use policy::{FastPolicy, LoadedPolicy, PolicyKind, PolicyWeights, load_policy, save_policy};
+pub use policy::{
+    Correlated, FastPolicy, LoadedPolicy, PolicyKind, PolicyWeights, Sampling, SamplingError, load_policy,
+    save_policy,
+};
 pub use situation::{RobotState, Situation};

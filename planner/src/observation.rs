@@ -136,28 +136,32 @@ mod tests {
         // Facing +x; obstacle to the left at surface distance 1.5; goal 3 m behind-right.
         let me = RobotState::at_rest(Vec2::zeros(), 0.0);
         let goal = Vec2::new(0.0, -3.0);
-        let s = Situation { me, goal, obstacles: &obstacles, others: &[] };
+        let s = Situation { robot: 0, me, goal, obstacles: &obstacles, others: &[] };
         let o = Observation::new(&params, &s, obstacles.nearest(&me.position).as_ref());
         assert_eq!(o.local, [0.25, 0.5, 0.3, -0.5]);
         assert!(o.neighbours.is_empty());
         // Nothing within d_r: d_o saturates at 1, φ_o = 0; d_g saturates at d_m.
         let far = Obstacles::new(vec![Obstacle::Circle { center: Vec2::new(0.0, 20.0), radius: 0.5 }]);
-        let s = Situation { me, goal: Vec2::new(30.0, 0.0), obstacles: &far, others: &[] };
+        let s = Situation { robot: 0, me, goal: Vec2::new(30.0, 0.0), obstacles: &far, others: &[] };
         let o = Observation::new(&params, &s, far.nearest(&me.position).as_ref());
         assert_eq!(o.local, [1.0, 0.0, 1.0, 0.0]);
     }
 
+    /// What a robot at `me` bound for `goal` observes among `others`, no obstacle in sight.
+    fn observe_open_field(me: RobotState, goal: Vec2, others: &[RobotState]) -> Observation {
+        let s = Situation { robot: 0, me, goal, obstacles: &Obstacles::none(), others };
+        Observation::new(&Params::default(), &s, None)
+    }
+
     #[test]
     fn neighbours_scaled_in_range_and_relative_heading() {
-        let params = Params::default();
         let me = RobotState::at_rest(Vec2::zeros(), FRAC_PI_2);
         let others = [
             RobotState::at_rest(Vec2::new(3.0, 0.0), 0.0), // right, heading −90° relative
             RobotState::at_rest(Vec2::new(0.0, 7.0), 0.0), // beyond d_r
             RobotState::at_rest(Vec2::new(0.0, 1.5), -FRAC_PI_2), // ahead, facing us
         ];
-        let s = Situation { me, goal: Vec2::new(0.0, 5.0), obstacles: &Obstacles::none(), others: &others };
-        let o = Observation::new(&params, &s, None);
+        let o = observe_open_field(me, Vec2::new(0.0, 5.0), &others);
         assert_eq!(o.neighbours.len(), 2);
         // Nearest first: the one ahead at 1.5 m, relative heading π (wrapped to +π).
         assert_eq!(o.neighbours[0], [0.25, 0.0, 1.0]);
@@ -166,13 +170,11 @@ mod tests {
 
     #[test]
     fn keeps_the_nearest_when_crowded() {
-        let params = Params::default();
         let me = RobotState::at_rest(Vec2::zeros(), 0.0);
         // 30 robots on a line, farthest first; distances 0.2 … 5.9 m.
         let others: Vec<_> =
             (0..30).rev().map(|k| RobotState::at_rest(Vec2::new(0.2 + 0.2 * k as f64, 0.0), 0.0)).collect();
-        let s = Situation { me, goal: Vec2::new(0.0, 5.0), obstacles: &Obstacles::none(), others: &others };
-        let o = Observation::new(&params, &s, None);
+        let o = observe_open_field(me, Vec2::new(0.0, 5.0), &others);
         assert_eq!(o.neighbours.len(), MAX_NEIGHBOURS);
         for (k, w) in o.neighbours.iter().enumerate() {
             let expected = ((0.2 + 0.2 * k as f64) / 6.0) as f32;

@@ -38,6 +38,9 @@ impl RobotState {
 /// Everything one robot plans from in one tick.
 #[derive(Clone, Copy, Debug)]
 pub struct Situation<'a> {
+    /// The planning robot's index in its fleet, the same from tick to tick: methods that
+    /// keep state per robot (RPF's sampled gains) key it by this.
+    pub robot: usize,
     /// The planning robot.
     pub me: RobotState,
     /// Its goal.

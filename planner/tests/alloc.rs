@@ -11,8 +11,8 @@ use std::hint::black_box;
 use std::sync::Arc;
 
 use rpf_planner::{
-    Apf, Command, FastPolicy, Fleet, Method, Obstacle, Obstacles, Orca, Params, PolicyKind, PolicyWeights,
-    Ppo, RobotState, Rpf, Situation, Vec2, plan,
+    Apf, Command, Correlated, FastPolicy, Fleet, Method, Obstacle, Obstacles, Orca, Params, PolicyKind,
+    PolicyWeights, Ppo, RobotState, Rpf, Sampling, Situation, Vec2, plan,
 };
 
 struct Counting;
@@ -154,6 +154,16 @@ fn rpf_fleet_ticks_allocate_nothing() {
 }
 
 #[test]
+fn sampled_rpf_fleet_ticks_allocate_nothing() {
+    let c = Correlated::new(Some([-1.5, -1.5]), Correlated::DEFAULT_CORRELATION_S, 0.1, 0).unwrap();
+    let mut rpf = Rpf::with_sampling(policy(PolicyKind::Gains), Sampling::Correlated(c)).unwrap();
+    rpf.reserve(ROBOTS);
+    let (n, flown) = fleet_allocations(&mut rpf);
+    assert_eq!(n, 0, "{n} allocations in {TICKS} sampled RPF ticks of {ROBOTS} robots");
+    assert!(flown > 10.0, "the robots hardly moved: {flown} m");
+}
+
+#[test]
 fn apf_fleet_ticks_allocate_nothing() {
     let (n, flown) = fleet_allocations(&mut Apf::default());
     assert_eq!(n, 0, "{n} allocations in {TICKS} APF ticks of {ROBOTS} robots");
@@ -172,7 +182,8 @@ fn ppo_fleet_ticks_allocate_nothing() {
 fn a_single_rpf_drone_step_allocates_nothing() {
     let Scene { params, obstacles, robots, goals } = scene();
     let mut rpf = Rpf::new(policy(PolicyKind::Gains)).unwrap();
-    let s = Situation { me: robots[0], goal: goals[0], obstacles: &obstacles, others: &robots[1..] };
+    let s =
+        Situation { robot: 0, me: robots[0], goal: goals[0], obstacles: &obstacles, others: &robots[1..] };
     let (n, c) = allocations_in(|| plan(&mut rpf, &params, &s));
     assert_eq!(n, 0, "{n} allocations in one drone step");
     assert!(c.info.gains.is_some() && !c.info.arrived);

@@ -119,6 +119,49 @@ fn save_then_load_round_trips_both_kinds_bit_for_bit() {
 }
 
 #[test]
+fn the_exploration_noise_round_trips_and_is_optional() {
+    let dir = tempfile::tempdir().unwrap();
+    for (kind, log_std) in [(PolicyKind::Gains, [-1.5, -1.25]), (PolicyKind::Turn, [-0.75, 0.0])] {
+        let mut weights = PolicyWeights::random(kind, 3);
+        let path = dir.path().join(format!("{}.onnx", kind.name()));
+        save_policy(&path, &weights).unwrap();
+        assert_eq!(load_policy(&path).unwrap().weights.log_std, None, "{kind:?} without noise");
+        weights.log_std = Some(log_std);
+        save_policy(&path, &weights).unwrap();
+        let loaded = load_policy(&path).unwrap();
+        assert_eq!(loaded.weights.log_std, Some(log_std), "{kind:?}");
+        // The graph ignores it: the same actions as without.
+        assert_same_bits(&weights, &loaded.weights);
+    }
+}
+
+#[test]
+fn a_bad_exploration_noise_is_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let with_noise = |edit: fn(&mut TensorProto)| {
+        let mut w = PolicyWeights::random(PolicyKind::Gains, 3);
+        w.log_std = Some([-1.5, -1.5]);
+        let mut m = decode(&policy_to_onnx(&w));
+        edit(initializer(&mut m, "policy.log_std"));
+        m.encode_to_vec()
+    };
+    let (_, err, msg) = load_err(dir.path(), "huge.onnx", &with_noise(|t| set_f32s(t, &[-1.5, 30.0])));
+    assert!(matches!(err, PolicyError::BadTensor { .. }), "{err:?}");
+    assert!(msg.contains("policy.log_std") && msg.contains("30"), "{msg}");
+    let (_, err, _) = load_err(dir.path(), "nan.onnx", &with_noise(|t| set_f32s(t, &[f32::NAN, -1.5])));
+    assert!(matches!(err, PolicyError::BadTensor { .. }), "{err:?}");
+    let (_, err, msg) = load_err(
+        dir.path(),
+        "wide.onnx",
+        &with_noise(|t| {
+            t.dims = vec![3];
+            set_f32s(t, &[-1.5, -1.5, -1.5]);
+        }),
+    );
+    assert!(matches!(err, PolicyError::Shape { .. }) && msg.contains("policy.log_std"), "{msg}");
+}
+
+#[test]
 fn writer_bytes_are_deterministic_and_load_from_memory() {
     let w = PolicyWeights::random(PolicyKind::Gains, 5);
     let bytes = policy_to_onnx(&w);

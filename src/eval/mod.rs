@@ -11,7 +11,8 @@ use std::sync::Arc;
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 use rpf_planner::{
-    Apf, FastPolicy, Method, MethodName, Orca, OrcaOptions, PolicyError, PolicyKind, Ppo, Rpf, load_policy,
+    Apf, Correlated, FastPolicy, Method, MethodName, Orca, OrcaOptions, PolicyError, PolicyKind, Ppo, Rpf,
+    Sampling, SamplingError, load_policy,
 };
 use rpf_sim::{Scenario, run_episode};
 use rpf_train::{TrainConfig, TrainMethod, path_return};
@@ -44,15 +45,39 @@ pub struct EvalArgs {
     /// The vanilla PPO policy (ONNX, kind `turn`). Default: models/ppo.onnx.
     #[arg(long, value_name = "FILE")]
     ppo_policy: Option<PathBuf>,
+    /// How RPF reads its gains from the policy: `sampled` draws them from the Gaussian the
+    /// policy was trained with, correlated in time, one stream per robot and seed; `mean`
+    /// takes the network's mean (docs/rpf.md, "Sampled gains").
+    #[arg(long, value_enum, default_value_t = Gains::Sampled)]
+    gains: Gains,
+    /// Correlation time of sampled gains, s.
+    #[arg(long, default_value_t = Correlated::DEFAULT_CORRELATION_S, value_name = "S")]
+    correlation: f64,
     /// Output directory.
     #[arg(long, default_value = "out/eval", value_name = "DIR")]
     out: PathBuf,
+}
+
+/// `--gains`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Gains {
+    /// Draws from the policy's Gaussian, correlated in time.
+    Sampled,
+    /// The network's mean.
+    Mean,
 }
 
 /// Runs `rpf eval`.
 pub fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
     if args.seeds == 0 {
         return Err(UsageError("--seeds must be at least 1".into()).into());
+    }
+    if !(args.correlation.is_finite() && args.correlation > 0.0) {
+        return Err(UsageError(format!(
+            "--correlation must be a positive time in seconds, is {}",
+            args.correlation
+        ))
+        .into());
     }
     let scenarios = load_scenarios(&args.scenarios)?;
     let planners = Planners::resolve(args)?;
@@ -73,7 +98,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
         for &method in &planners.methods {
             bar.set_message(format!("{} × {method}", scenario.name));
             for seed in 0..args.seeds {
-                let mut planner = planners.build(method);
+                let mut planner = planners.build(method, seed, scenario.dt)?;
                 // Paths are kept for scoring under the training reward; the first seed's run
                 // is also plotted.
                 let episode = run_episode(scenario, seed, planner.as_mut(), true)
@@ -119,6 +144,9 @@ struct Planners {
     methods: Vec<MethodName>,
     rpf: Option<(PathBuf, Arc<FastPolicy>)>,
     ppo: Option<(PathBuf, Arc<FastPolicy>)>,
+    /// RPF's `--gains` and `--correlation`.
+    gains: Gains,
+    correlation_s: f64,
 }
 
 impl Planners {
@@ -127,7 +155,13 @@ impl Planners {
         let mut methods = if explicit { args.methods.clone() } else { MethodName::ALL.to_vec() };
         methods.sort();
         methods.dedup();
-        let mut planners = Planners { methods: Vec::new(), rpf: None, ppo: None };
+        let mut planners = Planners {
+            methods: Vec::new(),
+            rpf: None,
+            ppo: None,
+            gains: args.gains,
+            correlation_s: args.correlation,
+        };
         for m in methods {
             let (given, default, kind) = match m {
                 MethodName::Rpf => (&args.policy, DEFAULT_RPF_POLICY, PolicyKind::Gains),
@@ -152,6 +186,13 @@ impl Planners {
                 continue;
             }
             let policy = open_policy(&path, kind)?;
+            if m == MethodName::Rpf && args.gains == Gains::Sampled && policy.log_std().is_none() {
+                // Refused here, before any run, rather than in the first one.
+                let e = SamplingError::NoNoise;
+                return Err(
+                    UsageError(format!("{}: {e}; fly its mean with --gains mean", path.display())).into()
+                );
+            }
             match m {
                 MethodName::Rpf => planners.rpf = Some((path, policy)),
                 _ => planners.ppo = Some((path, policy)),
@@ -164,18 +205,30 @@ impl Planners {
         Ok(planners)
     }
 
-    fn build(&self, method: MethodName) -> Box<dyn Method> {
+    /// The planner of one run: `seed` also seeds RPF's sampled gains, for a scenario that
+    /// ticks every `tick_s`.
+    fn build(&self, method: MethodName, seed: u64, tick_s: f64) -> anyhow::Result<Box<dyn Method>> {
         let policy = |p: &Option<(PathBuf, Arc<FastPolicy>)>| match p {
             Some((_, policy)) => policy.clone(),
             None => unreachable!("resolve() loads a policy for every method that needs one"),
         };
-        match method {
+        Ok(match method {
             MethodName::Apf => Box::new(Apf::default()),
             MethodName::Orca => Box::new(Orca::new(OrcaOptions::default())),
             // The kinds were checked at load, so these constructors cannot fail.
-            MethodName::Rpf => Box::new(Rpf::new(policy(&self.rpf)).unwrap_or_else(|e| unreachable!("{e}"))),
+            MethodName::Rpf => {
+                let policy = policy(&self.rpf);
+                let sampling = match self.gains {
+                    Gains::Mean => Sampling::Mean,
+                    Gains::Sampled => Sampling::Correlated(
+                        Correlated::new(policy.log_std(), self.correlation_s, tick_s, seed)
+                            .context("sampled RPF gains")?,
+                    ),
+                };
+                Box::new(Rpf::with_sampling(policy, sampling).unwrap_or_else(|e| unreachable!("{e}")))
+            }
             MethodName::Ppo => Box::new(Ppo::new(policy(&self.ppo)).unwrap_or_else(|e| unreachable!("{e}"))),
-        }
+        })
     }
 
     /// One line per method on how it was configured, for the report.
@@ -194,7 +247,20 @@ impl Planners {
                     o.time_horizon, o.obstacle_time_horizon, o.circle_sides
                 ),
                 MethodName::Rpf => {
-                    format!("rpf: policy {}", self.rpf.as_ref().map_or(Path::new("?"), |p| &p.0).display())
+                    let (path, policy) = match &self.rpf {
+                        Some((path, policy)) => (path.display().to_string(), policy.log_std()),
+                        None => ("?".into(), None),
+                    };
+                    match (self.gains, policy) {
+                        (Gains::Sampled, Some(log_std)) => format!(
+                            "rpf: policy {path}, gains sampled from its Gaussian (σ = {:.3}, {:.3} on the raw \
+                             outputs), correlated over {} s",
+                            log_std[0].exp(),
+                            log_std[1].exp(),
+                            self.correlation_s
+                        ),
+                        _ => format!("rpf: policy {path}, gains its mean"),
+                    }
                 }
                 MethodName::Ppo => {
                     format!("ppo: policy {}", self.ppo.as_ref().map_or(Path::new("?"), |p| &p.0).display())

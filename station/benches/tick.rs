@@ -22,7 +22,12 @@ fn flight(n: usize, method: MethodName) -> Flight<Box<dyn rpf_planner::Method + 
         MethodName::Ppo => Some(PolicyKind::Turn),
         _ => None,
     };
-    let policy = kind.map(|k| Arc::new(FastPolicy::new(&PolicyWeights::random(k, 1))));
+    // With its training noise, so RPF flies the default, sampled gains.
+    let policy = kind.map(|k| {
+        let mut w = PolicyWeights::random(k, 1);
+        w.log_std = Some([-1.5; 2]);
+        Arc::new(FastPolicy::new(&w))
+    });
     let planner = method_with_policy(&fleet.planner, policy).expect("a method for the ring");
     let mut f = Flight::new(fleet, planner);
     f.take_off();

@@ -34,6 +34,8 @@ pub mod defaults {
     pub const LOOKAHEAD_S: f64 = 0.5;
     /// Vanilla APF's fixed gains, as the paper compares it (η, λ).
     pub const APF_GAINS: (f64, f64) = (0.05, 2.0);
+    /// How RPF reads its gains: drawn from the policy, correlated over this time, s.
+    pub const CORRELATION_S: f64 = rpf_planner::Correlated::DEFAULT_CORRELATION_S;
     /// Altitude the drones fly at, m.
     pub const FLIGHT_ALTITUDE: f64 = 1.0;
     /// A pose older than this is stale: the drone holds, s (12 frames at 120 Hz).
@@ -188,6 +190,30 @@ pub struct Planner {
     pub params: Params,
     /// Vanilla APF's fixed gains (η, λ), used when `method = "apf"`.
     pub apf_gains: (f64, f64),
+    /// How `method = "rpf"` reads its gains from the policy.
+    pub gains: Gains,
+}
+
+/// `[planner] gains`: how RPF reads its gains from the policy (docs/rpf.md, "Sampled
+/// gains").
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Gains {
+    /// Drawn from the Gaussian the policy was trained with, correlated over
+    /// `correlation_s`; drone i draws from stream i of `seed`.
+    Sampled {
+        /// Correlation time, s.
+        correlation_s: f64,
+        /// The seed of the drones' streams.
+        seed: u64,
+    },
+    /// The network's mean.
+    Mean,
+}
+
+impl Default for Gains {
+    fn default() -> Self {
+        Gains::Sampled { correlation_s: defaults::CORRELATION_S, seed: 0 }
+    }
 }
 
 /// `[safety]`: the thresholds of docs/failsafes.md.

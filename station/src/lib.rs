@@ -82,7 +82,7 @@ use std::path::Path;
 
 pub use budget::RadioLoad;
 pub use diagnostic::{Diagnostic, Diagnostics, LineCol, Severity, line_col};
-pub use fleet::{Arena, Drone, Fleet, Mocap, Planner, Radio, RigidBody, Safety, Transmission, UpAxis};
+pub use fleet::{Arena, Drone, Fleet, Gains, Mocap, Planner, Radio, RigidBody, Safety, Transmission, UpAxis};
 pub use flight::{BodySample, Flight, FlightEvent, Forward, LinkCommand, LinkReport};
 pub use mission::{Mission, MissionCommand, MissionInput, Phase, Refusal};
 pub use pace::Pace;

@@ -68,11 +68,11 @@
 use std::sync::Arc;
 
 use rpf_planner::{
-    Apf, Command, FastPolicy, Method, MethodName, Obstacles, Orca, OrcaOptions, Params, PolicyError, Ppo,
-    RobotState, Rpf, Vec2, load_policy, method::KindMismatch,
+    Apf, Command, Correlated, FastPolicy, Method, MethodName, Obstacles, Orca, OrcaOptions, Params,
+    PolicyError, Ppo, RobotState, Rpf, Sampling, SamplingError, Vec2, load_policy, method::KindMismatch,
 };
 
-use crate::fleet::{Fleet, Planner};
+use crate::fleet::{Fleet, Gains, Planner};
 use crate::mission::{Mission, Phase};
 use crate::pose_store::{PoseStore, Vec3};
 use crate::safety::{DroneTick, HoldReason, LandReason, SafetyEvent, SafetyFilter, Verdict};
@@ -129,6 +129,14 @@ pub enum MethodError {
     /// A method that needs a policy was given none.
     #[error("method {0} needs a trained policy and none was given")]
     NoPolicy(MethodName),
+    /// `gains = "sampled"` with a policy that records no noise to sample with.
+    #[error("{}: {source}; set gains = \"mean\" in [planner] to fly its mean", path.display())]
+    Sampling {
+        /// The configured policy file.
+        path: std::path::PathBuf,
+        /// Why.
+        source: SamplingError,
+    },
 }
 
 /// The planner `[planner]` names, ready to tick: `rpf` and `ppo` load `planner.policy` here,
@@ -154,7 +162,17 @@ pub fn method_with_policy(
         MethodName::Orca => {
             Box::new(Orca::new(OrcaOptions { time_step: 1.0 / planner.rate_hz, ..OrcaOptions::default() }))
         }
-        MethodName::Rpf => Box::new(Rpf::new(policy()?).map_err(kind)?),
+        MethodName::Rpf => {
+            let policy = policy()?;
+            let sampling = match planner.gains {
+                Gains::Mean => Sampling::Mean,
+                Gains::Sampled { correlation_s, seed } => Sampling::Correlated(
+                    Correlated::new(policy.log_std(), correlation_s, 1.0 / planner.rate_hz, seed)
+                        .map_err(|source| MethodError::Sampling { path: planner.policy.clone(), source })?,
+                ),
+            };
+            Box::new(Rpf::with_sampling(policy, sampling).map_err(kind)?)
+        }
         MethodName::Ppo => Box::new(Ppo::new(policy()?).map_err(kind)?),
     })
 }
@@ -226,6 +244,8 @@ pub struct Planning<M = Box<dyn Method + Send>> {
     memory: Vec<Memory>,
     // The snapshot, the goals the planner sees and its commands, one per drone with a pose.
     robots: Vec<RobotState>,
+    /// Drone index of each robot of the snapshot: the method keeps per-drone state by it.
+    robot_ids: Vec<usize>,
     robot_goals: Vec<Vec2>,
     commands: Vec<Command>,
     // Per drone: its index in the snapshot, its role, the filter's input, the yaw it holds
@@ -263,8 +283,9 @@ impl Planning {
 impl<M: Method> Planning<M> {
     /// The tick of `fleet` with `method` (tests inject their own; simulations pass a policy
     /// through [`method_with_policy`]).
-    pub fn with_method(fleet: &Fleet, method: M) -> Self {
+    pub fn with_method(fleet: &Fleet, mut method: M) -> Self {
         let n = fleet.drones.len();
+        method.reserve(n);
         let memory = fleet
             .drones
             .iter()
@@ -286,6 +307,7 @@ impl<M: Method> Planning<M> {
             starts: fleet.drones.iter().map(|d| d.start).collect(),
             memory,
             robots: Vec::with_capacity(n),
+            robot_ids: Vec::with_capacity(n),
             robot_goals: Vec::with_capacity(n),
             commands: Vec::with_capacity(n),
             slot: vec![None; n],
@@ -317,11 +339,12 @@ impl<M: Method> Planning<M> {
         );
         self.now = Some(now);
         self.snapshot(poses, missions);
-        self.planner.tick(
+        self.planner.tick_with_ids(
             &mut self.method,
             &self.params,
             &self.obstacles,
             &self.robots,
+            &self.robot_ids,
             &self.robot_goals,
             &mut self.commands,
         );
@@ -347,6 +370,7 @@ impl<M: Method> Planning<M> {
     /// [`rpf_planner::plan`] answers with a hold without asking the method.
     fn snapshot(&mut self, poses: &PoseStore, missions: &[Mission]) {
         self.robots.clear();
+        self.robot_ids.clear();
         self.robot_goals.clear();
         for (i, mission) in missions.iter().enumerate() {
             self.roles[i] = Role::of(mission.phase());
@@ -359,6 +383,7 @@ impl<M: Method> Planning<M> {
                 heading: self.memory[i].heading,
                 velocity: poses.velocity(i).xy(),
             });
+            self.robot_ids.push(i);
             let planned = self.roles[i] == Role::Flying;
             self.robot_goals.push(if planned { self.goals[i] } else { position });
         }
@@ -506,7 +531,9 @@ mod tests {
     }
 
     fn policy(kind: rpf_planner::PolicyKind) -> Option<Arc<FastPolicy>> {
-        Some(Arc::new(FastPolicy::new(&PolicyWeights::random(kind, 0))))
+        let mut w = PolicyWeights::random(kind, 0);
+        w.log_std = Some([-1.5; 2]);
+        Some(Arc::new(FastPolicy::new(&w)))
     }
 
     #[test]
@@ -523,6 +550,19 @@ mod tests {
             e.to_string().ends_with("rpf.onnx: the ppo method needs a `turn` policy, got a `gains` one"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn sampled_gains_need_a_policy_that_records_its_noise() {
+        let p = planner("rpf");
+        assert!(matches!(p.gains, crate::Gains::Sampled { .. }), "sampled is the default");
+        let bare = Some(Arc::new(FastPolicy::new(&PolicyWeights::random(rpf_planner::PolicyKind::Gains, 0))));
+        let e = method_with_policy(&p, bare.clone()).err().unwrap();
+        assert!(matches!(e, MethodError::Sampling { source: SamplingError::NoNoise, .. }), "{e:?}");
+        let msg = e.to_string();
+        assert!(msg.contains("rpf.onnx") && msg.contains("gains = \"mean\""), "{msg}");
+        let mean = Planner { gains: crate::Gains::Mean, ..p };
+        assert!(method_with_policy(&mean, bare).is_ok());
     }
 
     #[test]

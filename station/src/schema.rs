@@ -104,6 +104,9 @@ pub(crate) struct PlannerSpec {
     pub goal_range: Opt<f64>,
     pub eta: Opt<f64>,
     pub lambda: Opt<f64>,
+    pub gains: Opt<String>,
+    pub correlation_s: Opt<f64>,
+    pub seed: Opt<u64>,
 }
 
 /// `[safety]`.

@@ -110,7 +110,12 @@ fn tick_allocations<M: Method>(method: M) -> (usize, Seen) {
 fn method(name: MethodName, kind: Option<PolicyKind>) -> Box<dyn Method + Send> {
     let mut planner = six("apf").planner;
     planner.method = name;
-    let policy = kind.map(|k| Arc::new(FastPolicy::new(&PolicyWeights::random(k, 5))));
+    // With its training noise, so RPF flies the default, sampled gains.
+    let policy = kind.map(|k| {
+        let mut w = PolicyWeights::random(k, 5);
+        w.log_std = Some([-1.5; 2]);
+        Arc::new(FastPolicy::new(&w))
+    });
     method_with_policy(&planner, policy).unwrap()
 }
 

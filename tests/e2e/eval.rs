@@ -104,7 +104,9 @@ fn any_policy_file_of_the_interface_runs() {
     let dir = tempfile::tempdir().unwrap();
     let gains = dir.path().join("gains.onnx");
     let turn = dir.path().join("turn.onnx");
-    save_policy(&gains, &PolicyWeights::random(PolicyKind::Gains, 1)).unwrap();
+    let mut w = PolicyWeights::random(PolicyKind::Gains, 1);
+    w.log_std = Some([-1.5, -1.5]);
+    save_policy(&gains, &w).unwrap();
     save_policy(&turn, &PolicyWeights::random(PolicyKind::Turn, 2)).unwrap();
     let out = dir.path().join("out");
     let o = rpf(
@@ -132,10 +134,34 @@ fn any_policy_file_of_the_interface_runs() {
     assert_eq!(recs.len(), 2);
     assert!(out.join("swap-6-r2-rpf.svg").exists() && out.join("swap-6-r2-ppo.svg").exists());
 
+    let md = std::fs::read_to_string(out.join("results.md")).unwrap();
+    assert!(md.contains("gains sampled from its Gaussian (σ = 0.223, 0.223"), "{md}");
+
     // A policy of the wrong kind is refused, naming the file.
     let o = rpf(dir.path(), &["eval", "--method", "rpf", "--policy", turn.to_str().unwrap(), "--seeds", "1"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("turn.onnx") && stderr(&o).contains("`gains`"), "{}", stderr(&o));
+
+    // A file without its training noise (a PyTorch export, say) flies its mean when asked,
+    // and is refused, naming it and the way out, when asked to draw gains.
+    let bare = dir.path().join("bare.onnx");
+    save_policy(&bare, &PolicyWeights::random(PolicyKind::Gains, 1)).unwrap();
+    let args = |gains: &'static str| {
+        let mut a = vec!["eval", "--scenario", "swap-6-r2", "--method", "rpf", "--seeds", "1"];
+        a.extend(["--policy", bare.to_str().unwrap(), "--out", out.to_str().unwrap(), "--gains", gains]);
+        a
+    };
+    let o = rpf(dir.path(), &args("sampled"));
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(e.contains("bare.onnx") && e.contains("policy.log_std") && e.contains("--gains mean"), "{e}");
+    let o = rpf(dir.path(), &args("mean"));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let md = std::fs::read_to_string(out.join("results.md")).unwrap();
+    assert!(md.contains("bare.onnx, gains its mean"), "{md}");
+    let o = rpf(dir.path(), &["eval", "--method", "apf", "--seeds", "1", "--correlation", "0"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--correlation must be a positive time"), "{}", stderr(&o));
 }
 
 #[test]
@@ -164,13 +190,12 @@ fn bad_input_is_a_clear_error() {
 }
 
 /// The shipped policy, run from the repository root as on a clean checkout: `rpf eval
-/// --scenario circle-8-r3 --scenario circle-8-r8 --method apf --method rpf`. What holds
-/// (docs/results.md): in both circles every RPF run brings all eight robots home without a
-/// collision, in circle-8-r3 RPF's paths are smoother than APF's, and the training reward
-/// pays more for RPF's flights than for APF's in both circles. They are not shorter: the
-/// shipped policy flies circle-8-r3 3 % longer than APF on the mean of 20 seeds (and of the
-/// five here), so this test does not claim it; the reward would pay more for shorter ones
-/// (docs/training.md, finding 15).
+/// --scenario circle-8-r3 --scenario circle-8-r8 --method apf --method rpf`, the issue's
+/// "done when" (docs/results.md): in both circles every RPF run brings all eight robots
+/// home without a collision; in circle-8-r3 RPF's paths are shorter and smoother than
+/// APF's (on the mean of the five seeds here, as of the 20 in docs/results.md); the
+/// training reward pays more for RPF's flights than for APF's in both circles. RPF draws
+/// its gains, the default (docs/rpf.md, "Sampled gains").
 #[test]
 fn the_shipped_policy_against_apf_on_the_circles() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -217,6 +242,10 @@ fn the_shipped_policy_against_apf_on_the_circles() {
     }
     let (rpf3, apf3) = (of("circle-8-r3", "rpf"), of("circle-8-r3", "apf"));
     assert!(mean(&rpf3, "smoothness") < mean(&apf3, "smoothness"));
+    let (rpf_l, apf_l) = (mean(&rpf3, "travel_distance"), mean(&apf3, "travel_distance"));
+    assert!(rpf_l < apf_l, "circle-8-r3: RPF flies {rpf_l} m per robot, APF {apf_l} m");
+    let md = std::fs::read_to_string(out.join("results.md")).unwrap();
+    assert!(md.contains("rpf: policy models/rpf.onnx, gains sampled"), "{md}");
     for scenario in ["circle-8-r3", "circle-8-r8"] {
         let (rpf, apf) = (mean(&of(scenario, "rpf"), "reward"), mean(&of(scenario, "apf"), "reward"));
         assert!(rpf > apf, "{scenario}: the reward pays {rpf} for RPF, {apf} for APF");

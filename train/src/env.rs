@@ -347,6 +347,7 @@ impl TrainEnv {
         let robots = &self.world.robots;
         self.scratch.extend(robots.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, r)| *r));
         Situation {
+            robot: i,
             me: robots[i],
             goal: self.world.goals[i],
             obstacles: &self.world.obstacles,

@@ -134,6 +134,8 @@ impl Net {
             hidden1: layer(3, 4)?,
             hidden2: layer(5, 6)?,
             output: layer(7, 8)?,
+            // The noise is the learner's, not the network's: it adds it when it saves.
+            log_std: None,
         })
     }
 

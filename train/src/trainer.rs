@@ -11,6 +11,7 @@ use candle_nn::{AdamW, Optimizer, ParamsAdamW};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
+use rpf_planner::policy::MAX_ACTION_DIM;
 use rpf_planner::{Command, FastPolicy, Observation, PolicyKind, PolicyWeights, save_policy};
 use rpf_sim::Scenario;
 use serde::{Deserialize, Serialize};
@@ -520,7 +521,14 @@ impl Learner {
         std::fs::write(&meta_path, text)
             .map_err(|source| TrainError::Io { path: meta_path.clone(), source })?;
         let policy = dir.join("policy.onnx");
-        save_policy(&policy, &self.actor.weights()?)?;
+        let mut weights = self.actor.weights()?;
+        // The noise the policy trains with goes into the file, for sampled flight.
+        let mut log_std = [0.0; MAX_ACTION_DIM];
+        for (slot, v) in log_std.iter_mut().zip(self.log_std()?) {
+            *slot = v;
+        }
+        weights.log_std = Some(log_std);
+        save_policy(&policy, &weights)?;
         Ok((ckpt, policy))
     }
 

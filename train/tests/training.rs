@@ -45,6 +45,11 @@ fn a_short_run_exports_a_policy_that_passes_the_cross_check() {
         let loaded = load_policy(&out.policy).unwrap();
         assert_eq!(loaded.weights.kind, method.kind());
         assert!(loaded.max_diff <= 1e-4);
+        // The file records the noise it trained with, for sampled flight: log σ starts at
+        // −1.5 and three short episodes move it little.
+        let log_std = loaded.weights.log_std.expect("policy.log_std written");
+        let dims = &log_std[..method.kind().action_dim()];
+        assert!(dims.iter().all(|l| (l + 1.5).abs() < 0.05 && *l != -1.5), "{log_std:?}");
         assert_eq!(out.log.len(), 3);
         assert_eq!(out.log[0].scenario, "arena-dense-6");
         assert_eq!(out.log[1].scenario, "swap-6-r2");
@@ -132,5 +137,7 @@ fn the_learner_options_of_finding_17_train_and_scheduled_noise_is_not_learned() 
             log.entropy
         );
     }
-    assert!(load_policy(&out.policy).unwrap().max_diff <= 1e-4);
+    let loaded = load_policy(&out.policy).unwrap();
+    assert!(loaded.max_diff <= 1e-4);
+    assert_eq!(loaded.weights.log_std, Some([-3.0, -3.0]), "the scheduled noise of the last episode");
 }

@@ -8,7 +8,7 @@ use crate::apf::Forces;
 use crate::geometry::{Surface, Vec2};
 use crate::observation::Observation;
 use crate::params::Params;
-use crate::policy::{FastPolicy, PolicyKind};
+use crate::policy::{FastPolicy, PolicyKind, RawNoise, Sampling};
 use crate::situation::Situation;
 use crate::wall::soft_wall_following;
 
@@ -36,14 +36,28 @@ fn check(method: &'static str, policy: &FastPolicy, expected: PolicyKind) -> Res
 #[derive(Clone, Debug)]
 pub struct Rpf {
     policy: Arc<FastPolicy>,
+    sampling: Sampling,
+    /// Robot i's offsets, for [`Sampling::Correlated`].
+    noise: Vec<RawNoise>,
 }
 
 impl Rpf {
-    /// RPF steered by a [`PolicyKind::Gains`] policy (shared between drones: parameter
-    /// sharing, as in the paper).
+    /// RPF steered by the mean of a [`PolicyKind::Gains`] policy (shared between drones:
+    /// parameter sharing, as in the paper).
     pub fn new(policy: Arc<FastPolicy>) -> Result<Self, KindMismatch> {
+        Rpf::with_sampling(policy, Sampling::Mean)
+    }
+
+    /// RPF reading its gains as `sampling` says. A robot's random stream is made at its
+    /// first tick, or before with [`Method::reserve`].
+    pub fn with_sampling(policy: Arc<FastPolicy>, sampling: Sampling) -> Result<Self, KindMismatch> {
         check("rpf", &policy, PolicyKind::Gains)?;
-        Ok(Rpf { policy })
+        Ok(Rpf { policy, sampling, noise: Vec::new() })
+    }
+
+    /// How it reads its gains.
+    pub fn sampling(&self) -> Sampling {
+        self.sampling
     }
 }
 
@@ -51,8 +65,24 @@ impl Method for Rpf {
     fn plan(&mut self, params: &Params, s: &Situation<'_>) -> Command {
         let nearest = s.obstacles.nearest(&s.me.position);
         let obs = Observation::new(params, s, nearest.as_ref());
-        let y = self.policy.forward(&obs);
+        let mut raw = self.policy.forward_raw(&obs);
+        if let Sampling::Correlated(c) = self.sampling {
+            self.reserve(s.robot + 1);
+            let offset = self.noise[s.robot].next(&c);
+            for (y, o) in raw.iter_mut().zip(offset).take(PolicyKind::Gains.action_dim()) {
+                *y += o;
+            }
+        }
+        let y = PolicyKind::Gains.squash(&raw);
         rpf_command(params, s, nearest.as_ref(), f64::from(y[0]), f64::from(y[1]))
+    }
+
+    fn reserve(&mut self, robots: usize) {
+        if let Sampling::Correlated(c) = &self.sampling {
+            while self.noise.len() < robots {
+                self.noise.push(RawNoise::new(c, self.noise.len()));
+            }
+        }
     }
 }
 
@@ -135,7 +165,7 @@ impl Method for Ppo {
 mod tests {
     use super::*;
     use crate::geometry::{Obstacle, Obstacles};
-    use crate::policy::PolicyWeights;
+    use crate::policy::{Correlated, PolicyWeights};
     use crate::situation::RobotState;
     use crate::wall::Area;
 
@@ -145,7 +175,7 @@ mod tests {
         let obstacles = Obstacles::new(vec![Obstacle::Circle { center: Vec2::new(0.0, -1.5), radius: 0.5 }]);
         let me = RobotState::facing(Vec2::zeros(), Vec2::new(3.0, 0.0));
         let others = [RobotState::at_rest(Vec2::new(-1.0, 0.0), 0.0)];
-        let s = Situation { me, goal: Vec2::new(3.0, 0.0), obstacles: &obstacles, others: &others };
+        let s = Situation { robot: 0, me, goal: Vec2::new(3.0, 0.0), obstacles: &obstacles, others: &others };
         let c = Apf::default().plan(&params, &s);
         // F = (1, 0) + (0, 0.045) + (0.5 − 2)(−1, 0) = (2.5, 0.045).
         let f = Vec2::new(2.5, 0.045);
@@ -160,7 +190,7 @@ mod tests {
         // Straight at an obstacle that sits on the line to the goal, very close: area A or B.
         let obstacles = Obstacles::new(vec![Obstacle::Circle { center: Vec2::new(0.4, 0.0), radius: 0.25 }]);
         let me = RobotState::facing(Vec2::zeros(), Vec2::new(5.0, 0.0));
-        let s = Situation { me, goal: Vec2::new(5.0, 0.0), obstacles: &obstacles, others: &[] };
+        let s = Situation { robot: 0, me, goal: Vec2::new(5.0, 0.0), obstacles: &obstacles, others: &[] };
         let c = Rpf::new(policy.clone()).unwrap().plan(&params, &s);
         let (eta, lambda) = c.info.gains.unwrap();
         assert!((0.0..=0.1).contains(&eta) && (0.0..=5.0).contains(&lambda));
@@ -175,6 +205,51 @@ mod tests {
         assert!((c.velocity - steer.force.normalize() * 0.5).norm() < 1e-12);
     }
 
+    /// The gains of robot `robot` over `ticks` ticks of the same situation.
+    fn gains_over(rpf: &mut Rpf, robot: usize, ticks: usize) -> Vec<(f64, f64)> {
+        let params = Params::default();
+        let me = RobotState::facing(Vec2::zeros(), Vec2::new(5.0, 0.0));
+        let others = [RobotState::at_rest(Vec2::new(1.5, 0.3), 2.0)];
+        let s = Situation {
+            robot,
+            me,
+            goal: Vec2::new(5.0, 0.0),
+            obstacles: &Obstacles::none(),
+            others: &others,
+        };
+        (0..ticks).map(|_| rpf.plan(&params, &s).info.gains.unwrap()).collect()
+    }
+
+    #[test]
+    fn sampled_rpf_draws_per_robot_around_the_mean_and_repeats_with_its_seed() {
+        let policy = Arc::new(FastPolicy::new(&PolicyWeights::random(PolicyKind::Gains, 3)));
+        let mean = gains_over(&mut Rpf::new(policy.clone()).unwrap(), 0, 1)[0];
+        let sampled = |seed| {
+            let c = Correlated::new(Some([-1.5, -1.5]), 5.0, 0.1, seed).unwrap();
+            let mut rpf = Rpf::with_sampling(policy.clone(), Sampling::Correlated(c)).unwrap();
+            rpf.reserve(2);
+            rpf
+        };
+        let mut rpf = sampled(0);
+        let (a, b) = (gains_over(&mut rpf, 0, 300), gains_over(&mut rpf, 1, 300));
+        assert_ne!(a, b, "two robots draw the same gains");
+        assert!(a.iter().all(|g| g.0 != mean.0 && g.1 != mean.1), "a draw equals the mean");
+        // A robot beyond the capacity given gets its stream at its first tick.
+        let far = gains_over(&mut rpf, 5, 3);
+        assert_eq!(far, gains_over(&mut sampled(0), 5, 3));
+        // Around the mean: the logit of λ/5 scatters by about σ = e^(−1.5) ≈ 0.22.
+        let logit = |l: f64| (l / 5.0 / (1.0 - l / 5.0)).ln();
+        let spread = (a.iter().map(|g| (logit(g.1) - logit(mean.1)).powi(2)).sum::<f64>() / 300.0).sqrt();
+        assert!((0.05..0.6).contains(&spread), "λ's logit spreads by {spread}");
+        // Correlated: neighbouring ticks are close, far fewer than independent draws.
+        let step = a.windows(2).map(|w| (logit(w[1].1) - logit(w[0].1)).abs()).fold(0.0, f64::max);
+        assert!(step < 0.25, "λ's logit jumps by {step} in one tick");
+        // The same seed, the same draws; another seed, others.
+        assert_eq!(gains_over(&mut sampled(0), 0, 300), a);
+        assert_ne!(gains_over(&mut sampled(1), 0, 300), a);
+        assert_eq!(rpf.sampling(), sampled(0).sampling());
+    }
+
     #[test]
     fn ppo_turns_the_heading_by_the_action() {
         let params = Params::default();
@@ -184,7 +259,8 @@ mod tests {
         w.output.bias = vec![50.0];
         let mut ppo = Ppo::new(Arc::new(FastPolicy::new(&w))).unwrap();
         let me = RobotState::at_rest(Vec2::zeros(), 0.0);
-        let s = Situation { me, goal: Vec2::new(5.0, 0.0), obstacles: &Obstacles::none(), others: &[] };
+        let s =
+            Situation { robot: 0, me, goal: Vec2::new(5.0, 0.0), obstacles: &Obstacles::none(), others: &[] };
         let c = ppo.plan(&params, &s);
         assert!((c.heading - 2.5f64.atan()).abs() < 1e-6);
         assert!((c.info.turn.unwrap() - 2.5).abs() < 1e-6);

@@ -70,11 +70,21 @@ impl Command {
 pub trait Method {
     /// The decision of `s.me` for this tick.
     fn plan(&mut self, params: &Params, s: &Situation<'_>) -> Command;
+
+    /// Makes whatever per-robot state robots `0..robots` need now, so that their ticks
+    /// allocate nothing (RPF's sampled gains keep a random stream per robot).
+    fn reserve(&mut self, robots: usize) {
+        let _ = robots;
+    }
 }
 
 impl<M: Method + ?Sized> Method for Box<M> {
     fn plan(&mut self, params: &Params, s: &Situation<'_>) -> Command {
         (**self).plan(params, s)
+    }
+
+    fn reserve(&mut self, robots: usize) {
+        (**self).reserve(robots);
     }
 }
 

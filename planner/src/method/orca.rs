@@ -139,7 +139,8 @@ mod tests {
     fn free_robot_flies_straight_at_full_speed() {
         let params = Params::default();
         let me = RobotState::facing(Vec2::zeros(), Vec2::new(3.0, 4.0));
-        let s = Situation { me, goal: Vec2::new(3.0, 4.0), obstacles: &Obstacles::none(), others: &[] };
+        let s =
+            Situation { robot: 0, me, goal: Vec2::new(3.0, 4.0), obstacles: &Obstacles::none(), others: &[] };
         let c = Orca::default().plan(&params, &s);
         assert!((c.velocity - Vec2::new(0.3, 0.4)).norm() < 1e-6);
     }
@@ -153,7 +154,13 @@ mod tests {
             heading: std::f64::consts::PI,
             velocity: Vec2::new(-0.5, 0.0),
         };
-        let s = Situation { me, goal: Vec2::new(5.0, 0.0), obstacles: &Obstacles::none(), others: &[other] };
+        let s = Situation {
+            robot: 0,
+            me,
+            goal: Vec2::new(5.0, 0.0),
+            obstacles: &Obstacles::none(),
+            others: &[other],
+        };
         let c = Orca::default().plan(&params, &s);
         assert!(c.velocity.y.abs() > 0.01, "no sidestep: {:?}", c.velocity);
         assert!(c.velocity.norm() <= 0.5 + 1e-6);

@@ -23,6 +23,7 @@ pub struct FastPolicy {
     /// Output rows stay `[output][input]`: two long dot products.
     output: [[f32; HIDDEN]; MAX_ACTION_DIM],
     output_bias: [f32; MAX_ACTION_DIM],
+    log_std: Option<[f32; MAX_ACTION_DIM]>,
 }
 
 impl std::fmt::Debug for FastPolicy {
@@ -70,7 +71,14 @@ impl FastPolicy {
             hidden2_bias: to_array(&w.hidden2.bias),
             output,
             output_bias,
+            log_std: w.log_std,
         }
+    }
+
+    /// The exploration noise the policy was trained with, if its file records it
+    /// ([`PolicyWeights::log_std`]): what sampled flight draws with.
+    pub fn log_std(&self) -> Option<[f32; MAX_ACTION_DIM]> {
+        self.log_std
     }
 
     /// What the outputs mean.

@@ -19,13 +19,16 @@
 mod fast;
 mod onnx_load;
 mod onnx_write;
+mod sampling;
 mod weights;
 
 pub use fast::FastPolicy;
 pub use onnx_load::{
-    CROSS_CHECK_SAMPLES, CROSS_CHECK_TOLERANCE, LoadedPolicy, TractPolicy, load_policy, load_policy_bytes,
+    CROSS_CHECK_SAMPLES, CROSS_CHECK_TOLERANCE, LOG_STD_RANGE, LoadedPolicy, TractPolicy, load_policy,
+    load_policy_bytes,
 };
 pub use onnx_write::{policy_to_onnx, save_policy};
+pub use sampling::{Correlated, RawNoise, Sampling, SamplingError};
 pub use weights::{Linear, PolicyWeights};
 
 use crate::observation::{LOCAL_DIM, NEIGHBOUR_DIM};

@@ -22,6 +22,10 @@ pub const CROSS_CHECK_SAMPLES: usize = 64;
 /// The largest accepted difference between tract and the fast forward, in action units.
 pub const CROSS_CHECK_TOLERANCE: f32 = 1e-4;
 
+/// The log standard deviations a policy file may record: σ from about 2 × 10⁻⁹ to 2.7 on
+/// the raw outputs. Beyond e¹ the squashed action is noise; below the range it is the mean.
+pub const LOG_STD_RANGE: std::ops::RangeInclusive<f32> = -20.0..=1.0;
+
 /// A policy file, loaded and cross-checked.
 pub struct LoadedPolicy {
     /// The file it came from.
@@ -244,7 +248,35 @@ fn read_weights(path: &Path, proto: &ModelProto) -> Result<PolicyWeights, Policy
         hidden1: layer(names::HIDDEN1_W, names::HIDDEN1_B, ACTOR_IN, HIDDEN)?,
         hidden2: layer(names::HIDDEN2_W, names::HIDDEN2_B, HIDDEN, HIDDEN)?,
         output: layer(names::OUTPUT_W, names::OUTPUT_B, HIDDEN, a)?,
+        log_std: read_log_std(path, graph, a)?,
     })
+}
+
+/// The optional `policy.log_std`: finite (checked by [`float_tensor`]) and within
+/// [`LOG_STD_RANGE`], so that sampled flight cannot be handed a σ of 10⁹.
+fn read_log_std(
+    path: &Path,
+    graph: &tract_onnx::pb::GraphProto,
+    a: usize,
+) -> Result<Option<[f32; MAX_ACTION_DIM]>, PolicyError> {
+    let Some(t) = graph.initializer.iter().find(|t| t.name == names::LOG_STD) else { return Ok(None) };
+    let values = float_tensor(path, t, &[a])?;
+    let mut out = [0.0; MAX_ACTION_DIM];
+    for (i, v) in values.into_iter().enumerate() {
+        if !LOG_STD_RANGE.contains(&v) {
+            return Err(PolicyError::BadTensor {
+                path: path.to_owned(),
+                tensor: t.name.clone(),
+                reason: format!(
+                    "value {i} is {v}, outside [{}, {}]",
+                    LOG_STD_RANGE.start(),
+                    LOG_STD_RANGE.end()
+                ),
+            });
+        }
+        out[i] = v;
+    }
+    Ok(Some(out))
 }
 
 fn float_tensor(path: &Path, t: &TensorProto, dims: &[usize]) -> Result<Vec<f32>, PolicyError> {

@@ -36,6 +36,7 @@ pub(crate) mod names {
     pub const OUTPUT_W: &str = "output.weight";
     pub const OUTPUT_B: &str = "output.bias";
     pub const KIND_KEY: &str = "rpf.policy.kind";
+    pub const LOG_STD: &str = "policy.log_std";
 }
 
 /// The ONNX opset the writer targets.
@@ -74,7 +75,7 @@ fn model(w: &PolicyWeights) -> ModelProto {
         w_neigh.extend((0..NEIGHBOUR_DIM).map(|i| w.embed.w(o, LOCAL_DIM + i)));
     }
     let scale = w.kind.scale();
-    let initializer = vec![
+    let mut initializer = vec![
         floats(EMBED_LOCAL_W, &[e, l], &w_local),
         floats(EMBED_NEIGHBOUR_W, &[e, n], &w_neigh),
         floats(EMBED_B, &[e], &w.embed.bias),
@@ -88,6 +89,10 @@ fn model(w: &PolicyWeights) -> ModelProto {
         floats("one", &[1], &[1.0]),
         int64s("axis1", &[1], &[1]),
     ];
+    // Not part of the graph: the trained exploration noise, for sampled flight.
+    if let Some(log_std) = &w.log_std {
+        initializer.push(floats(LOG_STD, &[a], &log_std[..a as usize]));
+    }
     let squash = match w.kind {
         super::PolicyKind::Gains => "Sigmoid",
         super::PolicyKind::Turn => "Tanh",

@@ -3,7 +3,7 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::{ACTOR_IN, EMBED_DIM, EMBED_IN, HIDDEN, PolicyKind};
+use super::{ACTOR_IN, EMBED_DIM, EMBED_IN, HIDDEN, MAX_ACTION_DIM, PolicyKind};
 
 /// A fully connected layer, `y = W x + b`, with W stored row-major as `[outputs][inputs]`
 /// (the PyTorch and candle convention).
@@ -64,6 +64,10 @@ pub struct PolicyWeights {
     pub hidden2: Linear,
     /// Output layer: HIDDEN → action dimension.
     pub output: Linear,
+    /// The log standard deviation of the Gaussian on the raw outputs that the policy was
+    /// trained with (the first `kind.action_dim()` entries), when the file records it:
+    /// sampled flight ([`crate::Sampling`]) draws with it.
+    pub log_std: Option<[f32; MAX_ACTION_DIM]>,
 }
 
 impl PolicyWeights {
@@ -76,6 +80,7 @@ impl PolicyWeights {
             hidden1: Linear::random(ACTOR_IN, HIDDEN, &mut rng),
             hidden2: Linear::random(HIDDEN, HIDDEN, &mut rng),
             output: Linear::random(HIDDEN, kind.action_dim(), &mut rng),
+            log_std: None,
         }
     }
 

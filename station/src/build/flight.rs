@@ -10,7 +10,7 @@ use toml::Spanned;
 
 use super::{Spans, checked, non_negative, num, positive};
 use crate::diagnostic::Diagnostic;
-use crate::fleet::{Arena, Planner, Safety, defaults as d};
+use crate::fleet::{Arena, Gains, Planner, Safety, defaults as d};
 use crate::schema::{ObstacleSpec, RawFleet};
 
 pub(super) fn arena(
@@ -189,7 +189,40 @@ pub(super) fn planner(raw: &RawFleet, out: &mut Vec<Diagnostic>) -> Planner {
     let policy = PathBuf::from(p.policy.as_ref().map_or(d::POLICY, |s| s.get_ref().as_str()));
     let lookahead = num(&p.lookahead_s, d::LOOKAHEAD_S, &table);
     let lookahead_s = non_negative(out, "lookahead_s", lookahead, d::LOOKAHEAD_S);
-    Planner { method, policy, rate_hz, lookahead_s, params, apf_gains: (eta, lambda) }
+    let gains = gains(p, &table, out);
+    Planner { method, policy, rate_hz, lookahead_s, params, apf_gains: (eta, lambda), gains }
+}
+
+/// `gains`, `correlation_s` and `seed`: the last two belong to sampled gains only.
+fn gains(p: &crate::schema::PlannerSpec, table: &std::ops::Range<usize>, out: &mut Vec<Diagnostic>) -> Gains {
+    let correlation = num(&p.correlation_s, d::CORRELATION_S, table);
+    let correlation_s = positive(out, "correlation_s", correlation, d::CORRELATION_S, "seconds");
+    let seed = p.seed.as_ref().map_or(0, |s| *s.get_ref());
+    match p.gains.as_ref().map(|g| (g.get_ref().as_str(), g.span())) {
+        None | Some(("sampled", _)) => Gains::Sampled { correlation_s, seed },
+        Some(("mean", _)) => {
+            let given = [
+                ("correlation_s", p.correlation_s.as_ref().map(Spanned::span)),
+                ("seed", p.seed.as_ref().map(Spanned::span)),
+            ];
+            for (key, span) in given {
+                if let Some(span) = span {
+                    out.push(
+                        Diagnostic::warning(span, format!("`{key}` only matters with gains = \"sampled\""))
+                            .help(format!("remove {key}, or set gains = \"sampled\"")),
+                    );
+                }
+            }
+            Gains::Mean
+        }
+        Some((other, span)) => {
+            out.push(
+                Diagnostic::error(span, format!("unknown `gains` = \"{other}\""))
+                    .help("set gains = \"sampled\" (drawn from the policy, the default) or \"mean\""),
+            );
+            Gains::default()
+        }
+    }
 }
 
 pub(super) fn safety(

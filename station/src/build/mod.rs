@@ -169,6 +169,7 @@ mod tests {
         assert_eq!(f.planner.rate_hz, 10.0);
         assert_eq!(f.planner.policy.to_str(), Some(d::POLICY));
         assert_eq!(f.planner.apf_gains, d::APF_GAINS);
+        assert_eq!(f.planner.gains, crate::Gains::Sampled { correlation_s: d::CORRELATION_S, seed: 0 });
         assert_eq!(f.safety.min_separation, 2.0 * f.planner.params.safety_radius);
         let cf1 = &f.drones[0];
         assert_eq!(cf1.rigid_body, RigidBody::Name("cf1".into()));
@@ -288,6 +289,30 @@ mod tests {
             assert!(msg.contains(fragment), "expected `{fragment}`, got `{msg}`");
             assert_eq!(l, line, "{msg}");
         }
+    }
+
+    #[test]
+    fn how_rpf_reads_its_gains() {
+        let planner = |extra: &str| {
+            let c = check_str(&edit("method = \"apf\"", &format!("method = \"rpf\"\n{extra}")), "t.toml");
+            (c.fleet.map(|f| f.planner.gains), c.diagnostics.items)
+        };
+        let (g, d) = planner("correlation_s = 2.5\nseed = 7");
+        assert_eq!(g, Some(crate::Gains::Sampled { correlation_s: 2.5, seed: 7 }));
+        assert!(d.is_empty(), "{d:?}");
+        let (g, d) = planner("gains = \"mean\"");
+        assert_eq!((g, d.len()), (Some(crate::Gains::Mean), 0));
+        // Keys that only sampled gains read are a warning with the mean, not silently ignored.
+        let (g, d) = planner("gains = \"mean\"\nseed = 3");
+        assert_eq!(g, Some(crate::Gains::Mean));
+        assert!(d.len() == 1 && d[0].severity == crate::Severity::Warning, "{d:?}");
+        assert!(d[0].message.contains("`seed` only matters with gains = \"sampled\""), "{d:?}");
+        let (l, m) = one_error(&edit("method = \"apf\"", "method = \"rpf\"\ngains = \"random\""));
+        assert!(l == 20 && m.contains("unknown `gains` = \"random\""), "{l} {m}");
+        let (l, m) = one_error(&edit("method = \"apf\"", "method = \"rpf\"\ncorrelation_s = 0"));
+        assert!(l == 20 && m.contains("`correlation_s` must be a positive number of seconds"), "{l} {m}");
+        let (l, m) = one_error(&edit("method = \"apf\"", "method = \"rpf\"\nseed = -1"));
+        assert_eq!(l, 20, "{m}");
     }
 
     #[test]
