@@ -241,7 +241,7 @@ mod tests {
         let logit = |l: f64| (l / 5.0 / (1.0 - l / 5.0)).ln();
         let spread = (a.iter().map(|g| (logit(g.1) - logit(mean.1)).powi(2)).sum::<f64>() / 300.0).sqrt();
         assert!((0.05..0.6).contains(&spread), "λ's logit spreads by {spread}");
-        // Correlated: neighbouring ticks are close, far fewer than independent draws.
+        // Correlated: neighbouring ticks stay close, unlike independent draws of that spread.
         let step = a.windows(2).map(|w| (logit(w[1].1) - logit(w[0].1)).abs()).fold(0.0, f64::max);
         assert!(step < 0.25, "λ's logit jumps by {step} in one tick");
         // The same seed, the same draws; another seed, others.
