@@ -60,9 +60,9 @@ fn summary(origin: &str, fleet: &Fleet) -> String {
         fleet.radios.len(),
         if fleet.radios.len() == 1 { "" } else { "s" },
         match (fleet.planner.method, fleet.planner.gains) {
-            (MethodName::Rpf, Gains::Sampled { correlation_s, .. }) =>
-                format!("rpf (gains sampled over {correlation_s} s)"),
-            (MethodName::Rpf, Gains::Mean) => "rpf (gains its mean)".to_owned(),
+            (m @ (MethodName::Rpf | MethodName::RpfPaper), Gains::Sampled { correlation_s, .. }) =>
+                format!("{m} (gains sampled over {correlation_s} s)"),
+            (m @ (MethodName::Rpf | MethodName::RpfPaper), Gains::Mean) => format!("{m} (gains its mean)"),
             (m, _) => m.to_string(),
         },
         fleet.planner.rate_hz,

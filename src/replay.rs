@@ -129,8 +129,10 @@ fn replay(
             RadioKind::Sim => {
                 // Simulated drones take the setpoints; Motive is the recording, so the
                 // world's own simulated Motive is not used.
+                let faults = rpf::runtime::sim::Faults::default();
+                let clock = rpf::runtime::sim::DryRunClock::system();
                 let (world, connectors, _client) =
-                    rpf::runtime::sim::start(&fleet, &rpf::runtime::sim::Faults::default(), 1.0).await?;
+                    rpf::runtime::sim::start(&fleet, &faults, 1.0, &clock).await?;
                 let outcome = rpf::runtime::run(options, planning, poses, connectors, vec![], signals).await;
                 drop(world);
                 outcome

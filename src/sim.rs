@@ -46,8 +46,9 @@ pub struct SimArgs {
     /// With --serve: stop after this many seconds (default: at Ctrl-C).
     #[arg(long, value_name = "S")]
     duration: Option<f64>,
-    /// Run the simulated drones, Motive and the station's clock this many times faster than
-    /// real time (a long mission's dry run in less time; 1 = real time).
+    /// Run the simulated drones, their radios, Motive and the station's clock this many times
+    /// faster than real time: the same flight, sooner over (1 = real time). At most 20, and
+    /// at most pose_stale_s / 5 ms: the machine's own delays do not shrink with the speed.
     #[arg(long, value_name = "X", default_value_t = 1.0)]
     speed: f64,
     /// Probability that a mocap frame is lost.
@@ -91,15 +92,17 @@ pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
     }
     if !args.serve {
         let faults = args.faults(&fleet)?;
-        if !(args.speed.is_finite() && (0.1..=20.0).contains(&args.speed)) {
-            return Err(UsageError(format!("--speed {}: must lie in [0.1, 20]", args.speed)).into());
-        }
+        rpf::runtime::sim::check_speed(&fleet, args.speed).map_err(UsageError)?;
         let mut options = args.run.options("sim", fleet.clone(), &args.file, false)?;
         options.speed = args.speed;
+        // One clock for the whole world and the station: a stall of the machine stops it.
+        let clock = rpf::runtime::sim::DryRunClock::new(args.speed);
+        options.clock = clock.mocap();
         let planning = station_run::planning(&fleet)?;
         let runtime = station_run::runtime()?;
         let outcome = runtime.block_on(async {
-            let (world, connectors, client) = rpf::runtime::sim::start(&fleet, &faults, args.speed).await?;
+            let (world, connectors, client) =
+                rpf::runtime::sim::start(&fleet, &faults, args.speed, &clock).await?;
             let signals = station_run::signals();
             let outcome = rpf::runtime::run(
                 options,

@@ -90,10 +90,15 @@ pub fn run(fleet: &Fleet, sizes: &[usize], seconds: f64) -> anyhow::Result<ExitC
             time_limit: Some(seconds),
             latency: Some(Arc::clone(&probe)),
             speed: 1.0,
+            clock: rpf_mocap::Clock::system(),
         };
         runtime.block_on(async {
             let faults = rpf::runtime::sim::Faults::default();
-            let (world, connectors, client) = rpf::runtime::sim::start(&fleet, &faults, 1.0).await?;
+            let (world, connectors, client) = {
+                // The system clock: the latency probe compares receive times with it.
+                let clock = rpf::runtime::sim::DryRunClock::system();
+                rpf::runtime::sim::start(&fleet, &faults, 1.0, &clock).await?
+            };
             let (_keep, signals) = tokio::sync::mpsc::unbounded_channel();
             let outcome = rpf::runtime::run(
                 options,

@@ -69,6 +69,7 @@ impl RunArgs {
             time_limit: self.time_limit,
             latency: None,
             speed: 1.0,
+            clock: rpf_mocap::Clock::system(),
         })
     }
 

@@ -100,7 +100,7 @@ mod stats;
 pub use error::Error;
 pub use natnet;
 pub use net::{
-    ClientConfig, DEFAULT_COMMAND_PORT, DEFAULT_DATA_PORT, DEFAULT_MULTICAST_GROUP, LiveClient, now,
+    ClientConfig, Clock, DEFAULT_COMMAND_PORT, DEFAULT_DATA_PORT, DEFAULT_MULTICAST_GROUP, LiveClient, now,
 };
 pub use pose::{BodyPose, PoseFrame, UpAxis};
 pub use record::{DATAGRAM_TOPIC, NATNET_ENCODING, POSES_TOPIC, Recorder, TRANSFORMS_TOPIC, WORLD_FRAME};

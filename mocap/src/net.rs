@@ -30,6 +30,9 @@ pub struct ClientConfig {
     pub data_port: u16,
     /// Multicast group to join (Motive's "Multicast Interface", 239.255.42.99).
     pub multicast_group: Ipv4Addr,
+    /// The clock that stamps receive times and runs the session's timers: the system's,
+    /// except in a dry run, whose simulated world keeps its own ([`Clock::from_fn`]).
+    pub clock: Clock,
 }
 
 impl ClientConfig {
@@ -40,7 +43,37 @@ impl ClientConfig {
             local: IpAddr::V4(Ipv4Addr::UNSPECIFIED),
             data_port: DEFAULT_DATA_PORT,
             multicast_group: DEFAULT_MULTICAST_GROUP,
+            clock: Clock::system(),
         }
+    }
+}
+
+/// A source of receive times, as time since the UNIX epoch. The system clock ([`now`]) in
+/// the lab; a dry run passes its simulated world's clock, which stands still while the
+/// machine stalls, so a stall is not mistaken for a gap in Motive's stream.
+#[derive(Clone, Default)]
+pub struct Clock(Option<std::sync::Arc<dyn Fn() -> Duration + Send + Sync>>);
+
+impl Clock {
+    /// The system clock, [`now`].
+    pub fn system() -> Self {
+        Clock(None)
+    }
+
+    /// A clock that reads `f` (which must never go backwards).
+    pub fn from_fn(f: impl Fn() -> Duration + Send + Sync + 'static) -> Self {
+        Clock(Some(std::sync::Arc::new(f)))
+    }
+
+    /// The time now.
+    pub fn now(&self) -> Duration {
+        self.0.as_ref().map_or_else(now, |f| f())
+    }
+}
+
+impl std::fmt::Debug for Clock {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(if self.0.is_some() { "Clock(custom)" } else { "Clock(system)" })
     }
 }
 
@@ -58,6 +91,7 @@ pub struct LiveClient {
     multicast: Option<(Ipv4Addr, u16)>,
     buf: Vec<u8>,
     data_buf: Vec<u8>,
+    clock: Clock,
 }
 
 /// The local clock the sessions run on: time since the UNIX epoch, so receive times in
@@ -88,6 +122,7 @@ impl LiveClient {
             multicast,
             buf: vec![0; MAX_DATAGRAM],
             data_buf: vec![0; MAX_DATAGRAM],
+            clock: config.clock,
         })
     }
 
@@ -155,7 +190,7 @@ impl LiveClient {
             }
             let Some((from, n, on_data)) = self.receive().await else { continue };
             let bytes = if on_data { &self.data_buf[..n] } else { &self.buf[..n] };
-            let t = now();
+            let t = self.clock.now();
             let foreign_before = self.session.counters().foreign;
             let result = self.session.handle_datagram(t, from, bytes);
             if self.session.counters().foreign == foreign_before {
@@ -191,7 +226,8 @@ impl LiveClient {
     /// Waits for one datagram (source, length, on the data socket?) or the session's next
     /// deadline, whichever is first; `None` after running the timers or a receive error.
     async fn receive(&mut self) -> Option<(SocketAddr, usize, bool)> {
-        let wait = self.session.poll_timeout().map(|t| t.saturating_sub(now()));
+        let clock = self.clock.clone();
+        let wait = self.session.poll_timeout().map(|t| t.saturating_sub(clock.now()));
         let sleep = async {
             match wait {
                 Some(d) => tokio::time::sleep(d).await,
@@ -207,7 +243,7 @@ impl LiveClient {
         let got = tokio::select! {
             got = self.command.recv_from(&mut self.buf) => got.map(|(n, f)| (f, n, false)),
             got = data => got.map(|(n, f)| (f, n, true)),
-            () = sleep => { self.session.handle_timeout(now()); return None }
+            () = sleep => { self.session.handle_timeout(clock.now()); return None }
         };
         got.map_err(|e| tracing::debug!("NatNet receive: {e}")).ok()
     }

@@ -20,7 +20,8 @@ use rpf_planner::policy::TractPolicy;
 use rpf_planner::wall::soft_wall_following;
 use rpf_planner::{
     Command, Correlated, FastPolicy, Fleet, Observation, Obstacle, Obstacles, Params, PolicyKind,
-    PolicyWeights, RobotState, Rpf, Sampling, Situation, Vec2, load_policy, plan, save_policy,
+    PolicyWeights, RobotState, Rpf, RpfOptions, RpfPaper, Sampling, Situation, Vec2, load_policy, plan,
+    save_policy,
 };
 
 /// A drone at the origin bound for (12, 3), eight neighbours within 5 m, a cylinder just
@@ -84,7 +85,7 @@ fn drone(c: &mut Criterion) {
     save_policy(&path, &weights).expect("save");
     let mut loaded = load_policy(&path).expect("load");
     let fast = Arc::new(FastPolicy::new(&weights));
-    let mut rpf = Rpf::new(fast.clone()).expect("a gains policy");
+    let mut rpf = RpfPaper::new(fast.clone()).expect("a gains policy");
 
     let d = Drone::new();
     let s = d.situation();
@@ -99,10 +100,30 @@ fn drone(c: &mut Criterion) {
 
     c.bench_function("drone_step", |bench| bench.iter(|| plan(&mut rpf, &d.params, black_box(&s))));
     let c5 = Correlated::new(Some([-1.5; 2]), Correlated::DEFAULT_CORRELATION_S, 0.1, 0).expect("noise");
-    let mut sampled = Rpf::with_sampling(fast.clone(), Sampling::Correlated(c5)).expect("a gains policy");
+    let mut sampled =
+        RpfPaper::with_sampling(fast.clone(), Sampling::Correlated(c5)).expect("a gains policy");
     sampled.reserve(1);
     c.bench_function("drone_step_sampled", |bench| {
         bench.iter(|| plan(&mut sampled, &d.params, black_box(&s)))
+    });
+    // The product planner: sampled gains, goal relief, unsticking and the safety layer.
+    let mut product = Rpf::new(sampled.clone(), RpfOptions::default()).expect("default options");
+    product.reserve(1);
+    c.bench_function("drone_step_product", |bench| {
+        bench.iter(|| plan(&mut product, &d.params, black_box(&s)))
+    });
+    // The same in a crowd: eight neighbours 0.26–0.4 m away, every one a live constraint.
+    let crowd: Vec<RobotState> = (0..8)
+        .map(|k| {
+            let a = std::f64::consts::TAU * k as f64 / 8.0 + 0.2;
+            let r = 0.26 + 0.02 * k as f64;
+            RobotState::at_rest(Vec2::new(r * a.cos(), r * a.sin()), a)
+        })
+        .collect();
+    let crowded = Situation { others: &crowd, ..s };
+    assert!(plan(&mut product, &d.params, &crowded).info.shielded, "the crowd binds the safety layer");
+    c.bench_function("drone_step_product_crowded", |bench| {
+        bench.iter(|| plan(&mut product, &d.params, black_box(&crowded)))
     });
     c.bench_function("drone_step_tract", |bench| {
         bench.iter(|| tract_step(&mut loaded.tract, &d.params, black_box(&s)))
@@ -135,7 +156,9 @@ fn fleet_scene(n: usize) -> (Obstacles, Vec<RobotState>, Vec<Vec2>) {
 fn fleet(c: &mut Criterion) {
     let params = Params::default();
     let policy = Arc::new(FastPolicy::new(&PolicyWeights::random(PolicyKind::Gains, 42)));
-    let mut rpf = Rpf::new(policy).expect("a gains policy");
+    let c5 = Correlated::new(Some([-1.5; 2]), Correlated::DEFAULT_CORRELATION_S, 0.1, 0).expect("noise");
+    let sampled = RpfPaper::with_sampling(policy, Sampling::Correlated(c5)).expect("a gains policy");
+    let mut rpf = Rpf::new(sampled, RpfOptions::default()).expect("default options");
     let mut g = c.benchmark_group("fleet_tick");
     for n in [10usize, 100, 1000] {
         let (obstacles, robots, goals) = fleet_scene(n);

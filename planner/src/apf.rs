@@ -69,6 +69,18 @@ pub fn repulsive(surface: &Surface, eta: f64, rho: f64) -> Vec2 {
 /// The term attracts beyond d_ji = 2λ and repels inside it. d_ji is clamped to
 /// [`MIN_DISTANCE`]; a robot at exactly the same point has no direction and is skipped.
 pub fn inter_robot(p: &Vec2, others: &[RobotState], lambda: f64, detection_range: f64) -> Vec2 {
+    inter_robot_terms(p, others, lambda, detection_range, false)
+}
+
+/// Σ_j (0.5 − λ/d_ji)(p_j − p_i)/d_ji over the robots j with d_ji < d_r, of the repelling
+/// terms only when `repelling_only`.
+fn inter_robot_terms(
+    p: &Vec2,
+    others: &[RobotState],
+    lambda: f64,
+    detection_range: f64,
+    repelling_only: bool,
+) -> Vec2 {
     let mut f = Vec2::zeros();
     for o in others {
         let d = o.position - p;
@@ -76,10 +88,22 @@ pub fn inter_robot(p: &Vec2, others: &[RobotState], lambda: f64, detection_range
         if n >= detection_range || n == 0.0 {
             continue;
         }
-        let dc = n.max(MIN_DISTANCE);
-        f += (d / n) * (0.5 - lambda / dc);
+        let k = 0.5 - lambda / n.max(MIN_DISTANCE);
+        if k < 0.0 || !repelling_only {
+            f += (d / n) * k;
+        }
     }
     f
+}
+
+/// The repelling half of [`inter_robot`]: Σ_j min(0, 0.5 − λ/d_ji)(p_j − p_i)/d_ji, the
+/// terms of robots closer than 2λ only.
+///
+/// The product's planner ([`crate::Rpf`]) drops the paper's attraction beyond 2λ: it
+/// grows with the number of robots in range (each adds up to 0.5), so in a crowd larger
+/// than training's eight it outweighs the goal and pulls the fleet into a knot.
+pub fn inter_robot_repulsion(p: &Vec2, others: &[RobotState], lambda: f64, detection_range: f64) -> Vec2 {
+    inter_robot_terms(p, others, lambda, detection_range, true)
 }
 
 #[cfg(test)]
@@ -144,6 +168,19 @@ mod tests {
         let diag = [RobotState::at_rest(Vec2::new(2.0, 2.0), 0.0)];
         let k = 0.5 - 1.0 / 8f64.sqrt();
         assert!(close(&inter_robot(&p, &diag, 1.0, 6.0), &(Vec2::new(1.0, 1.0) * (k / 2f64.sqrt()))));
+    }
+
+    #[test]
+    fn repulsion_keeps_only_the_robots_inside_two_lambda() {
+        let p = Vec2::zeros();
+        let others = [
+            // d = 1 < 2λ = 4: (0.5 − 2) (1, 0) = (−1.5, 0), as in the paper's sum.
+            RobotState::at_rest(Vec2::new(1.0, 0.0), 0.0),
+            // d = 5 > 2λ: the paper attracts by 0.1, the repulsion ignores it.
+            RobotState::at_rest(Vec2::new(0.0, 5.0), 0.0),
+        ];
+        assert!(close(&inter_robot_repulsion(&p, &others, 2.0, 6.0), &Vec2::new(-1.5, 0.0)));
+        assert!(close(&inter_robot(&p, &others, 2.0, 6.0), &Vec2::new(-1.5, 0.1)));
     }
 
     #[test]

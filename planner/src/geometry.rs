@@ -194,6 +194,35 @@ impl Obstacles {
         }
         best
     }
+
+    /// Calls `f(normal, distance)` for every supporting half-plane of the free space within
+    /// `reach` of `p`: the tangent at the nearest point of each cylinder and box (convex, so
+    /// the whole obstacle lies behind it), and each side of a border on its own, so that a
+    /// robot in a corner keeps clear of both walls. `normal` points into free space and
+    /// `distance` is signed (negative inside an obstacle). The safety layer bounds motion
+    /// by these planes: staying in front of them keeps a robot off every surface.
+    pub fn supporting(&self, p: &Vec2, reach: f64, mut f: impl FnMut(Vec2, f64)) {
+        for o in &self.items {
+            if let Obstacle::Border { min, max } = o {
+                let sides = [
+                    (p.x - min.x, Vec2::x()),
+                    (max.x - p.x, -Vec2::x()),
+                    (p.y - min.y, Vec2::y()),
+                    (max.y - p.y, -Vec2::y()),
+                ];
+                for (distance, normal) in sides {
+                    if distance < reach {
+                        f(normal, distance);
+                    }
+                }
+            } else {
+                let s = o.surface(p);
+                if s.distance < reach {
+                    f(s.normal, s.distance);
+                }
+            }
+        }
+    }
 }
 
 #[cfg(test)]

@@ -37,17 +37,21 @@ pub mod method;
 pub mod observation;
 mod params;
 pub mod policy;
+pub mod shield;
 mod situation;
 pub mod wall;
 
 pub use error::PolicyError;
 pub use fleet::Fleet;
 pub use geometry::{Obstacle, Obstacles, Surface, Vec2};
-pub use method::{Apf, Command, Method, MethodName, Orca, OrcaOptions, Ppo, Rpf, plan};
+pub use method::{
+    Apf, Command, Method, MethodName, Orca, OrcaOptions, Ppo, Rpf, RpfOptions, RpfPaper, Shielded, plan,
+};
 pub use observation::Observation;
 pub use params::{MIN_DISTANCE, Params};
 pub use policy::{
     Correlated, FastPolicy, LoadedPolicy, PolicyKind, PolicyWeights, Sampling, SamplingError, load_policy,
     save_policy,
 };
+pub use shield::{Shield, ShieldError, ShieldOptions};
 pub use situation::{RobotState, Situation};

@@ -12,7 +12,8 @@ use std::sync::Arc;
 
 use rpf_planner::{
     Apf, Command, Correlated, FastPolicy, Fleet, Method, Obstacle, Obstacles, Orca, Params, PolicyKind,
-    PolicyWeights, Ppo, RobotState, Rpf, Sampling, Situation, Vec2, plan,
+    PolicyWeights, Ppo, RobotState, Rpf, RpfOptions, RpfPaper, Sampling, ShieldOptions, Shielded, Situation,
+    Vec2, plan,
 };
 
 struct Counting;
@@ -146,8 +147,8 @@ fn orca_fleet_ticks_do_allocate() {
 }
 
 #[test]
-fn rpf_fleet_ticks_allocate_nothing() {
-    let mut rpf = Rpf::new(policy(PolicyKind::Gains)).unwrap();
+fn rpf_paper_fleet_ticks_allocate_nothing() {
+    let mut rpf = RpfPaper::new(policy(PolicyKind::Gains)).unwrap();
     let (n, flown) = fleet_allocations(&mut rpf);
     assert_eq!(n, 0, "{n} allocations in {TICKS} RPF ticks of {ROBOTS} robots");
     assert!(flown > 10.0, "the robots hardly moved: {flown} m");
@@ -156,10 +157,30 @@ fn rpf_fleet_ticks_allocate_nothing() {
 #[test]
 fn sampled_rpf_fleet_ticks_allocate_nothing() {
     let c = Correlated::new(Some([-1.5, -1.5]), Correlated::DEFAULT_CORRELATION_S, 0.1, 0).unwrap();
-    let mut rpf = Rpf::with_sampling(policy(PolicyKind::Gains), Sampling::Correlated(c)).unwrap();
+    let mut rpf = RpfPaper::with_sampling(policy(PolicyKind::Gains), Sampling::Correlated(c)).unwrap();
     rpf.reserve(ROBOTS);
     let (n, flown) = fleet_allocations(&mut rpf);
     assert_eq!(n, 0, "{n} allocations in {TICKS} sampled RPF ticks of {ROBOTS} robots");
+    assert!(flown > 10.0, "the robots hardly moved: {flown} m");
+}
+
+/// The product planner: sampled gains, goal relief, unsticking and the safety layer.
+#[test]
+fn product_rpf_fleet_ticks_allocate_nothing() {
+    let c = Correlated::new(Some([-1.5, -1.5]), Correlated::DEFAULT_CORRELATION_S, 0.1, 0).unwrap();
+    let paper = RpfPaper::with_sampling(policy(PolicyKind::Gains), Sampling::Correlated(c)).unwrap();
+    let mut rpf = Rpf::new(paper, RpfOptions::default().with_step(DT)).unwrap();
+    rpf.reserve(ROBOTS);
+    let (n, flown) = fleet_allocations(&mut rpf);
+    assert_eq!(n, 0, "{n} allocations in {TICKS} product RPF ticks of {ROBOTS} robots");
+    assert!(flown > 10.0, "the robots hardly moved: {flown} m");
+}
+
+#[test]
+fn shielded_apf_fleet_ticks_allocate_nothing() {
+    let mut apf = Shielded::new(Apf::default(), ShieldOptions::default().with_step(DT)).unwrap();
+    let (n, flown) = fleet_allocations(&mut apf);
+    assert_eq!(n, 0, "{n} allocations in {TICKS} shielded APF ticks of {ROBOTS} robots");
     assert!(flown > 10.0, "the robots hardly moved: {flown} m");
 }
 
@@ -181,7 +202,7 @@ fn ppo_fleet_ticks_allocate_nothing() {
 #[test]
 fn a_single_rpf_drone_step_allocates_nothing() {
     let Scene { params, obstacles, robots, goals } = scene();
-    let mut rpf = Rpf::new(policy(PolicyKind::Gains)).unwrap();
+    let mut rpf = RpfPaper::new(policy(PolicyKind::Gains)).unwrap();
     let s =
         Situation { robot: 0, me: robots[0], goal: goals[0], obstacles: &obstacles, others: &robots[1..] };
     let (n, c) = allocations_in(|| plan(&mut rpf, &params, &s));

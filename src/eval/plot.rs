@@ -67,7 +67,7 @@ pub fn trajectories(
     }
     for (i, p) in episode.paths.iter().enumerate() {
         let color = PALETTE[i % PALETTE.len()];
-        chart.draw_series(LineSeries::new(p.iter().map(|q| (q.x, q.y)), color.stroke_width(2)))?;
+        chart.draw_series(LineSeries::new(thinned(p).map(|q| (q.x, q.y)), color.stroke_width(2)))?;
         if let Some(s) = p.first() {
             chart.draw_series(std::iter::once(Circle::new((s.x, s.y), 4, color.filled())))?;
         }
@@ -77,6 +77,18 @@ pub fn trajectories(
     root.present()?;
     Ok(())
 }
+
+/// Points of a path drawn: at most about [`MAX_POINTS`], the last always, so that a plot of
+/// 64 robots over 2000 steps stays a small file (a step is 5 cm; one point in a few loses
+/// nothing at the plot's scale).
+fn thinned(path: &[Vec2]) -> impl Iterator<Item = &Vec2> {
+    let every = path.len().div_ceil(MAX_POINTS).max(1);
+    let last = path.len().saturating_sub(1);
+    path.iter().enumerate().filter(move |(k, _)| k % every == 0 || *k == last).map(|(_, p)| p)
+}
+
+/// Points per path a plot keeps at most, about.
+const MAX_POINTS: usize = 400;
 
 /// A square view holding the arena, the paths and the goals, with a margin.
 fn bounds(episode: &Episode) -> (Vec2, Vec2) {

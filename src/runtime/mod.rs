@@ -76,6 +76,10 @@ pub struct Options {
     /// Station seconds per real second: 1 except in a sped-up dry run (`rpf sim --speed`),
     /// whose simulated drones and Motive run as fast.
     pub speed: f64,
+    /// The clock the station reads (and the NatNet client of [`Poses::Live`] must stamp its
+    /// datagrams with): the system's, or a dry run's world clock
+    /// ([`sim::DryRunClock::mocap`]), which stands still while the machine stalls.
+    pub clock: rpf_mocap::Clock,
 }
 
 /// Where poses come from.
@@ -177,7 +181,7 @@ pub async fn run(
     let fleet = &options.fleet;
     let names: Vec<String> = fleet.drones.iter().map(|d| d.name.clone()).collect();
     let origin = match &poses {
-        Poses::Live(_) => rpf_mocap::now(),
+        Poses::Live(_) => options.clock.now(),
         Poses::Replay { frames, origin, .. } => {
             origin.or_else(|| frames.front().map(|f| f.received)).unwrap_or_default()
         }
@@ -190,6 +194,7 @@ pub async fn run(
             names.clone(),
             origin,
             options.speed,
+            options.clock.clone(),
         )?),
         None => None,
     };
@@ -259,7 +264,10 @@ pub async fn run(
     };
     let period = 1.0 / fleet.planner.rate_hz;
     match poses {
-        Poses::Live(client) => station.run_live(*client, origin, clock_speed, period, &mut signals).await,
+        Poses::Live(client) => {
+            let clock = (options.clock.clone(), origin, clock_speed);
+            station.run_live(*client, clock, period, &mut signals).await
+        }
         Poses::Replay { frames, ticks, speed, .. } => {
             let clock = ReplayClock { origin, recorded_speed: clock_speed, start_t, speed };
             station.run_replay(frames, clock, ticks, period, &mut signals).await
@@ -380,13 +388,12 @@ impl Station {
     async fn run_live(
         &mut self,
         mut client: LiveClient,
-        origin: Duration,
-        speed: f64,
+        (clock, origin, speed): (rpf_mocap::Clock, Duration, f64),
         period: f64,
         signals: &mut mpsc::UnboundedReceiver<Signal>,
     ) {
         let at = move |received: Duration| received.saturating_sub(origin).as_secs_f64() * speed;
-        let now = move || at(rpf_mocap::now());
+        let now = move || at(clock.now());
         let mut ticks = tokio::time::interval(Duration::from_secs_f64(period / speed));
         ticks.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
         let records = self.records.clone();

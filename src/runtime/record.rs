@@ -90,13 +90,15 @@ pub enum Record {
 #[derive(Clone, Debug)]
 pub struct RecordTx {
     tx: mpsc::UnboundedSender<(Duration, Record)>,
+    clock: rpf_mocap::Clock,
 }
 
 impl RecordTx {
-    /// Queues `record`, stamped with the wall clock.
+    /// Queues `record`, stamped with the station's clock (the wall clock, or a dry run's,
+    /// which its NatNet datagrams are stamped with too).
     pub fn send(&self, record: Record) {
         // After the recorder failed its error is reported at the end; nothing to do here.
-        let _ = self.tx.send((rpf_mocap::now(), record));
+        let _ = self.tx.send((self.clock.now(), record));
     }
 }
 
@@ -117,6 +119,7 @@ impl Recorder {
         names: Vec<String>,
         clock_origin: Duration,
         clock_speed: f64,
+        clock: rpf_mocap::Clock,
     ) -> anyhow::Result<Self> {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -139,7 +142,7 @@ impl Recorder {
                 Ok(path)
             })
             .context("starting the recorder thread")?;
-        Ok(Self { tx: RecordTx { tx }, thread })
+        Ok(Self { tx: RecordTx { tx, clock }, thread })
     }
 
     /// A sender for the station and the drone tasks.

@@ -8,6 +8,7 @@
 //! radio link cut, a gust that shoves a drone, and a battery that runs down fast.
 
 use std::net::{Ipv4Addr, SocketAddr};
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use anyhow::Context as _;
@@ -40,6 +41,131 @@ pub struct Faults {
     /// (drone, seconds): a full battery lasts this long in flight (a Crazyflie 2.1's lasts
     /// about 7 minutes), so it runs low during the run.
     pub battery_life: Vec<(String, f64)>,
+}
+
+/// The largest step the dry run's clock takes between two readings, s of simulated time.
+/// Every part of the world reads the clock at least every frame (a millisecond or less of
+/// real time), so a longer gap means the machine stalled: the world stands still for it
+/// instead of jumping ahead, and no stall shows as a Motive gap (`pose_stale_s`, 0.1 s), a
+/// late setpoint (the firmware's 0.5 s watchdog) or a late tick.
+pub const MAX_CLOCK_STEP_S: f64 = 0.05;
+
+/// The clock of the dry run's world, shared by the simulated Motive, the radios, the
+/// drones' firmware and the station: time since the UNIX epoch like the system clock, and
+/// advancing with it, except that it takes no step longer than [`MAX_CLOCK_STEP_S`] of
+/// simulated time. A sped-up run maps a real millisecond to `speed` simulated ones, so the
+/// hundred milliseconds a busy, shared machine sometimes freezes a process for would
+/// otherwise be two simulated seconds in which every drone lost its poses and setpoints.
+#[derive(Clone)]
+pub struct DryRunClock(Option<Arc<Mutex<ClockState>>>);
+
+struct ClockState {
+    real: std::time::Instant,
+    time: Duration,
+    max_step: Duration,
+}
+
+impl DryRunClock {
+    /// A clock for a world `speed` times faster than real time (positive and finite).
+    pub fn new(speed: f64) -> Self {
+        let max_step =
+            Duration::try_from_secs_f64(MAX_CLOCK_STEP_S / speed).unwrap_or(Duration::from_millis(50));
+        let state = ClockState { real: std::time::Instant::now(), time: rpf_mocap::now(), max_step };
+        DryRunClock(Some(Arc::new(Mutex::new(state))))
+    }
+
+    /// The system clock itself, stalls and all (`rpf sim --bench`, whose latency probe
+    /// compares receive times with the system clock).
+    pub fn system() -> Self {
+        DryRunClock(None)
+    }
+
+    /// The time now, since the UNIX epoch; never goes backwards.
+    pub fn now(&self) -> Duration {
+        let Some(state) = &self.0 else { return rpf_mocap::now() };
+        let mut s = state.lock().unwrap_or_else(|p| p.into_inner());
+        let real = std::time::Instant::now();
+        let step = real.saturating_duration_since(s.real).min(s.max_step);
+        s.real = real;
+        s.time = s.time.saturating_add(step);
+        s.time
+    }
+
+    /// Waits until `at` simulated seconds have passed since `start` (a reading of this
+    /// clock) in a world `speed` times faster than real time.
+    pub async fn sleep_until(&self, start: Duration, at: f64, speed: f64) {
+        loop {
+            let passed = self.now().saturating_sub(start).as_secs_f64() * speed;
+            if passed >= at {
+                return;
+            }
+            let wait = Duration::try_from_secs_f64((at - passed) / speed).unwrap_or(Duration::MAX);
+            tokio::time::sleep(wait).await;
+        }
+    }
+
+    /// The clock for the NatNet client, the simulated Motive and the station.
+    pub fn mocap(&self) -> rpf_mocap::Clock {
+        let clock = self.clone();
+        rpf_mocap::Clock::from_fn(move || clock.now())
+    }
+
+    /// The clock for the loopback radios.
+    pub fn radio(&self) -> rpf_link::loopback::connection::ClockFn {
+        let clock = self.clone();
+        Arc::new(move || clock.now())
+    }
+}
+
+/// The fastest dry run, whatever the fleet file. Tokio's timer and the scheduler work in
+/// milliseconds of real time, and at 20× one is 20 ms of simulated time: a fifth of the
+/// station's 10 Hz tick and of the default `pose_stale_s`. Faster, the world's frames and
+/// ticks would jitter by a good part of a tick, and the world's clock, which takes no step
+/// over [`MAX_CLOCK_STEP_S`], would fall behind the speed asked for.
+pub const MAX_SPEED: f64 = 20.0;
+
+/// Real time the station may be late by in a dry run, s: five of tokio's timer ticks.
+pub const REAL_TIME_SLACK_S: f64 = 0.005;
+
+/// The fastest `--speed` that flies `fleet` as in real time. Every simulated clock runs
+/// that many times faster, but the machine's timer granularity does not shrink with it,
+/// and the station holds a drone whose Motive pose is older than `pose_stale_s` of
+/// simulated time. So `pose_stale_s / speed` must stay above [`REAL_TIME_SLACK_S`]: 20×
+/// with the default 0.1 s, and never above [`MAX_SPEED`].
+pub fn max_speed(fleet: &Fleet) -> f64 {
+    // Rounded to a millionth, so 0.06 s gives 12×, not 11.999999999999998×.
+    let max = ((fleet.safety.pose_stale_s / REAL_TIME_SLACK_S) * 1e6).round() / 1e6;
+    max.min(MAX_SPEED)
+}
+
+/// Why `speed` cannot fly `fleet` as in real time, if it cannot: the sentence names the
+/// limit and its reason.
+pub fn check_speed(fleet: &Fleet, speed: f64) -> Result<(), String> {
+    const MIN: f64 = 0.1;
+    let max = max_speed(fleet);
+    if !speed.is_finite() || speed < MIN {
+        return Err(format!("--speed {speed}: must lie in [{MIN}, {max}]"));
+    }
+    if speed <= max {
+        return Ok(());
+    }
+    let slack = REAL_TIME_SLACK_S * 1e3;
+    let stale = fleet.safety.pose_stale_s;
+    let why = if max < MAX_SPEED {
+        format!(
+            "pose_stale_s = {stale} s of simulated time would be {:.1} ms of real time, within the \
+             machine's own timing jitter, and the station would hold its drones for stale poses \
+             (pose_stale_s / speed must stay above {slack} ms; raise pose_stale_s or lower --speed)",
+            stale / speed * 1e3,
+        )
+    } else {
+        format!(
+            "a millisecond of the machine's timer would be {speed} ms of simulated time, more than \
+             a fifth of a 10 Hz tick, and the simulated world could no longer keep \
+             its clock"
+        )
+    };
+    Err(format!("--speed {speed}: at most {max} with this fleet file: {why}"))
 }
 
 /// A drone's body in the simulated Motive: its rigid body id and name from the fleet file.
@@ -83,14 +209,16 @@ fn drone_index(fleet: &Fleet, name: &str, flag: &str) -> anyhow::Result<usize> {
 /// Motive, its handshake started.
 ///
 /// With `speed` above 1 the world runs that many times faster than real time: the drones'
-/// firmware and the faults' times (the station's clock must be sped
-/// up to match: [`super::Options::speed`]).
+/// firmware, their radios' airtime, the simulated Motive's frames and the faults' times
+/// (the station's clock must be sped up to match: [`super::Options::speed`]), so the
+/// flight is the real-time one, only sooner over ([`max_speed`] bounds it).
 pub async fn start(
     fleet: &Fleet,
     faults: &Faults,
     speed: f64,
+    clock: &DryRunClock,
 ) -> anyhow::Result<(World, Vec<Option<Connector>>, LiveClient)> {
-    let real = move |s: f64| Duration::from_secs_f64(s.max(0.0) / speed);
+    let started = clock.now();
     let radios: Vec<LoopbackRadio> = fleet
         .radios
         .iter()
@@ -102,6 +230,7 @@ pub async fn start(
                 ..RadioConfig::default()
             })
             .with_speed(speed)
+            .with_clock(clock.radio())
         })
         .collect();
     let mut drones = Vec::with_capacity(fleet.drones.len());
@@ -147,20 +276,29 @@ pub async fn start(
             }
         }
     });
-    // Motive keeps its real frame rate (the simulated one accepts camera rates only): a
-    // sped-up run sees rate_hz / speed frames per simulated second.
+    // Motive runs on the simulated clock: rate_hz frames per simulated second, as in the
+    // lab, whatever the speed (rate_hz × speed datagrams a real second on loopback).
     let mut config = MotiveConfig::new(Version::V4_1, fleet.mocap.rate_hz, Mode::Unicast);
+    config.speed = speed;
     config.impairments.loss = faults.mocap_loss;
     config.impairments.seed = 7;
+    let simulated = |s: f64| Duration::try_from_secs_f64(s.max(0.0)).unwrap_or(Duration::MAX);
     for (name, from, until) in &faults.occlusions {
         let i = drone_index(fleet, name, "--occlude")?;
         let Some((id, _)) = bodies[i] else { continue };
-        config.impairments.occlusions.push(Occlusion { id, from: real(*from), until: real(*until) });
+        config.impairments.occlusions.push(Occlusion {
+            id,
+            from: simulated(*from),
+            until: simulated(*until),
+        });
     }
     let localhost = SocketAddr::from((Ipv4Addr::LOCALHOST, 0));
-    let motive = SimMotive::spawn(config, scene, localhost).await.context("starting the simulated Motive")?;
+    let motive = SimMotive::spawn_with_clock(config, scene, localhost, clock.mocap())
+        .await
+        .context("starting the simulated Motive")?;
     let mut client_config = ClientConfig::new(motive.command_addr(), Mode::Unicast);
     client_config.local = Ipv4Addr::LOCALHOST.into();
+    client_config.clock = clock.mocap();
     // Opened, not connected: the station loop sees (and records) the handshake.
     let client = LiveClient::open(client_config).await.context("opening the NatNet client")?;
 
@@ -168,18 +306,18 @@ pub async fn start(
     for (name, at) in &faults.kill_links {
         let i = drone_index(fleet, name, "--kill-link")?;
         let Some(drone) = drones[i].clone() else { continue };
-        let at = real(*at);
+        let (at, clock) = (*at, clock.clone());
         tasks.push(tokio::spawn(async move {
-            tokio::time::sleep(at).await;
+            clock.sleep_until(started, at, speed).await;
             drone.power_off();
         }));
     }
     for (name, at, [dx, dy]) in &faults.gusts {
         let i = drone_index(fleet, name, "--gust")?;
         let Some(drone) = drones[i].clone() else { continue };
-        let (at, push) = (real(*at), Vector3::new(*dx, *dy, 0.0));
+        let (at, push, clock) = (*at, Vector3::new(*dx, *dy, 0.0), clock.clone());
         tasks.push(tokio::spawn(async move {
-            tokio::time::sleep(at).await;
+            clock.sleep_until(started, at, speed).await;
             drone.with(|f| {
                 let now = f.drone().time();
                 f.drone_mut().push(now, push);

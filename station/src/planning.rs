@@ -69,11 +69,12 @@ use std::sync::Arc;
 
 use rpf_planner::{
     Apf, Command, Correlated, FastPolicy, Method, MethodName, Obstacles, Orca, OrcaOptions, Params,
-    PolicyError, Ppo, RobotState, Rpf, Sampling, SamplingError, Vec2, load_policy, method::KindMismatch,
+    PolicyError, Ppo, RobotState, Rpf, RpfOptions, RpfPaper, Sampling, SamplingError, Vec2, load_policy,
+    method::KindMismatch,
 };
 
 use crate::fleet::{Fleet, Gains, Planner};
-use crate::mission::{Mission, Phase};
+use crate::mission::{LANDED_HEIGHT, Mission, Phase, TAKEOFF_TOLERANCE};
 use crate::pose_store::{PoseStore, Vec3};
 use crate::safety::{DroneTick, HoldReason, LandReason, SafetyEvent, SafetyFilter, Verdict};
 
@@ -126,6 +127,9 @@ pub enum MethodError {
         /// What was expected and found.
         source: KindMismatch,
     },
+    /// The product planner's settings are out of range (the planner's rate).
+    #[error("{0}")]
+    Shield(#[from] rpf_planner::ShieldError),
     /// A method that needs a policy was given none.
     #[error("method {0} needs a trained policy and none was given")]
     NoPolicy(MethodName),
@@ -162,7 +166,7 @@ pub fn method_with_policy(
         MethodName::Orca => {
             Box::new(Orca::new(OrcaOptions { time_step: 1.0 / planner.rate_hz, ..OrcaOptions::default() }))
         }
-        MethodName::Rpf => {
+        MethodName::Rpf | MethodName::RpfPaper => {
             let policy = policy()?;
             let sampling = match planner.gains {
                 Gains::Mean => Sampling::Mean,
@@ -171,10 +175,30 @@ pub fn method_with_policy(
                         .map_err(|source| MethodError::Sampling { path: planner.policy.clone(), source })?,
                 ),
             };
-            Box::new(Rpf::with_sampling(policy, sampling).map_err(kind)?)
+            let paper = RpfPaper::with_sampling(policy, sampling).map_err(kind)?;
+            if planner.method == MethodName::RpfPaper {
+                Box::new(paper)
+            } else {
+                Box::new(Rpf::new(paper, station_rpf_options(1.0 / planner.rate_hz))?)
+            }
         }
         MethodName::Ppo => Box::new(Ppo::new(policy()?).map_err(kind)?),
     })
+}
+
+/// The product planner as the station flies it: the shield's guarantee holds for the
+/// setpoints, and a Crazyflie follows its setpoint with a lag (its position controller
+/// turns the lead into speed over about 0.5 s, docs/station.md), so the station keeps
+/// more room than the kinematic evaluation: 0.1 m between drones beyond 2r and 0.05 m
+/// from surfaces beyond r, closing at most a quarter of a gap per tick so that drones
+/// slow over about a second, which their controllers follow. Measured on the simulated
+/// Crazyflie: 24 drones on a ring of 5 m keep 0.30 m apart (docs/rpf.md).
+pub fn station_rpf_options(tick_s: f64) -> RpfOptions {
+    let mut o = RpfOptions::default().with_step(tick_s);
+    o.shield.robot_margin_m = 0.1;
+    o.shield.obstacle_margin_m = 0.05;
+    o.shield.closing_rate = 0.25;
+    o
 }
 
 /// How the tick treats a drone, from its mission phase.
@@ -436,6 +460,10 @@ impl<M: Method> Planning<M> {
                 // Not streamed: only the drone's own position goes through the geofence.
                 _ => position.unwrap_or(here),
             };
+            // On the floor, and not merely flying low: below a landed drone's markers and
+            // well under its own altitude.
+            let floor = LANDED_HEIGHT.min(height - TAKEOFF_TOLERANCE);
+            let down = self.roles[i].streams() && position.is_some_and(|p| p.z <= floor);
             self.ticks.push(DroneTick {
                 airborne: self.roles[i] != Role::Ground,
                 freshness: poses.freshness(i, now),
@@ -443,6 +471,7 @@ impl<M: Method> Planning<M> {
                 battery_v,
                 planned,
                 last_setpoint: last,
+                down,
             });
         }
     }

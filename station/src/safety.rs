@@ -25,6 +25,10 @@ pub struct DroneTick {
     pub planned: Vec3,
     /// The setpoint sent last tick, which a hold repeats.
     pub last_setpoint: Vec3,
+    /// It streams setpoints (flying or holding), yet Motive sees it on the floor: its
+    /// motors stopped (a crash, the firmware's setpoint watchdog). Streaming on would keep
+    /// its mission, and so the flight, going for ever.
+    pub down: bool,
 }
 
 /// Why a drone lands.
@@ -36,6 +40,8 @@ pub enum LandReason {
     BatteryCritical,
     /// It is outside the geofence or its setpoint would take it out.
     Geofence,
+    /// Motive sees it on the floor while it should fly ([`DroneTick::down`]).
+    Down,
 }
 
 /// Why a drone holds.
@@ -163,7 +169,9 @@ impl SafetyFilter {
         if !t.airborne {
             return Verdict::Ground;
         }
-        let land = if t.battery_v.is_some_and(|v| v <= self.safety.battery_critical_v) {
+        let land = if t.down {
+            Some(LandReason::Down)
+        } else if t.battery_v.is_some_and(|v| v <= self.safety.battery_critical_v) {
             Some(LandReason::BatteryCritical)
         } else if matches!(t.freshness, Freshness::Lost | Freshness::Never) {
             Some(LandReason::PoseLost)
@@ -217,6 +225,7 @@ mod tests {
             battery_v: Some(4.0),
             planned: p + Vec3::new(0.05, 0.0, 0.0),
             last_setpoint: p,
+            down: false,
         }
     }
 
@@ -265,6 +274,17 @@ mod tests {
         assert_eq!(run(&[t]).0, [Verdict::Land(LandReason::PoseLost)]);
         t.freshness = Freshness::Never;
         assert_eq!(run(&[t]).0, [Verdict::Land(LandReason::PoseLost)]);
+    }
+
+    #[test]
+    fn a_drone_down_on_the_floor_lands_whatever_else_holds() {
+        let mut t = flying(0.0, 0.0);
+        t.down = true;
+        t.freshness = Freshness::Stale;
+        t.battery_v = Some(3.5);
+        let (out, events) = run(&[t]);
+        assert_eq!(out, [Verdict::Land(LandReason::Down)]);
+        assert_eq!(events, [SafetyEvent::Land { drone: 0, reason: LandReason::Down }]);
     }
 
     #[test]

@@ -205,6 +205,7 @@ impl fmt::Display for LandReason {
             LandReason::PoseLost => "pose lost",
             LandReason::BatteryCritical => "battery critical",
             LandReason::Geofence => "geofence",
+            LandReason::Down => "on the floor",
         })
     }
 }

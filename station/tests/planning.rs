@@ -5,7 +5,9 @@ mod support;
 
 use rpf_planner::method::Info;
 use rpf_planner::{Command, Method, Orca, Params, Situation, Vec2};
-use rpf_station::{Action, HoldReason, LandReason, Phase, SafetyEvent, Vec3, configured_method};
+use rpf_station::{
+    Action, HoldReason, LandReason, Phase, SafetyEvent, Vec3, configured_method, method_with_policy,
+};
 use support::{Flight, six};
 
 /// A method the test steers: the wrapped planner, or a fixed velocity, or NaN.
@@ -44,10 +46,15 @@ fn all_holding<M>(f: &Flight<M>) -> bool {
     f.missions.iter().all(|m| m.phase() == Phase::Holding)
 }
 
+/// The station's default planner, the product's `rpf` with the shipped policy. (ORCA, with
+/// RVO2's reciprocity, deadlocks in this exactly symmetric room around the lamp stand:
+/// docs/rpf.md, "Motion".)
 #[test]
 fn six_drones_reach_their_goals_without_coming_closer_than_2r_and_land() {
-    let fleet = six("orca");
-    let method = configured_method(&fleet.planner).unwrap();
+    let fleet = six("rpf");
+    let shipped = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/rpf.onnx");
+    let policy = std::sync::Arc::new(rpf_planner::load_policy(&shipped).unwrap().fast);
+    let method = method_with_policy(&fleet.planner, Some(policy)).unwrap();
     let r = fleet.planner.params.safety_radius;
     let mut f = Flight::new(fleet, method);
     f.take_off();

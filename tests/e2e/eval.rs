@@ -5,7 +5,8 @@ use serde_json::Value;
 
 use crate::{rpf, stderr};
 
-const FIELDS: [&str; 13] = [
+const FIELDS: [&str; 14] = [
+    "family",
     "scenario",
     "method",
     "seed",
@@ -276,4 +277,84 @@ fn the_lab_6_scenario_is_the_default_fleet() {
         (arena.min, arena.max),
         ([fleet.arena.min.x, fleet.arena.min.y], [fleet.arena.max.x, fleet.arena.max.y])
     );
+}
+
+/// `rpf eval --suite` runs every member of the suite for every method and writes one table
+/// per family; every record names its family. Family names also work with `--scenario`,
+/// and a bad suite, a bad family name or a layout that cannot be made passable is refused
+/// as bad input before any run.
+#[test]
+fn a_suite_runs_every_family_and_writes_a_table_for_each() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let args = ["eval", "--suite", "smoke", "--method", "apf", "--method", "orca", "--seeds", "1", "--out"];
+    let o = rpf(dir.path(), &[&args[..], &[out.to_str().unwrap()]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let families = ["circle-4-r1", "door-4-w0.8", "clutter-4-w5-o4"];
+    let recs = records(&out);
+    assert_eq!(recs.len(), families.len() * 2);
+    for r in &recs {
+        assert!(families.contains(&r["family"].as_str().unwrap()), "{r}");
+        assert_eq!(r["family"], r["scenario"]);
+        assert_eq!(r["seed"], 0);
+    }
+    let md = std::fs::read_to_string(out.join("results.md")).unwrap();
+    assert!(md.contains("Suite `smoke`: 3 families"), "{md}");
+    for f in families {
+        let table =
+            md.split(&format!("\n### {f}\n")).nth(1).unwrap_or_else(|| panic!("no table for {f}: {md}"));
+        let table = table.split("\n### ").next().unwrap();
+        assert!(
+            table.contains("| method | runs | success | arrived | robot contacts | obstacle contacts |"),
+            "{table}"
+        );
+        for m in ["apf", "orca"] {
+            assert!(table.contains(&format!("\n| {m} | 1 | ")), "{f} {m}: {table}");
+            assert!(out.join(format!("{f}-{m}.svg")).exists(), "{f}-{m}.svg");
+        }
+    }
+    // ORCA brings both groups through the door without a contact.
+    assert!(md.contains("| door-4-w0.8 | orca | 1 | 1/1 | 4/4 |"), "{md}");
+
+    let o = rpf(
+        dir.path(),
+        &[
+            "eval",
+            "--scenario",
+            "line-4-s1",
+            "--method",
+            "orca",
+            "--seeds",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(records(&out).len(), 1);
+    for (args, says) in [
+        (
+            &["eval", "--suite", "nope", "--method", "apf"][..],
+            "no suite `nope`; the suites are paper, generalisation",
+        ),
+        (&["eval", "--scenario", "door-5-w1", "--method", "apf"][..], "N must be a multiple of 2"),
+        (
+            &["eval", "--scenario", "clutter-8-w3-o40", "--method", "apf", "--seeds", "1"][..],
+            "no passable layout",
+        ),
+        (&["eval", "--suite", "smoke", "--method", "apf", "--seeds", "0"][..], "--seeds must be at least 1"),
+    ] {
+        let o = rpf(dir.path(), args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
+    }
+}
+
+/// The suites keep out the arenas `rpf train` flies by default, so they must be the ones
+/// the suites know as training arenas.
+#[test]
+fn the_suites_know_the_training_arenas() {
+    for method in [rpf_train::TrainMethod::Rpf, rpf_train::TrainMethod::Ppo] {
+        assert_eq!(rpf_train::TrainConfig::paper(method).arenas, rpf_sim::scenario::suite::TRAINING);
+    }
 }

@@ -1,6 +1,7 @@
 //! End-to-end tests: the `rpf` binary as a user runs it.
 
 mod check;
+mod crowd;
 mod eval;
 mod mocap;
 mod sim;

@@ -378,3 +378,59 @@ fn a_sped_up_dry_run_flies_and_replays_at_its_speed() {
         "{out}"
     );
 }
+
+/// The fastest speed `rpf sim` accepts on the default fleet (`rpf::runtime::sim::max_speed`).
+const LARGEST_SPEED: &str = "20";
+
+#[test]
+#[ignore = "needs a release build: a debug station cannot keep up with 20x (CI's release pass runs it)"]
+fn a_dry_run_at_the_largest_speed_is_the_real_time_flight_sooner_over() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = sim(dir.path(), &["--no-record", "--quiet", "--speed", LARGEST_SPEED]);
+    let (status, log) = run.wait(Duration::from_secs(60));
+    assert_eq!(status.code(), Some(0), "{log}");
+    let s = summary(&dir.path().join("summary.json"));
+    assert_eq!((s["arrived"].clone(), s["landed"].clone()), (6.into(), 6.into()), "{s:#}");
+    assert_eq!(s["collisions"], 0, "{s:#}");
+    assert!(s["min_separation_m"].as_f64().unwrap() >= 0.2, "{s:#}");
+    // The real-time flight takes 15–20 s (README); a sped-up one is the same flight.
+    let flown = s["duration_s"].as_f64().unwrap();
+    assert!((10.0..40.0).contains(&flown), "{flown} s: {s:#}");
+}
+
+#[test]
+fn a_speed_beyond_the_limit_is_refused_with_its_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = crate::rpf(
+        dir.path(),
+        &["sim", repo("fleet.toml").to_str().unwrap(), "--no-record", "--speed", "21"],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("--speed 21: at most 20") && e.contains("simulated time"), "{e}");
+    // A fleet whose poses go stale sooner has a lower limit, and is told why.
+    let fleet = edited_fleet(dir.path(), "pose_stale_s = 0.1 ", "pose_stale_s = 0.05 ");
+    let o = crate::rpf(dir.path(), &["sim", fleet.to_str().unwrap(), "--no-record", "--speed", "12"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("at most 10") && e.contains("pose_stale_s"), "{e}");
+}
+
+#[test]
+fn a_fleet_brought_down_by_failsafes_ends_and_exits_1() {
+    // Every battery runs flat within seconds: each drone lands through the failsafe, none
+    // arrives, and the run ends once the last one is down, at the largest speed too.
+    let dir = tempfile::tempdir().unwrap();
+    let mut args = vec!["--no-record", "--quiet", "--speed", LARGEST_SPEED];
+    let lives: Vec<String> = (1..=6).map(|k| format!("cf{k}:5")).collect();
+    for life in &lives {
+        args.extend_from_slice(&["--battery-life", life]);
+    }
+    let run = sim(dir.path(), &args);
+    let (status, log) = run.wait(Duration::from_secs(60));
+    assert_eq!(status.code(), Some(1), "{log}");
+    let s = summary(&dir.path().join("summary.json"));
+    assert_eq!((s["arrived"].clone(), s["landed"].clone()), (0.into(), 6.into()), "{s:#}");
+    // Well within the 60 s time limit `sim` sets: the flight ended when the drones were down.
+    assert!(s["duration_s"].as_f64().unwrap() < 40.0, "{s:#}");
+}

@@ -6,8 +6,9 @@
 //! answers and log samples, and deliver those to crazyflie-lib when they arrive. Time is
 //! tokio's clock (so tests may pause it), measured from the connection's creation, which
 //! is the simulated drone's boot. A radio made [`LoopbackRadio::with_speed`] runs its drones'
-//! firmware that many times faster than tokio's clock (a sped-up dry run); the radio's
-//! airtime stays in real time.
+//! firmware and its own airtime that many times faster than tokio's clock (a sped-up dry
+//! run): a packet takes the same share of a simulated second as of a real one, so a
+//! sped-up flight loads its radio as the real-time one does.
 
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
@@ -24,24 +25,72 @@ use super::radio::{Direction, RadioConfig, RadioModel, RadioStats};
 /// crazyflie-link's default `timeout` (1000 ms without an ack).
 pub const LINK_TIMEOUT: Duration = Duration::from_millis(1000);
 
+/// Where a loopback radio reads the time: as time since some epoch, never going backwards.
+/// A dry run passes its simulated world's clock, which stands still while the machine
+/// stalls ([`LoopbackRadio::with_clock`]).
+pub type ClockFn = Arc<dyn Fn() -> Duration + Send + Sync>;
+
 /// One simulated Crazyradio shared by several loopback drones.
 #[derive(Clone)]
 pub struct LoopbackRadio {
     model: Arc<Mutex<RadioModel>>,
+    clock: Clock,
+}
+
+/// A radio's time source and speed: tokio's clock by default, so tests may pause it.
+#[derive(Clone)]
+struct Clock {
     epoch: Instant,
+    source: Option<(ClockFn, Duration)>,
     speed: f64,
+}
+
+impl Clock {
+    /// Source time since the radio's creation, unscaled.
+    fn raw(&self) -> Duration {
+        match &self.source {
+            Some((f, base)) => f().saturating_sub(*base),
+            None => self.epoch.elapsed(),
+        }
+    }
+
+    /// Simulated time since raw time `start`.
+    fn since(&self, start: Duration) -> Duration {
+        faster(self.raw().saturating_sub(start), self.speed)
+    }
+
+    /// The tokio instant at which [`Self::since`]`(start)` reaches `at`, as the clock runs
+    /// now; a year ahead (never, for a simulation) if it cannot be told. Computed anew after
+    /// every wake-up, so a source that stood still moves it on.
+    fn instant(&self, start: Duration, at: Duration) -> Instant {
+        const FAR: Duration = Duration::from_secs(86_400 * 365);
+        let ahead = at.saturating_sub(self.since(start));
+        let real = Duration::try_from_secs_f64(ahead.as_secs_f64() / self.speed).unwrap_or(FAR);
+        Instant::now().checked_add(real).unwrap_or_else(|| Instant::now() + FAR)
+    }
 }
 
 impl LoopbackRadio {
     /// A radio with the given airtime model.
     pub fn new(config: RadioConfig) -> Self {
-        Self { model: Arc::new(Mutex::new(RadioModel::new(config))), epoch: Instant::now(), speed: 1.0 }
+        let clock = Clock { epoch: Instant::now(), source: None, speed: 1.0 };
+        Self { model: Arc::new(Mutex::new(RadioModel::new(config))), clock }
     }
 
-    /// The drones this radio connects run their firmware `speed` times faster than real
-    /// time (positive and finite; anything else is taken as 1).
+    /// The drones this radio connects run their firmware, and the radio its airtime,
+    /// latency and link timeout, `speed` times faster than real time (positive and finite;
+    /// anything else is taken as 1).
     pub fn with_speed(mut self, speed: f64) -> Self {
-        self.speed = if speed.is_finite() && speed > 0.0 { speed } else { 1.0 };
+        self.clock.speed = if speed.is_finite() && speed > 0.0 { speed } else { 1.0 };
+        self
+    }
+
+    /// The radio and its drones read `clock` instead of tokio's (then scaled by the speed):
+    /// a dry run's world shares one clock, so its simulated Motive, radios and drones agree
+    /// on the time, and a stall of the machine stops them all alike.
+    pub fn with_clock(mut self, clock: ClockFn) -> Self {
+        let base = clock();
+        self.clock.source = Some((clock, base));
         self
     }
 
@@ -50,8 +99,9 @@ impl LoopbackRadio {
         self.model.lock().unwrap_or_else(|p| p.into_inner())
     }
 
+    /// The radio's clock: simulated time since its creation.
     fn now(&self) -> Duration {
-        self.epoch.elapsed()
+        self.clock.since(Duration::ZERO)
     }
 
     /// The radio's statistics now.
@@ -64,7 +114,7 @@ impl LoopbackRadio {
     /// tokio runtime: the driver task is spawned here.
     pub fn connect(&self, firmware: SimFirmware) -> (crazyflie_link::Connection, LoopbackDrone) {
         let firmware = Arc::new(Mutex::new(firmware));
-        let boot = Instant::now();
+        let boot = self.clock.raw();
         let (up_tx, up_rx) = mpsc::unbounded_channel();
         let (down_tx, down_rx) = mpsc::unbounded_channel();
         let (status_tx, status_rx) = watch::channel(ConnectionStatus::Connected);
@@ -86,7 +136,7 @@ impl LoopbackRadio {
             radio: self.clone(),
             task: tokio::sync::Mutex::new(Some(task)),
         };
-        let drone = LoopbackDrone { firmware, power: Arc::new(power_tx), boot, speed: self.speed };
+        let drone = LoopbackDrone { firmware, power: Arc::new(power_tx), boot, clock: self.clock.clone() };
         (crazyflie_link::Connection::new(Box::new(connection)), drone)
     }
 }
@@ -96,8 +146,8 @@ impl LoopbackRadio {
 pub struct LoopbackDrone {
     firmware: Arc<Mutex<SimFirmware>>,
     power: Arc<watch::Sender<bool>>,
-    boot: Instant,
-    speed: f64,
+    boot: Duration,
+    clock: Clock,
 }
 
 impl LoopbackDrone {
@@ -105,7 +155,7 @@ impl LoopbackDrone {
     /// (the driver only advances it when packets or log samples are due).
     pub fn with<R>(&self, f: impl FnOnce(&mut SimFirmware) -> R) -> R {
         let mut fw = self.firmware.lock().unwrap_or_else(|p| p.into_inner());
-        fw.drone_mut().advance(self.boot.elapsed().mul_f64(self.speed));
+        fw.drone_mut().advance(self.clock.since(self.boot));
         f(&mut fw)
     }
 
@@ -119,7 +169,7 @@ impl LoopbackDrone {
 struct Driver {
     radio: LoopbackRadio,
     firmware: Arc<Mutex<SimFirmware>>,
-    boot: Instant,
+    boot: Duration,
     up_rx: mpsc::UnboundedReceiver<Vec<u8>>,
     down_tx: mpsc::UnboundedSender<Packet>,
     power: watch::Receiver<bool>,
@@ -133,13 +183,16 @@ impl Driver {
         let mut power_switch = true;
         let reason = loop {
             if !*self.power.borrow() {
-                tokio::time::sleep(LINK_TIMEOUT).await;
+                let off = self.radio.clock.since(self.boot);
+                while self.radio.clock.since(self.boot) < off + LINK_TIMEOUT {
+                    tokio::time::sleep_until(self.radio.clock.instant(self.boot, off + LINK_TIMEOUT)).await;
+                }
                 break format!(
                     "no acknowledgement for {} ms: the simulated Crazyflie is off",
                     LINK_TIMEOUT.as_millis()
                 );
             }
-            let now = self.boot.elapsed().mul_f64(self.radio.speed);
+            let now = self.radio.clock.since(self.boot);
             let radio_now = self.radio.now();
             // Deliver what has arrived, run the firmware, book its answers.
             {
@@ -166,9 +219,9 @@ impl Driver {
             }
             let firmware_due = self.firmware.lock().unwrap_or_else(|p| p.into_inner()).poll_timeout();
             let next = [
-                uplink.front().map(|(at, _)| self.radio.epoch + *at),
-                downlink.front().map(|(at, _)| self.radio.epoch + *at),
-                firmware_due.map(|at| self.boot + at.div_f64(self.radio.speed)),
+                uplink.front().map(|(at, _)| self.radio.clock.instant(Duration::ZERO, *at)),
+                downlink.front().map(|(at, _)| self.radio.clock.instant(Duration::ZERO, *at)),
+                firmware_due.map(|at| self.radio.clock.instant(self.boot, at)),
             ]
             .into_iter()
             .flatten()
@@ -195,6 +248,11 @@ impl Driver {
     fn finish(self, reason: String) {
         let _ = self.status.send(ConnectionStatus::Disconnected(reason));
     }
+}
+
+/// Tokio's `elapsed` on a clock `speed` times faster (saturating: a clock cannot overflow).
+fn faster(elapsed: Duration, speed: f64) -> Duration {
+    Duration::try_from_secs_f64(elapsed.as_secs_f64() * speed).unwrap_or(Duration::MAX)
 }
 
 async fn sleep_until(at: Option<Instant>) {

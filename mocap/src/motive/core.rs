@@ -28,6 +28,12 @@ pub struct Occlusion {
     pub until: Duration,
 }
 
+/// The slowest server clock, in server seconds per real second.
+pub const MIN_SPEED: f64 = 0.01;
+/// The fastest server clock: 360 Hz at 100× is 36 000 datagrams a second, about what a
+/// loopback socket and one decoding client sustain.
+pub const MAX_SPEED: f64 = 100.0;
+
 /// What goes wrong between the true scene and the client, all off by default.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Impairments {
@@ -68,6 +74,13 @@ pub struct MotiveConfig {
     pub client_timeout: Duration,
     /// Noise, occlusion, loss and latency.
     pub impairments: Impairments,
+    /// Server seconds per real second: 1 for a live stand-in for Motive, more for a
+    /// sped-up dry run, whose simulated drones live on a clock that many times faster. The
+    /// server keeps `rate_hz` frames per second of *its* clock (so `rate_hz × speed` a
+    /// real second: a sped-up flight sees the same pose rate as a real one), and every
+    /// time above (occlusions, latency, frame timestamps) is server time. Only
+    /// `client_timeout` stays real time, as clients send their keepalives on theirs.
+    pub speed: f64,
 }
 
 impl MotiveConfig {
@@ -83,6 +96,7 @@ impl MotiveConfig {
             clock_hz: 10_000_000,
             client_timeout: Duration::from_secs(3),
             impairments: Impairments::default(),
+            speed: 1.0,
         }
     }
 
@@ -94,6 +108,12 @@ impl MotiveConfig {
             return Err(Error::Config(format!(
                 "simulated Motive streams NatNet 3.0 or 4.1, not {}",
                 self.version
+            )));
+        }
+        if !(self.speed.is_finite() && (MIN_SPEED..=MAX_SPEED).contains(&self.speed)) {
+            return Err(Error::Config(format!(
+                "speed {} is outside {MIN_SPEED}–{MAX_SPEED} (server seconds per real second)",
+                self.speed
             )));
         }
         let i = &self.impairments;
@@ -263,7 +283,11 @@ impl MotiveCore {
     pub fn handle_tick(&mut self, now: Duration) -> Result<(), Error> {
         self.frame_number = self.frame_number.wrapping_add(1);
         self.counters.frames += 1;
-        let timeout = self.config.client_timeout;
+        // Keepalives come on the client's clock, which is real time: in server time the
+        // silence allowed is `speed` times as long.
+        let timeout =
+            Duration::try_from_secs_f64(self.config.client_timeout.as_secs_f64() * self.config.speed)
+                .unwrap_or(Duration::MAX);
         let before = self.clients.len();
         self.clients.retain(|_, seen| now.saturating_sub(*seen) <= timeout);
         self.counters.clients_timed_out += (before - self.clients.len()) as u64;

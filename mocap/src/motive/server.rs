@@ -2,10 +2,11 @@
 
 use std::net::{IpAddr, SocketAddr};
 use std::sync::{Arc, Mutex};
+use std::time::Duration;
 
 use tokio::net::UdpSocket;
 use tokio::task::JoinHandle;
-use tokio::time::{Instant, MissedTickBehavior};
+use tokio::time::Instant;
 
 use super::{MotiveConfig, MotiveCore, MotiveCounters, Scene};
 use crate::net::socket_error;
@@ -24,6 +25,18 @@ impl SimMotive {
     /// leave through the interface of `command`'s IP with multicast loopback on, so clients
     /// on the same host (127.0.0.1 in tests) receive them.
     pub async fn spawn(config: MotiveConfig, scene: impl Scene, command: SocketAddr) -> Result<Self, Error> {
+        Self::spawn_with_clock(config, scene, command, crate::Clock::system()).await
+    }
+
+    /// As [`Self::spawn`], its time read from `clock`: server time is `clock`'s time since
+    /// the start, times `config.speed`. A dry run passes its simulated world's clock, which
+    /// every part of that world reads, so they all see the same time.
+    pub async fn spawn_with_clock(
+        config: MotiveConfig,
+        scene: impl Scene,
+        command: SocketAddr,
+        clock: crate::Clock,
+    ) -> Result<Self, Error> {
         let mut core = MotiveCore::new(config, Box::new(scene))?;
         let cmd =
             UdpSocket::bind(command).await.map_err(|e| socket_error("bind command socket", command, e))?;
@@ -43,21 +56,33 @@ impl SimMotive {
         let counters = Arc::new(Mutex::new(MotiveCounters::default()));
         let shared = counters.clone();
         let task = tokio::spawn(async move {
-            let start = Instant::now();
-            let mut ticks = tokio::time::interval(core.period());
-            ticks.set_missed_tick_behavior(MissedTickBehavior::Skip);
+            let clock = ServerClock { start: clock.now(), clock, speed: core.config().speed };
+            let period = core.period();
+            // Server time of the next frame: frames are produced on the server's clock, in
+            // bursts when the real period is shorter than the timer's millisecond.
+            let mut next = Duration::ZERO;
             let mut buf = vec![0u8; 65_536];
             loop {
-                let next_frame = core.poll_frame_timeout().map(|d| start + d);
+                let next_frame = core.poll_frame_timeout().map(|d| clock.instant(d));
                 tokio::select! {
-                    at = ticks.tick() => {
-                        if let Err(e) = core.handle_tick(at - start) {
-                            tracing::error!("simulated Motive: {e}");
+                    () = tokio::time::sleep_until(clock.instant(next)) => {
+                        let now = clock.now();
+                        let mut burst = 0;
+                        while next <= now {
+                            // A server that fell behind (the machine stalled) skips frames
+                            // rather than flooding the client with old ones, as Motive does.
+                            if burst < MAX_BURST
+                                && let Err(e) = core.handle_tick(next)
+                            {
+                                tracing::error!("simulated Motive: {e}");
+                            }
+                            burst += 1;
+                            next += period;
                         }
                     }
                     got = cmd.recv_from(&mut buf) => match got {
                         Ok((n, from)) => {
-                            if let Err(e) = core.handle_datagram(start.elapsed(), from, &buf[..n]) {
+                            if let Err(e) = core.handle_datagram(clock.now(), from, &buf[..n]) {
                                 tracing::debug!("simulated Motive: request from {from}: {e}");
                             }
                         }
@@ -70,7 +95,7 @@ impl SimMotive {
                         tracing::debug!("simulated Motive: reply to {}: {e}", reply.destination);
                     }
                 }
-                while let Some((bytes, destinations)) = core.poll_frame(start.elapsed()) {
+                while let Some((bytes, destinations)) = core.poll_frame(clock.now()) {
                     for to in destinations {
                         if let Err(e) = data.send_to(&bytes, to).await {
                             tracing::debug!("simulated Motive: frame to {to}: {e}");
@@ -101,6 +126,37 @@ impl Drop for SimMotive {
         self.task.abort();
     }
 }
+
+/// Frames produced at most per wake-up: a burst covers the timer's granularity (a
+/// millisecond, several frames at a high speed), not a stall of the whole machine.
+const MAX_BURST: u32 = 16;
+
+/// The server's clock: its source's time since the start, times the configured speed.
+struct ServerClock {
+    clock: crate::Clock,
+    start: Duration,
+    speed: f64,
+}
+
+impl ServerClock {
+    /// Server time now.
+    fn now(&self) -> Duration {
+        let elapsed = self.clock.now().saturating_sub(self.start);
+        Duration::try_from_secs_f64(elapsed.as_secs_f64() * self.speed).unwrap_or(Duration::MAX)
+    }
+
+    /// The tokio instant at which server time reaches `at`, as the clock runs now (far in
+    /// the future if it cannot be told). Read again after each wake-up: a source that
+    /// stood still (a dry run's clock during a stall) moves the instant on.
+    fn instant(&self, at: Duration) -> Instant {
+        let ahead = at.saturating_sub(self.now());
+        let real = Duration::try_from_secs_f64(ahead.as_secs_f64() / self.speed).unwrap_or(FAR);
+        Instant::now().checked_add(real).unwrap_or_else(|| Instant::now() + FAR)
+    }
+}
+
+/// Far enough ahead to mean never, near enough for every platform's `Instant`.
+const FAR: Duration = Duration::from_secs(86_400 * 365);
 
 async fn sleep_until(at: Option<Instant>) {
     match at {

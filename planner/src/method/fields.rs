@@ -32,27 +32,28 @@ fn check(method: &'static str, policy: &FastPolicy, expected: PolicyKind) -> Res
     }
 }
 
-/// The paper's reinforced potential field.
+/// The paper's reinforced potential field, exactly as the paper flies it (`rpf-paper`):
+/// the product's [`super::Rpf`] builds on it.
 #[derive(Clone, Debug)]
-pub struct Rpf {
+pub struct RpfPaper {
     policy: Arc<FastPolicy>,
     sampling: Sampling,
     /// Robot i's offsets, for [`Sampling::Correlated`].
     noise: Vec<RawNoise>,
 }
 
-impl Rpf {
+impl RpfPaper {
     /// RPF steered by the mean of a [`PolicyKind::Gains`] policy (shared between drones:
     /// parameter sharing, as in the paper).
     pub fn new(policy: Arc<FastPolicy>) -> Result<Self, KindMismatch> {
-        Rpf::with_sampling(policy, Sampling::Mean)
+        RpfPaper::with_sampling(policy, Sampling::Mean)
     }
 
     /// RPF reading its gains as `sampling` says. A robot's random stream is made at its
     /// first tick, or before with [`Method::reserve`].
     pub fn with_sampling(policy: Arc<FastPolicy>, sampling: Sampling) -> Result<Self, KindMismatch> {
         check("rpf", &policy, PolicyKind::Gains)?;
-        Ok(Rpf { policy, sampling, noise: Vec::new() })
+        Ok(RpfPaper { policy, sampling, noise: Vec::new() })
     }
 
     /// How it reads its gains.
@@ -61,10 +62,10 @@ impl Rpf {
     }
 }
 
-impl Method for Rpf {
-    fn plan(&mut self, params: &Params, s: &Situation<'_>) -> Command {
-        let nearest = s.obstacles.nearest(&s.me.position);
-        let obs = Observation::new(params, s, nearest.as_ref());
+impl RpfPaper {
+    /// The gains (η, λ) of `s.me` this tick, its nearest obstacle surface `nearest` given.
+    pub fn gains(&mut self, params: &Params, s: &Situation<'_>, nearest: Option<&Surface>) -> (f64, f64) {
+        let obs = Observation::new(params, s, nearest);
         let mut raw = self.policy.forward_raw(&obs);
         if let Sampling::Correlated(c) = self.sampling {
             self.reserve(s.robot + 1);
@@ -74,7 +75,15 @@ impl Method for Rpf {
             }
         }
         let y = PolicyKind::Gains.squash(&raw);
-        rpf_command(params, s, nearest.as_ref(), f64::from(y[0]), f64::from(y[1]))
+        (f64::from(y[0]), f64::from(y[1]))
+    }
+}
+
+impl Method for RpfPaper {
+    fn plan(&mut self, params: &Params, s: &Situation<'_>) -> Command {
+        let nearest = s.obstacles.nearest(&s.me.position);
+        let (eta, lambda) = self.gains(params, s, nearest.as_ref());
+        rpf_command(params, s, nearest.as_ref(), eta, lambda)
     }
 
     fn reserve(&mut self, robots: usize) {
@@ -88,7 +97,7 @@ impl Method for Rpf {
 
 /// RPF's decision for given gains: APF with soft wall-following. `nearest` is the
 /// nearest obstacle surface of `s.me` (the caller has it from building the observation).
-/// Trainers call this with sampled gains; [`Rpf`] with its policy's.
+/// Trainers call this with sampled gains; [`RpfPaper`] with its policy's.
 pub fn rpf_command(
     params: &Params,
     s: &Situation<'_>,
@@ -191,7 +200,7 @@ mod tests {
         let obstacles = Obstacles::new(vec![Obstacle::Circle { center: Vec2::new(0.4, 0.0), radius: 0.25 }]);
         let me = RobotState::facing(Vec2::zeros(), Vec2::new(5.0, 0.0));
         let s = Situation { robot: 0, me, goal: Vec2::new(5.0, 0.0), obstacles: &obstacles, others: &[] };
-        let c = Rpf::new(policy.clone()).unwrap().plan(&params, &s);
+        let c = RpfPaper::new(policy.clone()).unwrap().plan(&params, &s);
         let (eta, lambda) = c.info.gains.unwrap();
         assert!((0.0..=0.1).contains(&eta) && (0.0..=5.0).contains(&lambda));
         assert!(matches!(c.info.area, Some(Area::A | Area::B)));
@@ -206,7 +215,7 @@ mod tests {
     }
 
     /// The gains of robot `robot` over `ticks` ticks of the same situation.
-    fn gains_over(rpf: &mut Rpf, robot: usize, ticks: usize) -> Vec<(f64, f64)> {
+    fn gains_over(rpf: &mut RpfPaper, robot: usize, ticks: usize) -> Vec<(f64, f64)> {
         let params = Params::default();
         let me = RobotState::facing(Vec2::zeros(), Vec2::new(5.0, 0.0));
         let others = [RobotState::at_rest(Vec2::new(1.5, 0.3), 2.0)];
@@ -223,10 +232,10 @@ mod tests {
     #[test]
     fn sampled_rpf_draws_per_robot_around_the_mean_and_repeats_with_its_seed() {
         let policy = Arc::new(FastPolicy::new(&PolicyWeights::random(PolicyKind::Gains, 3)));
-        let mean = gains_over(&mut Rpf::new(policy.clone()).unwrap(), 0, 1)[0];
+        let mean = gains_over(&mut RpfPaper::new(policy.clone()).unwrap(), 0, 1)[0];
         let sampled = |seed| {
             let c = Correlated::new(Some([-1.5, -1.5]), 5.0, 0.1, seed).unwrap();
-            let mut rpf = Rpf::with_sampling(policy.clone(), Sampling::Correlated(c)).unwrap();
+            let mut rpf = RpfPaper::with_sampling(policy.clone(), Sampling::Correlated(c)).unwrap();
             rpf.reserve(2);
             rpf
         };
@@ -269,7 +278,7 @@ mod tests {
     #[test]
     fn methods_refuse_the_wrong_kind_of_policy() {
         let turn = Arc::new(FastPolicy::new(&PolicyWeights::random(PolicyKind::Turn, 0)));
-        let err = Rpf::new(turn).unwrap_err();
+        let err = RpfPaper::new(turn).unwrap_err();
         assert_eq!(err.to_string(), "the rpf method needs a `gains` policy, got a `turn` one");
         let gains = Arc::new(FastPolicy::new(&PolicyWeights::random(PolicyKind::Gains, 0)));
         assert!(Ppo::new(gains).is_err());

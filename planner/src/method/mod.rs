@@ -1,17 +1,22 @@
 //! The four planners the paper compares, behind one trait and chosen by name.
 //!
-//! * [`Rpf`]: the paper's method: a policy sets (η, λ) every tick, then APF with soft
+//! * [`RpfPaper`]: the paper's method: a policy sets (η, λ) every tick, then APF with soft
 //!   wall-following.
+//! * [`Rpf`]: the product's planner: the paper's method with goal relief, unsticking and the
+//!   safety layer ([`crate::shield`]); what the station flies by default.
 //! * [`Apf`]: the paper's vanilla APF: fixed η = 0.05, λ = 2, the plain force sum.
 //! * [`Ppo`]: the paper's vanilla PPO: a policy turns the current velocity,
 //!   `F = norm(v + a v⊥)`.
-//! * [`Orca`]: ORCA (reciprocal velocity obstacles) from `dodgy_2d`, as the outside baseline.
+//! * [`Orca`]: ORCA (optimal reciprocal collision avoidance) with RVO2's reciprocity, on
+//!   `dodgy_2d`'s lines, as the outside baseline.
 
 mod fields;
 mod orca;
+mod rpf;
 
-pub use fields::{Apf, KindMismatch, Ppo, Rpf, rpf_command, turn_command};
+pub use fields::{Apf, KindMismatch, Ppo, RpfPaper, rpf_command, turn_command};
 pub use orca::{Orca, OrcaOptions};
+pub use rpf::{Rpf, RpfOptions, Shielded};
 
 use crate::geometry::Vec2;
 use crate::params::Params;
@@ -41,6 +46,10 @@ pub struct Info {
     pub turn: Option<f64>,
     /// The robot had arrived and holds still.
     pub arrived: bool,
+    /// The safety layer changed the planned velocity.
+    pub shielded: bool,
+    /// The robot is detouring to get unstuck ([`Rpf`]).
+    pub detour: bool,
 }
 
 impl Command {
@@ -59,6 +68,13 @@ impl Command {
         let n = force.norm();
         let dir = if n > 1e-12 && n.is_finite() { force / n } else { me.direction() };
         Command { velocity: dir * params.speed, heading: dir.y.atan2(dir.x), info }
+    }
+
+    /// Fly `velocity` as it is; the heading follows it, or stays while the robot (nearly)
+    /// stops, so the observation's frame does not spin on rounding noise.
+    pub fn flying(me: &RobotState, velocity: Vec2, info: Info) -> Self {
+        let heading = if velocity.norm() > 1e-6 { velocity.y.atan2(velocity.x) } else { me.heading };
+        Command { velocity, heading, info }
     }
 }
 
@@ -101,15 +117,18 @@ pub enum MethodName {
     Apf,
     /// [`Ppo`].
     Ppo,
-    /// [`Rpf`].
+    /// [`Rpf`], the product's planner.
     Rpf,
+    /// [`RpfPaper`], the paper's method as published.
+    RpfPaper,
     /// [`Orca`].
     Orca,
 }
 
 impl MethodName {
     /// Every method, in the order results are reported.
-    pub const ALL: [MethodName; 4] = [MethodName::Apf, MethodName::Ppo, MethodName::Rpf, MethodName::Orca];
+    pub const ALL: [MethodName; 5] =
+        [MethodName::Apf, MethodName::Ppo, MethodName::RpfPaper, MethodName::Rpf, MethodName::Orca];
 
     /// The name on the command line.
     pub const fn as_str(self) -> &'static str {
@@ -117,13 +136,14 @@ impl MethodName {
             MethodName::Apf => "apf",
             MethodName::Ppo => "ppo",
             MethodName::Rpf => "rpf",
+            MethodName::RpfPaper => "rpf-paper",
             MethodName::Orca => "orca",
         }
     }
 
     /// Whether the method needs a trained policy file.
     pub const fn needs_policy(self) -> bool {
-        matches!(self, MethodName::Ppo | MethodName::Rpf)
+        matches!(self, MethodName::Ppo | MethodName::Rpf | MethodName::RpfPaper)
     }
 }
 
@@ -140,6 +160,6 @@ impl std::str::FromStr for MethodName {
         MethodName::ALL
             .into_iter()
             .find(|m| m.as_str() == s)
-            .ok_or_else(|| format!("unknown method `{s}`: expected one of apf, ppo, rpf, orca"))
+            .ok_or_else(|| format!("unknown method `{s}`: expected one of apf, ppo, rpf-paper, rpf, orca"))
     }
 }

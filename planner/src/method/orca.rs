@@ -1,16 +1,26 @@
-//! ORCA through `dodgy_2d`'s per-agent `compute_avoiding_velocity`, with our own neighbour
-//! search.
+//! ORCA as RVO2 runs it: `dodgy_2d`'s ORCA lines, corrected to RVO2's reciprocity, solved by
+//! this crate's linear program ([`crate::shield::lp`]), with our own neighbour search.
 //!
-//! `dodgy_2d::Simulator` is not used: its neighbour filter keeps the *far* agents and it
-//! passes no obstacles. The per-agent call is a faithful port of RVO2's `Agent.cc`.
+//! `dodgy_2d` 0.5.5 builds the ORCA half-plane of a neighbour whose velocity obstacle the
+//! relative velocity is outside of through `v + u` (the agent takes the whole correction);
+//! RVO2's `Agent.cc` and the ORCA paper (van den Berg et al. 2011, eq. 7) always take half,
+//! `v + u/2`. Agents then close in twice as fast as ORCA allows and pass closer. The lines
+//! are taken from dodgy's `debug` output, each neighbour line outside its velocity
+//! obstacle is moved to `v + u/2` (`u`'s sign against the line's normal says which case
+//! dodgy was in), and the program is solved as RVO2 solves it: obstacle lines hard,
+//! neighbour lines relaxed by the third program when they cannot all hold. Obstacle lines
+//! are dodgy's, which follow RVO2's. `dodgy_2d::Simulator` is not used: its neighbour
+//! filter keeps the *far* agents and it passes no obstacles.
 
 use std::borrow::Cow;
 
+use dodgy_2d::debug::{DebugData, Line};
 use dodgy_2d::{Agent, AvoidanceOptions, Obstacle as DodgyObstacle, Vec2 as DVec2};
 
 use super::{Command, Info, Method};
 use crate::geometry::{Obstacle, Obstacles, Vec2};
 use crate::params::Params;
+use crate::shield::lp::{self, HalfPlane};
 use crate::situation::Situation;
 
 /// ORCA's knobs. ORCA's outcome hinges on them (a short horizon freezes a symmetric
@@ -58,6 +68,8 @@ pub struct Orca {
     converted: Obstacles,
     polygons: Vec<DodgyObstacle>,
     agents: Vec<Agent>,
+    planes: Vec<HalfPlane>,
+    scratch: Vec<HalfPlane>,
 }
 
 impl Orca {
@@ -88,6 +100,25 @@ fn polygon(o: &Obstacle, sides: usize) -> DodgyObstacle {
     DodgyObstacle::Closed { vertices }
 }
 
+fn half_plane(line: &Line) -> HalfPlane {
+    HalfPlane {
+        point: Vec2::new(f64::from(line.point.x), f64::from(line.point.y)),
+        direction: Vec2::new(f64::from(line.direction.x), f64::from(line.direction.y)).normalize(),
+    }
+}
+
+/// A neighbour's line through `v + u` moved to RVO2's `v + u/2`, for a line dodgy built from
+/// outside the velocity obstacle; one from inside already has the half.
+///
+/// The line's left normal n is the velocity obstacle's outward normal, and the line passes
+/// through `v + k u` with k = 1 outside (u points into the obstacle, `u·n < 0`) and
+/// k = ½ inside (`u·n > 0`), so the sign of `(point − v)·n` tells the two apart.
+fn reciprocal(plane: HalfPlane, velocity: &Vec2) -> HalfPlane {
+    let normal = Vec2::new(-plane.direction.y, plane.direction.x);
+    let u = plane.point - velocity;
+    if u.dot(&normal) < 0.0 { HalfPlane { point: velocity + u * 0.5, ..plane } } else { plane }
+}
+
 impl Method for Orca {
     fn plan(&mut self, params: &Params, s: &Situation<'_>) -> Command {
         self.convert(s.obstacles);
@@ -112,7 +143,7 @@ impl Method for Orca {
         let preferred =
             if d > 0.0 { to_goal / d * params.speed.min(d / self.options.time_step) } else { Vec2::zeros() };
         let me = agent(&s.me.position, &s.me.velocity);
-        let v = me.compute_avoiding_velocity(
+        let (_, debug) = me.compute_avoiding_velocity_with_debug(
             &neighbours,
             &obstacles,
             dv(&preferred),
@@ -124,7 +155,20 @@ impl Method for Orca {
                 obstacle_time_horizon: self.options.obstacle_time_horizon as f32,
             },
         );
-        let velocity = Vec2::new(f64::from(v.x), f64::from(v.y));
+        // dodgy's lines for the agent as it is (its fallback, pretending the agent stands
+        // still, is its own, not RVO2's): obstacle lines first, then one per neighbour.
+        let lines = match debug {
+            DebugData::Satisfied { constraints } => constraints,
+            DebugData::Fallback { original_constraints, .. } => original_constraints,
+        };
+        let hard = lines.len().saturating_sub(self.agents.len());
+        self.planes.clear();
+        for (k, line) in lines.iter().enumerate() {
+            let plane = half_plane(line);
+            self.planes.push(if k < hard { plane } else { reciprocal(plane, &s.me.velocity) });
+        }
+        let v = lp::solve(&self.planes, hard, params.speed, preferred, &mut self.scratch);
+        let velocity = v;
         let heading = if velocity.norm() > 1e-9 { velocity.y.atan2(velocity.x) } else { s.me.heading };
         Command { velocity, heading, info: Info::default() }
     }
@@ -154,16 +198,38 @@ mod tests {
             heading: std::f64::consts::PI,
             velocity: Vec2::new(-0.5, 0.0),
         };
-        let s = Situation {
-            robot: 0,
-            me,
-            goal: Vec2::new(5.0, 0.0),
-            obstacles: &Obstacles::none(),
-            others: &[other],
-        };
-        let c = Orca::default().plan(&params, &s);
+        let c = Orca::default().plan(&params, &towards_x5(me, &[other]));
         assert!(c.velocity.y.abs() > 0.01, "no sidestep: {:?}", c.velocity);
         assert!(c.velocity.norm() <= 0.5 + 1e-6);
+    }
+
+    /// `me` bound for (5, 0) in an open field among `others`.
+    fn towards_x5<'a>(me: RobotState, others: &'a [RobotState]) -> Situation<'a> {
+        Situation { robot: 0, me, goal: Vec2::new(5.0, 0.0), obstacles: &NONE, others }
+    }
+
+    static NONE: std::sync::LazyLock<Obstacles> = std::sync::LazyLock::new(Obstacles::none);
+
+    /// RVO2's rule by hand. A at rest at the origin, B at rest at (2, 0), radii
+    /// 0.11 + 0.11 = 0.22 m, horizon τ = 10 s: the velocity obstacle's cut-off circle has
+    /// centre (2, 0)/τ = (0.2, 0) and radius 0.22/τ = 0.022. A's relative velocity (0, 0)
+    /// is outside it, nearest the cap: u = (0.2 − 0.022, 0) = (0.178, 0), n = (−1, 0).
+    /// ORCA (eq. 7): (v − (0 + u/2))·n ≥ 0, i.e. v.x ≤ 0.089; dodgy alone gives v.x ≤ 0.178.
+    #[test]
+    fn orca_takes_half_the_correction_outside_the_velocity_obstacle() {
+        let params = Params::default();
+        let me = RobotState::at_rest(Vec2::zeros(), 0.0);
+        let other = RobotState::at_rest(Vec2::new(2.0, 0.0), 0.0);
+        let c = Orca::default().plan(&params, &towards_x5(me, &[other]));
+        assert!((c.velocity - Vec2::new(0.089, 0.0)).norm() < 1e-5, "{:?}", c.velocity);
+        // Inside the obstacle dodgy already takes half: A flying at B at 0.5 m/s, 1 m apart.
+        let me = RobotState { velocity: Vec2::new(0.5, 0.0), ..me };
+        let other = RobotState::at_rest(Vec2::new(1.0, 0.0), 0.0);
+        let plane = reciprocal(HalfPlane::at_least(-Vec2::x(), -0.3), &me.velocity);
+        // The line x ≤ 0.3 seen from v = (0.5, 0): u = (−0.2, 0), n = (−1, 0), u·n > 0: inside.
+        assert_eq!(plane, HalfPlane::at_least(-Vec2::x(), -0.3));
+        let v = Orca::default().plan(&params, &towards_x5(me, &[other])).velocity;
+        assert!(v.x < 0.5 && v.norm() <= 0.5 + 1e-9, "{v:?}");
     }
 
     #[test]

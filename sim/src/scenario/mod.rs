@@ -1,14 +1,19 @@
 //! Scenarios: who starts where, goes where, among which obstacles; TOML files under
-//! `scenarios/` and the paper's four built in by name.
+//! `scenarios/` and the paper's four built in by name; families generated from a name and
+//! a seed ([`family`]) and the suites of them `rpf eval --suite` runs ([`suite`]).
 
 use std::path::{Path, PathBuf};
 
 use rpf_planner::{Params, Vec2};
 use serde::Deserialize;
 
+pub mod family;
 mod layout;
+pub mod suite;
 
+pub use family::Family;
 pub use layout::Layout;
+pub use suite::{SUITES, Source, Suite};
 
 /// The largest start perturbation a scenario may ask for, m: enough to break a perfectly
 /// symmetric start, small enough to change no result but a stalemate.
@@ -73,6 +78,34 @@ pub enum ScenarioError {
         robot: usize,
         /// How often it was tried.
         attempts: usize,
+    },
+    /// A family name that does not parse, or whose parameters break a family's rules.
+    #[error("scenario family `{name}`: {reason}")]
+    Family {
+        /// The name asked for.
+        name: String,
+        /// What is wrong, with the grammar where that helps.
+        reason: String,
+    },
+    /// A random family could not draw a layout that is passable by construction.
+    #[error(
+        "{origin}: seed {seed}: no passable layout in {attempts} draws (the last: {reason}); use fewer robots or obstacles, or a larger arena"
+    )]
+    Unpassable {
+        /// The family.
+        origin: String,
+        /// The seed.
+        seed: u64,
+        /// Layouts drawn.
+        attempts: usize,
+        /// Why the last draw was refused.
+        reason: String,
+    },
+    /// No suite of that name.
+    #[error("no suite `{name}`; the suites are {}", suite::names())]
+    NoSuite {
+        /// The name asked for.
+        name: String,
     },
 }
 
@@ -275,7 +308,7 @@ impl Scenario {
         }
     }
 
-    fn validate(&self) -> Result<(), String> {
+    pub(crate) fn validate(&self) -> Result<(), String> {
         let positive = |what: &str, v: f64| {
             if v.is_finite() && v > 0.0 {
                 Ok(())

@@ -1,0 +1,308 @@
+//! The product's planner (`rpf`): the paper's learned field, made safe and complete on
+//! fleets and layouts it never trained on.
+//!
+//! Four changes to [`RpfPaper`], each for a failure measured on fleets beyond the
+//! paper's (docs/rpf.md, "The product planner"):
+//!
+//! 0. **Repulsion only, scaled.** The field keeps the repelling half of the inter-robot
+//!    force ([`inter_robot_repulsion`]) times [`RpfOptions::inter_robot_scale`]: the
+//!    paper's attraction beyond 2λ sums over every robot in range and knots crowds
+//!    larger than training's; avoiding contact is the shield's job, so the field's term
+//!    only keeps robots comfortably apart. κ = 0.25 was chosen on the training arenas
+//!    alone (docs/rpf.md).
+//! 1. **Goal relief.** Within [`RpfOptions::goal_relief_m`] of its goal, the robot's
+//!    obstacle and inter-robot forces fade as (d_g / relief)², so a goal beside a wall
+//!    or beside an arrived robot is a minimum of the field again (the classic fix of
+//!    potentials that vanish at the goal). Safety near the goal is the shield's job.
+//! 2. **Unsticking.** A robot whose goal distance has not shrunk by
+//!    [`RpfOptions::progress_m`] within [`RpfOptions::stall_s`] turns its planned
+//!    direction to the right by [`RpfOptions::detour_rad`] for [`RpfOptions::detour_s`]:
+//!    robots jammed head-on all turn the same way and circulate past each other, as
+//!    drivers keep right. A detour that brings no progress doubles the next one's turn.
+//! 3. **The shield** ([`Shield`]) under everything: no contact, whatever the policy's gains.
+
+use crate::apf::{Forces, inter_robot_repulsion};
+use crate::geometry::Vec2;
+use crate::params::Params;
+use crate::shield::{Shield, ShieldError, ShieldOptions};
+use crate::situation::Situation;
+use crate::wall::soft_wall_following;
+
+use super::{Command, Info, Method, RpfPaper};
+
+/// The product planner's settings beyond the paper's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RpfOptions {
+    /// The safety layer.
+    pub shield: ShieldOptions,
+    /// Radius around the goal inside which repulsion fades, m.
+    pub goal_relief_m: f64,
+    /// Least shrink of the goal distance that counts as progress, m.
+    pub progress_m: f64,
+    /// Time without progress after which a robot detours, s.
+    pub stall_s: f64,
+    /// How long a detour lasts, s.
+    pub detour_s: f64,
+    /// How far right a detour turns the planned direction, rad.
+    pub detour_rad: f64,
+    /// Factor κ on the field's inter-robot repulsion (the repelling half of F_in): the
+    /// field only keeps robots comfortably apart, the shield keeps them safe.
+    pub inter_robot_scale: f64,
+}
+
+impl Default for RpfOptions {
+    fn default() -> Self {
+        RpfOptions {
+            shield: ShieldOptions::default(),
+            goal_relief_m: 1.0,
+            progress_m: 0.25,
+            stall_s: 4.0,
+            detour_s: 2.0,
+            detour_rad: 0.2,
+            inter_robot_scale: 0.25,
+        }
+    }
+}
+
+impl RpfOptions {
+    /// The same settings for a planner that ticks every `step_s`.
+    pub fn with_step(self, step_s: f64) -> Self {
+        RpfOptions { shield: self.shield.with_step(step_s), ..self }
+    }
+}
+
+/// Within this of an obstacle surface a detour turns at most twice its first turn, m.
+pub const WALL_NEAR_M: f64 = 1.0;
+
+/// One robot's progress towards its goal.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Progress {
+    /// The least goal distance since the last progress, m.
+    best_m: f64,
+    /// Ticks since then.
+    stalled: u32,
+    /// Ticks of detour left.
+    detour: u32,
+    /// Detours since the last progress.
+    failed: u32,
+    /// The turn of the current detour, rad.
+    turn_rad: f64,
+}
+
+impl Progress {
+    const NEW: Progress = Progress { best_m: f64::INFINITY, stalled: 0, detour: 0, failed: 0, turn_rad: 0.0 };
+}
+
+/// The product planner: [`RpfPaper`]'s gains, goal relief, unsticking, and the shield.
+#[derive(Clone, Debug)]
+pub struct Rpf {
+    paper: RpfPaper,
+    shield: Shield,
+    options: RpfOptions,
+    stall_ticks: u32,
+    detour_ticks: u32,
+    progress: Vec<Progress>,
+}
+
+/// Whole ticks in `s` seconds of `step_s` each, at least one and at most a day's worth.
+fn ticks(s: f64, step_s: f64) -> u32 {
+    let n = (s / step_s).round();
+    if n.is_finite() { n.clamp(1.0, 864_000.0) as u32 } else { 1 }
+}
+
+impl Rpf {
+    /// The product planner on top of the paper's `paper` (its policy and sampling).
+    pub fn new(paper: RpfPaper, options: RpfOptions) -> Result<Self, ShieldError> {
+        let check = |what, value: f64, lo: f64, hi: f64, range| {
+            if value.is_finite() && value >= lo && value <= hi {
+                Ok(())
+            } else {
+                Err(ShieldError { what, range, value })
+            }
+        };
+        check("goal_relief_m", options.goal_relief_m, 0.0, 100.0, "in [0, 100] m")?;
+        check("progress_m", options.progress_m, 0.0, 100.0, "in [0, 100] m")?;
+        check("stall_s", options.stall_s, 0.0, 3600.0, "in [0, 3600] s")?;
+        check("detour_s", options.detour_s, 0.0, 3600.0, "in [0, 3600] s")?;
+        check("detour_rad", options.detour_rad, 0.0, std::f64::consts::PI, "in [0, π] rad")?;
+        let shield = Shield::new(options.shield)?;
+        let step = options.shield.step_s;
+        Ok(Rpf {
+            paper,
+            shield,
+            stall_ticks: ticks(options.stall_s, step),
+            detour_ticks: ticks(options.detour_s, step),
+            options,
+            progress: Vec::new(),
+        })
+    }
+
+    /// Its settings.
+    pub fn options(&self) -> RpfOptions {
+        self.options
+    }
+
+    /// The paper's method underneath.
+    pub fn paper(&self) -> &RpfPaper {
+        &self.paper
+    }
+
+    /// Updates robot `robot`'s progress; how far right it turns this tick, if it detours.
+    /// Each detour that does not bring progress doubles the next one's turn, up to 90° in
+    /// the open and twice the first turn within [`WALL_NEAR_M`] of an obstacle: a small
+    /// turn frees most jams, an exactly symmetric ring of robots needs a wide one.
+    fn detour(&mut self, robot: usize, goal_m: f64, near_wall: bool) -> Option<f64> {
+        self.reserve(robot + 1);
+        let p = &mut self.progress[robot];
+        if goal_m < p.best_m - self.options.progress_m || !p.best_m.is_finite() {
+            p.best_m = goal_m;
+            p.stalled = 0;
+            p.failed = 0;
+        } else {
+            p.stalled = p.stalled.saturating_add(1);
+        }
+        if p.stalled >= self.stall_ticks {
+            p.detour = self.detour_ticks;
+            p.stalled = 0;
+            p.best_m = goal_m;
+            let doubled = self.options.detour_rad * f64::from(1u32 << p.failed.min(3));
+            // In the open a stubborn jam gets up to a right angle; beside a wall a wide turn
+            // only runs the robot along it, away from the gap it must use.
+            let most = if near_wall { 2.0 * self.options.detour_rad } else { std::f64::consts::FRAC_PI_2 };
+            p.turn_rad = doubled.min(most.max(self.options.detour_rad));
+            p.failed = p.failed.saturating_add(1);
+        }
+        if p.detour > 0 {
+            p.detour -= 1;
+            Some(p.turn_rad)
+        } else {
+            None
+        }
+    }
+}
+
+impl Method for Rpf {
+    fn plan(&mut self, params: &Params, s: &Situation<'_>) -> Command {
+        let nearest = s.obstacles.nearest(&s.me.position);
+        let (eta, lambda) = self.paper.gains(params, s, nearest.as_ref());
+        let mut forces = Forces::compute(params, &s.me, &s.goal, nearest.as_ref(), s.others, eta, lambda);
+        forces.inter_robot = inter_robot_repulsion(&s.me.position, s.others, lambda, params.detection_range)
+            * self.options.inter_robot_scale;
+        let goal_m = s.goal_distance();
+        if goal_m < self.options.goal_relief_m {
+            let k = (goal_m / self.options.goal_relief_m).powi(2);
+            forces.repulsive *= k;
+            forces.inter_robot *= k;
+        }
+        let steer = soft_wall_following(&forces, &s.me.direction(), params.wall_threshold);
+        let mut info = Info { gains: Some((eta, lambda)), area: Some(steer.area), ..Info::default() };
+        let mut planned = Command::along(params, &s.me, &steer.force, info).velocity;
+        let near_wall = nearest.as_ref().is_some_and(|n| n.distance < WALL_NEAR_M);
+        if let Some(turn) = self.detour(s.robot, goal_m, near_wall) {
+            let (sin, cos) = (-turn).sin_cos();
+            planned = Vec2::new(cos * planned.x - sin * planned.y, sin * planned.x + cos * planned.y);
+            info.detour = true;
+        }
+        let velocity = self.shield.filter(params, s, planned);
+        info.shielded = self.shield.acted();
+        Command::flying(&s.me, velocity, info)
+    }
+
+    fn reserve(&mut self, robots: usize) {
+        self.paper.reserve(robots);
+        if self.progress.len() < robots {
+            self.progress.resize(robots, Progress::NEW);
+        }
+    }
+}
+
+/// Any method with the safety layer under it, for comparing methods with and without it.
+#[derive(Clone, Debug)]
+pub struct Shielded<M> {
+    inner: M,
+    shield: Shield,
+}
+
+impl<M: Method> Shielded<M> {
+    /// `inner`, filtered.
+    pub fn new(inner: M, options: ShieldOptions) -> Result<Self, ShieldError> {
+        Ok(Shielded { inner, shield: Shield::new(options)? })
+    }
+}
+
+impl<M: Method> Method for Shielded<M> {
+    fn plan(&mut self, params: &Params, s: &Situation<'_>) -> Command {
+        let c = self.inner.plan(params, s);
+        let velocity = self.shield.filter(params, s, c.velocity);
+        let info = Info { shielded: self.shield.acted(), ..c.info };
+        Command::flying(&s.me, velocity, info)
+    }
+
+    fn reserve(&mut self, robots: usize) {
+        self.inner.reserve(robots);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use super::*;
+    use crate::geometry::{Obstacle, Obstacles};
+    use crate::policy::{FastPolicy, PolicyKind, PolicyWeights};
+    use crate::situation::RobotState;
+
+    fn rpf() -> Rpf {
+        let policy = Arc::new(FastPolicy::new(&PolicyWeights::random(PolicyKind::Gains, 5)));
+        Rpf::new(RpfPaper::new(policy).unwrap(), RpfOptions::default()).unwrap()
+    }
+
+    #[test]
+    fn settings_out_of_range_are_refused_by_name() {
+        let policy = Arc::new(FastPolicy::new(&PolicyWeights::random(PolicyKind::Gains, 5)));
+        let paper = RpfPaper::new(policy).unwrap();
+        let bad = RpfOptions { detour_rad: 4.0, ..RpfOptions::default() };
+        let e = Rpf::new(paper.clone(), bad).unwrap_err();
+        assert_eq!(e.to_string(), "safety layer: detour_rad must be in [0, π] rad, is 4");
+        assert!(Rpf::new(paper.clone(), RpfOptions { stall_s: f64::NAN, ..RpfOptions::default() }).is_err());
+        assert!(Rpf::new(paper, RpfOptions::default().with_step(0.0)).is_err());
+        assert_eq!(ticks(4.0, 0.1), 40);
+        assert_eq!(ticks(f64::INFINITY, 0.1), 1);
+    }
+
+    /// A goal 0.2 m from a wall: the paper's repulsion there (η up to 0.1 at d_o ≈ 0.3 m) is
+    /// several times the unit attraction; faded by (d_g / 1 m)², the goal pulls again.
+    #[test]
+    fn goal_relief_lets_a_robot_reach_a_goal_beside_a_wall() {
+        let params = Params::default();
+        let wall =
+            Obstacles::new(vec![Obstacle::Border { min: Vec2::new(-3.0, -3.0), max: Vec2::new(3.0, 3.0) }]);
+        let goal = Vec2::new(2.8, 0.0);
+        let me = RobotState::facing(Vec2::new(2.5, 0.0), goal);
+        let s = Situation { robot: 0, me, goal, obstacles: &wall, others: &[] };
+        let c = rpf().plan(&params, &s);
+        assert!(c.velocity.normalize().dot(&Vec2::x()) > 0.9, "{c:?}");
+    }
+
+    #[test]
+    fn a_robot_without_progress_detours_to_the_right_for_a_while() {
+        let params = Params::default();
+        let none = Obstacles::none();
+        let me = RobotState::facing(Vec2::zeros(), Vec2::new(5.0, 0.0));
+        let s = Situation { robot: 3, me, goal: Vec2::new(5.0, 0.0), obstacles: &none, others: &[] };
+        let mut rpf = rpf();
+        // The robot never moves: the first tick sets the mark, 40 more (4 s) start a detour.
+        let detours: Vec<bool> = (0..70).map(|_| rpf.plan(&params, &s).info.detour).collect();
+        assert!(!detours[..40].iter().any(|d| *d), "{detours:?}");
+        assert!(detours[40..60].iter().all(|d| *d), "a 2 s detour: {detours:?}");
+        assert!(!detours[60], "{detours:?}");
+        // To the right: the heading turns clockwise from the goal's direction; a detour
+        // that brought no progress doubles the next one's turn (4 s after the first began).
+        let mut fresh = self::rpf();
+        let planned: Vec<Command> = (0..81).map(|_| fresh.plan(&params, &s)).collect();
+        let (first, second) = (planned[40], planned[80]);
+        assert!(first.info.detour && second.info.detour, "{first:?} {second:?}");
+        let turn = |c: &Command| -c.velocity.y.atan2(c.velocity.x);
+        assert!(turn(&first) > 0.0 && turn(&second) > 1.5 * turn(&first), "{first:?} {second:?}");
+    }
+}

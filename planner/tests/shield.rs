@@ -1,0 +1,131 @@
+//! The safety layer's promise, checked by flying: no two robots closer than 2r and no robot
+//! closer than r to an obstacle, whatever the policy outputs, and the product planner
+//! bringing a crowd far beyond training's size home.
+
+use std::f64::consts::TAU;
+use std::path::Path;
+use std::sync::Arc;
+
+use proptest::prelude::*;
+use rpf_planner::{
+    Apf, Command, FastPolicy, Fleet, Method, Obstacle, Obstacles, Params, PolicyKind, PolicyWeights,
+    RobotState, Rpf, RpfOptions, RpfPaper, ShieldOptions, Shielded, Vec2, load_policy,
+};
+
+const DT: f64 = 0.1;
+
+/// What a flight measured.
+#[derive(Debug)]
+struct Flown {
+    /// Least centre distance of two robots, m.
+    separation: f64,
+    /// Least distance of a robot to an obstacle surface, m.
+    clearance: f64,
+    /// Robots within r of their goal at the end.
+    arrived: usize,
+}
+
+/// Flies `method` for `ticks` ticks, as the kinematic world does: every robot planned from
+/// one snapshot, `p ← p + v Δt`, an arrived robot holding still.
+fn fly(
+    method: &mut impl Method,
+    obstacles: &Obstacles,
+    starts: &[Vec2],
+    goals: &[Vec2],
+    ticks: usize,
+) -> Flown {
+    let params = Params::default();
+    let mut robots: Vec<RobotState> =
+        starts.iter().zip(goals).map(|(s, g)| RobotState::facing(*s, *g)).collect();
+    let mut out = vec![Command::hold(&robots[0]); robots.len()];
+    let mut fleet = Fleet::with_capacity(robots.len());
+    let mut flown = Flown { separation: f64::INFINITY, clearance: f64::INFINITY, arrived: 0 };
+    for _ in 0..ticks {
+        fleet.tick(method, &params, obstacles, &robots, goals, &mut out);
+        for ((r, c), g) in robots.iter_mut().zip(&out).zip(goals) {
+            if (g - r.position).norm() < params.safety_radius {
+                r.velocity = Vec2::zeros();
+                continue;
+            }
+            assert!(c.velocity.norm() <= params.speed + 1e-9, "faster than v: {c:?}");
+            r.position += c.velocity * DT;
+            r.velocity = c.velocity;
+            r.heading = c.heading;
+        }
+        for (i, a) in robots.iter().enumerate() {
+            for b in &robots[i + 1..] {
+                flown.separation = flown.separation.min((a.position - b.position).norm());
+            }
+            if let Some(s) = obstacles.nearest(&a.position) {
+                flown.clearance = flown.clearance.min(s.distance);
+            }
+        }
+    }
+    flown.arrived =
+        robots.iter().zip(goals).filter(|(r, g)| (*g - r.position).norm() < params.safety_radius).count();
+    flown
+}
+
+fn circle(n: usize, radius: f64) -> (Vec<Vec2>, Vec<Vec2>) {
+    let starts: Vec<Vec2> = (0..n)
+        .map(|k| {
+            // A millimetre of asymmetry, as the scenarios' start perturbation gives.
+            let a = TAU * k as f64 / n as f64 + 1e-3 * (k % 3) as f64;
+            Vec2::new(radius * a.cos(), radius * a.sin())
+        })
+        .collect();
+    let goals = starts.iter().map(|s| -s).collect();
+    (starts, goals)
+}
+
+fn shipped() -> Arc<FastPolicy> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/rpf.onnx");
+    Arc::new(load_policy(&path).expect("the shipped policy loads").fast)
+}
+
+/// 24 robots on a circle of 8 m, three times training's largest fleet: the paper's method
+/// collides there in every run (issue 15); the product planner brings every robot home
+/// without a contact.
+#[test]
+fn the_product_planner_swaps_a_circle_of_24_without_contact() {
+    let (starts, goals) = circle(24, 8.0);
+    let paper = RpfPaper::new(shipped()).unwrap();
+    let mut rpf = Rpf::new(paper, RpfOptions::default().with_step(DT)).unwrap();
+    let flown = fly(&mut rpf, &Obstacles::none(), &starts, &goals, 1500);
+    assert!(flown.separation >= 0.2, "{flown:?}");
+    assert_eq!(flown.arrived, 24, "{flown:?}");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+    /// Random layouts of 12 robots packed in a walled 4 m square with cylinders and a box,
+    /// flown by an untrained policy's gains (anything it outputs) and by APF: the shield
+    /// keeps every pair at least 2r apart and every robot r off every surface.
+    #[test]
+    fn no_contact_whatever_the_method_outputs(seed in 0u64..1000, cx in -1.0f64..1.0, cy in -1.0f64..1.0) {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let obstacles = Obstacles::new(vec![
+            Obstacle::Border { min: Vec2::new(-2.0, -2.0), max: Vec2::new(2.0, 2.0) },
+            Obstacle::Circle { center: Vec2::new(cx, cy), radius: 0.3 },
+            Obstacle::Rect { center: Vec2::new(-cx, -cy), half_extents: Vec2::new(0.3, 0.1), yaw: seed as f64 },
+        ]);
+        let mut points: Vec<Vec2> = Vec::new();
+        while points.len() < 24 {
+            let p = Vec2::new(rng.random_range(-1.8..1.8), rng.random_range(-1.8..1.8));
+            let clear = obstacles.nearest(&p).is_some_and(|s| s.distance > 0.15);
+            if clear && points.iter().all(|q| (q - p).norm() > 0.25) {
+                points.push(p);
+            }
+        }
+        let (starts, goals) = points.split_at(12);
+        let random = Arc::new(FastPolicy::new(&PolicyWeights::random(PolicyKind::Gains, seed)));
+        let mut rpf = Rpf::new(RpfPaper::new(random).unwrap(), RpfOptions::default().with_step(DT)).unwrap();
+        let flown = fly(&mut rpf, &obstacles, starts, goals, 300);
+        prop_assert!(flown.separation >= 0.2 && flown.clearance >= 0.1, "rpf: {:?}", flown);
+        let mut apf = Shielded::new(Apf::default(), ShieldOptions::default().with_step(DT)).unwrap();
+        let flown = fly(&mut apf, &obstacles, starts, goals, 300);
+        prop_assert!(flown.separation >= 0.2 && flown.clearance >= 0.1, "shielded apf: {:?}", flown);
+    }
+}

@@ -1,0 +1,419 @@
+//! The flight's fleet-wide decisions in virtual time, with ideal drones.
+
+use super::*;
+use crate::safety::{HoldReason, LandReason};
+use crate::testkit::BASE as FILE;
+
+/// The unit tests' fleet with three parallel lanes 1 m apart, neighbours seen
+/// within 0.8 m and no obstacle, so the fixed-gain
+/// APF the tests plan with never meets its symmetric deadlocks: these tests are about
+/// the fleet's decisions, not the planner.
+fn lanes() -> String {
+    FILE.replace("obstacles = [{ shape = \"circle\", center = [0.0, 0.0], radius = 0.3 }]\n", "")
+        .replace("goal = [1.0, 1.0]", "goal = [-1.0, 1.0]")
+        .replace("start = [0.0, -1.5]", "start = [0.0, -1.0]")
+        .replace("goal = [0.0, 1.5]", "goal = [0.0, 1.0]")
+        .replace("method = \"apf\"", "method = \"apf\"\ndetection_range = 0.8")
+        .replacen(
+            "goal = [-1.0, 1.0]\n\n[[drone]]\nname = \"cf3\"",
+            "goal = [1.0, 1.0]\n\n[[drone]]\nname = \"cf3\"",
+            1,
+        )
+}
+
+fn edit(from: &str, to: &str) -> String {
+    let base = lanes();
+    assert!(base.contains(from));
+    base.replacen(from, to, 1)
+}
+
+/// Drones that do at once what they are told: setpoints are reached by the next tick,
+/// takeoffs and landings move at their commanded rate. Motive sees them exactly.
+struct Ideal {
+    flight: Flight,
+    at: Vec<Vec3>,
+    climb: Vec<Option<(f64, f64)>>, // target height, rate m/s
+    sent: Vec<(usize, LinkCommand)>,
+    now: f64,
+    answer: bool,
+    /// Drones held at a place whatever they are told (a gust, a drone fighting wind).
+    pin: Vec<Option<Vec3>>,
+    /// Drones Motive does not see this tick.
+    hidden: Vec<bool>,
+}
+
+impl Ideal {
+    fn new(text: &str) -> Self {
+        let mut fleet = crate::check_str(text, "t.toml").fleet.expect("valid");
+        // Ideal drones reach each setpoint by the next tick: lead by one tick only.
+        fleet.planner.lookahead_s = 0.0;
+        let planning = Planning::new(&fleet).expect("apf");
+        let at = fleet.drones.iter().map(|d| Vec3::new(d.start.x, d.start.y, 0.03)).collect();
+        let n = fleet.drones.len();
+        Ideal {
+            flight: Flight::new(&fleet, planning, 0.0),
+            at,
+            climb: vec![None; n],
+            sent: vec![],
+            now: 0.0,
+            answer: true,
+            pin: vec![None; n],
+            hidden: vec![false; n],
+        }
+    }
+
+    /// One 10 Hz tick: the drones answer the commands, Motive streams, the flight ticks.
+    fn step(&mut self) {
+        self.now += 0.1;
+        let now = self.now;
+        while let Some((i, c)) = self.flight.poll_command() {
+            self.sent.push((i, c));
+            let input = match c {
+                LinkCommand::Mission(MissionCommand::Connect) => Some(MissionInput::Connected),
+                LinkCommand::Mission(MissionCommand::Configure) => Some(MissionInput::Configured),
+                LinkCommand::Mission(MissionCommand::Arm) => Some(MissionInput::Armed),
+                LinkCommand::Mission(MissionCommand::Disarm) => Some(MissionInput::Disarmed),
+                LinkCommand::Mission(MissionCommand::Takeoff { height, duration_s }) => {
+                    self.climb[i] = Some((height, height / duration_s));
+                    None
+                }
+                LinkCommand::Mission(MissionCommand::Land { duration_s }) => {
+                    self.climb[i] = Some((0.03, self.at[i].z / duration_s));
+                    None
+                }
+                _ => None,
+            };
+            if let (Some(input), true) = (input, self.answer) {
+                self.flight.handle_link(now, i, LinkReport::Input(input));
+            }
+        }
+        for i in 0..self.at.len() {
+            if let Some((target, rate)) = self.climb[i] {
+                let dz = (target - self.at[i].z).clamp(-rate * 0.1, rate * 0.1);
+                self.at[i].z += dz;
+            }
+            if let Some(s) = self.flight.actions().get(i).and_then(|a| a.setpoint()) {
+                self.climb[i] = None;
+                self.at[i] = s.position;
+            }
+            if let Some(p) = self.pin[i] {
+                self.at[i] = p;
+            }
+        }
+        let names: Vec<String> = (1..=self.at.len()).map(|k| format!("cf{k}")).collect();
+        let bodies: Vec<BodySample> = self
+            .at
+            .iter()
+            .zip(&names)
+            .enumerate()
+            .filter(|(i, _)| !self.hidden[*i])
+            .map(|(i, (p, name))| BodySample {
+                id: i as i32 + 1,
+                name: Some(name),
+                position: [p.x as f32, p.y as f32, p.z as f32],
+                orientation: [0.0, 0.0, 0.0, 1.0],
+                valid: true,
+            })
+            .collect();
+        self.flight.handle_frame(now, bodies, |_| {});
+        self.flight.tick(now);
+    }
+
+    fn events(&mut self) -> Vec<FlightEvent> {
+        std::iter::from_fn(|| self.flight.poll_event()).map(|(_, e)| e).collect()
+    }
+
+    fn phases(&self) -> Vec<Phase> {
+        self.flight.missions().iter().map(Mission::phase).collect()
+    }
+}
+
+#[test]
+fn the_fleet_takes_off_together_flies_to_its_goals_and_lands() {
+    let mut f = Ideal::new(&lanes());
+    let mut events = vec![];
+    for _ in 0..600 {
+        f.step();
+        events.extend(f.events());
+        if f.flight.finished() {
+            break;
+        }
+    }
+    assert!(
+        f.flight.finished(),
+        "{:?} {:?} {:?} {:?}",
+        f.phases(),
+        f.at,
+        f.flight.actions(),
+        (0..3).map(|i| f.flight.goal_distance(i)).collect::<Vec<_>>()
+    );
+    assert_eq!(f.phases(), vec![Phase::Done; 3]);
+    let takeoffs: Vec<_> = events.iter().filter(|e| matches!(e, FlightEvent::TakeOff { .. })).collect();
+    assert_eq!(takeoffs, [&FlightEvent::TakeOff { drones: 3 }]);
+    assert!(events.contains(&FlightEvent::LandArrived { drones: 3 }), "{events:?}");
+    // Each drone went through every phase, in order, once.
+    for i in 0..3 {
+        let phases: Vec<Phase> = events
+            .iter()
+            .filter_map(|e| match e {
+                FlightEvent::Phase { drone, phase } if *drone == i => Some(*phase),
+                _ => None,
+            })
+            .collect();
+        use Phase::*;
+        assert_eq!(
+            phases,
+            [Configuring, AwaitingPose, Arming, Ready, TakingOff, Flying, Holding, Landing, Disarming, Done]
+        );
+    }
+    // The last command to each drone disarms it, after a notify-setpoint-stop and a land.
+    for i in 0..3 {
+        let mine: Vec<_> = f.sent.iter().filter(|(d, _)| *d == i).map(|(_, c)| *c).collect();
+        let n = mine.len();
+        assert!(matches!(mine[n - 3], LinkCommand::Mission(MissionCommand::NotifySetpointStop)), "{mine:?}");
+        assert!(matches!(mine[n - 2], LinkCommand::Mission(MissionCommand::Land { .. })));
+        assert_eq!(mine[n - 1], LinkCommand::Mission(MissionCommand::Disarm));
+    }
+}
+
+#[test]
+fn a_refused_drone_stays_down_and_the_others_fly() {
+    // cf2's pad is 0.5 m from where the file says it starts.
+    let mut f = Ideal::new(&lanes());
+    f.at[1].x += 0.5;
+    for _ in 0..600 {
+        f.step();
+        if f.flight.finished() {
+            break;
+        }
+    }
+    let p = f.phases();
+    assert_eq!((p[0], p[2]), (Phase::Done, Phase::Done));
+    assert!(matches!(p[1], Phase::Refused(crate::Refusal::NotAtStart(d)) if (d - 0.5).abs() < 1e-3), "{p:?}");
+    assert!(!f.sent.iter().any(|(d, c)| *d == 1 && *c == LinkCommand::Mission(MissionCommand::Arm)));
+}
+
+#[test]
+fn a_stop_lands_everyone_and_a_second_one_stops_the_motors() {
+    let mut f = Ideal::new(&lanes());
+    while f.phases() != vec![Phase::Flying; 3] {
+        f.step();
+        assert!(f.now < 30.0, "never flying: {:?}", f.phases());
+    }
+    f.flight.stop(f.now);
+    f.step();
+    assert_eq!(f.phases(), vec![Phase::Landing; 3]);
+    assert!(f.events().contains(&FlightEvent::Stop));
+    assert!(f.flight.actions().iter().all(|a| a.setpoint().is_none()));
+    f.flight.emergency_stop(f.now);
+    let stops: Vec<_> = std::iter::from_fn(|| f.flight.poll_command()).collect();
+    assert_eq!(stops, (0..3).map(|i| (i, LinkCommand::EmergencyStop)).collect::<Vec<_>>());
+    assert!(f.flight.finished() && f.flight.emergency());
+    assert!(f.flight.actions().is_empty(), "nothing streams after an emergency stop");
+}
+
+#[test]
+fn a_stop_before_takeoff_cancels_and_a_disabled_drone_is_never_driven() {
+    let text = edit("goal = [1.0, 1.0]\n", "goal = [1.0, 1.0]\nenabled = false\n");
+    let mut f = Ideal::new(&text);
+    f.answer = false; // the links never open
+    f.step();
+    assert!(f.sent.iter().all(|(d, _)| *d != 1), "{:?}", f.sent);
+    assert_eq!(f.phases()[1], Phase::Refused(crate::Refusal::Cancelled));
+    f.flight.stop(f.now);
+    assert!(f.flight.finished());
+}
+
+#[test]
+fn a_landing_that_outlasts_the_stop_wait_ends_in_an_emergency_stop() {
+    let mut f = Ideal::new(&lanes());
+    while f.phases() != vec![Phase::Flying; 3] {
+        f.step();
+    }
+    f.flight.stop(f.now);
+    // The drones ignore the landing: they stay where they are.
+    f.climb = vec![None; 3];
+    let start = f.now;
+    let mut events = vec![];
+    while !f.flight.finished() {
+        f.flight.tick(f.now);
+        f.now += 0.1;
+        let bodies = (0..3).map(|i| BodySample {
+            id: i as i32 + 1,
+            name: None,
+            position: [f.at[i].x as f32, f.at[i].y as f32, 1.0],
+            orientation: [0.0, 0.0, 0.0, 1.0],
+            valid: true,
+        });
+        f.flight.handle_frame(f.now, bodies, |_| {});
+        events.extend(f.events());
+        assert!(f.now - start < 20.0);
+    }
+    assert!(
+        events.contains(&FlightEvent::StopTimeout)
+            || events.iter().any(|e| matches!(e, FlightEvent::Phase { phase: Phase::LandTimeout, .. })),
+        "{events:?}"
+    );
+}
+
+#[test]
+fn frames_update_poses_and_forward_at_each_radios_rate() {
+    let text = edit("channel = 80\n", "channel = 80\npose_rate_hz = 50\n");
+    let fleet = crate::check_str(&text, "t.toml").fleet.unwrap();
+    let mut flight = Flight::new(&fleet, Planning::new(&fleet).unwrap(), 0.0);
+    let mut forwarded = vec![0usize; 3];
+    for k in 0..100 {
+        let t = k as f64 / 100.0; // 100 Hz for one second
+        let bodies = [
+            BodySample {
+                id: 9,
+                name: Some("cf1"),
+                position: [0.0; 3],
+                orientation: [0.0, 0.0, 0.0, 1.0],
+                valid: true,
+            },
+            BodySample {
+                id: 2,
+                name: Some("cf2"),
+                position: [f32::NAN; 3],
+                orientation: [0.0; 4],
+                valid: false,
+            },
+            BodySample {
+                id: 3,
+                name: Some("cf3"),
+                position: [0.1, 0.0, 0.0],
+                orientation: [0.0, 0.0, 0.0, 1.0],
+                valid: true,
+            },
+            BodySample {
+                id: 4,
+                name: Some("wand"),
+                position: [0.0; 3],
+                orientation: [0.0, 0.0, 0.0, 1.0],
+                valid: true,
+            },
+        ];
+        flight.handle_frame(t, bodies, |f| forwarded[f.drone] += 1);
+    }
+    // Radio 0 (cf1, cf2) at 50 Hz, radio 1 (cf3) at its default 100 Hz or the stream rate.
+    assert!((49..=51).contains(&forwarded[0]), "{forwarded:?}");
+    assert_eq!(forwarded[1], 0, "an untracked body is neither stored nor forwarded");
+    assert!(forwarded[2] >= 99 || forwarded[2] >= 49, "{forwarded:?}");
+    assert!(flight.poses().latest(1).is_none());
+    assert_eq!(flight.poses().latest(2).map(|p| p.position.x), Some(0.10000000149011612));
+    assert_eq!(flight.unknown_bodies(), 100);
+    assert_eq!(flight.drone_of(77, Some("cf3")), Some(2));
+}
+
+#[test]
+fn a_pair_held_for_separation_lands_after_a_while() {
+    let mut f = Ideal::new(&lanes());
+    while f.phases() != vec![Phase::Flying; 3] {
+        f.step();
+    }
+    // A gust puts cf2 15 cm from cf1: both hold, then both land; cf3 flies on.
+    f.pin[0] = Some(f.at[0]);
+    f.pin[1] = Some(f.at[0] + Vec3::new(0.15, 0.0, 0.0));
+    f.step();
+    let held = |f: &Ideal, i: usize| matches!(f.flight.actions()[i], Action::Hold(_, HoldReason::Separation));
+    assert!(held(&f, 0) && held(&f, 1) && !held(&f, 2), "{:?}", f.flight.actions());
+    let t0 = f.now;
+    let mut events = f.events();
+    while f.phases()[0] != Phase::Landing {
+        f.step();
+        events.extend(f.events());
+        assert!(f.now - t0 < SEPARATION_LAND_S + 0.25, "{:?}", f.phases());
+    }
+    assert!(f.now - t0 >= SEPARATION_LAND_S - 0.15);
+    assert_eq!(f.phases()[1], Phase::Landing);
+    assert!(events.contains(&FlightEvent::SeparationLand { drone: 0 }), "{events:?}");
+    assert!(events.contains(&FlightEvent::SeparationLand { drone: 1 }));
+    let separations =
+        events.iter().filter(|e| matches!(e, FlightEvent::Safety(SafetyEvent::Separation { .. }))).count();
+    assert_eq!(separations, 1, "a condition is reported when it begins, not every tick: {events:?}");
+    assert!(matches!(f.phases()[2], Phase::Flying | Phase::Holding));
+}
+
+/// The phase events of drone `i`, with their times.
+fn phase_events(events: &[(f64, FlightEvent)], i: usize) -> Vec<(f64, Phase)> {
+    events
+        .iter()
+        .filter_map(|(t, e)| match e {
+            FlightEvent::Phase { drone, phase } if *drone == i => Some((*t, *phase)),
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn a_pair_held_for_separation_lands_after_a_while_though_stale_poses_interleave() {
+    let text = lanes() + "\n[safety]\npose_stale_s = 0.05\n";
+    let mut f = Ideal::new(&text);
+    while f.phases() != vec![Phase::Flying; 3] {
+        f.step();
+    }
+    // cf2 15 cm from cf1, and Motive loses cf1 every other frame: cf1 holds for separation,
+    // then for a stale pose, then for separation again, all the while 15 cm from cf2.
+    f.pin[0] = Some(f.at[0]);
+    f.pin[1] = Some(f.at[0] + Vec3::new(0.15, 0.0, 0.0));
+    let t0 = f.now + 0.1;
+    let mut reasons = vec![];
+    while f.phases()[0] != Phase::Landing {
+        f.hidden[0] = !f.hidden[0];
+        f.step();
+        if let Action::Hold(_, reason) = f.flight.actions()[0] {
+            reasons.push(reason);
+        }
+        assert!(f.now - t0 < SEPARATION_LAND_S + 0.25, "still {:?} after {reasons:?}", f.phases());
+    }
+    assert!(f.now - t0 >= SEPARATION_LAND_S - 0.15, "{}", f.now - t0);
+    assert!(
+        reasons.contains(&HoldReason::PoseStale) && reasons.contains(&HoldReason::Separation),
+        "{reasons:?}"
+    );
+    assert_eq!(f.phases()[1], Phase::Landing);
+}
+
+#[test]
+fn a_fleet_brought_down_by_failsafes_ends_within_land_timeout_of_the_last_landing() {
+    let mut f = Ideal::new(&lanes());
+    while f.phases() != vec![Phase::Flying; 3] {
+        f.step();
+    }
+    let mut events: Vec<(f64, FlightEvent)> = vec![];
+    // cf1's battery is spent; cf2's motors stop and it drops to the floor where it flies
+    // (the firmware's watchdog, a crash: Motive still sees it, its mission would fly on);
+    // Motive loses cf3 for good.
+    f.flight.handle_link(f.now, 0, LinkReport::Battery(3.5));
+    f.pin[1] = Some(Vec3::new(f.at[1].x, f.at[1].y, 0.02));
+    f.hidden[2] = true;
+    let start = f.now;
+    while !f.flight.finished() {
+        f.step();
+        events.extend(std::iter::from_fn(|| f.flight.poll_event()));
+        assert!(f.now - start < 60.0, "never ends: {:?}", f.phases());
+    }
+    let reasons: Vec<LandReason> = events
+        .iter()
+        .filter_map(|(_, e)| match e {
+            FlightEvent::Safety(SafetyEvent::Land { reason, .. }) => Some(*reason),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(reasons, [LandReason::BatteryCritical, LandReason::Down, LandReason::PoseLost], "{events:?}");
+    let last_landing = (0..3)
+        .filter_map(|i| phase_events(&events, i).iter().find(|(_, p)| *p == Phase::Landing).map(|(t, _)| *t))
+        .fold(f64::NEG_INFINITY, f64::max);
+    let safety = crate::check_str(&lanes(), "t.toml").fleet.unwrap().safety;
+    assert!(
+        f.now - last_landing <= safety.land_timeout_s,
+        "ended {} s after the last landing",
+        f.now - last_landing
+    );
+    assert_eq!(f.phases(), vec![Phase::Done; 3], "every one landed and disarmed");
+    for i in 0..3 {
+        assert!(!phase_events(&events, i).iter().any(|(_, p)| *p == Phase::Holding), "none arrived");
+    }
+    assert!(!f.flight.emergency(), "ended by landing, not by a stop");
+}
