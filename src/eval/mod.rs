@@ -85,6 +85,10 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
     if args.seeds == Some(0) {
         return Err(UsageError("--seeds must be at least 1".into()).into());
     }
+    // Every run is laid out before the first flies: a bound keeps that allocation sane.
+    if let Some(n) = args.seeds.filter(|n| *n > MAX_SEEDS) {
+        return Err(UsageError(format!("--seeds must be at most {MAX_SEEDS}, is {n}")).into());
+    }
     if !(args.correlation.is_finite() && args.correlation > 0.0) {
         return Err(UsageError(format!(
             "--correlation must be a positive time in seconds, is {}",
@@ -122,6 +126,9 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
     );
     Ok(ExitCode::SUCCESS)
 }
+
+/// The most seeds `--seeds` takes.
+const MAX_SEEDS: u64 = 100_000;
 
 /// Seeds per scenario and method without `--seeds` or `--suite`.
 const DEFAULT_SEEDS: u64 = 20;

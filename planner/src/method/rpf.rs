@@ -21,7 +21,7 @@
 //!    drivers keep right. A detour that brings no progress doubles the next one's turn.
 //! 3. **The shield** ([`Shield`]) under everything: no contact, whatever the policy's gains.
 
-use crate::apf::{Forces, inter_robot_repulsion};
+use crate::apf::{Forces, attractive, inter_robot_repulsion, repulsive};
 use crate::geometry::Vec2;
 use crate::params::Params;
 use crate::shield::{Shield, ShieldError, ShieldOptions};
@@ -185,9 +185,16 @@ impl Method for Rpf {
     fn plan(&mut self, params: &Params, s: &Situation<'_>) -> Command {
         let nearest = s.obstacles.nearest(&s.me.position);
         let (eta, lambda) = self.paper.gains(params, s, nearest.as_ref());
-        let mut forces = Forces::compute(params, &s.me, &s.goal, nearest.as_ref(), s.others, eta, lambda);
-        forces.inter_robot = inter_robot_repulsion(&s.me.position, s.others, lambda, params.detection_range)
-            * self.options.inter_robot_scale;
+        // The paper's forces, with the inter-robot term's repelling half only (one pass over
+        // the neighbours, not the paper's sum computed and replaced).
+        let mut forces = Forces {
+            attractive: attractive(&s.me.position, &s.goal),
+            repulsive: nearest
+                .as_ref()
+                .map_or_else(Vec2::zeros, |n| repulsive(n, eta, params.influence_range)),
+            inter_robot: inter_robot_repulsion(&s.me.position, s.others, lambda, params.detection_range)
+                * self.options.inter_robot_scale,
+        };
         let goal_m = s.goal_distance();
         if goal_m < self.options.goal_relief_m {
             let k = (goal_m / self.options.goal_relief_m).powi(2);

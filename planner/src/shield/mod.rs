@@ -178,16 +178,13 @@ impl Shield {
                 }
             }
         }
-        let v = if self.planes.iter().all(|h| h.violation(&planned) <= 0.0) && planned.norm() <= speed {
-            planned
+        // A plan that keeps every plane comes back unchanged from the program's first pass.
+        let v = lp::solve(&self.planes, barriers, speed, planned, &mut self.scratch);
+        let v = if self.planes[..barriers].iter().all(|h| h.violation(&v) <= 1e-9) {
+            v
         } else {
-            let v = lp::solve(&self.planes, barriers, speed, planned, &mut self.scratch);
-            if self.planes[..barriers].iter().all(|h| h.violation(&v) <= 1e-9) {
-                v
-            } else {
-                // Inside a margin already: the robot barriers give way too, obstacles never.
-                lp::solve(&self.planes[..barriers], obstacle_planes, speed, planned, &mut self.scratch)
-            }
+            // Inside a margin already: the robot barriers give way too, obstacles never.
+            lp::solve(&self.planes[..barriers], obstacle_planes, speed, planned, &mut self.scratch)
         };
         self.acted = v != planned;
         v
