@@ -12,10 +12,10 @@ use std::time::{Duration, Instant};
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use rpf_link::codec::Uplink;
-use rpf_mocap::motive::{FixedScene, MotiveConfig, MotiveCore, SceneBody};
 use rpf_mocap::natnet::Version;
 use rpf_mocap::{Event, Mode, Session, SessionConfig};
 use rpf_planner::Vec2;
+use rpf_sim::motive::{FixedScene, MotiveConfig, MotiveCore, SceneBody};
 use rpf_station::{BodySample, Fleet, Flight, Planning};
 
 const FLEET: &str = r#"

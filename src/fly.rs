@@ -3,7 +3,6 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
-use std::time::Duration;
 
 use anyhow::Context as _;
 use crazyflie_lib::crazyflie_link::LinkContext;
@@ -90,8 +89,12 @@ pub fn radio_connectors(
     cache: &FileTocCache,
     context: &Arc<LinkContext>,
 ) -> Vec<Option<Connector>> {
-    let timeouts =
-        Timeouts { connect: Duration::from_secs_f64(fleet.safety.connect_timeout_s), ..Timeouts::default() };
+    let connect = rpf_station::duration::bounded(
+        fleet.safety.connect_timeout_s,
+        0.0,
+        rpf_station::duration::MAX_SECONDS,
+    );
+    let timeouts = Timeouts { connect, ..Timeouts::default() };
     fleet
         .drones
         .iter()

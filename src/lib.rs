@@ -3,9 +3,10 @@
 //!
 //! - [`runtime`]: the station loop shared by `rpf fly`, `rpf sim` and `rpf replay`, one
 //!   task per drone link, the recorder, the live status and the summary.
-//! - [`runtime::sim`]: the dry run's world: a simulated Motive over NatNet on loopback and
-//!   simulated Crazyflies behind loopback radios, reached through crazyflie-lib like real
-//!   ones, with the faults `rpf sim` can inject.
+//! - [`runtime::sim`]: the dry run's wiring: the fleet file as rpf-sim's dry-run world (a
+//!   simulated Motive over NatNet on loopback and simulated Crazyflies behind loopback
+//!   radios, reached through crazyflie-lib like real ones, with the faults `rpf sim` can
+//!   inject), its links as the station's connectors.
 //!
 //! - [`recording`]: the flight recording: the station's channels (setpoints, CRTP bytes,
 //!   gains, phases, events, ticks) and the fleet in the MCAP file beside the mocap ones,

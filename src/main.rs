@@ -6,6 +6,7 @@
 //! usage or bad input (a scenario, a policy file).
 #![forbid(unsafe_code)]
 
+mod bounds;
 mod check;
 mod eval;
 mod fly;

@@ -8,12 +8,12 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use anyhow::Context;
-use rpf_mocap::motive::{FixedScene, Impairments, MotiveConfig, Occlusion, SceneBody, SimMotive};
 use rpf_mocap::natnet::Version;
 use rpf_mocap::{
     ClientConfig, DEFAULT_COMMAND_PORT, DEFAULT_DATA_PORT, DEFAULT_MULTICAST_GROUP, Event, LiveClient, Mode,
     PoseFrame, Recorder, UpAxis,
 };
+use rpf_sim::motive::{FixedScene, Impairments, MotiveConfig, Occlusion, SceneBody, SimMotive};
 
 use crate::UsageError;
 
@@ -55,8 +55,8 @@ struct ConnectArgs {
     /// The stream's Up Axis; poses are printed and recorded Z-up either way.
     #[arg(long, default_value = "z", value_parser = ["y", "z"])]
     up: String,
-    /// Seconds to wait for the server's answer, and then for each frame.
-    #[arg(long, default_value_t = 5.0)]
+    /// Seconds to wait for the server's answer, and then for each frame (at most an hour).
+    #[arg(long, default_value_t = 5.0, value_parser = crate::bounds::f64_above(0.0, 3600.0))]
     timeout: f64,
 }
 
@@ -116,14 +116,14 @@ struct ServeArgs {
     /// Up Axis of the stream.
     #[arg(long, default_value = "z", value_parser = ["y", "z"])]
     up: String,
-    /// Gaussian position noise, standard deviation in metres.
-    #[arg(long, default_value_t = 0.0)]
+    /// Gaussian position noise, standard deviation in metres (0 to 1).
+    #[arg(long, default_value_t = 0.0, value_parser = crate::bounds::f32_in(0.0, 1.0))]
     noise: f32,
     /// Probability that a frame is not sent.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = crate::bounds::probability())]
     loss: f64,
-    /// Mid-exposure → transmit latency in milliseconds.
-    #[arg(long, default_value_t = 5.0)]
+    /// Mid-exposure → transmit latency in milliseconds (0 to 1000).
+    #[arg(long, default_value_t = 5.0, value_parser = crate::bounds::f64_in(0.0, 1000.0))]
     latency_ms: f64,
     /// Hide a body, `NAME=FROM-UNTIL` in seconds since start; repeatable.
     #[arg(long = "occlude", value_name = "NAME=FROM-UNTIL")]
@@ -131,8 +131,8 @@ struct ServeArgs {
     /// Seed of the noise and loss.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Stop after this many seconds (default: run until interrupted).
-    #[arg(long)]
+    /// Stop after this many seconds (default: run until interrupted); at most a day.
+    #[arg(long, value_parser = crate::bounds::seconds())]
     duration: Option<f64>,
 }
 
@@ -337,9 +337,9 @@ fn parse_occlusion(spec: &str, bodies: &[SceneBody]) -> Result<Occlusion, UsageE
     let (name, window) = spec.split_once('=').ok_or_else(|| bad("expected NAME=FROM-UNTIL"))?;
     let body = bodies.iter().find(|b| b.name == name).ok_or_else(|| bad("no --body of that name"))?;
     let (from, until) = window.split_once('-').ok_or_else(|| bad("expected FROM-UNTIL in seconds"))?;
-    let secs = |s: &str| s.trim().parse::<f64>().ok().and_then(|v| Duration::try_from_secs_f64(v).ok());
+    let secs = |s: &str| crate::bounds::seconds().check(s).ok().map(Duration::from_secs_f64);
     let (Some(from), Some(until)) = (secs(from), secs(until)) else {
-        return Err(bad("FROM and UNTIL must be seconds ≥ 0"));
+        return Err(bad("FROM and UNTIL must be seconds from 0 to a day (86400)"));
     };
     Ok(Occlusion { id: body.id, from, until })
 }

@@ -68,7 +68,7 @@ const SETPOINT_SCHEMA: &str = r#"{"title":"rpf.station.Setpoint","type":"object"
 "drone":{"type":"integer","description":"index in the fleet file"},
 "name":{"type":"string","description":"drone name"},
 "kind":{"type":"string","enum":["fly","hold"]},
-"reason":{"type":"string","enum":["pose_stale","non_finite","separation"],"description":"why it holds (hold only)"},
+"reason":{"type":"string","enum":["pose_stale","non_finite","separation","closing"],"description":"why it holds (hold only)"},
 "x":{"type":"number","description":"m, Z-up world"},"y":{"type":"number"},"z":{"type":"number"},
 "yaw":{"type":"number","description":"rad, counter-clockwise from +x"}}}"#;
 
@@ -224,6 +224,7 @@ fn hold_label(reason: HoldReason) -> &'static str {
         HoldReason::PoseStale => "pose_stale",
         HoldReason::NonFinite => "non_finite",
         HoldReason::Separation => "separation",
+        HoldReason::Closing => "closing",
     }
 }
 

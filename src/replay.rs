@@ -14,8 +14,8 @@ use rpf::runtime::Poses;
 use rpf_mocap::Recording;
 use rpf_station::{Action, Fleet};
 
-use crate::UsageError;
 use crate::station_run::{self, RunArgs};
+use crate::{UsageError, bounds};
 
 /// Where the replayed setpoints go.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -34,14 +34,15 @@ pub struct ReplayArgs {
     /// The fleet file (default: the one stored in an rpf recording, else fleet.toml).
     #[arg(long, value_name = "FILE")]
     fleet: Option<PathBuf>,
-    /// Playback speed (1 = as recorded).
-    #[arg(long, default_value_t = 1.0)]
+    /// Playback speed (1 = as recorded), from 0.01 to 20.
+    #[arg(long, default_value_t = 1.0, value_parser = bounds::f64_in(0.01, 20.0))]
     speed: f64,
     /// Where the setpoints go.
     #[arg(long, value_enum, default_value_t = RadioKind::Sim)]
     radio: RadioKind,
-    /// Fail (exit 1) if a replayed setpoint differs from the recorded one by more than this, m.
-    #[arg(long, value_name = "M")]
+    /// Fail (exit 1) if a replayed setpoint differs from the recorded one by more than this, m
+    /// (0 to 1000).
+    #[arg(long, value_name = "M", value_parser = bounds::f64_in(0.0, 1000.0))]
     max_difference: Option<f64>,
     #[command(flatten)]
     run: RunArgs,

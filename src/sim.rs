@@ -16,15 +16,15 @@ use anyhow::Context as _;
 use nalgebra::Vector3;
 use rpf::runtime::Poses;
 use rpf::runtime::sim::{Faults, body_of};
-use rpf_link::loopback::firmware::SimFirmware;
-use rpf_link::udp::{self, DEFAULT_BASE_PORT};
-use rpf_mocap::motive::{FnScene, MotiveConfig, SceneBody, SimMotive};
 use rpf_mocap::natnet::Version;
+use rpf_sim::crazyflie::firmware::SimFirmware;
 use rpf_sim::crazyflie::{CrazyflieConfig, SimCrazyflie};
+use rpf_sim::motive::{FnScene, MotiveConfig, SceneBody, SimMotive};
+use rpf_sim::udp::{self, DEFAULT_BASE_PORT};
 use rpf_station::Fleet;
 
-use crate::UsageError;
 use crate::station_run::{self, RunArgs};
+use crate::{UsageError, bounds};
 
 /// Arguments of `rpf sim`.
 #[derive(Debug, clap::Args)]
@@ -43,8 +43,8 @@ pub struct SimArgs {
     /// The simulated Motive's command address (its data port is the fleet's `data_port`).
     #[arg(long, default_value = "127.0.0.1:1510")]
     motive: SocketAddr,
-    /// With --serve: stop after this many seconds (default: at Ctrl-C).
-    #[arg(long, value_name = "S")]
+    /// With --serve: stop after this many seconds (default: at Ctrl-C); at most a day.
+    #[arg(long, value_name = "S", value_parser = bounds::seconds())]
     duration: Option<f64>,
     /// Run the simulated drones, their radios, Motive and the station's clock this many times
     /// faster than real time: the same flight, sooner over (1 = real time). At most 20, and
@@ -52,10 +52,10 @@ pub struct SimArgs {
     #[arg(long, value_name = "X", default_value_t = 1.0)]
     speed: f64,
     /// Probability that a mocap frame is lost.
-    #[arg(long, value_name = "P", default_value_t = 0.0)]
+    #[arg(long, value_name = "P", default_value_t = 0.0, value_parser = bounds::probability())]
     mocap_loss: f64,
     /// Probability that a radio packet is lost (each try; the radio retries).
-    #[arg(long, value_name = "P", default_value_t = 0.0)]
+    #[arg(long, value_name = "P", default_value_t = 0.0, value_parser = bounds::probability())]
     radio_loss: f64,
     /// Hide a drone from the cameras from T0 to T1 seconds (repeatable).
     #[arg(long, value_name = "DRONE:T0-T1")]
@@ -74,11 +74,18 @@ pub struct SimArgs {
     /// with rings of simulated drones flying the fleet file's planner, and print p50/p99.
     #[arg(long)]
     bench: bool,
-    /// Fleet sizes for --bench.
-    #[arg(long, value_name = "N", value_delimiter = ',', default_value = "10,50", requires = "bench")]
+    /// Fleet sizes for --bench, 1 to 1000 each.
+    #[arg(
+        long,
+        value_name = "N",
+        value_delimiter = ',',
+        default_value = "10,50",
+        requires = "bench",
+        value_parser = bounds::count(1, 1000)
+    )]
     bench_drones: Vec<usize>,
-    /// How long each --bench fleet flies, s.
-    #[arg(long, value_name = "S", default_value_t = 10.0, requires = "bench")]
+    /// How long each --bench fleet flies, s (at most an hour).
+    #[arg(long, value_name = "S", default_value_t = 10.0, requires = "bench", value_parser = bounds::f64_above(0.0, 3600.0))]
     bench_seconds: f64,
     #[command(flatten)]
     run: RunArgs,
@@ -174,7 +181,11 @@ impl SimArgs {
         }
         for b in &self.battery_life {
             let (drone, s) = split("--battery-life", b, "DRONE:S")?;
-            faults.battery_life.push((drone, seconds("--battery-life", b, &s)?));
+            let life = seconds("--battery-life", b, &s)?;
+            if life <= 0.0 {
+                return Err(UsageError(format!("--battery-life {b}: a battery lasts more than 0 s")).into());
+            }
+            faults.battery_life.push((drone, life));
         }
         let enabled = |name: &str| fleet.enabled().any(|d| d.name == name);
         let named = faults
@@ -204,11 +215,11 @@ fn split(flag: &str, value: &str, form: &str) -> Result<(String, String), UsageE
         .ok_or_else(|| UsageError(format!("{flag} {value}: expected {form}")))
 }
 
+/// A time in a fault flag: finite, from 0 to a day (`bounds::MAX_SECONDS`).
 fn seconds(flag: &str, value: &str, s: &str) -> Result<f64, UsageError> {
-    match s.trim().parse::<f64>() {
-        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
-        _ => Err(UsageError(format!("{flag} {value}: {s:?} is not a number of seconds"))),
-    }
+    bounds::seconds()
+        .check(s)
+        .map_err(|why| UsageError(format!("{flag} {value}: {s:?} is not a number of seconds: {why}")))
 }
 
 async fn serve(args: &SimArgs, fleet: &Fleet) -> anyhow::Result<ExitCode> {

@@ -31,8 +31,8 @@ pub struct RunArgs {
     /// Write the trajectories' plot here (default: next to the recording, as .svg).
     #[arg(long, value_name = "FILE.svg")]
     plot: Option<PathBuf>,
-    /// Land every drone after this many seconds.
-    #[arg(long, value_name = "S")]
+    /// Land every drone after this many seconds (at most a day).
+    #[arg(long, value_name = "S", value_parser = crate::bounds::f64_above(0.0, crate::bounds::MAX_SECONDS))]
     time_limit: Option<f64>,
     /// Only warnings and the summary.
     #[arg(long, short)]

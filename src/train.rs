@@ -17,11 +17,11 @@ pub struct TrainArgs {
     /// `rpf` trains the gains policy; `ppo` the paper's vanilla PPO baseline.
     #[arg(long, default_value = "rpf", value_parser = ["rpf", "ppo"])]
     method: String,
-    /// Episodes (the paper: 1000).
-    #[arg(long)]
+    /// Episodes (the paper: 1000; at most 1 000 000).
+    #[arg(long, value_parser = crate::bounds::count(0, 1_000_000))]
     episodes: Option<usize>,
-    /// Steps per episode (the paper: 1000).
-    #[arg(long)]
+    /// Steps per episode (the paper: 1000; at most 100 000).
+    #[arg(long, value_parser = crate::bounds::count(0, 100_000))]
     steps: Option<usize>,
     /// Seed of the weights, arenas and exploration noise.
     #[arg(long, default_value_t = 0)]
@@ -41,11 +41,11 @@ pub struct TrainArgs {
     /// end of the episode) or `leave` (nothing more; docs/training.md).
     #[arg(long, value_parser = ["stay", "leave"])]
     after_arrival: Option<String>,
-    /// R_s, the reward for a heading change above 45° (the paper: −5).
-    #[arg(long, allow_negative_numbers = true)]
+    /// R_s, the reward for a heading change above 45° (the paper: −5; within ±10⁶).
+    #[arg(long, allow_negative_numbers = true, value_parser = reward())]
     turn_penalty: Option<f32>,
-    /// The reward for a collision with a robot or an obstacle (the paper: −100).
-    #[arg(long, allow_negative_numbers = true)]
+    /// The reward for a collision with a robot or an obstacle (the paper: −100; within ±10⁶).
+    #[arg(long, allow_negative_numbers = true, value_parser = reward())]
     collision_penalty: Option<f32>,
     /// An arena to train in (built-in name or scenario file); repeat for several, which
     /// episodes then cycle through. Default: arena-dense-6 and swap-6-r2 (the paper's),
@@ -53,8 +53,8 @@ pub struct TrainArgs {
     /// room-6 (six robots in a lab-sized room).
     #[arg(long = "arena", value_name = "NAME|FILE")]
     arenas: Vec<String>,
-    /// Epochs per update K (the paper: 1).
-    #[arg(long)]
+    /// Epochs per update K (the paper: 1; at most 1000).
+    #[arg(long, value_parser = crate::bounds::count(0, 1000))]
     epochs: Option<usize>,
     /// Discount γ (the paper: 0.999).
     #[arg(long)]
@@ -85,12 +85,17 @@ pub struct TrainArgs {
     final_log_std: Option<f32>,
     /// Validation episodes per arena at every checkpoint, flown with the noise-free policy;
     /// the checkpoint that solves the most, by return among equals, is kept as DIR/best.onnx
-    /// (default 10; 0: no validation).
-    #[arg(long)]
+    /// (default 10; 0: no validation; at most 10 000).
+    #[arg(long, value_parser = crate::bounds::count(0, 10_000))]
     validation_episodes: Option<usize>,
     /// Continue from a checkpoint (DIR/checkpoint.safetensors).
     #[arg(long, value_name = "CKPT")]
     resume: Option<PathBuf>,
+}
+
+/// A reward: finite, within ±10⁶.
+fn reward() -> impl clap::builder::TypedValueParser<Value = f32> {
+    crate::bounds::f32_in(-1e6, 1e6)
 }
 
 /// Runs `rpf train`.

@@ -5,19 +5,61 @@ use std::net::SocketAddr;
 use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use rpf_mocap::motive::{FixedScene, MotiveConfig, MotiveCore, SceneBody};
-use rpf_mocap::natnet::{Decoder, Version};
-use rpf_mocap::{Mode, Session, UpAxis};
+use rpf_mocap::natnet::{
+    DataSet, Decoder, FrameOfData, FrameTiming, ModelDef, RawSection, RigidBody, RigidBodyDef, Version,
+};
+use rpf_mocap::{Session, UpAxis};
 
+/// A frame of `bodies` tracked rigid bodies and the MODELDEF naming them, encoded as
+/// Motive (and rpf-sim's simulated Motive) sends them.
 fn frame_with(bodies: i32, version: Version) -> (Vec<u8>, Vec<u8>) {
-    let scene =
-        (1..=bodies).map(|i| SceneBody::at(i, format!("cf{i}"), [i as f32 * 0.1, 0.0, 1.0])).collect();
-    let mut core =
-        MotiveCore::new(MotiveConfig::new(version, 120.0, Mode::Multicast), Box::new(FixedScene(scene)))
-            .unwrap();
-    core.handle_tick(Duration::ZERO).unwrap();
-    let (frame, _) = core.poll_frame(Duration::ZERO).unwrap();
-    (frame, core.model_def().to_datagram(version).unwrap())
+    let rigid_bodies = (1..=bodies)
+        .map(|id| RigidBody {
+            id,
+            position: [id as f32 * 0.1, 0.0, 1.0],
+            orientation: [0.0, 0.0, 0.0, 1.0],
+            mean_marker_error: 0.0002,
+            params: 0x01,
+        })
+        .collect();
+    let empty = || RawSection { count: 0, payload: Vec::new() };
+    let frame = FrameOfData {
+        frame_number: 1,
+        marker_sets: Vec::new(),
+        other_markers: Vec::new(),
+        rigid_bodies,
+        skeletons: empty(),
+        assets: empty(),
+        labeled_markers: Vec::new(),
+        force_plates: empty(),
+        devices: empty(),
+        timing: FrameTiming {
+            timecode: 0,
+            timecode_subframe: 0,
+            timestamp: 0.0,
+            camera_mid_exposure: 0,
+            camera_data_received: 0,
+            transmit: 0,
+            precision_timestamp_secs: 0,
+            precision_timestamp_fractional_secs: 0,
+        },
+        params: 0,
+    };
+    let datasets = (1..=bodies)
+        .map(|id| {
+            // No markers after the offset: nMarkers = 0.
+            let tail = 0i32.to_le_bytes().to_vec();
+            DataSet::RigidBody(RigidBodyDef {
+                name: format!("cf{id}"),
+                id,
+                parent_id: -1,
+                offset: [0.0; 3],
+                tail,
+            })
+        })
+        .collect();
+    let model = ModelDef { datasets };
+    (frame.to_datagram(version).unwrap(), model.to_datagram(version).unwrap())
 }
 
 fn decode(c: &mut Criterion) {

@@ -1,4 +1,4 @@
-//! rpf-mocap: rigid-body poses from OptiTrack Motive, live, simulated or replayed.
+//! rpf-mocap: rigid-body poses from OptiTrack Motive, live or replayed.
 //!
 //! Bytes become a [`PoseFrame`] here: Z-up, metres, each body named, each frame stamped with
 //! Motive's mid-exposure time and our receive time. Everything the station needs from motion
@@ -7,7 +7,7 @@
 //! | source | how |
 //! |---|---|
 //! | Motive in the lab | [`LiveClient::connect`] with a [`ClientConfig`] (multicast or unicast) |
-//! | simulated Motive | [`motive::SimMotive::spawn`], then a [`LiveClient`] as above: the same client code |
+//! | simulated Motive | rpf-sim's `motive::SimMotive::spawn`, then a [`LiveClient`] as above: the same client code |
 //! | a recording | [`Replay`] of a [`Recording`] from our MCAP, a pcap/pcapng capture or a Motive CSV export |
 //!
 //! and [`Recorder`] writes MCAP files (raw NatNet datagrams plus decoded poses) that the station
@@ -20,8 +20,6 @@
 //!   dropped and counted, [`FrameStats`] (gaps, rate, latency). Time is an argument.
 //! - [`LiveClient`] drives a `Session` over tokio UDP sockets (the multicast group is joined on a
 //!   configured interface; ports are configurable, 1510/1511 by default).
-//! - [`motive::MotiveCore`] is the simulated Motive, sans-IO (NatNet 3.0 and 4.1 bitstreams,
-//!   noise, occlusion, loss, latency); [`motive::SimMotive`] runs it on tokio.
 //! - [`Recording`] re-decodes recorded datagrams through a passive `Session`; [`Replay`] paces it.
 //!
 //! # What it does not do
@@ -39,7 +37,8 @@
 //! the real Motive 2.1 fixtures to the documented values (tests/decode.rs), every truncation of
 //! them is an error, and property tests over random and mutated datagrams find no panic. It
 //! covers NatNet 3.0, 3.1, 4.0 and 4.1 frames, MODELDEF and SERVERINFO, and encodes them too,
-//! which the simulated Motive uses, so encode and decode are tested against each other here.
+//! which the simulated Motive (in rpf-sim) uses, so encode and decode are tested against each
+//! other there.
 //! Its one gap for us: it refuses NatNet 4.2+, whose frames keep the 4.1 layout (only MODELDEF
 //! gained a rotation offset); [`Session`] decodes 4.2+ frames with the 4.1 layout and reads
 //! MODELDEF leniently (names and ids only), tested with a 4.2-style MODELDEF.
@@ -50,46 +49,12 @@
 //! `etherparse`, which takes the payload from the UDP length (tcpdump pads short frames).
 //!
 //! # Example
-//! The simulated Motive's core and a client session, joined in memory, in virtual time:
-//! ```
-//! use std::net::SocketAddr;
-//! use std::time::Duration;
-//! use rpf_mocap::motive::{FixedScene, MotiveConfig, MotiveCore, SceneBody};
-//! use rpf_mocap::{Event, Mode, Session, SessionConfig, natnet::Version};
-//!
-//! let server: SocketAddr = "10.0.0.1:1510".parse().unwrap();
-//! let client: SocketAddr = "10.0.0.2:5000".parse().unwrap();
-//! let scene = FixedScene(vec![SceneBody::at(1, "cf1", [0.5, 0.0, 1.0])]);
-//! let mut motive = MotiveCore::new(MotiveConfig::new(Version::V4_1, 120.0, Mode::Unicast), Box::new(scene))?;
-//! let mut session = Session::new(SessionConfig::new(server, Mode::Unicast));
-//! let now = Duration::ZERO;
-//! session.handle_timeout(now); // queues NAT_CONNECT
-//! while let Some(t) = session.poll_transmit() {
-//!     motive.handle_datagram(now, client, &t.payload)?;
-//! }
-//! while let Some(reply) = motive.poll_reply() {
-//!     session.handle_datagram(now, server, &reply.payload)?; // SERVERINFO
-//! }
-//! while let Some(t) = session.poll_transmit() {
-//!     motive.handle_datagram(now, client, &t.payload)?; // NAT_REQUEST_MODELDEF
-//! }
-//! while let Some(reply) = motive.poll_reply() {
-//!     session.handle_datagram(now, server, &reply.payload)?; // MODELDEF
-//! }
-//! motive.handle_tick(now)?;
-//! let (frame, _destinations) = motive.poll_frame(now).expect("a frame");
-//! session.handle_datagram(now, server, &frame)?;
-//! let frame = std::iter::from_fn(|| session.poll_event())
-//!     .find_map(|e| if let Event::Frame(f) = e { Some(f) } else { None })
-//!     .expect("decoded");
-//! assert_eq!(frame.body("cf1").unwrap().position, [0.5, 0.0, 1.0]);
-//! # Ok::<(), rpf_mocap::Error>(())
-//! ```
+//! rpf-sim's `motive` module joins its simulated Motive's core and a [`Session`] in memory,
+//! in virtual time: the sans-IO client without a socket.
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
 mod error;
-pub mod motive;
 mod net;
 mod pose;
 mod record;

@@ -1,13 +1,30 @@
-//! The kinematic multi-robot world the RPF paper trains and evaluates in, and its
-//! scenarios.
+//! Everything simulated, in two worlds that share nothing:
 //!
-//! Robots are first-order point masses stepped synchronously (dt = 0.1 s) from one
-//! snapshot; a robot collides with an obstacle below the safety radius r of its surface and
-//! with another robot below 2r; it has arrived when its goal is within r, and then stays
-//! put. [`Scenario`] describes a run (TOML files under `scenarios/`, the paper's four built
-//! in by name), [`run_episode`] steps one with any [`rpf_planner::Method`] and returns the
-//! paper's metrics and ours. Everything is deterministic for a given seed; only the
-//! planner-time metric reads a clock.
+//! - [`kinematic`]: the world the RPF paper trains and evaluates in: point-mass robots
+//!   stepped at dt = 0.1 s, the paper's scenarios and the families and suites `rpf eval`
+//!   runs, and one episode's metrics. `rpf eval`, `rpf train` and rpf-train use it. Its
+//!   items are re-exported here ([`Scenario`], [`run_episode`], …).
+//! - The lab, simulated, for the dry run and CI: what the station talks to, behind the
+//!   same protocols as the real thing.
+//!   - [`crazyflie`]: a Crazyflie 2.1's firmware (commander, supervisor, high-level
+//!     commander, setpoint watchdog, battery) over a credible body
+//!     ([`crazyflie::SimCrazyflie`]), and its CRTP interface
+//!     ([`crazyflie::firmware::SimFirmware`]), decoded with rpf-link's codec.
+//!   - [`loopback`]: a model of a Crazyradio's airtime and a crazyflie-link
+//!     `ConnectionTrait` over it, so crazyflie-lib reaches simulated drones exactly as real
+//!     ones.
+//!   - [`udp`]: the same simulated drones as raw CRTP over UDP, for cflib's `udp://`
+//!     (`rpf sim --serve`).
+//!   - [`motive`]: a simulated OptiTrack Motive, a NatNet 3.0/4.1 server, for rpf-mocap's
+//!     client.
+//!   - [`dryrun`]: the dry run's world (`rpf sim`): all of the above joined on one clock,
+//!     and the faults it injects.
+//!
+//! Depends on rpf-planner (the kinematic world's methods), rpf-link (the CRTP codec) and
+//! rpf-mocap (NatNet types and the client's clock); nothing but the binary, rpf-train and
+//! tests depends on this crate. The sans-IO cores (the Crazyflie model and its firmware, the
+//! radio model, Motive's core, the kinematic world) take time as an argument; the tokio
+//! adapters around them read a clock that may be sped up or simulated.
 //!
 //! ```
 //! use rpf_sim::{Scenario, run_episode};
@@ -21,10 +38,10 @@
 #![deny(missing_docs)]
 
 pub mod crazyflie;
-mod episode;
-pub mod scenario;
-mod world;
+pub mod dryrun;
+pub mod kinematic;
+pub mod loopback;
+pub mod motive;
+pub mod udp;
 
-pub use episode::{Episode, Metrics, run_episode};
-pub use scenario::{Layout, Scenario, ScenarioError};
-pub use world::World;
+pub use kinematic::{Episode, Layout, Metrics, Scenario, ScenarioError, World, run_episode, scenario};

@@ -89,9 +89,9 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
     if let Some(n) = args.seeds.filter(|n| *n > MAX_SEEDS) {
         return Err(UsageError(format!("--seeds must be at most {MAX_SEEDS}, is {n}")).into());
     }
-    if !(args.correlation.is_finite() && args.correlation > 0.0) {
+    if !(args.correlation.is_finite() && args.correlation > 0.0 && args.correlation <= 3600.0) {
         return Err(UsageError(format!(
-            "--correlation must be a positive time in seconds, is {}",
+            "--correlation must be a positive time in seconds, at most 3600, is {}",
             args.correlation
         ))
         .into());

@@ -4,9 +4,9 @@ use std::net::SocketAddr;
 use std::path::Path;
 use std::time::Duration;
 
-use rpf_mocap::motive::{FixedScene, MotiveConfig, MotiveCore, SceneBody};
 use rpf_mocap::natnet::Version;
 use rpf_mocap::{Event, Mode, PoseFrame, Recorder, Recording, Session, SessionConfig, UpAxis};
+use rpf_sim::motive::{FixedScene, MotiveConfig, MotiveCore, SceneBody};
 
 use super::*;
 

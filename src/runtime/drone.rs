@@ -240,32 +240,32 @@ impl Task {
                 }
                 self.report(LinkReport::Input(MissionInput::Armed));
             }
-            LinkCommand::Mission(MissionCommand::Takeoff { height, duration_s }) => {
+            LinkCommand::Mission(MissionCommand::Takeoff { height, duration }) => {
                 if !bench {
                     self.record(&Uplink::HighLevel(HighLevel::Takeoff {
                         group_mask: 0,
                         height_m: height as f32,
                         yaw_rad: 0.0,
                         use_current_yaw: true,
-                        duration_s: duration_s as f32,
+                        duration_s: duration.as_secs_f32(),
                     }));
-                    link.take_off(height as f32, Duration::from_secs_f64(duration_s)).await?;
+                    link.take_off(height as f32, duration).await?;
                 }
             }
             LinkCommand::Mission(MissionCommand::NotifySetpointStop) => {
                 self.record(&Uplink::NotifySetpointsStop { remain_valid_ms: 0 });
                 link.notify_setpoint_stop().await?;
             }
-            LinkCommand::Mission(MissionCommand::Land { duration_s }) => {
+            LinkCommand::Mission(MissionCommand::Land { duration }) => {
                 if !bench {
                     self.record(&Uplink::HighLevel(HighLevel::Land {
                         group_mask: 0,
                         height_m: 0.0,
                         yaw_rad: 0.0,
                         use_current_yaw: true,
-                        duration_s: duration_s as f32,
+                        duration_s: duration.as_secs_f32(),
                     }));
-                    link.land(0.0, Duration::from_secs_f64(duration_s)).await?;
+                    link.land(0.0, duration).await?;
                 }
             }
             LinkCommand::Mission(MissionCommand::Disarm) => {

@@ -21,6 +21,7 @@ use anyhow::Context as _;
 use rpf_link::codec::Setpoint as LinkSetpoint;
 use rpf_link::radio::PoseBroadcaster;
 use rpf_mocap::{Event, LiveClient, PoseFrame};
+use rpf_station::duration::{MAX_SECONDS, bounded};
 use rpf_station::summary::{FlightLog, Summary};
 use rpf_station::{Action, BodySample, Fleet, Flight, FlightEvent, LinkReport, Planning};
 use tokio::sync::mpsc;
@@ -219,8 +220,10 @@ pub async fn run(
             drones.push(None);
             continue;
         };
-        let telemetry = Duration::from_secs_f64(1.0 / d.log_rate_hz.max(0.4));
-        let link_lost = Duration::from_secs_f64(fleet.safety.link_lost_s).max(telemetry * 3);
+        // crazyflie-lib takes log periods of 10 ms to 2.55 s (the fleet check keeps
+        // log_rate_hz within 0.4–100 Hz).
+        let telemetry = bounded(1.0 / d.log_rate_hz, 0.01, 2.5);
+        let link_lost = bounded(fleet.safety.link_lost_s, 0.0, MAX_SECONDS).max(telemetry * 3);
         let unicast_poses = radios.get(d.radio).is_none_or(Option::is_none);
         let probe = options.latency.clone();
         let bench = options.bench;
@@ -394,7 +397,8 @@ impl Station {
     ) {
         let at = move |received: Duration| received.saturating_sub(origin).as_secs_f64() * speed;
         let now = move || at(clock.now());
-        let mut ticks = tokio::time::interval(Duration::from_secs_f64(period / speed));
+        // A zero period would panic in tokio: at least a millisecond.
+        let mut ticks = tokio::time::interval(bounded(period / speed, 1e-3, MAX_SECONDS));
         ticks.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
         let records = self.records.clone();
         let mut connected = false;
@@ -461,7 +465,7 @@ impl Station {
         let ReplayClock { origin, recorded_speed, start_t, speed } = clock;
         let real_start = Instant::now();
         let now = move || start_t + real_start.elapsed().as_secs_f64() * speed;
-        let at = move |t: f64| real_start + Duration::from_secs_f64(((t - start_t) / speed).max(0.0));
+        let at = move |t: f64| real_start + bounded((t - start_t) / speed, 0.0, MAX_SECONDS);
         let mut recorded = recorded_ticks.into_iter().filter(|&t| t >= start_t).peekable();
         let mut grid = start_t;
         let mut ended = false;

@@ -10,12 +10,15 @@ use crate::budget::{self, RadioLoad};
 use crate::build::Spans;
 use crate::diagnostic::Diagnostic;
 use crate::fleet::{Fleet, RigidBody};
+use crate::mission::{LAND_SPEED, TAKEOFF_SPEED};
+use rpf_planner::Vec2;
 
 /// Runs every cross check.
 pub(crate) fn run(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
     radios(fleet, spans, out);
     duplicates(fleet, spans, out);
     geometry(fleet, spans, out);
+    climbs(fleet, spans, out);
     radio_budget(fleet, spans, out);
     if fleet.enabled().next().is_none()
         && let Some(s) = spans.drones.first()
@@ -100,44 +103,47 @@ fn duplicates(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
     // URIs, addresses and rigid bodies only matter among drones that fly: a spare may keep
     // the address of the drone it stands in for.
     let flying: Vec<_> = all().filter(|(d, s)| d.enabled && s.radio_ok).collect();
-    for (j, (b, sb)) in flying.iter().enumerate() {
-        // At most one report per drone, the most specific: the same URI, the same address
-        // through another dongle, or (with packed broadcasts) the same last address byte.
-        let clash = flying[..j].iter().find_map(|(a, _)| {
-            let (ua, ub) = (&a.uri, &b.uri);
-            if ua.channel != ub.channel {
-                return None;
-            }
-            if ua.address == ub.address && ua.dongle == ub.dongle {
-                Some((
-                    format!("URI {ub} is also drone \"{}\"'s", a.name),
-                    "each drone needs its own radio address; set one with cfclient".to_owned(),
-                ))
-            } else if ua.address == ub.address {
-                Some((
+    // At most one report per drone, the most specific: the same URI, the same address
+    // through another dongle, or (with packed broadcasts) the same last address byte; each
+    // looked up among the drones before it, so the check is linear in the drones.
+    let mut uris: HashMap<(u8, u8, u64), &str> = HashMap::new();
+    let mut addresses: HashMap<(u8, u64), &str> = HashMap::new();
+    let mut ids: HashMap<(u8, u8), &str> = HashMap::new();
+    for (b, sb) in &flying {
+        let ub = &b.uri;
+        let clash = if let Some(a) = uris.get(&(ub.channel, ub.dongle, ub.address)) {
+            Some((
+                format!("URI {ub} is also drone \"{a}\"'s"),
+                "each drone needs its own radio address; set one with cfclient".to_owned(),
+            ))
+        } else if let Some(a) = addresses.get(&(ub.channel, ub.address)) {
+            Some((
+                format!(
+                    "address {:010X} on channel {} is also drone \"{a}\"'s (through another dongle)",
+                    ub.address, ub.channel
+                ),
+                "two dongles cannot talk to one drone; give each drone its own address".to_owned(),
+            ))
+        } else {
+            // Packed broadcasts address a drone by the last byte of its address (crtp.md §4).
+            ids.get(&(ub.channel, ub.id())).filter(|_| fleet.radios[b.radio].pose_broadcast).map(|a| {
+                (
                     format!(
-                        "address {:010X} on channel {} is also drone \"{}\"'s (through another dongle)",
-                        ub.address, ub.channel, a.name
-                    ),
-                    "two dongles cannot talk to one drone; give each drone its own address".to_owned(),
-                ))
-            } else if ua.id() == ub.id() && fleet.radios[b.radio].pose_broadcast {
-                // Packed broadcasts address a drone by the last byte of its address (crtp.md §4).
-                Some((
-                    format!(
-                        "address ends in {:02X} like drone \"{}\"'s on channel {}: packed pose broadcasts would reach both",
-                        ub.id(), a.name, ub.channel
+                        "address ends in {:02X} like drone \"{a}\"'s on channel {}: packed pose broadcasts would reach both",
+                        ub.id(),
+                        ub.channel
                     ),
                     "the firmware takes the address's last byte as its id; make the last bytes differ on one channel"
                         .to_owned(),
-                ))
-            } else {
-                None
-            }
-        });
+                )
+            })
+        };
         if let Some((message, help)) = clash {
             out.push(Diagnostic::error(sb.uri.clone(), message).help(help));
         }
+        uris.entry((ub.channel, ub.dongle, ub.address)).or_insert(&b.name);
+        addresses.entry((ub.channel, ub.address)).or_insert(&b.name);
+        ids.entry((ub.channel, ub.id())).or_insert(&b.name);
     }
     let bodies = || all().filter(|(d, _)| d.enabled);
     unique(
@@ -165,11 +171,15 @@ fn geometry(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
     let top = arena.ceiling - safety.geofence_margin;
     // Drones that inherit one height share its span: one error names them all.
     let mut too_high: Vec<(Range<usize>, Vec<&str>, f64)> = Vec::new();
+    let mut by_span: HashMap<Range<usize>, usize> = HashMap::new();
     for (d, s) in fleet.drones.iter().zip(&spans.drones).filter(|(d, _)| d.enabled) {
         if d.takeoff_height >= top {
-            match too_high.iter_mut().find(|(span, _, _)| *span == s.takeoff_height) {
-                Some((_, names, _)) => names.push(&d.name),
-                None => too_high.push((s.takeoff_height.clone(), vec![&d.name], d.takeoff_height)),
+            match by_span.get(&s.takeoff_height) {
+                Some(&k) => too_high[k].1.push(&d.name),
+                None => {
+                    by_span.insert(s.takeoff_height.clone(), too_high.len());
+                    too_high.push((s.takeoff_height.clone(), vec![&d.name], d.takeoff_height));
+                }
             }
         }
     }
@@ -224,23 +234,116 @@ fn geometry(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
         }
     }
     let enabled: Vec<_> = fleet.drones.iter().zip(&spans.drones).filter(|(d, _)| d.enabled).collect();
-    for (i, (a, sa)) in enabled.iter().enumerate() {
-        for (b, _) in &enabled[..i] {
-            for (what, pa, pb, span) in
-                [("start", a.start, b.start, &sa.start), ("goal", a.goal, b.goal, &sa.goal)]
-            {
-                let gap = (pa - pb).norm();
-                if gap < safety.min_separation {
-                    out.push(
-                        Diagnostic::error(span.clone(), format!(
+    for what in ["start", "goal"] {
+        let point = |d: &crate::fleet::Drone| if what == "start" { d.start } else { d.goal };
+        let mut grid = Grid::new(safety.min_separation);
+        for (i, (a, sa)) in enabled.iter().enumerate() {
+            let p = point(a);
+            // Each drone once, against the first drone before it that is too close.
+            if let Some(j) = grid.first_within(p, |j| point(enabled[j].0)) {
+                let b = enabled[j].0;
+                let gap = (p - point(b)).norm();
+                out.push(
+                    Diagnostic::error(
+                        if what == "start" { sa.start.clone() } else { sa.goal.clone() },
+                        format!(
                             "drone \"{}\"'s {what} is {gap:.3} m from drone \"{}\"'s, below the minimum separation {} m",
                             a.name, b.name, safety.min_separation
-                        ))
-                        .help(format!("move the {what}s at least {} m apart", safety.min_separation)),
-                    );
+                        ),
+                    )
+                    .help(format!("move the {what}s at least {} m apart", safety.min_separation)),
+                );
+            }
+            grid.insert(p, i);
+        }
+    }
+}
+
+/// Points in square cells as wide as the distance looked for, so that the points within it
+/// of a point lie in its cell and the eight around it: finding them costs the points there,
+/// not all of them, and a check over n drones stays linear unless they are stacked up.
+struct Grid {
+    cell: f64,
+    cells: HashMap<(i64, i64), Vec<usize>>,
+}
+
+impl Grid {
+    fn new(cell: f64) -> Self {
+        Grid { cell, cells: HashMap::new() }
+    }
+
+    fn key(&self, p: Vec2) -> (i64, i64) {
+        // Saturating casts: far points share the edge cells, and the distance decides.
+        ((p.x / self.cell).floor() as i64, (p.y / self.cell).floor() as i64)
+    }
+
+    fn insert(&mut self, p: Vec2, index: usize) {
+        if p.x.is_finite() && p.y.is_finite() && self.cell > 0.0 {
+            self.cells.entry(self.key(p)).or_default().push(index);
+        }
+    }
+
+    /// The lowest index inserted whose point (`at(index)`) lies closer than the cell's width
+    /// to `p`.
+    fn first_within(&self, p: Vec2, at: impl Fn(usize) -> Vec2) -> Option<usize> {
+        if !(p.x.is_finite() && p.y.is_finite() && self.cell > 0.0) {
+            return None;
+        }
+        let (cx, cy) = self.key(p);
+        let mut first: Option<usize> = None;
+        for dx in -1..=1i64 {
+            for dy in -1..=1i64 {
+                let Some(list) = self.cells.get(&(cx.saturating_add(dx), cy.saturating_add(dy))) else {
+                    continue;
+                };
+                // Each list is in insertion order: its first hit is its lowest.
+                if let Some(&j) = list.iter().find(|&&j| (at(j) - p).norm() < self.cell) {
+                    first = Some(first.map_or(j, |f| f.min(j)));
                 }
             }
         }
+        first
+    }
+}
+
+/// The highest drone's takeoff and landing fit their timeouts: the mission takes off at
+/// [`TAKEOFF_SPEED`] and lands at [`LAND_SPEED`], and a landing ends at most a second after
+/// its duration. Each report points at the timeout when the file sets it, else at the height.
+fn climbs(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
+    let safety = &fleet.safety;
+    let highest = fleet
+        .drones
+        .iter()
+        .zip(&spans.drones)
+        .filter(|(d, _)| d.enabled)
+        .max_by(|(a, _), (b, _)| a.takeoff_height.total_cmp(&b.takeoff_height));
+    let Some((d, s)) = highest else { return };
+    let h = d.takeoff_height;
+    let (up, down) = (h / TAKEOFF_SPEED, h / LAND_SPEED);
+    let at = |timeout: &Option<Range<usize>>| timeout.clone().unwrap_or(s.takeoff_height.clone());
+    if up >= safety.takeoff_timeout_s {
+        out.push(
+            Diagnostic::error(
+                at(&spans.takeoff_timeout),
+                format!(
+                    "drone \"{}\" needs {up:.1} s to climb to {h} m at {TAKEOFF_SPEED} m/s, not less than takeoff_timeout_s = {} s",
+                    d.name, safety.takeoff_timeout_s
+                ),
+            )
+            .help(format!("raise takeoff_timeout_s above {up:.1} s, or lower the takeoff height")),
+        );
+    }
+    if down + 1.0 > safety.land_timeout_s {
+        out.push(
+            Diagnostic::error(
+                at(&spans.land_timeout),
+                format!(
+                    "drone \"{}\" needs {down:.1} s to land from {h} m at {LAND_SPEED} m/s, and 1 s more to settle: more than land_timeout_s = {} s",
+                    d.name, safety.land_timeout_s
+                ),
+            )
+            .help(format!("raise land_timeout_s to {:.1} s or more, or lower the takeoff height", down + 1.0)),
+        );
     }
 }
 
@@ -291,6 +394,63 @@ fn over_budget_help(fleet: &Fleet, i: usize, l: &RadioLoad) -> String {
 mod tests {
     use crate::testkit::{BASE, edit, errors, one_error};
     use crate::{budget, check_str};
+
+    #[test]
+    fn each_drone_too_close_is_reported_once_against_the_first() {
+        // cf2 and cf3 start 0.1 m from cf1 and from each other: cf2 names cf1, cf3 names cf1.
+        let text = edit("start = [1.0, -1.0]", "start = [-1.0, -0.9]").replacen(
+            "start = [0.0, -1.5]",
+            "start = [-0.95, -0.95]",
+            1,
+        );
+        let e = errors(&text);
+        assert_eq!(e.len(), 2, "{e:#?}");
+        assert!(e[0].1.starts_with("drone \"cf2\"'s start is 0.100 m from drone \"cf1\"'s"), "{e:#?}");
+        assert!(e[1].1.starts_with("drone \"cf3\"'s start is 0.071 m from drone \"cf1\"'s"), "{e:#?}");
+        // Drones stacked on one spot: one report each, not one per pair.
+        let mut text = BASE.split("[[drone]]").next().unwrap_or("").to_owned();
+        for i in 0..300 {
+            text.push_str(&format!(
+                "[[drone]]\nname = \"d{i}\"\nuri = \"radio://0/80/2M/E7E7E7E7{:02X}\"\nstart = [1.0, -1.0]\ngoal = [-1.0, {:.2}]\n",
+                i % 256,
+                -1.5 + f64::from(i) * 0.01
+            ));
+        }
+        let c = check_str(&text, "t.toml");
+        let count = |needle: &str| c.diagnostics.items.iter().filter(|d| d.message.contains(needle)).count();
+        assert_eq!(count("'s start is 0.000 m from drone \"d0\"'s"), 299);
+        assert_eq!(count("'s goal is"), 299);
+        assert_eq!(count("/2M/E7E7E7E700 is also drone \"d0\"'s"), 1);
+        assert_eq!(count("is also drone"), 300 - 256);
+    }
+
+    #[test]
+    fn takeoffs_and_landings_fit_their_timeouts() {
+        // 1.5 m at 0.4 m/s is 3.75 s: within 5 s, not within 3 s.
+        let high = |extra: &str| {
+            format!("{BASE}[safety]\n{extra}\n").replacen(
+                "ceiling = 2.0",
+                "ceiling = 2.0\nflight_altitude = 1.5",
+                1,
+            )
+        };
+        assert_eq!(errors(&high("")), []);
+        let (l, m) = one_error(&high("takeoff_timeout_s = 3"));
+        assert!(l == 40 && m.contains("needs 3.8 s to climb to 1.5 m at 0.4 m/s"), "{l} {m}");
+        // 1.5 m at 0.3 m/s is 5 s, and a second to settle.
+        let (l, m) = one_error(&high("land_timeout_s = 5.5"));
+        assert!(l == 40 && m.contains("needs 5.0 s to land from 1.5 m"), "{l} {m}");
+        assert_eq!(errors(&high("land_timeout_s = 6")), []);
+        // With the timeout left at its default, the report points at the height.
+        let text = edit("name = \"cf2\"", "name = \"cf2\"\ntakeoff_height = 1.8").replacen(
+            "ceiling = 2.0",
+            "ceiling = 2.5",
+            1,
+        );
+        assert_eq!(errors(&text), []);
+        let (l, m) = one_error(&text.replace("takeoff_height = 1.8", "takeoff_height = 2.1"));
+        assert!(l == 29 && m.contains("drone \"cf2\" needs 5.2 s to climb to 2.1 m"), "{l} {m}");
+    }
 
     #[test]
     fn duplicate_names_uris_ids_and_bodies() {

@@ -3,6 +3,7 @@
 
 use std::fmt;
 use std::ops::Range;
+use std::sync::OnceLock;
 
 /// How bad a finding is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -55,6 +56,48 @@ pub struct Diagnostics {
     pub text: String,
     /// The findings, in file order.
     pub items: Vec<Diagnostic>,
+    /// Where each line of `text` starts, built on the first lookup, so that placing every
+    /// finding costs a binary search rather than a scan of the text.
+    lines: OnceLock<LineIndex>,
+}
+
+/// The byte offset at which each line of a text starts: built in one pass, then any
+/// offset's line and column in O(log lines + the column).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(crate) struct LineIndex {
+    /// Offsets of the lines' first bytes; the first is 0.
+    starts: Vec<usize>,
+    /// The length of the text indexed.
+    len: usize,
+}
+
+impl LineIndex {
+    /// The index of `text`.
+    pub(crate) fn new(text: &str) -> Self {
+        let starts = std::iter::once(0).chain(text.match_indices('\n').map(|(i, _)| i + 1)).collect();
+        LineIndex { starts, len: text.len() }
+    }
+
+    /// The line and column of byte `offset` in `text` (the text this index was built from),
+    /// as [`line_col`].
+    pub(crate) fn line_col(&self, text: &str, offset: usize) -> LineCol {
+        let mut offset = offset.min(text.len());
+        while !text.is_char_boundary(offset) {
+            offset -= 1;
+        }
+        // The last line starting at or before `offset`.
+        let line = self.starts.partition_point(|&s| s <= offset).max(1);
+        let start = self.starts[line - 1];
+        LineCol { line, column: text.get(start..offset).map_or(0, |s| s.chars().count()) + 1 }
+    }
+
+    /// Line `line` (from 1) of `text`, without its line ending, as `str::lines` gives it.
+    pub(crate) fn line<'t>(&self, text: &'t str, line: usize) -> &'t str {
+        let Some(&start) = self.starts.get(line.wrapping_sub(1)) else { return "" };
+        let end = self.starts.get(line).map_or(text.len(), |next| next - 1);
+        let s = text.get(start..end).unwrap_or("");
+        s.strip_suffix('\r').unwrap_or(s)
+    }
 }
 
 /// A position in a text, both counted from 1; the column counts characters, not bytes.
@@ -80,6 +123,21 @@ pub fn line_col(text: &str, offset: usize) -> LineCol {
 }
 
 impl Diagnostics {
+    /// The findings `items` about `text`, the file the user calls `origin`.
+    pub fn new(origin: impl Into<String>, text: impl Into<String>, items: Vec<Diagnostic>) -> Self {
+        Diagnostics { origin: origin.into(), text: text.into(), items, lines: OnceLock::new() }
+    }
+
+    /// The line index of `text`, built once (and again if `text` was replaced since).
+    fn lines(&self) -> std::borrow::Cow<'_, LineIndex> {
+        let index = self.lines.get_or_init(|| LineIndex::new(&self.text));
+        if index.len == self.text.len() {
+            std::borrow::Cow::Borrowed(index)
+        } else {
+            std::borrow::Cow::Owned(LineIndex::new(&self.text))
+        }
+    }
+
     /// Whether any finding is an error.
     pub fn has_errors(&self) -> bool {
         self.items.iter().any(|d| d.severity == Severity::Error)
@@ -92,7 +150,7 @@ impl Diagnostics {
 
     /// Where a finding points, as line and column.
     pub fn position(&self, d: &Diagnostic) -> LineCol {
-        line_col(&self.text, d.span.start)
+        self.lines().line_col(&self.text, d.span.start)
     }
 
     fn sort(&mut self) {
@@ -102,13 +160,14 @@ impl Diagnostics {
     /// One finding in rustc's layout: the message, `--> file:line:col`, the line, a caret
     /// under the span, and the help.
     pub fn render(&self, d: &Diagnostic) -> String {
-        let LineCol { line, column } = self.position(d);
+        let lines = self.lines();
+        let LineCol { line, column } = lines.line_col(&self.text, d.span.start);
         let kind = match d.severity {
             Severity::Error => "error",
             Severity::Warning => "warning",
         };
         // Tabs print as one space so the caret, counted in characters, stays under the span.
-        let src_line = self.text.lines().nth(line - 1).unwrap_or("").replace('\t', " ");
+        let src_line = lines.line(&self.text, line).replace('\t', " ");
         let gutter = " ".repeat(line.to_string().len());
         let start_char = column - 1;
         let src_chars = src_line.chars().count();
@@ -164,10 +223,26 @@ mod tests {
     }
 
     #[test]
+    fn the_line_index_agrees_with_a_scan() {
+        let texts = ["", "a", "a\n", "\n\n", "a = 1\nρ = 2\n", "x\r\ny\r\n\r\nz", "ρρ\nσ"];
+        for t in texts {
+            let index = LineIndex::new(t);
+            for offset in 0..=t.len() + 2 {
+                assert_eq!(index.line_col(t, offset), line_col(t, offset), "{t:?} at {offset}");
+            }
+            for (n, l) in t.lines().enumerate() {
+                assert_eq!(index.line(t, n + 1), l, "{t:?} line {}", n + 1);
+            }
+            assert_eq!(index.line(t, 0), "");
+            assert_eq!(index.line(t, 99), "");
+        }
+    }
+
+    #[test]
     fn renders_like_rustc() {
         let text = "[planner]\nrate_hz = -3\n".to_owned();
         let d = Diagnostic::error(20..22, "rate_hz must be positive").help("set rate_hz = 10");
-        let ds = Diagnostics { origin: "fleet.toml".into(), text, items: vec![d.clone()] };
+        let ds = Diagnostics::new("fleet.toml", text, vec![d.clone()]);
         assert_eq!(
             ds.render(&d),
             "error: rate_hz must be positive\n --> fleet.toml:2:11\n  |\n2 | rate_hz = -3\n  |           ^^\n  = help: set rate_hz = 10\n"

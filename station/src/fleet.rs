@@ -51,6 +51,9 @@ pub mod defaults {
     pub const BATTERY_CRITICAL_V: f64 = 3.7;
     /// The geofence lies this far inside the arena's bounds, m.
     pub const GEOFENCE_MARGIN: f64 = 0.2;
+    /// How far a Crazyflie may stray from where its setpoints put it in one tick, m: its
+    /// position controller lags a moving setpoint by a few centimetres at 0.5 m/s.
+    pub const TRACKING_MARGIN: f64 = 0.05;
     /// Connecting and reading the parameter table, s.
     pub const CONNECT_TIMEOUT_S: f64 = 10.0;
     /// From the takeoff command to being at the takeoff height, s.
@@ -233,6 +236,9 @@ pub struct Safety {
     pub geofence_margin: f64,
     /// Distance between two drones below which both hold, m (default 2r).
     pub min_separation: f64,
+    /// Added to `min_separation` for the distance the next setpoints may leave between two
+    /// drones: closer, and closing, both stop where they are, m.
+    pub tracking_margin: f64,
     /// Bound on connecting and reading parameters, s.
     pub connect_timeout_s: f64,
     /// Bound on reaching the takeoff height, s.

@@ -14,8 +14,10 @@
 //! - **Land together.** Once no drone is flying or taking off and some hold at their goals,
 //!   the holding drones land.
 //! - **A pair that stays too close lands.** The safety filter holds two drones closer than
-//!   `min_separation`; a hold repeats the last setpoint, so the pair would hover there for
-//!   ever. After [`SEPARATION_LAND_S`] of holding for separation a drone lands in place.
+//!   `min_separation`, or stops two whose next steps would close below it plus
+//!   `tracking_margin`; a planner that keeps aiming them at each other would keep them
+//!   hovering for ever. After [`SEPARATION_LAND_S`] of holding for either a drone lands in
+//!   place.
 //! - **Stop** (Ctrl-C, SIGTERM): every drone lands, the drones on the ground cancel, and the
 //!   flight ends when all missions have finished or `land_timeout_s` has passed.
 //! - **Emergency stop** (a second Ctrl-C): an emergency stop to every connected drone.
@@ -358,7 +360,7 @@ impl<M: Method> Flight<M> {
                 .planning
                 .events()
                 .iter()
-                .any(|e| matches!(*e, SafetyEvent::Separation { a, b, .. } if a == i || b == i));
+                .any(|e| matches!(*e, SafetyEvent::Separation { a, b, .. } | SafetyEvent::Closing { a, b, .. } if a == i || b == i));
             let held = close && matches!(self.planning.action(i), Action::Hold(..));
             match (held, self.separation_since[i]) {
                 (false, _) => self.separation_since[i] = None,
@@ -488,6 +490,7 @@ fn safety_key(e: &SafetyEvent) -> (u8, usize, usize, u8) {
         SafetyEvent::Land { drone, reason } => (1, drone, 0, reason as u8),
         SafetyEvent::Hold { drone, reason } => (2, drone, 0, reason as u8),
         SafetyEvent::Separation { a, b, .. } => (3, a, b, 0),
+        SafetyEvent::Closing { a, b, .. } => (4, a, b, 0),
     }
 }
 

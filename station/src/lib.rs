@@ -8,6 +8,8 @@
 //! - [`Pace`]: which mocap frames a radio forwards, to hold its `pose_rate_hz`.
 //! - [`SafetyFilter`]: fly, hold or land for every planned setpoint (docs/failsafes.md).
 //! - [`Mission`]: one drone's mission from connecting to disarming, as a state machine.
+//! - [`duration::bounded`]: the one conversion of computed seconds into a `Duration`,
+//!   clamped to the caller's limits, that cannot panic.
 //! - [`Flight`]: the whole flight, every drone's mission, the poses, the tick and the
 //!   fleet-wide decisions (take off together, land together, stop, emergency stop), fed
 //!   mocap frames, link reports and the clock.
@@ -66,6 +68,7 @@ pub mod budget;
 mod build;
 mod checks;
 mod diagnostic;
+pub mod duration;
 pub mod fleet;
 pub mod flight;
 pub mod mission;
@@ -133,7 +136,7 @@ pub fn check_str(text: &str, origin: &str) -> Checked {
     // A bad value in [defaults] is found once per drone that inherits it; say it once.
     let mut seen = std::collections::HashSet::new();
     items.retain(|d| seen.insert((d.span.clone(), d.message.clone())));
-    let diagnostics = Diagnostics { origin: origin.to_owned(), text: text.to_owned(), items };
+    let diagnostics = Diagnostics::new(origin, text, items);
     if diagnostics.has_errors() {
         fleet = None;
     }

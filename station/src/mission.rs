@@ -10,8 +10,11 @@
 //! [`Mission::land`].
 
 use std::collections::VecDeque;
+use std::time::Duration;
 
 use rpf_planner::Vec2;
+
+use crate::duration::{bounded, bounded_secs};
 
 use crate::fleet::{Drone, Safety};
 use crate::pose_store::{Freshness, Pose};
@@ -26,6 +29,10 @@ pub const TAKEOFF_TOLERANCE: f64 = 0.1;
 /// A drone whose markers are below this height has landed, m (a Crazyflie's markers sit a
 /// few centimetres above the floor).
 pub const LANDED_HEIGHT: f64 = 0.1;
+/// The shortest high-level takeoff or landing, s.
+pub const MIN_MANOEUVRE_S: f64 = 1.0;
+/// How long after its duration a landing without poses counts as done, s.
+pub const LAND_GRACE_S: f64 = 1.0;
 
 /// What the runtime must do on the drone's link.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -40,15 +47,17 @@ pub enum MissionCommand {
     Takeoff {
         /// Height, m.
         height: f64,
-        /// Duration, s.
-        duration_s: f64,
+        /// Duration: the climb at [`TAKEOFF_SPEED`], at least [`MIN_MANOEUVRE_S`], at most
+        /// `takeoff_timeout_s`.
+        duration: Duration,
     },
     /// Hand the commander back from streamed setpoints to the high-level commander.
     NotifySetpointStop,
     /// High-level landing.
     Land {
-        /// Duration, s.
-        duration_s: f64,
+        /// Duration: the descent at [`LAND_SPEED`], at least [`MIN_MANOEUVRE_S`], and with
+        /// its [`LAND_GRACE_S`] within `land_timeout_s`, from any height.
+        duration: Duration,
     },
     /// Disarm the motors.
     Disarm,
@@ -239,8 +248,8 @@ impl Mission {
     /// The fleet's go: a `Ready` drone takes off (other phases ignore it).
     pub fn take_off(&mut self, now: f64) {
         if self.phase == Phase::Ready {
-            let duration_s = (self.height / TAKEOFF_SPEED).max(1.0);
-            self.commands.push_back(MissionCommand::Takeoff { height: self.height, duration_s });
+            let duration = bounded(self.height / TAKEOFF_SPEED, MIN_MANOEUVRE_S, self.takeoff_timeout_s);
+            self.commands.push_back(MissionCommand::Takeoff { height: self.height, duration });
             self.enter(Phase::TakingOff, now);
         }
     }
@@ -261,8 +270,12 @@ impl Mission {
                     // Streamed setpoints override the high-level commander until this.
                     self.commands.push_back(MissionCommand::NotifySetpointStop);
                 }
-                self.land_duration_s = (height.max(0.0) / LAND_SPEED).max(1.0);
-                self.commands.push_back(MissionCommand::Land { duration_s: self.land_duration_s });
+                // A glitched or spoofed height (1e25 m) still lands within the timeout.
+                let limit = self.land_timeout_s - LAND_GRACE_S;
+                let descent = height.max(0.0) / LAND_SPEED;
+                self.land_duration_s = bounded_secs(descent, MIN_MANOEUVRE_S, limit);
+                let duration = bounded(descent, MIN_MANOEUVRE_S, limit);
+                self.commands.push_back(MissionCommand::Land { duration });
                 self.enter(Phase::Landing, now);
             }
             Phase::Ready => {
@@ -291,7 +304,7 @@ impl Mission {
             | Phase::Arming
             | Phase::Disarming => self.connect_timeout_s,
             Phase::TakingOff => self.takeoff_timeout_s,
-            Phase::Landing => self.land_timeout_s.min(self.land_duration_s + 1.0),
+            Phase::Landing => self.land_timeout_s.min(self.land_duration_s + LAND_GRACE_S),
             _ => return None,
         };
         Some(self.since + after)
@@ -317,7 +330,7 @@ impl Mission {
                 let elapsed = now - self.since;
                 let seen_airborne =
                     freshness == Freshness::Fresh && height.is_some_and(|z| z > LANDED_HEIGHT);
-                if !seen_airborne && elapsed >= self.land_duration_s + 1.0 {
+                if !seen_airborne && elapsed >= self.land_duration_s + LAND_GRACE_S {
                     self.landed(now);
                 } else if elapsed >= self.land_timeout_s {
                     self.enter(Phase::LandTimeout, now);
@@ -342,6 +355,10 @@ mod tests {
         Pose { time: t, position: Vec3::new(x, y, z), orientation: None }
     }
 
+    fn secs(s: f64) -> Duration {
+        Duration::from_secs_f64(s)
+    }
+
     fn drain(m: &mut Mission) -> Vec<MissionCommand> {
         std::iter::from_fn(|| m.poll_command()).collect()
     }
@@ -364,7 +381,7 @@ mod tests {
         let (mut m, _) = mission();
         to_ready(&mut m);
         m.take_off(2.0);
-        assert_eq!(drain(&mut m), [MissionCommand::Takeoff { height: 1.0, duration_s: 2.5 }]);
+        assert_eq!(drain(&mut m), [MissionCommand::Takeoff { height: 1.0, duration: secs(2.5) }]);
         m.handle_pose(3.0, Some(&pose(3.0, -1.0, -1.0, 0.5)), Freshness::Fresh);
         assert_eq!(m.phase(), Phase::TakingOff);
         m.handle_pose(4.4, Some(&pose(4.4, -1.0, -1.0, 0.95)), Freshness::Fresh);
@@ -374,7 +391,7 @@ mod tests {
         m.land(12.0, 1.0);
         assert_eq!(
             drain(&mut m),
-            [MissionCommand::NotifySetpointStop, MissionCommand::Land { duration_s: 1.0 / LAND_SPEED }]
+            [MissionCommand::NotifySetpointStop, MissionCommand::Land { duration: secs(1.0 / LAND_SPEED) }]
         );
         m.handle_pose(14.0, Some(&pose(14.0, 1.0, 1.0, 0.4)), Freshness::Fresh);
         assert_eq!(m.phase(), Phase::Landing);
@@ -416,7 +433,7 @@ mod tests {
         m.handle_timeout(2.0 + f.safety.takeoff_timeout_s, Freshness::Fresh, Some(0.3));
         assert_eq!(m.phase(), Phase::Landing);
         // No NotifySetpointStop: nothing was streamed yet.
-        assert_eq!(drain(&mut m), [MissionCommand::Land { duration_s: 1.0 }]);
+        assert_eq!(drain(&mut m), [MissionCommand::Land { duration: secs(1.0) }]);
     }
 
     #[test]
@@ -455,6 +472,44 @@ mod tests {
         assert_eq!(m.phase(), Phase::LinkLost);
         assert!(m.airborne() && m.finished());
         assert_eq!(m.poll_command(), None);
+    }
+
+    /// A spoofed or glitched Motive height (issue 16: z = 1e25 m) lands within
+    /// `land_timeout_s`, and no height makes a duration that panics.
+    #[test]
+    fn a_huge_height_lands_within_the_timeout() {
+        for height in [1e25, f64::MAX, f64::INFINITY, f64::NAN, -1e25] {
+            let (mut m, f) = mission();
+            to_ready(&mut m);
+            m.take_off(2.0);
+            m.handle_pose(4.0, Some(&pose(4.0, -1.0, -1.0, 1.0)), Freshness::Fresh);
+            drain(&mut m);
+            m.land(5.0, height);
+            let land = drain(&mut m).into_iter().find_map(|c| match c {
+                MissionCommand::Land { duration } => Some(duration),
+                _ => None,
+            });
+            let limit = f.safety.land_timeout_s;
+            assert!(land.is_some_and(|d| d.as_secs_f64() + LAND_GRACE_S <= limit), "{height}: {land:?}");
+            assert!(m.poll_timeout().is_some_and(|t| t <= 5.0 + limit), "{height}");
+            // Without poses it counts as landed by its deadline; with them it times out.
+            let deadline = m.poll_timeout().unwrap_or(f64::INFINITY);
+            m.handle_timeout(deadline, Freshness::Lost, None);
+            assert_eq!(m.phase(), Phase::Disarming, "{height}");
+        }
+        // A takeoff to a height no fleet file allows is bounded by its timeout too.
+        let (_, fleet) = mission();
+        let mut drone = fleet.drones[0].clone();
+        drone.takeoff_height = 1e25;
+        let mut m = Mission::new(&drone, &fleet.safety, 0.0);
+        to_ready(&mut m);
+        m.take_off(2.0);
+        let takeoff = drain(&mut m);
+        let limit = secs(fleet.safety.takeoff_timeout_s);
+        assert!(
+            matches!(takeoff[..], [MissionCommand::Takeoff { duration, .. }] if duration <= limit),
+            "{takeoff:?}"
+        );
     }
 
     #[test]

@@ -378,7 +378,9 @@ impl<M: Method> Planning<M> {
         events.clear();
         self.filter.filter(&self.ticks, &mut self.verdicts, |e| {
             let keep = match e {
-                SafetyEvent::Separation { .. } | SafetyEvent::BatteryLow { .. } => true,
+                SafetyEvent::Separation { .. }
+                | SafetyEvent::Closing { .. }
+                | SafetyEvent::BatteryLow { .. } => true,
                 SafetyEvent::Hold { drone, .. } => roles[drone].streams(),
                 SafetyEvent::Land { drone, .. } => roles[drone].streams() || roles[drone] == Role::TakingOff,
             };
@@ -431,6 +433,7 @@ impl<M: Method> Planning<M> {
                 || poses.latest(i).and_then(|p| p.orientation).map_or(0.0, |q| q.euler_angles().2),
                 |s| s.yaw,
             );
+            let mut next = position;
             let planned = match (self.roles[i], self.slot[i]) {
                 (Role::Flying, Some(k)) => {
                     // The planned velocity times the lead, ahead of where Motive sees the
@@ -449,6 +452,7 @@ impl<M: Method> Planning<M> {
                         here.y + velocity.y * self.tick_s,
                         height,
                     );
+                    next = Some(step);
                     let finite = lead.iter().all(|c| c.is_finite());
                     if finite && !self.filter.inside_fence(&lead) && self.filter.inside_fence(&step) {
                         self.filter.clamp_to_fence(lead)
@@ -472,6 +476,8 @@ impl<M: Method> Planning<M> {
                 planned,
                 last_setpoint: last,
                 down,
+                next,
+                stop: here,
             });
         }
     }

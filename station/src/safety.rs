@@ -29,6 +29,11 @@ pub struct DroneTick {
     /// motors stopped (a crash, the firmware's setpoint watchdog). Streaming on would keep
     /// its mission, and so the flight, going for ever.
     pub down: bool,
+    /// Where it gets to by the next tick at its planned velocity (its position when it is
+    /// not planned): the separation the next setpoints make is checked before they are sent.
+    pub next: Option<Vec3>,
+    /// The setpoint that stops it where it is (its position at its flight height).
+    pub stop: Vec3,
 }
 
 /// Why a drone lands.
@@ -53,6 +58,9 @@ pub enum HoldReason {
     NonFinite,
     /// Another drone is closer than `min_separation`.
     Separation,
+    /// The next setpoints would bring it and another closer than `min_separation` plus
+    /// `tracking_margin`: it stops where it is instead.
+    Closing,
 }
 
 /// The filter's decision for one drone.
@@ -101,6 +109,18 @@ pub enum SafetyEvent {
         /// Their horizontal distance, m.
         distance: f64,
     },
+    /// Two drones whose next setpoints would bring them closer than `min_separation` plus
+    /// `tracking_margin`, and closer than they are.
+    Closing {
+        /// One drone.
+        a: usize,
+        /// The other.
+        b: usize,
+        /// Their horizontal distance now, m.
+        distance: f64,
+        /// Their horizontal distance by the next tick if both flew their plans, m.
+        predicted: f64,
+    },
 }
 
 /// The fleet's failsafe rules with its thresholds and geofence.
@@ -135,7 +155,10 @@ impl SafetyFilter {
 
     /// Decides every drone's verdict (`out[i]` for `ticks[i]`) and reports what it saw to
     /// `events`. Separation is checked over all pairs, O(N²): 1225 distance checks at 50
-    /// drones, well under the planner's own cost.
+    /// drones, well under the planner's own cost. Two checks per pair: the measured
+    /// distance (below `min_separation` both hold), and, before contact, the distance their
+    /// next steps would leave (below `min_separation + tracking_margin`, and closing, both
+    /// stop where they are).
     ///
     /// # Panics
     /// If `out` is not as long as `ticks`.
@@ -153,12 +176,23 @@ impl SafetyFilter {
                 let distance = (pa.xy() - pb.xy()).norm();
                 if distance < self.safety.min_separation {
                     events(SafetyEvent::Separation { a, b, distance });
-                    for (drone, t) in [(a, ta), (b, tb)] {
-                        if let Verdict::Fly(_) = out[drone] {
-                            out[drone] = Verdict::Hold(t.last_setpoint, HoldReason::Separation);
-                            events(SafetyEvent::Hold { drone, reason: HoldReason::Separation });
-                        }
-                    }
+                    hold(
+                        out,
+                        &mut events,
+                        [(a, ta.last_setpoint), (b, tb.last_setpoint)],
+                        HoldReason::Separation,
+                    );
+                    continue;
+                }
+                let (Some(na), Some(nb)) = (ta.next, tb.next) else { continue };
+                let predicted = (na.xy() - nb.xy()).norm();
+                // Only a closing step is stopped: a pair already inside the bound may
+                // always move apart.
+                if predicted < self.safety.min_separation + self.safety.tracking_margin
+                    && predicted < distance
+                {
+                    events(SafetyEvent::Closing { a, b, distance, predicted });
+                    hold(out, &mut events, [(a, ta.stop), (b, tb.stop)], HoldReason::Closing);
                 }
             }
         }
@@ -207,6 +241,22 @@ impl SafetyFilter {
     }
 }
 
+/// Holds those of `drones` the filter would let fly, each at its given setpoint; a drone
+/// that lands or already holds keeps its verdict.
+fn hold(
+    out: &mut [Verdict],
+    events: &mut impl FnMut(SafetyEvent),
+    drones: [(usize, Vec3); 2],
+    reason: HoldReason,
+) {
+    for (drone, setpoint) in drones {
+        if let Verdict::Fly(_) = out[drone] {
+            out[drone] = Verdict::Hold(setpoint, reason);
+            events(SafetyEvent::Hold { drone, reason });
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -226,6 +276,8 @@ mod tests {
             planned: p + Vec3::new(0.05, 0.0, 0.0),
             last_setpoint: p,
             down: false,
+            next: Some(p + Vec3::new(0.005, 0.0, 0.0)),
+            stop: p,
         }
     }
 
@@ -314,5 +366,35 @@ mod tests {
         low[2].airborne = false;
         let (out, _) = run(&low);
         assert_eq!((out[0], out[2]), (Verdict::Fly(low[0].planned), Verdict::Ground));
+    }
+
+    #[test]
+    fn a_pair_whose_next_steps_close_below_the_margin_stops_before_contact() {
+        // 0.26 m apart, each stepping 0.01 m towards the other: 0.24 m by the next tick,
+        // inside 2r + tracking margin (0.2 + 0.05) though still beyond 2r.
+        let mut ticks = [flying(0.0, 0.0), flying(0.26, 0.0), flying(0.0, 1.0)];
+        ticks[0].next = Some(Vec3::new(0.01, 0.0, 1.0));
+        ticks[1].next = Some(Vec3::new(0.25, 0.0, 1.0));
+        let (out, events) = run(&ticks);
+        assert_eq!(out[0], Verdict::Hold(ticks[0].stop, HoldReason::Closing));
+        assert_eq!(out[1], Verdict::Hold(ticks[1].stop, HoldReason::Closing));
+        assert_eq!(out[2], Verdict::Fly(ticks[2].planned));
+        assert!(
+            events.iter().any(|e| matches!(e, SafetyEvent::Closing { a: 0, b: 1, distance, predicted }
+            if (distance - 0.26).abs() < 1e-12 && (predicted - 0.24).abs() < 1e-12)),
+            "{events:?}"
+        );
+        assert!(!events.iter().any(|e| matches!(e, SafetyEvent::Separation { .. })));
+        // The same pair moving apart, or closing but staying beyond the margin, flies on.
+        ticks[0].next = Some(Vec3::new(-0.01, 0.0, 1.0));
+        ticks[1].next = Some(Vec3::new(0.27, 0.0, 1.0));
+        assert_eq!(run(&ticks).0[..2], [Verdict::Fly(ticks[0].planned), Verdict::Fly(ticks[1].planned)]);
+        ticks[1].position = Some(Vec3::new(0.4, 0.0, 1.0));
+        ticks[0].next = Some(Vec3::new(0.05, 0.0, 1.0));
+        ticks[1].next = Some(Vec3::new(0.32, 0.0, 1.0));
+        assert!(run(&ticks).1.is_empty());
+        // A drone without a prediction (no pose) is never stopped by one.
+        ticks[1].next = None;
+        assert!(run(&ticks).1.is_empty());
     }
 }

@@ -74,7 +74,7 @@ pub(crate) struct ArenaSpec {
     pub obstacles: Vec<Spanned<ObstacleSpec>>,
 }
 
-/// An obstacle, in the shapes and keys of the scenario files (`sim/src/scenario`):
+/// An obstacle, in the shapes and keys of the scenario files (`sim/src/kinematic/scenario`):
 /// `shape = "circle"` with `center` and `radius`, or `shape = "rect"` with `center`, `size`
 /// and `yaw_deg`. A flat struct rather than a tagged enum so every key keeps its span; the
 /// build layer checks which keys each shape takes.
@@ -120,6 +120,7 @@ pub(crate) struct SafetySpec {
     pub battery_critical_v: Opt<f64>,
     pub geofence_margin: Opt<f64>,
     pub min_separation: Opt<f64>,
+    pub tracking_margin: Opt<f64>,
     pub connect_timeout_s: Opt<f64>,
     pub takeoff_timeout_s: Opt<f64>,
     pub land_timeout_s: Opt<f64>,
@@ -225,9 +226,10 @@ pub(crate) fn parse(text: &str, out: &mut Vec<Diagnostic>) -> Option<RawFleet> {
         // The recovering parser often reports a mistake twice (`a = = 1`: the extra `=`, then
         // the stray value); the first report of each line is the useful one.
         let mut last_line = 0;
+        let lines = crate::diagnostic::LineIndex::new(text);
         for e in &errors {
             let d = from_toml_error(e, text.len()).help("fix the TOML syntax here (https://toml.io)");
-            let line = crate::diagnostic::line_col(text, d.span.start).line;
+            let line = lines.line_col(text, d.span.start).line;
             if line != last_line {
                 out.push(d);
                 last_line = line;

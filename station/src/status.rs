@@ -159,6 +159,11 @@ pub fn describe_event(event: &SafetyEvent, names: &[&str]) -> String {
         SafetyEvent::Separation { a, b, distance } => {
             format!("{} and {} are {distance:.2} m apart (below min_separation)", name(a), name(b))
         }
+        SafetyEvent::Closing { a, b, distance, predicted } => format!(
+            "{} and {} would close from {distance:.2} m to {predicted:.2} m (below min_separation + tracking_margin): both stop",
+            name(a),
+            name(b)
+        ),
     }
 }
 
@@ -217,6 +222,7 @@ impl fmt::Display for HoldReason {
             HoldReason::PoseStale => "pose stale",
             HoldReason::NonFinite => "non-finite setpoint",
             HoldReason::Separation => "separation",
+            HoldReason::Closing => "closing on another drone",
         })
     }
 }

@@ -309,7 +309,8 @@ proptest::proptest! {
     #![proptest_config(proptest::prelude::ProptestConfig::with_cases(48))]
 
     /// Wherever Motive sees the drones, a flown setpoint is at most one step (v / rate)
-    /// ahead of the drone, at its flight altitude; a held one repeats the last setpoint.
+    /// ahead of the drone, at its flight altitude; a held one repeats the last setpoint, or,
+    /// stopped before it closes on another, is where the drone is.
     #[test]
     fn setpoints_are_one_step_ahead_at_flight_altitude(
         xy in proptest::collection::vec((-1.7f64..1.7, -1.7f64..1.7, 0.7f64..1.3), 6)
@@ -332,6 +333,11 @@ proptest::proptest! {
                     let ahead = (s.position.xy() - seen[i].xy()).norm();
                     proptest::prop_assert!(ahead <= step * (1.0 + 1e-4), "{} m ahead", ahead);
                     proptest::prop_assert_eq!(s.position.z, f.fleet.drones[i].takeoff_height);
+                }
+                // Stopped before closing on another: where Motive sees it, at altitude.
+                Action::Hold(s, HoldReason::Closing) => {
+                    let here = Vec3::new(seen[i].x, seen[i].y, f.fleet.drones[i].takeoff_height);
+                    proptest::prop_assert_eq!(s.position, here);
                 }
                 Action::Hold(s, _) => proptest::prop_assert_eq!(s, last[i]),
                 Action::Land(_) => proptest::prop_assert_eq!(f.missions[i].phase(), Phase::Landing),

@@ -100,3 +100,46 @@ fn every_error_is_reported_at_once() {
     }
     assert!(err.contains("fleet.toml: 3 errors"), "{err}");
 }
+
+/// `rpf check` is linear in its input (issue 16: a 5 MB file of broken drones ran past two
+/// minutes): a file of some 25 000 broken drones, several MB, is checked and every error
+/// counted. The time is not asserted: the test binary is a debug build on a shared machine.
+#[test]
+fn a_file_of_many_broken_drones_is_checked_whole() {
+    let mut text = String::from(
+        "[mocap]\nserver = \"192.168.1.10\"\n\n[[radio]]\ndongle = 0\nchannel = 80\npose_broadcast = false\n\n\
+         [arena]\nmin = [-100.0, -100.0]\nmax = [100.0, 100.0]\nceiling = 2.5\n\n[planner]\nmethod = \"apf\"\n\n",
+    );
+    let n: u32 = 25_000;
+    for i in 0..n {
+        let (x, y) = (-99.0 + f64::from(i % 390) * 0.5, -99.0 + f64::from(i / 390) * 0.5);
+        let drone = format!(
+            "[[drone]]\nname = \"cf{i}\"\nuri = \"radio://0/80/2M/E7{i:08X}\"\nstart = [{x:.2}, {y:.2}]\ngoal = [{x:.2}, {:.2}]\n",
+            y + 0.25
+        );
+        text.push_str(&drone);
+        // One mistake each: a log rate crazyflie-lib refuses, a spare's bad tolerance, a typo.
+        text.push_str(match i % 3 {
+            0 => "log_rate_hz = 150\n\n",
+            1 => "enabled = false\nstart_tolerance = -1\n\n",
+            _ => "colour = \"red\"\n\n",
+        });
+    }
+    assert!(text.len() > 3_000_000, "{} bytes", text.len());
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("many.toml"), &text).unwrap();
+    let o = rpf(dir.path(), &["check", "many.toml"]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{}", &err[err.len().saturating_sub(2000)..]);
+    // Every drone's mistake, and the one radio over its packet budget.
+    let expected = n as usize + 1;
+    let tail = &err[err.len().saturating_sub(500)..];
+    assert!(err.contains(&format!("many.toml: {expected} errors; nothing takes off")), "{tail}");
+    // Each rendered error, then the count's own line.
+    assert_eq!(err.matches("error: ").count(), expected + 1, "{tail}");
+    // The last drone's log rate (line, column): positions are right to the end of the file.
+    let last =
+        text.lines().enumerate().filter(|(_, l)| *l == "log_rate_hz = 150").last().map_or(0, |(i, _)| i + 1);
+    assert!(err.contains(&format!("--> many.toml:{last}:15")), "{tail}");
+    assert!(err.contains("unknown field `colour`") && err.contains("`log_rate_hz` must lie in"), "{tail}");
+}

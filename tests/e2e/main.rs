@@ -1,5 +1,6 @@
 //! End-to-end tests: the `rpf` binary as a user runs it.
 
+mod bounds;
 mod check;
 mod crowd;
 mod eval;

@@ -8,8 +8,8 @@
 //!    force ([`inter_robot_repulsion`]) times [`RpfOptions::inter_robot_scale`]: the
 //!    paper's attraction beyond 2λ sums over every robot in range and knots crowds
 //!    larger than training's; avoiding contact is the shield's job, so the field's term
-//!    only keeps robots comfortably apart. κ = 0.25 was chosen on the training arenas
-//!    alone (docs/rpf.md).
+//!    only keeps robots comfortably apart. κ = 0.2 was chosen on the `validation` suite
+//!    (docs/rpf.md).
 //! 1. **Goal relief.** Within [`RpfOptions::goal_relief_m`] of its goal, the robot's
 //!    obstacle and inter-robot forces fade as (d_g / relief)², so a goal beside a wall
 //!    or beside an arrived robot is a minimum of the field again (the classic fix of
@@ -18,7 +18,9 @@
 //!    [`RpfOptions::progress_m`] within [`RpfOptions::stall_s`] turns its planned
 //!    direction to the right by [`RpfOptions::detour_rad`] for [`RpfOptions::detour_s`]:
 //!    robots jammed head-on all turn the same way and circulate past each other, as
-//!    drivers keep right. A detour that brings no progress doubles the next one's turn.
+//!    drivers keep right. A detour that brings no progress doubles the next one's turn;
+//!    beside an obstacle the turn stays small, except near a boxed-in goal
+//!    ([`WIDE_NEAR_GOAL_AFTER`]).
 //! 3. **The shield** ([`Shield`]) under everything: no contact, whatever the policy's gains.
 
 use crate::apf::{Forces, attractive, inter_robot_repulsion, repulsive};
@@ -59,7 +61,7 @@ impl Default for RpfOptions {
             stall_s: 4.0,
             detour_s: 2.0,
             detour_rad: 0.2,
-            inter_robot_scale: 0.25,
+            inter_robot_scale: 0.2,
         }
     }
 }
@@ -73,6 +75,13 @@ impl RpfOptions {
 
 /// Within this of an obstacle surface a detour turns at most twice its first turn, m.
 pub const WALL_NEAR_M: f64 = 1.0;
+
+/// Failed detours after which a robot within [`RpfOptions::goal_relief_m`] of its goal
+/// turns as wide beside an obstacle as in the open: its goal is boxed in (an obstacle on
+/// one side, an arrived robot, which never moves, on the other) and only the long way
+/// round reaches it. Far from the goal a stall beside an obstacle is a queue at a door,
+/// where wide turns run robots along the wall, away from the gap.
+pub const WIDE_NEAR_GOAL_AFTER: u32 = 3;
 
 /// One robot's progress towards its goal.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -149,7 +158,8 @@ impl Rpf {
 
     /// Updates robot `robot`'s progress; how far right it turns this tick, if it detours.
     /// Each detour that does not bring progress doubles the next one's turn, up to 90° in
-    /// the open and twice the first turn within [`WALL_NEAR_M`] of an obstacle: a small
+    /// the open and twice the first turn within [`WALL_NEAR_M`] of an obstacle (unless the
+    /// goal is boxed in: [`WIDE_NEAR_GOAL_AFTER`]): a small
     /// turn frees most jams, an exactly symmetric ring of robots needs a wide one.
     fn detour(&mut self, robot: usize, goal_m: f64, near_wall: bool) -> Option<f64> {
         self.reserve(robot + 1);
@@ -167,8 +177,11 @@ impl Rpf {
             p.best_m = goal_m;
             let doubled = self.options.detour_rad * f64::from(1u32 << p.failed.min(3));
             // In the open a stubborn jam gets up to a right angle; beside a wall a wide turn
-            // only runs the robot along it, away from the gap it must use.
-            let most = if near_wall { 2.0 * self.options.detour_rad } else { std::f64::consts::FRAC_PI_2 };
+            // only runs the robot along it, away from the gap it must use, unless the goal
+            // is right there and small turns have failed.
+            let boxed_in = goal_m < self.options.goal_relief_m && p.failed >= WIDE_NEAR_GOAL_AFTER;
+            let capped = near_wall && !boxed_in;
+            let most = if capped { 2.0 * self.options.detour_rad } else { std::f64::consts::FRAC_PI_2 };
             p.turn_rad = doubled.min(most.max(self.options.detour_rad));
             p.failed = p.failed.saturating_add(1);
         }
@@ -311,5 +324,34 @@ mod tests {
         assert!(first.info.detour && second.info.detour, "{first:?} {second:?}");
         let turn = |c: &Command| -c.velocity.y.atan2(c.velocity.x);
         assert!(turn(&first) > 0.0 && turn(&second) > 1.5 * turn(&first), "{first:?} {second:?}");
+    }
+
+    /// The turns of the first `n` detours of a robot that never moves, `goal_m` from its
+    /// goal, beside an obstacle or not.
+    fn turns(goal_m: f64, near_wall: bool, n: usize) -> Vec<f64> {
+        let mut rpf = rpf();
+        let mut turns = Vec::new();
+        let mut before = None;
+        while turns.len() < n {
+            let now = rpf.detour(0, goal_m, near_wall);
+            if let (Some(t), None) = (now, before) {
+                turns.push(t);
+            }
+            before = now;
+        }
+        turns
+    }
+
+    #[test]
+    fn beside_an_obstacle_detours_stay_small_unless_the_goal_is_boxed_in() {
+        let close = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-12);
+        let half_pi = std::f64::consts::FRAC_PI_2;
+        // In the open: 0.2, doubling, up to a right angle.
+        assert!(close(&turns(3.0, false, 5), &[0.2, 0.4, 0.8, half_pi, half_pi]));
+        // Beside a wall, far from the goal (a queue at a door): never beyond 0.4 rad.
+        assert!(close(&turns(3.0, true, 5), &[0.2, 0.4, 0.4, 0.4, 0.4]));
+        // Beside a wall within 1 m of the goal: small turns first, then, after three
+        // failed detours, as wide as in the open.
+        assert!(close(&turns(0.6, true, 5), &[0.2, 0.4, 0.4, half_pi, half_pi]), "{:?}", turns(0.6, true, 5));
     }
 }

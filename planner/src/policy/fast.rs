@@ -143,15 +143,42 @@ impl FastPolicy {
 
 /// `y += Σ_i x_i · rows[i]`, four rows per pass so `y` is loaded and stored a quarter as
 /// often, skipping the inputs a ReLU zeroed (about half of them): they add exactly nothing.
+///
+/// Each pass adds `((x_a·r_a + x_b·r_b) + x_c·r_c) + x_d·r_d` for four consecutive inputs;
+/// a zero input's product is an exact zero, and `p + 0 = p`, so leaving it out (and not
+/// loading its row) changes no bit of the sum: the passes specialise on how many of the
+/// four are non-zero.
 #[inline(always)]
 fn layer<const N: usize>(y: &mut [f32; N], x: &[f32], rows: &[[f32; N]]) {
     let mut i = 0;
     while i + 4 <= x.len() {
-        let (a, b, c, d) = (x[i], x[i + 1], x[i + 2], x[i + 3]);
-        if a != 0.0 || b != 0.0 || c != 0.0 || d != 0.0 {
-            let lanes = y.iter_mut().zip(&rows[i]).zip(&rows[i + 1]).zip(&rows[i + 2]).zip(&rows[i + 3]);
-            for ((((yk, ra), rb), rc), rd) in lanes {
-                *yk += a * ra + b * rb + c * rc + d * rd;
+        let mut live = [(0.0f32, &rows[i]); 4];
+        let mut k = 0;
+        for (xj, row) in x[i..i + 4].iter().zip(&rows[i..i + 4]) {
+            if *xj != 0.0 {
+                live[k] = (*xj, row);
+                k += 1;
+            }
+        }
+        let [(a, ra), (b, rb), (c, rc), (d, rd)] = live;
+        match k {
+            0 => {}
+            1 => axpy(y, a, ra),
+            2 => {
+                for ((yk, pa), pb) in y.iter_mut().zip(ra).zip(rb) {
+                    *yk += a * pa + b * pb;
+                }
+            }
+            3 => {
+                for (((yk, pa), pb), pc) in y.iter_mut().zip(ra).zip(rb).zip(rc) {
+                    *yk += a * pa + b * pb + c * pc;
+                }
+            }
+            _ => {
+                let lanes = y.iter_mut().zip(ra).zip(rb).zip(rc).zip(rd);
+                for ((((yk, pa), pb), pc), pd) in lanes {
+                    *yk += a * pa + b * pb + c * pc + d * pd;
+                }
             }
         }
         i += 4;
@@ -253,5 +280,42 @@ mod tests {
         t.output.bias = vec![1e4];
         let y = FastPolicy::new(&t).forward(&obs(3, 0.0));
         assert!((y[0] - 2.5).abs() < 1e-6);
+    }
+
+    /// Skipping the zero inputs changes no bit: the layer equals the four-at-a-time sum with
+    /// every product in it, zeros included, on inputs half of which a ReLU zeroed.
+    #[test]
+    fn skipping_zero_inputs_changes_no_bit() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+        };
+        let rows: Vec<[f32; HIDDEN]> = (0..HIDDEN + 3).map(|_| std::array::from_fn(|_| next())).collect();
+        for len in [ACTOR_IN, HIDDEN, HIDDEN + 3] {
+            let x: Vec<f32> = (0..len).map(|_| next().max(0.0)).collect();
+            let mut y: [f32; HIDDEN] = std::array::from_fn(|_| next());
+            let mut want = y;
+            let mut i = 0;
+            while i + 4 <= len {
+                for (k, w) in want.iter_mut().enumerate() {
+                    *w += x[i] * rows[i][k]
+                        + x[i + 1] * rows[i + 1][k]
+                        + x[i + 2] * rows[i + 2][k]
+                        + x[i + 3] * rows[i + 3][k];
+                }
+                i += 4;
+            }
+            for j in i..len {
+                for (k, w) in want.iter_mut().enumerate() {
+                    *w += x[j] * rows[j][k];
+                }
+            }
+            layer(&mut y, &x, &rows[..len]);
+            assert!(x.iter().filter(|v| **v == 0.0).count() > len / 4, "the inputs have zeros to skip");
+            assert_eq!(y.map(f32::to_bits), want.map(f32::to_bits), "{len} inputs");
+        }
     }
 }

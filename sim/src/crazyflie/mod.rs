@@ -3,8 +3,9 @@
 //!
 //! Sans-IO and deterministic: every input carries `now` (time since boot, virtual), and
 //! [`SimCrazyflie::advance`] integrates the body up to a given time in fixed 2 ms steps.
-//! The CRTP bytes are decoded elsewhere (rpf-link's loopback); this module knows the
-//! firmware's behaviour, not its wire format.
+//! [`SimCrazyflie`] knows the firmware's behaviour, not its wire format: [`firmware`] is its
+//! CRTP interface (rpf-link's codec; handshake, log and param tables of contents in [`toc`]),
+//! which the transports ([`crate::loopback`], [`crate::udp`]) feed with bytes.
 //!
 //! What it models (firmware references in `docs/link.md`):
 //! - States [`FlightState`]: idle (disarmed), armed, taking off, flying, landing, locked.
@@ -26,7 +27,9 @@
 pub mod battery;
 mod command;
 pub mod dynamics;
+pub mod firmware;
 pub mod plan;
+pub mod toc;
 
 use std::time::Duration;
 

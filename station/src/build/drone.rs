@@ -7,7 +7,7 @@ use toml::Spanned;
 
 use super::DroneSpans;
 use super::flight::v2;
-use super::{Spans, non_negative, num, positive, span_of};
+use super::{LOG_RATE_HZ, MAX_HEIGHT_M, MIN_TAKEOFF_HEIGHT_M, Max, Spans, num, positive, span_of, within};
 use crate::diagnostic::Diagnostic;
 use crate::fleet::{Arena, Drone, Radio, defaults as d};
 use crate::schema::{RawFleet, RigidBody};
@@ -69,14 +69,23 @@ pub(super) fn drone(
         .map_or(table.clone(), |a| a.get_ref().flight_altitude.as_ref().map_or(a.span(), Spanned::span));
     let takeoff = pick(&dr.takeoff_height, &df.takeoff_height, arena.flight_altitude, &altitude_span);
     let takeoff_span = takeoff.span.clone();
-    let takeoff_height = positive(out, "takeoff_height", takeoff, arena.flight_altitude, "metres");
+    let takeoff_height = within(
+        out,
+        "takeoff_height",
+        takeoff,
+        arena.flight_altitude,
+        (MIN_TAKEOFF_HEIGHT_M, MAX_HEIGHT_M),
+        "metres",
+        "clear of the floor, below the highest ceiling",
+    );
     let tol = pick(&dr.start_tolerance, &df.start_tolerance, d::START_TOLERANCE, &table);
-    let start_tolerance = positive(out, "start_tolerance", tol, d::START_TOLERANCE, "metres");
+    let tol_max = Max(1.0, "a drone a metre off its start stands somewhere else");
+    let start_tolerance = positive(out, "start_tolerance", tol, d::START_TOLERANCE, "metres", tol_max);
+    let lib = "crazyflie-lib's log periods of 10 ms to 2.55 s";
     let log = pick(&dr.log_rate_hz, &df.log_rate_hz, d::LOG_RATE_HZ, &table);
-    let log_rate_hz = non_negative(out, "log_rate_hz", log, d::LOG_RATE_HZ);
+    let log_rate_hz = within(out, "log_rate_hz", log, d::LOG_RATE_HZ, LOG_RATE_HZ, "Hz", lib);
     let status = pick(&dr.status_rate_hz, &df.status_rate_hz, d::STATUS_RATE_HZ, &table);
-    let status_rate_hz =
-        positive(out, "status_rate_hz", status, d::STATUS_RATE_HZ, "Hz (the battery is read from it)");
+    let status_rate_hz = within(out, "status_rate_hz", status, d::STATUS_RATE_HZ, LOG_RATE_HZ, "Hz", lib);
     for (key, v) in [("start", &dr.start), ("goal", &dr.goal)] {
         if !v.get_ref().iter().all(|x| x.is_finite()) {
             out.push(

@@ -8,7 +8,10 @@ use rpf_planner::{MethodName, Obstacle, Params, Vec2};
 
 use toml::Spanned;
 
-use super::{Spans, checked, non_negative, num, positive};
+use super::{
+    MAX_COORDINATE_M, MAX_DISTANCE_M, MAX_HEIGHT_M, MIN_TAKEOFF_HEIGHT_M, Max, Spans, checked, non_negative,
+    num, positive, within,
+};
 use crate::diagnostic::Diagnostic;
 use crate::fleet::{Arena, Gains, Planner, Safety, defaults as d};
 use crate::schema::{ObstacleSpec, RawFleet};
@@ -31,13 +34,30 @@ pub(super) fn arena(
             .help("give min = [x, y] the lower-left corner and max = [x, y] the upper-right one, in metres"),
         );
     }
-    let ceiling = positive(out, "ceiling", num(&Some(a.ceiling.clone()), 2.0, &table), 2.0, "metres");
-    let flight_altitude = positive(
+    for (key, corner) in [("min", &a.min), ("max", &a.max)] {
+        let c = corner.get_ref();
+        if spans.arena_ok && !c.iter().all(|v| v.abs() <= MAX_COORDINATE_M) {
+            spans.arena_ok = false;
+            out.push(
+                Diagnostic::error(
+                    corner.span(),
+                    format!("arena `{key}` {c:?} must lie within ±{MAX_COORDINATE_M} m of Motive's origin"),
+                )
+                .help("give the corners in metres, in Motive's frame (millimetres are 1000 times too large)"),
+            );
+        }
+    }
+    let ceiling_max = Max(MAX_HEIGHT_M, "higher than any motion-capture hall");
+    let ceiling =
+        positive(out, "ceiling", num(&Some(a.ceiling.clone()), 2.0, &table), 2.0, "metres", ceiling_max);
+    let flight_altitude = within(
         out,
         "flight_altitude",
         num(&a.flight_altitude, d::FLIGHT_ALTITUDE, &table),
         d::FLIGHT_ALTITUDE,
+        (MIN_TAKEOFF_HEIGHT_M, MAX_HEIGHT_M),
         "metres",
+        "clear of the floor, below the highest ceiling",
     );
     let obstacles = a.obstacles.iter().filter_map(|o| obstacle(o, out)).collect();
     Arena {
@@ -54,20 +74,26 @@ pub(super) fn arena(
 fn obstacle(o: &Spanned<ObstacleSpec>, out: &mut Vec<Diagnostic>) -> Option<Obstacle> {
     let o = o.get_ref();
     let center = *o.center.get_ref();
-    if !center.iter().all(|v| v.is_finite()) {
+    if !center.iter().all(|v| v.is_finite() && v.abs() <= MAX_COORDINATE_M) {
         out.push(
-            Diagnostic::error(o.center.span(), "obstacle `center` must be finite")
-                .help("give [x, y] in metres"),
+            Diagnostic::error(
+                o.center.span(),
+                format!("obstacle `center` must be finite and within ±{MAX_COORDINATE_M} m, is {center:?}"),
+            )
+            .help("give [x, y] in metres"),
         );
         return None;
     }
     let positive = |v: &Spanned<f64>, key: &str, out: &mut Vec<Diagnostic>| {
-        let ok = v.get_ref().is_finite() && *v.get_ref() > 0.0;
+        let ok = v.get_ref().is_finite() && *v.get_ref() > 0.0 && *v.get_ref() <= MAX_DISTANCE_M;
         if !ok {
             out.push(
                 Diagnostic::error(
                     v.span(),
-                    format!("obstacle `{key}` must be a positive number of metres, is {}", v.get_ref()),
+                    format!(
+                        "obstacle `{key}` must be a positive number of metres up to {MAX_DISTANCE_M}, is {}",
+                        v.get_ref()
+                    ),
                 )
                 .help("sizes are in metres"),
             );
@@ -106,22 +132,27 @@ fn obstacle(o: &Spanned<ObstacleSpec>, out: &mut Vec<Diagnostic>) -> Option<Obst
                 return None;
             };
             let s = *size.get_ref();
-            if !s.iter().all(|v| v.is_finite() && *v > 0.0) {
+            if !s.iter().all(|v| v.is_finite() && *v > 0.0 && *v <= MAX_DISTANCE_M) {
                 out.push(
                     Diagnostic::error(
                         size.span(),
-                        format!("obstacle `size` must be two positive lengths, is {s:?}"),
+                        format!(
+                            "obstacle `size` must be two positive lengths up to {MAX_DISTANCE_M} m, is {s:?}"
+                        ),
                     )
                     .help("give [width, depth] in metres"),
                 );
                 return None;
             }
             let yaw_deg = o.yaw_deg.as_ref().map_or(0.0, |y| *y.get_ref());
-            if !yaw_deg.is_finite() {
-                out.push(Diagnostic::error(
-                    o.yaw_deg.as_ref().map_or(o.shape.span(), Spanned::span),
-                    "obstacle `yaw_deg` must be finite",
-                ));
+            if !(-360.0..=360.0).contains(&yaw_deg) {
+                out.push(
+                    Diagnostic::error(
+                        o.yaw_deg.as_ref().map_or(o.shape.span(), Spanned::span),
+                        format!("obstacle `yaw_deg` must lie in [-360, 360] degrees, is {yaw_deg}"),
+                    )
+                    .help("give the rotation in degrees, counter-clockwise"),
+                );
                 return None;
             }
             Some(Obstacle::Rect { center: v2(center), half_extents: v2(s) / 2.0, yaw: yaw_deg.to_radians() })
@@ -155,40 +186,50 @@ pub(super) fn planner(raw: &RawFleet, out: &mut Vec<Diagnostic>) -> Planner {
         }),
     };
     let dp = Params::default();
-    let pos = |out: &mut Vec<Diagnostic>, key: &str, v: &Option<Spanned<f64>>, def: f64, unit: &str| {
-        positive(out, key, num(v, def, &table), def, unit)
+    let pos = |out: &mut Vec<Diagnostic>, key: &str, v: &Option<Spanned<f64>>, def: f64, unit: &str, max| {
+        positive(out, key, num(v, def, &table), def, unit, max)
     };
     let rate = num(&p.rate_hz, d::PLANNER_RATE_HZ, &table);
-    let rate_hz = checked(
+    let rate_hz = within(
         out,
+        "rate_hz",
         rate,
         d::PLANNER_RATE_HZ,
-        |v| v > 0.0 && v <= 100.0,
-        |v| {
-            (
-                format!("`rate_hz` must lie in (0, 100] Hz, is {v}"),
-                format!("set rate_hz = {}", d::PLANNER_RATE_HZ),
-            )
-        },
+        (4.0, 100.0),
+        "Hz",
+        "at least two setpoints per 0.5 s of the firmware's setpoint watchdog",
     );
+    let far = Max(MAX_DISTANCE_M, "farther than any two points of the largest arena");
+    let gain = Max(1000.0, "far beyond the paper's constants");
     let params = Params {
-        speed: pos(out, "speed", &p.speed, dp.speed, "m/s"),
-        safety_radius: pos(out, "safety_radius", &p.safety_radius, dp.safety_radius, "metres"),
-        detection_range: pos(out, "detection_range", &p.detection_range, dp.detection_range, "metres"),
-        influence_range: pos(out, "influence_range", &p.influence_range, dp.influence_range, "metres"),
+        speed: pos(out, "speed", &p.speed, dp.speed, "m/s", Max(1.0, "the firmware's xyVelMax")),
+        safety_radius: pos(
+            out,
+            "safety_radius",
+            &p.safety_radius,
+            dp.safety_radius,
+            "metres",
+            Max(2.0, "a Crazyflie is 0.1 m across"),
+        ),
+        detection_range: pos(out, "detection_range", &p.detection_range, dp.detection_range, "metres", far),
+        influence_range: pos(out, "influence_range", &p.influence_range, dp.influence_range, "metres", far),
         wall_threshold: non_negative(
             out,
             "wall_threshold",
             num(&p.wall_threshold, dp.wall_threshold, &table),
             dp.wall_threshold,
+            "",
+            gain,
         ),
-        goal_range: pos(out, "goal_range", &p.goal_range, dp.goal_range, "metres"),
+        goal_range: pos(out, "goal_range", &p.goal_range, dp.goal_range, "metres", far),
     };
-    let eta = non_negative(out, "eta", num(&p.eta, d::APF_GAINS.0, &table), d::APF_GAINS.0);
-    let lambda = non_negative(out, "lambda", num(&p.lambda, d::APF_GAINS.1, &table), d::APF_GAINS.1);
+    let eta = non_negative(out, "eta", num(&p.eta, d::APF_GAINS.0, &table), d::APF_GAINS.0, "", gain);
+    let lambda =
+        non_negative(out, "lambda", num(&p.lambda, d::APF_GAINS.1, &table), d::APF_GAINS.1, "", gain);
     let policy = PathBuf::from(p.policy.as_ref().map_or(d::POLICY, |s| s.get_ref().as_str()));
     let lookahead = num(&p.lookahead_s, d::LOOKAHEAD_S, &table);
-    let lookahead_s = non_negative(out, "lookahead_s", lookahead, d::LOOKAHEAD_S);
+    let lookahead_s =
+        non_negative(out, "lookahead_s", lookahead, d::LOOKAHEAD_S, "s", Max(5.0, "seconds of travel ahead"));
     let gains = gains(p, &table, out);
     Planner { method, policy, rate_hz, lookahead_s, params, apf_gains: (eta, lambda), gains }
 }
@@ -196,7 +237,8 @@ pub(super) fn planner(raw: &RawFleet, out: &mut Vec<Diagnostic>) -> Planner {
 /// `gains`, `correlation_s` and `seed`: the last two belong to sampled gains only.
 fn gains(p: &crate::schema::PlannerSpec, table: &std::ops::Range<usize>, out: &mut Vec<Diagnostic>) -> Gains {
     let correlation = num(&p.correlation_s, d::CORRELATION_S, table);
-    let correlation_s = positive(out, "correlation_s", correlation, d::CORRELATION_S, "seconds");
+    let correlation_s =
+        positive(out, "correlation_s", correlation, d::CORRELATION_S, "seconds", Max(3600.0, "an hour"));
     let seed = p.seed.as_ref().map_or(0, |s| *s.get_ref());
     match p.gains.as_ref().map(|g| (g.get_ref().as_str(), g.span())) {
         None | Some(("sampled", _)) => Gains::Sampled { correlation_s, seed },
@@ -225,6 +267,20 @@ fn gains(p: &crate::schema::PlannerSpec, table: &std::ops::Range<usize>, out: &m
     }
 }
 
+/// The longest `pose_lost_s`, s: without Motive for longer, a drone flying on its own
+/// estimate has drifted too far to land where it is.
+const POSE_LOST_MAX_S: f64 = 5.0;
+/// The largest `min_separation`, m.
+const MIN_SEPARATION_MAX_M: f64 = 10.0;
+/// The longest `link_lost_s`: by 2 s without setpoints the firmware has cut the motors.
+const LINK_LOST_MAX: Max = Max(2.0, "the firmware cuts the motors after 2 s without setpoints");
+/// The longest `connect_timeout_s`.
+const CONNECT_MAX: Max = Max(300.0, "reading a fresh parameter table takes seconds, not minutes");
+/// The longest `takeoff_timeout_s`.
+const TAKEOFF_MAX: Max = Max(60.0, "a climb to the highest ceiling takes under a minute");
+/// The range of `land_timeout_s`, s.
+const LAND_TIMEOUT_S: (f64, f64) = (2.0, 120.0);
+
 pub(super) fn safety(
     raw: &RawFleet,
     params: &Params,
@@ -234,20 +290,25 @@ pub(super) fn safety(
 ) -> Safety {
     let empty = crate::schema::SafetySpec::default();
     let (s, table) = raw.safety.as_ref().map_or((&empty, raw.end..raw.end), |s| (s.get_ref(), s.span()));
-    let secs = |out: &mut Vec<Diagnostic>, key: &str, v: &Option<Spanned<f64>>, def: f64| {
-        positive(out, key, num(v, def, &table), def, "seconds")
+    let secs = |out: &mut Vec<Diagnostic>, key: &str, v: &Option<Spanned<f64>>, def: f64, max| {
+        positive(out, key, num(v, def, &table), def, "seconds", max)
     };
-    let pose_stale_s = secs(out, "pose_stale_s", &s.pose_stale_s, d::POSE_STALE_S);
+    spans.takeoff_timeout = s.takeoff_timeout_s.as_ref().map(Spanned::span);
+    spans.land_timeout = s.land_timeout_s.as_ref().map(Spanned::span);
+    let stale_max = Max(1.0, "a pose a second old is no position to fly on");
+    let pose_stale_s = secs(out, "pose_stale_s", &s.pose_stale_s, d::POSE_STALE_S, stale_max);
     let lost = num(&s.pose_lost_s, d::POSE_LOST_S.max(pose_stale_s), &table);
     let pose_lost_s = checked(
         out,
         lost,
         d::POSE_LOST_S.max(pose_stale_s),
-        |v| v > pose_stale_s,
+        |v| v > pose_stale_s && v <= POSE_LOST_MAX_S,
         |v| {
             (
-                format!("`pose_lost_s` ({v} s) must be longer than `pose_stale_s` ({pose_stale_s} s)"),
-                "a drone first holds on a stale pose, then lands when it is lost; set pose_lost_s = 1.0"
+                format!(
+                    "`pose_lost_s` ({v} s) must be longer than `pose_stale_s` ({pose_stale_s} s) and at most {POSE_LOST_MAX_S} s"
+                ),
+                "a drone first holds on a stale pose, then lands when it is lost, before it drifts far; set pose_lost_s = 1.0"
                     .into(),
             )
         },
@@ -297,24 +358,65 @@ pub(super) fn safety(
         out,
         num(&s.min_separation, two_r, &table),
         two_r,
-        |v| v >= two_r - 1e-12,
+        |v| v >= two_r - 1e-12 && v <= MIN_SEPARATION_MAX_M,
         |v| {
             (
-                format!("`min_separation` ({v} m) is below 2r = {two_r} m, where two drones already collide"),
+                if v > MIN_SEPARATION_MAX_M {
+                    format!(
+                        "`min_separation` ({v} m) must be at most {MIN_SEPARATION_MAX_M} m: drones that far apart are not close"
+                    )
+                } else {
+                    format!(
+                        "`min_separation` ({v} m) is below 2r = {two_r} m, where two drones already collide"
+                    )
+                },
                 format!("leave it out (it defaults to 2r) or set min_separation = {two_r} or more"),
+            )
+        },
+    );
+    let tracking_margin = checked(
+        out,
+        num(&s.tracking_margin, d::TRACKING_MARGIN, &table),
+        d::TRACKING_MARGIN,
+        |v| (0.0..=1.0).contains(&v),
+        |v| {
+            (
+                format!("`tracking_margin` must be between 0 and 1 m, is {v}"),
+                format!("leave it out (it defaults to {} m) or set a few centimetres", d::TRACKING_MARGIN),
             )
         },
     );
     Safety {
         pose_stale_s,
         pose_lost_s,
-        link_lost_s: secs(out, "link_lost_s", &s.link_lost_s, d::LINK_LOST_S),
+        link_lost_s: secs(out, "link_lost_s", &s.link_lost_s, d::LINK_LOST_S, LINK_LOST_MAX),
         battery_warn_v,
         battery_critical_v,
         geofence_margin,
         min_separation,
-        connect_timeout_s: secs(out, "connect_timeout_s", &s.connect_timeout_s, d::CONNECT_TIMEOUT_S),
-        takeoff_timeout_s: secs(out, "takeoff_timeout_s", &s.takeoff_timeout_s, d::TAKEOFF_TIMEOUT_S),
-        land_timeout_s: secs(out, "land_timeout_s", &s.land_timeout_s, d::LAND_TIMEOUT_S),
+        tracking_margin,
+        connect_timeout_s: secs(
+            out,
+            "connect_timeout_s",
+            &s.connect_timeout_s,
+            d::CONNECT_TIMEOUT_S,
+            CONNECT_MAX,
+        ),
+        takeoff_timeout_s: secs(
+            out,
+            "takeoff_timeout_s",
+            &s.takeoff_timeout_s,
+            d::TAKEOFF_TIMEOUT_S,
+            TAKEOFF_MAX,
+        ),
+        land_timeout_s: within(
+            out,
+            "land_timeout_s",
+            num(&s.land_timeout_s, d::LAND_TIMEOUT_S, &table),
+            d::LAND_TIMEOUT_S,
+            LAND_TIMEOUT_S,
+            "seconds",
+            "the shortest landing, 1 s, and its second of grace; longer than a descent from the highest ceiling",
+        ),
     }
 }

@@ -5,7 +5,7 @@ use std::str::FromStr;
 
 use toml::Spanned;
 
-use super::{RadioSpans, Spans, checked, num, positive, span_of};
+use super::{Max, RadioSpans, Spans, checked, num, positive, span_of, within};
 use crate::diagnostic::Diagnostic;
 use crate::fleet::{Mocap, Radio, defaults as d};
 use crate::schema::{Transmission, UpAxis};
@@ -67,18 +67,8 @@ pub(super) fn mocap(m: &Spanned<crate::schema::MocapSpec>, out: &mut Vec<Diagnos
         );
     }
     let rate = num(&m.rate_hz, d::MOCAP_RATE_HZ, &table);
-    let rate_hz = checked(
-        out,
-        rate,
-        d::MOCAP_RATE_HZ,
-        |v| v > 0.0 && v <= 1000.0,
-        |v| {
-            (
-                format!("`rate_hz` must lie in (0, 1000] Hz, is {v}"),
-                "set it to Motive's camera frame rate, e.g. rate_hz = 120".into(),
-            )
-        },
-    );
+    let rate_hz =
+        within(out, "rate_hz", rate, d::MOCAP_RATE_HZ, (1.0, 1000.0), "Hz", "Motive's camera frame rate");
     Mocap {
         server,
         local_interface: local_interface.unwrap_or(any),
@@ -139,10 +129,10 @@ pub(super) fn radio(
         out,
         pose_rate,
         mocap.rate_hz,
-        |v| v > 0.0 && v <= mocap.rate_hz,
+        |v| v >= 1.0 && v <= mocap.rate_hz,
         |v| {
             (
-                format!("`pose_rate_hz` must lie in (0, {}] Hz (the mocap rate), is {v}", mocap.rate_hz),
+                format!("`pose_rate_hz` must lie in [1, {}] Hz (the mocap rate), is {v}", mocap.rate_hz),
                 "forward poses at most as often as Motive sends them; 50 to 100 Hz is plenty".into(),
             )
         },
@@ -153,6 +143,7 @@ pub(super) fn radio(
         num(&r.budget, d::RADIO_BUDGET, &table),
         d::RADIO_BUDGET,
         "packets per second",
+        Max(2000.0, "twice what a Crazyradio moves in its 1 ms USB intervals"),
     );
     spans.radios.push(RadioSpans { table, dongle: r.dongle.span(), channel: r.channel.span() });
     Radio {

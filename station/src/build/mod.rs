@@ -24,6 +24,10 @@ pub(crate) struct Spans {
     pub drones: Vec<DroneSpans>,
     /// Whether the arena's bounds are usable for geometry checks.
     pub arena_ok: bool,
+    /// `[safety] takeoff_timeout_s`, where the file sets it.
+    pub takeoff_timeout: Option<Range<usize>>,
+    /// `[safety] land_timeout_s`, where the file sets it.
+    pub land_timeout: Option<Range<usize>>,
 }
 
 #[derive(Debug, Default)]
@@ -44,6 +48,21 @@ pub(crate) struct DroneSpans {
     /// The URI parsed and names a `[[radio]]`; `Drone::radio` and `Drone::uri` are real.
     pub radio_ok: bool,
 }
+
+/// Coordinates (arena corners, obstacle centres) lie within ±this, m: a motion-capture hall,
+/// not a field.
+pub(super) const MAX_COORDINATE_M: f64 = 100.0;
+/// Lengths and ranges are at most this, m: farther than any two points of the largest arena.
+pub(super) const MAX_DISTANCE_M: f64 = 300.0;
+/// The highest ceiling and takeoff height, m.
+pub(super) const MAX_HEIGHT_M: f64 = 20.0;
+/// The lowest takeoff height, m: above the height at which a drone counts as landed, by the
+/// takeoff's tolerance, so "at the takeoff height" and "on the floor" never overlap.
+pub(super) const MIN_TAKEOFF_HEIGHT_M: f64 =
+    crate::mission::LANDED_HEIGHT + crate::mission::TAKEOFF_TOLERANCE;
+/// Log block rates, Hz: crazyflie-lib takes periods of 10 ms to 2.55 s; the station asks for
+/// at most 2.5 s.
+pub(super) const LOG_RATE_HZ: (f64, f64) = (0.4, 100.0);
 
 /// A number with where it came from.
 #[derive(Clone, Debug)]
@@ -76,25 +95,96 @@ pub(super) fn checked(
     }
 }
 
-pub(super) fn positive(out: &mut Vec<Diagnostic>, key: &str, n: Num, default: f64, unit: &str) -> f64 {
+/// The largest value a key may take and why: every number in the file is bounded, so no
+/// value that passes the check overflows a conversion at run time (docs/fleet.md lists each
+/// range).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Max(pub f64, pub &'static str);
+
+/// A number in (0, max]; on failure reports it and returns `default`.
+pub(super) fn positive(
+    out: &mut Vec<Diagnostic>,
+    key: &str,
+    n: Num,
+    default: f64,
+    unit: &str,
+    max: Max,
+) -> f64 {
+    let v = n.value;
+    if v.is_nan() || v <= 0.0 {
+        return checked(
+            out,
+            n,
+            default,
+            |_| false,
+            |v| {
+                (
+                    format!("`{key}` must be a positive number of {unit}, is {v}"),
+                    format!("set {key} = {default}"),
+                )
+            },
+        );
+    }
+    at_most(out, key, n, default, unit, max)
+}
+
+/// A number in [0, max]; on failure reports it and returns `default`.
+pub(super) fn non_negative(
+    out: &mut Vec<Diagnostic>,
+    key: &str,
+    n: Num,
+    default: f64,
+    unit: &str,
+    max: Max,
+) -> f64 {
+    let v = n.value;
+    if v.is_nan() || v < 0.0 {
+        return checked(
+            out,
+            n,
+            default,
+            |_| false,
+            |v| (format!("`{key}` must be zero or positive, is {v}"), format!("set {key} = {default}")),
+        );
+    }
+    at_most(out, key, n, default, unit, max)
+}
+
+/// A number in [min, max]; on failure reports the range and returns `default`.
+pub(super) fn within(
+    out: &mut Vec<Diagnostic>,
+    key: &str,
+    n: Num,
+    default: f64,
+    (min, max): (f64, f64),
+    unit: &str,
+    why: &str,
+) -> f64 {
     checked(
         out,
         n,
         default,
-        |v| v > 0.0,
+        |v| (min..=max).contains(&v),
         |v| {
-            (format!("`{key}` must be a positive number of {unit}, is {v}"), format!("set {key} = {default}"))
+            (
+                format!("`{key}` must lie in [{min}, {max}] {unit} ({why}), is {v}"),
+                format!("set {key} = {default}"),
+            )
         },
     )
 }
 
-pub(super) fn non_negative(out: &mut Vec<Diagnostic>, key: &str, n: Num, default: f64) -> f64 {
+fn at_most(out: &mut Vec<Diagnostic>, key: &str, n: Num, default: f64, unit: &str, max: Max) -> f64 {
+    let Max(max, why) = max;
+    let unit = if unit.is_empty() { String::new() } else { format!(" {unit}") };
     checked(
         out,
         n,
         default,
-        |v| v >= 0.0,
-        |v| (format!("`{key}` must be zero or positive, is {v}"), format!("set {key} = {default}")),
+        |v| v <= max,
+        |v| {
+            (format!("`{key}` must be at most {max}{unit} ({why}), is {v}"), format!("set {key} = {default}"))
+        },
     )
 }
 
@@ -193,7 +283,7 @@ mod tests {
     #[test]
     fn out_of_range_values_name_their_key() {
         let cases = [
-            (edit("method = \"apf\"", "method = \"apf\"\nrate_hz = 0"), 20, "`rate_hz` must lie in (0, 100]"),
+            (edit("method = \"apf\"", "method = \"apf\"\nrate_hz = 0"), 20, "`rate_hz` must lie in [4, 100]"),
             (
                 edit("method = \"apf\"", "method = \"apf\"\nspeed = -0.5"),
                 20,
@@ -214,13 +304,13 @@ mod tests {
             (
                 edit("server = \"192.168.1.10\"", "server = \"192.168.1.10\"\nrate_hz = 5000"),
                 3,
-                "`rate_hz` must lie in (0, 1000]",
+                "`rate_hz` must lie in [1, 1000]",
             ),
             (edit("channel = 76", "channel = 76\ndatarate = \"1M\""), 11, "crazyflie-link talks 2M only"),
             (
                 edit("channel = 76", "channel = 76\npose_rate_hz = 200"),
                 11,
-                "`pose_rate_hz` must lie in (0, 120]",
+                "`pose_rate_hz` must lie in [1, 120]",
             ),
             (edit("name = \"cf1\"", "name = \"cf 1\""), 22, "must be letters, digits"),
             (
@@ -271,7 +361,7 @@ mod tests {
             (
                 edit("name = \"cf1\"", "name = \"cf1\"\nstatus_rate_hz = 0"),
                 23,
-                "`status_rate_hz` must be a positive",
+                "`status_rate_hz` must lie in [0.4, 100] Hz",
             ),
             (edit("start = [-1.0, -1.0]", "start = [nan, -1.0]"), 24, "`start` must be finite"),
             (edit("name = \"cf1\"", "name = \"cf1\"\nrigid_body = \"\""), 23, "`rigid_body` is empty"),
@@ -288,6 +378,109 @@ mod tests {
             let (l, msg) = one_error(&text);
             assert!(msg.contains(fragment), "expected `{fragment}`, got `{msg}`");
             assert_eq!(l, line, "{msg}");
+        }
+    }
+
+    /// Every number has an upper bound as well as a lower one (issue 16): no value that
+    /// passes the check overflows a conversion at run time.
+    #[test]
+    fn every_number_is_bounded_above() {
+        let planner = |kv: &str| edit("method = \"apf\"", &format!("method = \"apf\"\n{kv}"));
+        let safety = |kv: &str| format!("{BASE}[safety]\n{kv}\n");
+        let drone = |kv: &str| edit("name = \"cf1\"", &format!("name = \"cf1\"\n{kv}"));
+        let cases = [
+            (planner("rate_hz = 1e-300"), 20, "`rate_hz` must lie in [4, 100] Hz"),
+            (planner("rate_hz = 150"), 20, "`rate_hz` must lie in [4, 100] Hz"),
+            (planner("speed = 3"), 20, "`speed` must be at most 1 m/s"),
+            (planner("safety_radius = 5"), 20, "`safety_radius` must be at most 2 metres"),
+            (planner("detection_range = 1e9"), 20, "`detection_range` must be at most 300 metres"),
+            (planner("influence_range = inf"), 20, "`influence_range` must be at most 300 metres"),
+            (planner("goal_range = 1e300"), 20, "`goal_range` must be at most 300 metres"),
+            (planner("wall_threshold = 1e6"), 20, "`wall_threshold` must be at most 1000 ("),
+            (planner("eta = 1e6"), 20, "`eta` must be at most 1000"),
+            (planner("lambda = 1e6"), 20, "`lambda` must be at most 1000"),
+            (planner("lookahead_s = 60"), 20, "`lookahead_s` must be at most 5 s"),
+            (planner("correlation_s = 1e300"), 20, "`correlation_s` must be at most 3600 seconds"),
+            (safety("pose_stale_s = 3"), 39, "`pose_stale_s` must be at most 1 seconds"),
+            (safety("pose_lost_s = 60"), 39, "must be longer than `pose_stale_s` (0.1 s) and at most 5 s"),
+            (safety("link_lost_s = 1e300"), 39, "`link_lost_s` must be at most 2 seconds"),
+            (safety("connect_timeout_s = 1e300"), 39, "`connect_timeout_s` must be at most 300 seconds"),
+            (safety("takeoff_timeout_s = 1e300"), 39, "`takeoff_timeout_s` must be at most 60 seconds"),
+            (safety("land_timeout_s = 1e300"), 39, "`land_timeout_s` must lie in [2, 120] seconds"),
+            (safety("land_timeout_s = 1"), 39, "`land_timeout_s` must lie in [2, 120] seconds"),
+            (safety("min_separation = 50"), 39, "must be at most 10 m"),
+            (drone("takeoff_height = 1e25"), 23, "`takeoff_height` must lie in [0.2, 20] metres"),
+            (drone("takeoff_height = 0.05"), 23, "`takeoff_height` must lie in [0.2, 20] metres"),
+            (drone("start_tolerance = 5"), 23, "`start_tolerance` must be at most 1 metres"),
+            (drone("log_rate_hz = 150"), 23, "`log_rate_hz` must lie in [0.4, 100] Hz (crazyflie-lib's"),
+            (drone("log_rate_hz = 0.1"), 23, "`log_rate_hz` must lie in [0.4, 100] Hz"),
+            (drone("status_rate_hz = 1000"), 23, "`status_rate_hz` must lie in [0.4, 100] Hz"),
+            (edit("ceiling = 2.0", "ceiling = 1e300"), 15, "`ceiling` must be at most 20 metres"),
+            (
+                edit("ceiling = 2.0", "ceiling = 2.0\nflight_altitude = 1e300"),
+                16,
+                "`flight_altitude` must lie in [0.2, 20] metres",
+            ),
+            (
+                edit("max = [2.0, 2.0]", "max = [2000.0, 2000.0]"),
+                14,
+                "arena `max` [2000.0, 2000.0] must lie within ±100 m",
+            ),
+            (edit("min = [-2.0, -2.0]", "min = [-2e300, -2.0]"), 13, "must lie within ±100 m"),
+            (edit("radius = 0.3", "radius = 1e300"), 16, "must be a positive number of metres up to 300"),
+            (
+                edit("center = [0.0, 0.0]", "center = [1e300, 0.0]"),
+                16,
+                "obstacle `center` must be finite and within ±100 m",
+            ),
+            (
+                edit(
+                    "radius = 0.3 }]",
+                    "radius = 0.3 }, { shape = \"rect\", center = [1.5, 0.0], size = [1e9, 1.0] }]",
+                ),
+                16,
+                "`size` must be two positive lengths up to 300 m",
+            ),
+            (
+                edit(
+                    "radius = 0.3 }]",
+                    "radius = 0.3 }, { shape = \"rect\", center = [1.5, 0.0], size = [0.1, 0.1], yaw_deg = 1e300 }]",
+                ),
+                16,
+                "`yaw_deg` must lie in [-360, 360] degrees",
+            ),
+            (
+                edit("channel = 76", "channel = 76\nbudget = 1e300"),
+                11,
+                "`budget` must be at most 2000 packets per second",
+            ),
+            (
+                edit("channel = 76", "channel = 76\npose_rate_hz = 0.001"),
+                11,
+                "`pose_rate_hz` must lie in [1, 120]",
+            ),
+            (
+                edit("server = \"192.168.1.10\"", "server = \"192.168.1.10\"\nrate_hz = 0.5"),
+                3,
+                "`rate_hz` must lie in [1, 1000] Hz",
+            ),
+        ];
+        for (text, line, fragment) in cases {
+            let (l, msg) = one_error(&text);
+            assert!(msg.contains(fragment), "expected `{fragment}`, got `{msg}`");
+            assert_eq!(l, line, "{msg}");
+        }
+        // The bounds themselves pass.
+        let edges = [
+            planner("rate_hz = 4\nspeed = 1\nlookahead_s = 5\ncorrelation_s = 3600"),
+            safety(
+                "pose_stale_s = 1\npose_lost_s = 5\nlink_lost_s = 2\nland_timeout_s = 120\ntakeoff_timeout_s = 60",
+            ),
+            format!("{BASE}[defaults]\ntakeoff_height = 0.2\n[safety]\nland_timeout_s = 2\n"),
+            drone("log_rate_hz = 0.4\nstatus_rate_hz = 100\ntakeoff_height = 0.2\nstart_tolerance = 1"),
+        ];
+        for text in edges {
+            assert_eq!(errors(&text), [], "{text}");
         }
     }
 

@@ -44,10 +44,15 @@ struct Ideal {
 
 impl Ideal {
     fn new(text: &str) -> Self {
+        Self::planned(text, |fleet| Planning::new(fleet).expect("apf"))
+    }
+
+    /// Flown by the planning `plan` makes of the fleet.
+    fn planned(text: &str, plan: impl FnOnce(&Fleet) -> Planning) -> Self {
         let mut fleet = crate::check_str(text, "t.toml").fleet.expect("valid");
         // Ideal drones reach each setpoint by the next tick: lead by one tick only.
         fleet.planner.lookahead_s = 0.0;
-        let planning = Planning::new(&fleet).expect("apf");
+        let planning = plan(&fleet);
         let at = fleet.drones.iter().map(|d| Vec3::new(d.start.x, d.start.y, 0.03)).collect();
         let n = fleet.drones.len();
         Ideal {
@@ -66,6 +71,9 @@ impl Ideal {
     fn step(&mut self) {
         self.now += 0.1;
         let now = self.now;
+        // A drone told to land this tick ignores the setpoint of the same tick, as the
+        // runtime's drone task does once it has sent the notify-stop.
+        let mut landing = vec![false; self.at.len()];
         while let Some((i, c)) = self.flight.poll_command() {
             self.sent.push((i, c));
             let input = match c {
@@ -73,12 +81,13 @@ impl Ideal {
                 LinkCommand::Mission(MissionCommand::Configure) => Some(MissionInput::Configured),
                 LinkCommand::Mission(MissionCommand::Arm) => Some(MissionInput::Armed),
                 LinkCommand::Mission(MissionCommand::Disarm) => Some(MissionInput::Disarmed),
-                LinkCommand::Mission(MissionCommand::Takeoff { height, duration_s }) => {
-                    self.climb[i] = Some((height, height / duration_s));
+                LinkCommand::Mission(MissionCommand::Takeoff { height, duration }) => {
+                    self.climb[i] = Some((height, height / duration.as_secs_f64()));
                     None
                 }
-                LinkCommand::Mission(MissionCommand::Land { duration_s }) => {
-                    self.climb[i] = Some((0.03, self.at[i].z / duration_s));
+                LinkCommand::Mission(MissionCommand::Land { duration }) => {
+                    self.climb[i] = Some((0.03, self.at[i].z / duration.as_secs_f64()));
+                    landing[i] = true;
                     None
                 }
                 _ => None,
@@ -87,12 +96,12 @@ impl Ideal {
                 self.flight.handle_link(now, i, LinkReport::Input(input));
             }
         }
-        for i in 0..self.at.len() {
+        for (i, landing) in landing.into_iter().enumerate() {
             if let Some((target, rate)) = self.climb[i] {
                 let dz = (target - self.at[i].z).clamp(-rate * 0.1, rate * 0.1);
                 self.at[i].z += dz;
             }
-            if let Some(s) = self.flight.actions().get(i).and_then(|a| a.setpoint()) {
+            if let Some(s) = self.flight.actions().get(i).and_then(|a| a.setpoint()).filter(|_| !landing) {
                 self.climb[i] = None;
                 self.at[i] = s.position;
             }
@@ -416,4 +425,58 @@ fn a_fleet_brought_down_by_failsafes_ends_within_land_timeout_of_the_last_landin
         assert!(!phase_events(&events, i).iter().any(|(_, p)| *p == Phase::Holding), "none arrived");
     }
     assert!(!f.flight.emergency(), "ended by landing, not by a stop");
+}
+
+/// A planner gone wrong: every drone flies at full speed straight at its nearest
+/// neighbour, whatever the distance.
+struct Ram;
+
+impl rpf_planner::Method for Ram {
+    fn plan(&mut self, params: &rpf_planner::Params, s: &rpf_planner::Situation<'_>) -> rpf_planner::Command {
+        let me = s.me.position;
+        let nearest =
+            s.others.iter().map(|o| o.position).min_by(|a, b| (a - me).norm().total_cmp(&(b - me).norm()));
+        let towards = nearest.map_or(s.goal - me, |p| p - me);
+        let velocity = towards.normalize() * params.speed;
+        rpf_planner::Command::flying(&s.me, velocity, rpf_planner::method::Info::default())
+    }
+}
+
+#[test]
+fn drones_aimed_at_each_other_stop_before_contact_and_land() {
+    // Neighbours seen across the arena, so that each drone has one to aim at.
+    let text = edit("detection_range = 0.8", "detection_range = 3.0");
+    let mut f = Ideal::planned(&text, |fleet| Planning::with_method(fleet, Box::new(Ram)));
+    let fleet = crate::check_str(&text, "t.toml").fleet.unwrap();
+    let bound = fleet.safety.min_separation + fleet.safety.tracking_margin;
+    assert!((bound - 0.25).abs() < 1e-12, "2r + the default tracking margin");
+    let mut events = vec![];
+    let mut least = f64::INFINITY;
+    while !f.flight.finished() {
+        f.step();
+        events.extend(f.events());
+        let airborne: Vec<Vec3> = f.at.iter().copied().filter(|p| p.z > 0.5).collect();
+        for (k, a) in airborne.iter().enumerate() {
+            for b in &airborne[k + 1..] {
+                least = least.min((a.xy() - b.xy()).norm());
+            }
+        }
+        assert!(f.now < 60.0, "{:?}", f.phases());
+    }
+    // The drones stopped where their next step would have crossed 2r + margin: never in
+    // contact, never even below min_separation.
+    // (Motive streams f32: the positions are exact to a micrometre.)
+    assert!(least >= bound - 1e-6 && least < bound + 0.06, "least separation {least}");
+    let closing = |e: &FlightEvent| matches!(e, FlightEvent::Safety(SafetyEvent::Closing { .. }));
+    assert!(events.iter().any(closing), "{events:?}");
+    assert!(!events.iter().any(|e| matches!(e, FlightEvent::Safety(SafetyEvent::Separation { .. }))));
+    assert!(
+        events
+            .iter()
+            .any(|e| matches!(e, FlightEvent::Safety(SafetyEvent::Hold { reason: HoldReason::Closing, .. })))
+    );
+    // Aimed at each other for ever, they would hover for ever: the separation rule lands them.
+    let landed = (0..3).filter(|&i| events.contains(&FlightEvent::SeparationLand { drone: i })).count();
+    assert!(landed >= 2, "{events:?}");
+    assert!(f.phases().iter().all(|p| *p == Phase::Done), "{:?}", f.phases());
 }

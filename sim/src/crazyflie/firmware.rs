@@ -1,0 +1,448 @@
+//! The CRTP side of a simulated Crazyflie: decodes every packet with the codec, answers
+//! the handshake, serves log blocks and params, and drives the [`SimCrazyflie`].
+//!
+//! Sans-IO: `handle_packet(now, bytes)` and `handle_timeout(now)` feed it, `poll_transmit`
+//! returns the packets it sends and `poll_timeout` its next deadline (the next log sample).
+//! The transports (in-memory loopback, UDP) only move bytes and keep time.
+
+use std::collections::{BTreeMap, VecDeque};
+use std::time::Duration;
+
+use super::{Command, SimCrazyflie};
+use nalgebra::Vector3;
+
+use super::toc::{
+    LOG_TOC, LogSource, PARAM_TOC, log_value_bytes, param_size, param_type, param_value, param_value_bytes,
+    toc_id,
+};
+use rpf_link::codec::{
+    Downlink, HighLevel, LogControl, LogVariable, Setpoint, SupervisorCommand, TocItemName, Uplink, port,
+};
+
+/// CRTP protocol version reported (firmware 2a18fc2).
+pub const PROTOCOL_VERSION: u8 = 12;
+/// Log blocks the firmware holds at most (`LOG_MAX_BLOCKS`).
+pub const MAX_LOG_BLOCKS: usize = 16;
+/// Log variables over all blocks at most (`LOG_MAX_OPS`).
+pub const MAX_LOG_VARIABLES: usize = 128;
+/// Bytes of values in one log data packet: 30 minus block id and 3-byte timestamp.
+const LOG_DATA_BYTES: usize = 26;
+/// Downlink packets held before the oldest is dropped, like the firmware's CRTP TX queue.
+const OUTBOX_CAPACITY: usize = 64;
+
+const ENOENT: u8 = 2;
+const E2BIG: u8 = 7;
+const ENOMEM: u8 = 12;
+const EEXIST: u8 = 17;
+const EINVAL: u8 = 22;
+
+struct LogBlock {
+    variables: Vec<LogVariable>,
+    period: Duration,
+    next_due: Option<Duration>,
+}
+
+/// Counters of what the firmware received.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FirmwareCounters {
+    /// Packets decoded and acted on.
+    pub handled: u64,
+    /// Packets the codec refused (logged at debug level).
+    pub undecodable: u64,
+    /// Downlink packets dropped because the outbox was full.
+    pub outbox_overflow: u64,
+}
+
+/// A simulated Crazyflie behind its CRTP interface.
+pub struct SimFirmware {
+    drone: SimCrazyflie,
+    radio_id: u8,
+    params: Vec<f64>,
+    blocks: BTreeMap<u8, LogBlock>,
+    outbox: VecDeque<Vec<u8>>,
+    counters: FirmwareCounters,
+}
+
+impl SimFirmware {
+    /// Wraps `drone`; `radio_id` is the last byte of its radio address, the id it picks
+    /// out of packed external-pose broadcasts.
+    pub fn new(drone: SimCrazyflie, radio_id: u8) -> Self {
+        Self {
+            drone,
+            radio_id,
+            params: PARAM_TOC.iter().map(|e| e.2).collect(),
+            blocks: BTreeMap::new(),
+            outbox: VecDeque::new(),
+            counters: FirmwareCounters::default(),
+        }
+    }
+
+    /// The simulated drone.
+    pub fn drone(&self) -> &SimCrazyflie {
+        &self.drone
+    }
+
+    /// The simulated drone, to reboot or inspect it.
+    pub fn drone_mut(&mut self) -> &mut SimCrazyflie {
+        &mut self.drone
+    }
+
+    /// What was received so far.
+    pub fn counters(&self) -> FirmwareCounters {
+        self.counters
+    }
+
+    /// The current value of a param by name.
+    pub fn param(&self, name: &str) -> Option<f64> {
+        PARAM_TOC.iter().position(|e| e.0 == name).map(|i| self.params[i])
+    }
+
+    /// One packet from the host, received at `now` (time since boot).
+    pub fn handle_packet(&mut self, now: Duration, bytes: &[u8]) {
+        self.handle_timeout(now);
+        match Uplink::decode(bytes) {
+            Ok(packet) => {
+                self.counters.handled += 1;
+                self.act(now, packet);
+            }
+            Err(error) => {
+                self.counters.undecodable += 1;
+                tracing::debug!(%error, ?bytes, "simulated Crazyflie ignores a packet");
+            }
+        }
+    }
+
+    /// Advances the drone to `now` and emits the log samples due by then.
+    pub fn handle_timeout(&mut self, now: Duration) {
+        loop {
+            let due = self.blocks.iter().filter_map(|(id, b)| Some((b.next_due?, *id))).min();
+            let Some((at, id)) = due.filter(|(at, _)| *at <= now) else { break };
+            self.drone.advance(at);
+            self.emit_log_sample(id, at);
+        }
+        self.drone.advance(now);
+    }
+
+    /// When `handle_timeout` next has work: the next log sample.
+    pub fn poll_timeout(&self) -> Option<Duration> {
+        self.blocks.values().filter_map(|b| b.next_due).min()
+    }
+
+    /// The next packet to send to the host.
+    pub fn poll_transmit(&mut self) -> Option<Vec<u8>> {
+        self.outbox.pop_front()
+    }
+
+    fn send(&mut self, packet: Downlink) {
+        if self.outbox.len() >= OUTBOX_CAPACITY {
+            self.outbox.pop_front();
+            self.counters.outbox_overflow += 1;
+        }
+        let mut bytes = Vec::with_capacity(rpf_link::codec::MAX_PACKET);
+        packet.encode(&mut bytes);
+        self.outbox.push_back(bytes);
+    }
+
+    fn act(&mut self, now: Duration, packet: Uplink) {
+        match packet {
+            Uplink::Setpoint(setpoint) => {
+                let command = match setpoint {
+                    Setpoint::Position { position_m, yaw_deg } => Command::Position {
+                        position: vector(position_m),
+                        yaw: f64::from(yaw_deg).to_radians(),
+                    },
+                    Setpoint::VelocityWorld { velocity_mps, yaw_rate_deg_s } => Command::Velocity {
+                        velocity: vector(velocity_mps),
+                        yaw_rate: f64::from(yaw_rate_deg_s).to_radians(),
+                    },
+                    Setpoint::Hover { vx_body_mps, vy_body_mps, yaw_rate_deg_s, z_distance_m } => {
+                        Command::Hover {
+                            velocity_body: [vx_body_mps.into(), vy_body_mps.into()],
+                            yaw_rate: f64::from(yaw_rate_deg_s).to_radians(),
+                            height: z_distance_m.into(),
+                        }
+                    }
+                    Setpoint::Stop => Command::StopSetpoint,
+                    other => return ignore(&other),
+                };
+                self.drone.handle(now, command);
+            }
+            Uplink::NotifySetpointsStop { .. } => {
+                self.drone.handle(now, Command::NotifySetpointsStop);
+            }
+            Uplink::ExternalPosition { position_m } | Uplink::ExternalPose { position_m, .. } => {
+                self.drone.handle(now, Command::ExternalPosition(vector(position_m)));
+            }
+            Uplink::PackedPositions(items) => {
+                if let Some(item) = items.iter().find(|i| i.id == self.radio_id) {
+                    self.drone.handle(now, Command::ExternalPosition(vector(item.position_m)));
+                }
+            }
+            Uplink::PackedPoses(items) => {
+                if let Some(item) = items.iter().find(|i| i.id == self.radio_id) {
+                    self.drone.handle(now, Command::ExternalPosition(vector(item.position_m)));
+                }
+            }
+            Uplink::HighLevel(command) => self.high_level(now, command),
+            Uplink::Supervisor(command) => self.supervisor(now, command),
+            Uplink::GetProtocolVersion => self.send(Downlink::ProtocolVersion(PROTOCOL_VERSION)),
+            Uplink::LinkServiceSource => {
+                self.send(Downlink::LinkServiceSource("Bitcraze Crazyflie".try_into().unwrap_or_default()))
+            }
+            Uplink::Echo(data) => self.send(Downlink::Echo(data)),
+            Uplink::Null(_) => {}
+            Uplink::TocInfo { port: p } => {
+                let (count, id, log_limits) = if p == port::LOG {
+                    let id = toc_id(LOG_TOC.iter().map(|e| (e.0, e.1)));
+                    (LOG_TOC.len(), id, Some((MAX_LOG_BLOCKS as u8, MAX_LOG_VARIABLES as u8)))
+                } else {
+                    (PARAM_TOC.len(), toc_id(PARAM_TOC.iter().map(|e| (e.0, e.1))), None)
+                };
+                self.send(Downlink::TocInfo { port: p, count: count as u16, crc: id, log_limits });
+            }
+            Uplink::TocItem { port: p, id } => {
+                let entry = if p == port::LOG {
+                    LOG_TOC.get(usize::from(id)).map(|e| (e.0, e.1))
+                } else {
+                    PARAM_TOC.get(usize::from(id)).map(|e| (e.0, e.1))
+                };
+                // The firmware answers an index past the end with nothing useful either.
+                if let Some((name, item_type)) = entry
+                    && let Some(name) = TocItemName::parse(name)
+                {
+                    self.send(Downlink::TocItem { port: p, id, item_type, name });
+                }
+            }
+            Uplink::MemoryCount => self.send(Downlink::MemoryCount(0)),
+            Uplink::LogControl(control) => self.log_control(now, control),
+            Uplink::ParamRead { id } => {
+                let reply = match PARAM_TOC.get(usize::from(id)) {
+                    Some(&(_, ty, _)) => Downlink::ParamValue {
+                        id,
+                        status: 0,
+                        value: param_value_bytes(ty, self.params[usize::from(id)]),
+                    },
+                    None => Downlink::ParamValue { id, status: ENOENT, value: heapless::Vec::new() },
+                };
+                self.send(reply);
+            }
+            Uplink::ParamWrite { id, value } => self.param_write(now, id, &value),
+            other => ignore(&other),
+        }
+    }
+
+    fn high_level(&mut self, now: Duration, command: HighLevel) {
+        let my_groups = self.param("hlCommander.groupmask").unwrap_or(0.0) as u8;
+        let addressed = |g: u8| g == 0 || g & my_groups != 0;
+        let (id, command) = match command {
+            HighLevel::SetGroupMask { group_mask } => {
+                if let Some(i) = PARAM_TOC.iter().position(|e| e.0 == "hlCommander.groupmask") {
+                    self.params[i] = group_mask.into();
+                }
+                (0, None)
+            }
+            HighLevel::Stop { group_mask } => (3, addressed(group_mask).then_some(Command::HighLevelStop)),
+            HighLevel::Takeoff { group_mask, height_m, yaw_rad, use_current_yaw, duration_s } => (
+                7,
+                addressed(group_mask).then_some(Command::Takeoff {
+                    height: height_m.into(),
+                    yaw: (!use_current_yaw).then_some(yaw_rad.into()),
+                    duration_s: duration_s.into(),
+                }),
+            ),
+            HighLevel::Land { group_mask, height_m, yaw_rad, use_current_yaw, duration_s } => (
+                8,
+                addressed(group_mask).then_some(Command::Land {
+                    height: height_m.into(),
+                    yaw: (!use_current_yaw).then_some(yaw_rad.into()),
+                    duration_s: duration_s.into(),
+                }),
+            ),
+            HighLevel::GoTo { group_mask, relative, linear, position_m, yaw_rad, duration_s } => (
+                12,
+                addressed(group_mask).then_some(Command::GoTo {
+                    position: vector(position_m),
+                    yaw: yaw_rad.into(),
+                    duration_s: duration_s.into(),
+                    relative,
+                    linear,
+                }),
+            ),
+            other => return ignore(&other),
+        };
+        let accepted = command.is_none_or(|c| self.drone.handle(now, c));
+        // The firmware answers every high-level command; ENOEXEC (8) when refused.
+        self.send(Downlink::HighLevelAck { command: id, ret: if accepted { 0 } else { 8 } });
+    }
+
+    fn supervisor(&mut self, now: Duration, command: SupervisorCommand) {
+        match command {
+            SupervisorCommand::Arm { arm } => {
+                let success = self.drone.handle(now, Command::Arm(arm));
+                let armed = self.drone.supervisor_bits() & rpf_link::codec::supervisor_bits::IS_ARMED != 0;
+                self.send(Downlink::ArmAck { success, armed });
+            }
+            SupervisorCommand::RecoverCrash => {
+                // The simulator never crashes: recovery always reports not crashed.
+                self.send(Downlink::RecoverAck { success: true, recovered: true });
+            }
+            SupervisorCommand::EmergencyStop => {
+                self.drone.handle(now, Command::EmergencyStop);
+            }
+            SupervisorCommand::EmergencyStopWatchdog => {
+                self.drone.handle(now, Command::EmergencyStopKeepalive);
+            }
+            SupervisorCommand::GetStateBitfield => {
+                self.send(Downlink::StateBitfield(self.drone.supervisor_bits()))
+            }
+            other => ignore(&other),
+        }
+    }
+
+    fn param_write(&mut self, now: Duration, id: u16, value: &[u8]) {
+        let Some(&(name, ty, _)) = PARAM_TOC.get(usize::from(id)) else {
+            // Unknown id: the firmware answers nothing useful; crazyflie-lib checks the TOC first.
+            return;
+        };
+        let i = usize::from(id);
+        if ty & param_type::READ_ONLY == 0
+            && value.len() == param_size(ty)
+            && let Some(v) = param_value(ty, value)
+        {
+            self.params[i] = v;
+            if name == "stabilizer.stop" && v != 0.0 {
+                self.drone.handle(now, Command::EmergencyStop);
+            }
+        }
+        self.send(Downlink::ParamWritten { id, value: param_value_bytes(ty, self.params[i]) });
+    }
+
+    fn log_control(&mut self, now: Duration, control: LogControl) {
+        let (command, block, error) = match control {
+            LogControl::Reset => {
+                self.blocks.clear();
+                (0x05, 0, 0)
+            }
+            LogControl::CreateBlock { block, variables } => {
+                let error = if self.blocks.contains_key(&block) {
+                    EEXIST
+                } else if self.blocks.len() >= MAX_LOG_BLOCKS {
+                    ENOMEM
+                } else {
+                    self.blocks.insert(
+                        block,
+                        LogBlock { variables: Vec::new(), period: Duration::ZERO, next_due: None },
+                    );
+                    self.append(block, &variables)
+                };
+                (0x06, block, error)
+            }
+            LogControl::AppendBlock { block, variables } => (0x07, block, self.append(block, &variables)),
+            LogControl::DeleteBlock { block } => {
+                (0x02, block, if self.blocks.remove(&block).is_some() { 0 } else { ENOENT })
+            }
+            LogControl::StartBlock { block, period_10ms } => {
+                let error = match self.blocks.get_mut(&block) {
+                    None => ENOENT,
+                    Some(_) if period_10ms == 0 => EINVAL,
+                    Some(b) => {
+                        b.period = Duration::from_millis(10 * u64::from(period_10ms));
+                        b.next_due = Some(now);
+                        0
+                    }
+                };
+                (0x03, block, error)
+            }
+            LogControl::StopBlock { block } => {
+                let error = match self.blocks.get_mut(&block) {
+                    None => ENOENT,
+                    Some(b) => {
+                        b.next_due = None;
+                        0
+                    }
+                };
+                (0x04, block, error)
+            }
+            other => return ignore(&other),
+        };
+        self.send(Downlink::LogControlAck { command, block, error });
+    }
+
+    fn append(&mut self, block: u8, variables: &[LogVariable]) -> u8 {
+        let total: usize = self.blocks.values().map(|b| b.variables.len()).sum();
+        let Some(b) = self.blocks.get_mut(&block) else { return ENOENT };
+        if total + variables.len() > MAX_LOG_VARIABLES {
+            return ENOMEM;
+        }
+        let mut bytes: usize = b.variables.iter().map(|v| log_size(v.log_type)).sum();
+        for v in variables {
+            match LOG_TOC.get(usize::from(v.id)) {
+                None => return ENOENT,
+                Some(&(_, ty, _)) if v.log_type & 0x0F != ty => return EINVAL,
+                Some(_) => {}
+            }
+            bytes += log_size(v.log_type);
+            if bytes > LOG_DATA_BYTES || log_value_bytes(fetch_type(v.log_type), 0.0).is_none() {
+                return E2BIG;
+            }
+        }
+        b.variables.extend_from_slice(variables);
+        0
+    }
+
+    fn emit_log_sample(&mut self, id: u8, at: Duration) {
+        let Some(block) = self.blocks.get_mut(&id) else { return };
+        block.next_due = Some(at + block.period);
+        let mut values = heapless::Vec::<u8, 26>::new();
+        for v in &block.variables {
+            let source = LOG_TOC[usize::from(v.id)].2;
+            let value = log_source_value(&self.drone, source);
+            if let Some(bytes) = log_value_bytes(fetch_type(v.log_type), value) {
+                // `append` kept the block within 26 bytes.
+                let _ = values.extend_from_slice(&bytes);
+            }
+        }
+        let timestamp_ms = (at.as_millis() & 0x00FF_FFFF) as u32;
+        self.send(Downlink::LogData { block: id, timestamp_ms, values });
+    }
+}
+
+/// The type a log variable is sent as: the requested fetch type (high nibble) or its own.
+fn fetch_type(log_type: u8) -> u8 {
+    match log_type >> 4 {
+        0 => log_type & 0x0F,
+        fetch => fetch,
+    }
+}
+
+fn log_size(log_type: u8) -> usize {
+    match fetch_type(log_type) {
+        1 | 4 => 1,
+        2 | 5 | 8 => 2,
+        _ => 4,
+    }
+}
+
+fn log_source_value(drone: &SimCrazyflie, source: LogSource) -> f64 {
+    match source {
+        LogSource::BatteryVoltage => drone.battery_voltage(),
+        LogSource::PowerState => f64::from(drone.power_state() as i8),
+        LogSource::SupervisorInfo => f64::from(drone.supervisor_bits()),
+        LogSource::Estimate(axis) => drone.estimate()[axis.min(2)],
+        LogSource::EstimateYawDeg => drone.yaw().to_degrees(),
+    }
+}
+
+/// A packet of a kind rpf-link's codec gained after this model was written (its packet
+/// enums are non-exhaustive): ignored and logged, as the firmware ignores what it does not
+/// serve. Every kind the codec knows today is handled above.
+fn ignore(packet: &dyn std::fmt::Debug) {
+    tracing::debug!(?packet, "simulated Crazyflie ignores a packet it does not model");
+}
+
+fn vector(v: [f32; 3]) -> Vector3<f64> {
+    Vector3::new(v[0].into(), v[1].into(), v[2].into())
+}
+
+#[cfg(test)]
+mod tests;

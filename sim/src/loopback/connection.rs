@@ -1,0 +1,331 @@
+//! The async adapter: a [`ConnectionTrait`] whose far end is a [`SimFirmware`] behind a
+//! shared [`RadioModel`], for `Crazyflie::connect_from_link`.
+//!
+//! One tokio task per drone runs a bounded driver loop: take packets from crazyflie-lib,
+//! book them on the radio, hand them to the firmware when they arrive, book the firmware's
+//! answers and log samples, and deliver those to crazyflie-lib when they arrive. Time is
+//! tokio's clock (so tests may pause it), measured from the connection's creation, which
+//! is the simulated drone's boot. A radio made [`LoopbackRadio::with_speed`] runs its drones'
+//! firmware and its own airtime that many times faster than tokio's clock (a sped-up dry
+//! run): a packet takes the same share of a simulated second as of a real one, so a
+//! sped-up flight loads its radio as the real-time one does.
+
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::Duration;
+
+use async_trait::async_trait;
+use crazyflie_lib::crazyflie_link::{self, ConnectionStatus, ConnectionTrait, Packet, RadioLinkStatistics};
+use tokio::sync::{mpsc, watch};
+use tokio::time::Instant;
+
+use super::radio::{Direction, RadioConfig, RadioModel, RadioStats};
+use crate::crazyflie::firmware::SimFirmware;
+
+/// How long without any delivered packet before the link is declared lost, as
+/// crazyflie-link's default `timeout` (1000 ms without an ack).
+pub const LINK_TIMEOUT: Duration = Duration::from_millis(1000);
+
+/// Where a loopback radio reads the time: as time since some epoch, never going backwards.
+/// A dry run passes its simulated world's clock, which stands still while the machine
+/// stalls ([`LoopbackRadio::with_clock`]).
+pub type ClockFn = Arc<dyn Fn() -> Duration + Send + Sync>;
+
+/// One simulated Crazyradio shared by several loopback drones.
+#[derive(Clone)]
+pub struct LoopbackRadio {
+    model: Arc<Mutex<RadioModel>>,
+    clock: Clock,
+}
+
+/// A radio's time source and speed: tokio's clock by default, so tests may pause it.
+#[derive(Clone)]
+struct Clock {
+    epoch: Instant,
+    source: Option<(ClockFn, Duration)>,
+    speed: f64,
+}
+
+impl Clock {
+    /// Source time since the radio's creation, unscaled.
+    fn raw(&self) -> Duration {
+        match &self.source {
+            Some((f, base)) => f().saturating_sub(*base),
+            None => self.epoch.elapsed(),
+        }
+    }
+
+    /// Simulated time since raw time `start`.
+    fn since(&self, start: Duration) -> Duration {
+        faster(self.raw().saturating_sub(start), self.speed)
+    }
+
+    /// The tokio instant at which [`Self::since`]`(start)` reaches `at`, as the clock runs
+    /// now; a year ahead (never, for a simulation) if it cannot be told. Computed anew after
+    /// every wake-up, so a source that stood still moves it on.
+    fn instant(&self, start: Duration, at: Duration) -> Instant {
+        const FAR: Duration = Duration::from_secs(86_400 * 365);
+        let ahead = at.saturating_sub(self.since(start));
+        let real = Duration::try_from_secs_f64(ahead.as_secs_f64() / self.speed).unwrap_or(FAR);
+        Instant::now().checked_add(real).unwrap_or_else(|| Instant::now() + FAR)
+    }
+}
+
+impl LoopbackRadio {
+    /// A radio with the given airtime model.
+    pub fn new(config: RadioConfig) -> Self {
+        let clock = Clock { epoch: Instant::now(), source: None, speed: 1.0 };
+        Self { model: Arc::new(Mutex::new(RadioModel::new(config))), clock }
+    }
+
+    /// The drones this radio connects run their firmware, and the radio its airtime,
+    /// latency and link timeout, `speed` times faster than real time (positive and finite;
+    /// anything else is taken as 1).
+    pub fn with_speed(mut self, speed: f64) -> Self {
+        self.clock.speed = if speed.is_finite() && speed > 0.0 { speed } else { 1.0 };
+        self
+    }
+
+    /// The radio and its drones read `clock` instead of tokio's (then scaled by the speed):
+    /// a dry run's world shares one clock, so its simulated Motive, radios and drones agree
+    /// on the time, and a stall of the machine stops them all alike.
+    pub fn with_clock(mut self, clock: ClockFn) -> Self {
+        let base = clock();
+        self.clock.source = Some((clock, base));
+        self
+    }
+
+    fn model(&self) -> MutexGuard<'_, RadioModel> {
+        // A panic while holding the lock leaves the plain counters usable.
+        self.model.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// The radio's clock: simulated time since its creation.
+    fn now(&self) -> Duration {
+        self.clock.since(Duration::ZERO)
+    }
+
+    /// The radio's statistics now.
+    pub fn stats(&self) -> RadioStats {
+        let now = self.now();
+        self.model().stats(now)
+    }
+
+    /// Powers on `firmware` behind this radio and opens a connection to it. Call inside a
+    /// tokio runtime: the driver task is spawned here.
+    pub fn connect(&self, firmware: SimFirmware) -> (crazyflie_link::Connection, LoopbackDrone) {
+        let firmware = Arc::new(Mutex::new(firmware));
+        let boot = self.clock.raw();
+        let (up_tx, up_rx) = mpsc::unbounded_channel();
+        let (down_tx, down_rx) = mpsc::unbounded_channel();
+        let (status_tx, status_rx) = watch::channel(ConnectionStatus::Connected);
+        let (power_tx, power_rx) = watch::channel(true);
+        let driver = Driver {
+            radio: self.clone(),
+            firmware: firmware.clone(),
+            boot,
+            up_rx,
+            down_tx,
+            power: power_rx,
+            status: status_tx,
+        };
+        let task = tokio::spawn(driver.run());
+        let connection = LoopbackConnection {
+            up_tx,
+            down_rx: tokio::sync::Mutex::new(down_rx),
+            status: status_rx,
+            radio: self.clone(),
+            task: tokio::sync::Mutex::new(Some(task)),
+        };
+        let drone = LoopbackDrone { firmware, power: Arc::new(power_tx), boot, clock: self.clock.clone() };
+        (crazyflie_link::Connection::new(Box::new(connection)), drone)
+    }
+}
+
+/// The test's and simulator's handle on a loopback drone.
+#[derive(Clone)]
+pub struct LoopbackDrone {
+    firmware: Arc<Mutex<SimFirmware>>,
+    power: Arc<watch::Sender<bool>>,
+    boot: Duration,
+    clock: Clock,
+}
+
+impl LoopbackDrone {
+    /// Runs `f` on the simulated firmware, its drone brought up to the present first
+    /// (the driver only advances it when packets or log samples are due).
+    pub fn with<R>(&self, f: impl FnOnce(&mut SimFirmware) -> R) -> R {
+        let mut fw = self.firmware.lock().unwrap_or_else(|p| p.into_inner());
+        fw.drone_mut().advance(self.clock.since(self.boot));
+        f(&mut fw)
+    }
+
+    /// Cuts the drone's power: it stops answering, and the link reports itself
+    /// disconnected after [`LINK_TIMEOUT`], as a radio link does.
+    pub fn power_off(&self) {
+        let _ = self.power.send(false);
+    }
+}
+
+struct Driver {
+    radio: LoopbackRadio,
+    firmware: Arc<Mutex<SimFirmware>>,
+    boot: Duration,
+    up_rx: mpsc::UnboundedReceiver<Vec<u8>>,
+    down_tx: mpsc::UnboundedSender<Packet>,
+    power: watch::Receiver<bool>,
+    status: watch::Sender<ConnectionStatus>,
+}
+
+impl Driver {
+    async fn run(mut self) {
+        let mut uplink: std::collections::VecDeque<(Duration, Vec<u8>)> = Default::default();
+        let mut downlink: std::collections::VecDeque<(Duration, Vec<u8>)> = Default::default();
+        let mut power_switch = true;
+        let reason = loop {
+            if !*self.power.borrow() {
+                let off = self.radio.clock.since(self.boot);
+                while self.radio.clock.since(self.boot) < off + LINK_TIMEOUT {
+                    tokio::time::sleep_until(self.radio.clock.instant(self.boot, off + LINK_TIMEOUT)).await;
+                }
+                break format!(
+                    "no acknowledgement for {} ms: the simulated Crazyflie is off",
+                    LINK_TIMEOUT.as_millis()
+                );
+            }
+            let now = self.radio.clock.since(self.boot);
+            let radio_now = self.radio.now();
+            // Deliver what has arrived, run the firmware, book its answers.
+            {
+                let mut fw = self.firmware.lock().unwrap_or_else(|p| p.into_inner());
+                while uplink.front().is_some_and(|(at, _)| *at <= radio_now) {
+                    if let Some((_, bytes)) = uplink.pop_front() {
+                        fw.handle_packet(now, &bytes);
+                    }
+                }
+                fw.handle_timeout(now);
+                while let Some(bytes) = fw.poll_transmit() {
+                    if let Some(at) = self.radio.model().transmit(radio_now, Direction::Down) {
+                        downlink.push_back((at, bytes));
+                    }
+                }
+            }
+            while downlink.front().is_some_and(|(at, _)| *at <= radio_now) {
+                if let Some((_, bytes)) = downlink.pop_front()
+                    && !bytes.is_empty()
+                    && self.down_tx.send(Packet::from(bytes)).is_err()
+                {
+                    return self.finish("closed by the host".into());
+                }
+            }
+            let firmware_due = self.firmware.lock().unwrap_or_else(|p| p.into_inner()).poll_timeout();
+            let next = [
+                uplink.front().map(|(at, _)| self.radio.clock.instant(Duration::ZERO, *at)),
+                downlink.front().map(|(at, _)| self.radio.clock.instant(Duration::ZERO, *at)),
+                firmware_due.map(|at| self.radio.clock.instant(self.boot, at)),
+            ]
+            .into_iter()
+            .flatten()
+            .min();
+            tokio::select! {
+                packet = self.up_rx.recv() => match packet {
+                    Some(bytes) => {
+                        let radio_now = self.radio.now();
+                        if let Some(at) = self.radio.model().transmit(radio_now, Direction::Up) {
+                            uplink.push_back((at, bytes));
+                        }
+                    }
+                    None => break "closed by the host".to_owned(),
+                },
+                _ = sleep_until(next) => {}
+                // With every `LoopbackDrone` handle dropped nobody can cut the power; stop
+                // watching, or the closed channel would wake this loop forever.
+                changed = self.power.changed(), if power_switch => power_switch = changed.is_ok(),
+            }
+        };
+        self.finish(reason);
+    }
+
+    fn finish(self, reason: String) {
+        let _ = self.status.send(ConnectionStatus::Disconnected(reason));
+    }
+}
+
+/// Tokio's `elapsed` on a clock `speed` times faster (saturating: a clock cannot overflow).
+fn faster(elapsed: Duration, speed: f64) -> Duration {
+    Duration::try_from_secs_f64(elapsed.as_secs_f64() * speed).unwrap_or(Duration::MAX)
+}
+
+async fn sleep_until(at: Option<Instant>) {
+    match at {
+        Some(at) => tokio::time::sleep_until(at).await,
+        None => std::future::pending().await,
+    }
+}
+
+struct LoopbackConnection {
+    up_tx: mpsc::UnboundedSender<Vec<u8>>,
+    down_rx: tokio::sync::Mutex<mpsc::UnboundedReceiver<Packet>>,
+    status: watch::Receiver<ConnectionStatus>,
+    radio: LoopbackRadio,
+    task: tokio::sync::Mutex<Option<tokio::task::JoinHandle<()>>>,
+}
+
+impl LoopbackConnection {
+    fn reason(&self) -> Option<String> {
+        match &*self.status.borrow() {
+            ConnectionStatus::Disconnected(reason) => Some(reason.clone()),
+            _ => None,
+        }
+    }
+}
+
+#[async_trait]
+impl ConnectionTrait for LoopbackConnection {
+    async fn wait_close(&self) -> String {
+        self.wait_disconnect().await;
+        // No reason recorded: the driver was stopped by `close`.
+        self.reason().unwrap_or_else(|| "closed by the host".to_owned())
+    }
+
+    async fn close(&self) {
+        if let Some(task) = self.task.lock().await.take() {
+            task.abort();
+            let _ = task.await;
+        }
+    }
+
+    async fn status(&self) -> ConnectionStatus {
+        self.status.borrow().clone()
+    }
+
+    async fn wait_disconnect(&self) {
+        let mut status = self.status.clone();
+        // An error means the driver is gone, which is a disconnection too.
+        let _ = status.wait_for(|s| matches!(s, ConnectionStatus::Disconnected(_))).await;
+    }
+
+    async fn send_packet(&self, packet: Packet) -> crazyflie_link::error::Result<()> {
+        if self.reason().is_some() {
+            return Err(crazyflie_link::Error::Timeout);
+        }
+        self.up_tx.send(Vec::from(packet)).map_err(|_| crazyflie_link::Error::Timeout)
+    }
+
+    async fn recv_packet(&self) -> crazyflie_link::error::Result<Packet> {
+        let mut rx = self.down_rx.lock().await;
+        rx.recv().await.ok_or(crazyflie_link::Error::Timeout)
+    }
+
+    async fn link_statistics(&self) -> Option<RadioLinkStatistics> {
+        let s = self.radio.stats();
+        Some(RadioLinkStatistics {
+            link_quality: s.link_quality,
+            uplink_rate: s.uplink_rate,
+            downlink_rate: s.downlink_rate,
+            radio_send_rate: s.radio_send_rate,
+            avg_retries: s.avg_retries,
+            power_detector_rate: 0.0,
+            rssi: None,
+        })
+    }
+}
