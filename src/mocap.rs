@@ -236,12 +236,17 @@ fn summary(client: &LiveClient) -> String {
     let s = client.session().stats();
     let c = client.session().counters();
     let rate = s.receive_rate().map_or_else(|| "-".into(), |r| format!("{r:.1} Hz"));
+    let resyncs = if c.resyncs == 0 { String::new() } else { format!(", {} resyncs", c.resyncs) };
     format!(
-        "{} frames, {} missing ({:.1} %), {rate}; {} foreign and {} undecodable datagrams dropped",
+        "{} frames, {} missing ({:.1} %), {rate}; {} duplicate and {} older frames dropped{resyncs}; \
+         {} foreign, {} off-path and {} undecodable datagrams dropped",
         s.frames,
         s.gap_frames,
         100.0 * s.loss_ratio(),
+        c.duplicates,
+        c.older,
         c.foreign,
+        c.untrusted,
         c.decode_errors
     )
 }

@@ -70,6 +70,14 @@ pub struct SimArgs {
     /// about 420 s), so it runs low during the run.
     #[arg(long, value_name = "DRONE:S")]
     battery_life: Vec<String>,
+    /// Make the station's task for a drone panic at T seconds (repeatable): tests that a
+    /// panic is caught, reported and handled as a lost link (docs/failsafes.md).
+    #[arg(long, value_name = "DRONE:T")]
+    panic_task: Vec<String>,
+    /// The drone's simulated firmware has no log memory free, so its telemetry (battery,
+    /// supervisor) cannot start: the station must refuse it before arming (repeatable).
+    #[arg(long, value_name = "DRONE")]
+    no_telemetry: Vec<String>,
     /// Measure the station's latency from a NatNet datagram to the CRTP packets it causes,
     /// with rings of simulated drones flying the fleet file's planner, and print p50/p99.
     #[arg(long)]
@@ -102,6 +110,7 @@ pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
         rpf::runtime::sim::check_speed(&fleet, args.speed).map_err(UsageError)?;
         let mut options = args.run.options("sim", fleet.clone(), &args.file, false)?;
         options.speed = args.speed;
+        options.panic_tasks = args.panic_tasks(&fleet)?;
         // One clock for the whole world and the station: a stall of the machine stops it.
         let clock = rpf::runtime::sim::DryRunClock::new(args.speed);
         options.clock = clock.mocap();
@@ -187,6 +196,7 @@ impl SimArgs {
             }
             faults.battery_life.push((drone, life));
         }
+        faults.no_telemetry.clone_from(&self.no_telemetry);
         let enabled = |name: &str| fleet.enabled().any(|d| d.name == name);
         let named = faults
             .occlusions
@@ -194,7 +204,8 @@ impl SimArgs {
             .map(|(d, ..)| ("--occlude", d))
             .chain(faults.kill_links.iter().map(|(d, _)| ("--kill-link", d)))
             .chain(faults.gusts.iter().map(|(d, ..)| ("--gust", d)))
-            .chain(faults.battery_life.iter().map(|(d, _)| ("--battery-life", d)));
+            .chain(faults.battery_life.iter().map(|(d, _)| ("--battery-life", d)))
+            .chain(faults.no_telemetry.iter().map(|d| ("--no-telemetry", d)));
         for (flag, drone) in named {
             if !enabled(drone) {
                 return Err(UsageError(format!(
@@ -205,6 +216,24 @@ impl SimArgs {
             }
         }
         Ok(faults)
+    }
+
+    /// `--panic-task`: (drone index, station time) pairs.
+    fn panic_tasks(&self, fleet: &Fleet) -> Result<Vec<(usize, f64)>, UsageError> {
+        self.panic_task
+            .iter()
+            .map(|p| {
+                let (drone, t) = split("--panic-task", p, "DRONE:T")?;
+                let t = seconds("--panic-task", p, &t)?;
+                let i = fleet.drones.iter().position(|d| d.enabled && d.name == drone).ok_or_else(|| {
+                    UsageError(format!(
+                        "--panic-task: no enabled drone named {drone:?} in {}",
+                        self.file.display()
+                    ))
+                })?;
+                Ok((i, t))
+            })
+            .collect()
     }
 }
 

@@ -91,6 +91,7 @@ pub fn run(fleet: &Fleet, sizes: &[usize], seconds: f64) -> anyhow::Result<ExitC
             latency: Some(Arc::clone(&probe)),
             speed: 1.0,
             clock: rpf_mocap::Clock::system(),
+            panic_tasks: Vec::new(),
         };
         runtime.block_on(async {
             let faults = rpf::runtime::sim::Faults::default();

@@ -70,6 +70,7 @@ impl RunArgs {
             latency: None,
             speed: 1.0,
             clock: rpf_mocap::Clock::system(),
+            panic_tasks: Vec::new(),
         })
     }
 

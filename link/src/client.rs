@@ -96,6 +96,17 @@ pub enum LinkError {
         /// What the library said.
         source: crazyflie_lib::Error,
     },
+    /// The library panicked on what the drone sent (crazyflie-lib 0.8.2 indexes a log data
+    /// packet without checking its length, docs/link.md); the panic was caught here.
+    #[error("{uri}: {what}: crazyflie-lib panicked on a malformed packet: {reason}")]
+    Malformed {
+        /// The drone.
+        uri: String,
+        /// The operation.
+        what: &'static str,
+        /// The panic's message.
+        reason: String,
+    },
 }
 
 /// A link statistics snapshot; `None` where the link type has no such measure (USB).
@@ -345,8 +356,21 @@ pub struct TelemetryStream<'a> {
 impl TelemetryStream<'_> {
     /// The next sample. Bounded by the request timeout plus nothing else: a log stream
     /// that stops (lost link) gives a timeout error instead of waiting forever.
+    ///
+    /// A log packet too short for the block panics inside crazyflie-lib 0.8.2's
+    /// `LogStream::next` (docs/link.md, "Upstream bugs"); that panic is caught at this
+    /// boundary and the sample is an error ([`LinkError::Malformed`]): the packet was already
+    /// taken off the stream, which stays usable for the next one.
     pub async fn next(&self) -> Result<Telemetry, LinkError> {
-        let data = self.link.bounded("telemetry sample", self.stream.next()).await?;
+        const WHAT: &str = "telemetry sample";
+        let next = std::panic::AssertUnwindSafe(self.stream.next()).catch_unwind();
+        let data = match self.link.bounded(WHAT, next.map(Ok)).await? {
+            Ok(data) => data.map_err(self.link.lib(WHAT))?,
+            Err(panic) => {
+                let (uri, reason) = (self.link.uri.clone(), panic_text(&panic));
+                return Err(LinkError::Malformed { uri, what: WHAT, reason });
+            }
+        };
         let value = |name: &str| data.data.get(name).map(Value::to_f64_lossy).unwrap_or(f64::NAN);
         Ok(Telemetry {
             timestamp_ms: data.timestamp,

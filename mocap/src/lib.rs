@@ -16,8 +16,10 @@
 //! # Layers
 //! - [`Session`] is the NatNet client as a sans-IO state machine (quinn-proto style): connect
 //!   handshake and retries, SERVERINFO's bitstream version, MODELDEF id → name (re-requested on
-//!   the changed-models flag or an unknown id, rate-limited), unicast keepalives, foreign senders
-//!   dropped and counted, [`FrameStats`] (gaps, rate, latency). Time is an argument.
+//!   the changed-models flag or an unknown id, rate-limited), unicast keepalives, trust by
+//!   address, port and socket, each frame number passed on once (duplicates and older frames
+//!   dropped and counted, resync on a restart), [`FrameStats`] (gaps, rate, latency). Time is
+//!   an argument.
 //! - [`LiveClient`] drives a `Session` over tokio UDP sockets (the multicast group is joined on a
 //!   configured interface; ports are configurable, 1510/1511 by default).
 //! - [`Recording`] re-decodes recorded datagrams through a passive `Session`; [`Replay`] paces it.
@@ -57,6 +59,7 @@
 mod error;
 mod net;
 mod pose;
+mod ratelimit;
 mod record;
 mod replay;
 mod session;
@@ -68,7 +71,8 @@ pub use net::{
     ClientConfig, Clock, DEFAULT_COMMAND_PORT, DEFAULT_DATA_PORT, DEFAULT_MULTICAST_GROUP, LiveClient, now,
 };
 pub use pose::{BodyPose, PoseFrame, UpAxis};
+pub use ratelimit::WarnLimiter;
 pub use record::{DATAGRAM_TOPIC, NATNET_ENCODING, POSES_TOPIC, Recorder, TRANSFORMS_TOPIC, WORLD_FRAME};
 pub use replay::{AnySource, Pacing, PoseSource, Recording, Replay};
-pub use session::{Counters, Event, Mode, Session, SessionConfig, Transmit};
+pub use session::{Counters, DropReason, Event, Inbound, Mode, Session, SessionConfig, Transmit, Verdict};
 pub use stats::FrameStats;

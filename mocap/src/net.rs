@@ -6,7 +6,10 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 use socket2::{Domain, Protocol, Socket, Type};
 use tokio::net::UdpSocket;
 
-use crate::{Error, Event, Mode, PoseFrame, Session, SessionConfig};
+use crate::ratelimit::suppressed_note;
+use crate::{
+    DropReason, Error, Event, Inbound, Mode, PoseFrame, Session, SessionConfig, Verdict, WarnLimiter,
+};
 
 /// NatNet's default command port (`NATNET_DEFAULT_PORT_COMMAND`).
 pub const DEFAULT_COMMAND_PORT: u16 = 1510;
@@ -92,6 +95,7 @@ pub struct LiveClient {
     buf: Vec<u8>,
     data_buf: Vec<u8>,
     clock: Clock,
+    warnings: WarnLimiter,
 }
 
 /// The local clock the sessions run on: time since the UNIX epoch, so receive times in
@@ -123,6 +127,7 @@ impl LiveClient {
             buf: vec![0; MAX_DATAGRAM],
             data_buf: vec![0; MAX_DATAGRAM],
             clock: config.clock,
+            warnings: WarnLimiter::default(),
         })
     }
 
@@ -169,8 +174,9 @@ impl LiveClient {
         }
     }
 
-    /// Like [`Self::next_event`], but also hands every datagram accepted from the server
-    /// (foreign ones are not) with its receive time to `tap`, for recording.
+    /// Like [`Self::next_event`], but also hands every datagram the session trusts (foreign
+    /// and off-path ones are not handed on; duplicate frames are, as received) with its
+    /// receive time to `tap`, for recording.
     pub async fn next_event_tapped(
         &mut self,
         tap: &mut (dyn FnMut(Duration, &[u8]) + Send),
@@ -178,8 +184,10 @@ impl LiveClient {
         loop {
             while let Some(t) = self.session.poll_transmit() {
                 // A lost request is retried by the session's timers; log, don't fail.
-                if let Err(e) = self.command.send_to(&t.payload, t.destination).await {
-                    tracing::warn!("NatNet send to {}: {e}", t.destination);
+                if let Err(e) = self.command.send_to(&t.payload, t.destination).await
+                    && let Some(held) = self.warnings.allow("send", self.clock.now())
+                {
+                    tracing::warn!("NatNet send to {}: {e}{}", t.destination, suppressed_note(held));
                 }
             }
             if let Some(event) = self.session.poll_event() {
@@ -191,35 +199,64 @@ impl LiveClient {
             let Some((from, n, on_data)) = self.receive().await else { continue };
             let bytes = if on_data { &self.data_buf[..n] } else { &self.buf[..n] };
             let t = self.clock.now();
-            let foreign_before = self.session.counters().foreign;
-            let result = self.session.handle_datagram(t, from, bytes);
-            if self.session.counters().foreign == foreign_before {
+            let via = if on_data { Inbound::Data } else { Inbound::Command };
+            let result = self.session.handle_datagram_on(t, via, from, bytes);
+            let untrusted =
+                matches!(result, Ok(Verdict::Dropped(DropReason::Foreign | DropReason::Untrusted)));
+            if !untrusted {
                 tap(t, bytes);
             }
-            if let Err(e) = result {
-                tracing::warn!("NatNet datagram from {from}: {e}");
+            match result {
+                Err(e) => {
+                    if let Some(held) = self.warnings.allow("decode", t) {
+                        tracing::warn!("NatNet datagram from {from}: {e}{}", suppressed_note(held));
+                    }
+                }
+                Ok(Verdict::Dropped(reason @ (DropReason::Foreign | DropReason::Untrusted))) => {
+                    if let Some(held) = self.warnings.allow(reason.cause(), t) {
+                        tracing::warn!(
+                            "NatNet: dropped a {} ({from}){}",
+                            reason.cause(),
+                            suppressed_note(held)
+                        );
+                    }
+                }
+                Ok(Verdict::Resynced) => {
+                    if let Some(held) = self.warnings.allow("resync", t) {
+                        tracing::warn!(
+                            "NatNet: frame numbers restarted, resynced on the new numbering{}",
+                            suppressed_note(held)
+                        );
+                    }
+                }
+                Ok(_) => {}
             }
         }
     }
 
     /// Warns when SERVERINFO announces another transport than we listen on: the usual cause
     /// of a client that connects but never sees a frame.
-    fn check_announced(&self, info: &natnet::ServerInfo) {
+    fn check_announced(&mut self, info: &natnet::ServerInfo) {
         let c = &info.connection;
         let mode = self.session.config().mode;
-        if c.multicast != (mode == Mode::Multicast) {
-            tracing::warn!(
-                "Motive streams {}, but the client is in {mode:?} mode",
-                if c.multicast { "multicast" } else { "unicast" }
-            );
+        let warning = if c.multicast != (mode == Mode::Multicast) {
+            let streams = if c.multicast { "multicast" } else { "unicast" };
+            Some(format!("Motive streams {streams}, but the client is in {mode:?} mode"))
         } else if let Some((group, port)) = self.multicast
             && (info.multicast_group() != group || c.data_port != port)
         {
-            tracing::warn!(
+            Some(format!(
                 "Motive streams to {}:{}, but the client listens on {group}:{port}",
                 info.multicast_group(),
                 c.data_port
-            );
+            ))
+        } else {
+            None
+        };
+        if let Some(warning) = warning
+            && let Some(held) = self.warnings.allow("announced transport", self.clock.now())
+        {
+            tracing::warn!("{warning}{}", suppressed_note(held));
         }
     }
 

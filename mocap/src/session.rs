@@ -48,6 +48,18 @@ pub struct SessionConfig {
     /// Least time between two NAT_REQUEST_MODELDEF, so a stream full of unknown ids (a body
     /// added in Motive but whose description is slow to come) does not flood the server.
     pub modeldef_retry: Duration,
+    /// The server port frames must come from (Motive's Data Port, 1511, on a real Motive);
+    /// `None` accepts frames from any port of the server's address on the data path (the
+    /// simulated Motive streams from a free port).
+    pub frame_port: Option<u16>,
+    /// A frame whose number is not above the last one passed on is dropped as a duplicate
+    /// or older frame, unless this long has passed since the last frame passed on: then
+    /// Motive is taken to have restarted its numbering and the stream resyncs on it.
+    pub resync_after: Duration,
+    /// A frame number this many frames or more below the last one passed on resyncs at once
+    /// (a restart of Motive, a wrapped counter, or a stray far-ahead number before it): no
+    /// switch or second path delays a frame by that much.
+    pub resync_frames: u32,
 }
 
 impl SessionConfig {
@@ -60,6 +72,9 @@ impl SessionConfig {
             connect_retry: Duration::from_secs(1),
             keepalive_interval: Duration::from_millis(500),
             modeldef_retry: Duration::from_secs(1),
+            frame_port: None,
+            resync_after: Duration::from_secs(1),
+            resync_frames: 1000,
         }
     }
 }
@@ -72,6 +87,57 @@ pub struct Transmit {
     pub destination: SocketAddr,
     /// The whole NatNet datagram.
     pub payload: Vec<u8>,
+}
+
+/// The local socket a datagram arrived on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Inbound {
+    /// The socket that sent NAT_CONNECT: command responses, and the frames in unicast.
+    Command,
+    /// The multicast data socket (the group's port): the frames in multicast.
+    Data,
+}
+
+/// What became of one datagram.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Verdict {
+    /// Used: a server message, or a frame passed on as [`Event::Frame`].
+    Accepted,
+    /// A frame that resynced the stream on a restarted frame numbering (and passed on).
+    Resynced,
+    /// Dropped, for this reason (and counted in [`Counters`]).
+    Dropped(DropReason),
+}
+
+/// Why a datagram was dropped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum DropReason {
+    /// From another IP address than the server's.
+    Foreign,
+    /// From the server's address but not on its path: a command response not from the
+    /// command port or not on the command socket, a frame not on the data path.
+    Untrusted,
+    /// A frame whose number was already passed on.
+    Duplicate,
+    /// A frame older than the last one passed on.
+    Older,
+    /// A frame before SERVERINFO.
+    Early,
+}
+
+impl DropReason {
+    /// A short name of the reason, for logs and rate limits.
+    pub fn cause(self) -> &'static str {
+        match self {
+            Self::Foreign => "datagram from a foreign address",
+            Self::Untrusted => "datagram from the server's address off its path",
+            Self::Duplicate => "duplicate frame",
+            Self::Older => "frame older than the last one",
+            Self::Early => "frame before SERVERINFO",
+        }
+    }
 }
 
 /// What the session learned from a datagram.
@@ -93,6 +159,18 @@ pub struct Counters {
     pub datagrams: u64,
     /// Datagrams dropped because they came from an address other than the server's.
     pub foreign: u64,
+    /// Datagrams from the server's address dropped because they were off its path: command
+    /// responses (SERVERINFO, MODELDEF, …) not from its command port or not on the command
+    /// socket, frames not on the configured data path.
+    pub untrusted: u64,
+    /// Frames dropped because their number was already passed on (the same frame by two
+    /// paths, a duplicating switch).
+    pub duplicates: u64,
+    /// Frames dropped because their number is below the last one passed on (reordered).
+    pub older: u64,
+    /// Frames that resynced the stream on a new frame numbering (see
+    /// [`SessionConfig::resync_after`]); passed on, and counted in `frames` too.
+    pub resyncs: u64,
     /// Datagrams that did not decode.
     pub decode_errors: u64,
     /// Frames dropped because they came before SERVERINFO (bitstream version unknown).
@@ -122,6 +200,8 @@ pub struct Session {
     next_connect: Option<Duration>,
     next_keepalive: Option<Duration>,
     last_modeldef_request: Option<Duration>,
+    /// Number and receive time of the last frame passed on.
+    last_frame: Option<(i32, Duration)>,
     counters: Counters,
     stats: FrameStats,
 }
@@ -141,6 +221,7 @@ impl Session {
             next_connect: Some(Duration::ZERO),
             next_keepalive: None,
             last_modeldef_request: None,
+            last_frame: None,
             counters: Counters::default(),
             stats: FrameStats::default(),
         }
@@ -185,30 +266,123 @@ impl Session {
         &self.config
     }
 
-    /// Handles one datagram received at `now` from `from`. A datagram from another address
-    /// than the server's is dropped and counted (Motive sends SERVERINFO from its command
-    /// port and frames from its data port, so only the IP address is compared). Errors are
-    /// also counted; the caller decides whether to log them.
+    /// Handles one datagram received at `now` from `from`, on a socket not told (in memory,
+    /// or a recording): only the addresses are checked, as by [`Self::handle_datagram_on`].
+    /// Errors are counted; the caller decides whether to log them.
     pub fn handle_datagram(&mut self, now: Duration, from: SocketAddr, datagram: &[u8]) -> Result<(), Error> {
+        self.handle(now, None, from, datagram).map(|_| ())
+    }
+
+    /// Handles one datagram received at `now` from `from` on the local socket `via`, and
+    /// says what became of it. Trust (not in a passive session):
+    /// - from another IP address than the server's: dropped ([`Counters::foreign`]);
+    /// - SERVERINFO, MODELDEF and every other response only from the server's command
+    ///   address (IP and port) on the command socket, frames only on the data path (the
+    ///   data socket in multicast, the command socket in unicast; and from
+    ///   [`SessionConfig::frame_port`] if set): anything else from the server's address is
+    ///   dropped ([`Counters::untrusted`]);
+    /// - each frame number is passed on once: duplicates and older frames are dropped
+    ///   ([`Counters::duplicates`], [`Counters::older`]) unless the numbering restarted
+    ///   (a new SERVERINFO, [`SessionConfig::resync_after`] without a frame passed on, or a
+    ///   number [`SessionConfig::resync_frames`] below the last).
+    pub fn handle_datagram_on(
+        &mut self,
+        now: Duration,
+        via: Inbound,
+        from: SocketAddr,
+        datagram: &[u8],
+    ) -> Result<Verdict, Error> {
+        self.handle(now, Some(via), from, datagram)
+    }
+
+    fn handle(
+        &mut self,
+        now: Duration,
+        via: Option<Inbound>,
+        from: SocketAddr,
+        datagram: &[u8],
+    ) -> Result<Verdict, Error> {
         self.counters.datagrams += 1;
-        if !self.passive && from.ip() != self.config.server.ip() {
-            self.counters.foreign += 1;
-            return Ok(());
-        }
-        let result = self.decode(now, datagram);
-        if result.is_err() {
-            self.counters.decode_errors += 1;
+        let result = match self.screen(via, from, datagram) {
+            Some(reason) => Ok(Verdict::Dropped(reason)),
+            None => self.decode(now, datagram),
+        };
+        match result {
+            Ok(Verdict::Dropped(reason)) => {
+                let c = &mut self.counters;
+                match reason {
+                    DropReason::Foreign => c.foreign += 1,
+                    DropReason::Untrusted => c.untrusted += 1,
+                    DropReason::Duplicate => c.duplicates += 1,
+                    DropReason::Older => c.older += 1,
+                    DropReason::Early => c.early_frames += 1,
+                }
+            }
+            Ok(_) => {}
+            Err(_) => self.counters.decode_errors += 1,
         }
         result
     }
 
-    fn decode(&mut self, now: Duration, datagram: &[u8]) -> Result<(), Error> {
+    /// Why a datagram is not to be trusted, if it is not (see [`Self::handle_datagram_on`]).
+    fn screen(&self, via: Option<Inbound>, from: SocketAddr, datagram: &[u8]) -> Option<DropReason> {
+        if self.passive {
+            return None;
+        }
+        let server = self.config.server;
+        if from.ip() != server.ip() {
+            return Some(DropReason::Foreign);
+        }
+        // An undecodable header is left to `decode`, which counts it.
+        let id = natnet::MessageHeader::parse(datagram).ok()?.message_id;
+        let trusted = if id == natnet::NAT_FRAMEOFDATA {
+            let data_path = match self.config.mode {
+                Mode::Multicast => Inbound::Data,
+                Mode::Unicast => Inbound::Command,
+            };
+            via.is_none_or(|v| v == data_path) && self.config.frame_port.is_none_or(|p| p == from.port())
+        } else {
+            via.is_none_or(|v| v == Inbound::Command) && from == server
+        };
+        (!trusted).then_some(DropReason::Untrusted)
+    }
+
+    /// Whether frame `number`, received at `now`, is passed on (see
+    /// [`SessionConfig::resync_after`]).
+    fn admit(&mut self, number: i32, now: Duration) -> Result<Verdict, DropReason> {
+        let verdict = match self.last_frame {
+            None => Verdict::Accepted,
+            Some((last, at)) => {
+                let delta = i64::from(number) - i64::from(last);
+                if delta > 0 {
+                    Verdict::Accepted
+                } else if delta <= -i64::from(self.config.resync_frames)
+                    || now.saturating_sub(at) >= self.config.resync_after
+                {
+                    Verdict::Resynced
+                } else if delta == 0 {
+                    return Err(DropReason::Duplicate);
+                } else {
+                    return Err(DropReason::Older);
+                }
+            }
+        };
+        if verdict == Verdict::Resynced {
+            self.counters.resyncs += 1;
+        }
+        self.last_frame = Some((number, now));
+        Ok(verdict)
+    }
+
+    fn decode(&mut self, now: Duration, datagram: &[u8]) -> Result<Verdict, Error> {
         let header = natnet::MessageHeader::parse(datagram).map_err(|e| Error::decode(datagram, e))?;
         match header.message_id {
             natnet::NAT_SERVERINFO => {
                 let info = ServerInfo::parse(datagram).map_err(|e| Error::decode(datagram, e))?;
                 self.decoder = Some(decoder_for(info.protocol_version)?);
                 self.next_connect = None;
+                // A (re)started server numbers its frames anew.
+                self.last_frame = None;
                 if !self.passive {
                     if self.config.mode == Mode::Unicast {
                         self.next_keepalive = Some(now + self.config.keepalive_interval);
@@ -228,12 +402,13 @@ impl Session {
                 self.events.push_back(Event::Models(self.names.len()));
             }
             natnet::NAT_FRAMEOFDATA => {
-                let Some(decoder) = self.decoder else {
-                    self.counters.early_frames += 1;
-                    return Ok(());
-                };
+                let Some(decoder) = self.decoder else { return Ok(Verdict::Dropped(DropReason::Early)) };
                 let decoded = decoder.parse(datagram).map_err(|e| Error::decode(datagram, e))?;
-                let Message::FrameOfData(frame) = decoded.message() else { return Ok(()) };
+                let Message::FrameOfData(frame) = decoded.message() else { return Ok(Verdict::Accepted) };
+                let verdict = match self.admit(frame.frame_number, now) {
+                    Ok(v) => v,
+                    Err(reason) => return Ok(Verdict::Dropped(reason)),
+                };
                 let clock_hz = self.info.as_ref().map_or(0, |i| i.high_res_clock_frequency);
                 let mut unknown = false;
                 let pose = PoseFrame::from_natnet(frame, now, clock_hz, self.config.up_axis, |id| {
@@ -247,10 +422,11 @@ impl Session {
                 self.counters.frames += 1;
                 self.stats.observe(&pose);
                 self.events.push_back(Event::Frame(pose));
+                return Ok(verdict);
             }
             _ => self.counters.other += 1,
         }
-        Ok(())
+        Ok(Verdict::Accepted)
     }
 
     fn request_modeldef(&mut self, now: Duration) {
@@ -328,4 +504,195 @@ fn rigid_body_names(model: &ModelDef) -> HashMap<i32, Arc<str>> {
             _ => None,
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SERVERINFO: &[u8] = include_bytes!("../tests/fixtures/natnet-motive21/serverinfo_packet_v3.bin");
+    const MODELDEF: &[u8] = include_bytes!("../tests/fixtures/natnet-motive21/modeldef_packet_v3.bin");
+    const FRAME: &[u8] = include_bytes!("../tests/fixtures/natnet-motive21/mocapframe_packet_v3.bin");
+
+    fn server() -> SocketAddr {
+        "10.0.0.1:1510".parse().unwrap()
+    }
+
+    fn data_port() -> SocketAddr {
+        "10.0.0.1:1511".parse().unwrap()
+    }
+
+    fn ms(n: u64) -> Duration {
+        Duration::from_millis(n)
+    }
+
+    /// The real Motive frame with its number (the i32 after the header) set to `n`.
+    fn frame(n: i32) -> Vec<u8> {
+        let mut f = FRAME.to_vec();
+        f[4..8].copy_from_slice(&n.to_le_bytes());
+        f
+    }
+
+    fn connected(mode: Mode) -> Session {
+        let mut s = Session::new(SessionConfig::new(server(), mode));
+        s.handle_timeout(Duration::ZERO);
+        assert_eq!(
+            s.handle_datagram_on(ms(0), Inbound::Command, server(), SERVERINFO).unwrap(),
+            Verdict::Accepted
+        );
+        assert!(matches!(s.poll_event(), Some(Event::Connected(_))));
+        s
+    }
+
+    fn frames(s: &mut Session) -> Vec<i32> {
+        std::iter::from_fn(|| s.poll_event())
+            .filter_map(|e| match e {
+                Event::Frame(f) => Some(f.frame_number),
+                _ => None,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn serverinfo_only_from_the_command_port_on_the_command_socket() {
+        let mut s = Session::new(SessionConfig::new(server(), Mode::Multicast));
+        let untrusted = Verdict::Dropped(DropReason::Untrusted);
+        // Motive's address, its data port: not a command response.
+        assert_eq!(
+            s.handle_datagram_on(ms(0), Inbound::Command, data_port(), SERVERINFO).unwrap(),
+            untrusted
+        );
+        // The right address, but on the multicast data socket.
+        assert_eq!(s.handle_datagram_on(ms(0), Inbound::Data, server(), SERVERINFO).unwrap(), untrusted);
+        // The path-blind entry point still checks the port.
+        s.handle_datagram(ms(0), "10.0.0.1:40000".parse().unwrap(), SERVERINFO).unwrap();
+        assert!(s.server_info().is_none() && s.poll_event().is_none());
+        assert_eq!((s.counters().untrusted, s.counters().foreign), (3, 0));
+        // Another host altogether is foreign.
+        let other = "10.0.0.2:1510".parse().unwrap();
+        let foreign = Verdict::Dropped(DropReason::Foreign);
+        assert_eq!(s.handle_datagram_on(ms(0), Inbound::Command, other, SERVERINFO).unwrap(), foreign);
+        assert_eq!(s.counters().foreign, 1);
+        // Frames before any SERVERINFO are early, whatever the path.
+        assert_eq!(
+            s.handle_datagram_on(ms(0), Inbound::Data, data_port(), &frame(1)).unwrap(),
+            Verdict::Dropped(DropReason::Early)
+        );
+        assert_eq!(
+            s.handle_datagram_on(ms(1), Inbound::Command, server(), SERVERINFO).unwrap(),
+            Verdict::Accepted
+        );
+        assert!(s.server_info().is_some());
+        // MODELDEF (a response) is held to the same rule.
+        assert_eq!(s.handle_datagram_on(ms(2), Inbound::Command, data_port(), MODELDEF).unwrap(), untrusted);
+        assert!(s.names().is_empty());
+        s.handle_datagram_on(ms(2), Inbound::Command, server(), MODELDEF).unwrap();
+        assert_eq!(s.names().len(), 1);
+    }
+
+    #[test]
+    fn frames_only_on_the_configured_data_path() {
+        let untrusted = Verdict::Dropped(DropReason::Untrusted);
+        let mut s = connected(Mode::Multicast);
+        assert_eq!(s.handle_datagram_on(ms(1), Inbound::Command, data_port(), &frame(1)).unwrap(), untrusted);
+        assert_eq!(
+            s.handle_datagram_on(ms(1), Inbound::Data, data_port(), &frame(1)).unwrap(),
+            Verdict::Accepted
+        );
+        assert_eq!(frames(&mut s), [1]);
+
+        let mut s = connected(Mode::Unicast);
+        assert_eq!(s.handle_datagram_on(ms(1), Inbound::Data, data_port(), &frame(1)).unwrap(), untrusted);
+        assert_eq!(
+            s.handle_datagram_on(ms(1), Inbound::Command, data_port(), &frame(1)).unwrap(),
+            Verdict::Accepted
+        );
+        assert_eq!(s.counters().untrusted, 1);
+
+        let mut config = SessionConfig::new(server(), Mode::Unicast);
+        config.frame_port = Some(1511);
+        let mut s = Session::new(config);
+        s.handle_datagram_on(ms(0), Inbound::Command, server(), SERVERINFO).unwrap();
+        let elsewhere = "10.0.0.1:50000".parse().unwrap();
+        assert_eq!(s.handle_datagram_on(ms(1), Inbound::Command, elsewhere, &frame(1)).unwrap(), untrusted);
+        assert_eq!(
+            s.handle_datagram_on(ms(1), Inbound::Command, data_port(), &frame(1)).unwrap(),
+            Verdict::Accepted
+        );
+    }
+
+    #[test]
+    fn a_duplicate_frame_is_dropped_and_counted() {
+        let mut s = connected(Mode::Multicast);
+        for (t, n) in [(10, 100), (10, 100), (18, 101), (19, 101), (19, 101), (26, 102)] {
+            s.handle_datagram_on(ms(t), Inbound::Data, data_port(), &frame(n)).unwrap();
+        }
+        assert_eq!(frames(&mut s), [100, 101, 102]);
+        let c = s.counters();
+        assert_eq!((c.frames, c.duplicates, c.older, c.resyncs), (3, 3, 0, 0));
+        assert_eq!((s.stats().frames, s.stats().out_of_order), (3, 0));
+        // The rate is the stream's, not doubled by the copies: 2 intervals over 16 ms.
+        assert!((s.stats().receive_rate().unwrap() - 125.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn an_older_frame_is_dropped_and_counted() {
+        let mut s = connected(Mode::Multicast);
+        for (t, n) in [(10, 100), (11, 102), (12, 101), (13, 50), (14, 103)] {
+            s.handle_datagram_on(ms(t), Inbound::Data, data_port(), &frame(n)).unwrap();
+        }
+        assert_eq!(frames(&mut s), [100, 102, 103]);
+        let c = s.counters();
+        assert_eq!((c.duplicates, c.older, c.resyncs), (0, 2, 0));
+        assert_eq!(s.stats().gap_frames, 1, "101 counts as missing: it was not passed on");
+    }
+
+    #[test]
+    fn a_restart_of_motive_resyncs() {
+        // After a second without a frame passed on, a lower number is a new numbering.
+        let mut s = connected(Mode::Multicast);
+        let v = |s: &mut Session, t, n| {
+            s.handle_datagram_on(ms(t), Inbound::Data, data_port(), &frame(n)).unwrap()
+        };
+        assert_eq!(v(&mut s, 10, 500), Verdict::Accepted);
+        assert_eq!(v(&mut s, 500, 3), Verdict::Dropped(DropReason::Older));
+        assert_eq!(v(&mut s, 1010, 4), Verdict::Resynced);
+        assert_eq!(v(&mut s, 1018, 5), Verdict::Accepted);
+        assert_eq!(frames(&mut s), [500, 4, 5]);
+        assert_eq!(s.counters().resyncs, 1);
+
+        // A new SERVERINFO (Motive restarted and answered again) starts afresh at once.
+        let mut s = connected(Mode::Multicast);
+        assert_eq!(v(&mut s, 10, 5000), Verdict::Accepted);
+        s.handle_datagram_on(ms(20), Inbound::Command, server(), SERVERINFO).unwrap();
+        assert_eq!(v(&mut s, 30, 1), Verdict::Accepted);
+        assert_eq!(s.counters().resyncs, 0);
+
+        // Far below the last number (a restart without a pause, or a wrapped counter):
+        // resynced at once.
+        let mut s = connected(Mode::Multicast);
+        assert_eq!(v(&mut s, 10, i32::MAX), Verdict::Accepted);
+        assert_eq!(v(&mut s, 18, i32::MIN), Verdict::Resynced);
+        assert_eq!(v(&mut s, 26, i32::MIN + 1), Verdict::Accepted);
+
+        // A stray number far ahead does not shut out the real stream that follows.
+        let mut s = connected(Mode::Multicast);
+        assert_eq!(v(&mut s, 10, 100), Verdict::Accepted);
+        assert_eq!(v(&mut s, 11, 2_000_000), Verdict::Accepted);
+        assert_eq!(v(&mut s, 18, 101), Verdict::Resynced);
+        assert_eq!(v(&mut s, 26, 102), Verdict::Accepted);
+        assert_eq!(frames(&mut s), [100, 2_000_000, 101, 102]);
+    }
+
+    #[test]
+    fn a_passive_session_passes_each_frame_once_too() {
+        let mut s = Session::passive(UpAxis::Y, None).unwrap();
+        let anywhere = "192.168.0.106:1511".parse().unwrap();
+        s.handle_datagram(ms(0), server(), SERVERINFO).unwrap();
+        for n in [7, 7, 8, 6, 9] {
+            s.handle_datagram(ms(1), anywhere, &frame(n)).unwrap();
+        }
+        assert_eq!(frames(&mut s), [7, 8, 9]);
+        assert_eq!((s.counters().duplicates, s.counters().older), (1, 1));
+    }
 }

@@ -155,7 +155,8 @@ fn session_turns_the_fixtures_into_a_named_z_up_pose() {
     s.handle_datagram(t, server, &fixture("serverinfo_packet_v3.bin")).unwrap();
     assert!(matches!(s.poll_event(), Some(Event::Connected(_))));
     assert_eq!(s.poll_transmit().unwrap().payload, [4, 0, 0, 0], "then NAT_REQUEST_MODELDEF");
-    s.handle_datagram(t, SocketAddr::new(server.ip(), 1511), &fixture("modeldef_packet_v3.bin")).unwrap();
+    // MODELDEF answers from the command port (as in the capture); frames stream from 1511.
+    s.handle_datagram(t, server, &fixture("modeldef_packet_v3.bin")).unwrap();
     assert_eq!(s.poll_event(), Some(Event::Models(1)));
     s.handle_datagram(t, SocketAddr::new(server.ip(), 1511), &fixture("mocapframe_packet_v3.bin")).unwrap();
     let Some(Event::Frame(f)) = s.poll_event() else { panic!() };

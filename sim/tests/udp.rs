@@ -6,7 +6,7 @@ use nalgebra::Vector3;
 use rpf_link::codec::{Downlink, HighLevel, Uplink};
 use rpf_sim::crazyflie::firmware::SimFirmware;
 use rpf_sim::crazyflie::{CrazyflieConfig, FlightState, SimCrazyflie};
-use rpf_sim::udp::{UdpServer, serve};
+use rpf_sim::udp::{ServeConfig, UdpServer, serve, serve_with};
 use tokio::net::UdpSocket;
 use tokio::time::timeout;
 
@@ -123,4 +123,91 @@ async fn log_blocks_stream_to_the_udp_client() {
         let volts = f32::from_le_bytes(values[..4].try_into().expect("a float"));
         assert!((4.0..=4.2).contains(&volts), "{volts}");
     }
+}
+
+/// Whether `client` receives anything within `wait`.
+async fn hears_within(client: &UdpSocket, wait: Duration) -> Option<Vec<u8>> {
+    let mut buf = [0u8; 64];
+    let len = timeout(wait, client.recv(&mut buf)).await.ok()?.ok()?;
+    Some(buf[..len].to_vec())
+}
+
+async fn client_of(server: &UdpServer) -> UdpSocket {
+    let client = UdpSocket::bind("127.0.0.1:0").await.expect("client");
+    client.connect(server.addresses()[0]).await.expect("connect");
+    client
+}
+
+fn bytes(packet: Uplink) -> Vec<u8> {
+    let mut bytes = Vec::new();
+    packet.encode(&mut bytes);
+    bytes
+}
+
+#[tokio::test]
+async fn a_second_client_is_ignored_while_the_first_talks() {
+    let quiet = Duration::from_millis(400);
+    let server = serve_with(drones(1), 0, ServeConfig { client_timeout: quiet }).await.expect("free port");
+    let first = client_of(&server).await;
+    let second = client_of(&server).await;
+    assert_eq!(Downlink::decode(&exchange(&first, &[0xFF]).await), Ok(Downlink::Null));
+    let takeoff = bytes(Uplink::HighLevel(HighLevel::Takeoff {
+        group_mask: 0,
+        height_m: 0.3,
+        yaw_rad: 0.0,
+        use_current_yaw: true,
+        duration_s: 0.2,
+    }));
+    // For 600 ms, longer than the timeout, the first client keeps talking every 75 ms;
+    // the second's probes and take-offs are dropped unread and unanswered.
+    for _ in 0..8 {
+        assert_eq!(Downlink::decode(&exchange(&first, &[0xFF]).await), Ok(Downlink::Null));
+        second.send(&[0xFF]).await.expect("send");
+        second.send(&takeoff).await.expect("send");
+        assert_eq!(hears_within(&second, Duration::from_millis(75)).await, None);
+    }
+    assert_eq!(server.with_drone(0, |fw| fw.drone().state()), Some(FlightState::Armed), "not taken off");
+    let stats = server.stats(0).expect("drone 0");
+    assert_eq!((stats.received, stats.foreign_dropped, stats.clients), (9, 16, 1), "{stats:?}");
+    assert_eq!(hears_within(&first, Duration::from_millis(50)).await, None, "nothing of the second's");
+}
+
+#[tokio::test]
+async fn a_new_client_is_accepted_once_the_first_goes_quiet() {
+    use rpf_link::codec::{LogControl, LogVariable};
+
+    let quiet = Duration::from_millis(200);
+    let server = serve_with(drones(1), 0, ServeConfig { client_timeout: quiet }).await.expect("free port");
+    let first = client_of(&server).await;
+    let second = client_of(&server).await;
+    assert_eq!(Downlink::decode(&exchange(&first, &[0xFF]).await), Ok(Downlink::Null));
+    // The first starts a 100 ms log block, then falls silent: its samples keep coming
+    // while nobody else claims the drone.
+    let vbat = LogVariable { log_type: 7, id: 0 };
+    let create = LogControl::CreateBlock { block: 1, variables: heapless::Vec::from_slice(&[vbat]).unwrap() };
+    exchange(&first, &bytes(Uplink::LogControl(create))).await;
+    exchange(&first, &bytes(Uplink::LogControl(LogControl::StartBlock { block: 1, period_10ms: 10 }))).await;
+    tokio::time::sleep(quiet + Duration::from_millis(100)).await;
+    let sample = hears_within(&first, Duration::from_millis(300)).await.expect("a sample while unclaimed");
+    assert!(matches!(Downlink::decode(&sample), Ok(Downlink::LogData { block: 1, .. })), "{sample:02x?}");
+    // Quiet for longer than the timeout: the second takes over and is answered.
+    // (A sample due at that instant may come first: it goes to the new owner too.)
+    second.send(&bytes(Uplink::GetProtocolVersion)).await.expect("send");
+    let mut answer = None;
+    while let Some(bytes) = hears_within(&second, WAIT).await {
+        answer = Some(Downlink::decode(&bytes));
+        if !matches!(answer, Some(Ok(Downlink::LogData { .. }))) {
+            break;
+        }
+    }
+    assert_eq!(answer, Some(Ok(Downlink::ProtocolVersion(12))));
+    // Now the first is the foreign one: dropped, and its samples go to the second.
+    while hears_within(&first, Duration::from_millis(20)).await.is_some() {}
+    first.send(&[0xFF]).await.expect("send");
+    assert_eq!(hears_within(&first, Duration::from_millis(250)).await, None);
+    let sample =
+        hears_within(&second, Duration::from_millis(300)).await.expect("the samples follow the owner");
+    assert!(matches!(Downlink::decode(&sample), Ok(Downlink::LogData { .. })), "{sample:02x?}");
+    let stats = server.stats(0).expect("drone 0");
+    assert_eq!((stats.clients, stats.foreign_dropped), (2, 1), "{stats:?}");
 }

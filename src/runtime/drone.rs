@@ -2,16 +2,21 @@
 //! link commands the flight issues, streams the latest setpoint and external pose (latest
 //! value wins: a watch channel holds one value, so a slow radio skips stale ones instead of
 //! queueing them), and reports link results, battery samples and a lost link.
+//!
+//! A task that panics (a bug here or in crazyflie-lib) is caught by the supervisor
+//! [`spawn`] wraps it in: the panic is logged as that drone's fault, with its message, and
+//! reported to the flight as a lost link (docs/failsafes.md, "drone task panics").
 
 use std::future::Future;
 use std::pin::Pin;
 use std::time::Duration;
 
 use nalgebra::{UnitQuaternion, Vector3};
+use rpf_link::client::TelemetryStream;
 use rpf_link::codec::{HighLevel, Setpoint as LinkSetpoint, SupervisorCommand, Uplink};
 use rpf_link::{ConnectError, DroneLink, LinkError};
 use rpf_station::{LinkCommand, LinkReport, MissionCommand, MissionInput, Vec3};
-use tokio::sync::{mpsc, watch};
+use tokio::sync::{mpsc, oneshot, watch};
 use tokio::time::Instant;
 
 use super::record::{Record, RecordTx};
@@ -40,6 +45,9 @@ pub struct DroneHandle {
     pub setpoint: watch::Sender<Option<LinkSetpoint>>,
     /// The external pose to send (unicast); unused for drones on a broadcasting radio.
     pub pose: watch::Sender<Option<PoseOut>>,
+    /// Makes the task panic when sent (`rpf sim --panic-task`, the injected fault that
+    /// tests the supervisor); dropped unused otherwise.
+    pub inject_panic: Option<oneshot::Sender<()>>,
 }
 
 /// What a drone task needs besides its channels.
@@ -60,34 +68,80 @@ pub struct DroneConfig {
     pub unicast_poses: bool,
     /// Where to note each pose's latency, if anywhere.
     pub probe: Option<LatencyProbe>,
+    /// The drone's name, for the log line of a panic.
+    pub name: String,
+}
+
+/// The message of the injected panic (`rpf sim --panic-task`).
+pub const INJECTED_PANIC: &str = "injected fault: the drone task panics (rpf sim --panic-task)";
+
+/// What a drone task tells the station.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Report {
+    /// A link result, a battery sample, the link quality, for the flight.
+    Link(LinkReport),
+    /// The task panicked, with the panic's message: the drone's fault, which the station
+    /// reports and then takes as a lost link.
+    Panicked(String),
 }
 
 /// Starts drone `config.index`'s task; reports go to `reports` tagged with its index.
 pub fn spawn(
     config: DroneConfig,
-    reports: mpsc::UnboundedSender<(usize, LinkReport)>,
+    reports: mpsc::UnboundedSender<(usize, Report)>,
     records: Option<RecordTx>,
 ) -> (DroneHandle, tokio::task::JoinHandle<()>) {
     let (commands, commands_rx) = mpsc::unbounded_channel();
     let (setpoint, setpoint_rx) = watch::channel(None);
     let (pose, pose_rx) = watch::channel(None);
-    let DroneConfig { index, connect, telemetry, link_lost, bench, unicast_poses, probe } = config;
-    let settings = Settings { index, telemetry, link_lost, bench, unicast_poses, probe };
+    let (inject_panic, panic_rx) = oneshot::channel();
+    let DroneConfig { index, connect, telemetry, link_lost, bench, unicast_poses, probe, name } = config;
+    let settings = Settings { index, name: name.clone(), telemetry, link_lost, bench, unicast_poses, probe };
+    let supervisor = reports.clone();
     let task = Task {
         config: settings,
         commands: commands_rx,
         setpoint: setpoint_rx,
         pose: pose_rx,
+        inject_panic: Some(panic_rx),
         reports,
         records,
     };
-    let join = tokio::spawn(task.run(connect));
-    (DroneHandle { commands, setpoint, pose }, join)
+    let inner = tokio::spawn(task.run(connect));
+    let join = tokio::spawn(supervise(index, name, inner, supervisor));
+    (DroneHandle { commands, setpoint, pose, inject_panic: Some(inject_panic) }, join)
+}
+
+/// Waits for drone `index`'s task; if it panicked, logs the panic as that drone's fault and
+/// reports it ([`Report::Panicked`]); the station takes that as a lost link (in the air:
+/// `LinkLost`, the others fly on; on the ground: refused). The task's link was dropped
+/// with it, so the drone hears no more setpoints: its firmware's watchdog takes over, as
+/// for any lost link (docs/failsafes.md).
+async fn supervise(
+    index: usize,
+    name: String,
+    task: tokio::task::JoinHandle<()>,
+    reports: mpsc::UnboundedSender<(usize, Report)>,
+) {
+    let Err(error) = task.await else { return };
+    if !error.is_panic() {
+        // Cancelled: the runtime is shutting down.
+        return;
+    }
+    let panic = error.into_panic();
+    let message = panic
+        .downcast_ref::<String>()
+        .map(String::as_str)
+        .or_else(|| panic.downcast_ref::<&str>().copied())
+        .unwrap_or("(no message)");
+    tracing::error!("{name}: drone task panicked: {message}; its link counts as lost");
+    let _ = reports.send((index, Report::Panicked(message.to_owned())));
 }
 
 /// [`DroneConfig`] without the connector, which is used once, first.
 struct Settings {
     index: usize,
+    name: String,
     telemetry: Duration,
     link_lost: Duration,
     bench: bool,
@@ -100,14 +154,15 @@ struct Task {
     commands: mpsc::UnboundedReceiver<LinkCommand>,
     setpoint: watch::Receiver<Option<LinkSetpoint>>,
     pose: watch::Receiver<Option<PoseOut>>,
-    reports: mpsc::UnboundedSender<(usize, LinkReport)>,
+    inject_panic: Option<oneshot::Receiver<()>>,
+    reports: mpsc::UnboundedSender<(usize, Report)>,
     records: Option<RecordTx>,
 }
 
 impl Task {
     fn report(&self, report: LinkReport) {
         // The station has ended if nobody listens.
-        let _ = self.reports.send((self.config.index, report));
+        let _ = self.reports.send((self.config.index, Report::Link(report)));
     }
 
     fn record(&self, packet: &Uplink) {
@@ -133,8 +188,22 @@ impl Task {
                 return;
             }
         };
-        self.report(LinkReport::Input(MissionInput::Connected));
-        let reason = self.fly(&link).await;
+        // Telemetry first: without battery and supervisor samples and the silence timer
+        // they feed, the drone would fly without its failsafes. Refused before arming.
+        let reason = match link.start_telemetry(self.config.telemetry).await {
+            Ok(telemetry) => {
+                self.report(LinkReport::Input(MissionInput::Connected));
+                self.fly(&link, &telemetry).await
+            }
+            Err(e) => {
+                tracing::error!(
+                    "{}: {e}: telemetry did not start (no battery readings, no link-silence timer): never armed",
+                    self.config.name
+                );
+                self.report(LinkReport::Input(MissionInput::NoTelemetry));
+                None
+            }
+        };
         if let Some(reason) = reason {
             tracing::warn!("{}: link lost: {reason}", link.uri());
             self.report(LinkReport::Input(MissionInput::LinkLost));
@@ -143,14 +212,8 @@ impl Task {
     }
 
     /// Serves the connected link until the station ends (`None`) or the link is lost.
-    async fn fly(&mut self, link: &DroneLink) -> Option<String> {
-        let telemetry = match link.start_telemetry(self.config.telemetry).await {
-            Ok(t) => Some(t),
-            Err(e) => {
-                tracing::warn!("{e}: no battery or link-loss telemetry");
-                None
-            }
-        };
+    async fn fly(&mut self, link: &DroneLink, telemetry: &TelemetryStream<'_>) -> Option<String> {
+        let mut inject_panic = self.inject_panic.take();
         let mut heard = Instant::now();
         let mut streaming = true;
         let mut quality_at = Instant::now();
@@ -200,10 +263,16 @@ impl Task {
                         }
                     }
                 },
-                sample = async { telemetry.as_ref()?.next().await.ok() }, if telemetry.is_some() => {
-                    if let Some(s) = sample {
-                        heard = Instant::now();
-                        self.report(LinkReport::Battery(f64::from(s.battery_v)));
+                sample = telemetry.next() => {
+                    match sample {
+                        Ok(s) => {
+                            heard = Instant::now();
+                            self.report(LinkReport::Battery(f64::from(s.battery_v)));
+                        }
+                        // A malformed sample is dropped like a missing one: it does not
+                        // restart the silence timer.
+                        Err(e @ LinkError::Malformed { .. }) => tracing::warn!("{e}"),
+                        Err(_) => {}
                     }
                     if quality_at.elapsed() >= Duration::from_millis(500) {
                         quality_at = Instant::now();
@@ -212,8 +281,15 @@ impl Task {
                         }
                     }
                 },
-                () = tokio::time::sleep_until(silence), if telemetry.is_some() => {
+                () = tokio::time::sleep_until(silence) => {
                     return Some(format!("no telemetry for {:?}", self.config.link_lost));
+                }
+                sent = async { inject_panic.as_mut()?.await.ok() }, if inject_panic.is_some() => {
+                    if sent.is_some() {
+                        panic!("{INJECTED_PANIC}");
+                    }
+                    // The station dropped the trigger: no panic will be asked for.
+                    inject_panic = None;
                 }
             }
         }
@@ -281,5 +357,28 @@ impl Task {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[tokio::test]
+    async fn a_panicking_task_is_reported_as_a_lost_link() {
+        let (tx, mut rx) = mpsc::unbounded_channel();
+        let task = tokio::spawn(async { panic!("{INJECTED_PANIC}") });
+        supervise(3, "cf4".into(), task, tx.clone()).await;
+        assert_eq!(rx.try_recv(), Ok((3, Report::Panicked(INJECTED_PANIC.to_owned()))));
+        // A panic without a message is caught too.
+        let task = tokio::spawn(async { std::panic::panic_any(7_u32) });
+        supervise(1, "cf2".into(), task, tx.clone()).await;
+        assert_eq!(rx.try_recv(), Ok((1, Report::Panicked("(no message)".to_owned()))));
+        // A task that ends, or is cancelled at shutdown, reports nothing.
+        supervise(3, "cf4".into(), tokio::spawn(async {}), tx.clone()).await;
+        let pending = tokio::spawn(std::future::pending::<()>());
+        pending.abort();
+        supervise(3, "cf4".into(), pending, tx).await;
+        assert!(rx.try_recv().is_err());
     }
 }

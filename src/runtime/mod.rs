@@ -81,6 +81,9 @@ pub struct Options {
     /// datagrams with): the system's, or a dry run's world clock
     /// ([`sim::DryRunClock::mocap`]), which stands still while the machine stalls.
     pub clock: rpf_mocap::Clock,
+    /// Injected faults: (drone, station time) at which that drone's task panics
+    /// (`rpf sim --panic-task`); empty outside tests of the supervisor.
+    pub panic_tasks: Vec<(usize, f64)>,
 }
 
 /// Where poses come from.
@@ -154,7 +157,7 @@ struct Station {
     radios: Vec<Option<broadcast::RadioPoses>>,
     ids: Vec<u8>,
     joins: Vec<tokio::task::JoinHandle<()>>,
-    reports: mpsc::UnboundedReceiver<(usize, LinkReport)>,
+    reports: mpsc::UnboundedReceiver<(usize, drone::Report)>,
     records: Option<RecordTx>,
     log: FlightLog,
     output: Output,
@@ -164,6 +167,7 @@ struct Station {
     keep_setpoints: bool,
     positions: Vec<Option<rpf_station::Vec3>>,
     phases: Vec<rpf_station::Phase>,
+    panic_tasks: Vec<(usize, f64)>,
 }
 
 /// Runs the station until every mission has finished (or an emergency stop).
@@ -227,7 +231,9 @@ pub async fn run(
         let unicast_poses = radios.get(d.radio).is_none_or(Option::is_none);
         let probe = options.latency.clone();
         let bench = options.bench;
-        let config = DroneConfig { index: i, connect, telemetry, link_lost, bench, unicast_poses, probe };
+        let name = d.name.clone();
+        let config =
+            DroneConfig { index: i, connect, telemetry, link_lost, bench, unicast_poses, probe, name };
         let (handle, join) = drone::spawn(config, reports_tx.clone(), records.clone());
         drones.push(Some(handle));
         joins.push(join);
@@ -264,6 +270,7 @@ pub async fn run(
         keep_setpoints,
         positions: vec![None; n],
         phases: vec![rpf_station::Phase::Connecting; n],
+        panic_tasks: options.panic_tasks.clone(),
     };
     let period = 1.0 / fleet.planner.rate_hz;
     match poses {
@@ -345,6 +352,7 @@ impl Station {
             self.output.event(t, &format!("time limit of {limit} s reached: landing all"));
             self.flight.stop(t);
         }
+        self.inject_panics(t);
         self.flight.tick(t);
         if let Some(r) = &self.records {
             r.send(Record::Tick { t });
@@ -375,6 +383,40 @@ impl Station {
         }
         self.log.observe(t, &self.positions, &self.phases);
         self.output.tick(t, &self.flight);
+    }
+
+    /// A drone task's report. A panicked task is that drone's fault: reported (log, live
+    /// status, recording), then handled as a lost link (docs/failsafes.md).
+    fn on_report(&mut self, t: f64, drone: usize, report: drone::Report) {
+        match report {
+            drone::Report::Link(report) => self.flight.handle_link(t, drone, report),
+            drone::Report::Panicked(message) => {
+                let name = self.names.get(drone).map_or("?", String::as_str);
+                let text = format!("{name}: drone task panicked ({message}): handled as a lost link");
+                if let Some(r) = &self.records {
+                    r.send(Record::Event { t, kind: "link", drone: Some(drone), text: text.clone() });
+                }
+                self.output.event(t, &text);
+                let lost = LinkReport::Input(rpf_station::MissionInput::LinkLost);
+                self.flight.handle_link(t, drone, lost);
+            }
+        }
+    }
+
+    /// Fires the injected panics that are due (`rpf sim --panic-task`).
+    fn inject_panics(&mut self, t: f64) {
+        let drones = &mut self.drones;
+        self.panic_tasks.retain(|&(i, at)| {
+            if t < at {
+                return true;
+            }
+            if let Some(Some(d)) = drones.get_mut(i)
+                && let Some(trigger) = d.inject_panic.take()
+            {
+                let _ = trigger.send(());
+            }
+            false
+        });
     }
 
     fn on_signal(&mut self, t: f64) {
@@ -440,7 +482,7 @@ impl Station {
                     }
                 },
                 _ = ticks.tick() => self.on_tick(now()),
-                Some((i, report)) = self.reports.recv() => self.flight.handle_link(now(), i, report),
+                Some((i, report)) = self.reports.recv() => self.on_report(now(), i, report),
                 Some(Signal::Stop) = signals.recv() => self.on_signal(now()),
                 () = &mut handshake, if !connected => {
                     connected = true; // warn once
@@ -504,7 +546,7 @@ impl Station {
                         grid = t + period;
                     }
                 }
-                Some((i, report)) = self.reports.recv() => self.flight.handle_link(now(), i, report),
+                Some((i, report)) = self.reports.recv() => self.on_report(now(), i, report),
                 Some(Signal::Stop) = signals.recv() => self.on_signal(now()),
             }
         }

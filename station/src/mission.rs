@@ -76,6 +76,10 @@ pub enum MissionInput {
     Disarmed,
     /// The link is lost (no ack for `link_lost_s`) or could not be opened.
     LinkLost,
+    /// The telemetry log block (battery, power and supervisor state, the link-silence
+    /// timer's samples) could not be started: the drone would fly without its failsafe
+    /// inputs, so it is refused before arming (docs/failsafes.md).
+    NoTelemetry,
 }
 
 /// Why a drone never took off.
@@ -91,6 +95,9 @@ pub enum Refusal {
     NotAtStart(f64),
     /// The runtime asked it to land before takeoff.
     Cancelled,
+    /// Its telemetry (battery, supervisor) did not start: no battery failsafe and no
+    /// link-silence timer, so it is never armed.
+    NoTelemetry,
 }
 
 /// Where a mission is.
@@ -212,6 +219,21 @@ impl Mission {
             (_, MissionInput::LinkLost) => {
                 self.commands.clear();
                 self.enter(Phase::Refused(Refusal::LinkLost), now);
+            }
+            (_, MissionInput::NoTelemetry) if self.finished() => {}
+            (_, MissionInput::NoTelemetry) if self.airborne() => {
+                // The runtime only reports it before arming; should one come in the air,
+                // the drone has lost its failsafe inputs: land it.
+                self.land(now, self.height);
+            }
+            (Phase::Ready, MissionInput::NoTelemetry) => {
+                self.commands.clear();
+                self.commands.push_back(MissionCommand::Disarm);
+                self.enter(Phase::Refused(Refusal::NoTelemetry), now);
+            }
+            (_, MissionInput::NoTelemetry) => {
+                self.commands.clear();
+                self.enter(Phase::Refused(Refusal::NoTelemetry), now);
             }
             // A late or repeated report changes nothing.
             _ => {}
@@ -472,6 +494,35 @@ mod tests {
         assert_eq!(m.phase(), Phase::LinkLost);
         assert!(m.airborne() && m.finished());
         assert_eq!(m.poll_command(), None);
+    }
+
+    /// A drone whose telemetry did not start is never armed: no Arm command follows, and
+    /// its pose at the start changes nothing (issue 16).
+    #[test]
+    fn a_drone_without_telemetry_is_refused_before_arming() {
+        let (mut m, _) = mission();
+        assert_eq!(drain(&mut m), [MissionCommand::Connect]);
+        m.handle_input(0.5, MissionInput::NoTelemetry);
+        assert_eq!(m.phase(), Phase::Refused(Refusal::NoTelemetry));
+        assert!(m.finished() && !m.airborne());
+        m.handle_input(0.6, MissionInput::Connected);
+        m.handle_pose(1.1, Some(&pose(1.1, -1.0, -1.0, 0.03)), Freshness::Fresh);
+        m.take_off(2.0);
+        assert_eq!(drain(&mut m), []);
+        assert_eq!(m.phase().to_string(), "refused: telemetry did not start");
+        // Later than that it still never flies: armed and ready, it disarms; in the air, it lands.
+        let (mut m, _) = mission();
+        to_ready(&mut m);
+        m.handle_input(1.5, MissionInput::NoTelemetry);
+        assert_eq!(m.phase(), Phase::Refused(Refusal::NoTelemetry));
+        assert_eq!(drain(&mut m), [MissionCommand::Disarm]);
+        let (mut m, _) = mission();
+        to_ready(&mut m);
+        m.take_off(2.0);
+        drain(&mut m);
+        m.handle_input(2.5, MissionInput::NoTelemetry);
+        assert_eq!(m.phase(), Phase::Landing);
+        assert!(matches!(drain(&mut m)[..], [MissionCommand::Land { .. }]));
     }
 
     /// A spoofed or glitched Motive height (issue 16: z = 1e25 m) lands within

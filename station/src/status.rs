@@ -199,6 +199,7 @@ impl fmt::Display for Refusal {
             Refusal::Untracked => f.write_str("untracked"),
             Refusal::NotAtStart(d) => write!(f, "not at its start ({d:.2} m)"),
             Refusal::Cancelled => f.write_str("cancelled"),
+            Refusal::NoTelemetry => f.write_str("telemetry did not start"),
         }
     }
 }

@@ -33,6 +33,10 @@ fn numbers_out_of_range_exit_2_naming_the_flag() {
             "--battery-life cf4:1e300: \"1e300\" is not a number of seconds",
         ),
         (sim(&["--battery-life", "cf4:0"]), "a battery lasts more than 0 s"),
+        (
+            sim(&["--panic-task", "cf2:1e300"]),
+            "--panic-task cf2:1e300: \"1e300\" is not a number of seconds: must lie in [0, 86400]",
+        ),
         (sim(&["--time-limit", "1e300"]), "--time-limit <S>': must lie in (0, 86400]"),
         (sim(&["--mocap-loss", "2"]), "must lie in [0, 1]"),
         (vec!["sim", fleet, "--serve", "--duration", "1e300"], "must lie in [0, 86400]"),

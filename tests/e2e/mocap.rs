@@ -154,3 +154,93 @@ fn serve_the_bodies_of_a_fleet_file() {
         assert!((p[1].as_f64().unwrap() - drone.start.y).abs() < 1e-4 && p[2].as_f64().unwrap().abs() < 1e-6);
     }
 }
+
+/// A Motive on loopback that streams every frame twice, from two sockets of its address (the
+/// same frame by two paths, or a duplicating switch), and once sends SERVERINFO from a data
+/// socket instead of its command port. Runs until `stop` is set (or 20 s).
+fn duplicating_motive(
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+) -> (u16, std::thread::JoinHandle<u64>) {
+    use rpf_mocap::natnet::Version;
+    use rpf_sim::motive::{FixedScene, MotiveConfig, MotiveCore, SceneBody};
+    use std::net::UdpSocket;
+    use std::sync::atomic::Ordering;
+
+    let config = MotiveConfig::new(Version::V4_1, 200.0, rpf_mocap::Mode::Unicast);
+    let scene = FixedScene(vec![SceneBody::at(1, "cf1", [0.5, -0.25, 1.0])]);
+    let mut core = MotiveCore::new(config, Box::new(scene)).unwrap();
+    let command = UdpSocket::bind("127.0.0.1:0").unwrap();
+    command.set_read_timeout(Some(Duration::from_millis(1))).unwrap();
+    let port = command.local_addr().unwrap().port();
+    let paths = [UdpSocket::bind("127.0.0.1:0").unwrap(), UdpSocket::bind("127.0.0.1:0").unwrap()];
+    let thread = std::thread::spawn(move || {
+        let start = Instant::now();
+        let mut next = Duration::ZERO;
+        let mut spoofed = false;
+        let mut copies = 0;
+        let mut buf = [0u8; 65_536];
+        while !stop.load(Ordering::Relaxed) && start.elapsed() < Duration::from_secs(20) {
+            if let Ok((n, from)) = command.recv_from(&mut buf) {
+                let _ = core.handle_datagram(start.elapsed(), from, &buf[..n]);
+            }
+            while let Some(reply) = core.poll_reply() {
+                command.send_to(&reply.payload, reply.destination).unwrap();
+                if !spoofed {
+                    // The same SERVERINFO from Motive's address, but not its command port.
+                    let info = core.server_info().to_datagram().unwrap();
+                    paths[1].send_to(&info, reply.destination).unwrap();
+                    spoofed = true;
+                }
+            }
+            while next <= start.elapsed() {
+                core.handle_tick(next).unwrap();
+                next += core.period();
+            }
+            while let Some((bytes, destinations)) = core.poll_frame(start.elapsed()) {
+                for to in destinations {
+                    for path in &paths {
+                        path.send_to(&bytes, to).unwrap();
+                    }
+                    copies += 1;
+                }
+            }
+        }
+        copies
+    });
+    (port, thread)
+}
+
+/// Issue 16: the same frames on two paths are printed once each; the copies and the
+/// SERVERINFO from the wrong port are counted in the statistics, and the rate is the
+/// stream's own.
+#[test]
+fn listen_prints_each_frame_once_when_it_arrives_twice() {
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let (port, motive) = duplicating_motive(stop.clone());
+    let dir = tempfile::tempdir().unwrap();
+    let server = format!("127.0.0.1:{port}");
+    let args = ["mocap", "listen", "--count", "60", "--json", "--mode", "unicast", "--local", "127.0.0.1"];
+    let out = rpf(dir.path(), &[&args[..], &["--server", &server]].concat());
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let copies = motive.join().unwrap();
+    let err = stderr(&out);
+    assert!(out.status.success(), "{err}");
+    let frames: Vec<i64> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["frame"].as_i64().unwrap())
+        .collect();
+    assert_eq!(frames.len(), 60);
+    assert!(frames.windows(2).all(|w| w[1] == w[0] + 1), "each frame once, in order: {frames:?}");
+    assert!(copies >= 60, "the server sent {copies} frames twice");
+    // "60 frames, 0 missing (0.0 %), 199.8 Hz; 59 duplicate and 0 older frames dropped; 0 foreign, 1 off-path …"
+    let summary = err.lines().last().unwrap();
+    let number_before = |what: &str| -> f64 {
+        let head = &summary[..summary.find(what).unwrap_or_else(|| panic!("no {what:?} in {summary}"))];
+        head.rsplit([' ', ',', ';']).find(|w| !w.is_empty()).unwrap().parse().unwrap()
+    };
+    assert!(summary.starts_with("60 frames, 0 missing"), "{summary}");
+    assert!(number_before(" duplicate") >= 59.0, "{summary}");
+    assert_eq!(number_before(" off-path"), 1.0, "{summary}");
+    let rate = number_before(" Hz");
+    assert!(rate < 300.0, "the 200 Hz stream's rate, not doubled: {summary}");
+}

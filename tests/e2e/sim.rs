@@ -90,7 +90,14 @@ fn sim_without_a_fleet_file_says_which_file_is_missing() {
 fn a_malformed_fault_is_a_usage_error_naming_the_flag() {
     let fleet = concat!(env!("CARGO_MANIFEST_DIR"), "/fleet.toml");
     let dir = tempfile::tempdir().unwrap();
-    for (flag, value) in [("--occlude", "cf1:5"), ("--kill-link", "cf9:3"), ("--gust", "cf1:2:x,0")] {
+    for (flag, value) in [
+        ("--occlude", "cf1:5"),
+        ("--kill-link", "cf9:3"),
+        ("--gust", "cf1:2:x,0"),
+        ("--panic-task", "cf9:3"),
+        ("--panic-task", "cf2"),
+        ("--no-telemetry", "cf9"),
+    ] {
         let o = rpf(dir.path(), &["sim", fleet, "--no-record", flag, value]);
         assert_eq!(o.status.code(), Some(2), "{flag} {value}: {}", stderr(&o));
         assert!(stderr(&o).contains(flag), "{flag} {value}: {}", stderr(&o));

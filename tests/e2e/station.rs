@@ -206,6 +206,59 @@ fn a_killed_link_is_reported_and_the_others_land() {
 }
 
 #[test]
+fn a_panicking_drone_task_is_reported_as_a_lost_link_and_the_others_land() {
+    let dir = tempfile::tempdir().unwrap();
+    // At 6 s cf2 is flying even on a loaded machine; its task panics then.
+    let mut run = sim(dir.path(), &["--no-record", "--panic-task", "cf2:6"]);
+    run.wait_for("cf2: drone task panicked: injected fault", Duration::from_secs(60));
+    run.wait_for("cf2: link lost", Duration::from_secs(10));
+    let (status, log) = run.wait(Duration::from_secs(90));
+    assert_eq!(status.code(), Some(1), "{log}");
+    // The station's own event too (live status and recording), not only the error line.
+    assert!(log.contains("cf2: drone task panicked (injected fault"), "{log}");
+    let s = summary(&dir.path().join("summary.json"));
+    assert!(drone(&s, "cf2")["outcome"].as_str().unwrap().contains("link lost"), "{s:#}");
+    assert_eq!(drone(&s, "cf2")["arrived"], false, "{s:#}");
+    // The others fly on around where Motive last saw cf2, and land.
+    assert_eq!(s["landed"], 5, "{s:#}");
+    for other in ["cf1", "cf3", "cf4", "cf5", "cf6"] {
+        assert_eq!(drone(&s, other)["landed"], true, "{other}: {s:#}");
+    }
+    assert_eq!(s["collisions"], 0, "{s:#}");
+    // Its link went with the task: the firmware's watchdog brought cf2 down, as for a cut
+    // link (the row "the station process dies").
+    let z = drone(&s, "cf2")["final_position"][2].as_f64().unwrap();
+    assert!(z < 0.1, "cf2 is still {z} m up: {s:#}");
+}
+
+#[test]
+fn a_drone_whose_telemetry_cannot_start_is_never_armed_and_the_others_fly() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut run = sim(dir.path(), &["--no-record", "--no-telemetry", "cf2"]);
+    run.wait_for("cf2: refused: telemetry did not start", Duration::from_secs(60));
+    let (status, log) = run.wait(Duration::from_secs(90));
+    // A refusal: the flight did not do what it was asked, exit 1 (docs/station.md).
+    assert_eq!(status.code(), Some(1), "{log}");
+    assert!(log.contains("telemetry did not start (no battery readings"), "{log}");
+    for phase in ["cf2: arming", "cf2: ready", "cf2: taking off"] {
+        assert!(!log.contains(phase), "{phase}: {log}");
+    }
+    let s = summary(&dir.path().join("summary.json"));
+    assert_eq!(drone(&s, "cf2")["outcome"], "refused: telemetry did not start", "{s:#}");
+    assert_eq!(drone(&s, "cf2")["landed"], false, "{s:#}");
+    // The others fly. cf5's goal is cf2's pad, where cf2 stays on the ground as a
+    // neighbour to avoid: cf5 flies towards it and lands short at the time limit.
+    assert_eq!(s["landed"], 5, "{s:#}");
+    for other in ["cf1", "cf3", "cf4", "cf6"] {
+        assert_eq!(drone(&s, other)["arrived"], true, "{other}: {s:#}");
+    }
+    assert!(drone(&s, "cf5")["flying_distance_m"].as_f64().unwrap() > 1.0, "{s:#}");
+    assert_eq!(s["collisions"], 0, "{s:#}");
+    let z = drone(&s, "cf2")["final_position"][2].as_f64().unwrap();
+    assert!(z < 0.1, "cf2 is {z} m up: {s:#}");
+}
+
+#[test]
 fn a_critical_battery_lands_its_drone() {
     let dir = tempfile::tempdir().unwrap();
     let mut run = sim(dir.path(), &["--no-record", "--battery-life", "cf4:6"]);

@@ -74,3 +74,33 @@ pub enum Command {
     /// External position (mocap).
     ExternalPosition(Vector3<f64>),
 }
+
+impl Command {
+    /// Whether every number the command carries is finite (a `None` yaw carries none).
+    /// [`super::SimCrazyflie::handle`] refuses a command that is not, so a NaN or an
+    /// infinity never reaches the drone's state.
+    pub fn is_finite(&self) -> bool {
+        let all = |v: &Vector3<f64>| v.iter().all(|c| c.is_finite());
+        let yaw_ok = |yaw: Option<f64>| yaw.is_none_or(f64::is_finite);
+        match *self {
+            Command::Arm(_)
+            | Command::EmergencyStop
+            | Command::EmergencyStopKeepalive
+            | Command::StopSetpoint
+            | Command::NotifySetpointsStop
+            | Command::HighLevelStop => true,
+            Command::Position { position, yaw } => all(&position) && yaw.is_finite(),
+            Command::Velocity { velocity, yaw_rate } => all(&velocity) && yaw_rate.is_finite(),
+            Command::Hover { velocity_body: [vx, vy], yaw_rate, height } => {
+                [vx, vy, yaw_rate, height].iter().all(|c| c.is_finite())
+            }
+            Command::Takeoff { height, yaw, duration_s } | Command::Land { height, yaw, duration_s } => {
+                height.is_finite() && yaw_ok(yaw) && duration_s.is_finite()
+            }
+            Command::GoTo { position, yaw, duration_s, .. } => {
+                all(&position) && yaw.is_finite() && duration_s.is_finite()
+            }
+            Command::ExternalPosition(position) => all(&position),
+        }
+    }
+}

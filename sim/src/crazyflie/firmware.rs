@@ -47,6 +47,10 @@ struct LogBlock {
 pub struct FirmwareCounters {
     /// Packets decoded and acted on.
     pub handled: u64,
+    /// Packets decoded but ignored because a value in them was out of range: a NaN or an
+    /// infinity in a setpoint, an external position or pose, a high-level command or a
+    /// float param, or a negative high-level duration. Nothing of such a packet is applied.
+    pub rejected: u64,
     /// Packets the codec refused (logged at debug level).
     pub undecodable: u64,
     /// Downlink packets dropped because the outbox was full.
@@ -59,6 +63,7 @@ pub struct SimFirmware {
     radio_id: u8,
     params: Vec<f64>,
     blocks: BTreeMap<u8, LogBlock>,
+    log_memory_full: bool,
     outbox: VecDeque<Vec<u8>>,
     counters: FirmwareCounters,
 }
@@ -72,6 +77,7 @@ impl SimFirmware {
             radio_id,
             params: PARAM_TOC.iter().map(|e| e.2).collect(),
             blocks: BTreeMap::new(),
+            log_memory_full: false,
             outbox: VecDeque::new(),
             counters: FirmwareCounters::default(),
         }
@@ -85,6 +91,13 @@ impl SimFirmware {
     /// The simulated drone, to reboot or inspect it.
     pub fn drone_mut(&mut self) -> &mut SimCrazyflie {
         &mut self.drone
+    }
+
+    /// With `full`, the log subsystem has no memory left: every block creation fails
+    /// with `ENOMEM`, as when other clients hold the firmware's blocks (`rpf sim
+    /// --no-telemetry`).
+    pub fn set_log_memory_full(&mut self, full: bool) {
+        self.log_memory_full = full;
     }
 
     /// What was received so far.
@@ -102,8 +115,11 @@ impl SimFirmware {
         self.handle_timeout(now);
         match Uplink::decode(bytes) {
             Ok(packet) => {
-                self.counters.handled += 1;
+                let rejected = self.counters.rejected;
                 self.act(now, packet);
+                if self.counters.rejected == rejected {
+                    self.counters.handled += 1;
+                }
             }
             Err(error) => {
                 self.counters.undecodable += 1;
@@ -131,6 +147,19 @@ impl SimFirmware {
     /// The next packet to send to the host.
     pub fn poll_transmit(&mut self) -> Option<Vec<u8>> {
         self.outbox.pop_front()
+    }
+
+    /// Ignores a decoded packet whose values the model must not turn into arithmetic:
+    /// counted in [`FirmwareCounters::rejected`], logged as a warning the 1st, 10th, 100th…
+    /// time (so a flood stays a few lines) and at debug level otherwise.
+    fn reject(&mut self, what: &str, packet: &dyn std::fmt::Debug) {
+        self.counters.rejected += 1;
+        let n = self.counters.rejected;
+        if is_power_of_ten(n) {
+            tracing::warn!(?packet, rejected = n, "simulated Crazyflie ignores {what}");
+        } else {
+            tracing::debug!(?packet, rejected = n, "simulated Crazyflie ignores {what}");
+        }
     }
 
     fn send(&mut self, packet: Downlink) {
@@ -165,12 +194,26 @@ impl SimFirmware {
                     Setpoint::Stop => Command::StopSetpoint,
                     other => return ignore(&other),
                 };
+                if !command.is_finite() {
+                    return self.reject("a setpoint with a non-finite value", &setpoint);
+                }
                 self.drone.handle(now, command);
             }
             Uplink::NotifySetpointsStop { .. } => {
                 self.drone.handle(now, Command::NotifySetpointsStop);
             }
-            Uplink::ExternalPosition { position_m } | Uplink::ExternalPose { position_m, .. } => {
+            Uplink::ExternalPosition { position_m } => {
+                if !finite(&position_m) {
+                    return self.reject("an external position with a non-finite value", &position_m);
+                }
+                self.drone.handle(now, Command::ExternalPosition(vector(position_m)));
+            }
+            Uplink::ExternalPose { position_m, quat_xyzw } => {
+                // The model uses only the position, but a pose with a NaN attitude would
+                // reach the real estimator whole: the packet is ignored whole.
+                if !finite(&position_m) || !finite(&quat_xyzw) {
+                    return self.reject("an external pose with a non-finite value", &(position_m, quat_xyzw));
+                }
                 self.drone.handle(now, Command::ExternalPosition(vector(position_m)));
             }
             Uplink::PackedPositions(items) => {
@@ -270,6 +313,13 @@ impl SimFirmware {
             ),
             other => return ignore(&other),
         };
+        if let Some(c) = command
+            && !high_level_values_ok(&c)
+        {
+            self.reject("a high-level command with a non-finite value or a negative duration", &c);
+            // Answered like every high-level command, with EINVAL: nothing was planned.
+            return self.send(Downlink::HighLevelAck { command: id, ret: EINVAL });
+        }
         let accepted = command.is_none_or(|c| self.drone.handle(now, c));
         // The firmware answers every high-level command; ENOEXEC (8) when refused.
         self.send(Downlink::HighLevelAck { command: id, ret: if accepted { 0 } else { 8 } });
@@ -309,6 +359,12 @@ impl SimFirmware {
             && value.len() == param_size(ty)
             && let Some(v) = param_value(ty, value)
         {
+            if !v.is_finite() {
+                // Only float params can carry one; the stored value stays and is echoed.
+                self.reject("a param write with a non-finite value", &(name, v));
+                self.send(Downlink::ParamWritten { id, value: param_value_bytes(ty, self.params[i]) });
+                return;
+            }
             self.params[i] = v;
             if name == "stabilizer.stop" && v != 0.0 {
                 self.drone.handle(now, Command::EmergencyStop);
@@ -326,7 +382,7 @@ impl SimFirmware {
             LogControl::CreateBlock { block, variables } => {
                 let error = if self.blocks.contains_key(&block) {
                     EEXIST
-                } else if self.blocks.len() >= MAX_LOG_BLOCKS {
+                } else if self.log_memory_full || self.blocks.len() >= MAX_LOG_BLOCKS {
                     ENOMEM
                 } else {
                     self.blocks.insert(
@@ -392,7 +448,7 @@ impl SimFirmware {
 
     fn emit_log_sample(&mut self, id: u8, at: Duration) {
         let Some(block) = self.blocks.get_mut(&id) else { return };
-        block.next_due = Some(at + block.period);
+        block.next_due = Some(at.saturating_add(block.period));
         let mut values = heapless::Vec::<u8, 26>::new();
         for v in &block.variables {
             let source = LOG_TOC[usize::from(v.id)].2;
@@ -438,6 +494,28 @@ fn log_source_value(drone: &SimCrazyflie, source: LogSource) -> f64 {
 /// serve. Every kind the codec knows today is handled above.
 fn ignore(packet: &dyn std::fmt::Debug) {
     tracing::debug!(?packet, "simulated Crazyflie ignores a packet it does not model");
+}
+
+/// The high-level command's numbers are finite and its duration is not negative.
+fn high_level_values_ok(command: &Command) -> bool {
+    let duration_s = match *command {
+        Command::Takeoff { duration_s, .. }
+        | Command::Land { duration_s, .. }
+        | Command::GoTo { duration_s, .. } => duration_s,
+        _ => 0.0,
+    };
+    command.is_finite() && duration_s >= 0.0
+}
+
+fn finite<const N: usize>(values: &[f32; N]) -> bool {
+    values.iter().all(|v| v.is_finite())
+}
+
+fn is_power_of_ten(mut n: u64) -> bool {
+    while n >= 10 && n.is_multiple_of(10) {
+        n /= 10;
+    }
+    n == 1
 }
 
 fn vector(v: [f32; 3]) -> Vector3<f64> {

@@ -160,9 +160,14 @@ impl SimCrazyflie {
 
     /// Acts on `command` received at `now` (integrating the body up to `now` first).
     /// Returns whether the firmware accepted it (an arming request's answer, a high-level
-    /// command's return code).
+    /// command's return code). A command carrying a NaN or an infinity
+    /// ([`Command::is_finite`]) is refused and changes nothing.
     pub fn handle(&mut self, now: Duration, command: Command) -> bool {
         self.advance(now);
+        if !command.is_finite() {
+            tracing::debug!(?command, "simulated Crazyflie refuses a non-finite command");
+            return false;
+        }
         let now_s = self.time_s;
         if self.state == FlightState::Locked {
             // A locked drone ignores everything until it reboots.
@@ -277,7 +282,8 @@ impl SimCrazyflie {
         linear: bool,
         state: FlightState,
     ) -> bool {
-        if self.high_level_disabled {
+        // Finite inputs can still add up to a target beyond f64 (relative go-tos): refused.
+        if self.high_level_disabled || !to.iter().all(|c| c.is_finite()) || !to_yaw.is_finite() {
             return false;
         }
         let plan =

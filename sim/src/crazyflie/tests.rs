@@ -222,3 +222,47 @@ fn the_same_inputs_give_the_same_flight() {
     };
     assert_eq!(run(), run());
 }
+
+#[test]
+fn non_finite_commands_are_refused_and_change_nothing() {
+    let mut cf = hovering_drone();
+    let before = (cf.position(), cf.estimate(), cf.state(), cf.supervisor_bits());
+    let nan = f64::NAN;
+    for command in [
+        Command::ExternalPosition(v(nan, 0.0, 0.0)),
+        Command::Position { position: v(0.0, f64::INFINITY, 1.0), yaw: 0.0 },
+        Command::Velocity { velocity: v(0.0, 0.0, 0.0), yaw_rate: nan },
+        Command::Hover { velocity_body: [0.0, 0.0], yaw_rate: 0.0, height: nan },
+        Command::Land { height: 0.0, yaw: Some(nan), duration_s: 1.0 },
+        Command::GoTo {
+            position: v(0.0, 0.0, 1.0),
+            yaw: 0.0,
+            duration_s: nan,
+            relative: false,
+            linear: false,
+        },
+    ] {
+        assert!(!command.is_finite());
+        assert!(!cf.handle(ms(3000), command), "{command:?}");
+    }
+    assert_eq!((cf.position(), cf.estimate(), cf.state(), cf.supervisor_bits()), before);
+    cf.advance(ms(6000));
+    assert!(close(cf.position(), v(0.0, 0.0, 1.0), 0.01), "{:?}", cf.position());
+    assert!(Command::Takeoff { height: 1.0, yaw: None, duration_s: 2.0 }.is_finite());
+}
+
+#[test]
+fn relative_go_tos_that_overflow_f64_are_refused() {
+    let mut cf = hovering_drone();
+    let far = Command::GoTo {
+        position: v(1e308, 0.0, 0.0),
+        yaw: 0.0,
+        duration_s: 0.0,
+        relative: true,
+        linear: true,
+    };
+    assert!(cf.handle(ms(3000), far));
+    assert!(!cf.handle(ms(3002), far), "1e308 + 1e308 is infinite");
+    cf.advance(ms(4000));
+    assert!(cf.position().iter().all(|c| c.is_finite()));
+}

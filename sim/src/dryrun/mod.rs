@@ -5,8 +5,8 @@
 //!
 //! Faults a dry run can inject ([`Faults`]), each one a failsafe's trigger
 //! (docs/failsafes.md): mocap frame loss, radio packet loss, a drone hidden from the
-//! cameras for a while, a drone's radio link cut, a gust that shoves a drone, and a battery
-//! that runs down fast.
+//! cameras for a while, a drone's radio link cut, a gust that shoves a drone, a battery
+//! that runs down fast, and a drone whose telemetry cannot start.
 //!
 //! - [`clock`]: [`DryRunClock`], the one clock the whole world and the station read.
 //! - [`world`]: [`start`] builds and runs the [`World`] from a [`WorldSpec`] (what the fleet
@@ -38,6 +38,9 @@ pub struct Faults {
     /// (drone, seconds): a full battery lasts this long in flight (a Crazyflie 2.1's lasts
     /// about 7 minutes), so it runs low during the run.
     pub battery_life: Vec<(String, f64)>,
+    /// Drones whose firmware has no log memory free: creating a log block fails (`ENOMEM`),
+    /// so the station's telemetry cannot start.
+    pub no_telemetry: Vec<String>,
 }
 
 /// The fastest dry run, whatever the fleet file. Tokio's timer and the scheduler work in

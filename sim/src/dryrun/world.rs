@@ -48,7 +48,8 @@ pub enum WorldError {
     /// A fault names a drone the world does not simulate.
     #[error("{flag}: no enabled drone named {name:?} in the fleet")]
     UnknownDrone {
-        /// The fault's flag (`--occlude`, `--kill-link`, `--gust`, `--battery-life`).
+        /// The fault's flag (`--occlude`, `--kill-link`, `--gust`, `--battery-life`,
+        /// `--no-telemetry`).
         flag: &'static str,
         /// The name it gave.
         name: String,
@@ -140,7 +141,10 @@ pub async fn start(
             config.battery.flight_s = *s;
         }
         let at = Vector3::new(d.start[0], d.start[1], 0.0);
-        let firmware = SimFirmware::new(SimCrazyflie::new(config, at), d.radio_id);
+        let mut firmware = SimFirmware::new(SimCrazyflie::new(config, at), d.radio_id);
+        if faults.no_telemetry.contains(&d.name) {
+            firmware.set_log_memory_full(true);
+        }
         let (link, drone) = radio.connect(firmware);
         links.push(Some(link));
         drones.push(Some(drone));
@@ -172,6 +176,9 @@ pub async fn start(
     }
     for (name, _) in &faults.battery_life {
         drone_index(spec, name, "--battery-life")?;
+    }
+    for name in &faults.no_telemetry {
+        drone_index(spec, name, "--no-telemetry")?;
     }
     Ok((World { motive, drones, radios, faults: tasks }, links))
 }
