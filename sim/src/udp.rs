@@ -17,6 +17,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
+use rpf_mocap::WarnLimiter;
 use tokio::net::UdpSocket;
 use tokio::task::JoinHandle;
 use tokio::time::Instant;
@@ -158,9 +159,9 @@ impl Drop for UdpServer {
 struct Client {
     timeout: Duration,
     owner: Option<(SocketAddr, Instant)>,
-    /// Foreign datagrams since the last warning, and when that was.
-    unwarned: u64,
-    warned_at: Option<Instant>,
+    /// Warnings about foreign datagrams, one a second; times count from the first one.
+    warnings: WarnLimiter,
+    first_foreign: Option<Instant>,
 }
 
 /// What [`Client::admit`] decided.
@@ -174,12 +175,9 @@ enum Admission {
     Foreign,
 }
 
-/// Between two warnings about foreign datagrams at least this long passes.
-const WARN_EVERY: Duration = Duration::from_secs(1);
-
 impl Client {
     fn new(timeout: Duration) -> Self {
-        Self { timeout, owner: None, unwarned: 0, warned_at: None }
+        Self { timeout, owner: None, warnings: WarnLimiter::default(), first_foreign: None }
     }
 
     fn admit(&mut self, from: SocketAddr, now: Instant) -> Admission {
@@ -198,15 +196,11 @@ impl Client {
         self.owner.map(|(owner, _)| owner)
     }
 
-    /// Counts a dropped datagram; returns how many to warn about now (rate-limited).
+    /// Counts a dropped datagram; returns how many to warn about now (this one and those
+    /// held back since the last warning), at most once a second.
     fn foreign(&mut self, now: Instant) -> Option<u64> {
-        self.unwarned += 1;
-        let due = self.warned_at.is_none_or(|at| now.saturating_duration_since(at) >= WARN_EVERY);
-        if !due {
-            return None;
-        }
-        self.warned_at = Some(now);
-        Some(std::mem::take(&mut self.unwarned))
+        let since = now.saturating_duration_since(*self.first_foreign.get_or_insert(now));
+        self.warnings.allow("foreign datagram", since).map(|held| held.saturating_add(1))
     }
 }
 
