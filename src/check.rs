@@ -97,8 +97,8 @@ fn summary(origin: &str, fleet: &Fleet) -> String {
             d.rigid_body.to_string(),
             d.start.x,
             d.start.y,
-            d.goal.x,
-            d.goal.y,
+            d.goal().x,
+            d.goal().y,
             d.takeoff_height
         ));
     }

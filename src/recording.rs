@@ -137,6 +137,24 @@ pub enum RecordError {
         #[source]
         source: serde_json::Error,
     },
+    /// A number in a station message is out of its range: a tick that is not a station
+    /// time the replay could wait for (NaN, negative, beyond a day, or before the tick
+    /// before it).
+    #[error("{}: message {index} on {topic}: {field} = {value:?} is not {expected}", path.display())]
+    Value {
+        /// The recording.
+        path: PathBuf,
+        /// The topic.
+        topic: String,
+        /// Index of the message among that topic's messages, from 0 in file order.
+        index: usize,
+        /// The field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it should be.
+        expected: String,
+    },
     /// A record could not be turned into JSON (not expected: the records are plain numbers
     /// and strings).
     #[error("{}: {what} as JSON: {source}", path.display())]

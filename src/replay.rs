@@ -121,7 +121,8 @@ fn replay(
         Some(r) => (r.clock_origin, r.ticks.clone(), r.clock_speed.unwrap_or(1.0)),
         None => (None, Vec::new(), 1.0),
     };
-    let frames = recording.collect();
+    let frames: std::collections::VecDeque<_> = recording.collect();
+    let ticks = timeline(path, &frames, origin, ticks, recorded_speed, fleet.safety.land_timeout_s)?;
     let poses = Poses::Replay { frames, origin, ticks, speed: args.speed, recorded_speed };
     let runtime = station_run::runtime()?;
     let outcome = runtime.block_on(async {
@@ -163,6 +164,51 @@ fn replay(
     Ok(code)
 }
 
+/// How long after a recording's last mocap frame, beyond `land_timeout_s`, its recorded
+/// ticks are still followed, s. When the frames end the replay lands every drone itself and
+/// is over within `land_timeout_s` (docs/failsafes.md, Ctrl-C); a recorded tick much later
+/// would only be waited for. A minute covers the ticks a station records after Motive went
+/// quiet (drones holding, then landing, as their poses go stale and lost).
+const TICKS_AFTER_LAST_FRAME_S: f64 = 60.0;
+
+/// Checks the recording's timeline before anything waits on it: the frames span at most a
+/// day (a corrupt receive time would otherwise be slept towards), and recorded ticks past
+/// the last frame by more than `land_timeout_s` + [`TICKS_AFTER_LAST_FRAME_S`] are dropped
+/// with a warning. The ticks themselves were range-checked when the file was read.
+fn timeline(
+    path: &Path,
+    frames: &std::collections::VecDeque<rpf_mocap::PoseFrame>,
+    origin: Option<std::time::Duration>,
+    mut ticks: Vec<f64>,
+    recorded_speed: f64,
+    land_timeout_s: f64,
+) -> anyhow::Result<Vec<f64>> {
+    let received = || frames.iter().map(|f| f.received);
+    let (Some(first), Some(last)) = (received().min(), received().max()) else { return Ok(ticks) };
+    let span = last.saturating_sub(first).as_secs_f64();
+    if span > rpf_station::duration::MAX_SECONDS {
+        return Err(UsageError(format!(
+            "{}: its mocap frames span {span:.0} s, more than a day ({} s): a corrupt receive time?",
+            path.display(),
+            rpf_station::duration::MAX_SECONDS
+        ))
+        .into());
+    }
+    let origin = origin.unwrap_or(first);
+    let end = last.saturating_sub(origin).as_secs_f64() * recorded_speed;
+    let limit = end + land_timeout_s.max(0.0) + TICKS_AFTER_LAST_FRAME_S;
+    let before = ticks.len();
+    ticks.retain(|&t| t <= limit);
+    if ticks.len() < before {
+        eprintln!(
+            "warning: {}: {} recorded ticks after t = {limit:.1} s, long after the last mocap frame at {end:.1} s, are not replayed",
+            path.display(),
+            before - ticks.len()
+        );
+    }
+    Ok(ticks)
+}
+
 fn replayed_setpoints(fleet: &Fleet, setpoints: &[(f64, usize, Action)]) -> Vec<RecordedSetpoint> {
     setpoints
         .iter()
@@ -178,4 +224,40 @@ fn replayed_setpoints(fleet: &Fleet, setpoints: &[(f64, usize, Action)]) -> Vec<
             })
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use std::collections::VecDeque;
+    use std::time::Duration;
+
+    use rpf_mocap::PoseFrame;
+
+    use super::*;
+
+    fn frames(received_s: &[u64]) -> VecDeque<PoseFrame> {
+        let frame = |&s: &u64| PoseFrame {
+            frame_number: 0,
+            timestamp: 0.0,
+            mid_exposure: None,
+            server_latency: None,
+            received: Duration::from_secs(s),
+            models_changed: false,
+            bodies: Vec::new(),
+        };
+        received_s.iter().map(frame).collect()
+    }
+
+    #[test]
+    fn regression_16_ticks_long_after_the_last_frame_are_dropped_and_a_span_beyond_a_day_refused() {
+        let path = Path::new("r.mcap");
+        let origin = Some(Duration::from_secs(100));
+        // Frames from 100 to 120 s: station time 0 to 20 s; with land_timeout_s 10, ticks up
+        // to 90 s are kept.
+        let kept =
+            timeline(path, &frames(&[100, 110, 120]), origin, vec![0.1, 20.0, 89.0, 91.0, 8e4], 1.0, 10.0);
+        assert_eq!(kept.unwrap(), [0.1, 20.0, 89.0]);
+        let err = timeline(path, &frames(&[100, 100 + 86_401]), origin, vec![], 1.0, 10.0).unwrap_err();
+        assert!(err.to_string().contains("r.mcap: its mocap frames span 86401 s, more than a day"), "{err}");
+    }
 }

@@ -78,6 +78,25 @@ pub struct SimArgs {
     /// supervisor) cannot start: the station must refuse it before arming (repeatable).
     #[arg(long, value_name = "DRONE")]
     no_telemetry: Vec<String>,
+    /// The drone's Kalman filter never hears the external poses, so its variances never
+    /// settle: the estimator gate must refuse it (repeatable).
+    #[arg(long, value_name = "DRONE")]
+    no_poses: Vec<String>,
+    /// The drone's filter converges DX, DY metres from Motive's pose (a swapped rigid body):
+    /// the estimate gate must refuse it (repeatable).
+    #[arg(long, value_name = "DRONE:DX,DY", allow_hyphen_values = true)]
+    estimate_bias: Vec<String>,
+    /// The drone's battery boots at this state of charge, 0 to 1 (repeatable); below about
+    /// 0.75 the battery gate refuses it.
+    #[arg(long, value_name = "DRONE:CHARGE")]
+    battery_charge: Vec<String>,
+    /// The drone boots tumbled: the supervisor gate must refuse it (repeatable).
+    #[arg(long, value_name = "DRONE")]
+    tumbled: Vec<String>,
+    /// The drone boots locked, as after an emergency stop: the supervisor gate must refuse
+    /// it (repeatable).
+    #[arg(long, value_name = "DRONE")]
+    locked: Vec<String>,
     /// Measure the station's latency from a NatNet datagram to the CRTP packets it causes,
     /// with rings of simulated drones flying the fleet file's planner, and print p50/p99.
     #[arg(long)]
@@ -175,19 +194,23 @@ impl SimArgs {
                 return Err(UsageError(format!("--gust {g}: expected {form}")).into());
             };
             let t = seconds("--gust", g, t)?;
-            let d: Vec<f64> = d
-                .split(',')
-                .map(|v| v.trim().parse::<f64>())
-                .collect::<Result<_, _>>()
-                .map_err(|_| UsageError(format!("--gust {g}: {d:?} is not DX,DY in metres ({form})")))?;
-            let [dx, dy] = d[..] else {
-                return Err(UsageError(format!("--gust {g}: expected {form}")).into());
-            };
-            if !(dx.is_finite() && dy.is_finite()) {
-                return Err(UsageError(format!("--gust {g}: DX,DY must be finite")).into());
-            }
-            faults.gusts.push((drone.to_owned(), t, [dx, dy]));
+            faults.gusts.push((drone.to_owned(), t, metres_xy("--gust", g, d, form)?));
         }
+        for b in &self.estimate_bias {
+            let form = "DRONE:DX,DY, e.g. cf1:0.5,0";
+            let (drone, d) = split("--estimate-bias", b, form)?;
+            faults.estimate_bias.push((drone, metres_xy("--estimate-bias", b, &d, form)?));
+        }
+        for c in &self.battery_charge {
+            let (drone, v) = split("--battery-charge", c, "DRONE:CHARGE, e.g. cf1:0.3")?;
+            let charge = bounds::probability().check(&v).map_err(|why| {
+                UsageError(format!("--battery-charge {c}: {v:?} is not a charge from 0 to 1: {why}"))
+            })?;
+            faults.battery_charge.push((drone, charge));
+        }
+        faults.no_poses.clone_from(&self.no_poses);
+        faults.tumbled.clone_from(&self.tumbled);
+        faults.locked.clone_from(&self.locked);
         for b in &self.battery_life {
             let (drone, s) = split("--battery-life", b, "DRONE:S")?;
             let life = seconds("--battery-life", b, &s)?;
@@ -205,7 +228,12 @@ impl SimArgs {
             .chain(faults.kill_links.iter().map(|(d, _)| ("--kill-link", d)))
             .chain(faults.gusts.iter().map(|(d, ..)| ("--gust", d)))
             .chain(faults.battery_life.iter().map(|(d, _)| ("--battery-life", d)))
-            .chain(faults.no_telemetry.iter().map(|d| ("--no-telemetry", d)));
+            .chain(faults.no_telemetry.iter().map(|d| ("--no-telemetry", d)))
+            .chain(faults.no_poses.iter().map(|d| ("--no-poses", d)))
+            .chain(faults.estimate_bias.iter().map(|(d, _)| ("--estimate-bias", d)))
+            .chain(faults.battery_charge.iter().map(|(d, _)| ("--battery-charge", d)))
+            .chain(faults.tumbled.iter().map(|d| ("--tumbled", d)))
+            .chain(faults.locked.iter().map(|d| ("--locked", d)));
         for (flag, drone) in named {
             if !enabled(drone) {
                 return Err(UsageError(format!(
@@ -242,6 +270,20 @@ fn split(flag: &str, value: &str, form: &str) -> Result<(String, String), UsageE
         .split_once(':')
         .map(|(d, rest)| (d.to_owned(), rest.to_owned()))
         .ok_or_else(|| UsageError(format!("{flag} {value}: expected {form}")))
+}
+
+/// `DX,DY` in metres in a fault flag: two finite numbers, at most 100 m each.
+fn metres_xy(flag: &str, value: &str, d: &str, form: &str) -> Result<[f64; 2], UsageError> {
+    let parsed: Result<Vec<f64>, _> = d.split(',').map(|v| v.trim().parse::<f64>()).collect();
+    let parsed =
+        parsed.map_err(|_| UsageError(format!("{flag} {value}: {d:?} is not DX,DY in metres ({form})")))?;
+    let [dx, dy] = parsed[..] else {
+        return Err(UsageError(format!("{flag} {value}: expected {form}")));
+    };
+    if !(dx.abs() <= 100.0 && dy.abs() <= 100.0) {
+        return Err(UsageError(format!("{flag} {value}: DX,DY must be finite metres, at most 100 each")));
+    }
+    Ok([dx, dy])
 }
 
 /// A time in a fault flag: finite, from 0 to a day (`bounds::MAX_SECONDS`).

@@ -58,7 +58,7 @@ fn ring(fleet: &Fleet, n: usize) -> anyhow::Result<Fleet> {
                 uri,
                 radio: r,
                 start,
-                goal: -start,
+                legs: vec![-start],
                 enabled: true,
                 ..template.clone()
             })

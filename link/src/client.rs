@@ -135,10 +135,54 @@ pub struct Telemetry {
     pub power_state: i8,
     /// `supervisor.info`: bits as in [`crate::codec::supervisor_bits`].
     pub supervisor_bits: u16,
+    /// The drone's own position estimate, `stateEstimateZ.x/y/z` (logged in mm), m.
+    pub estimate_m: [f32; 3],
+    /// The Kalman filter's position variances `kalman.varPX/varPY/varPZ`, m²: they fall
+    /// and settle once the filter has converged on the external poses.
+    pub position_variance_m2: [f32; 3],
 }
 
-/// Variables of the telemetry block, in [`Telemetry`]'s order.
-pub const TELEMETRY_VARIABLES: [&str; 3] = ["pm.vbat", "pm.state", "supervisor.info"];
+impl Telemetry {
+    /// What the supervisor says of arming, as [`crate::codec::supervisor_bits`] reads it.
+    pub fn supervisor(&self) -> Supervisor {
+        use crate::codec::supervisor_bits as b;
+        let on = |bit: u16| self.supervisor_bits & bit != 0;
+        Supervisor {
+            can_be_armed: on(b::CAN_BE_ARMED),
+            tumbled: on(b::IS_TUMBLED),
+            locked: on(b::IS_LOCKED),
+            crashed: on(b::IS_CRASHED),
+        }
+    }
+}
+
+/// The supervisor's verdict on a drone's arming (from `supervisor.info`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Supervisor {
+    /// The drone may be armed.
+    pub can_be_armed: bool,
+    /// The drone is upside down or on its side.
+    pub tumbled: bool,
+    /// Locked until rebooted (emergency stop, setpoint watchdog).
+    pub locked: bool,
+    /// Crashed: it needs a recovery request before it flies again.
+    pub crashed: bool,
+}
+
+/// Variables of the telemetry block, in [`Telemetry`]'s order: 25 bytes, within the 26 a
+/// log packet carries (hence the estimate as `stateEstimateZ`'s int16 millimetres, not
+/// `stateEstimate`'s floats, which would need 31).
+pub const TELEMETRY_VARIABLES: [&str; 9] = [
+    "pm.vbat",
+    "pm.state",
+    "supervisor.info",
+    "stateEstimateZ.x",
+    "stateEstimateZ.y",
+    "stateEstimateZ.z",
+    "kalman.varPX",
+    "kalman.varPY",
+    "kalman.varPZ",
+];
 
 /// A connected drone.
 pub struct DroneLink {
@@ -310,7 +354,8 @@ impl DroneLink {
         self.bounded("set param", self.cf.param.set(name, value)).await
     }
 
-    /// Starts a telemetry log block (battery, power state, supervisor state) at `period`
+    /// Starts a telemetry log block (battery, power state, supervisor state, the position
+    /// estimate and its Kalman variances) at `period`
     /// (10 ms to 2.55 s).
     pub async fn start_telemetry(&self, period: Duration) -> Result<TelemetryStream<'_>, LinkError> {
         let mut block = self.bounded("create telemetry block", self.cf.log.create_block()).await?;
@@ -372,11 +417,15 @@ impl TelemetryStream<'_> {
             }
         };
         let value = |name: &str| data.data.get(name).map(Value::to_f64_lossy).unwrap_or(f64::NAN);
+        let mm = |name: &str| (value(name) / 1000.0) as f32;
+        let var = |name: &str| value(name) as f32;
         Ok(Telemetry {
             timestamp_ms: data.timestamp,
             battery_v: value("pm.vbat") as f32,
             power_state: value("pm.state") as i8,
             supervisor_bits: value("supervisor.info") as u16,
+            estimate_m: [mm("stateEstimateZ.x"), mm("stateEstimateZ.y"), mm("stateEstimateZ.z")],
+            position_variance_m2: [var("kalman.varPX"), var("kalman.varPY"), var("kalman.varPZ")],
         })
     }
 }

@@ -24,4 +24,4 @@ pub mod codec;
 pub mod radio;
 pub mod session;
 
-pub use client::{ConnectError, DroneLink, LinkError, LinkStatistics, Telemetry, Timeouts};
+pub use client::{ConnectError, DroneLink, LinkError, LinkStatistics, Supervisor, Telemetry, Timeouts};

@@ -152,7 +152,7 @@ impl Session {
             && self.next_keepalive.is_none()
         {
             self.actions.push_back(Action::Keepalive);
-            self.next_keepalive = Some(now + period);
+            self.next_keepalive = Some(now.saturating_add(period));
         }
     }
 
@@ -182,7 +182,7 @@ impl Session {
         {
             self.actions.push_back(Action::Keepalive);
             // From now, not from `due`: after a stall, one keepalive, not a burst.
-            self.next_keepalive = Some(now + period);
+            self.next_keepalive = Some(now.saturating_add(period));
         }
         if let Some(last) = self.last_heard
             && !self.lost
@@ -205,7 +205,8 @@ impl Session {
 
     /// When `handle_timeout` next has work.
     pub fn poll_timeout(&self) -> Option<Duration> {
-        let lost_at = if self.lost { None } else { self.last_heard.map(|t| t + self.config.lost_after) };
+        let lost_at =
+            if self.lost { None } else { self.last_heard.map(|t| t.saturating_add(self.config.lost_after)) };
         [self.next_keepalive, lost_at].into_iter().flatten().min()
     }
 }
@@ -223,7 +224,14 @@ mod tests {
     }
 
     fn sample(battery_v: f32, bits: u16) -> Telemetry {
-        Telemetry { timestamp_ms: 0, battery_v, power_state: 0, supervisor_bits: bits }
+        Telemetry {
+            timestamp_ms: 0,
+            battery_v,
+            power_state: 0,
+            supervisor_bits: bits,
+            estimate_m: [0.0; 3],
+            position_variance_m2: [0.0; 3],
+        }
     }
 
     const HOLD: Setpoint = Setpoint::Position { position_m: [0.0, 0.0, 1.0], yaw_deg: 0.0 };
@@ -259,6 +267,19 @@ mod tests {
         assert_eq!(drain(&mut s), [Action::Keepalive]);
         s.handle_timeout(ms(3000));
         assert_eq!(drain(&mut s), [Action::Keepalive], "one after a stall, not a burst");
+    }
+
+    /// A caller's clock near its end (a fuzzed or corrupt time) saturates: no overflow panic.
+    #[test]
+    fn times_near_the_end_of_time_saturate() {
+        let config = SessionConfig { keepalive: Some(ms(250)), ..Default::default() };
+        let end = Duration::MAX - ms(1);
+        let mut s = Session::new(config, end);
+        s.handle_command(end, DroneCommand::Arm(true));
+        s.handle_telemetry(end, &sample(4.0, 0));
+        assert_eq!(s.poll_timeout(), Some(Duration::MAX));
+        s.handle_timeout(Duration::MAX);
+        assert!(drain(&mut s).contains(&Action::Keepalive));
     }
 
     #[test]

@@ -73,6 +73,17 @@ pub enum Error {
         /// What is wrong with it.
         reason: String,
     },
+    /// A recording (MCAP, pcap or pcapng) holds a record or value that cannot be replayed:
+    /// a timestamp no capture can hold, a record the MCAP reader would panic on.
+    #[error("{path}: byte {offset}: {reason}")]
+    Malformed {
+        /// The file.
+        path: PathBuf,
+        /// Byte offset of the record or packet in the file.
+        offset: usize,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// A Motive CSV export could not be read.
     #[error("{path}:{line}: {reason}")]
     Csv {

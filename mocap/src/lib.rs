@@ -73,6 +73,8 @@ pub use net::{
 pub use pose::{BodyPose, PoseFrame, UpAxis};
 pub use ratelimit::WarnLimiter;
 pub use record::{DATAGRAM_TOPIC, NATNET_ENCODING, POSES_TOPIC, Recorder, TRANSFORMS_TOPIC, WORLD_FRAME};
-pub use replay::{AnySource, Pacing, PoseSource, Recording, Replay};
+pub use replay::{
+    AnySource, Pacing, PoseSource, Recording, Replay, UnsafeMcapRecord, find_unsafe_mcap_record,
+};
 pub use session::{Counters, DropReason, Event, Inbound, Mode, Session, SessionConfig, Transmit, Verdict};
 pub use stats::FrameStats;

@@ -144,7 +144,17 @@ impl PoseFrame {
                 let finite = rb.position.iter().chain(&rb.orientation).all(|c| c.is_finite());
                 let norm = rb.orientation.iter().map(|c| c * c).sum::<f32>().sqrt();
                 let valid = rb.tracking_valid() && finite && norm > 0.5;
-                let orientation = if valid { rb.orientation.map(|c| c / norm) } else { rb.orientation };
+                let orientation = if !valid {
+                    rb.orientation
+                } else if norm.is_finite() {
+                    rb.orientation.map(|c| c / norm)
+                } else {
+                    // Components beyond 1.8e19 overflow the f32 sum of squares: normalising by
+                    // ∞ would give a zero quaternion called valid (found by
+                    // tests/fuzz_session.rs). In f64 the sum cannot overflow.
+                    let norm = rb.orientation.iter().map(|&c| f64::from(c).powi(2)).sum::<f64>().sqrt();
+                    rb.orientation.map(|c| (f64::from(c) / norm) as f32)
+                };
                 BodyPose {
                     id: rb.id,
                     name: name_of(rb.id),
@@ -181,6 +191,48 @@ mod tests {
         let z = UpAxis::Y.position([0.0, 0.0, 1.0]);
         let cross = [x[1] * y[2] - x[2] * y[1], x[2] * y[0] - x[0] * y[2], x[0] * y[1] - x[1] * y[0]];
         assert_eq!(cross, z);
+    }
+
+    /// Fuzz regression (tests/fuzz_session.rs, `session_never_panics`): a quaternion with a
+    /// component beyond 1.8e19 came out as a zero (or NaN) quaternion marked valid.
+    #[test]
+    fn fuzz_a_huge_quaternion_normalises_to_a_unit_one() {
+        let body = |orientation| natnet::RigidBody {
+            id: 1,
+            position: [0.0, 1.0, 0.0],
+            orientation,
+            mean_marker_error: 0.0,
+            params: 0x01,
+        };
+        let empty = || natnet::RawSection { count: 0, payload: Vec::new() };
+        let frame = natnet::FrameOfData {
+            frame_number: 1,
+            marker_sets: Vec::new(),
+            other_markers: Vec::new(),
+            rigid_bodies: vec![body([0.0, 0.0, 0.0, 1e25]), body([f32::MAX, 0.0, f32::MAX, 0.0])],
+            skeletons: empty(),
+            assets: empty(),
+            labeled_markers: Vec::new(),
+            force_plates: empty(),
+            devices: empty(),
+            timing: natnet::FrameTiming {
+                timecode: 0,
+                timecode_subframe: 0,
+                timestamp: 0.0,
+                camera_mid_exposure: 0,
+                camera_data_received: 0,
+                transmit: 0,
+                precision_timestamp_secs: 0,
+                precision_timestamp_fractional_secs: 0,
+            },
+            params: 0,
+        };
+        let pose = PoseFrame::from_natnet(&frame, Duration::ZERO, 0, UpAxis::Z, |_| None);
+        for b in &pose.bodies {
+            let norm = b.orientation.iter().map(|c| c * c).sum::<f32>().sqrt();
+            assert!(b.valid && (norm - 1.0).abs() < 1e-6, "{:?}", b.orientation);
+        }
+        assert_eq!(pose.bodies[0].orientation, [0.0, 0.0, 0.0, 1.0]);
     }
 
     #[test]

@@ -385,7 +385,7 @@ impl Session {
                 self.last_frame = None;
                 if !self.passive {
                     if self.config.mode == Mode::Unicast {
-                        self.next_keepalive = Some(now + self.config.keepalive_interval);
+                        self.next_keepalive = Some(now.saturating_add(self.config.keepalive_interval));
                     }
                     self.request_modeldef(now);
                 }
@@ -430,7 +430,8 @@ impl Session {
     }
 
     fn request_modeldef(&mut self, now: Duration) {
-        let due = self.last_modeldef_request.is_none_or(|t| now >= t + self.config.modeldef_retry);
+        let due =
+            self.last_modeldef_request.is_none_or(|t| now >= t.saturating_add(self.config.modeldef_retry));
         if due {
             self.last_modeldef_request = Some(now);
             self.counters.modeldef_requests += 1;
@@ -450,14 +451,14 @@ impl Session {
         {
             self.counters.connects_sent += 1;
             self.send(connect_datagram());
-            self.next_connect = Some(now + self.config.connect_retry);
+            self.next_connect = Some(now.saturating_add(self.config.connect_retry));
         }
         if let Some(at) = self.next_keepalive
             && now >= at
         {
             self.counters.keepalives_sent += 1;
             self.send(natnet::command::keepalive_datagram().to_vec());
-            self.next_keepalive = Some(now + self.config.keepalive_interval);
+            self.next_keepalive = Some(now.saturating_add(self.config.keepalive_interval));
         }
     }
 
@@ -682,6 +683,24 @@ mod tests {
         assert_eq!(v(&mut s, 18, 101), Verdict::Resynced);
         assert_eq!(v(&mut s, 26, 102), Verdict::Accepted);
         assert_eq!(frames(&mut s), [100, 2_000_000, 101, 102]);
+    }
+
+    /// Fuzz regression (tests/fuzz_session.rs, `session_never_panics`): a datagram or a timer
+    /// at a time near `Duration::MAX` overflowed `now + interval` and panicked.
+    #[test]
+    fn fuzz_timers_saturate_at_the_end_of_time() {
+        let end = Duration::MAX;
+        let mut s = Session::new(SessionConfig::new(server(), Mode::Unicast));
+        s.handle_timeout(end);
+        s.handle_timeout(end);
+        s.handle_datagram_on(end, Inbound::Command, server(), SERVERINFO).unwrap();
+        assert_eq!(s.poll_timeout(), Some(end));
+        // An unknown id re-requests MODELDEF (at the end of time the rate limit's next slot
+        // saturates to now), and the keepalive falls due.
+        s.handle_datagram_on(end, Inbound::Command, data_port(), &frame(1)).unwrap();
+        s.handle_timeout(end);
+        assert_eq!((s.counters().modeldef_requests, s.counters().keepalives_sent), (2, 1));
+        assert_eq!(s.counters().frames, 1);
     }
 
     #[test]

@@ -12,6 +12,7 @@ use super::{
     GAINS_TOPIC, METADATA_NAME, PHASES_TOPIC, RecordError, SETPOINTS_TOPIC, TICKS_TOPIC,
 };
 use rpf_station::Action;
+use rpf_station::duration::MAX_SECONDS;
 
 /// A setpoint read from [`SETPOINTS_TOPIC`], or produced by a replay for comparison.
 #[derive(Clone, Debug, PartialEq)]
@@ -117,6 +118,12 @@ pub struct FlightRecord {
     pub truncated: Option<String>,
 }
 
+/// The slowest and fastest station clock a recording may declare (`clock_speed`): `rpf sim
+/// --speed` records 0.01 to 20; beyond these bounds a receive time times the speed is no
+/// station time the replay could wait for.
+const MIN_CLOCK_SPEED: f64 = 1e-3;
+const MAX_CLOCK_SPEED: f64 = 1e3;
+
 /// A null (a NaN when written) reads as NaN.
 fn number<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
@@ -210,6 +217,10 @@ impl FlightRecord {
         if !bytes.starts_with(mcap::MAGIC) {
             return Err(mcap_error("not an MCAP file (no MCAP magic at the start)".to_owned()));
         }
+        // mcap 0.26 panics on some malformed records: refuse those before it reads them.
+        if let Some(bad) = rpf_mocap::find_unsafe_mcap_record(bytes) {
+            return Err(mcap_error(bad.to_string()));
+        }
         let records =
             mcap::read::ChunkFlattener::new_with_options(bytes, mcap::read::Options::IgnoreEndMagic.into())
                 .map_err(|e| mcap_error(format!("not an MCAP file: {e}")))?;
@@ -279,12 +290,13 @@ impl FlightRecord {
             self.clock_origin = Some(Duration::from_nanos(ns));
         }
         if let Some(value) = m.get(CLOCK_SPEED_KEY) {
-            let speed = value.parse::<f64>().ok().filter(|s| s.is_finite() && *s > 0.0);
+            // Station time is receive time times this: keep it a speed a dry run can have.
+            let speed = value.parse::<f64>().ok().filter(|s| (MIN_CLOCK_SPEED..=MAX_CLOCK_SPEED).contains(s));
             let speed = speed.ok_or_else(|| RecordError::Metadata {
                 path: path.to_owned(),
                 key: CLOCK_SPEED_KEY,
                 value: value.clone(),
-                expected: "a positive number",
+                expected: "a speed from 0.001 to 1000",
             })?;
             self.clock_speed = Some(speed);
         }
@@ -327,6 +339,20 @@ impl FlightRecord {
                     t: f64,
                 }
                 let TickIn { t } = parse(data, channel, path)?;
+                // A replay waits for each tick: it must be a station time, in order.
+                let after = self.ticks.last().copied().unwrap_or(0.0);
+                if !(after..=MAX_SECONDS).contains(&t) {
+                    return Err(RecordError::Value {
+                        path: path.to_owned(),
+                        topic: channel.topic.clone(),
+                        index: channel.messages,
+                        field: "t",
+                        value: t,
+                        expected: format!(
+                            "a station time from {after} (the tick before) to {MAX_SECONDS} s (a day)"
+                        ),
+                    });
+                }
                 self.ticks.push(t);
             }
             Content::Phases => {

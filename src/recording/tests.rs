@@ -279,6 +279,51 @@ fn files_that_are_not_recordings_are_errors_naming_the_file() {
     assert!(e.to_string().contains("clock.mcap: metadata clock_origin_ns = \"soon\""), "{e}");
 }
 
+#[test]
+fn regression_16_a_tick_at_1e300_or_a_short_attachment_is_an_error_not_a_wait_or_a_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("ticks.mcap");
+    let write = |ticks: &[&str]| {
+        let mut rec = Recorder::create(&path, &BTreeMap::new()).unwrap();
+        let channel = rec.add_channel(TICKS_TOPIC, "json", None, &BTreeMap::new()).unwrap();
+        for (i, t) in ticks.iter().enumerate() {
+            rec.write(
+                channel,
+                ORIGIN + Duration::from_millis(i as u64),
+                format!("{{\"t\": {t}}}").as_bytes(),
+            )
+            .unwrap();
+        }
+        rec.finish().unwrap();
+    };
+    write(&["0.1", "0.2", "86400"]);
+    assert_eq!(FlightRecord::read(&path).unwrap().ticks, [0.1, 0.2, 86_400.0]);
+    // The replay slept until t = 1e300 (bounded at a day); now the file is refused.
+    for (ticks, bad) in [(&["0.1", "1e300"], "1e300"), (&["0.1", "-1"], "-1.0"), (&["0.2", "0.1"], "0.1")] {
+        write(ticks);
+        let e = FlightRecord::read(&path).unwrap_err();
+        assert!(matches!(&e, RecordError::Value { index: 1, field: "t", .. }), "{e:?}");
+        let text = e.to_string();
+        assert!(
+            text.contains(&format!("ticks.mcap: message 1 on /station/ticks: t = {bad} is not")),
+            "{text}"
+        );
+    }
+    // An attachment 3 bytes short of its CRC panicked inside mcap 0.26 (docs/recording.md).
+    write(&["0.1"]);
+    let good = std::fs::read(&path).unwrap();
+    let at = 8 + 9 + u64::from_le_bytes(good[9..17].try_into().unwrap()) as usize;
+    let body = [0u8; 33];
+    let mut bad = good[..at].to_vec();
+    bad.push(0x09);
+    bad.extend_from_slice(&(body.len() as u64).to_le_bytes());
+    bad.extend_from_slice(&body);
+    bad.extend_from_slice(&good[at..]);
+    let e = FlightRecord::from_bytes(&bad, &path).unwrap_err();
+    assert!(matches!(e, RecordError::Mcap { .. }), "{e:?}");
+    assert!(e.to_string().contains(&format!("record at byte {at}: attachment of 33 bytes")), "{e}");
+}
+
 fn setpoints(names: &[&str], ticks: usize) -> Vec<RecordedSetpoint> {
     let mut v = Vec::new();
     for k in 0..ticks {

@@ -15,7 +15,9 @@ use nalgebra::{UnitQuaternion, Vector3};
 use rpf_link::client::TelemetryStream;
 use rpf_link::codec::{HighLevel, Setpoint as LinkSetpoint, SupervisorCommand, Uplink};
 use rpf_link::{ConnectError, DroneLink, LinkError};
-use rpf_station::{LinkCommand, LinkReport, MissionCommand, MissionInput, Vec3};
+use rpf_station::{
+    DroneStatus, LinkCommand, LinkReport, MissionCommand, MissionInput, SupervisorState, Vec3,
+};
 use tokio::sync::{mpsc, oneshot, watch};
 use tokio::time::Instant;
 
@@ -267,7 +269,7 @@ impl Task {
                     match sample {
                         Ok(s) => {
                             heard = Instant::now();
-                            self.report(LinkReport::Battery(f64::from(s.battery_v)));
+                            self.report(LinkReport::Status(status(&s)));
                         }
                         // A malformed sample is dropped like a missing one: it does not
                         // restart the silence timer.
@@ -357,6 +359,23 @@ impl Task {
             }
         }
         Ok(())
+    }
+}
+
+/// A link telemetry sample as the station reads it.
+fn status(s: &rpf_link::Telemetry) -> DroneStatus {
+    let supervisor = s.supervisor();
+    let [x, y, z] = s.estimate_m.map(f64::from);
+    DroneStatus {
+        battery_v: f64::from(s.battery_v),
+        estimate: Vec3::new(x, y, z),
+        position_variance_m2: s.position_variance_m2.map(f64::from),
+        supervisor: SupervisorState {
+            can_be_armed: supervisor.can_be_armed,
+            tumbled: supervisor.tumbled,
+            locked: supervisor.locked,
+            crashed: supervisor.crashed,
+        },
     }
 }
 

@@ -167,6 +167,7 @@ struct Station {
     keep_setpoints: bool,
     positions: Vec<Option<rpf_station::Vec3>>,
     phases: Vec<rpf_station::Phase>,
+    legs: Vec<usize>,
     panic_tasks: Vec<(usize, f64)>,
 }
 
@@ -253,8 +254,12 @@ pub async fn run(
     let n = fleet.drones.len();
     // Only a replay compares its setpoints with the recording's; a flight need not keep them.
     let keep_setpoints = matches!(poses, Poses::Replay { .. });
+    // A replay's Motive is a recording: its drones' pre-flight gates passed in the recorded
+    // flight, and here would compare a drone with poses of the past (Mission::skip_preflight).
+    let flight = Flight::new(fleet, planning, start_t);
+    let flight = if keep_setpoints { flight.without_preflight() } else { flight };
     let mut station = Station {
-        flight: Flight::new(fleet, planning, start_t),
+        flight,
         names: names.clone(),
         drones,
         radios,
@@ -270,6 +275,7 @@ pub async fn run(
         keep_setpoints,
         positions: vec![None; n],
         phases: vec![rpf_station::Phase::Connecting; n],
+        legs: vec![0; n],
         panic_tasks: options.panic_tasks.clone(),
     };
     let period = 1.0 / fleet.planner.rate_hz;
@@ -380,8 +386,9 @@ impl Station {
         for (i, m) in self.flight.missions().iter().enumerate() {
             self.positions[i] = self.flight.poses().latest(i).map(|p| p.position);
             self.phases[i] = m.phase();
+            self.legs[i] = m.leg();
         }
-        self.log.observe(t, &self.positions, &self.phases);
+        self.log.observe(t, &self.positions, &self.phases, &self.legs);
         self.output.tick(t, &self.flight);
     }
 
@@ -565,12 +572,14 @@ impl Station {
         for (i, m) in self.flight.missions().iter().enumerate() {
             self.phases[i] = m.phase();
         }
+        let recorded = recorder.as_ref().map(Recorder::counts);
         let recording = match recorder {
             Some(r) => Some(tokio::task::spawn_blocking(move || r.finish()).await.context("recorder")??),
             None => None,
         };
         let mut summary = self.log.summary(&self.phases);
         summary.recording = recording.as_ref().map(|p| p.display().to_string());
+        summary.recorded = recorded;
         let svg = match self.log.trajectories_svg(fleet) {
             Ok(svg) => Some(svg),
             Err(e) => {

@@ -130,6 +130,7 @@ pub fn rows<'a>(t: f64, flight: &Flight, names: &[&'a str]) -> Vec<StatusRow<'a>
             link_quality: flight.link_quality()[i],
             pose_age_s: flight.poses().age(i, t),
             gains: flight.gains()[i],
+            leg: Some((m.leg(), m.leg_count())),
         })
         .collect()
 }
@@ -143,6 +144,16 @@ pub fn describe(event: &FlightEvent, names: &[String]) -> String {
             let names: Vec<&str> = names.iter().map(String::as_str).collect();
             describe_event(e, &names)
         }
+        FlightEvent::Preflight { drone, passed } => format!(
+            "{}: pre-flight checks passed: battery {:.2} V, position variance {:.1e} m², estimate {:.3} m from Motive",
+            name(*drone),
+            passed.battery_v,
+            passed.variance_m2,
+            passed.estimate_off
+        ),
+        FlightEvent::Leg { drone, leg, legs, goal } => {
+            format!("{}: leg {} of {legs}, to ({:.2}, {:.2})", name(*drone), leg + 1, goal.x, goal.y)
+        }
         FlightEvent::TakeOff { drones } => format!("take off: {drones} drones"),
         FlightEvent::LandArrived { drones } => format!("every flying drone has arrived: landing {drones}"),
         FlightEvent::SeparationLand { drone } => {
@@ -151,5 +162,12 @@ pub fn describe(event: &FlightEvent, names: &[String]) -> String {
         FlightEvent::Stop => "stop: landing every drone".to_owned(),
         FlightEvent::EmergencyStop => "emergency stop sent to every drone".to_owned(),
         FlightEvent::StopTimeout => "drones still airborne after land_timeout_s: emergency stop".to_owned(),
+        FlightEvent::PosesRejected(r) => format!(
+            "{}: {} mocap pose{} refused, counted as lost samples (latest: {})",
+            name(r.drone),
+            r.count,
+            if r.count == 1 { "" } else { "s" },
+            r.latest
+        ),
     }
 }

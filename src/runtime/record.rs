@@ -5,11 +5,14 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
 use crate::recording::FlightRecorder;
 use anyhow::Context as _;
 use rpf_mocap::PoseFrame;
+use rpf_station::summary::RecordedCounts;
 use rpf_station::{Action, Phase};
 use tokio::sync::mpsc;
 
@@ -91,14 +94,35 @@ pub enum Record {
 pub struct RecordTx {
     tx: mpsc::UnboundedSender<(Duration, Record)>,
     clock: rpf_mocap::Clock,
+    sent: Arc<Sent>,
+}
+
+/// What the station handed over, by kind, counted as it is queued.
+#[derive(Debug, Default)]
+struct Sent {
+    ticks: AtomicU64,
+    setpoints: AtomicU64,
+    crtp: AtomicU64,
+    datagrams: AtomicU64,
 }
 
 impl RecordTx {
     /// Queues `record`, stamped with the station's clock (the wall clock, or a dry run's,
     /// which its NatNet datagrams are stamped with too).
     pub fn send(&self, record: Record) {
+        let counter = match &record {
+            Record::Tick { .. } => Some(&self.sent.ticks),
+            Record::Setpoint { .. } => Some(&self.sent.setpoints),
+            Record::Crtp { .. } | Record::Broadcast { .. } => Some(&self.sent.crtp),
+            Record::Datagram { .. } => Some(&self.sent.datagrams),
+            _ => None,
+        };
         // After the recorder failed its error is reported at the end; nothing to do here.
-        let _ = self.tx.send((self.clock.now(), record));
+        if self.tx.send((self.clock.now(), record)).is_ok()
+            && let Some(c) = counter
+        {
+            c.fetch_add(1, Ordering::Relaxed);
+        }
     }
 }
 
@@ -142,7 +166,18 @@ impl Recorder {
                 Ok(path)
             })
             .context("starting the recorder thread")?;
-        Ok(Self { tx: RecordTx { tx, clock }, thread })
+        Ok(Self { tx: RecordTx { tx, clock, sent: Arc::default() }, thread })
+    }
+
+    /// What the station has handed over so far, by kind.
+    pub fn counts(&self) -> RecordedCounts {
+        let s = &self.tx.sent;
+        RecordedCounts {
+            ticks: s.ticks.load(Ordering::Relaxed),
+            setpoints: s.setpoints.load(Ordering::Relaxed),
+            crtp_packets: s.crtp.load(Ordering::Relaxed),
+            datagrams: s.datagrams.load(Ordering::Relaxed),
+        }
     }
 
     /// A sender for the station and the drone tasks.

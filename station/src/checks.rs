@@ -196,7 +196,11 @@ fn geometry(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
         );
     }
     for (d, s) in fleet.drones.iter().zip(&spans.drones).filter(|(d, _)| d.enabled) {
-        for (what, p, span) in [("start", d.start, &s.start), ("goal", d.goal, &s.goal)] {
+        let many = d.legs.len() > 1;
+        let goals = d.legs.iter().zip(&s.legs).enumerate().map(|(k, (g, span))| {
+            (if many { format!("goal {}", k + 1) } else { "goal".to_owned() }, *g, span)
+        });
+        for (what, p, span) in std::iter::once(("start".to_owned(), d.start, &s.start)).chain(goals) {
             // A non-finite point is reported where it is built.
             if !(p.x.is_finite() && p.y.is_finite()) {
                 continue;
@@ -234,24 +238,49 @@ fn geometry(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
         }
     }
     let enabled: Vec<_> = fleet.drones.iter().zip(&spans.drones).filter(|(d, _)| d.enabled).collect();
-    for what in ["start", "goal"] {
-        let point = |d: &crate::fleet::Drone| if what == "start" { d.start } else { d.goal };
+    // Where the drones stand together: on their starts; at each leg when they go on
+    // together (a drone with fewer legs waits at its last); at their last goals, where they
+    // all end. Independent drones pass their middle legs at times of their own.
+    let most = enabled.iter().map(|(d, _)| d.legs.len()).max().unwrap_or(1);
+    let together = fleet.planner.legs == crate::fleet::LegMode::Together;
+    let mut moments: Vec<Option<usize>> = vec![None];
+    moments.extend((0..most).filter(|k| together || *k + 1 == most).map(Some));
+    if !together && enabled.iter().any(|(d, _)| d.legs.len() != most) {
+        moments.push(Some(usize::MAX));
+    }
+    for moment in moments {
+        let at = |d: &crate::fleet::Drone| match moment {
+            None => d.start,
+            Some(k) => d.legs.get(k.min(d.legs.len().saturating_sub(1))).copied().unwrap_or(d.start),
+        };
+        let what = |d: &crate::fleet::Drone| match moment {
+            None => "start".to_owned(),
+            Some(_) if d.legs.len() == 1 => "goal".to_owned(),
+            Some(k) => format!("goal {}", k.min(d.legs.len().saturating_sub(1)) + 1),
+        };
+        let span = |d: &crate::fleet::Drone, s: &crate::build::DroneSpans| match moment {
+            None => s.start.clone(),
+            Some(k) => {
+                s.legs.get(k.min(d.legs.len().saturating_sub(1))).cloned().unwrap_or_else(|| s.goal.clone())
+            }
+        };
         let mut grid = Grid::new(safety.min_separation);
         for (i, (a, sa)) in enabled.iter().enumerate() {
-            let p = point(a);
+            let p = at(a);
             // Each drone once, against the first drone before it that is too close.
-            if let Some(j) = grid.first_within(p, |j| point(enabled[j].0)) {
+            if let Some(j) = grid.first_within(p, |j| at(enabled[j].0)) {
                 let b = enabled[j].0;
-                let gap = (p - point(b)).norm();
+                let gap = (p - at(b)).norm();
+                let (wa, wb) = (what(a), what(b));
                 out.push(
                     Diagnostic::error(
-                        if what == "start" { sa.start.clone() } else { sa.goal.clone() },
+                        span(a, sa),
                         format!(
-                            "drone \"{}\"'s {what} is {gap:.3} m from drone \"{}\"'s, below the minimum separation {} m",
+                            "drone \"{}\"'s {wa} is {gap:.3} m from drone \"{}\"'s {wb}, below the minimum separation {} m",
                             a.name, b.name, safety.min_separation
                         ),
                     )
-                    .help(format!("move the {what}s at least {} m apart", safety.min_separation)),
+                    .help(format!("move them at least {} m apart", safety.min_separation)),
                 );
             }
             grid.insert(p, i);

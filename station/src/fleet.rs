@@ -54,6 +54,15 @@ pub mod defaults {
     /// How far a Crazyflie may stray from where its setpoints put it in one tick, m: its
     /// position controller lags a moving setpoint by a few centimetres at 0.5 m/s.
     pub const TRACKING_MARGIN: f64 = 0.05;
+    /// Lowest battery at rest to take off with, V: a cell resting below sags under hover
+    /// load (about 0.25 V) under `BATTERY_CRITICAL_V` within seconds of take-off.
+    pub const BATTERY_TAKEOFF_V: f64 = 3.95;
+    /// How far the drone's own estimate may lie from Motive's pose before arming, m: a
+    /// converged filter fed its own body's poses sits within a centimetre or two.
+    pub const ESTIMATE_TOLERANCE: f64 = 0.1;
+    /// Every Kalman position variance must stay below this before arming, m²: cflib's
+    /// `reset_estimator` threshold (a standard deviation of about 3 cm).
+    pub const KALMAN_VARIANCE_M2: f64 = 1e-3;
     /// Connecting and reading the parameter table, s.
     pub const CONNECT_TIMEOUT_S: f64 = 10.0;
     /// From the takeoff command to being at the takeoff height, s.
@@ -195,6 +204,31 @@ pub struct Planner {
     pub apf_gains: (f64, f64),
     /// How `method = "rpf"` reads its gains from the policy.
     pub gains: Gains,
+    /// How drones go from one leg to the next.
+    pub legs: LegMode,
+}
+
+/// `[planner] legs`: how drones with several legs go from one to the next.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum LegMode {
+    /// Every flying drone waits at its leg's goal (and its hold) until all have arrived,
+    /// then all go on at once: a synchronised swap, a formation change.
+    #[default]
+    Together,
+    /// Each drone goes on once it has arrived and held.
+    Independent,
+}
+
+impl Drone {
+    /// Where it flies to first, m: its one `goal`, or the first of its `goals`.
+    pub fn goal(&self) -> Vec2 {
+        self.legs.first().copied().unwrap_or(self.start)
+    }
+
+    /// How many legs it flies in all (`legs × repeat`).
+    pub fn leg_count(&self) -> usize {
+        self.legs.len().saturating_mul(usize::try_from(self.repeat).unwrap_or(usize::MAX))
+    }
 }
 
 /// `[planner] gains`: how RPF reads its gains from the policy (docs/rpf.md, "Sampled
@@ -239,7 +273,13 @@ pub struct Safety {
     /// Added to `min_separation` for the distance the next setpoints may leave between two
     /// drones: closer, and closing, both stop where they are, m.
     pub tracking_margin: f64,
-    /// Bound on connecting and reading parameters, s.
+    /// Lowest battery at rest to arm and take off with, V (a pre-flight gate).
+    pub battery_takeoff_v: f64,
+    /// Largest distance between the drone's estimate and Motive's pose to arm, m.
+    pub estimate_tolerance: f64,
+    /// Every Kalman position variance must stay below this to arm, m².
+    pub kalman_variance_m2: f64,
+    /// Bound on connecting, reading parameters and the pre-flight gates, s.
     pub connect_timeout_s: f64,
     /// Bound on reaching the takeoff height, s.
     pub takeoff_timeout_s: f64,
@@ -260,8 +300,12 @@ pub struct Drone {
     pub start: Vec2,
     /// How far from `start` Motive may see it and takeoff still be allowed, m.
     pub start_tolerance: f64,
-    /// Where it flies to, m.
-    pub goal: Vec2,
+    /// The goals of its legs in order (`goals`, or just `goal`), m; never empty.
+    pub legs: Vec<Vec2>,
+    /// How long it holds at each leg's goal before the next, s.
+    pub hold_s: f64,
+    /// How many times it flies the list of legs (at least 1).
+    pub repeat: u32,
     /// The altitude it takes off to and flies at, m.
     pub takeoff_height: f64,
     /// Whether it flies (`enabled = false` keeps a spare in the file).

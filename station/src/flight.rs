@@ -11,8 +11,11 @@
 //! - **Take off together.** Once every enabled drone is `Ready` (armed on its start) or has
 //!   been refused, the ready ones take off at once. Refused drones stay on the ground and
 //!   are reported; they are still neighbours the planner avoids if Motive sees them.
-//! - **Land together.** Once no drone is flying or taking off and some hold at their goals,
-//!   the holding drones land.
+//! - **Legs.** A drone of several legs (`goals`) that has arrived at one and held `hold_s`
+//!   goes on to the next: at once ([`LegMode::Independent`]), or when every drone flying a
+//!   leg has arrived and held or holds at its last goal ([`LegMode::Together`]).
+//! - **Land together.** Once no drone is flying, taking off or between legs, and some hold
+//!   at their last goals, the holding drones land.
 //! - **A pair that stays too close lands.** The safety filter holds two drones closer than
 //!   `min_separation`, or stops two whose next steps would close below it plus
 //!   `tracking_margin`; a planner that keeps aiming them at each other would keep them
@@ -27,11 +30,12 @@ use std::collections::VecDeque;
 use nalgebra::{Quaternion, UnitQuaternion};
 use rpf_planner::Method;
 
-use crate::fleet::{Fleet, RigidBody};
+use crate::fleet::{Fleet, LegMode, RigidBody};
 use crate::mission::{Mission, MissionCommand, MissionInput, Phase};
 use crate::pace::Pace;
 use crate::planning::{Action, Planning};
-use crate::pose_store::{Freshness, Pose, PoseStore, Vec3};
+use crate::pose_store::{Freshness, Pose, PoseBounds, PoseStore, Rejections, Vec3};
+use crate::preflight::{DroneStatus, Passed};
 use crate::safety::SafetyEvent;
 
 /// How long a drone may hold for separation before it lands, s.
@@ -51,8 +55,9 @@ pub enum LinkCommand {
 pub enum LinkReport {
     /// A mission step finished, or the link is lost.
     Input(MissionInput),
-    /// A battery sample, V.
-    Battery(f64),
+    /// A telemetry sample: battery, supervisor, the drone's estimate and its variances (the
+    /// battery failsafe and the pre-flight gates read it).
+    Status(DroneStatus),
     /// The link quality, 0..1 (share of packets acknowledged).
     Quality(f64),
 }
@@ -96,6 +101,24 @@ pub enum FlightEvent {
         /// Its new phase.
         phase: Phase,
     },
+    /// A drone set off on a leg after its first (`goals`).
+    Leg {
+        /// The drone.
+        drone: usize,
+        /// The leg, 0-based.
+        leg: usize,
+        /// How many legs it flies in all.
+        legs: usize,
+        /// The leg's goal, m.
+        goal: rpf_planner::Vec2,
+    },
+    /// A drone passed its pre-flight gates and is being armed, with the figures they read.
+    Preflight {
+        /// The drone.
+        drone: usize,
+        /// What the gates read.
+        passed: Passed,
+    },
     /// A failsafe condition began (the filter reports one every tick it holds; this is the
     /// first).
     Safety(SafetyEvent),
@@ -120,6 +143,10 @@ pub enum FlightEvent {
     EmergencyStop,
     /// The landing wait after a stop ran out with drones still airborne.
     StopTimeout,
+    /// Mocap poses of a drone were refused (non-finite, or beyond the arena by more than
+    /// [`crate::PLAUSIBLE_MARGIN_M`]): to the failsafes they are lost samples. Reported at
+    /// most once per [`crate::pose_store::REJECTION_REPORT_S`] per drone, with the count.
+    PosesRejected(Rejections),
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -135,7 +162,7 @@ pub struct Flight<M = Box<dyn Method + Send>> {
     bodies: Vec<RigidBody>,
     radios: Vec<usize>,
     enabled: Vec<bool>,
-    goals: Vec<rpf_planner::Vec2>,
+    legs: LegMode,
     poses: PoseStore,
     missions: Vec<Mission>,
     planning: Planning<M>,
@@ -171,8 +198,8 @@ impl<M: Method> Flight<M> {
             bodies: fleet.drones.iter().map(|d| d.rigid_body.clone()).collect(),
             radios: fleet.drones.iter().map(|d| d.radio).collect(),
             enabled: fleet.drones.iter().map(|d| d.enabled).collect(),
-            goals: fleet.drones.iter().map(|d| d.goal).collect(),
-            poses: PoseStore::new(n, &fleet.safety),
+            legs: fleet.planner.legs,
+            poses: PoseStore::new(n, &fleet.safety).with_bounds(PoseBounds::around(&fleet.arena)),
             missions,
             planning,
             batteries: vec![None; n],
@@ -194,6 +221,15 @@ impl<M: Method> Flight<M> {
             flight.drain(i);
         }
         flight
+    }
+
+    /// The flight without pre-flight gates ([`Mission::skip_preflight`]): `rpf replay`.
+    #[must_use]
+    pub fn without_preflight(mut self) -> Self {
+        for m in &mut self.missions {
+            m.skip_preflight();
+        }
+        self
     }
 
     /// The drone a mocap body belongs to, by the rigid body name or id `fleet.toml` gives.
@@ -228,7 +264,9 @@ impl<M: Method> Flight<M> {
             let [qx, qy, qz, qw] = body.orientation.map(f64::from);
             let orientation = UnitQuaternion::from_quaternion(Quaternion::new(qw, qx, qy, qz));
             let pose = Pose { time: now, position: Vec3::new(x, y, z), orientation: Some(orientation) };
-            // A rejected pose (non-finite, or not newer) keeps the stored one.
+            // A rejected pose (non-finite, implausible, or not newer) keeps the stored one,
+            // which ages into the stale and lost failsafes; it is neither planned on nor
+            // forwarded to the drone.
             if self.poses.handle_pose(drone, pose).is_err() {
                 continue;
             }
@@ -236,6 +274,14 @@ impl<M: Method> Flight<M> {
             if self.enabled[drone] && self.admitted.get(radio).copied().unwrap_or(false) {
                 forward(Forward { drone, radio, position: pose.position, orientation });
             }
+        }
+        self.note_rejections(now);
+    }
+
+    /// Reports refused poses, rate-limited by the store.
+    fn note_rejections(&mut self, now: f64) {
+        while let Some(r) = self.poses.poll_rejections(now) {
+            self.events.push_back((now, FlightEvent::PosesRejected(r)));
         }
     }
 
@@ -250,7 +296,10 @@ impl<M: Method> Flight<M> {
                 self.drain(drone);
                 self.note_phases(now);
             }
-            LinkReport::Battery(v) => self.batteries[drone] = Some(v),
+            LinkReport::Status(status) => {
+                self.batteries[drone] = Some(status.battery_v);
+                self.missions[drone].handle_status(now, &status);
+            }
             LinkReport::Quality(q) => self.quality[drone] = Some(q),
         }
     }
@@ -307,6 +356,7 @@ impl<M: Method> Flight<M> {
         }
         self.note_phases(now);
         self.note_safety(now);
+        self.note_rejections(now);
         if let Stop::Landing { deadline } = self.stop
             && now >= deadline
             && !self.finished()
@@ -324,11 +374,14 @@ impl<M: Method> Flight<M> {
         for (m, _) in self.missions.iter().zip(&self.enabled).filter(|(_, e)| **e) {
             match m.phase() {
                 Phase::Ready => ready += 1,
-                Phase::Connecting | Phase::Configuring | Phase::AwaitingPose | Phase::Arming => {
-                    undecided += 1
-                }
+                Phase::Connecting
+                | Phase::Configuring
+                | Phase::AwaitingPose
+                | Phase::Checking
+                | Phase::Arming => undecided += 1,
                 Phase::TakingOff | Phase::Flying => busy += 1,
-                Phase::Holding => holding += 1,
+                Phase::Holding if m.last_leg() => holding += 1,
+                Phase::Holding => busy += 1,
                 _ => {}
             }
         }
@@ -339,6 +392,7 @@ impl<M: Method> Flight<M> {
             self.events.push_back((now, FlightEvent::TakeOff { drones: ready }));
             return;
         }
+        self.next_legs(now);
         if undecided == 0 && ready == 0 && busy == 0 && holding > 0 {
             for i in 0..self.missions.len() {
                 if self.missions[i].phase() == Phase::Holding {
@@ -347,6 +401,28 @@ impl<M: Method> Flight<M> {
                 }
             }
             self.events.push_back((now, FlightEvent::LandArrived { drones: holding }));
+        }
+    }
+
+    /// Sends drones on to their next legs: each as soon as it has arrived and held
+    /// ([`LegMode::Independent`]), or all at once when every drone flying a leg has arrived
+    /// at it and held, or is at its last goal ([`LegMode::Together`]).
+    fn next_legs(&mut self, now: f64) {
+        let flying = |m: &Mission| matches!(m.phase(), Phase::Flying | Phase::Holding);
+        if self.legs == LegMode::Together {
+            let mut group = self.missions.iter().zip(&self.enabled).filter(|(m, e)| **e && flying(m));
+            let all_there =
+                group.all(|(m, _)| m.leg_done(now) || (m.phase() == Phase::Holding && m.last_leg()));
+            if !all_there {
+                return;
+            }
+        }
+        for i in 0..self.missions.len() {
+            if self.enabled[i] && self.missions[i].next_leg(now) {
+                let m = &self.missions[i];
+                let event = FlightEvent::Leg { drone: i, leg: m.leg(), legs: m.leg_count(), goal: m.goal() };
+                self.events.push_back((now, event));
+            }
         }
     }
 
@@ -389,6 +465,9 @@ impl<M: Method> Flight<M> {
             if self.phases[i] != m.phase() {
                 self.phases[i] = m.phase();
                 if self.enabled[i] {
+                    if let (Phase::Arming, Some(passed)) = (m.phase(), m.preflight_passed()) {
+                        self.events.push_back((now, FlightEvent::Preflight { drone: i, passed }));
+                    }
                     self.events.push_back((now, FlightEvent::Phase { drone: i, phase: m.phase() }));
                 }
             }
@@ -452,7 +531,7 @@ impl<M: Method> Flight<M> {
 
     /// Drone `i`'s horizontal distance to its goal, once Motive has seen it.
     pub fn goal_distance(&self, i: usize) -> Option<f64> {
-        Some((self.poses.latest(i)?.position.xy() - self.goals[i]).norm())
+        Some((self.poses.latest(i)?.position.xy() - self.missions.get(i)?.goal()).norm())
     }
 
     /// Mocap bodies seen that are no drone of the fleet (counted per body per frame).

@@ -75,6 +75,7 @@ pub mod mission;
 mod pace;
 pub mod planning;
 pub mod pose_store;
+pub mod preflight;
 pub mod safety;
 mod schema;
 pub mod status;
@@ -90,7 +91,10 @@ pub use flight::{BodySample, Flight, FlightEvent, Forward, LinkCommand, LinkRepo
 pub use mission::{Mission, MissionCommand, MissionInput, Phase, Refusal};
 pub use pace::Pace;
 pub use planning::{Action, MethodError, Planning, Setpoint, configured_method, method_with_policy};
-pub use pose_store::{Freshness, Pose, PoseRejected, PoseStore, Vec3};
+pub use pose_store::{
+    Freshness, PLAUSIBLE_MARGIN_M, Pose, PoseBounds, PoseRejected, PoseStore, Rejections, Vec3,
+};
+pub use preflight::{DroneStatus, SupervisorRefusal, SupervisorState};
 pub use safety::{DroneTick, HoldReason, LandReason, SafetyEvent, SafetyFilter, Verdict};
 pub use status::{StatusRow, describe_event, render_table};
 pub use summary::{DroneSummary, FlightLog, Summary, SvgError};

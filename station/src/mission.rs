@@ -1,5 +1,5 @@
 //! One drone's mission as a state machine: connect → configure → pose tracked at its start
-//! → arm → wait for the fleet's go → take off → fly the planner → arrived: hold → notify
+//! → pre-flight gates ([`crate::preflight`]) → arm → wait for the fleet's go → take off → fly the planner → arrived: hold → notify
 //! setpoint stop → land → disarm.
 //!
 //! Sans-IO in quinn's shape: the runtime feeds link results with [`Mission::handle_input`],
@@ -18,6 +18,7 @@ use crate::duration::{bounded, bounded_secs};
 
 use crate::fleet::{Drone, Safety};
 use crate::pose_store::{Freshness, Pose};
+use crate::preflight::{DroneStatus, Gates, Passed, Preflight, SupervisorRefusal, Verdict};
 
 /// Climb rate of the high-level takeoff, m/s: gentle enough that the Kalman filter and the
 /// external poses keep up (Crazyswarm2's examples take off at about 0.5 m/s).
@@ -98,6 +99,16 @@ pub enum Refusal {
     /// Its telemetry (battery, supervisor) did not start: no battery failsafe and no
     /// link-silence timer, so it is never armed.
     NoTelemetry,
+    /// Its supervisor will not let it fly.
+    Supervisor(SupervisorRefusal),
+    /// Its battery rests at this voltage (V), below `battery_takeoff_v`.
+    BatteryLow(f64),
+    /// Its Kalman filter did not settle within `connect_timeout_s`; the largest position
+    /// variance of the last sample, m².
+    EstimatorUnsettled(f64),
+    /// Its own position estimate is this far (m) from Motive's pose, more than
+    /// `estimate_tolerance`.
+    EstimateOff(f64),
 }
 
 /// Where a mission is.
@@ -109,6 +120,8 @@ pub enum Phase {
     Configuring,
     /// Waiting for a fresh pose at the start.
     AwaitingPose,
+    /// On its start: waiting for the pre-flight gates (supervisor, battery, estimator).
+    Checking,
     /// Waiting for the motors to arm.
     Arming,
     /// Armed on its start, waiting for [`Mission::take_off`].
@@ -117,7 +130,8 @@ pub enum Phase {
     TakingOff,
     /// Flying the planner's setpoints.
     Flying,
-    /// Arrived; holding at the goal until [`Mission::land`].
+    /// Arrived at its leg's goal; holding there until the fleet sends it on
+    /// ([`Mission::next_leg`]) or, after its last leg, until [`Mission::land`].
     Holding,
     /// Landing in place.
     Landing,
@@ -146,6 +160,14 @@ pub struct Mission {
     land_timeout_s: f64,
     land_duration_s: f64,
     commands: VecDeque<MissionCommand>,
+    /// `None` once [`Mission::skip_preflight`] turned the gates off (a replay).
+    preflight: Option<Preflight>,
+    passed: Option<Passed>,
+    legs: Vec<Vec2>,
+    leg_count: usize,
+    leg: usize,
+    hold_s: f64,
+    arrived_at: f64,
 }
 
 impl Mission {
@@ -164,6 +186,13 @@ impl Mission {
             land_timeout_s: safety.land_timeout_s,
             land_duration_s: 0.0,
             commands,
+            preflight: Some(Preflight::new(Gates::new(safety))),
+            passed: None,
+            legs: if drone.legs.is_empty() { vec![drone.start] } else { drone.legs.clone() },
+            leg_count: drone.leg_count().max(1),
+            leg: 0,
+            hold_s: drone.hold_s,
+            arrived_at: now,
         }
     }
 
@@ -207,7 +236,14 @@ impl Mission {
                 self.enter(Phase::Configuring, now);
                 self.commands.push_back(MissionCommand::Configure);
             }
-            (Phase::Configuring, MissionInput::Configured) => self.enter(Phase::AwaitingPose, now),
+            (Phase::Configuring, MissionInput::Configured) => {
+                // Configuring reset the estimator: only samples from now on tell whether
+                // the filter has converged.
+                if let Some(p) = &mut self.preflight {
+                    p.restart();
+                }
+                self.enter(Phase::AwaitingPose, now);
+            }
             (Phase::Arming, MissionInput::Armed) => self.enter(Phase::Ready, now),
             (Phase::Disarming, MissionInput::Disarmed) => self.enter(Phase::Done, now),
             (Phase::Disarming, MissionInput::LinkLost) => self.enter(Phase::Done, now),
@@ -247,18 +283,55 @@ impl Mission {
         match (self.phase, fresh) {
             (Phase::AwaitingPose, Some(p)) => {
                 let off = (p.position.xy() - self.start).norm();
-                if off <= self.start_tolerance {
+                if off > self.start_tolerance {
+                    self.enter(Phase::Refused(Refusal::NotAtStart(off)), now);
+                } else if self.preflight.is_none() {
                     self.enter(Phase::Arming, now);
                     self.commands.push_back(MissionCommand::Arm);
                 } else {
-                    self.enter(Phase::Refused(Refusal::NotAtStart(off)), now);
+                    self.enter(Phase::Checking, now);
+                    self.check(now, Some(p));
                 }
             }
+            (Phase::Checking, p) => self.check(now, p),
             (Phase::TakingOff, Some(p)) if (p.position.z - self.height).abs() <= TAKEOFF_TOLERANCE => {
                 self.enter(Phase::Flying, now);
             }
             (Phase::Landing, Some(p)) if p.position.z <= LANDED_HEIGHT => self.landed(now),
             _ => {}
+        }
+    }
+
+    /// A telemetry sample (battery, supervisor, estimate): the pre-flight gates read it.
+    pub fn handle_status(&mut self, now: f64, status: &DroneStatus) {
+        if let Some(p) = &mut self.preflight {
+            p.handle_status(now, status);
+        }
+    }
+
+    /// Turns the pre-flight gates off: a drone on its start is armed at once, as before the
+    /// gates existed. For `rpf replay` only, whose drones are simulated or never armed (bench
+    /// mode) and whose Motive is a recording: the gates' verdict there would compare a drone
+    /// with poses of the past, and the recorded flight's own gates already passed.
+    pub fn skip_preflight(&mut self) {
+        self.preflight = None;
+    }
+
+    /// The gates' figures, once the drone passed them.
+    pub fn preflight_passed(&self) -> Option<Passed> {
+        self.passed
+    }
+
+    fn check(&mut self, now: f64, motive: Option<&Pose>) {
+        let Some(preflight) = &self.preflight else { return };
+        match preflight.verdict(now, motive.map(|p| p.position)) {
+            Verdict::Wait => {}
+            Verdict::Pass(passed) => {
+                self.passed = Some(passed);
+                self.enter(Phase::Arming, now);
+                self.commands.push_back(MissionCommand::Arm);
+            }
+            Verdict::Refuse(why) => self.enter(Phase::Refused(why), now),
         }
     }
 
@@ -279,8 +352,46 @@ impl Mission {
     /// The planner reports the drone within r of its goal: hold there.
     pub fn arrived(&mut self, now: f64) {
         if self.phase == Phase::Flying {
+            self.arrived_at = now;
             self.enter(Phase::Holding, now);
         }
+    }
+
+    /// The goal of the leg it flies (or holds at) now, m.
+    pub fn goal(&self) -> Vec2 {
+        self.legs.get(self.leg % self.legs.len().max(1)).copied().unwrap_or(self.start)
+    }
+
+    /// The leg it flies now, 0-based, of [`Mission::leg_count`].
+    pub fn leg(&self) -> usize {
+        self.leg
+    }
+
+    /// How many legs it flies in all.
+    pub fn leg_count(&self) -> usize {
+        self.leg_count
+    }
+
+    /// Whether it is on its last leg (or its only one).
+    pub fn last_leg(&self) -> bool {
+        self.leg + 1 >= self.leg_count
+    }
+
+    /// Whether it has arrived at a leg that is not its last and held there for `hold_s`:
+    /// it may go on ([`Mission::next_leg`]).
+    pub fn leg_done(&self, now: f64) -> bool {
+        self.phase == Phase::Holding && !self.last_leg() && now - self.arrived_at >= self.hold_s
+    }
+
+    /// Sends a drone that [`Mission::leg_done`] on to its next leg; anything else is ignored.
+    /// Returns whether it went.
+    pub fn next_leg(&mut self, now: f64) -> bool {
+        if !self.leg_done(now) {
+            return false;
+        }
+        self.leg += 1;
+        self.enter(Phase::Flying, now);
+        true
     }
 
     /// Land in place (arrival of the fleet, a failsafe, Ctrl-C). A drone still on the
@@ -304,7 +415,11 @@ impl Mission {
                 self.commands.push_back(MissionCommand::Disarm);
                 self.enter(Phase::Refused(Refusal::Cancelled), now);
             }
-            Phase::Connecting | Phase::Configuring | Phase::AwaitingPose | Phase::Arming => {
+            Phase::Connecting
+            | Phase::Configuring
+            | Phase::AwaitingPose
+            | Phase::Checking
+            | Phase::Arming => {
                 self.commands.clear();
                 self.enter(Phase::Refused(Refusal::Cancelled), now);
             }
@@ -323,6 +438,7 @@ impl Mission {
             Phase::Connecting
             | Phase::Configuring
             | Phase::AwaitingPose
+            | Phase::Checking
             | Phase::Arming
             | Phase::Disarming => self.connect_timeout_s,
             Phase::TakingOff => self.takeoff_timeout_s,
@@ -342,6 +458,10 @@ impl Mission {
         }
         match self.phase {
             Phase::AwaitingPose => self.enter(Phase::Refused(Refusal::Untracked), now),
+            Phase::Checking => {
+                let why = self.preflight.as_ref().map_or(Refusal::Timeout, Preflight::timed_out);
+                self.enter(Phase::Refused(why), now);
+            }
             Phase::Connecting | Phase::Configuring | Phase::Arming => {
                 self.commands.clear();
                 self.enter(Phase::Refused(Refusal::Timeout), now);
@@ -364,214 +484,4 @@ impl Mission {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::pose_store::Vec3;
-
-    fn mission() -> (Mission, crate::Fleet) {
-        let fleet = crate::check_str(crate::testkit::BASE, "t.toml").fleet.unwrap();
-        (Mission::new(&fleet.drones[0], &fleet.safety, 0.0), fleet)
-    }
-
-    fn pose(t: f64, x: f64, y: f64, z: f64) -> Pose {
-        Pose { time: t, position: Vec3::new(x, y, z), orientation: None }
-    }
-
-    fn secs(s: f64) -> Duration {
-        Duration::from_secs_f64(s)
-    }
-
-    fn drain(m: &mut Mission) -> Vec<MissionCommand> {
-        std::iter::from_fn(|| m.poll_command()).collect()
-    }
-
-    /// cf1 starts at (-1, -1) and takes off to 1 m.
-    fn to_ready(m: &mut Mission) {
-        assert_eq!(drain(m), [MissionCommand::Connect]);
-        m.handle_input(0.5, MissionInput::Connected);
-        assert_eq!(drain(m), [MissionCommand::Configure]);
-        m.handle_input(1.0, MissionInput::Configured);
-        assert_eq!(m.phase(), Phase::AwaitingPose);
-        m.handle_pose(1.1, Some(&pose(1.1, -1.05, -0.97, 0.03)), Freshness::Fresh);
-        assert_eq!(drain(m), [MissionCommand::Arm]);
-        m.handle_input(1.2, MissionInput::Armed);
-        assert_eq!(m.phase(), Phase::Ready);
-    }
-
-    #[test]
-    fn the_whole_mission_in_order() {
-        let (mut m, _) = mission();
-        to_ready(&mut m);
-        m.take_off(2.0);
-        assert_eq!(drain(&mut m), [MissionCommand::Takeoff { height: 1.0, duration: secs(2.5) }]);
-        m.handle_pose(3.0, Some(&pose(3.0, -1.0, -1.0, 0.5)), Freshness::Fresh);
-        assert_eq!(m.phase(), Phase::TakingOff);
-        m.handle_pose(4.4, Some(&pose(4.4, -1.0, -1.0, 0.95)), Freshness::Fresh);
-        assert!(m.streams_setpoints());
-        m.arrived(10.0);
-        assert_eq!(m.phase(), Phase::Holding);
-        m.land(12.0, 1.0);
-        assert_eq!(
-            drain(&mut m),
-            [MissionCommand::NotifySetpointStop, MissionCommand::Land { duration: secs(1.0 / LAND_SPEED) }]
-        );
-        m.handle_pose(14.0, Some(&pose(14.0, 1.0, 1.0, 0.4)), Freshness::Fresh);
-        assert_eq!(m.phase(), Phase::Landing);
-        m.handle_pose(15.0, Some(&pose(15.0, 1.0, 1.0, 0.04)), Freshness::Fresh);
-        assert_eq!(drain(&mut m), [MissionCommand::Disarm]);
-        m.handle_input(15.2, MissionInput::Disarmed);
-        assert_eq!(m.phase(), Phase::Done);
-        assert!(m.finished() && !m.airborne());
-    }
-
-    #[test]
-    fn takeoff_is_refused_off_the_start_or_untracked() {
-        let (mut m, _) = mission();
-        m.handle_input(0.5, MissionInput::Connected);
-        m.handle_input(1.0, MissionInput::Configured);
-        // A stale pose decides nothing; a fresh one 0.3 m off the start refuses.
-        m.handle_pose(1.1, Some(&pose(0.9, -1.3, -1.0, 0.03)), Freshness::Stale);
-        assert_eq!(m.phase(), Phase::AwaitingPose);
-        m.handle_pose(1.2, Some(&pose(1.2, -1.3, -1.0, 0.03)), Freshness::Fresh);
-        assert!(matches!(m.phase(), Phase::Refused(Refusal::NotAtStart(d)) if (d - 0.3).abs() < 1e-9));
-        m.take_off(2.0);
-        assert!(!drain(&mut m).contains(&MissionCommand::Arm));
-        let (mut m, f) = mission();
-        m.handle_input(0.5, MissionInput::Connected);
-        m.handle_input(1.0, MissionInput::Configured);
-        assert_eq!(m.poll_timeout(), Some(1.0 + f.safety.connect_timeout_s));
-        m.handle_timeout(5.0, Freshness::Never, None);
-        assert_eq!(m.phase(), Phase::AwaitingPose);
-        m.handle_timeout(11.0, Freshness::Never, None);
-        assert_eq!(m.phase(), Phase::Refused(Refusal::Untracked));
-    }
-
-    #[test]
-    fn a_takeoff_that_never_reaches_its_height_lands() {
-        let (mut m, f) = mission();
-        to_ready(&mut m);
-        m.take_off(2.0);
-        drain(&mut m);
-        m.handle_timeout(2.0 + f.safety.takeoff_timeout_s, Freshness::Fresh, Some(0.3));
-        assert_eq!(m.phase(), Phase::Landing);
-        // No NotifySetpointStop: nothing was streamed yet.
-        assert_eq!(drain(&mut m), [MissionCommand::Land { duration: secs(1.0) }]);
-    }
-
-    #[test]
-    fn a_landing_without_poses_ends_by_its_duration_and_with_poses_times_out() {
-        let (mut m, f) = mission();
-        to_ready(&mut m);
-        m.take_off(2.0);
-        m.handle_pose(4.0, Some(&pose(4.0, -1.0, -1.0, 1.0)), Freshness::Fresh);
-        m.land(5.0, 1.0);
-        drain(&mut m);
-        let lands_by = 5.0 + 1.0 / LAND_SPEED + 1.0;
-        assert_eq!(m.poll_timeout(), Some(lands_by));
-        m.handle_timeout(lands_by, Freshness::Lost, Some(1.0));
-        assert_eq!(drain(&mut m), [MissionCommand::Disarm]);
-        let (mut m, _) = mission();
-        to_ready(&mut m);
-        m.take_off(2.0);
-        m.handle_pose(4.0, Some(&pose(4.0, -1.0, -1.0, 1.0)), Freshness::Fresh);
-        m.land(5.0, 1.0);
-        m.handle_timeout(lands_by, Freshness::Fresh, Some(0.8));
-        assert_eq!(m.phase(), Phase::Landing);
-        m.handle_timeout(5.0 + f.safety.land_timeout_s, Freshness::Fresh, Some(0.8));
-        assert_eq!(m.phase(), Phase::LandTimeout);
-    }
-
-    #[test]
-    fn link_loss_refuses_on_the_ground_and_is_reported_in_the_air() {
-        let (mut m, _) = mission();
-        m.handle_input(0.5, MissionInput::LinkLost);
-        assert_eq!(m.phase(), Phase::Refused(Refusal::LinkLost));
-        let (mut m, _) = mission();
-        to_ready(&mut m);
-        m.take_off(2.0);
-        m.handle_pose(4.0, Some(&pose(4.0, -1.0, -1.0, 1.0)), Freshness::Fresh);
-        m.handle_input(5.0, MissionInput::LinkLost);
-        assert_eq!(m.phase(), Phase::LinkLost);
-        assert!(m.airborne() && m.finished());
-        assert_eq!(m.poll_command(), None);
-    }
-
-    /// A drone whose telemetry did not start is never armed: no Arm command follows, and
-    /// its pose at the start changes nothing (issue 16).
-    #[test]
-    fn a_drone_without_telemetry_is_refused_before_arming() {
-        let (mut m, _) = mission();
-        assert_eq!(drain(&mut m), [MissionCommand::Connect]);
-        m.handle_input(0.5, MissionInput::NoTelemetry);
-        assert_eq!(m.phase(), Phase::Refused(Refusal::NoTelemetry));
-        assert!(m.finished() && !m.airborne());
-        m.handle_input(0.6, MissionInput::Connected);
-        m.handle_pose(1.1, Some(&pose(1.1, -1.0, -1.0, 0.03)), Freshness::Fresh);
-        m.take_off(2.0);
-        assert_eq!(drain(&mut m), []);
-        assert_eq!(m.phase().to_string(), "refused: telemetry did not start");
-        // Later than that it still never flies: armed and ready, it disarms; in the air, it lands.
-        let (mut m, _) = mission();
-        to_ready(&mut m);
-        m.handle_input(1.5, MissionInput::NoTelemetry);
-        assert_eq!(m.phase(), Phase::Refused(Refusal::NoTelemetry));
-        assert_eq!(drain(&mut m), [MissionCommand::Disarm]);
-        let (mut m, _) = mission();
-        to_ready(&mut m);
-        m.take_off(2.0);
-        drain(&mut m);
-        m.handle_input(2.5, MissionInput::NoTelemetry);
-        assert_eq!(m.phase(), Phase::Landing);
-        assert!(matches!(drain(&mut m)[..], [MissionCommand::Land { .. }]));
-    }
-
-    /// A spoofed or glitched Motive height (issue 16: z = 1e25 m) lands within
-    /// `land_timeout_s`, and no height makes a duration that panics.
-    #[test]
-    fn a_huge_height_lands_within_the_timeout() {
-        for height in [1e25, f64::MAX, f64::INFINITY, f64::NAN, -1e25] {
-            let (mut m, f) = mission();
-            to_ready(&mut m);
-            m.take_off(2.0);
-            m.handle_pose(4.0, Some(&pose(4.0, -1.0, -1.0, 1.0)), Freshness::Fresh);
-            drain(&mut m);
-            m.land(5.0, height);
-            let land = drain(&mut m).into_iter().find_map(|c| match c {
-                MissionCommand::Land { duration } => Some(duration),
-                _ => None,
-            });
-            let limit = f.safety.land_timeout_s;
-            assert!(land.is_some_and(|d| d.as_secs_f64() + LAND_GRACE_S <= limit), "{height}: {land:?}");
-            assert!(m.poll_timeout().is_some_and(|t| t <= 5.0 + limit), "{height}");
-            // Without poses it counts as landed by its deadline; with them it times out.
-            let deadline = m.poll_timeout().unwrap_or(f64::INFINITY);
-            m.handle_timeout(deadline, Freshness::Lost, None);
-            assert_eq!(m.phase(), Phase::Disarming, "{height}");
-        }
-        // A takeoff to a height no fleet file allows is bounded by its timeout too.
-        let (_, fleet) = mission();
-        let mut drone = fleet.drones[0].clone();
-        drone.takeoff_height = 1e25;
-        let mut m = Mission::new(&drone, &fleet.safety, 0.0);
-        to_ready(&mut m);
-        m.take_off(2.0);
-        let takeoff = drain(&mut m);
-        let limit = secs(fleet.safety.takeoff_timeout_s);
-        assert!(
-            matches!(takeoff[..], [MissionCommand::Takeoff { duration, .. }] if duration <= limit),
-            "{takeoff:?}"
-        );
-    }
-
-    #[test]
-    fn landing_before_takeoff_cancels() {
-        let (mut m, _) = mission();
-        to_ready(&mut m);
-        m.land(1.5, 0.0);
-        assert_eq!(m.phase(), Phase::Refused(Refusal::Cancelled));
-        assert_eq!(drain(&mut m), [MissionCommand::Disarm]);
-        let (mut m, _) = mission();
-        m.handle_timeout(0.0 + 10.0, Freshness::Never, None);
-        assert_eq!(m.phase(), Phase::Refused(Refusal::Timeout));
-    }
-}
+mod tests;

@@ -21,7 +21,8 @@
 //!   methods; ORCA allocates inside `dodgy_2d`.
 //!
 //! ```
-//! use rpf_station::{Action, Fleet, Mission, MissionInput, Planning, Pose, PoseStore, Vec3};
+//! use rpf_station::{Action, DroneStatus, Fleet, Mission, MissionInput, Planning, Pose, PoseStore};
+//! use rpf_station::{SupervisorState, Vec3};
 //!
 //! let fleet = Fleet::from_toml(r#"
 //! [mocap]
@@ -50,11 +51,21 @@
 //! // The link and Motive take the mission to `Flying`.
 //! missions[0].handle_input(0.1, MissionInput::Connected);
 //! missions[0].handle_input(0.2, MissionInput::Configured);
-//! seen(&mut poses, 0.3, 0.03)?;
-//! missions[0].handle_pose(0.3, poses.latest(0), poses.freshness(0, 0.3));
-//! missions[0].handle_input(0.4, MissionInput::Armed);
-//! missions[0].take_off(0.5);
-//! planning.tick(0.5, &poses, &mut missions, &[Some(4.1)]);
+//! // The pre-flight gates: a settled filter on Motive's pose for a second, a good battery.
+//! let estimate = Vec3::new(-1.0, 0.0, 0.03);
+//! let status = DroneStatus {
+//!     battery_v: 4.1,
+//!     estimate,
+//!     position_variance_m2: [1e-5; 3],
+//!     supervisor: SupervisorState::READY,
+//! };
+//! missions[0].handle_status(0.2, &status);
+//! missions[0].handle_status(1.3, &status);
+//! seen(&mut poses, 1.3, 0.03)?;
+//! missions[0].handle_pose(1.3, poses.latest(0), poses.freshness(0, 1.3));
+//! missions[0].handle_input(1.4, MissionInput::Armed);
+//! missions[0].take_off(1.5);
+//! planning.tick(1.5, &poses, &mut missions, &[Some(4.1)]);
 //! assert_eq!(planning.action(0), Action::Idle); // the high-level takeoff flies itself
 //! seen(&mut poses, 3.0, 1.0)?;
 //! missions[0].handle_pose(3.0, poses.latest(0), poses.freshness(0, 3.0));
@@ -313,7 +324,7 @@ impl<M: Method> Planning<M> {
         let memory = fleet
             .drones
             .iter()
-            .map(|d| Memory { heading: RobotState::facing(d.start, d.goal).heading, last: None })
+            .map(|d| Memory { heading: RobotState::facing(d.start, d.goal()).heading, last: None })
             .collect();
         // The filter emits at most two events per drone (a battery warning and a hold or a
         // landing) and one per pair: with this capacity the event buffer never grows.
@@ -326,7 +337,7 @@ impl<M: Method> Planning<M> {
             lead_s: fleet.planner.lookahead_s.max(1.0 / fleet.planner.rate_hz),
             tick_s: 1.0 / fleet.planner.rate_hz,
             obstacles: fleet.arena.planner_obstacles(),
-            goals: fleet.drones.iter().map(|d| d.goal).collect(),
+            goals: fleet.drones.iter().map(|d| d.goal()).collect(),
             heights: fleet.drones.iter().map(|d| d.takeoff_height).collect(),
             starts: fleet.drones.iter().map(|d| d.start).collect(),
             memory,
@@ -411,7 +422,7 @@ impl<M: Method> Planning<M> {
             });
             self.robot_ids.push(i);
             let planned = self.roles[i] == Role::Flying;
-            self.robot_goals.push(if planned { self.goals[i] } else { position });
+            self.robot_goals.push(if planned { mission.goal() } else { position });
         }
         self.commands.clear();
         self.commands.extend(self.robots.iter().map(Command::hold));

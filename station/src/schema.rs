@@ -107,6 +107,7 @@ pub(crate) struct PlannerSpec {
     pub gains: Opt<String>,
     pub correlation_s: Opt<f64>,
     pub seed: Opt<u64>,
+    pub legs: Opt<String>,
 }
 
 /// `[safety]`.
@@ -121,6 +122,9 @@ pub(crate) struct SafetySpec {
     pub geofence_margin: Opt<f64>,
     pub min_separation: Opt<f64>,
     pub tracking_margin: Opt<f64>,
+    pub battery_takeoff_v: Opt<f64>,
+    pub estimate_tolerance: Opt<f64>,
+    pub kalman_variance_m2: Opt<f64>,
     pub connect_timeout_s: Opt<f64>,
     pub takeoff_timeout_s: Opt<f64>,
     pub land_timeout_s: Opt<f64>,
@@ -134,6 +138,8 @@ pub(crate) struct DefaultsSpec {
     pub start_tolerance: Opt<f64>,
     pub log_rate_hz: Opt<f64>,
     pub status_rate_hz: Opt<f64>,
+    pub hold_s: Opt<f64>,
+    pub repeat: Opt<i64>,
 }
 
 /// A Motive rigid body, by the name in Motive's Assets pane or by its streaming id.
@@ -183,7 +189,10 @@ pub(crate) struct DroneSpec {
     pub uri: Spanned<String>,
     pub rigid_body: Opt<RigidBody>,
     pub start: Spanned<[f64; 2]>,
-    pub goal: Spanned<[f64; 2]>,
+    pub goal: Opt<[f64; 2]>,
+    pub goals: Opt<Vec<Spanned<[f64; 2]>>>,
+    pub hold_s: Opt<f64>,
+    pub repeat: Opt<i64>,
     pub enabled: Opt<bool>,
     pub takeoff_height: Opt<f64>,
     pub start_tolerance: Opt<f64>,
@@ -434,7 +443,7 @@ mod tests {
         assert_eq!(line, 10);
         assert!(msg.contains("invalid type"), "{msg}");
         let (line, msg) = one_error(&edit("goal = [1.0, 1.0]\n", ""));
-        assert!(msg.contains("missing field `goal`"), "{msg}");
+        assert!(msg.contains("needs a `goal` (or a list of `goals`)"), "{msg}");
         assert!((21..=25).contains(&line), "line {line}");
         let (line, msg) = one_error(&edit("radius = 0.3", "radius = 0.3, height = 2.0"));
         assert_eq!(line, 16);

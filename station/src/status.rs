@@ -45,6 +45,7 @@ use std::fmt::{self, Write as _};
 
 use crate::mission::{Phase, Refusal};
 use crate::pose_store::Vec3;
+use crate::preflight::SupervisorRefusal;
 use crate::safety::{HoldReason, LandReason, SafetyEvent};
 
 /// One drone's line of the live status.
@@ -66,6 +67,9 @@ pub struct StatusRow<'a> {
     pub pose_age_s: Option<f64>,
     /// The planner's gains (η, λ) this tick.
     pub gains: Option<(f64, f64)>,
+    /// The leg it is on (0-based) and how many it flies, for a drone of several legs:
+    /// its state reads "flying 2/3".
+    pub leg: Option<(usize, usize)>,
 }
 
 impl<'a> StatusRow<'a> {
@@ -80,6 +84,7 @@ impl<'a> StatusRow<'a> {
             link_quality: None,
             pose_age_s: None,
             gains: None,
+            leg: None,
         }
     }
 }
@@ -109,7 +114,10 @@ fn cells(row: &StatusRow<'_>) -> [String; 11] {
     let coord = |i: usize| or_dash(row.position.map(|p| format!("{:.2}", p[i])));
     [
         row.name.to_owned(),
-        row.phase.to_string(),
+        match row.leg {
+            Some((k, n)) if n > 1 => format!("{} {}/{n}", row.phase, k + 1),
+            _ => row.phase.to_string(),
+        },
         coord(0),
         coord(1),
         coord(2),
@@ -175,6 +183,7 @@ impl fmt::Display for Phase {
             Phase::Connecting => "connecting",
             Phase::Configuring => "configuring",
             Phase::AwaitingPose => "awaiting pose",
+            Phase::Checking => "pre-flight checks",
             Phase::Arming => "arming",
             Phase::Ready => "ready",
             Phase::TakingOff => "taking off",
@@ -200,7 +209,30 @@ impl fmt::Display for Refusal {
             Refusal::NotAtStart(d) => write!(f, "not at its start ({d:.2} m)"),
             Refusal::Cancelled => f.write_str("cancelled"),
             Refusal::NoTelemetry => f.write_str("telemetry did not start"),
+            Refusal::Supervisor(why) => write!(f, "supervisor: {why}"),
+            Refusal::BatteryLow(v) => write!(f, "battery {v:.2} V, below battery_takeoff_v"),
+            Refusal::EstimatorUnsettled(v) => {
+                write!(
+                    f,
+                    "estimator did not converge (position variance {v:.1e} m², above kalman_variance_m2)"
+                )
+            }
+            Refusal::EstimateOff(d) => {
+                write!(f, "its estimate is {d:.2} m from Motive's pose (above estimate_tolerance)")
+            }
         }
+    }
+}
+
+/// What the supervisor said, in a few words.
+impl fmt::Display for SupervisorRefusal {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            SupervisorRefusal::Locked => "locked (reboot it)",
+            SupervisorRefusal::Crashed => "crashed (needs a recovery)",
+            SupervisorRefusal::Tumbled => "tumbled",
+            SupervisorRefusal::CannotArm => "cannot be armed",
+        })
     }
 }
 
@@ -298,6 +330,15 @@ mod tests {
         assert_eq!(Phase::LandTimeout.to_string(), "land timeout");
         assert_eq!(LandReason::BatteryCritical.to_string(), "battery critical");
         assert_eq!(HoldReason::NonFinite.to_string(), "non-finite setpoint");
+        assert_eq!(
+            Phase::Refused(Refusal::Supervisor(SupervisorRefusal::Tumbled)).to_string(),
+            "refused: supervisor: tumbled"
+        );
+        assert_eq!(Phase::Checking.to_string(), "pre-flight checks");
+        // A drone of several legs says which it is on; one of a single leg does not.
+        let leg = |leg| cells(&StatusRow { leg, ..StatusRow::new("cf1", Phase::Flying) })[1].clone();
+        assert_eq!(leg(Some((1, 3))), "flying 2/3");
+        assert_eq!(leg(Some((0, 1))), "flying");
     }
 
     #[test]

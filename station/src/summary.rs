@@ -76,6 +76,18 @@ struct Track {
     arrived: bool,
     min_separation: Option<f64>,
     position: Option<Vec3>,
+    /// The goal of each leg and how many legs in all.
+    goals: Vec<Vec2>,
+    leg_count: usize,
+    /// The legs begun so far.
+    legs: Vec<LegTrack>,
+}
+
+/// One leg of a drone's mission so far.
+#[derive(Clone, Copy, Debug, Default)]
+struct LegTrack {
+    arrived_at: Option<f64>,
+    flying_distance: f64,
 }
 
 /// The measurements of a flight, accumulated tick by tick ([`FlightLog::observe`]).
@@ -114,6 +126,9 @@ impl FlightLog {
                 arrived: false,
                 min_separation: None,
                 position: None,
+                goals: d.legs.clone(),
+                leg_count: d.leg_count().max(1),
+                legs: Vec::with_capacity(d.legs.len().min(64)),
             })
             .collect();
         FlightLog {
@@ -130,18 +145,25 @@ impl FlightLog {
     }
 
     /// One tick at `now` (station clock, s): every drone's latest mocap position (`None`
-    /// until Motive has seen it) and its mission's phase after the tick.
+    /// until Motive has seen it), its mission's phase after the tick and the leg it is on
+    /// (0-based, [`crate::Mission::leg`]).
     ///
     /// # Panics
-    /// If `positions` or `phases` is not as long as the fleet.
-    pub fn observe(&mut self, now: f64, positions: &[Option<Vec3>], phases: &[Phase]) {
+    /// If `positions`, `phases` or `legs` is not as long as the fleet.
+    pub fn observe(&mut self, now: f64, positions: &[Option<Vec3>], phases: &[Phase], legs: &[usize]) {
         let n = self.tracks.len();
-        assert!(positions.len() == n && phases.len() == n, "one position and phase per drone of the fleet");
+        assert!(
+            positions.len() == n && phases.len() == n && legs.len() == n,
+            "one position, phase and leg per drone of the fleet"
+        );
         let dt = self.now.map(|t| now - t);
-        self.first.get_or_insert(now);
+        let first = *self.first.get_or_insert(now);
         self.now = Some(now);
-        for (track, (&position, &phase)) in self.tracks.iter_mut().zip(positions.iter().zip(phases)) {
+        for (track, ((&position, &phase), &leg)) in
+            self.tracks.iter_mut().zip(positions.iter().zip(phases).zip(legs))
+        {
             track.step(dt, position, phase);
+            track.leg(now - first, phase, leg);
         }
         self.separations(positions, phases);
     }
@@ -197,6 +219,7 @@ impl FlightLog {
                 smoothness: (t.moving_steps > 0).then(|| t.turning / t.moving_steps as f64),
                 min_separation_m: t.min_separation,
                 final_position: t.position.map(|p| [p.x, p.y, p.z]),
+                legs: t.leg_summaries(),
             })
             .collect();
         let flown: Vec<f64> = self.tracks.iter().filter(|t| t.flew).map(|t| t.flying_distance).collect();
@@ -210,6 +233,7 @@ impl FlightLog {
             mean_flying_distance_m: mean(&flown),
             mean_smoothness: mean(&smooth),
             recording: None,
+            recorded: None,
             drones,
         }
     }
@@ -224,13 +248,46 @@ impl FlightLog {
 }
 
 impl Track {
+    /// Leg bookkeeping at `t` s into the flight: a new leg begins when the mission's leg
+    /// index moves on; a leg is arrived at when the drone first holds on it; the flying
+    /// distance of this tick's step (already added by [`Track::step`]) goes to the leg.
+    fn leg(&mut self, t: f64, phase: Phase, leg: usize) {
+        if !matches!(phase, Phase::Flying | Phase::Holding) && self.legs.is_empty() {
+            return;
+        }
+        while self.legs.len() <= leg {
+            self.legs.push(LegTrack::default());
+        }
+        let flown = self.flying_distance - self.legs.iter().map(|l| l.flying_distance).sum::<f64>();
+        if let Some(current) = self.legs.get_mut(leg) {
+            current.flying_distance += flown.max(0.0);
+            if phase == Phase::Holding && current.arrived_at.is_none() {
+                current.arrived_at = Some(t);
+            }
+        }
+        self.arrived |= phase == Phase::Holding && leg + 1 >= self.leg_count;
+    }
+
+    fn leg_summaries(&self) -> Vec<LegSummary> {
+        if self.leg_count <= 1 {
+            return Vec::new();
+        }
+        self.legs
+            .iter()
+            .enumerate()
+            .map(|(k, l)| {
+                let g = self.goals.get(k % self.goals.len().max(1)).copied().unwrap_or_else(Vec2::zeros);
+                LegSummary { goal: [g.x, g.y], arrived_s: l.arrived_at, flying_distance_m: l.flying_distance }
+            })
+            .collect()
+    }
+
     /// The step from the previous tick (`dt` s ago, `None` at the first tick) to this one.
     fn step(&mut self, dt: Option<f64>, position: Option<Vec3>, phase: Phase) {
         let last = self.last.take();
         if position.is_some() {
             self.position = position;
         }
-        self.arrived |= phase == Phase::Holding;
         self.flew |= phase == Phase::Flying;
         let Some(p) = position else { return };
         self.last = Some((p, phase));
@@ -278,7 +335,12 @@ fn outcome(enabled: bool, phase: Phase, arrived: bool) -> String {
         Phase::LandTimeout => "landing timed out".to_owned(),
         Phase::Refused(_) => phase.to_string(),
         Phase::TakingOff | Phase::Flying | Phase::Holding | Phase::Landing => format!("still {phase}"),
-        Phase::Connecting | Phase::Configuring | Phase::AwaitingPose | Phase::Arming | Phase::Ready => {
+        Phase::Connecting
+        | Phase::Configuring
+        | Phase::AwaitingPose
+        | Phase::Checking
+        | Phase::Arming
+        | Phase::Ready => {
             format!("ended while {phase}")
         }
     }
@@ -305,6 +367,23 @@ pub struct Summary {
     pub mean_smoothness: Option<f64>,
     /// Where the flight was recorded (set by the caller).
     pub recording: Option<String>,
+    /// What the station handed to the recording, by kind (set by the caller): a reader of
+    /// the file checks it holds them all (docs/recording.md, "Nothing lost").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recorded: Option<RecordedCounts>,
+}
+
+/// Counts of the records a flight handed to its recording.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RecordedCounts {
+    /// Planner ticks.
+    pub ticks: u64,
+    /// Setpoints (fly and hold actions).
+    pub setpoints: u64,
+    /// CRTP packets sent to drones and broadcasts on radios.
+    pub crtp_packets: u64,
+    /// Raw NatNet datagrams.
+    pub datagrams: u64,
 }
 
 /// One drone's part of a [`Summary`].
@@ -331,6 +410,20 @@ pub struct DroneSummary {
     pub min_separation_m: Option<f64>,
     /// Its last mocap position, m.
     pub final_position: Option<[f64; 3]>,
+    /// Each leg begun, for a drone of several (`goals`, `repeat`); empty for one goal.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub legs: Vec<LegSummary>,
+}
+
+/// One leg of a drone's mission.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LegSummary {
+    /// Its goal, m.
+    pub goal: [f64; 2],
+    /// When the drone arrived, s from the flight's first tick; `None` if it never did.
+    pub arrived_s: Option<f64>,
+    /// Horizontal distance flown by the planner on it, m.
+    pub flying_distance_m: f64,
 }
 
 impl fmt::Display for Summary {
@@ -368,6 +461,17 @@ impl fmt::Display for Summary {
                     write!(f, "  sep {m:.2} m")?;
                 }
                 writeln!(f)?;
+                for (k, leg) in d.legs.iter().enumerate() {
+                    let [x, y] = leg.goal;
+                    let at =
+                        leg.arrived_s.map_or("not arrived".to_owned(), |t| format!("arrived at {t:.1} s"));
+                    writeln!(
+                        f,
+                        "    leg {} to ({x:.2}, {y:.2}): {at}, {:.2} m flying",
+                        k + 1,
+                        leg.flying_distance_m
+                    )?;
+                }
             } else {
                 writeln!(f, "{}", line.trim_end())?;
             }

@@ -227,9 +227,9 @@ fn crossing(method: &str) -> rpf_station::Fleet {
     fleet.arena.obstacles.clear();
     fleet.drones.truncate(2);
     fleet.drones[0].start = Vec2::new(-1.4, 0.0);
-    fleet.drones[0].goal = Vec2::new(1.4, 0.0);
+    fleet.drones[0].legs = vec![Vec2::new(1.4, 0.0)];
     fleet.drones[1].start = Vec2::new(0.0, 0.05);
-    fleet.drones[1].goal = Vec2::new(0.0, 0.05);
+    fleet.drones[1].legs = vec![Vec2::new(0.0, 0.05)];
     fleet
 }
 

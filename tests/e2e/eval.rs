@@ -264,7 +264,7 @@ fn the_lab_6_scenario_is_the_default_fleet() {
     let rpf_sim::scenario::RobotsSpec::List { robots } = &scenario.robots else {
         panic!("lab-6 lists its robots: {:?}", scenario.robots)
     };
-    let fleet_legs: Vec<_> = fleet.enabled().map(|d| (d.start, d.goal)).collect();
+    let fleet_legs: Vec<_> = fleet.enabled().map(|d| (d.start, d.goal())).collect();
     let scenario_legs: Vec<_> = robots
         .iter()
         .map(|r| {

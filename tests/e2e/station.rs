@@ -231,6 +231,102 @@ fn a_panicking_drone_task_is_reported_as_a_lost_link_and_the_others_land() {
     assert!(z < 0.1, "cf2 is still {z} m up: {s:#}");
 }
 
+/// A fleet of many legs flies every leg together and lands; the summary lists each leg
+/// with its arrival, and the log each departure.
+#[test]
+fn a_fleet_with_three_legs_each_flies_every_leg_and_the_summary_lists_them() {
+    let dir = tempfile::tempdir().unwrap();
+    // Swap, swap back, swap again, together, holding a second at each goal.
+    let fleet = super::default_fleet_with_legs(dir.path(), "legs.toml", |goal, start| {
+        format!("goals = [{goal}, {start}, {goal}]\nhold_s = 1.0\n")
+    });
+    let summary_path = dir.path().join("summary.json");
+    let args = [
+        "sim",
+        fleet.to_str().unwrap(),
+        "--no-record",
+        "--summary",
+        summary_path.to_str().unwrap(),
+        "--speed",
+        "4",
+        "--time-limit",
+        "150",
+    ];
+    let (status, log) = Running::start(dir.path(), &args).wait(Duration::from_secs(150));
+    assert_eq!(status.code(), Some(0), "{log}");
+    let s = summary(&summary_path);
+    assert_eq!(s["arrived"], 6, "{s:#}");
+    assert_eq!(s["landed"], 6, "{s:#}");
+    assert_eq!(s["collisions"], 0, "{s:#}");
+    for d in ["cf1", "cf2", "cf3", "cf4", "cf5", "cf6"] {
+        let legs = drone(&s, d)["legs"].as_array().unwrap_or_else(|| panic!("{d}: no legs: {s:#}"));
+        assert_eq!(legs.len(), 3, "{d}: {s:#}");
+        let times: Vec<f64> = legs.iter().map(|l| l["arrived_s"].as_f64().expect("arrived")).collect();
+        assert!(times.windows(2).all(|w| w[0] < w[1]), "{d}: {times:?}");
+        assert!(legs.iter().all(|l| l["flying_distance_m"].as_f64().unwrap() > 1.0), "{d}: {s:#}");
+        for leg in [2, 3] {
+            assert!(log.contains(&format!("{d}: leg {leg} of 3, to (")), "{d} leg {leg}: {log}");
+        }
+    }
+    // Together: nobody left for leg 2 before the last drone arrived at leg 1 and held 1 s.
+    let last_first = ["cf1", "cf2", "cf3", "cf4", "cf5", "cf6"]
+        .iter()
+        .map(|d| drone(&s, d)["legs"][0]["arrived_s"].as_f64().unwrap())
+        .fold(0.0, f64::max);
+    let first_second = ["cf1", "cf2", "cf3", "cf4", "cf5", "cf6"]
+        .iter()
+        .map(|d| drone(&s, d)["legs"][1]["arrived_s"].as_f64().unwrap())
+        .fold(f64::INFINITY, f64::min);
+    assert!(first_second > last_first + 1.0, "{last_first} {first_second}");
+}
+
+/// Each pre-flight gate refuses its injected failure before arming, with the reason, and
+/// the drone that passes them flies (docs/failsafes.md, "pre-flight gates").
+#[test]
+fn each_preflight_gate_refuses_its_injected_failure_and_the_others_fly() {
+    let dir = tempfile::tempdir().unwrap();
+    let faults = [
+        "--no-poses",
+        "cf1",
+        "--estimate-bias",
+        "cf2:0.5,0",
+        "--battery-charge",
+        "cf3:0.3",
+        "--tumbled",
+        "cf4",
+        "--locked",
+        "cf5",
+    ];
+    let mut args = vec!["--no-record"];
+    args.extend_from_slice(&faults);
+    let run = sim(dir.path(), &args);
+    let (status, log) = run.wait(Duration::from_secs(120));
+    // Refusals: the flight did not do what it was asked, exit 1 (docs/station.md).
+    assert_eq!(status.code(), Some(1), "{log}");
+    let s = summary(&dir.path().join("summary.json"));
+    let outcome = |d: &str| drone(&s, d)["outcome"].as_str().unwrap_or_default().to_owned();
+    for (d, why) in [
+        ("cf1", "refused: estimator did not converge"),
+        ("cf2", "refused: its estimate is 0.50 m from Motive's pose"),
+        ("cf3", "below battery_takeoff_v"),
+        ("cf4", "refused: supervisor: tumbled"),
+        ("cf5", "refused: supervisor: locked"),
+    ] {
+        assert!(outcome(d).contains(why), "{d}: {} ({why}): {s:#}", outcome(d));
+        assert!(log.contains(&format!("{d}: refused: ")), "{d} logged: {log}");
+        for phase in ["arming", "ready", "taking off"] {
+            assert!(!log.contains(&format!("{d}: {phase}")), "{d} reached {phase}: {log}");
+        }
+        assert_eq!(drone(&s, d)["landed"], false, "{s:#}");
+    }
+    assert!(outcome("cf3").starts_with("refused: battery 3."), "{s:#}");
+    // cf6 passes, logs what the gates read, and flies.
+    assert!(log.contains("cf6: pre-flight checks passed: battery 4."), "{log}");
+    assert_eq!(drone(&s, "cf6")["landed"], true, "{s:#}");
+    assert!(drone(&s, "cf6")["flying_distance_m"].as_f64().unwrap() > 1.0, "{s:#}");
+    assert_eq!(s["collisions"], 0, "{s:#}");
+}
+
 #[test]
 fn a_drone_whose_telemetry_cannot_start_is_never_armed_and_the_others_fly() {
     let dir = tempfile::tempdir().unwrap();

@@ -26,20 +26,43 @@ pub fn compress(q_xyzw: [f32; 4]) -> u32 {
         }
     }
     let negate = q[largest] < 0.0;
-    // Seeded with the index, which three 10-bit shifts carry up to bits 31..30.
-    let mut packed = largest as u32;
-    for (i, &c) in q.iter().enumerate() {
-        if i == largest {
-            continue;
-        }
-        let negative = (c < 0.0) != negate;
+    let mut fields = [0u32; 3];
+    let kept = (0..4).filter(|&i| i != largest);
+    for (field, i) in fields.iter_mut().zip(kept) {
+        let c = q[i];
+        // The sign bit of −0 too (a `< 0` test would drop it): the −0 that a negated zero
+        // component decodes to then re-encodes to the word it came from.
+        let negative = c.is_sign_negative() != negate;
         let magnitude = ((511.0 * c.abs() / FRAC_1_SQRT_2).round() as u32).min(511);
-        packed = (packed << 10) | (u32::from(negative) << 9) | magnitude;
+        *field = (u32::from(negative) << 9) | magnitude;
     }
-    packed
+    // Near a tie a kept component rounds up past the dropped one as the decoder rebuilds it
+    // from the other three, and the word would not survive a round trip (its re-encoding
+    // drops the other component, and that word's re-encoding this one; found by
+    // link/tests/fuzz_decode.rs). Round such a component down instead, a step at a time,
+    // until the dropped one comes back the largest: a word the firmware's `quatcompress`
+    // would round the other way, within one quantisation step of the same rotation.
+    loop {
+        let packed = fields.iter().fold(largest as u32, |p, f| (p << 10) | f);
+        let back = decompress(packed);
+        let over = (0..3).find(|&k| {
+            let i = if k < largest { k } else { k + 1 };
+            back[i].abs() > back[largest] && fields[k] & 0x1FF > 0
+        });
+        match over {
+            Some(k) => fields[k] -= 1,
+            None => return packed,
+        }
+    }
 }
 
 /// Inverts [`compress`], returning `[x, y, z, w]` with the dropped component positive.
+///
+/// Always a unit quaternion. A word [`compress`] never makes, whose three fields' squares
+/// sum past 1 (up to 1.5: each field reaches √½), is scaled back onto the unit sphere with
+/// the dropped component 0: no rotation has that word, and before this it decoded to a
+/// quaternion longer than 1 whose re-encoding did not settle (found by
+/// `link/tests/fuzz_decode.rs`, docs/fuzzing.md).
 pub fn decompress(packed: u32) -> [f32; 4] {
     let largest = (packed >> 30) as usize;
     let mut q = [0.0f32; 4];
@@ -55,7 +78,11 @@ pub fn decompress(packed: u32) -> [f32; 4] {
         *slot = if field & 0x200 != 0 { -magnitude } else { magnitude };
         sum_squares += magnitude * magnitude;
     }
-    q[largest] = (1.0 - sum_squares).max(0.0).sqrt();
+    if sum_squares > 1.0 {
+        let norm = sum_squares.sqrt();
+        return q.map(|c| c / norm);
+    }
+    q[largest] = (1.0 - sum_squares).sqrt();
     q
 }
 
@@ -82,7 +109,33 @@ mod tests {
         assert!((q[2] + 0.5).abs() < 2e-3, "{q:?}");
     }
 
+    /// Fuzz regression (link/tests/fuzz_decode.rs, `every_shape_with_every_word`): the
+    /// packed-pose word 0x2007_1152 drops x but keeps y = 0.6255, and x comes back as 0.6245:
+    /// its re-encoding dropped y instead, and that word re-encoded to a third. Words whose
+    /// fields' squares pass 1 decoded to quaternions longer than 1.
+    #[test]
+    fn fuzz_a_word_compress_never_makes_decodes_to_a_unit_quaternion() {
+        for word in [0x2007_1152, 0x9C48_0152, 0x1FF7_FDFF, 0xFFFF_FFFF, 0x7FFF_FFFF] {
+            let q = decompress(word);
+            let norm = q.iter().map(|c| c * c).sum::<f32>().sqrt();
+            assert!((norm - 1.0).abs() < 1e-6, "{word:#x}: {q:?}");
+            let once = compress(q);
+            assert_eq!(compress(decompress(once)), once, "{word:#x}");
+        }
+    }
+
     proptest! {
+        /// Any word decodes to a unit quaternion, and one round trip reaches a word that
+        /// round-trips to itself (what the codec's re-encoding property needs).
+        #[test]
+        fn any_word_decodes_to_a_unit_quaternion_and_settles(word in any::<u32>()) {
+            let q = decompress(word);
+            let norm = q.iter().map(|c| c * c).sum::<f32>().sqrt();
+            prop_assert!((norm - 1.0).abs() < 1e-5, "{word:#x}: {q:?}");
+            let once = compress(q);
+            prop_assert_eq!(compress(decompress(once)), once, "{:#x}", word);
+        }
+
         #[test]
         fn round_trip_is_the_same_rotation(x in -1.0f32..1.0, y in -1.0f32..1.0, z in -1.0f32..1.0, w in -1.0f32..1.0) {
             let n = (x * x + y * y + z * z + w * w).sqrt();

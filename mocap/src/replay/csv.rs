@@ -30,8 +30,11 @@ impl Recording {
     /// Reads a Motive CSV export. Times come from `Time (Seconds)` (also used as receive
     /// times for pacing); `up_axis` is the export's (Motive's default is Y-up).
     pub fn from_motive_csv(path: &Path, up_axis: UpAxis) -> Result<Self, Error> {
-        let bad =
-            |line: u64, reason: String| Error::Csv { path: path.to_path_buf(), line: line as usize, reason };
+        let bad = |line: u64, reason: String| Error::Csv {
+            path: path.to_path_buf(),
+            line: usize::try_from(line).unwrap_or(usize::MAX),
+            reason,
+        };
         let mut reader = csv::ReaderBuilder::new()
             .has_headers(false)
             .flexible(true)
@@ -91,64 +94,115 @@ impl Recording {
             if record.iter().all(|c| c.trim().is_empty()) {
                 continue;
             }
-            let number = |i: usize| -> Result<Option<f64>, Error> {
-                match record.get(i).map(str::trim) {
-                    None | Some("") => Ok(None),
-                    Some(c) => c
-                        .parse()
-                        .map(Some)
-                        .map_err(|_| bad(line, format!("column {}: `{c}` is not a number", i + 1))),
-                }
-            };
-            let frame_number = number(0)?.ok_or_else(|| bad(line, "no frame number".into()))? as i32;
-            let time = number(1)?.ok_or_else(|| bad(line, "no time".into()))?;
-            if !(time.is_finite() && time >= 0.0) {
-                return Err(bad(line, format!("time {time} s")));
-            }
-            let mut poses = Vec::with_capacity(bodies.len());
-            for b in &bodies {
-                let mut position = [0f32; 3];
-                let mut orientation = [0f32; 4];
-                let mut valid = true;
-                for (out, col) in position.iter_mut().zip(b.position) {
-                    match col.map(&number).transpose()?.flatten() {
-                        Some(v) => *out = (v * scale) as f32,
-                        None => valid = false,
-                    }
-                }
-                for (out, col) in orientation.iter_mut().zip(b.rotation) {
-                    match col.map(&number).transpose()?.flatten() {
-                        Some(v) => *out = v as f32,
-                        None => valid = false,
-                    }
-                }
-                let norm = orientation.iter().map(|c| c * c).sum::<f32>().sqrt();
-                valid &= norm > 0.5;
-                if valid {
-                    orientation = orientation.map(|c| c / norm);
-                }
-                let error = b.error.map(&number).transpose()?.flatten().unwrap_or(0.0) * scale;
-                poses.push(BodyPose {
-                    id: b.id,
-                    name: Some(b.name.clone()),
-                    position: up_axis.position(position),
-                    orientation: up_axis.orientation(orientation),
-                    valid,
-                    mean_marker_error: error as f32,
-                });
-            }
-            frames.push_back(PoseFrame {
-                frame_number,
-                timestamp: time,
-                mid_exposure: Some(time),
-                server_latency: None,
-                received: Duration::from_secs_f64(time),
-                models_changed: false,
-                bodies: poses,
-            });
+            let row = Row { record: &record, scale, up_axis };
+            frames.push_back(row.frame(&bodies).map_err(|reason| bad(line, reason))?);
         }
         Ok(Self { frames, counters: Default::default(), truncated: None })
     }
+}
+
+/// The longest take replayed, s: a day. Motive's `Time (Seconds)` counts from the start of
+/// the take (minutes to hours in a lab); a time beyond this is a corrupt cell, and it would
+/// become a receive time the replay waits for.
+pub const MAX_TAKE_S: f64 = 86_400.0;
+
+/// Largest magnitude of a unit quaternion's component as exported (Motive writes six
+/// decimals, so rounding stays far below this).
+const MAX_QUATERNION_COMPONENT: f64 = 1.001;
+
+/// One data row of the export, with what it needs to become a frame.
+struct Row<'a> {
+    record: &'a csv::StringRecord,
+    scale: f64,
+    up_axis: UpAxis,
+}
+
+impl Row<'_> {
+    /// Cell `i` as a number: `None` when empty, an error naming the column when it is not a
+    /// finite number (Rust parses `NaN` and `inf`; Motive never writes them).
+    fn number(&self, i: usize) -> Result<Option<f64>, String> {
+        match self.record.get(i).map(str::trim) {
+            None | Some("") => Ok(None),
+            Some(c) => match c.parse::<f64>() {
+                Ok(v) if v.is_finite() => Ok(Some(v)),
+                Ok(_) => Err(format!("column {}: `{c}` is not a finite number", i + 1)),
+                Err(_) => Err(format!("column {}: `{c}` is not a number", i + 1)),
+            },
+        }
+    }
+
+    /// The frame of this row, every number range-checked where it comes in.
+    fn frame(&self, bodies: &[BodyColumns]) -> Result<PoseFrame, String> {
+        let number = self.number(0)?.ok_or("no frame number")?;
+        if !(number.fract() == 0.0 && (0.0..=f64::from(i32::MAX)).contains(&number)) {
+            return Err(format!(
+                "column 1: frame number {number} is not a whole number from 0 to {}",
+                i32::MAX
+            ));
+        }
+        let time = self.number(1)?.ok_or("no time")?;
+        if !(0.0..=MAX_TAKE_S).contains(&time) {
+            return Err(format!("column 2: time {time} s is outside 0 to {MAX_TAKE_S} s (a day)"));
+        }
+        let bodies = bodies.iter().map(|b| self.body(b)).collect::<Result<Vec<_>, _>>()?;
+        Ok(PoseFrame {
+            frame_number: number as i32,
+            timestamp: time,
+            mid_exposure: Some(time),
+            server_latency: None,
+            // Within [0, MAX_TAKE_S]: the conversion cannot fail.
+            received: Duration::try_from_secs_f64(time).unwrap_or(Duration::ZERO),
+            models_changed: false,
+            bodies,
+        })
+    }
+
+    /// One body's pose. Positions must stay finite in metres as `f32`; how far from the
+    /// arena is plausible is the station's to judge (it knows the arena), so a finite
+    /// glitch of 1e25 m passes here and is refused there (docs/mocap.md).
+    fn body(&self, b: &BodyColumns) -> Result<BodyPose, String> {
+        let mut position = [0f32; 3];
+        let mut orientation = [0f32; 4];
+        let mut valid = true;
+        for (out, col) in position.iter_mut().zip(b.position) {
+            match col.map(|i| self.number(i)).transpose()?.flatten() {
+                Some(v) => *out = metres(v * self.scale, col)?,
+                None => valid = false,
+            }
+        }
+        for (out, col) in orientation.iter_mut().zip(b.rotation) {
+            match col.map(|i| self.number(i)).transpose()?.flatten() {
+                Some(v) if v.abs() <= MAX_QUATERNION_COMPONENT => *out = v as f32,
+                Some(v) => return Err(format!("column {}: {v} is not a quaternion component", column(col))),
+                None => valid = false,
+            }
+        }
+        let norm = orientation.iter().map(|c| c * c).sum::<f32>().sqrt();
+        valid &= norm > 0.5;
+        if valid {
+            orientation = orientation.map(|c| c / norm);
+        }
+        let error = b.error.map(|i| self.number(i)).transpose()?.flatten().unwrap_or(0.0) * self.scale;
+        Ok(BodyPose {
+            id: b.id,
+            name: Some(b.name.clone()),
+            position: self.up_axis.position(position),
+            orientation: self.up_axis.orientation(orientation),
+            valid,
+            mean_marker_error: metres(error, b.error)?,
+        })
+    }
+}
+
+/// The 1-based column number of an optional column index, for messages.
+fn column(col: Option<usize>) -> usize {
+    col.map_or(0, |i| i + 1)
+}
+
+/// `m` metres as `f32`, refused if it does not fit (beyond 3.4e38 m).
+fn metres(m: f64, col: Option<usize>) -> Result<f32, String> {
+    let v = m as f32;
+    if v.is_finite() { Ok(v) } else { Err(format!("column {}: {m} m does not fit in a pose", column(col))) }
 }
 
 fn body_columns(
@@ -167,7 +221,8 @@ fn body_columns(
         let index = match bodies.iter().position(|b| &*b.name == name) {
             Some(i) => i,
             None => {
-                let id = ids.get(col).and_then(|c| c.trim().parse().ok()).unwrap_or(bodies.len() as i32 + 1);
+                let next = i32::try_from(bodies.len() + 1).unwrap_or(i32::MAX);
+                let id = ids.get(col).and_then(|c| c.trim().parse().ok()).unwrap_or(next);
                 bodies.push(BodyColumns { id, name: Arc::from(name), ..BodyColumns::default() });
                 bodies.len() - 1
             }

@@ -6,6 +6,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use super::Recording;
+use super::mcap_guard::find_unsafe_mcap_record;
 use crate::record::DATAGRAM_TOPIC;
 use crate::{Error, Session, UpAxis};
 
@@ -15,6 +16,14 @@ impl Recording {
     /// frames of its complete chunks and says where it stopped in [`Self::truncated`].
     pub fn from_mcap(path: &Path, up_axis: UpAxis) -> Result<Self, Error> {
         let bytes = std::fs::read(path).map_err(|source| Error::File { path: path.to_path_buf(), source })?;
+        // mcap 0.26 panics on some malformed records: refuse those before it reads them.
+        if let Some(bad) = find_unsafe_mcap_record(&bytes) {
+            return Err(Error::Malformed {
+                path: path.to_path_buf(),
+                offset: bad.offset,
+                reason: bad.reason,
+            });
+        }
         let mut session = Session::passive(up_axis, None)?;
         let mut frames = VecDeque::new();
         let mut truncated = None;

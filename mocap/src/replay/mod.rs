@@ -12,6 +12,7 @@
 mod capture;
 mod csv;
 mod mcap;
+mod mcap_guard;
 
 use std::collections::VecDeque;
 use std::future::Future;
@@ -20,6 +21,8 @@ use std::time::Duration;
 use tokio::time::Instant;
 
 use crate::{Counters, Error, Event, LiveClient, PoseFrame, Session};
+
+pub use mcap_guard::{UnsafeMcapRecord, find_unsafe_mcap_record};
 
 /// Anything that yields [`PoseFrame`]s: the live client, a replay, a simulated Motive seen
 /// through a live client. The station takes one of these and cannot tell which it has.
@@ -117,6 +120,19 @@ pub enum Pacing {
     Speed(f64),
 }
 
+/// The longest a paced [`Replay`] waits for one frame, s: a day. Recorded times come from
+/// the file (a pcapng timestamp may lie centuries after the one before it), and neither a
+/// `Duration` division nor an `Instant` addition may overflow on them.
+pub const MAX_PACED_WAIT_S: f64 = 86_400.0;
+
+/// When a frame recorded `offset` after the first is due, at `speed`, counted from `start`:
+/// at most [`MAX_PACED_WAIT_S`] later, and never an overflow.
+fn paced(start: Instant, offset: Duration, speed: f64) -> Instant {
+    let secs = (offset.as_secs_f64() / speed).clamp(0.0, MAX_PACED_WAIT_S);
+    let wait = Duration::try_from_secs_f64(secs).unwrap_or(Duration::ZERO);
+    start.checked_add(wait).unwrap_or(start)
+}
+
 /// A [`Recording`] played as a [`PoseSource`]. Frames keep their recorded receive times.
 #[derive(Debug)]
 pub struct Replay {
@@ -147,9 +163,26 @@ impl PoseSource for Replay {
         let Some(frame) = self.recording.next() else { return Ok(None) };
         if let Pacing::Speed(speed) = self.pacing {
             let (start, first) = *self.origin.get_or_insert((Instant::now(), frame.received));
-            let offset = frame.received.saturating_sub(first).div_f64(speed);
-            tokio::time::sleep_until(start + offset).await;
+            tokio::time::sleep_until(paced(start, frame.received.saturating_sub(first), speed)).await;
         }
         Ok(Some(frame))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[tokio::test(start_paused = true)]
+    async fn paced_waits_never_overflow_and_stay_within_a_day() {
+        let start = Instant::now();
+        // `Duration::div_f64` panicked on these, and `Instant + Duration` could overflow.
+        assert_eq!(paced(start, Duration::MAX, 1e-300), start + Duration::from_secs(86_400));
+        assert_eq!(
+            paced(start, Duration::from_secs(u64::MAX / 2), 0.01),
+            start + Duration::from_secs(86_400)
+        );
+        assert_eq!(paced(start, Duration::from_secs(3), 2.0), start + Duration::from_millis(1_500));
+        assert_eq!(paced(start, Duration::ZERO, 1.0), start);
     }
 }

@@ -80,10 +80,55 @@ fn load_unguarded(path: &Path, bytes: &[u8]) -> Result<LoadedPolicy, PolicyError
         .proto_model_for_read(&mut &bytes[..])
         .map_err(|e| PolicyError::NotOnnx { path: path.to_owned(), reason: format!("{e:#}") })?;
     let weights = read_weights(path, &proto)?;
+    if let Some(graph) = &proto.graph {
+        refuse_what_tract_aborts_on(path, graph)?;
+    }
     let fast = FastPolicy::new(&weights);
     let mut tract = TractPolicy::from_proto(path, &proto, weights.kind)?;
     let max_diff = cross_check(path, &fast, &mut tract)?;
     Ok(LoadedPolicy { path: path.to_owned(), weights, fast, tract, max_diff })
+}
+
+/// Graphs on which tract 0.23 does not fail but aborts the process, which `catch_unwind`
+/// cannot contain: refused here first (docs/fuzzing.md, "What they found").
+///
+/// - A `Transpose` whose `perm` is not a permutation of `0..n`: with an axis repeated
+///   (`perm = [0, 0]` on a constant) tract's type inference allocates 8 GiB and aborts, or
+///   takes all memory (found by `planner/tests/fuzz_onnx.rs`); with one out of range it
+///   panics, which the `catch_unwind` above would catch, but the same check refuses it.
+///
+/// Subgraphs (`If`, `Loop`, `Scan` bodies) are checked too.
+fn refuse_what_tract_aborts_on(path: &Path, graph: &tract_onnx::pb::GraphProto) -> Result<(), PolicyError> {
+    for node in &graph.node {
+        for attribute in &node.attribute {
+            for sub in attribute.g.iter().chain(&attribute.graphs) {
+                refuse_what_tract_aborts_on(path, sub)?;
+            }
+        }
+        if node.op_type != "Transpose" {
+            continue;
+        }
+        let Some(perm) = node.attribute.iter().find(|a| a.name == "perm") else { continue };
+        let n = perm.ints.len();
+        let mut seen = vec![false; n];
+        let permutation = perm.ints.iter().all(|&axis| {
+            usize::try_from(axis)
+                .ok()
+                .filter(|&a| a < n)
+                .is_some_and(|a| !std::mem::replace(&mut seen[a], true))
+        });
+        if !permutation {
+            return Err(PolicyError::Tract {
+                path: path.to_owned(),
+                reason: format!(
+                    "node `{}`: Transpose perm {:?} is not a permutation of 0..{n} (refused before tract, \
+                     which panics or exhausts memory on it)",
+                    node.name, perm.ints
+                ),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// An ONNX policy run by tract, at batch 1 with [`MAX_NEIGHBOURS`] neighbour slots.

@@ -369,6 +369,9 @@ impl SimFirmware {
             if name == "stabilizer.stop" && v != 0.0 {
                 self.drone.handle(now, Command::EmergencyStop);
             }
+            if name == "kalman.resetEstimation" && v != 0.0 {
+                self.drone.reset_estimator(now);
+            }
         }
         self.send(Downlink::ParamWritten { id, value: param_value_bytes(ty, self.params[i]) });
     }
@@ -486,6 +489,8 @@ fn log_source_value(drone: &SimCrazyflie, source: LogSource) -> f64 {
         LogSource::SupervisorInfo => f64::from(drone.supervisor_bits()),
         LogSource::Estimate(axis) => drone.estimate()[axis.min(2)],
         LogSource::EstimateYawDeg => drone.yaw().to_degrees(),
+        LogSource::EstimateMm(axis) => (drone.estimate()[axis.min(2)] * 1000.0).round(),
+        LogSource::PositionVariance(axis) => drone.position_variance_m2()[axis.min(2)],
     }
 }
 

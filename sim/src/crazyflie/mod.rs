@@ -22,11 +22,16 @@
 //! - The high-level commander's take-off, land, go-to and stop ([`plan`]).
 //! - External poses pull the state estimate towards the measurement; the controller acts
 //!   on the estimate ([`dynamics`] for the response, its time constant and limits).
+//!   `kalman.resetEstimation` puts the estimate on the origin with the filter's initial
+//!   variances, which the poses then settle ([`estimator`], faults included).
+//! - The supervisor's arming verdict, with the faults a station must refuse to fly: a
+//!   tumbled drone, one locked since an earlier emergency stop ([`SupervisorFault`]).
 //! - A discharging battery ([`battery`]).
 
 pub mod battery;
 mod command;
 pub mod dynamics;
+pub mod estimator;
 pub mod firmware;
 pub mod plan;
 pub mod toc;
@@ -38,6 +43,7 @@ use nalgebra::Vector3;
 use battery::{Battery, BatteryConfig, PowerState};
 pub use command::Command;
 use dynamics::{Body, Drive};
+use estimator::{Estimator, EstimatorFault};
 use plan::Plan;
 
 /// Setpoint age after which the firmware levels out (`COMMANDER_WDT_TIMEOUT_STABILIZE`).
@@ -90,6 +96,20 @@ pub struct CrazyflieConfig {
     pub requires_arming: bool,
     /// Battery settings.
     pub battery: BatteryConfig,
+    /// A fault of the position estimator.
+    pub estimator: EstimatorFault,
+    /// A supervisor fault present from boot.
+    pub supervisor: Option<SupervisorFault>,
+}
+
+/// A state in which the supervisor will not let the drone fly.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SupervisorFault {
+    /// Upside down or on its side: `supervisor.info` says tumbled, arming and take-off are
+    /// refused.
+    Tumbled,
+    /// Locked by an emergency stop before this boot's station connected, until rebooted.
+    Locked,
 }
 
 /// Who feeds the position controller.
@@ -108,7 +128,7 @@ enum Control {
 pub struct SimCrazyflie {
     config: CrazyflieConfig,
     body: Body,
-    estimate_offset: Vector3<f64>,
+    estimator: Estimator,
     battery: Battery,
     state: FlightState,
     control: Control,
@@ -129,7 +149,7 @@ impl SimCrazyflie {
         let mut cf = Self {
             config,
             body: Body::at_rest(boot_position, 0.0),
-            estimate_offset: Vector3::zeros(),
+            estimator: Estimator::new(config.estimator),
             battery: Battery::new(config.battery),
             state: FlightState::Idle,
             control: Control::None,
@@ -149,7 +169,21 @@ impl SimCrazyflie {
         self.high_level_disabled = false;
         self.keepalive_s = None;
         self.lock_reason = None;
-        self.estimate_offset = Vector3::zeros();
+        self.estimator = Estimator::new(self.config.estimator);
+        if self.config.supervisor == Some(SupervisorFault::Locked) {
+            self.lock(LockReason::EmergencyStop);
+        }
+    }
+
+    /// `kalman.resetEstimation`: the estimate restarts on the origin with the filter's
+    /// initial variances ([`estimator`]).
+    pub fn reset_estimator(&mut self, now: Duration) {
+        self.advance(now);
+        self.estimator.reset(self.body.position);
+    }
+
+    fn tumbled(&self) -> bool {
+        self.config.supervisor == Some(SupervisorFault::Tumbled)
     }
 
     /// Reboots the drone where it lies: clears a lock, keeps the battery and the body.
@@ -170,8 +204,12 @@ impl SimCrazyflie {
         }
         let now_s = self.time_s;
         if self.state == FlightState::Locked {
-            // A locked drone ignores everything until it reboots.
-            return matches!(command, Command::ExternalPosition(_));
+            // A locked drone ignores everything until it reboots; its estimator runs on.
+            if let Command::ExternalPosition(measured) = command {
+                self.estimator.measure(self.body.position, measured);
+                return true;
+            }
+            return false;
         }
         match command {
             Command::Arm(arm) => self.arm(arm),
@@ -184,8 +222,7 @@ impl SimCrazyflie {
                 true
             }
             Command::ExternalPosition(measured) => {
-                let estimate = self.body.position + self.estimate_offset;
-                self.estimate_offset += (measured - estimate) * EXTERNAL_POSE_GAIN;
+                self.estimator.measure(self.body.position, measured);
                 true
             }
             Command::NotifySetpointsStop => {
@@ -205,7 +242,7 @@ impl SimCrazyflie {
             }
             Command::StopSetpoint => self.stream(Drive::MotorsOff, now_s),
             Command::Takeoff { height, yaw, duration_s } => {
-                if self.state != FlightState::Armed || !self.body.on_floor() {
+                if self.state != FlightState::Armed || !self.body.on_floor() || self.tumbled() {
                     return false;
                 }
                 let from = self.reference_position();
@@ -246,6 +283,7 @@ impl SimCrazyflie {
 
     fn arm(&mut self, arm: bool) -> bool {
         match (arm, self.state) {
+            (true, _) if self.tumbled() => false,
             (true, FlightState::Idle) => {
                 self.state = FlightState::Armed;
                 true
@@ -352,7 +390,8 @@ impl SimCrazyflie {
             }
         };
         let drive = if self.motors_on() { drive } else { Drive::MotorsOff };
-        self.body.step(&drive, self.estimate_offset);
+        self.body.step(&drive, self.estimator.offset());
+        self.estimator.predict(dynamics::STEP);
         self.battery.drain(dynamics::STEP, self.motors_on() && !matches!(drive, Drive::MotorsOff));
     }
 
@@ -420,7 +459,12 @@ impl SimCrazyflie {
 
     /// The state estimate's position (what `stateEstimate.x/y/z` log), m.
     pub fn estimate(&self) -> Vector3<f64> {
-        self.body.position + self.estimate_offset
+        self.body.position + self.estimator.offset()
+    }
+
+    /// The Kalman filter's position variances (what `kalman.varPX/varPY/varPZ` log), m².
+    pub fn position_variance_m2(&self) -> [f64; 3] {
+        self.estimator.variance_m2()
     }
 
     /// Where the drone booted.
@@ -450,12 +494,14 @@ impl SimCrazyflie {
         let armed = !matches!(self.state, FlightState::Idle | FlightState::Locked);
         let high_level = matches!(self.control, Control::HighLevel(_));
         let finished = matches!(self.control, Control::HighLevel(p) if p.finished(self.time_s));
+        let tumbled = self.tumbled();
         let bits = [
-            (!locked, 0),
+            (!locked && !tumbled, 0),
             (armed, 1),
             (!self.config.requires_arming, 2),
             (armed, 3),
             (self.is_flying(), 4),
+            (tumbled, 5),
             (locked, 6),
             (high_level, 8),
             (finished, 9),

@@ -45,6 +45,10 @@ pub enum LogSource {
     Estimate(usize),
     /// `stateEstimate.yaw`, degrees.
     EstimateYawDeg,
+    /// `stateEstimateZ.x`/`y`/`z`: the estimate in millimetres, int16 (axis 0..2).
+    EstimateMm(usize),
+    /// `kalman.varPX`/`varPY`/`varPZ`, m² (axis 0..2).
+    PositionVariance(usize),
 }
 
 /// The log TOC: name, type, source, in TOC-index order.
@@ -56,6 +60,12 @@ pub const LOG_TOC: &[(&str, u8, LogSource)] = &[
     ("stateEstimate.y", log_type::F32, LogSource::Estimate(1)),
     ("stateEstimate.z", log_type::F32, LogSource::Estimate(2)),
     ("stateEstimate.yaw", log_type::F32, LogSource::EstimateYawDeg),
+    ("stateEstimateZ.x", log_type::I16, LogSource::EstimateMm(0)),
+    ("stateEstimateZ.y", log_type::I16, LogSource::EstimateMm(1)),
+    ("stateEstimateZ.z", log_type::I16, LogSource::EstimateMm(2)),
+    ("kalman.varPX", log_type::F32, LogSource::PositionVariance(0)),
+    ("kalman.varPY", log_type::F32, LogSource::PositionVariance(1)),
+    ("kalman.varPZ", log_type::F32, LogSource::PositionVariance(2)),
 ];
 
 /// The param TOC: name, type byte, default value, in TOC-index order.
@@ -78,7 +88,7 @@ pub fn log_value_bytes(log_type: u8, value: f64) -> Option<heapless::Vec<u8, 8>>
         log_type::U16 => &(value.clamp(0.0, 65535.0) as u16).to_le_bytes(),
         log_type::U32 => &(value.max(0.0) as u32).to_le_bytes(),
         log_type::I8 => &(value.clamp(-128.0, 127.0) as i8).to_le_bytes(),
-        log_type::I16 => &(value as i16).to_le_bytes(),
+        log_type::I16 => &(value.clamp(-32768.0, 32767.0) as i16).to_le_bytes(),
         log_type::I32 => &(value as i32).to_le_bytes(),
         log_type::F32 => &(value as f32).to_le_bytes(),
         _ => return None,

@@ -41,6 +41,18 @@ pub struct Faults {
     /// Drones whose firmware has no log memory free: creating a log block fails (`ENOMEM`),
     /// so the station's telemetry cannot start.
     pub no_telemetry: Vec<String>,
+    /// Drones whose Kalman filter never hears the external poses: its variances never
+    /// settle (the station's estimator gate).
+    pub no_poses: Vec<String>,
+    /// (drone, offset): its filter converges this far from Motive's pose, m (the
+    /// estimate gate).
+    pub estimate_bias: Vec<(String, [f64; 2])>,
+    /// (drone, charge): its battery boots at this state of charge, 0..1 (the battery gate).
+    pub battery_charge: Vec<(String, f64)>,
+    /// Drones that boot tumbled (the supervisor gate).
+    pub tumbled: Vec<String>,
+    /// Drones that boot locked, as after an emergency stop (the supervisor gate).
+    pub locked: Vec<String>,
 }
 
 /// The fastest dry run, whatever the fleet file. Tokio's timer and the scheduler work in

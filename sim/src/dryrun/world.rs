@@ -10,8 +10,9 @@ use rpf_mocap::Mode;
 use rpf_mocap::natnet::Version;
 
 use super::{DryRunClock, Faults};
+use crate::crazyflie::estimator::EstimatorFault;
 use crate::crazyflie::firmware::SimFirmware;
-use crate::crazyflie::{CrazyflieConfig, SimCrazyflie};
+use crate::crazyflie::{CrazyflieConfig, SimCrazyflie, SupervisorFault};
 use crate::loopback::connection::{LoopbackDrone, LoopbackRadio};
 use crate::loopback::radio::RadioConfig;
 use crate::motive::{FnScene, MotiveConfig, Occlusion, SceneBody, SimMotive};
@@ -140,6 +141,21 @@ pub async fn start(
         if let Some((_, s)) = faults.battery_life.iter().find(|(n, _)| *n == d.name) {
             config.battery.flight_s = *s;
         }
+        if let Some((_, c)) = faults.battery_charge.iter().find(|(n, _)| *n == d.name) {
+            config.battery.initial_charge = *c;
+        }
+        if faults.no_poses.contains(&d.name) {
+            config.estimator = EstimatorFault::NoPoses;
+        }
+        if let Some((_, [dx, dy])) = faults.estimate_bias.iter().find(|(n, _)| *n == d.name) {
+            config.estimator = EstimatorFault::Bias(Vector3::new(*dx, *dy, 0.0));
+        }
+        if faults.tumbled.contains(&d.name) {
+            config.supervisor = Some(SupervisorFault::Tumbled);
+        }
+        if faults.locked.contains(&d.name) {
+            config.supervisor = Some(SupervisorFault::Locked);
+        }
         let at = Vector3::new(d.start[0], d.start[1], 0.0);
         let mut firmware = SimFirmware::new(SimCrazyflie::new(config, at), d.radio_id);
         if faults.no_telemetry.contains(&d.name) {
@@ -179,6 +195,13 @@ pub async fn start(
     }
     for name in &faults.no_telemetry {
         drone_index(spec, name, "--no-telemetry")?;
+    }
+    let named = faults.no_poses.iter().map(|n| (n, "--no-poses"));
+    let named = named.chain(faults.estimate_bias.iter().map(|(n, _)| (n, "--estimate-bias")));
+    let named = named.chain(faults.battery_charge.iter().map(|(n, _)| (n, "--battery-charge")));
+    let named = named.chain(faults.tumbled.iter().map(|n| (n, "--tumbled")));
+    for (name, flag) in named.chain(faults.locked.iter().map(|n| (n, "--locked"))) {
+        drone_index(spec, name, flag)?;
     }
     Ok((World { motive, drones, radios, faults: tasks }, links))
 }

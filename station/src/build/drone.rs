@@ -86,14 +86,16 @@ pub(super) fn drone(
     let log_rate_hz = within(out, "log_rate_hz", log, d::LOG_RATE_HZ, LOG_RATE_HZ, "Hz", lib);
     let status = pick(&dr.status_rate_hz, &df.status_rate_hz, d::STATUS_RATE_HZ, &table);
     let status_rate_hz = within(out, "status_rate_hz", status, d::STATUS_RATE_HZ, LOG_RATE_HZ, "Hz", lib);
-    for (key, v) in [("start", &dr.start), ("goal", &dr.goal)] {
-        if !v.get_ref().iter().all(|x| x.is_finite()) {
-            out.push(
-                Diagnostic::error(v.span(), format!("`{key}` must be finite, is {:?}", v.get_ref()))
-                    .help("give [x, y] in metres"),
-            );
-        }
+    if !dr.start.get_ref().iter().all(|x| x.is_finite()) {
+        out.push(
+            Diagnostic::error(
+                dr.start.span(),
+                format!("`start` must be finite, is {:?}", dr.start.get_ref()),
+            )
+            .help("give [x, y] in metres"),
+        );
     }
+    let legs = super::legs::legs(dr, (df, &df_table), &table, out);
     let rigid_body = match &dr.rigid_body {
         None => RigidBody::Name(name.clone()),
         Some(rb) => {
@@ -117,7 +119,8 @@ pub(super) fn drone(
         uri: dr.uri.span(),
         rigid_body: span_of(&dr.rigid_body, &dr.name.span()),
         start: dr.start.span(),
-        goal: dr.goal.span(),
+        goal: super::legs::first_span(&legs),
+        legs: legs.spans.clone(),
         takeoff_height: takeoff_span,
         radio_ok: radio.is_some(),
     });
@@ -133,7 +136,9 @@ pub(super) fn drone(
         rigid_body,
         start: v2(*dr.start.get_ref()),
         start_tolerance,
-        goal: v2(*dr.goal.get_ref()),
+        legs: legs.goals,
+        hold_s: legs.hold_s,
+        repeat: legs.repeat,
         takeoff_height,
         enabled: dr.enabled.as_ref().is_none_or(|b| *b.get_ref()),
         log_rate_hz,

@@ -13,7 +13,7 @@ use super::{
     num, positive, within,
 };
 use crate::diagnostic::Diagnostic;
-use crate::fleet::{Arena, Gains, Planner, Safety, defaults as d};
+use crate::fleet::{Arena, Gains, LegMode, Planner, Safety, defaults as d};
 use crate::schema::{ObstacleSpec, RawFleet};
 
 pub(super) fn arena(
@@ -231,7 +231,18 @@ pub(super) fn planner(raw: &RawFleet, out: &mut Vec<Diagnostic>) -> Planner {
     let lookahead_s =
         non_negative(out, "lookahead_s", lookahead, d::LOOKAHEAD_S, "s", Max(5.0, "seconds of travel ahead"));
     let gains = gains(p, &table, out);
-    Planner { method, policy, rate_hz, lookahead_s, params, apf_gains: (eta, lambda), gains }
+    let legs = match p.legs.as_ref().map(|l| (l.get_ref().as_str(), l.span())) {
+        None | Some(("together", _)) => LegMode::Together,
+        Some(("independent", _)) => LegMode::Independent,
+        Some((other, span)) => {
+            out.push(
+                Diagnostic::error(span, format!("`legs` must be \"together\" or \"independent\", is {other:?}"))
+                    .help("\"together\": every drone waits at each leg until all have arrived; \"independent\": each goes on alone"),
+            );
+            LegMode::Together
+        }
+    };
+    Planner { method, policy, rate_hz, lookahead_s, params, apf_gains: (eta, lambda), gains, legs }
 }
 
 /// `gains`, `correlation_s` and `seed`: the last two belong to sampled gains only.
@@ -337,6 +348,34 @@ pub(super) fn safety(
                 .help("the warning comes first, then the landing; e.g. battery_warn_v = 3.8 and battery_critical_v = 3.7"),
         );
     }
+    let takeoff = num(&s.battery_takeoff_v, d::BATTERY_TAKEOFF_V, &table);
+    let takeoff_span = takeoff.span.clone();
+    let battery_takeoff_v = volts(out, "battery_takeoff_v", &s.battery_takeoff_v, d::BATTERY_TAKEOFF_V);
+    if battery_takeoff_v <= battery_critical_v {
+        out.push(
+            Diagnostic::error(takeoff_span, format!("`battery_takeoff_v` ({battery_takeoff_v} V) must be above `battery_critical_v` ({battery_critical_v} V)"))
+                .help("a drone must not take off with a battery that already lands it; a cell at rest reads about 0.25 V above its voltage in hover, e.g. battery_takeoff_v = 3.95"),
+        );
+    }
+    // Two gate thresholds in (0, 1] of their unit.
+    let up_to_one = |out: &mut Vec<Diagnostic>, key: &str, v: &Option<Spanned<f64>>, def: f64, unit: &str| {
+        checked(
+            out,
+            num(v, def, &table),
+            def,
+            |v| v > 0.0 && v <= 1.0,
+            |v| {
+                (
+                    format!("`{key}` must be above 0 and at most 1 {unit}, is {v}"),
+                    format!("leave it out (it defaults to {def} {unit})"),
+                )
+            },
+        )
+    };
+    let estimate_tolerance =
+        up_to_one(out, "estimate_tolerance", &s.estimate_tolerance, d::ESTIMATE_TOLERANCE, "m");
+    let kalman_variance_m2 =
+        up_to_one(out, "kalman_variance_m2", &s.kalman_variance_m2, d::KALMAN_VARIANCE_M2, "m²");
     let half_side = ((arena.max - arena.min) / 2.0).min();
     let margin = num(&s.geofence_margin, d::GEOFENCE_MARGIN.min(half_side / 2.0).max(0.0), &table);
     let geofence_margin = checked(
@@ -395,6 +434,9 @@ pub(super) fn safety(
         geofence_margin,
         min_separation,
         tracking_margin,
+        battery_takeoff_v,
+        estimate_tolerance,
+        kalman_variance_m2,
         connect_timeout_s: secs(
             out,
             "connect_timeout_s",

@@ -6,6 +6,7 @@
 mod drone;
 mod flight;
 mod hardware;
+mod legs;
 
 use std::ops::Range;
 
@@ -43,7 +44,10 @@ pub(crate) struct DroneSpans {
     pub uri: Range<usize>,
     pub rigid_body: Range<usize>,
     pub start: Range<usize>,
+    /// The first leg's goal (`goal`, or the first of `goals`).
     pub goal: Range<usize>,
+    /// Every leg's goal, in order (one for `goal`).
+    pub legs: Vec<Range<usize>>,
     pub takeoff_height: Range<usize>,
     /// The URI parsed and names a `[[radio]]`; `Drone::radio` and `Drone::uri` are real.
     pub radio_ok: bool,

@@ -1,6 +1,7 @@
 //! The flight's fleet-wide decisions in virtual time, with ideal drones.
 
 use super::*;
+use crate::preflight::SupervisorState;
 use crate::safety::{HoldReason, LandReason};
 use crate::testkit::BASE as FILE;
 
@@ -40,6 +41,8 @@ struct Ideal {
     pin: Vec<Option<Vec3>>,
     /// Drones Motive does not see this tick.
     hidden: Vec<bool>,
+    /// Each drone's battery, V, in the telemetry it sends every tick.
+    battery: Vec<f64>,
 }
 
 impl Ideal {
@@ -64,6 +67,7 @@ impl Ideal {
             answer: true,
             pin: vec![None; n],
             hidden: vec![false; n],
+            battery: vec![4.1; n],
         }
     }
 
@@ -125,6 +129,18 @@ impl Ideal {
             })
             .collect();
         self.flight.handle_frame(now, bodies, |_| {});
+        if self.answer {
+            // Telemetry: a settled filter on the truth, a ready supervisor.
+            for (i, at) in self.at.iter().enumerate() {
+                let status = DroneStatus {
+                    battery_v: self.battery[i],
+                    estimate: *at,
+                    position_variance_m2: [1e-5; 3],
+                    supervisor: SupervisorState::READY,
+                };
+                self.flight.handle_link(now, i, LinkReport::Status(status));
+            }
+        }
         self.flight.tick(now);
     }
 
@@ -172,8 +188,26 @@ fn the_fleet_takes_off_together_flies_to_its_goals_and_lands() {
         use Phase::*;
         assert_eq!(
             phases,
-            [Configuring, AwaitingPose, Arming, Ready, TakingOff, Flying, Holding, Landing, Disarming, Done]
+            [
+                Configuring,
+                AwaitingPose,
+                Checking,
+                Arming,
+                Ready,
+                TakingOff,
+                Flying,
+                Holding,
+                Landing,
+                Disarming,
+                Done
+            ]
         );
+        // The gates' figures are reported as the drone is armed.
+        let passed = events.iter().find_map(|e| match e {
+            FlightEvent::Preflight { drone, passed } if *drone == i => Some(*passed),
+            _ => None,
+        });
+        assert!(passed.is_some_and(|p| p.battery_v == 4.1 && p.estimate_off < 1e-9), "{passed:?}");
     }
     // The last command to each drone disarms it, after a notify-setpoint-stop and a land.
     for i in 0..3 {
@@ -394,7 +428,7 @@ fn a_fleet_brought_down_by_failsafes_ends_within_land_timeout_of_the_last_landin
     // cf1's battery is spent; cf2's motors stop and it drops to the floor where it flies
     // (the firmware's watchdog, a crash: Motive still sees it, its mission would fly on);
     // Motive loses cf3 for good.
-    f.flight.handle_link(f.now, 0, LinkReport::Battery(3.5));
+    f.battery[0] = 3.5;
     f.pin[1] = Some(Vec3::new(f.at[1].x, f.at[1].y, 0.02));
     f.hidden[2] = true;
     let start = f.now;
@@ -479,4 +513,85 @@ fn drones_aimed_at_each_other_stop_before_contact_and_land() {
     let landed = (0..3).filter(|&i| events.contains(&FlightEvent::SeparationLand { drone: i })).count();
     assert!(landed >= 2, "{events:?}");
     assert!(f.phases().iter().all(|p| *p == Phase::Done), "{:?}", f.phases());
+}
+
+/// The lanes with three legs each (up, back down, up again); `mode` for `[planner] legs`.
+fn three_legs(mode: &str, hold_s: f64) -> String {
+    let mut text = lanes().replace("method = \"apf\"", &format!("method = \"apf\"\nlegs = \"{mode}\""));
+    for (x, start) in [("-1.0", "-1.0"), ("1.0", "-1.0"), ("0.0", "-1.0")] {
+        let one = format!("goal = [{x}, 1.0]\n");
+        assert!(text.contains(&one), "{one}");
+        let legs = format!("goals = [[{x}, 1.0], [{x}, {start}], [{x}, 1.0]]\nhold_s = {hold_s}\n");
+        text = text.replacen(&one, &legs, 1);
+    }
+    text
+}
+
+/// Every drone flies every leg; together, none sets off on a leg before all have arrived
+/// at the one before and held there; then they land.
+#[test]
+fn drones_with_legs_fly_each_leg_together_and_land_after_the_last() {
+    let mut f = Ideal::new(&three_legs("together", 0.5));
+    let mut log: Vec<(f64, FlightEvent)> = vec![];
+    let mut arrived: Vec<Vec<(usize, f64)>> = vec![vec![]; 3];
+    let mut was = f.phases();
+    while !f.flight.finished() {
+        f.step();
+        log.extend(std::iter::from_fn(|| f.flight.poll_event()));
+        for (i, m) in f.flight.missions().iter().enumerate() {
+            if m.phase() == Phase::Holding && was[i] != Phase::Holding {
+                arrived[i].push((m.leg(), f.now));
+            }
+        }
+        was = f.phases();
+        assert!(f.now < 120.0, "never ends: {:?}", f.phases());
+    }
+    assert_eq!(f.phases(), vec![Phase::Done; 3]);
+    for (i, a) in arrived.iter().enumerate() {
+        assert_eq!(a.iter().map(|(leg, _)| *leg).collect::<Vec<_>>(), [0, 1, 2], "cf{}: {a:?}", i + 1);
+    }
+    let starts: Vec<(usize, usize, f64)> = log
+        .iter()
+        .filter_map(|(t, e)| match e {
+            FlightEvent::Leg { drone, leg, legs: 3, .. } => Some((*drone, *leg, *t)),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(starts.len(), 6, "legs 2 and 3 of three drones: {starts:?}");
+    for (drone, leg, t) in starts {
+        // Every drone had arrived at the leg before at least hold_s earlier.
+        let last = arrived.iter().map(|a| a[leg - 1].1).fold(0.0, f64::max);
+        assert!(
+            t >= last + 0.5 - 1e-9,
+            "cf{} set off on leg {} at {t}, before {last} + 0.5",
+            drone + 1,
+            leg + 1
+        );
+    }
+    // The fleet lands only once every drone holds at its last goal.
+    let land = log.iter().find(|(_, e)| matches!(e, FlightEvent::LandArrived { drones: 3 })).map(|(t, _)| *t);
+    let last = arrived.iter().map(|a| a[2].1).fold(0.0, f64::max);
+    assert!(land.is_some_and(|t| t >= last), "{land:?} vs {last}");
+}
+
+/// Independent drones go on as soon as they have arrived and held: one that holds longer
+/// falls behind, and nobody waits for it.
+#[test]
+fn independent_drones_go_on_alone() {
+    let text = three_legs("independent", 0.0).replacen("hold_s = 0", "hold_s = 3", 1);
+    let mut f = Ideal::new(&text);
+    let mut starts = vec![];
+    while !f.flight.finished() {
+        f.step();
+        for (t, e) in std::iter::from_fn(|| f.flight.poll_event()) {
+            if let FlightEvent::Leg { drone, leg, .. } = e {
+                starts.push((drone, leg, t));
+            }
+        }
+        assert!(f.now < 120.0, "never ends: {:?}", f.phases());
+    }
+    let when = |d: usize, l: usize| starts.iter().find(|s| s.0 == d && s.1 == l).map(|s| s.2).unwrap();
+    // cf2 holds 0 s, cf1 3 s: cf2 sets off on each leg without waiting for cf1.
+    assert!(when(1, 1) + 2.5 < when(0, 1) && when(1, 2) + 2.5 < when(0, 2), "{starts:?}");
+    assert_eq!(f.phases(), vec![Phase::Done; 3]);
 }

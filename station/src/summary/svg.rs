@@ -111,9 +111,9 @@ impl FlightLog {
                     + Circle::new((0, 0), 4, color.filled())
                     + Text::new(d.name.clone(), (6, -16), ("sans-serif", 13).into_font().color(&color));
                 chart.draw_series(std::iter::once(label)).map_err(draw_err)?;
-                chart
-                    .draw_series(std::iter::once(Cross::new((d.goal.x, d.goal.y), 6, color.stroke_width(2))))
-                    .map_err(draw_err)?;
+                // Every leg's goal: a cross each.
+                let crosses = d.legs.iter().map(|g| Cross::new((g.x, g.y), 6, color.stroke_width(2)));
+                chart.draw_series(crosses).map_err(draw_err)?;
             }
             root.present().map_err(draw_err)?;
         }
@@ -151,7 +151,7 @@ impl FlightLog {
         };
         for (i, d) in fleet.drones.iter().enumerate().filter(|(_, d)| d.enabled) {
             take(&d.start);
-            take(&d.goal);
+            d.legs.iter().for_each(&mut take);
             self.trajectory(i).iter().for_each(&mut take);
         }
         let pad = (hi - lo).max().max(0.5) * 0.05;

@@ -22,7 +22,7 @@ fn fly(log: &mut FlightLog, ticks: &[Tick]) {
             .map(|(phase, p)| p.map(|(x, y)| Vec3::new(x, y, if airborne(*phase) { 1.0 } else { 0.03 })))
             .collect();
         let phases: Vec<Phase> = tick.iter().map(|(phase, _)| *phase).collect();
-        log.observe(k as f64 * 0.1, &positions, &phases);
+        log.observe(k as f64 * 0.1, &positions, &phases, &vec![0; phases.len()]);
     }
 }
 

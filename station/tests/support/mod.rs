@@ -6,7 +6,8 @@
 use nalgebra::UnitQuaternion;
 use rpf_planner::{Method, Vec2};
 use rpf_station::{
-    Action, Fleet, Mission, MissionCommand, MissionInput, Phase, Planning, Pose, PoseStore, SafetyEvent, Vec3,
+    Action, DroneStatus, Fleet, Mission, MissionCommand, MissionInput, Phase, Planning, Pose, PoseStore,
+    SafetyEvent, SupervisorState, Vec3,
 };
 
 /// Six drones swapping places across a 4 m × 4 m netted arena with a lamp stand in the
@@ -95,7 +96,7 @@ pub fn ring(n: usize, radius: f64) -> Fleet {
         .map(|k| {
             let a = std::f64::consts::TAU * k as f64 / n as f64;
             let start = Vec2::new(radius * a.cos(), radius * a.sin());
-            rpf_station::Drone { name: format!("cf{k}"), start, goal: -start, ..template.clone() }
+            rpf_station::Drone { name: format!("cf{k}"), start, legs: vec![-start], ..template.clone() }
         })
         .collect();
     fleet
@@ -185,6 +186,16 @@ impl<M: Method> Flight<M> {
             }
             let (latest, freshness) = (self.poses.latest(i).copied(), self.poses.freshness(i, now));
             let m = &mut self.missions[i];
+            if self.linked[i] {
+                // Telemetry: a settled filter on the truth, a ready supervisor.
+                let status = DroneStatus {
+                    battery_v: self.batteries[i].unwrap_or(4.1),
+                    estimate: self.positions[i],
+                    position_variance_m2: [1e-5; 3],
+                    supervisor: SupervisorState::READY,
+                };
+                m.handle_status(now, &status);
+            }
             m.handle_pose(now, latest.as_ref(), freshness);
             m.handle_timeout(now, freshness, latest.map(|p| p.position.z));
             self.link(i);
@@ -269,6 +280,6 @@ impl<M: Method> Flight<M> {
 
     /// The horizontal distance of drone `i` to its goal, m.
     pub fn to_goal(&self, i: usize) -> f64 {
-        (self.positions[i].xy() - self.fleet.drones[i].goal).norm()
+        (self.positions[i].xy() - self.missions[i].goal()).norm()
     }
 }

@@ -1,0 +1,288 @@
+//! The pre-flight gates: what a drone must show, standing on its start with a fresh Motive
+//! pose, before the station arms it (the checks cflib's `reset_estimator` and a careful
+//! pilot make by hand).
+//!
+//! - **The supervisor lets it fly**: it can be armed, and is not tumbled, locked or crashed.
+//! - **The battery is above `battery_takeoff_v`**, at rest: a cell that rests lower sags
+//!   under hover load below `battery_critical_v` within seconds of take-off.
+//! - **The Kalman filter has converged on the external poses**: every position variance
+//!   (`kalman.varPX/varPY/varPZ`) below `kalman_variance_m2`, continuously for
+//!   [`KALMAN_SETTLE_S`], counted only from samples after the mission's estimator reset.
+//! - **Its estimate agrees with Motive** within `estimate_tolerance`: a drone fed another
+//!   body's poses, or poses in another frame, converges, but somewhere else.
+//!
+//! Sans-IO: [`Preflight::handle_status`] takes each telemetry sample with its arrival time;
+//! [`Preflight::verdict`] decides with Motive's position of the drone. The first two gates
+//! refuse at once; the estimator waits, and the mission's timeout (`connect_timeout_s`)
+//! turns a filter that never settles into [`Refusal::EstimatorUnsettled`].
+
+use crate::fleet::Safety;
+use crate::mission::Refusal;
+use crate::pose_store::Vec3;
+
+/// How long every position variance must stay below `kalman_variance_m2` before the
+/// filter counts as converged, s: ten samples at the default 10 Hz telemetry, as cflib's
+/// `reset_estimator` waits for ten.
+pub const KALMAN_SETTLE_S: f64 = 1.0;
+
+/// One telemetry sample as the gates read it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DroneStatus {
+    /// `pm.vbat`, V.
+    pub battery_v: f64,
+    /// The drone's own position estimate, m.
+    pub estimate: Vec3,
+    /// The Kalman filter's position variances, m².
+    pub position_variance_m2: [f64; 3],
+    /// The supervisor's verdict.
+    pub supervisor: SupervisorState,
+}
+
+/// What the supervisor reports of arming.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SupervisorState {
+    /// It may be armed.
+    pub can_be_armed: bool,
+    /// Upside down or on its side.
+    pub tumbled: bool,
+    /// Locked until rebooted.
+    pub locked: bool,
+    /// Crashed: it needs a recovery before it flies.
+    pub crashed: bool,
+}
+
+impl SupervisorState {
+    /// A supervisor that lets the drone arm.
+    pub const READY: SupervisorState =
+        SupervisorState { can_be_armed: true, tumbled: false, locked: false, crashed: false };
+}
+
+/// Why the supervisor will not let a drone fly; the first that applies, worst first.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SupervisorRefusal {
+    /// Locked (an earlier emergency stop or watchdog cut): only a reboot recovers.
+    Locked,
+    /// Crashed: a recovery request is needed.
+    Crashed,
+    /// Tumbled.
+    Tumbled,
+    /// It says it cannot be armed.
+    CannotArm,
+}
+
+impl SupervisorState {
+    /// Why it may not fly, if it may not.
+    pub fn refusal(&self) -> Option<SupervisorRefusal> {
+        if self.locked {
+            Some(SupervisorRefusal::Locked)
+        } else if self.crashed {
+            Some(SupervisorRefusal::Crashed)
+        } else if self.tumbled {
+            Some(SupervisorRefusal::Tumbled)
+        } else if !self.can_be_armed {
+            Some(SupervisorRefusal::CannotArm)
+        } else {
+            None
+        }
+    }
+}
+
+/// The gates' thresholds (from `[safety]`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Gates {
+    /// Lowest battery voltage at rest to take off with, V.
+    pub battery_takeoff_v: f64,
+    /// Largest distance between the drone's estimate and Motive's pose, m.
+    pub estimate_tolerance: f64,
+    /// Every position variance must stay below this, m².
+    pub kalman_variance_m2: f64,
+}
+
+impl Gates {
+    /// The fleet's thresholds.
+    pub fn new(safety: &Safety) -> Self {
+        Gates {
+            battery_takeoff_v: safety.battery_takeoff_v,
+            estimate_tolerance: safety.estimate_tolerance,
+            kalman_variance_m2: safety.kalman_variance_m2,
+        }
+    }
+}
+
+/// What the gates say now.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Verdict {
+    /// Not decided: no sample yet, no fresh Motive pose, or the filter still settling.
+    Wait,
+    /// Every gate passed; the figures are logged with the phase change.
+    Pass(Passed),
+    /// A gate failed.
+    Refuse(Refusal),
+}
+
+/// The figures of a drone that passed every gate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Passed {
+    /// Battery at rest, V.
+    pub battery_v: f64,
+    /// The largest position variance of the last sample, m².
+    pub variance_m2: f64,
+    /// Distance between the estimate and Motive's pose, m.
+    pub estimate_off: f64,
+}
+
+/// One drone's gates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Preflight {
+    gates: Gates,
+    latest: Option<DroneStatus>,
+    /// Since when every variance has been below the bound, station time.
+    settled_since: Option<f64>,
+}
+
+impl Preflight {
+    /// Gates with `gates`' thresholds and no sample yet.
+    pub fn new(gates: Gates) -> Self {
+        Preflight { gates, latest: None, settled_since: None }
+    }
+
+    /// Forgets every sample: the estimator was just reset, and samples from before say
+    /// nothing of the filter now.
+    pub fn restart(&mut self) {
+        self.latest = None;
+        self.settled_since = None;
+    }
+
+    /// A telemetry sample that arrived at `now` (station time).
+    pub fn handle_status(&mut self, now: f64, status: &DroneStatus) {
+        let bound = self.gates.kalman_variance_m2;
+        // A NaN variance (a glitched sample) is not below the bound.
+        let settled = status.position_variance_m2.iter().all(|v| *v < bound);
+        if !settled {
+            self.settled_since = None;
+        } else if self.settled_since.is_none() {
+            self.settled_since = Some(now);
+        }
+        self.latest = Some(*status);
+    }
+
+    /// The gates' verdict at `now`, with Motive's position of the drone if fresh.
+    pub fn verdict(&self, now: f64, motive: Option<Vec3>) -> Verdict {
+        let Some(s) = self.latest else { return Verdict::Wait };
+        if let Some(why) = s.supervisor.refusal() {
+            return Verdict::Refuse(Refusal::Supervisor(why));
+        }
+        // A NaN reading is refused too: it is not at or above the minimum.
+        let charged = s.battery_v >= self.gates.battery_takeoff_v;
+        if !charged {
+            return Verdict::Refuse(Refusal::BatteryLow(s.battery_v));
+        }
+        let settled = self.settled_since.is_some_and(|t| now - t >= KALMAN_SETTLE_S);
+        let Some(motive) = motive.filter(|_| settled) else { return Verdict::Wait };
+        let off = (s.estimate - motive).norm();
+        let agrees = off <= self.gates.estimate_tolerance;
+        if !agrees {
+            return Verdict::Refuse(Refusal::EstimateOff(off));
+        }
+        Verdict::Pass(Passed { battery_v: s.battery_v, variance_m2: max_variance(&s), estimate_off: off })
+    }
+
+    /// Why the drone is still waiting when its time is up.
+    pub fn timed_out(&self) -> Refusal {
+        match self.latest {
+            None => Refusal::NoTelemetry,
+            Some(s) => Refusal::EstimatorUnsettled(max_variance(&s)),
+        }
+    }
+}
+
+fn max_variance(s: &DroneStatus) -> f64 {
+    s.position_variance_m2.iter().copied().fold(0.0, |m, v| if v.is_nan() { v } else { m.max(v) })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GATES: Gates = Gates { battery_takeoff_v: 3.95, estimate_tolerance: 0.1, kalman_variance_m2: 1e-3 };
+
+    fn status(v: f64, var: f64, at: Vec3) -> DroneStatus {
+        DroneStatus {
+            battery_v: v,
+            estimate: at,
+            position_variance_m2: [var; 3],
+            supervisor: SupervisorState::READY,
+        }
+    }
+
+    #[test]
+    fn a_healthy_drone_passes_once_the_filter_has_stayed_settled() {
+        let at = Vec3::new(1.0, 2.0, 0.02);
+        let mut p = Preflight::new(GATES);
+        assert_eq!(p.verdict(0.0, Some(at)), Verdict::Wait, "no sample yet");
+        p.handle_status(0.0, &status(4.1, 1e4, at));
+        assert_eq!(p.verdict(0.0, Some(at)), Verdict::Wait, "just reset");
+        for k in 1..=10 {
+            let t = 0.1 * f64::from(k);
+            p.handle_status(t, &status(4.1, 3e-5, at));
+            assert_eq!(p.verdict(t, Some(at)), Verdict::Wait, "settled only since 0.1 s, at {t}");
+        }
+        p.handle_status(1.15, &status(4.1, 3e-5, at + Vec3::new(0.03, 0.0, 0.0)));
+        let Verdict::Pass(passed) = p.verdict(1.15, Some(at)) else {
+            panic!("{:?}", p.verdict(1.15, Some(at)))
+        };
+        assert!((passed.estimate_off - 0.03).abs() < 1e-9 && passed.variance_m2 == 3e-5);
+        assert_eq!(p.verdict(1.15, None), Verdict::Wait, "no fresh Motive pose, no verdict");
+        // One unsettled sample restarts the window.
+        p.handle_status(1.2, &status(4.1, 2e-3, at));
+        p.handle_status(1.3, &status(4.1, 3e-5, at));
+        assert_eq!(p.verdict(2.2, Some(at)), Verdict::Wait);
+        assert!(matches!(p.verdict(2.31, Some(at)), Verdict::Pass(_)));
+        p.restart();
+        assert_eq!(p.verdict(2.31, Some(at)), Verdict::Wait, "a reset forgets the samples");
+    }
+
+    #[test]
+    fn each_gate_refuses_its_failure() {
+        let at = Vec3::new(0.0, 0.0, 0.0);
+        let settled = |s: DroneStatus| {
+            let mut p = Preflight::new(GATES);
+            p.handle_status(0.0, &s);
+            p.handle_status(1.0, &s);
+            p.verdict(1.0, Some(at))
+        };
+        assert_eq!(settled(status(3.8, 3e-5, at)), Verdict::Refuse(Refusal::BatteryLow(3.8)));
+        assert!(matches!(settled(status(f64::NAN, 3e-5, at)), Verdict::Refuse(Refusal::BatteryLow(_))));
+        let off = Vec3::new(0.3, 0.4, 0.0);
+        assert!(
+            matches!(settled(status(4.1, 3e-5, off)), Verdict::Refuse(Refusal::EstimateOff(d)) if (d - 0.5).abs() < 1e-9)
+        );
+        for (state, why) in [
+            (
+                SupervisorState { tumbled: true, can_be_armed: false, ..SupervisorState::READY },
+                SupervisorRefusal::Tumbled,
+            ),
+            (
+                SupervisorState { locked: true, can_be_armed: false, ..SupervisorState::READY },
+                SupervisorRefusal::Locked,
+            ),
+            (SupervisorState { crashed: true, ..SupervisorState::READY }, SupervisorRefusal::Crashed),
+            (SupervisorState { can_be_armed: false, ..SupervisorState::READY }, SupervisorRefusal::CannotArm),
+        ] {
+            let s = DroneStatus { supervisor: state, ..status(4.1, 3e-5, at) };
+            assert_eq!(settled(s), Verdict::Refuse(Refusal::Supervisor(why)), "{state:?}");
+        }
+        // The supervisor and the battery refuse at once, before the filter settles.
+        let mut p = Preflight::new(GATES);
+        p.handle_status(0.0, &status(3.5, 1e4, at));
+        assert_eq!(p.verdict(0.0, None), Verdict::Refuse(Refusal::BatteryLow(3.5)));
+        // A filter that never settles, or NaN variances, time out as unsettled.
+        let mut p = Preflight::new(GATES);
+        assert_eq!(p.timed_out(), Refusal::NoTelemetry);
+        for k in 0..30 {
+            p.handle_status(0.1 * f64::from(k), &status(4.1, f64::NAN, at));
+        }
+        assert_eq!(p.verdict(3.0, Some(at)), Verdict::Wait);
+        assert!(matches!(p.timed_out(), Refusal::EstimatorUnsettled(v) if v.is_nan()));
+    }
+}
