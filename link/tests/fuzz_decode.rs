@@ -12,21 +12,7 @@
 use proptest::prelude::*;
 use proptest::sample::Index;
 use rpf_link::codec::{Downlink, MAX_PACKET, Uplink};
-
-fn cases(default: u32) -> u32 {
-    std::env::var("PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(default)
-}
-
-/// `default` cases (or `PROPTEST_CASES`), from a fixed seed unless `PROPTEST_RNG_SEED` says
-/// otherwise, so that a run of the suite is reproducible and CI does not fail by chance.
-fn config(default: u32) -> ProptestConfig {
-    let base = ProptestConfig::default();
-    let rng_seed = match base.rng_seed {
-        proptest::test_runner::RngSeed::Random => proptest::test_runner::RngSeed::Fixed(0x5eed_0016),
-        fixed => fixed,
-    };
-    ProptestConfig { cases: cases(default), failure_persistence: None, rng_seed, ..base }
-}
+use rpf_testkit::proptest_config as config;
 
 /// Packet lengths of docs/link.md's table (header included), and the CRTP limit around.
 const LENGTHS: [usize; 14] = [1, 2, 3, 4, 6, 8, 11, 13, 16, 18, 24, 25, 30, 31];

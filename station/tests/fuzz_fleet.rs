@@ -16,21 +16,7 @@ use std::path::{Path, PathBuf};
 use proptest::prelude::*;
 use proptest::sample::Index;
 use rpf_station::{budget, check_str};
-
-fn cases(default: u32) -> u32 {
-    std::env::var("PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(default)
-}
-
-/// `default` cases (or `PROPTEST_CASES`), from a fixed seed unless `PROPTEST_RNG_SEED` says
-/// otherwise, so that a run of the suite is reproducible and CI does not fail by chance.
-fn config(default: u32) -> ProptestConfig {
-    let base = ProptestConfig::default();
-    let rng_seed = match base.rng_seed {
-        proptest::test_runner::RngSeed::Random => proptest::test_runner::RngSeed::Fixed(0x5eed_0016),
-        fixed => fixed,
-    };
-    ProptestConfig { cases: cases(default), failure_persistence: None, rng_seed, ..base }
-}
+use rpf_testkit::proptest_config as config;
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
