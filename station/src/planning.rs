@@ -273,7 +273,6 @@ pub struct Planning<M = Box<dyn Method + Send>> {
     lead_s: f64,
     tick_s: f64,
     obstacles: Obstacles,
-    goals: Vec<Vec2>,
     heights: Vec<f64>,
     starts: Vec<Vec2>,
     memory: Vec<Memory>,
@@ -300,7 +299,7 @@ pub struct Planning<M = Box<dyn Method + Send>> {
 impl<M> std::fmt::Debug for Planning<M> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Planning")
-            .field("drones", &self.goals.len())
+            .field("drones", &self.heights.len())
             .field("now", &self.now)
             .field("actions", &self.actions)
             .finish_non_exhaustive()
@@ -337,7 +336,6 @@ impl<M: Method> Planning<M> {
             lead_s: fleet.planner.lookahead_s.max(1.0 / fleet.planner.rate_hz),
             tick_s: 1.0 / fleet.planner.rate_hz,
             obstacles: fleet.arena.planner_obstacles(),
-            goals: fleet.drones.iter().map(|d| d.goal()).collect(),
             heights: fleet.drones.iter().map(|d| d.takeoff_height).collect(),
             starts: fleet.drones.iter().map(|d| d.start).collect(),
             memory,
@@ -367,7 +365,7 @@ impl<M: Method> Planning<M> {
     /// # Panics
     /// If `poses`, `missions` or `batteries` is not as long as the fleet.
     pub fn tick(&mut self, now: f64, poses: &PoseStore, missions: &mut [Mission], batteries: &[Option<f64>]) {
-        let n = self.goals.len();
+        let n = self.heights.len();
         assert!(
             poses.len() == n && missions.len() == n && batteries.len() == n,
             "one pose slot, mission and battery per drone of the fleet"

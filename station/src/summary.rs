@@ -81,6 +81,8 @@ struct Track {
     leg_count: usize,
     /// The legs begun so far.
     legs: Vec<LegTrack>,
+    /// The flying distance already given to a leg, m.
+    attributed: f64,
 }
 
 /// One leg of a drone's mission so far.
@@ -129,6 +131,7 @@ impl FlightLog {
                 goals: d.legs.clone(),
                 leg_count: d.leg_count().max(1),
                 legs: Vec::with_capacity(d.legs.len().min(64)),
+                attributed: 0.0,
             })
             .collect();
         FlightLog {
@@ -258,9 +261,10 @@ impl Track {
         while self.legs.len() <= leg {
             self.legs.push(LegTrack::default());
         }
-        let flown = self.flying_distance - self.legs.iter().map(|l| l.flying_distance).sum::<f64>();
+        let flown = (self.flying_distance - self.attributed).max(0.0);
+        self.attributed = self.flying_distance;
         if let Some(current) = self.legs.get_mut(leg) {
-            current.flying_distance += flown.max(0.0);
+            current.flying_distance += flown;
             if phase == Phase::Holding && current.arrived_at.is_none() {
                 current.arrived_at = Some(t);
             }
