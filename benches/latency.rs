@@ -51,7 +51,7 @@ fn fleet(n: usize) -> Fleet {
             let start = Vec2::new((k % 10) as f64 - 5.0, (k / 10) as f64 - 5.0);
             let name = format!("cf{k}");
             let rigid_body = rpf_station::RigidBody::Name(name.clone());
-            rpf_station::Drone { name, rigid_body, start, radio: k / 10, ..template.clone() }
+            rpf_station::Drone { name, rigid_body, start, radio: Some(k / 10), ..template.clone() }
         })
         .collect();
     fleet

@@ -71,6 +71,10 @@ fn summary(origin: &str, fleet: &Fleet) -> String {
         fleet.arena.obstacles.len(),
         if fleet.arena.obstacles.len() == 1 { "" } else { "s" },
     );
+    if fleet.planner.method.needs_policy() {
+        let built_in = if fleet.planner.policy.path().is_none() { ", built into rpf" } else { "" };
+        s.push_str(&format!("policy: {}{built_in}\n", fleet.planner.policy));
+    }
     s.push_str("\nradio         drones  poses/s  setpoints/s  logs/s  total/s  budget  use\n");
     for (i, r) in fleet.radios.iter().enumerate() {
         let l = budget::load(fleet, i);

@@ -1,4 +1,5 @@
-//! `rpf fly`: the fleet file's drones over their Crazyradios, under the configured Motive.
+//! `rpf fly`: the fleet file's drones over their Crazyradios (or over UDP, for drones that
+//! CrazySim or `rpf sim --serve` serve), under the configured Motive.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -11,7 +12,7 @@ use rpf::runtime::drone::Connector;
 use rpf_link::client::{DroneLink, Timeouts};
 use rpf_link::radio::{FileTocCache, PoseBroadcaster};
 use rpf_mocap::{ClientConfig, LiveClient};
-use rpf_station::Fleet;
+use rpf_station::{DroneUri, Fleet};
 
 use crate::station_run::{self, RunArgs};
 
@@ -63,14 +64,16 @@ pub async fn connect_motive(fleet: &Fleet) -> anyhow::Result<LiveClient> {
     })
 }
 
-/// A packed-pose broadcaster for each radio with `pose_broadcast = true`.
+/// A packed-pose broadcaster for each radio with `pose_broadcast = true` that an enabled
+/// drone flies through: a radio that only spares name (or a fleet flown over UDP) is never
+/// opened, so it need not be plugged in.
 pub async fn broadcasters(
     fleet: &Fleet,
     context: &LinkContext,
 ) -> anyhow::Result<Vec<Option<PoseBroadcaster>>> {
     let mut out = Vec::with_capacity(fleet.radios.len());
-    for r in &fleet.radios {
-        if r.pose_broadcast {
+    for (i, r) in fleet.radios.iter().enumerate() {
+        if r.pose_broadcast && fleet.on_radio(i).next().is_some() {
             let b =
                 PoseBroadcaster::new(context, usize::from(r.dongle), r.channel).await.with_context(|| {
                     format!("[[radio]] dongle {} channel {}: pose broadcasts", r.dongle, r.channel)
@@ -83,7 +86,7 @@ pub async fn broadcasters(
     Ok(out)
 }
 
-/// One Crazyradio connector per enabled drone.
+/// One connector per enabled drone: through its Crazyradio, or over UDP.
 pub fn radio_connectors(
     fleet: &Fleet,
     cache: &FileTocCache,
@@ -102,12 +105,22 @@ pub fn radio_connectors(
             if !d.enabled {
                 return None;
             }
-            let uri = d.uri.to_string();
-            let context = Arc::clone(context);
             let cache = cache.clone();
-            let connect: Connector = Box::new(move || {
-                Box::pin(async move { DroneLink::connect_uri(&context, &uri, cache, timeouts).await })
-            });
+            let connect: Connector = match &d.uri {
+                DroneUri::Udp(u) => {
+                    let addr = u.addr;
+                    Box::new(move || {
+                        Box::pin(async move { DroneLink::connect_udp(addr, cache, timeouts).await })
+                    })
+                }
+                DroneUri::Radio(u) => {
+                    let uri = u.to_string();
+                    let context = Arc::clone(context);
+                    Box::new(move || {
+                        Box::pin(async move { DroneLink::connect_uri(&context, &uri, cache, timeouts).await })
+                    })
+                }
+            };
             Some(connect)
         })
         .collect()

@@ -10,6 +10,7 @@ mod bounds;
 mod check;
 mod eval;
 mod fly;
+mod init;
 mod mocap;
 mod replay;
 mod sim;
@@ -31,6 +32,8 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Write the commented default fleet file, DIR/fleet.toml, to start from.
+    Init(init::InitArgs),
     /// Validate a fleet file without flying; exits 2 on any error.
     Check(check::CheckArgs),
     /// Run the paper's scenarios with each planner and write metrics, tables and plots.
@@ -72,6 +75,7 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
+        Command::Init(args) => init::run(&args),
         Command::Check(args) => check::run(&args),
         Command::Eval(args) => eval::run(&args),
         Command::Train(args) => train::run(&args),

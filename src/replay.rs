@@ -12,6 +12,7 @@ use anyhow::Context as _;
 use rpf::recording::{FlightRecord, RecordedSetpoint, compare_setpoints};
 use rpf::runtime::Poses;
 use rpf_mocap::Recording;
+use rpf_planner::{PolicySource, Shipped};
 use rpf_station::{Action, Fleet};
 
 use crate::station_run::{self, RunArgs};
@@ -67,7 +68,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
         (Some(p), _) => p.clone(),
         (None, Some(text)) => {
             let origin = record.as_ref().and_then(|r| r.fleet_origin.clone()).unwrap_or_default();
-            // The stored fleet's policy path is relative to where it was; resolve it from here.
+            // A policy file the stored fleet names is relative to where it was: see rebase_policy.
             let p = dir.join("fleet.toml");
             std::fs::write(&p, text).context("writing the recording's fleet file")?;
             eprintln!("fleet: the recording's copy of {origin}");
@@ -87,12 +88,10 @@ fn replay(
     ext: &str,
 ) -> anyhow::Result<ExitCode> {
     let mut fleet = station_run::load_fleet(fleet_path)?;
-    if let Some(base) = policy_base {
-        // A stored fleet names its policy relative to the original file.
-        let stored = fleet.planner.policy.strip_prefix(fleet_path.parent().unwrap_or(Path::new(""))).ok();
-        if let Some(rel) = stored.map(Path::to_path_buf) {
-            fleet.planner.policy = base.join(rel);
-        }
+    if let Some(base) = policy_base
+        && let Some(note) = rebase_policy(&mut fleet.planner.policy, fleet_path, &base)
+    {
+        eprintln!("note: {note}");
     }
     let up = rpf::runtime::up_axis(&fleet);
     let path = &args.recording;
@@ -162,6 +161,32 @@ fn replay(
         }
     }
     Ok(code)
+}
+
+/// A stored fleet that names a policy file names it relative to the original fleet file, but
+/// was resolved against the temporary copy at `copy`: move it back under `base`, the
+/// original's folder. A fleet that names none flies the shipped policy, as it did when
+/// recorded. Recordings made before the policies were built in name `models/rpf.onnx` (the
+/// default fleet's key): when that file is not there, the shipped policy of the same name
+/// replays them, and the returned note says so.
+fn rebase_policy(policy: &mut PolicySource, copy: &Path, base: &Path) -> Option<String> {
+    let PolicySource::File(path) = policy else { return None };
+    let rel = path.strip_prefix(copy.parent().unwrap_or(Path::new(""))).ok()?.to_path_buf();
+    let rebased = base.join(&rel);
+    let shipped = Shipped::ALL.into_iter().find(|s| rel == Path::new("models").join(s.file_name()));
+    match shipped {
+        Some(s) if !rebased.is_file() => {
+            *policy = PolicySource::Shipped(s);
+            Some(format!(
+                "the recording's fleet names {}, which is not here; replaying with {s}",
+                rebased.display()
+            ))
+        }
+        _ => {
+            *path = rebased;
+            None
+        }
+    }
 }
 
 /// How long after a recording's last mocap frame, beyond `land_timeout_s`, its recorded
@@ -246,6 +271,34 @@ mod tests {
             bodies: Vec::new(),
         };
         received_s.iter().map(frame).collect()
+    }
+
+    #[test]
+    fn a_recorded_fleet_keeps_the_shipped_policy_and_rebases_a_named_file() {
+        let copy = Path::new("/tmp/xyz/fleet.toml");
+        let lab = tempfile::tempdir().unwrap();
+        let base = lab.path();
+        let mut shipped = PolicySource::Shipped(Shipped::Rpf);
+        assert_eq!(rebase_policy(&mut shipped, copy, base), None);
+        assert_eq!(shipped, PolicySource::Shipped(Shipped::Rpf));
+        // A file the fleet named, next to the original fleet file.
+        std::fs::create_dir_all(base.join("models")).unwrap();
+        std::fs::write(base.join("models/rpf.onnx"), b"").unwrap();
+        let mut named = PolicySource::File("/tmp/xyz/models/rpf.onnx".into());
+        assert_eq!(rebase_policy(&mut named, copy, base), None);
+        assert_eq!(named, PolicySource::File(base.join("models/rpf.onnx")));
+        let mut own = PolicySource::File("/tmp/xyz/mine.onnx".into());
+        assert_eq!(rebase_policy(&mut own, copy, base), None);
+        assert_eq!(own, PolicySource::File(base.join("mine.onnx")));
+        // An older recording replayed away from the repository: the old default, built in now.
+        let mut old = PolicySource::File("/tmp/xyz/models/ppo.onnx".into());
+        let note = rebase_policy(&mut old, copy, base).unwrap();
+        assert_eq!(old, PolicySource::Shipped(Shipped::Ppo));
+        assert!(note.contains("models/ppo.onnx") && note.contains("the shipped policy ppo.onnx"), "{note}");
+        // An absolute path elsewhere stays.
+        let mut absolute = PolicySource::File("/opt/policies/p.onnx".into());
+        assert_eq!(rebase_policy(&mut absolute, copy, base), None);
+        assert_eq!(absolute, PolicySource::File("/opt/policies/p.onnx".into()));
     }
 
     #[test]

@@ -302,7 +302,7 @@ async fn serve(args: &SimArgs, fleet: &Fleet) -> anyhow::Result<ExitCode> {
         .iter()
         .map(|d| {
             let at = Vector3::new(d.start.x, d.start.y, 0.0);
-            SimFirmware::new(SimCrazyflie::new(CrazyflieConfig::default(), at), d.uri.id())
+            SimFirmware::new(SimCrazyflie::new(CrazyflieConfig::default(), at), d.uri.radio_id().unwrap_or(0))
         })
         .collect();
     let server = Arc::new(udp::serve(firmware, args.base_port).await.context("serving the drones over UDP")?);

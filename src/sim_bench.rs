@@ -13,7 +13,7 @@ use std::time::Duration;
 
 use rpf::runtime::{Options, Poses, StatusMode};
 use rpf_planner::Vec2;
-use rpf_station::{Fleet, RadioUri, RigidBody};
+use rpf_station::{DroneUri, Fleet, RadioUri, RigidBody};
 
 use crate::UsageError;
 use crate::station_run;
@@ -55,8 +55,8 @@ fn ring(fleet: &Fleet, n: usize) -> anyhow::Result<Fleet> {
             Ok(rpf_station::Drone {
                 name: name.clone(),
                 rigid_body: RigidBody::Name(name),
-                uri,
-                radio: r,
+                uri: DroneUri::Radio(uri),
+                radio: Some(r),
                 start,
                 legs: vec![-start],
                 enabled: true,

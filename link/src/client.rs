@@ -62,6 +62,9 @@ pub enum ConnectError {
         /// What libusb or crazyradio reported.
         reason: String,
     },
+    /// A UDP link could not be opened, or its peer did not answer.
+    #[error(transparent)]
+    Udp(#[from] crate::udp::UdpError),
     /// crazyflie-lib or crazyflie-link refused the connection.
     #[error("{uri}: {source}")]
     Link {
@@ -225,6 +228,25 @@ impl DroneLink {
             opened.map_err(|panic| ConnectError::Usb { uri: uri.to_owned(), reason: panic_text(&panic) })?;
         let link = opened.map_err(|e| link_open_error(uri, e))?;
         Self::connect_from_link(link, uri, toc_cache, timeouts).await
+    }
+
+    /// Opens a UDP link (cflib's framing: CrazySim, `rpf sim --serve`) and connects.
+    /// The probe's answer and the handshake together are bounded by `timeouts.connect`.
+    pub async fn connect_udp<T: TocCache>(
+        addr: std::net::SocketAddr,
+        toc_cache: T,
+        timeouts: Timeouts,
+    ) -> Result<Self, ConnectError> {
+        let uri = format!("udp://{addr}");
+        let start = tokio::time::Instant::now();
+        let link = crate::udp::open(addr, timeouts.connect).await?;
+        let left = timeouts.connect.saturating_sub(start.elapsed());
+        let handshake =
+            Self::connect_from_link(link, &uri, toc_cache, Timeouts { connect: left, ..timeouts });
+        handshake.await.map_err(|e| match e {
+            ConnectError::Timeout { uri, .. } => ConnectError::Timeout { uri, after: timeouts.connect },
+            other => other,
+        })
     }
 
     /// The URI this link was opened with.

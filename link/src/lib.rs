@@ -11,6 +11,11 @@
 //!   keepalive, lost/locked/low-battery events) between the station and a `DroneLink`.
 //! - [`radio`]: a TOC cache on disk, packed external-pose broadcasts through the shared
 //!   Crazyradio's no-ack send, scan.
+//! - [`channel`]: the one crazyflie-link `ConnectionTrait` of a link driven by a task over
+//!   channels (the UDP link's and rpf-sim's loopback radio's).
+//! - [`udp`]: a crazyflie-link `Connection` over UDP with cflib's framing, for drones that
+//!   CrazySim or `rpf sim --serve` serve (`udp://HOST:PORT`): probe, keepalive, lost-link
+//!   timer and statistics as the radio has them.
 //!
 //! Not here: choosing what to send each tick (the station), mocap (rpf-mocap), the
 //! simulated Crazyflie, its loopback radio and its UDP serving for cflib (rpf-sim, whose
@@ -19,9 +24,11 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+pub mod channel;
 pub mod client;
 pub mod codec;
 pub mod radio;
 pub mod session;
+pub mod udp;
 
 pub use client::{ConnectError, DroneLink, LinkError, LinkStatistics, Supervisor, Telemetry, Timeouts};

@@ -13,7 +13,9 @@
 //! What this crate does not do: no I/O on the tick path, no async, no threads, no clock.
 //! A tick takes a snapshot and writes commands into a slice the caller owns, and the
 //! RPF, APF and PPO ticks allocate nothing. The one exception to "no I/O" is at the edge:
-//! [`load_policy`] reads an ONNX file (with tract) and [`save_policy`] writes one.
+//! [`load_policy`] reads an ONNX file (with tract) and [`save_policy`] writes one. The
+//! shipped policies ([`Shipped`]) are compiled in, so that a [`PolicySource`] works from any
+//! folder.
 //!
 //! ```
 //! use rpf_planner::{Apf, Command, Fleet, Obstacle, Obstacles, Params, RobotState, Vec2};
@@ -50,8 +52,8 @@ pub use method::{
 pub use observation::Observation;
 pub use params::{MIN_DISTANCE, Params};
 pub use policy::{
-    Correlated, FastPolicy, LoadedPolicy, PolicyKind, PolicyWeights, Sampling, SamplingError, load_policy,
-    save_policy,
+    Correlated, FastPolicy, LoadedPolicy, PolicyKind, PolicySource, PolicyWeights, Sampling, SamplingError,
+    Shipped, load_policy, save_policy,
 };
 pub use shield::{Shield, ShieldError, ShieldOptions};
 pub use situation::{RobotState, Situation};

@@ -211,3 +211,30 @@ async fn a_new_client_is_accepted_once_the_first_goes_quiet() {
     let stats = server.stats(0).expect("drone 0");
     assert_eq!((stats.clients, stats.foreign_dropped), (2, 1), "{stats:?}");
 }
+
+/// `rpf fly`'s path to a served drone: crazyflie-lib's whole handshake over rpf-link's UDP
+/// link, telemetry from the simulated firmware, a take-off flown, and the link lost once
+/// the server is gone.
+#[tokio::test]
+async fn drone_link_connects_over_udp_flies_and_loses_the_link_when_the_server_stops() {
+    use rpf_link::{DroneLink, Timeouts};
+    let server = serve_somewhere(1).await;
+    let addr = server.addresses()[0];
+    let timeouts = Timeouts { connect: WAIT, ..Timeouts::default() };
+    let link = DroneLink::connect_udp(addr, crazyflie_lib::NoTocCache, timeouts).await.expect("connects");
+    assert_eq!(link.uri(), format!("udp://{addr}"));
+    let telemetry = link.start_telemetry(Duration::from_millis(100)).await.expect("telemetry starts");
+    let sample = timeout(WAIT, telemetry.next()).await.expect("a sample in time").expect("a sample");
+    assert!(sample.battery_v > 3.0, "{sample:?}");
+    drop(telemetry);
+    link.arm(true).await.expect("arms");
+    link.take_off(0.5, Duration::from_secs(1)).await.expect("take-off sent");
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    let z = server.with_drone(0, |f| f.drone().position().z).unwrap();
+    assert!(z > 0.3, "the served drone took off: z = {z}");
+    let stats = link.link_statistics().await;
+    assert!(stats.link_quality.is_some_and(|q| q > 0.5), "{stats:?}");
+    drop(server);
+    let reason = timeout(WAIT, link.disconnected()).await.expect("the loss is noticed");
+    assert!(reason.contains("no datagram"), "{reason}");
+}

@@ -4,15 +4,15 @@
 mod plot;
 mod report;
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
 
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 use rpf_planner::{
-    Apf, Correlated, FastPolicy, Method, MethodName, Orca, OrcaOptions, PolicyError, PolicyKind, Ppo, Rpf,
-    RpfOptions, RpfPaper, Sampling, SamplingError, ShieldOptions, Shielded, load_policy,
+    Apf, Correlated, FastPolicy, Method, MethodName, Orca, OrcaOptions, PolicyError, PolicyKind,
+    PolicySource, Ppo, Rpf, RpfOptions, RpfPaper, Sampling, SamplingError, ShieldOptions, Shielded, Shipped,
 };
 use rpf_sim::scenario::{Source, Suite};
 use rpf_sim::{Scenario, run_episode};
@@ -20,11 +20,6 @@ use rpf_train::{TrainConfig, TrainMethod, path_return};
 
 use crate::UsageError;
 pub use report::Record;
-
-/// Where `rpf eval` looks for the RPF policy when `--policy` is not given.
-pub const DEFAULT_RPF_POLICY: &str = "models/rpf.onnx";
-/// Where `rpf eval` looks for the vanilla PPO policy when `--ppo-policy` is not given.
-pub const DEFAULT_PPO_POLICY: &str = "models/ppo.onnx";
 
 /// Arguments of `rpf eval`.
 #[derive(Debug, clap::Args)]
@@ -40,18 +35,19 @@ pub struct EvalArgs {
     suite: Option<String>,
     /// A planner: apf, ppo, rpf-paper (the paper's method), rpf (the product's planner:
     /// the paper's with goal relief, unsticking and the safety layer) or orca; repeat for
-    /// several. Default: all five, skipping (with a note) those whose policy file does not
-    /// exist yet.
+    /// several. Default: all five.
     #[arg(long = "method", value_name = "METHOD")]
     methods: Vec<MethodName>,
     /// Seeds per scenario and method (0, 1, …, N−1). Default: the suite's (20 for paper,
     /// generalisation and validation), else 20.
     #[arg(long, value_name = "N")]
     seeds: Option<u64>,
-    /// The RPF policy (ONNX, docs/policy-onnx.md). Default: models/rpf.onnx.
+    /// The RPF policy (ONNX, docs/policy-onnx.md). Default: the shipped models/rpf.onnx,
+    /// built into rpf.
     #[arg(long, value_name = "FILE")]
     policy: Option<PathBuf>,
-    /// The vanilla PPO policy (ONNX, kind `turn`). Default: models/ppo.onnx.
+    /// The vanilla PPO policy (ONNX, kind `turn`). Default: the shipped models/ppo.onnx,
+    /// built into rpf.
     #[arg(long, value_name = "FILE")]
     ppo_policy: Option<PathBuf>,
     /// How RPF reads its gains from the policy: `sampled` draws them from the Gaussian the
@@ -214,8 +210,8 @@ fn run_all(args: &EvalArgs, families: &[Laid], planners: &Planners) -> anyhow::R
 /// The methods to run and the policies they need.
 struct Planners {
     methods: Vec<MethodName>,
-    rpf: Option<(PathBuf, Arc<FastPolicy>)>,
-    ppo: Option<(PathBuf, Arc<FastPolicy>)>,
+    rpf: Option<(PolicySource, Arc<FastPolicy>)>,
+    ppo: Option<(PolicySource, Arc<FastPolicy>)>,
     /// RPF's `--gains` and `--correlation`.
     gains: Gains,
     correlation_s: f64,
@@ -225,8 +221,8 @@ struct Planners {
 
 impl Planners {
     fn resolve(args: &EvalArgs) -> anyhow::Result<Self> {
-        let explicit = !args.methods.is_empty();
-        let mut methods = if explicit { args.methods.clone() } else { MethodName::ALL.to_vec() };
+        let mut methods =
+            if args.methods.is_empty() { MethodName::ALL.to_vec() } else { args.methods.clone() };
         methods.sort();
         methods.dedup();
         let mut planners = Planners {
@@ -238,41 +234,26 @@ impl Planners {
             shield: args.shield,
         };
         for m in methods {
-            let (given, default, kind) = match m {
-                MethodName::Rpf | MethodName::RpfPaper => {
-                    (&args.policy, DEFAULT_RPF_POLICY, PolicyKind::Gains)
-                }
-                MethodName::Ppo => (&args.ppo_policy, DEFAULT_PPO_POLICY, PolicyKind::Turn),
+            let (given, kind) = match m {
+                MethodName::Rpf | MethodName::RpfPaper => (&args.policy, PolicyKind::Gains),
+                MethodName::Ppo => (&args.ppo_policy, PolicyKind::Turn),
                 MethodName::Apf | MethodName::Orca => {
                     planners.methods.push(m);
                     continue;
                 }
             };
-            let path = given.clone().unwrap_or_else(|| PathBuf::from(default));
-            if given.is_none() && !path.exists() {
-                let flag = if m == MethodName::Ppo { "--ppo-policy" } else { "--policy" };
-                let why = format!(
-                    "method {m} needs a trained policy and {} does not exist yet (train one with `rpf train`, \
-                     or pass {flag} FILE)",
-                    path.display()
-                );
-                if explicit {
-                    return Err(UsageError(why).into());
+            let slot = if m == MethodName::Ppo { &mut planners.ppo } else { &mut planners.rpf };
+            // rpf and rpf-paper share one policy: load it once.
+            if slot.is_none() {
+                let source =
+                    given.clone().map_or(PolicySource::Shipped(Shipped::of_kind(kind)), PolicySource::File);
+                let policy = open_policy(&source, kind)?;
+                if m != MethodName::Ppo && args.gains == Gains::Sampled && policy.log_std().is_none() {
+                    // Refused here, before any run, rather than in the first one.
+                    let e = SamplingError::NoNoise;
+                    return Err(UsageError(format!("{source}: {e}; fly its mean with --gains mean")).into());
                 }
-                eprintln!("note: skipping {why}");
-                continue;
-            }
-            let policy = open_policy(&path, kind)?;
-            if m != MethodName::Ppo && args.gains == Gains::Sampled && policy.log_std().is_none() {
-                // Refused here, before any run, rather than in the first one.
-                let e = SamplingError::NoNoise;
-                return Err(
-                    UsageError(format!("{}: {e}; fly its mean with --gains mean", path.display())).into()
-                );
-            }
-            match m {
-                MethodName::Ppo => planners.ppo = Some((path, policy)),
-                _ => planners.rpf = Some((path, policy)),
+                *slot = Some((source, policy));
             }
             planners.methods.push(m);
         }
@@ -285,7 +266,7 @@ impl Planners {
     /// The planner of one run: `seed` also seeds RPF's sampled gains, for a scenario that
     /// ticks every `tick_s`.
     fn build(&self, method: MethodName, seed: u64, tick_s: f64) -> anyhow::Result<Box<dyn Method>> {
-        let policy = |p: &Option<(PathBuf, Arc<FastPolicy>)>| match p {
+        let policy = |p: &Option<(PolicySource, Arc<FastPolicy>)>| match p {
             Some((_, policy)) => policy.clone(),
             None => unreachable!("resolve() loads a policy for every method that needs one"),
         };
@@ -336,8 +317,8 @@ impl Planners {
                 ),
                 MethodName::Rpf | MethodName::RpfPaper => {
                     let (path, policy) = match &self.rpf {
-                        Some((path, policy)) => (path.display().to_string(), policy.log_std()),
-                        None => ("?".into(), None),
+                        Some((source, policy)) => (describe_policy(source), policy.log_std()),
+                        None => ("policy ?".into(), None),
                     };
                     let gains = match (self.gains, policy) {
                         (Gains::Sampled, Some(log_std)) => format!(
@@ -352,7 +333,7 @@ impl Planners {
                     if *m == MethodName::Rpf {
                         let o = RpfOptions::default();
                         format!(
-                            "rpf: policy {path}, {gains}; goal relief within {} m, detour of {:.0}° after {} s \
+                            "rpf: {path}, {gains}; goal relief within {} m, detour of {:.0}° after {} s \
                              without {} m of progress, safety layer (margins {} m / {} m, γ = {})",
                             o.goal_relief_m,
                             o.detour_rad.to_degrees(),
@@ -363,11 +344,11 @@ impl Planners {
                             o.shield.closing_rate
                         )
                     } else {
-                        format!("rpf-paper: policy {path}, {gains}")
+                        format!("rpf-paper: {path}, {gains}")
                     }
                 }
                 MethodName::Ppo => {
-                    format!("ppo: policy {}", self.ppo.as_ref().map_or(Path::new("?"), |p| &p.0).display())
+                    format!("ppo: {}", self.ppo.as_ref().map_or("policy ?".into(), |p| describe_policy(&p.0)))
                 }
             })
             .chain(self.shield.then(|| {
@@ -381,11 +362,19 @@ impl Planners {
     }
 }
 
-fn open_policy(path: &Path, kind: PolicyKind) -> anyhow::Result<Arc<FastPolicy>> {
-    let loaded = load_policy(path).map_err(|e| UsageError(e.to_string()))?;
+/// How the report names a policy: "policy FILE", or "the shipped policy rpf.onnx".
+fn describe_policy(source: &PolicySource) -> String {
+    match source {
+        PolicySource::Shipped(s) => s.to_string(),
+        PolicySource::File(path) => format!("policy {}", path.display()),
+    }
+}
+
+fn open_policy(source: &PolicySource, kind: PolicyKind) -> anyhow::Result<Arc<FastPolicy>> {
+    let loaded = source.load().map_err(|e| UsageError(e.to_string()))?;
     if loaded.weights.kind != kind {
         let e = PolicyError::WrongKind {
-            path: path.to_owned(),
+            path: loaded.path.clone(),
             expected: kind.name(),
             found: loaded.weights.kind.name(),
         };

@@ -229,7 +229,7 @@ pub async fn run(
         // log_rate_hz within 0.4–100 Hz).
         let telemetry = bounded(1.0 / d.log_rate_hz, 0.01, 2.5);
         let link_lost = bounded(fleet.safety.link_lost_s, 0.0, MAX_SECONDS).max(telemetry * 3);
-        let unicast_poses = radios.get(d.radio).is_none_or(Option::is_none);
+        let unicast_poses = d.radio.and_then(|r| radios.get(r)).is_none_or(Option::is_none);
         let probe = options.latency.clone();
         let bench = options.bench;
         let name = d.name.clone();
@@ -263,7 +263,7 @@ pub async fn run(
         names: names.clone(),
         drones,
         radios,
-        ids: fleet.drones.iter().map(|d| d.uri.id()).collect(),
+        ids: fleet.drones.iter().map(|d| d.uri.radio_id().unwrap_or(0)).collect(),
         joins,
         reports,
         records,
@@ -334,7 +334,7 @@ impl Station {
             orientation: b.orientation,
             valid: b.valid,
         });
-        self.flight.handle_frame(t, bodies, |f| match radios.get_mut(f.radio) {
+        self.flight.handle_frame(t, bodies, |f| match f.radio.and_then(|r| radios.get_mut(r)) {
             Some(Some(radio)) => radio.push(ids[f.drone], &f),
             _ => {
                 if let Some(Some(d)) = drones.get(f.drone) {

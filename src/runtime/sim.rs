@@ -38,7 +38,9 @@ pub fn body_of(index: usize, drone: &Drone) -> (i32, String) {
     }
 }
 
-/// The simulated world of `fleet`: its enabled drones, their radios and Motive's rate.
+/// The simulated world of `fleet`: its enabled drones, their radios and Motive's rate. The
+/// drones over UDP share one more simulated radio, standing in for the network: the dry
+/// run flies them through the same loopback links as the others.
 pub fn world_spec(fleet: &Fleet) -> WorldSpec {
     let drones = fleet
         .drones
@@ -47,14 +49,15 @@ pub fn world_spec(fleet: &Fleet) -> WorldSpec {
         .map(|(i, d)| {
             d.enabled.then(|| DroneSpec {
                 name: d.name.clone(),
-                radio: d.radio,
-                radio_id: d.uri.id(),
+                radio: d.radio.unwrap_or(fleet.radios.len()),
+                radio_id: d.uri.radio_id().unwrap_or(0),
                 start: [d.start.x, d.start.y],
                 body: body_of(i, d),
             })
         })
         .collect();
-    WorldSpec { radios: fleet.radios.len(), mocap_rate_hz: fleet.mocap.rate_hz, drones }
+    let network = usize::from(fleet.enabled().any(|d| d.radio.is_none()));
+    WorldSpec { radios: fleet.radios.len() + network, mocap_rate_hz: fleet.mocap.rate_hz, drones }
 }
 
 /// Starts the world for `fleet`: its drones on their starts, on the floor. Returns the

@@ -11,6 +11,7 @@ use crate::build::Spans;
 use crate::diagnostic::Diagnostic;
 use crate::fleet::{Fleet, RigidBody};
 use crate::mission::{LAND_SPEED, TAKEOFF_SPEED};
+use crate::uri::DroneUri;
 use rpf_planner::Vec2;
 
 /// Runs every cross check.
@@ -102,15 +103,28 @@ fn duplicates(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
     });
     // URIs, addresses and rigid bodies only matter among drones that fly: a spare may keep
     // the address of the drone it stands in for.
-    let flying: Vec<_> = all().filter(|(d, s)| d.enabled && s.radio_ok).collect();
+    let flying: Vec<_> = all().filter(|(d, s)| d.enabled && s.link_ok).collect();
     // At most one report per drone, the most specific: the same URI, the same address
     // through another dongle, or (with packed broadcasts) the same last address byte; each
     // looked up among the drones before it, so the check is linear in the drones.
     let mut uris: HashMap<(u8, u8, u64), &str> = HashMap::new();
     let mut addresses: HashMap<(u8, u64), &str> = HashMap::new();
     let mut ids: HashMap<(u8, u8), &str> = HashMap::new();
+    let mut ports: HashMap<std::net::SocketAddr, &str> = HashMap::new();
     for (b, sb) in &flying {
-        let ub = &b.uri;
+        let ub = match &b.uri {
+            DroneUri::Radio(u) => u,
+            DroneUri::Udp(u) => {
+                if let Some(a) = ports.get(&u.addr) {
+                    let message = format!("URI {u} is also drone \"{a}\"'s");
+                    let help =
+                        "each simulated drone listens on its own port (rpf sim --serve: base port + n)";
+                    out.push(Diagnostic::error(sb.uri.clone(), message).help(help));
+                }
+                ports.entry(u.addr).or_insert(&b.name);
+                continue;
+            }
+        };
         let clash = if let Some(a) = uris.get(&(ub.channel, ub.dongle, ub.address)) {
             Some((
                 format!("URI {ub} is also drone \"{a}\"'s"),
@@ -126,7 +140,7 @@ fn duplicates(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
             ))
         } else {
             // Packed broadcasts address a drone by the last byte of its address (crtp.md §4).
-            ids.get(&(ub.channel, ub.id())).filter(|_| fleet.radios[b.radio].pose_broadcast).map(|a| {
+            ids.get(&(ub.channel, ub.id())).filter(|_| b.radio.and_then(|r| fleet.radios.get(r)).is_some_and(|r| r.pose_broadcast)).map(|a| {
                 (
                     format!(
                         "address ends in {:02X} like drone \"{a}\"'s on channel {}: packed pose broadcasts would reach both",

@@ -3,12 +3,11 @@
 //! passes; the fields are public so tests and simulations can build fleets of their own.
 
 use std::net::{IpAddr, Ipv4Addr};
-use std::path::PathBuf;
 
-use rpf_planner::{MethodName, Obstacle, Obstacles, Params, Vec2};
+use rpf_planner::{MethodName, Obstacle, Obstacles, Params, PolicySource, Vec2};
 
 pub use crate::schema::{RigidBody, Transmission, UpAxis};
-use crate::uri::{Datarate, RadioUri};
+use crate::uri::{Datarate, DroneUri};
 
 /// The defaults of keys a fleet file may leave out, in one place (docs/fleet.md lists them
 /// with the keys).
@@ -24,8 +23,15 @@ pub mod defaults {
     /// Packets a Crazyradio sends per second before USB becomes the bottleneck: the dongle is
     /// serviced in 1 ms USB intervals (Bitcraze, 2016, "Crazyswarm"; crtp.md §12).
     pub const RADIO_BUDGET: f64 = 1000.0;
-    /// The policy the RPF method flies, relative to the fleet file.
-    pub const POLICY: &str = "models/rpf.onnx";
+    /// The policy a method flies when `[planner]` names none: the shipped one of the kind
+    /// it needs (`ppo.onnx` for `ppo`, `rpf.onnx` for the others), built into the binary so
+    /// that a fleet file flies from any folder.
+    pub const fn policy(method: rpf_planner::MethodName) -> rpf_planner::Shipped {
+        match method {
+            rpf_planner::MethodName::Ppo => rpf_planner::Shipped::Ppo,
+            _ => rpf_planner::Shipped::Rpf,
+        }
+    }
     /// The planner's tick rate, Hz (the paper's dt = 0.1 s).
     pub const PLANNER_RATE_HZ: f64 = 10.0;
     /// How far ahead of the drone a setpoint leads, s of travel at v: the Crazyflie's
@@ -103,7 +109,7 @@ impl Fleet {
 
     /// The enabled drones on radio `radio` (an index into [`Fleet::radios`]).
     pub fn on_radio(&self, radio: usize) -> impl Iterator<Item = &Drone> {
-        self.enabled().filter(move |d| d.radio == radio)
+        self.enabled().filter(move |d| d.radio == Some(radio))
     }
 }
 
@@ -190,9 +196,10 @@ impl Arena {
 pub struct Planner {
     /// Which planner.
     pub method: MethodName,
-    /// The policy file (for `rpf` and `ppo`); relative paths are resolved against the fleet
-    /// file's directory by [`crate::check_file`].
-    pub policy: PathBuf,
+    /// The policy (for `rpf`, `rpf-paper` and `ppo`): the shipped one unless the file names
+    /// one; a relative file is resolved against the fleet file's directory by
+    /// [`crate::check_file`].
+    pub policy: PolicySource,
     /// Ticks per second.
     pub rate_hz: f64,
     /// A setpoint leads the drone by its planned velocity times this, s (at least one
@@ -292,8 +299,8 @@ pub struct Safety {
 pub struct Drone {
     /// Its name in logs, status and recordings.
     pub name: String,
-    /// Its radio URI.
-    pub uri: RadioUri,
+    /// How the station reaches it: a Crazyradio, or UDP (CrazySim, `rpf sim --serve`).
+    pub uri: DroneUri,
     /// Its Motive rigid body (by default the drone's name).
     pub rigid_body: RigidBody,
     /// Where it stands before takeoff, m.
@@ -314,7 +321,8 @@ pub struct Drone {
     pub log_rate_hz: f64,
     /// Rate of its battery/supervisor log block, Hz.
     pub status_rate_hz: f64,
-    /// Index into [`Fleet::radios`] of the radio its URI names; `usize::MAX` for a disabled
-    /// drone whose radio is not in the file (an enabled drone always has one).
-    pub radio: usize,
+    /// Index into [`Fleet::radios`] of the radio its URI names; `None` for a drone over UDP,
+    /// and for a disabled drone whose radio is not in the file (an enabled drone with a
+    /// radio URI always has one).
+    pub radio: Option<usize>,
 }

@@ -82,8 +82,9 @@ pub struct BodySample<'a> {
 pub struct Forward {
     /// The drone.
     pub drone: usize,
-    /// Its radio (index into `fleet.radios`).
-    pub radio: usize,
+    /// Its radio (index into `fleet.radios`); `None` for a drone over UDP, whose poses go
+    /// one by one over its own link.
+    pub radio: Option<usize>,
     /// Position, m.
     pub position: Vec3,
     /// Orientation.
@@ -160,7 +161,7 @@ enum Stop {
 #[derive(Debug)]
 pub struct Flight<M = Box<dyn Method + Send>> {
     bodies: Vec<RigidBody>,
-    radios: Vec<usize>,
+    radios: Vec<Option<usize>>,
     enabled: Vec<bool>,
     legs: LegMode,
     poses: PoseStore,
@@ -204,8 +205,15 @@ impl<M: Method> Flight<M> {
             planning,
             batteries: vec![None; n],
             quality: vec![None; n],
-            paces: fleet.radios.iter().map(|r| Pace::new(r.pose_rate_hz)).collect(),
-            admitted: vec![false; fleet.radios.len()],
+            // One pace per radio, and a last one at Motive's rate for the drones over UDP,
+            // whose links have no airtime to share.
+            paces: fleet
+                .radios
+                .iter()
+                .map(|r| Pace::new(r.pose_rate_hz))
+                .chain([Pace::new(fleet.mocap.rate_hz)])
+                .collect(),
+            admitted: vec![false; fleet.radios.len() + 1],
             phases,
             separation_since: vec![None; n],
             active: Vec::with_capacity(n * n),
@@ -271,7 +279,8 @@ impl<M: Method> Flight<M> {
                 continue;
             }
             let radio = self.radios[drone];
-            if self.enabled[drone] && self.admitted.get(radio).copied().unwrap_or(false) {
+            let pace = radio.unwrap_or(self.paces.len().saturating_sub(1));
+            if self.enabled[drone] && self.admitted.get(pace).copied().unwrap_or(false) {
                 forward(Forward { drone, radio, position: pose.position, orientation });
             }
         }

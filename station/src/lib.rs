@@ -53,7 +53,7 @@
 //! "#;
 //! let checked = rpf_station::check_str(text, "fleet.toml");
 //! let fleet = checked.fleet.expect("a valid fleet");
-//! assert_eq!(fleet.drones[0].uri.channel, 80);
+//! assert_eq!(fleet.drones[0].uri.radio().map(|u| u.channel), Some(80));
 //! assert_eq!(rpf_station::budget::load(&fleet, 0).setpoints, 10.0);
 //!
 //! let broken = text.replace("channel = 80", "channel = 81");
@@ -98,7 +98,7 @@ pub use preflight::{DroneStatus, SupervisorRefusal, SupervisorState};
 pub use safety::{DroneTick, HoldReason, LandReason, SafetyEvent, SafetyFilter, Verdict};
 pub use status::{StatusRow, describe_event, render_table};
 pub use summary::{DroneSummary, FlightLog, Summary, SvgError};
-pub use uri::{Datarate, MAX_CHANNEL, RadioUri, UriError};
+pub use uri::{Datarate, DroneUri, MAX_CHANNEL, RadioUri, UdpUri, UriError};
 
 /// The result of checking a fleet file: the fleet if there is no error, and every finding.
 #[derive(Clone, Debug)]
@@ -147,19 +147,22 @@ pub fn check_str(text: &str, origin: &str) -> Checked {
     Checked { fleet, diagnostics }
 }
 
-/// Reads and checks the fleet file at `path`, resolves a relative policy path against the
-/// file's directory, and warns when a method that needs a policy has none on disk (only
-/// the commands that plan need it; `rpf check` still passes).
+/// Reads and checks the fleet file at `path`, resolves a relative policy file against the
+/// file's directory, and warns when a method that needs a policy names a file that is not on
+/// disk (only the commands that plan need it; `rpf check` still passes). A fleet that names
+/// no policy flies the shipped one, which is always there.
 pub fn check_file(path: &Path) -> Result<Checked, FleetError> {
     let text =
         std::fs::read_to_string(path).map_err(|source| FleetError::Io { path: path.to_owned(), source })?;
     let mut checked = check_str(&text, &path.display().to_string());
-    if let Some(fleet) = &mut checked.fleet {
+    if let Some(fleet) = &mut checked.fleet
+        && let rpf_planner::PolicySource::File(policy) = &mut fleet.planner.policy
+    {
         let dir = path.parent().unwrap_or(Path::new(""));
-        if fleet.planner.policy.is_relative() {
-            fleet.planner.policy = dir.join(&fleet.planner.policy);
+        if policy.is_relative() {
+            *policy = dir.join(&*policy);
         }
-        if fleet.planner.method.needs_policy() && !fleet.planner.policy.is_file() {
+        if fleet.planner.method.needs_policy() && !policy.is_file() {
             let span = schema::policy_span(&text);
             checked.diagnostics.items.push(
                 Diagnostic::warning(
@@ -167,10 +170,13 @@ pub fn check_file(path: &Path) -> Result<Checked, FleetError> {
                     format!(
                         "method {} needs a trained policy and {} does not exist",
                         fleet.planner.method,
-                        fleet.planner.policy.display()
+                        policy.display()
                     ),
                 )
-                .help("train one with `rpf train`, point `policy` at an ONNX file, or set method = \"apf\""),
+                .help(
+                    "point `policy` at an ONNX file (`rpf train` writes one), leave `policy` out to fly \
+                     the shipped one, or set method = \"apf\"",
+                ),
             );
         }
     }
@@ -194,6 +200,7 @@ impl Fleet {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rpf_planner::{MethodName, PolicySource, Shipped};
 
     proptest::proptest! {
         #![proptest_config(proptest::prelude::ProptestConfig::with_cases(200))]
@@ -225,13 +232,69 @@ mod tests {
         let w = &c.diagnostics.items[0];
         assert_eq!((w.severity, c.diagnostics.position(w).line), (Severity::Warning, 20));
         assert!(w.message.contains("needs a trained policy"), "{w:?}");
-        assert_eq!(c.fleet.unwrap().planner.policy, dir.path().join("p.onnx"));
+        assert_eq!(c.fleet.unwrap().planner.policy, PolicySource::File(dir.path().join("p.onnx")));
         std::fs::write(dir.path().join("p.onnx"), b"").unwrap();
         assert!(check_file(&path).unwrap().diagnostics.items.is_empty());
         let e = Fleet::load(&dir.path().join("absent.toml")).unwrap_err();
         assert!(matches!(e, FleetError::Io { .. }) && e.to_string().contains("absent.toml"), "{e}");
         let e = Fleet::from_toml(&text.replace("channel = 80", "channel = 81"), "lab.toml").unwrap_err();
         assert!(e.to_string().ends_with("lab.toml: 2 errors, 1 warning"), "{e}");
+    }
+
+    #[test]
+    fn a_fleet_without_a_policy_flies_the_shipped_one_of_its_method() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("lab.toml");
+        for (method, shipped) in [("rpf", Shipped::Rpf), ("rpf-paper", Shipped::Rpf), ("ppo", Shipped::Ppo)] {
+            std::fs::write(&path, testkit::edit("method = \"apf\"", &format!("method = \"{method}\"")))
+                .unwrap();
+            let c = check_file(&path).unwrap();
+            assert!(c.diagnostics.items.is_empty(), "{method}: {:?}", c.diagnostics.items);
+            let fleet = c.fleet.unwrap();
+            assert_eq!(fleet.planner.policy, PolicySource::Shipped(shipped), "{method}");
+            assert_eq!(
+                fleet.planner.policy.to_string(),
+                format!("the shipped policy {}", shipped.file_name())
+            );
+        }
+        assert_eq!(Fleet::load(&path).unwrap().planner.method, MethodName::Ppo);
+    }
+
+    #[test]
+    fn an_explicit_policy_is_a_file_next_to_the_fleet_and_an_absolute_one_stays() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("lab.toml");
+        let abs = dir.path().join("elsewhere/abs.onnx");
+        std::fs::create_dir_all(abs.parent().unwrap()).unwrap();
+        std::fs::write(&abs, b"").unwrap();
+        let text = testkit::edit(
+            "method = \"apf\"",
+            &format!("method = \"rpf\"\npolicy = {:?}", abs.display().to_string()),
+        );
+        std::fs::write(&path, text).unwrap();
+        let c = check_file(&path).unwrap();
+        assert!(c.diagnostics.items.is_empty(), "{:?}", c.diagnostics.items);
+        assert_eq!(c.fleet.unwrap().planner.policy, PolicySource::File(abs));
+        // A missing explicit file is found at its key's line; the shipped one never stands in.
+        let text = testkit::edit("method = \"apf\"", "method = \"ppo\"\npolicy = \"models/ppo.onnx\"");
+        std::fs::write(&path, &text).unwrap();
+        let c = check_file(&path).unwrap();
+        let w = &c.diagnostics.items[0];
+        assert_eq!((w.severity, c.diagnostics.position(w).line), (Severity::Warning, 20));
+        assert!(w.message.contains("models/ppo.onnx does not exist"), "{w:?}");
+        let rendered = c.diagnostics.render(w);
+        assert!(rendered.contains("lab.toml:20:10"), "{rendered}");
+        assert_eq!(c.fleet.unwrap().planner.policy, PolicySource::File(dir.path().join("models/ppo.onnx")));
+        // Pure checking resolves nothing.
+        let f = check_str(&text, "lab.toml").fleet.unwrap();
+        assert_eq!(f.planner.policy, PolicySource::File("models/ppo.onnx".into()));
+    }
+
+    #[test]
+    fn an_empty_policy_is_an_error_at_its_key() {
+        let text = testkit::edit("method = \"apf\"", "method = \"rpf\"\npolicy = \"\"");
+        let (line, message) = testkit::one_error(&text);
+        assert_eq!((line, message.as_str()), (20, "`policy` is empty"));
     }
 }
 

@@ -80,7 +80,7 @@ use std::sync::Arc;
 
 use rpf_planner::{
     Apf, Command, Correlated, FastPolicy, Method, MethodName, Obstacles, Orca, OrcaOptions, Params,
-    PolicyError, Ppo, RobotState, Rpf, RpfOptions, RpfPaper, Sampling, SamplingError, Vec2, load_policy,
+    PolicyError, PolicySource, Ppo, RobotState, Rpf, RpfOptions, RpfPaper, Sampling, SamplingError, Vec2,
     method::KindMismatch,
 };
 
@@ -127,14 +127,14 @@ impl Action {
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum MethodError {
-    /// The policy file could not be loaded (the error names it).
+    /// The policy could not be loaded (the error names the file, or the shipped policy).
     #[error(transparent)]
     Policy(#[from] PolicyError),
     /// The policy is of the other kind (a `turn` policy for `rpf`, a `gains` one for `ppo`).
-    #[error("{}: {source}", path.display())]
+    #[error("{policy}: {source}")]
     Kind {
-        /// The configured policy file.
-        path: std::path::PathBuf,
+        /// The configured policy.
+        policy: PolicySource,
         /// What was expected and found.
         source: KindMismatch,
     },
@@ -145,21 +145,21 @@ pub enum MethodError {
     #[error("method {0} needs a trained policy and none was given")]
     NoPolicy(MethodName),
     /// `gains = "sampled"` with a policy that records no noise to sample with.
-    #[error("{}: {source}; set gains = \"mean\" in [planner] to fly its mean", path.display())]
+    #[error("{policy}: {source}; set gains = \"mean\" in [planner] to fly its mean")]
     Sampling {
-        /// The configured policy file.
-        path: std::path::PathBuf,
+        /// The configured policy.
+        policy: PolicySource,
         /// Why.
         source: SamplingError,
     },
 }
 
 /// The planner `[planner]` names, ready to tick: `rpf` and `ppo` load `planner.policy` here,
-/// once, with [`load_policy`] (which cross-checks it against tract); `apf` takes the fixed
-/// gains; `orca` steps at the planner's rate.
+/// once, with [`PolicySource::load`] (which cross-checks it against tract, the shipped
+/// policies too); `apf` takes the fixed gains; `orca` steps at the planner's rate.
 pub fn configured_method(planner: &Planner) -> Result<Box<dyn Method + Send>, MethodError> {
     let policy =
-        if planner.method.needs_policy() { Some(Arc::new(load_policy(&planner.policy)?.fast)) } else { None };
+        if planner.method.needs_policy() { Some(Arc::new(planner.policy.load()?.fast)) } else { None };
     method_with_policy(planner, policy)
 }
 
@@ -170,7 +170,7 @@ pub fn method_with_policy(
     planner: &Planner,
     policy: Option<Arc<FastPolicy>>,
 ) -> Result<Box<dyn Method + Send>, MethodError> {
-    let kind = |source| MethodError::Kind { path: planner.policy.clone(), source };
+    let kind = |source| MethodError::Kind { policy: planner.policy.clone(), source };
     let policy = || policy.clone().ok_or(MethodError::NoPolicy(planner.method));
     Ok(match planner.method {
         MethodName::Apf => Box::new(Apf { eta: planner.apf_gains.0, lambda: planner.apf_gains.1 }),
@@ -183,7 +183,7 @@ pub fn method_with_policy(
                 Gains::Mean => Sampling::Mean,
                 Gains::Sampled { correlation_s, seed } => Sampling::Correlated(
                     Correlated::new(policy.log_std(), correlation_s, 1.0 / planner.rate_hz, seed)
-                        .map_err(|source| MethodError::Sampling { path: planner.policy.clone(), source })?,
+                        .map_err(|source| MethodError::Sampling { policy: planner.policy.clone(), source })?,
                 ),
             };
             let paper = RpfPaper::with_sampling(policy, sampling).map_err(kind)?;
@@ -590,9 +590,9 @@ mod tests {
         let e = method_with_policy(&planner("rpf"), None).err().unwrap();
         assert_eq!(e.to_string(), "method rpf needs a trained policy and none was given");
         let e = method_with_policy(&planner("ppo"), policy(Gains)).err().unwrap();
-        assert!(
-            e.to_string().ends_with("rpf.onnx: the ppo method needs a `turn` policy, got a `gains` one"),
-            "{e}"
+        assert_eq!(
+            e.to_string(),
+            "the shipped policy ppo.onnx: the ppo method needs a `turn` policy, got a `gains` one"
         );
     }
 
@@ -612,11 +612,26 @@ mod tests {
     #[test]
     fn a_missing_policy_file_is_an_error_naming_it() {
         let mut p = planner("rpf");
-        p.policy = "no/such/policy.onnx".into();
+        p.policy = PolicySource::File("no/such/policy.onnx".into());
         let e = configured_method(&p).err().unwrap();
         assert!(matches!(e, MethodError::Policy(_)) && e.to_string().contains("no/such/policy.onnx"), "{e}");
         // APF never reads it.
         p.method = MethodName::Apf;
         assert!(configured_method(&p).is_ok());
+    }
+
+    #[test]
+    fn the_default_policy_is_the_shipped_one_loaded_and_checked() {
+        for (method, kind) in
+            [("rpf", rpf_planner::PolicyKind::Gains), ("ppo", rpf_planner::PolicyKind::Turn)]
+        {
+            let p = planner(method);
+            assert_eq!(p.policy, PolicySource::Shipped(rpf_planner::Shipped::of_kind(kind)));
+            assert!(configured_method(&p).is_ok(), "{method} flies its shipped policy");
+        }
+        // The shipped policy of the other kind is refused like a file, naming it.
+        let p = Planner { policy: PolicySource::Shipped(rpf_planner::Shipped::Ppo), ..planner("rpf") };
+        let e = configured_method(&p).err().unwrap();
+        assert!(e.to_string().starts_with("the shipped policy ppo.onnx: "), "{e}");
     }
 }

@@ -1,8 +1,11 @@
-//! Crazyradio URIs, `radio://<dongle>/<channel>/<datarate>/<address>[?key=value&…]`, in the form
-//! crazyflie-link opens them, parsed into a typed value so the checks can compare dongles,
-//! channels and addresses instead of strings.
+//! Drone URIs, parsed into typed values so the checks can compare dongles, channels,
+//! addresses and ports instead of strings: Crazyradio URIs,
+//! `radio://<dongle>/<channel>/<datarate>/<address>[?key=value&…]`, in the form
+//! crazyflie-link opens them, and cflib's `udp://<host>:<port>` for drones served over UDP
+//! (CrazySim's firmware-in-the-loop, `rpf sim --serve`).
 
 use std::fmt;
+use std::net::{IpAddr, Ipv4Addr, SocketAddr};
 use std::str::FromStr;
 
 /// The highest channel crazyflie-link accepts (2400 + 125 MHz). The Crazyradio 2.0 stops at 100.
@@ -94,13 +97,110 @@ impl fmt::Display for RadioUri {
     }
 }
 
-/// Why a URI is not a usable `radio://` URI; each says what the part should look like.
+/// A `udp://HOST:PORT` URI: one raw CRTP packet per datagram, as cflib's UDP driver frames
+/// them. HOST is an IP address or `localhost`; names are not resolved, so a fleet file
+/// means the same on every machine and `rpf check` needs no DNS.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct UdpUri {
+    /// Where the drone listens.
+    pub addr: SocketAddr,
+}
+
+impl fmt::Display for UdpUri {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "udp://{}", self.addr)
+    }
+}
+
+impl FromStr for UdpUri {
+    type Err = UriError;
+
+    fn from_str(s: &str) -> Result<Self, UriError> {
+        let rest = s.strip_prefix("udp://").ok_or_else(|| UriError::Scheme(s.to_owned()))?;
+        let (host, port) = rest.rsplit_once(':').ok_or_else(|| UriError::UdpPort(String::new()))?;
+        let ip = match host {
+            "localhost" => IpAddr::V4(Ipv4Addr::LOCALHOST),
+            h => match h.strip_prefix('[').and_then(|h| h.strip_suffix(']')) {
+                Some(v6) => v6.parse().map_err(|_| UriError::UdpHost(host.to_owned()))?,
+                None => h.parse::<Ipv4Addr>().map_err(|_| UriError::UdpHost(host.to_owned()))?.into(),
+            },
+        };
+        let port = match port.parse::<u16>() {
+            Ok(p) if p != 0 => p,
+            _ => return Err(UriError::UdpPort(port.to_owned())),
+        };
+        Ok(UdpUri { addr: SocketAddr::new(ip, port) })
+    }
+}
+
+/// How the station reaches a drone.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub enum DroneUri {
+    /// Through a Crazyradio.
+    Radio(RadioUri),
+    /// Over UDP, framed as cflib's `udp://` driver frames it.
+    Udp(UdpUri),
+}
+
+impl DroneUri {
+    /// The radio URI, for a drone behind a Crazyradio.
+    pub const fn radio(&self) -> Option<&RadioUri> {
+        match self {
+            DroneUri::Radio(r) => Some(r),
+            DroneUri::Udp(_) => None,
+        }
+    }
+
+    /// The drone's address, for a drone over UDP.
+    pub const fn udp(&self) -> Option<SocketAddr> {
+        match self {
+            DroneUri::Radio(_) => None,
+            DroneUri::Udp(u) => Some(u.addr),
+        }
+    }
+
+    /// The on-board id packed pose broadcasts address ([`RadioUri::id`]); a drone over UDP
+    /// gets its poses one by one and has none.
+    pub const fn radio_id(&self) -> Option<u8> {
+        match self {
+            DroneUri::Radio(r) => Some(r.id()),
+            DroneUri::Udp(_) => None,
+        }
+    }
+}
+
+impl fmt::Display for DroneUri {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            DroneUri::Radio(r) => r.fmt(f),
+            DroneUri::Udp(u) => u.fmt(f),
+        }
+    }
+}
+
+impl FromStr for DroneUri {
+    type Err = UriError;
+
+    fn from_str(s: &str) -> Result<Self, UriError> {
+        if s.starts_with("udp://") { s.parse().map(DroneUri::Udp) } else { s.parse().map(DroneUri::Radio) }
+    }
+}
+
+/// Why a URI is not a usable drone URI; each says what the part should look like.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[non_exhaustive]
 pub enum UriError {
-    /// Another scheme than `radio://`.
-    #[error("`{0}` is not a radio URI: write radio://<dongle>/<channel>/<datarate>/<address>")]
+    /// Another scheme than `radio://` or `udp://`.
+    #[error(
+        "`{0}` is not a drone URI: write radio://<dongle>/<channel>/<datarate>/<address> or udp://<host>:<port>"
+    )]
     Scheme(String),
+    /// A UDP host that is not an IP address (or `localhost`).
+    #[error("UDP host `{0}` is not an IP address (e.g. 127.0.0.1, [::1]) or localhost")]
+    UdpHost(String),
+    /// A UDP port that is missing or not 1..=65535.
+    #[error("UDP port `{0}` is not a number from 1 to 65535 (write udp://<host>:<port>)")]
+    UdpPort(String),
     /// Not exactly dongle, channel, datarate and address.
     #[error("a radio URI has four parts, radio://<dongle>/<channel>/<datarate>/<address>; `{0}` has {1}")]
     Parts(String, usize),
@@ -198,6 +298,39 @@ mod tests {
         #[test]
         fn any_text_parses_or_errs_without_panicking(s in "radio://[0-9a-z/?=&]{0,30}") {
             let _ = s.parse::<RadioUri>();
+        }
+    }
+
+    #[test]
+    fn udp_uris_take_ip_addresses_and_a_port() {
+        let u = |s: &str| s.parse::<DroneUri>();
+        assert_eq!(
+            u("udp://127.0.0.1:19850").unwrap().udp(),
+            Some(SocketAddr::from(([127, 0, 0, 1], 19850)))
+        );
+        assert_eq!(u("udp://localhost:19851").unwrap().to_string(), "udp://127.0.0.1:19851");
+        assert_eq!(u("udp://[::1]:19852").unwrap().to_string(), "udp://[::1]:19852");
+        assert_eq!(u("udp://10.0.0.7:5").unwrap().radio_id(), None);
+        assert_eq!(u("radio://0/80/2M/E7E7E7E701").unwrap().radio_id(), Some(1));
+        assert!(matches!(u("udp://127.0.0.1"), Err(UriError::UdpPort(_))));
+        assert!(matches!(u("udp://127.0.0.1:0"), Err(UriError::UdpPort(_))));
+        assert!(matches!(u("udp://127.0.0.1:65536"), Err(UriError::UdpPort(_))));
+        assert!(matches!(u("udp://127.0.0.1:x"), Err(UriError::UdpPort(_))));
+        assert!(matches!(u("udp://sim.local:19850"), Err(UriError::UdpHost(_))));
+        assert!(matches!(u("udp://[::1:19850"), Err(UriError::UdpHost(_))));
+        assert!(matches!(u("tcp://127.0.0.1:1"), Err(UriError::Scheme(_))));
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn udp_display_parses_back(ip: std::net::IpAddr, port in 1u16..) {
+            let u = DroneUri::Udp(UdpUri { addr: SocketAddr::new(ip, port) });
+            proptest::prop_assert_eq!(u.to_string().parse::<DroneUri>(), Ok(u));
+        }
+
+        #[test]
+        fn any_udp_text_parses_or_errs_without_panicking(s in "udp://[0-9a-z.:\\[\\]]{0,30}") {
+            let _ = s.parse::<DroneUri>();
         }
     }
 

@@ -83,21 +83,15 @@ fn circle_8_r3_with_apf_and_orca() {
 }
 
 #[test]
-fn methods_that_need_a_policy_say_so() {
+fn a_missing_policy_file_is_an_error_naming_it() {
+    // Without --policy the shipped one flies (tests/e2e/anywhere.rs); a file named is used
+    // or refused, never replaced by the shipped one.
     let dir = tempfile::tempdir().unwrap();
-    let o = rpf(dir.path(), &["eval", "--scenario", "circle-8-r3", "--method", "rpf", "--seeds", "1"]);
+    let args = ["eval", "--scenario", "circle-8-r3", "--method", "rpf", "--policy", "models/rpf.onnx"];
+    let o = rpf(dir.path(), &[&args[..], &["--seeds", "1"]].concat());
     assert_eq!(o.status.code(), Some(2));
     let e = stderr(&o);
-    assert!(e.contains("method rpf needs a trained policy") && e.contains("models/rpf.onnx"), "{e}");
-    // Without --method, the missing policies are skipped with a note and the rest runs.
-    let out = dir.path().join("out");
-    let o =
-        rpf(dir.path(), &["eval", "--scenario", "swap-6-r2", "--seeds", "1", "--out", out.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stderr(&o).contains("note: skipping method ppo"), "{}", stderr(&o));
-    let methods: Vec<String> =
-        records(&out).iter().map(|r| r["method"].as_str().unwrap().to_owned()).collect();
-    assert_eq!(methods, ["apf", "orca"]);
+    assert!(e.contains("models/rpf.onnx: No such file"), "{e}");
 }
 
 #[test]
@@ -246,7 +240,7 @@ fn the_shipped_policy_against_apf_on_the_circles() {
     let (rpf_l, apf_l) = (mean(&rpf3, "travel_distance"), mean(&apf3, "travel_distance"));
     assert!(rpf_l < apf_l, "circle-8-r3: RPF flies {rpf_l} m per robot, APF {apf_l} m");
     let md = std::fs::read_to_string(out.join("results.md")).unwrap();
-    assert!(md.contains("rpf: policy models/rpf.onnx, gains sampled"), "{md}");
+    assert!(md.contains("rpf: the shipped policy rpf.onnx, gains sampled"), "{md}");
     for scenario in ["circle-8-r3", "circle-8-r8"] {
         let (rpf, apf) = (mean(&of(scenario, "rpf"), "reward"), mean(&of(scenario, "apf"), "reward"));
         assert!(rpf > apf, "{scenario}: the reward pays {rpf} for RPF, {apf} for APF");

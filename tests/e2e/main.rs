@@ -1,9 +1,11 @@
 //! End-to-end tests: the `rpf` binary as a user runs it.
 
+mod anywhere;
 mod bounds;
 mod check;
 mod crowd;
 mod eval;
+mod fly_udp;
 mod mocap;
 mod replay_glitch;
 mod sim;

@@ -9,12 +9,12 @@ use serde_json::Value;
 
 /// Simulated flight time, s.
 const SOAK_S: f64 = 1800.0;
-/// Ten times real time: half an hour in about three minutes. At the dry run's fastest, 20×,
-/// on this 2-core machine with other builds running, every simulated drone fell at once,
-/// twice (150 s and 1070 s into the flight): each firmware's setpoint watchdog cut its
-/// motors, most likely because the station's task was starved for the 100 ms of real time
-/// that are two simulated seconds at 20× (docs/soak.md). At 10× the same run flies through.
-const SPEED: &str = "10";
+/// Five times real time: half an hour in about six minutes. Faster runs depend on the
+/// machine: at 20× with other builds running every simulated drone fell at once (each
+/// firmware's setpoint watchdog cut its motors: the station's task was starved for the
+/// 100 ms of real time that are two simulated seconds there), and at 10× with a build
+/// beside it the run had contacts (docs/soak.md). A CI machine is not guaranteed quiet.
+const SPEED: &str = "5";
 
 /// Resident memory of process `pid`, KiB (Linux's /proc; `None` elsewhere or once it ended).
 fn rss_kib(pid: u32) -> Option<u64> {
@@ -24,7 +24,7 @@ fn rss_kib(pid: u32) -> Option<u64> {
 }
 
 #[test]
-#[ignore = "release mode: cargo test --release -- --ignored (about 3 minutes of a 10x dry run)"]
+#[ignore = "release mode: cargo test --release -- --ignored (about 6 minutes of a 5x dry run)"]
 fn half_an_hour_of_faults_loses_no_record_keeps_memory_flat_and_touches_nobody() {
     let dir = tempfile::tempdir().unwrap();
     // The default fleet patrolling its swap: each drone flies to its goal and back a
@@ -88,7 +88,7 @@ fn half_an_hour_of_faults_loses_no_record_keeps_memory_flat_and_touches_nobody()
         if let Some(kib) = rss_kib(child.id()) {
             rss.push((began.elapsed().as_secs_f64(), kib));
         }
-        assert!(began.elapsed() < Duration::from_secs(600), "the soak did not end in 10 minutes");
+        assert!(began.elapsed() < Duration::from_secs(1200), "the soak did not end in 20 minutes");
         std::thread::sleep(Duration::from_millis(500));
     };
     let log = log.join().unwrap();

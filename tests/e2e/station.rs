@@ -17,14 +17,14 @@ fn repo(path: &str) -> PathBuf {
 }
 
 /// A running `rpf`, killed if the test ends first; its log lines (stderr) stream in.
-struct Running {
+pub(crate) struct Running {
     child: Child,
     lines: mpsc::Receiver<String>,
     seen: Vec<String>,
 }
 
 impl Running {
-    fn start(cwd: &Path, args: &[&str]) -> Self {
+    pub(crate) fn start(cwd: &Path, args: &[&str]) -> Self {
         let mut child = Command::new(env!("CARGO_BIN_EXE_rpf"))
             .current_dir(cwd)
             .args(args)
@@ -45,7 +45,7 @@ impl Running {
     }
 
     /// Waits (at most `within`) for a log line containing `text`.
-    fn wait_for(&mut self, text: &str, within: Duration) {
+    pub(crate) fn wait_for(&mut self, text: &str, within: Duration) {
         let deadline = Instant::now() + within;
         while Instant::now() < deadline {
             if let Ok(line) = self.lines.recv_timeout(Duration::from_millis(100)) {
@@ -59,13 +59,13 @@ impl Running {
         panic!("no log line with {text:?} within {within:?}:\n{}", self.seen.join("\n"));
     }
 
-    fn signal(&self, name: &str) {
+    pub(crate) fn signal(&self, name: &str) {
         let ok = Command::new("kill").args([name, &self.child.id().to_string()]).status().unwrap();
         assert!(ok.success());
     }
 
     /// Waits (at most `within`) for the exit; returns its status and every log line.
-    fn wait(mut self, within: Duration) -> (ExitStatus, String) {
+    pub(crate) fn wait(mut self, within: Duration) -> (ExitStatus, String) {
         let deadline = Instant::now() + within;
         loop {
             if let Some(status) = self.child.try_wait().unwrap() {
@@ -95,12 +95,12 @@ impl Drop for Running {
     }
 }
 
-fn summary(path: &Path) -> Value {
+pub(crate) fn summary(path: &Path) -> Value {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     serde_json::from_str(&text).unwrap()
 }
 
-fn drone<'a>(s: &'a Value, name: &str) -> &'a Value {
+pub(crate) fn drone<'a>(s: &'a Value, name: &str) -> &'a Value {
     s["drones"].as_array().unwrap().iter().find(|d| d["name"] == name).unwrap()
 }
 

@@ -20,6 +20,7 @@ mod fast;
 mod onnx_load;
 mod onnx_write;
 mod sampling;
+mod shipped;
 mod weights;
 
 pub use fast::FastPolicy;
@@ -29,6 +30,7 @@ pub use onnx_load::{
 };
 pub use onnx_write::{policy_to_onnx, save_policy};
 pub use sampling::{Correlated, RawNoise, Sampling, SamplingError};
+pub use shipped::{PolicySource, Shipped};
 pub use weights::{Linear, PolicyWeights};
 
 use crate::observation::{LOCAL_DIM, NEIGHBOUR_DIM};

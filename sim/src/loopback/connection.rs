@@ -1,5 +1,6 @@
-//! The async adapter: a [`ConnectionTrait`] whose far end is a [`SimFirmware`] behind a
-//! shared [`RadioModel`], for `Crazyflie::connect_from_link`.
+//! The async adapter: a crazyflie-link connection (rpf-link's [`ChannelConnection`]) whose
+//! far end is a [`SimFirmware`] behind a shared [`RadioModel`], for
+//! `Crazyflie::connect_from_link`.
 //!
 //! One tokio task per drone runs a bounded driver loop: take packets from crazyflie-lib,
 //! book them on the radio, hand them to the firmware when they arrive, book the firmware's
@@ -13,9 +14,9 @@
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
 
-use async_trait::async_trait;
-use crazyflie_lib::crazyflie_link::{self, ConnectionStatus, ConnectionTrait, Packet, RadioLinkStatistics};
-use tokio::sync::{mpsc, watch};
+use crazyflie_lib::crazyflie_link::{self, ConnectionStatus, Packet, RadioLinkStatistics};
+use rpf_link::channel::{ChannelConnection, DriverEnds, channels};
+use tokio::sync::watch;
 use tokio::time::Instant;
 
 use super::radio::{Direction, RadioConfig, RadioModel, RadioStats};
@@ -115,27 +116,24 @@ impl LoopbackRadio {
     pub fn connect(&self, firmware: SimFirmware) -> (crazyflie_link::Connection, LoopbackDrone) {
         let firmware = Arc::new(Mutex::new(firmware));
         let boot = self.clock.raw();
-        let (up_tx, up_rx) = mpsc::unbounded_channel();
-        let (down_tx, down_rx) = mpsc::unbounded_channel();
-        let (status_tx, status_rx) = watch::channel(ConnectionStatus::Connected);
+        let (ends, connection_ends) = channels(ConnectionStatus::Connected);
         let (power_tx, power_rx) = watch::channel(true);
-        let driver = Driver {
-            radio: self.clone(),
-            firmware: firmware.clone(),
-            boot,
-            up_rx,
-            down_tx,
-            power: power_rx,
-            status: status_tx,
-        };
+        let driver = Driver { radio: self.clone(), firmware: firmware.clone(), boot, ends, power: power_rx };
         let task = tokio::spawn(driver.run());
-        let connection = LoopbackConnection {
-            up_tx,
-            down_rx: tokio::sync::Mutex::new(down_rx),
-            status: status_rx,
-            radio: self.clone(),
-            task: tokio::sync::Mutex::new(Some(task)),
-        };
+        let radio = self.clone();
+        let statistics = Box::new(move || {
+            let s = radio.stats();
+            RadioLinkStatistics {
+                link_quality: s.link_quality,
+                uplink_rate: s.uplink_rate,
+                downlink_rate: s.downlink_rate,
+                radio_send_rate: s.radio_send_rate,
+                avg_retries: s.avg_retries,
+                power_detector_rate: 0.0,
+                rssi: None,
+            }
+        });
+        let connection = ChannelConnection::new(connection_ends, task, statistics);
         let drone = LoopbackDrone { firmware, power: Arc::new(power_tx), boot, clock: self.clock.clone() };
         (crazyflie_link::Connection::new(Box::new(connection)), drone)
     }
@@ -170,10 +168,8 @@ struct Driver {
     radio: LoopbackRadio,
     firmware: Arc<Mutex<SimFirmware>>,
     boot: Duration,
-    up_rx: mpsc::UnboundedReceiver<Vec<u8>>,
-    down_tx: mpsc::UnboundedSender<Packet>,
+    ends: DriverEnds,
     power: watch::Receiver<bool>,
-    status: watch::Sender<ConnectionStatus>,
 }
 
 impl Driver {
@@ -212,7 +208,7 @@ impl Driver {
             while downlink.front().is_some_and(|(at, _)| *at <= radio_now) {
                 if let Some((_, bytes)) = downlink.pop_front()
                     && !bytes.is_empty()
-                    && self.down_tx.send(Packet::from(bytes)).is_err()
+                    && self.ends.down.send(Packet::from(bytes)).is_err()
                 {
                     return self.finish("closed by the host".into());
                 }
@@ -227,7 +223,7 @@ impl Driver {
             .flatten()
             .min();
             tokio::select! {
-                packet = self.up_rx.recv() => match packet {
+                packet = self.ends.up.recv() => match packet {
                     Some(bytes) => {
                         let radio_now = self.radio.now();
                         if let Some(at) = self.radio.model().transmit(radio_now, Direction::Up) {
@@ -246,7 +242,7 @@ impl Driver {
     }
 
     fn finish(self, reason: String) {
-        let _ = self.status.send(ConnectionStatus::Disconnected(reason));
+        let _ = self.ends.status.send(ConnectionStatus::Disconnected(reason));
     }
 }
 
@@ -259,73 +255,5 @@ async fn sleep_until(at: Option<Instant>) {
     match at {
         Some(at) => tokio::time::sleep_until(at).await,
         None => std::future::pending().await,
-    }
-}
-
-struct LoopbackConnection {
-    up_tx: mpsc::UnboundedSender<Vec<u8>>,
-    down_rx: tokio::sync::Mutex<mpsc::UnboundedReceiver<Packet>>,
-    status: watch::Receiver<ConnectionStatus>,
-    radio: LoopbackRadio,
-    task: tokio::sync::Mutex<Option<tokio::task::JoinHandle<()>>>,
-}
-
-impl LoopbackConnection {
-    fn reason(&self) -> Option<String> {
-        match &*self.status.borrow() {
-            ConnectionStatus::Disconnected(reason) => Some(reason.clone()),
-            _ => None,
-        }
-    }
-}
-
-#[async_trait]
-impl ConnectionTrait for LoopbackConnection {
-    async fn wait_close(&self) -> String {
-        self.wait_disconnect().await;
-        // No reason recorded: the driver was stopped by `close`.
-        self.reason().unwrap_or_else(|| "closed by the host".to_owned())
-    }
-
-    async fn close(&self) {
-        if let Some(task) = self.task.lock().await.take() {
-            task.abort();
-            let _ = task.await;
-        }
-    }
-
-    async fn status(&self) -> ConnectionStatus {
-        self.status.borrow().clone()
-    }
-
-    async fn wait_disconnect(&self) {
-        let mut status = self.status.clone();
-        // An error means the driver is gone, which is a disconnection too.
-        let _ = status.wait_for(|s| matches!(s, ConnectionStatus::Disconnected(_))).await;
-    }
-
-    async fn send_packet(&self, packet: Packet) -> crazyflie_link::error::Result<()> {
-        if self.reason().is_some() {
-            return Err(crazyflie_link::Error::Timeout);
-        }
-        self.up_tx.send(Vec::from(packet)).map_err(|_| crazyflie_link::Error::Timeout)
-    }
-
-    async fn recv_packet(&self) -> crazyflie_link::error::Result<Packet> {
-        let mut rx = self.down_rx.lock().await;
-        rx.recv().await.ok_or(crazyflie_link::Error::Timeout)
-    }
-
-    async fn link_statistics(&self) -> Option<RadioLinkStatistics> {
-        let s = self.radio.stats();
-        Some(RadioLinkStatistics {
-            link_quality: s.link_quality,
-            uplink_rate: s.uplink_rate,
-            downlink_rate: s.downlink_rate,
-            radio_send_rate: s.radio_send_rate,
-            avg_retries: s.avg_retries,
-            power_detector_rate: 0.0,
-            rssi: None,
-        })
     }
 }

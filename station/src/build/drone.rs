@@ -11,7 +11,7 @@ use super::{LOG_RATE_HZ, MAX_HEIGHT_M, MIN_TAKEOFF_HEIGHT_M, Max, Spans, num, po
 use crate::diagnostic::Diagnostic;
 use crate::fleet::{Arena, Drone, Radio, defaults as d};
 use crate::schema::{RawFleet, RigidBody};
-use crate::uri::{Datarate, RadioUri};
+use crate::uri::{Datarate, DroneUri, RadioUri};
 
 pub(super) fn drone(
     raw: &RawFleet,
@@ -44,22 +44,23 @@ pub(super) fn drone(
             .help("the name appears in commands such as `--occlude NAME:T0-T1`; e.g. name = \"cf1\""),
         );
     }
-    let (uri, radio) = match dr.uri.get_ref().parse::<RadioUri>() {
+    let (uri, radio, link_ok) = match dr.uri.get_ref().parse::<DroneUri>() {
         Err(e) => {
-            out.push(
-                Diagnostic::error(dr.uri.span(), format!("bad URI: {e}"))
-                    .help("e.g. uri = \"radio://0/80/2M/E7E7E7E701\""),
-            );
-            (None, None)
+            out.push(Diagnostic::error(dr.uri.span(), format!("bad URI: {e}")).help(
+                "e.g. uri = \"radio://0/80/2M/E7E7E7E701\", or uri = \"udp://127.0.0.1:19850\" for a simulated drone",
+            ));
+            (None, None, false)
         }
-        Ok(u) => {
+        Ok(DroneUri::Udp(u)) => (Some(DroneUri::Udp(u)), None, true),
+        Ok(DroneUri::Radio(u)) => {
             // With a [[radio]] that did not parse, "no such radio" would only mislead; and a
             // disabled spare may name a radio that is not plugged in today.
             let enabled = dr.enabled.as_ref().is_none_or(|b| *b.get_ref());
             let mut sink = Vec::new();
             let sink = if raw.failed("radio") || !enabled { &mut sink } else { &mut *out };
             let radio = find_radio(&u, radios, dr.uri.span(), sink);
-            (Some(u), radio)
+            let ok = radio.is_some();
+            (Some(DroneUri::Radio(u)), radio, ok)
         }
     };
     // A height inherited from the arena points there, so one bad altitude is one error.
@@ -122,17 +123,17 @@ pub(super) fn drone(
         goal: super::legs::first_span(&legs),
         legs: legs.spans.clone(),
         takeoff_height: takeoff_span,
-        radio_ok: radio.is_some(),
+        link_ok,
     });
     Drone {
         name,
-        uri: uri.unwrap_or(RadioUri {
+        uri: uri.unwrap_or(DroneUri::Radio(RadioUri {
             dongle: 0,
             channel: 0,
             datarate: Datarate::M2,
             address: 0,
             query: None,
-        }),
+        })),
         rigid_body,
         start: v2(*dr.start.get_ref()),
         start_tolerance,
@@ -143,7 +144,7 @@ pub(super) fn drone(
         enabled: dr.enabled.as_ref().is_none_or(|b| *b.get_ref()),
         log_rate_hz,
         status_rate_hz,
-        radio: radio.unwrap_or(usize::MAX),
+        radio,
     }
 }
 

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::str::FromStr;
 
-use rpf_planner::{MethodName, Obstacle, Params, Vec2};
+use rpf_planner::{MethodName, Obstacle, Params, PolicySource, Vec2};
 
 use toml::Spanned;
 
@@ -226,7 +226,7 @@ pub(super) fn planner(raw: &RawFleet, out: &mut Vec<Diagnostic>) -> Planner {
     let eta = non_negative(out, "eta", num(&p.eta, d::APF_GAINS.0, &table), d::APF_GAINS.0, "", gain);
     let lambda =
         non_negative(out, "lambda", num(&p.lambda, d::APF_GAINS.1, &table), d::APF_GAINS.1, "", gain);
-    let policy = PathBuf::from(p.policy.as_ref().map_or(d::POLICY, |s| s.get_ref().as_str()));
+    let policy = policy(p, method, out);
     let lookahead = num(&p.lookahead_s, d::LOOKAHEAD_S, &table);
     let lookahead_s =
         non_negative(out, "lookahead_s", lookahead, d::LOOKAHEAD_S, "s", Max(5.0, "seconds of travel ahead"));
@@ -243,6 +243,21 @@ pub(super) fn planner(raw: &RawFleet, out: &mut Vec<Diagnostic>) -> Planner {
         }
     };
     Planner { method, policy, rate_hz, lookahead_s, params, apf_gains: (eta, lambda), gains, legs }
+}
+
+/// `policy`: a file the user names, else the shipped policy of the method's kind. An empty
+/// path is refused here rather than resolved to the fleet file's folder.
+fn policy(p: &crate::schema::PlannerSpec, method: MethodName, out: &mut Vec<Diagnostic>) -> PolicySource {
+    match &p.policy {
+        None => PolicySource::Shipped(d::policy(method)),
+        Some(s) if s.get_ref().trim().is_empty() => {
+            out.push(Diagnostic::error(s.span(), "`policy` is empty").help(
+                "name an ONNX file (relative to this file), or leave `policy` out to fly the shipped one",
+            ));
+            PolicySource::Shipped(d::policy(method))
+        }
+        Some(s) => PolicySource::File(PathBuf::from(s.get_ref())),
+    }
 }
 
 /// `gains`, `correlation_s` and `seed`: the last two belong to sampled gains only.

@@ -49,8 +49,9 @@ pub(crate) struct DroneSpans {
     /// Every leg's goal, in order (one for `goal`).
     pub legs: Vec<Range<usize>>,
     pub takeoff_height: Range<usize>,
-    /// The URI parsed and names a `[[radio]]`; `Drone::radio` and `Drone::uri` are real.
-    pub radio_ok: bool,
+    /// The URI parsed and, for a radio URI, names a `[[radio]]`: `Drone::uri` (and, for a
+    /// radio URI, `Drone::radio`) are real.
+    pub link_ok: bool,
 }
 
 /// Coordinates (arena corners, obstacle centres) lie within ±this, m: a motion-capture hall,
@@ -217,9 +218,23 @@ pub(crate) fn build(raw: &RawFleet, out: &mut Vec<Diagnostic>) -> Option<(Fleet,
         ));
         absent = true;
     }
+    // A fleet all over UDP (simulated drones) needs no Crazyradio.
+    let radio_uri =
+        |d: &&Spanned<crate::schema::DroneSpec>| d.get_ref().uri.get_ref().starts_with("radio://");
     if raw.radios.is_empty() && !raw.failed("radio") {
-        out.push(missing(end, "[[radio]]", "[[radio]] dongle = 0 channel = 80"));
-        absent = true;
+        // Point at the drone that needs a radio, when one does.
+        match raw.drones.iter().find(radio_uri) {
+            Some(d) => out.push(
+                Diagnostic::error(
+                    d.get_ref().uri.span(),
+                    format!("drone \"{}\" flies through a Crazyradio, and the fleet file has no [[radio]]", d.get_ref().name.get_ref()),
+                )
+                .help("add its [[radio]] (e.g. [[radio]] dongle = 0 channel = 80), or give it a udp:// URI (docs/fleet.md)"),
+            ),
+            None if raw.drones.is_empty() => out.push(missing(end, "[[radio]]", "[[radio]] dongle = 0 channel = 80")),
+            None => {}
+        }
+        absent |= raw.drones.is_empty() || raw.drones.iter().any(|d| radio_uri(&d));
     }
     if raw.drones.is_empty() && !raw.failed("drone") {
         out.push(missing(
@@ -261,7 +276,7 @@ mod tests {
         assert_eq!((r.datarate, r.pose_broadcast, r.pose_orientation), (Datarate::M2, true, false));
         assert_eq!((r.pose_rate_hz, r.budget), (d::MOCAP_RATE_HZ, d::RADIO_BUDGET));
         assert_eq!(f.planner.rate_hz, 10.0);
-        assert_eq!(f.planner.policy.to_str(), Some(d::POLICY));
+        assert_eq!(f.planner.policy, rpf_planner::PolicySource::Shipped(d::policy(f.planner.method)));
         assert_eq!(f.planner.apf_gains, d::APF_GAINS);
         assert_eq!(f.planner.gains, crate::Gains::Sampled { correlation_s: d::CORRELATION_S, seed: 0 });
         assert_eq!(f.safety.min_separation, 2.0 * f.planner.params.safety_radius);
@@ -269,7 +284,7 @@ mod tests {
         assert_eq!(cf1.rigid_body, RigidBody::Name("cf1".into()));
         assert_eq!((cf1.takeoff_height, cf1.start_tolerance), (d::FLIGHT_ALTITUDE, d::START_TOLERANCE));
         assert!(cf1.enabled);
-        assert_eq!((f.drones[1].radio, f.drones[2].radio), (0, 1));
+        assert_eq!((f.drones[1].radio, f.drones[2].radio), (Some(0), Some(1)));
     }
 
     #[test]
@@ -557,6 +572,28 @@ mod tests {
         assert!(d.help.as_deref().unwrap_or("").contains("dongle 0 is on channel 80"), "{d:?}");
         let (l, m) = one_error(&edit("radio://0/80/2M/E7E7E7E702", "radio://0/80/1M/E7E7E7E702"));
         assert!(l == 29 && m.contains("datarate 1M differs"), "{l} {m}");
+    }
+
+    #[test]
+    fn a_fleet_over_udp_needs_no_radio_and_mixes_with_radio_drones() {
+        let udp = BASE
+            .replace("[[radio]]\ndongle = 0\nchannel = 80\n", "")
+            .replace("[[radio]]\ndongle = 1\nchannel = 76\n", "")
+            .replace("radio://0/80/2M/E7E7E7E701", "udp://127.0.0.1:19850")
+            .replace("radio://0/80/2M/E7E7E7E702", "udp://127.0.0.1:19851")
+            .replace("radio://1/76/2M/E7E7E7E703", "udp://[::1]:19852");
+        let c = crate::check_str(&udp, "t.toml");
+        let f = c.fleet.unwrap_or_else(|| panic!("{:?}", c.diagnostics.items));
+        assert!(f.radios.is_empty() && f.drones.iter().all(|d| d.radio.is_none()));
+        assert_eq!(f.drones[2].uri.to_string(), "udp://[::1]:19852");
+        // Mixed: the radio drones keep their radio and its budget, the UDP one has neither.
+        let mixed = edit("radio://1/76/2M/E7E7E7E703", "udp://127.0.0.1:19850");
+        let f = crate::check_str(&mixed, "t.toml").fleet.unwrap();
+        assert_eq!(f.drones.iter().map(|d| d.radio).collect::<Vec<_>>(), [Some(0), Some(0), None]);
+        assert_eq!(crate::budget::load(&f, 1).drones, 0);
+        // A radio drone still needs its [[radio]]: the error is at its URI.
+        let (l, m) = one_error(&udp.replacen("udp://127.0.0.1:19851", "radio://0/80/2M/E7E7E7E702", 1));
+        assert!(l == 23 && m.contains("drone \"cf2\" flies through a Crazyradio"), "{l} {m}");
     }
 
     #[test]
