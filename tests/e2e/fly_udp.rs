@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
-use crate::station::{Running, drone, summary};
+use crate::station::{Running, drone, replay_reproduces, summary};
 use crate::stderr;
 
 /// A running `rpf sim --serve`, killed when dropped.
@@ -114,16 +114,7 @@ fn fly_over_udp_flies_the_served_fleet_and_its_recording_replays() {
     drop(served);
 
     // Replayed with its simulated drones: the same setpoints, tick for tick.
-    let o = Command::new(env!("CARGO_BIN_EXE_rpf"))
-        .current_dir(dir.path())
-        .args(["replay", rec.to_str().unwrap(), "--no-record", "--quiet", "--max-difference", "1e-6"])
-        .output()
-        .unwrap();
-    let out = String::from_utf8_lossy(&o.stdout);
-    assert!(o.status.success(), "{out}\n{}", stderr(&o));
-    let line = out.lines().find(|l| l.starts_with("setpoints:")).unwrap_or_else(|| panic!("{out}"));
-    assert!(line.contains("largest difference 0.0000 m"), "{line}");
-    assert!(line.contains("0 only recorded, 0 only replayed"), "{line}");
+    replay_reproduces(dir.path(), &rec);
 }
 
 #[test]

@@ -130,9 +130,15 @@ fn sim_flies_the_default_fleet_and_replaying_its_recording_reproduces_its_setpoi
     assert!(rec.is_file() && dir.path().join("flight.svg").is_file());
 
     // The recording drives the station again: the same setpoints, tick for tick.
-    let replay = dir.path().join("replay.json");
+    replay_reproduces(dir.path(), &rec);
+}
+
+/// Replays the recording `rec` (from `dir`) and requires every recorded setpoint back,
+/// tick for tick: none only recorded or only replayed, the largest difference 0.0000 m.
+pub(crate) fn replay_reproduces(dir: &Path, rec: &Path) {
+    let replay = dir.join("replay.json");
     let o = Command::new(env!("CARGO_BIN_EXE_rpf"))
-        .current_dir(dir.path())
+        .current_dir(dir)
         .args(["replay", rec.to_str().unwrap(), "--no-record", "--quiet", "--max-difference", "1e-6"])
         .args(["--summary", replay.to_str().unwrap()])
         .output()
