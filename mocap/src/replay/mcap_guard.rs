@@ -125,7 +125,7 @@ fn chunk_records(body: &[u8], len: usize) -> Option<(usize, String)> {
         return None;
     }
     let compressed_size = u64::from_le_bytes(body.get(32..40)?.try_into().ok()?);
-    let compressed_size = usize::try_from(compressed_size).ok().filter(|&c| c <= len - 40)?;
+    let compressed_size = usize::try_from(compressed_size).ok().filter(|&c| c <= len.saturating_sub(40))?;
     let records = &body[40..];
     scan(records, compressed_size, false).map(|(at, reason)| (40 + at, reason))
 }

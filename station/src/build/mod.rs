@@ -219,22 +219,25 @@ pub(crate) fn build(raw: &RawFleet, out: &mut Vec<Diagnostic>) -> Option<(Fleet,
         absent = true;
     }
     // A fleet all over UDP (simulated drones) needs no Crazyradio.
-    let radio_uri =
-        |d: &&Spanned<crate::schema::DroneSpec>| d.get_ref().uri.get_ref().starts_with("radio://");
     if raw.radios.is_empty() && !raw.failed("radio") {
         // Point at the drone that needs a radio, when one does.
-        match raw.drones.iter().find(radio_uri) {
-            Some(d) => out.push(
-                Diagnostic::error(
-                    d.get_ref().uri.span(),
-                    format!("drone \"{}\" flies through a Crazyradio, and the fleet file has no [[radio]]", d.get_ref().name.get_ref()),
-                )
-                .help("add its [[radio]] (e.g. [[radio]] dongle = 0 channel = 80), or give it a udp:// URI (docs/fleet.md)"),
-            ),
-            None if raw.drones.is_empty() => out.push(missing(end, "[[radio]]", "[[radio]] dongle = 0 channel = 80")),
+        match raw.drones.iter().find(|d| d.get_ref().uri.get_ref().starts_with("radio://")) {
+            Some(d) => {
+                out.push(
+                    Diagnostic::error(
+                        d.get_ref().uri.span(),
+                        format!("drone \"{}\" flies through a Crazyradio, and the fleet file has no [[radio]]", d.get_ref().name.get_ref()),
+                    )
+                    .help("add its [[radio]] (e.g. [[radio]] dongle = 0 channel = 80), or give it a udp:// URI (docs/fleet.md)"),
+                );
+                absent = true;
+            }
+            None if raw.drones.is_empty() => {
+                out.push(missing(end, "[[radio]]", "[[radio]] dongle = 0 channel = 80"));
+                absent = true;
+            }
             None => {}
         }
-        absent |= raw.drones.is_empty() || raw.drones.iter().any(|d| radio_uri(&d));
     }
     if raw.drones.is_empty() && !raw.failed("drone") {
         out.push(missing(
