@@ -1,5 +1,6 @@
 //! `rpf fly`: the fleet file's drones over their Crazyradios (or over UDP, for drones that
-//! CrazySim or `rpf sim --serve` serve), under the configured Motive.
+//! CrazySim or `rpf sim --serve` serve), under the configured Motive or, with `[mocap]
+//! source = "onboard"`, on the drones' own position estimates.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -39,11 +40,14 @@ pub fn run(args: &FlyArgs) -> anyhow::Result<ExitCode> {
     let runtime = station_run::runtime()?;
     let outcome = runtime.block_on(async {
         let context = Arc::new(LinkContext::new());
-        let client = connect_motive(&fleet).await?;
+        let poses = if fleet.mocap.onboard() {
+            Poses::Onboard
+        } else {
+            Poses::Live(Box::new(connect_motive(&fleet).await?))
+        };
         let connectors = radio_connectors(&fleet, &cache, &context);
         let broadcasters = broadcasters(&fleet, &context).await?;
         let signals = station_run::signals();
-        let poses = Poses::Live(Box::new(client));
         rpf::runtime::run(options, planning, poses, connectors, broadcasters, signals).await
     })?;
     args.run.report(&outcome)
@@ -65,15 +69,16 @@ pub async fn connect_motive(fleet: &Fleet) -> anyhow::Result<LiveClient> {
 }
 
 /// A packed-pose broadcaster for each radio with `pose_broadcast = true` that an enabled
-/// drone flies through: a radio that only spares name (or a fleet flown over UDP) is never
-/// opened, so it need not be plugged in.
+/// drone flies through: a radio that only spares name (or a fleet flown over UDP, or one
+/// positioned on board, which forwards no pose) is never opened, so it need not be plugged
+/// in.
 pub async fn broadcasters(
     fleet: &Fleet,
     context: &LinkContext,
 ) -> anyhow::Result<Vec<Option<PoseBroadcaster>>> {
     let mut out = Vec::with_capacity(fleet.radios.len());
     for (i, r) in fleet.radios.iter().enumerate() {
-        if r.pose_broadcast && fleet.on_radio(i).next().is_some() {
+        if r.pose_broadcast && !fleet.mocap.onboard() && fleet.on_radio(i).next().is_some() {
             let b =
                 PoseBroadcaster::new(context, usize::from(r.dongle), r.channel).await.with_context(|| {
                     format!("[[radio]] dongle {} channel {}: pose broadcasts", r.dongle, r.channel)

@@ -8,12 +8,13 @@
 //!   radios, reached through crazyflie-lib like real ones, with the faults `rpf sim` can
 //!   inject), its links as the station's connectors.
 //!
-//! - [`recording`]: the flight recording: the station's channels (setpoints, CRTP bytes,
-//!   gains, phases, events, ticks) and the fleet in the MCAP file beside the mocap ones,
-//!   read back and compared with a replay's setpoints (docs/recording.md).
+//! - [`recording`]: the flight recording (the `rpf-record` crate, re-exported): the
+//!   station's channels (setpoints, CRTP bytes, gains, phases, events, ticks) and the fleet
+//!   in the MCAP file beside the mocap ones, read back and compared with a replay's
+//!   setpoints (docs/recording.md).
 //!
 //! The binary (`src/main.rs`) parses the command line and calls these.
 #![forbid(unsafe_code)]
 
-pub mod recording;
+pub use rpf_record as recording;
 pub mod runtime;

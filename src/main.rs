@@ -30,6 +30,9 @@ struct Cli {
     command: Command,
 }
 
+/// The subcommands. Built once per process from the command line, so the size difference
+/// between `sim`'s many flags and the others costs nothing worth a box.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Write the commented default fleet file, DIR/fleet.toml, to start from.

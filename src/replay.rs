@@ -93,8 +93,17 @@ fn replay(
     {
         eprintln!("note: {note}");
     }
-    let up = rpf::runtime::up_axis(&fleet);
     let path = &args.recording;
+    if fleet.mocap.onboard() {
+        return Err(UsageError(format!(
+            "{}: the fleet positions itself ([mocap] source = \"onboard\"), and rpf replay plays Motive's \
+             recorded datagrams, which such a flight has none of; its pose samples are on /mocap/poses \
+             for Foxglove (docs/fleet.md, \"Positions on board\")",
+            path.display()
+        ))
+        .into());
+    }
+    let up = rpf::runtime::up_axis(&fleet);
     let recording = match ext {
         "mcap" => Recording::from_mcap(path, up),
         "pcap" | "pcapng" => Recording::from_capture(path, up),

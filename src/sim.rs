@@ -142,7 +142,8 @@ pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
             let outcome = rpf::runtime::run(
                 options,
                 planning,
-                Poses::Live(Box::new(client)),
+                // Drones that position themselves fly without the simulated Motive's frames.
+                if fleet.mocap.onboard() { Poses::Onboard } else { Poses::Live(Box::new(client)) },
                 connectors,
                 vec![],
                 signals,
@@ -302,33 +303,22 @@ async fn serve(args: &SimArgs, fleet: &Fleet) -> anyhow::Result<ExitCode> {
         .iter()
         .map(|d| {
             let at = Vector3::new(d.start.x, d.start.y, 0.0);
-            SimFirmware::new(SimCrazyflie::new(CrazyflieConfig::default(), at), d.uri.radio_id().unwrap_or(0))
+            // Served drones position themselves too (a simulated deck), so a station may fly
+            // them on the simulated Motive's poses or on their own estimates (`source`).
+            let config = CrazyflieConfig { onboard_positioning: true, ..CrazyflieConfig::default() };
+            SimFirmware::new(SimCrazyflie::new(config, at), d.uri.radio_id().unwrap_or(0))
         })
         .collect();
     let server = Arc::new(udp::serve(firmware, args.base_port).await.context("serving the drones over UDP")?);
 
     let bodies: Vec<(i32, String)> = drones.iter().enumerate().map(|(i, d)| body_of(i, d)).collect();
-    let scene_server = Arc::clone(&server);
-    let scene_bodies = bodies.clone();
-    let scene = FnScene(move |_t: Duration, out: &mut Vec<SceneBody>| {
-        for (n, (id, name)) in scene_bodies.iter().enumerate() {
-            if let Some(p) = scene_server.with_drone(n, |f| f.drone().position()) {
-                out.push(SceneBody::at(*id, name.clone(), [p.x as f32, p.y as f32, p.z as f32]));
-            }
-        }
-    });
-    let mut config = MotiveConfig::new(Version::V4_1, fleet.mocap.rate_hz, rpf::runtime::mode(fleet));
-    config.data_port = fleet.mocap.data_port;
-    config.multicast_group = fleet.mocap.multicast_group;
-    config.up_axis = rpf::runtime::up_axis(fleet);
-    let motive = SimMotive::spawn(config, scene, args.motive).await.map_err(|e| match e {
-        rpf_mocap::Error::Config(why) => anyhow::Error::new(UsageError(why)),
-        other => {
-            anyhow::Error::new(other).context(format!("starting the simulated Motive on {}", args.motive))
-        }
-    })?;
-
-    println!("simulated Motive on {} (NatNet 4.1, {} Hz)", motive.command_addr(), fleet.mocap.rate_hz);
+    // A fleet that positions itself is served without a Motive: nothing streams NatNet.
+    let motive = if fleet.mocap.onboard() {
+        println!("no simulated Motive: the fleet positions itself ([mocap] source = \"onboard\")");
+        None
+    } else {
+        Some(serve_motive(args, fleet, &server, &bodies).await?)
+    };
     for ((drone, addr), (id, name)) in drones.iter().zip(server.addresses()).zip(&bodies) {
         println!(
             "{:<8} udp://{addr}  rigid body {name} ({id})  at ({:.2}, {:.2})",
@@ -345,4 +335,35 @@ async fn serve(args: &SimArgs, fleet: &Fleet) -> anyhow::Result<ExitCode> {
     }
     drop(motive);
     Ok(ExitCode::SUCCESS)
+}
+
+/// The simulated Motive streaming the served drones' bodies, on `args.motive`.
+async fn serve_motive(
+    args: &SimArgs,
+    fleet: &Fleet,
+    server: &Arc<udp::UdpServer>,
+    bodies: &[(i32, String)],
+) -> anyhow::Result<SimMotive> {
+    let scene_server = Arc::clone(server);
+    let scene_bodies = bodies.to_vec();
+    let scene = FnScene(move |_t: Duration, out: &mut Vec<SceneBody>| {
+        for (n, (id, name)) in scene_bodies.iter().enumerate() {
+            if let Some(p) = scene_server.with_drone(n, |f| f.drone().position()) {
+                out.push(SceneBody::at(*id, name.clone(), [p.x as f32, p.y as f32, p.z as f32]));
+            }
+        }
+    });
+    let rate_hz = fleet.mocap.motive_rate_hz();
+    let mut config = MotiveConfig::new(Version::V4_1, rate_hz, rpf::runtime::mode(fleet));
+    config.data_port = fleet.mocap.data_port;
+    config.multicast_group = fleet.mocap.multicast_group;
+    config.up_axis = rpf::runtime::up_axis(fleet);
+    let motive = SimMotive::spawn(config, scene, args.motive).await.map_err(|e| match e {
+        rpf_mocap::Error::Config(why) => anyhow::Error::new(UsageError(why)),
+        other => {
+            anyhow::Error::new(other).context(format!("starting the simulated Motive on {}", args.motive))
+        }
+    })?;
+    println!("simulated Motive on {} (NatNet 4.1, {rate_hz} Hz)", motive.command_addr());
+    Ok(motive)
 }

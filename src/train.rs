@@ -7,16 +7,21 @@ use std::process::ExitCode;
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 use plotters::prelude::*;
-use rpf_train::{EpisodeLog, Event, TrainConfig, TrainMethod, train};
+use rpf_train::{
+    AfterArrival, Collision, ConfigError, CriticView, EpisodeLog, Event, Progress, TrainConfig, TrainMethod,
+    train,
+};
 
 use crate::UsageError;
 
-/// Arguments of `rpf train`.
+/// Arguments of `rpf train`. Each flag is named after the [`TrainConfig`] field it sets;
+/// the names before that (`--gae-tau`, `--init-lambda`, `--collisions`) still work, as
+/// hidden aliases, so old commands run unchanged.
 #[derive(Debug, clap::Args)]
 pub struct TrainArgs {
     /// `rpf` trains the gains policy; `ppo` the paper's vanilla PPO baseline.
-    #[arg(long, default_value = "rpf", value_parser = ["rpf", "ppo"])]
-    method: String,
+    #[arg(long, value_enum, default_value_t = TrainMethod::Rpf)]
+    method: TrainMethod,
     /// Episodes (the paper: 1000; at most 1 000 000).
     #[arg(long, value_parser = crate::bounds::count(0, 1_000_000))]
     episodes: Option<usize>,
@@ -31,16 +36,16 @@ pub struct TrainArgs {
     out: Option<PathBuf>,
     /// The dense goal reward: `paper` (1 − d_g/d_m every step) or `potential`
     /// (potential-based shaping of the same term; docs/training.md).
-    #[arg(long, value_parser = ["paper", "potential"])]
-    progress: Option<String>,
+    #[arg(long, value_enum)]
+    progress: Option<Progress>,
     /// What a collision does: `terminal` (the robot leaves the episode) or `continue` (it
     /// flies on and is charged at every step of contact; docs/training.md).
-    #[arg(long, value_parser = ["terminal", "continue"])]
-    collisions: Option<String>,
+    #[arg(long, value_enum, alias = "collisions")]
+    collision: Option<Collision>,
     /// What an arrived robot earns: `stay` (it sits on its goal and earns R_p there to the
     /// end of the episode) or `leave` (nothing more; docs/training.md).
-    #[arg(long, value_parser = ["stay", "leave"])]
-    after_arrival: Option<String>,
+    #[arg(long, value_enum)]
+    after_arrival: Option<AfterArrival>,
     /// R_s, the reward for a heading change above 45° (the paper: −5; within ±10⁶).
     #[arg(long, allow_negative_numbers = true, value_parser = reward())]
     turn_penalty: Option<f32>,
@@ -56,31 +61,34 @@ pub struct TrainArgs {
     /// Epochs per update K (the paper: 1; at most 1000).
     #[arg(long, value_parser = crate::bounds::count(0, 1000))]
     epochs: Option<usize>,
-    /// Discount γ (the paper: 0.999).
-    #[arg(long)]
+    /// Discount γ (the paper: 0.999), in (0, 1].
+    #[arg(long, allow_negative_numbers = true)]
     gamma: Option<f32>,
-    /// GAE parameter τ (the paper: 0.9): how far back an advantage reaches; a reward k
-    /// steps later weighs (γτ)^k in it.
-    #[arg(long)]
-    gae_tau: Option<f32>,
+    /// GAE parameter λ, the paper's τ (0.9), in [0, 1]: how far back an advantage reaches;
+    /// a reward k steps later weighs (γλ)^k in it.
+    #[arg(long, allow_negative_numbers = true, alias = "gae-tau", value_name = "LAMBDA")]
+    gae_lambda: Option<f32>,
     /// Share of each robot's advantage taken from the robots it senses, in [0, 1] (default
     /// 0, the paper's independent credit; docs/training.md finding 17).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     team_credit: Option<f32>,
     /// What the critic sees: `local` (the actor's observation, neighbours within d_r) or
     /// `global` (every robot of the arena, however far; docs/training.md finding 17).
-    #[arg(long, value_parser = ["local", "global"])]
-    critic: Option<String>,
-    /// The untrained policy's λ (RPF only; default 2.5, the middle of [0, 5]).
-    #[arg(long)]
-    init_lambda: Option<f32>,
+    #[arg(long, value_enum)]
+    critic: Option<CriticView>,
+    /// λ of the action the untrained policy takes everywhere, (η, λ) (RPF only; default
+    /// 2.5, the middle of [0, 5]).
+    #[arg(long, allow_negative_numbers = true, alias = "init-lambda", value_name = "LAMBDA")]
+    init_action_lambda: Option<f32>,
     /// Initial log standard deviation of the exploration noise on the raw outputs (default
-    /// −1.5). The exported policy is the noise-free mean, so a policy that only avoids
-    /// collisions thanks to the noise does not avoid them when flown (docs/training.md).
+    /// −1.5, within [-5, 1]). The exported policy is the noise-free mean, so a policy that
+    /// only avoids collisions thanks to the noise does not avoid them when flown
+    /// (docs/training.md).
     #[arg(long, allow_negative_numbers = true)]
     init_log_std: Option<f32>,
     /// Schedule the noise instead of learning it: its log standard deviation moves linearly
-    /// from --init-log-std to this over the run (docs/training.md finding 17).
+    /// from --init-log-std to this (within [-5, 1]) over the run (docs/training.md finding
+    /// 17).
     #[arg(long, allow_negative_numbers = true)]
     final_log_std: Option<f32>,
     /// Validation episodes per arena at every checkpoint, flown with the noise-free policy;
@@ -98,116 +106,70 @@ fn reward() -> impl clap::builder::TypedValueParser<Value = f32> {
     crate::bounds::f32_in(-1e6, 1e6)
 }
 
-/// Runs `rpf train`.
-pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
-    let method = if args.method == "ppo" { TrainMethod::Ppo } else { TrainMethod::Rpf };
-    let mut config = TrainConfig::paper(method);
+/// The paper's settings for `--method`, with every flag given applied; not yet validated.
+fn config(args: &TrainArgs) -> Result<TrainConfig, UsageError> {
+    let mut config = TrainConfig::paper(args.method);
     config.seed = args.seed;
-    if let Some(e) = args.episodes {
-        config.episodes = e;
-    }
-    if let Some(s) = args.steps {
-        config.steps = s;
-    }
-    match args.progress.as_deref() {
-        Some("paper") => config.progress = rpf_train::Progress::Paper,
-        Some("potential") => config.progress = rpf_train::Progress::Potential,
-        _ => {}
-    }
-    match args.collisions.as_deref() {
-        Some("terminal") => config.collision = rpf_train::Collision::Terminal,
-        Some("continue") => config.collision = rpf_train::Collision::Continue,
-        _ => {}
-    }
-    match args.after_arrival.as_deref() {
-        Some("stay") => config.after_arrival = rpf_train::AfterArrival::Stay,
-        Some("leave") => config.after_arrival = rpf_train::AfterArrival::Leave,
-        _ => {}
-    }
-    if let Some(t) = args.turn_penalty {
-        config.turn_penalty = t;
-    }
-    if let Some(c) = args.collision_penalty {
-        config.collision_penalty = c;
-    }
+    set(&mut config.episodes, args.episodes);
+    set(&mut config.steps, args.steps);
+    set(&mut config.progress, args.progress);
+    set(&mut config.collision, args.collision);
+    set(&mut config.after_arrival, args.after_arrival);
+    set(&mut config.turn_penalty, args.turn_penalty);
+    set(&mut config.collision_penalty, args.collision_penalty);
     if !args.arenas.is_empty() {
         config.arenas = args.arenas.clone();
     }
-    if let Some(k) = args.epochs {
-        if k == 0 {
-            return Err(UsageError("--epochs must be at least 1".into()).into());
-        }
-        config.epochs = k;
-    }
-    if let Some(g) = args.gamma {
-        if !(g > 0.0 && g <= 1.0) {
-            return Err(UsageError(format!("--gamma must lie in (0, 1], is {g}")).into());
-        }
-        config.gamma = g;
-    }
-    if let Some(w) = args.team_credit {
-        if !(0.0..=1.0).contains(&w) {
-            return Err(UsageError(format!("--team-credit must lie in [0, 1], is {w}")).into());
-        }
-        config.team_credit = w;
-    }
-    match args.critic.as_deref() {
-        Some("local") => config.critic = rpf_train::CriticView::Local,
-        Some("global") => config.critic = rpf_train::CriticView::Global,
-        _ => {}
-    }
+    set(&mut config.epochs, args.epochs);
+    set(&mut config.gamma, args.gamma);
+    set(&mut config.team_credit, args.team_credit);
+    set(&mut config.critic, args.critic);
     if let Some(s) = args.final_log_std {
-        if !(-5.0..=1.0).contains(&s) {
-            return Err(UsageError(format!("--final-log-std must lie in [-5, 1], is {s}")).into());
-        }
         config.final_log_std = Some(s);
     }
-    if let Some(t) = args.gae_tau {
-        if !(0.0..=1.0).contains(&t) {
-            return Err(UsageError(format!("--gae-tau must lie in [0, 1], is {t}")).into());
-        }
-        config.gae_lambda = t;
-    }
-    if let Some(l) = args.init_lambda {
-        if method != TrainMethod::Rpf || !(0.0..=5.0).contains(&l) {
-            return Err(UsageError(
-                "--init-lambda takes a value in [0, 5] and only with --method rpf".into(),
-            )
-            .into());
+    set(&mut config.gae_lambda, args.gae_lambda);
+    if let Some(l) = args.init_action_lambda {
+        // λ is the second value of RPF's (η, λ); PPO's action is one turn.
+        if args.method != TrainMethod::Rpf {
+            return Err(UsageError("--init-action-lambda sets RPF's λ: only with --method rpf".into()));
         }
         config.init_action[1] = l;
     }
-    if let Some(s) = args.init_log_std {
-        if !(-5.0..=1.0).contains(&s) {
-            return Err(UsageError(format!("--init-log-std must lie in [-5, 1], is {s}")).into());
-        }
-        config.init_log_std = s;
+    set(&mut config.init_log_std, args.init_log_std);
+    set(&mut config.validation_episodes, args.validation_episodes);
+    Ok(config)
+}
+
+/// `*field = value` if the flag was given.
+fn set<T>(field: &mut T, value: Option<T>) {
+    if let Some(v) = value {
+        *field = v;
     }
-    if let Some(v) = args.validation_episodes {
-        config.validation_episodes = v;
-    }
-    if config.episodes == 0 || config.steps == 0 {
-        return Err(UsageError("--episodes and --steps must be at least 1".into()).into());
-    }
-    let out = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("out/train-{}", args.method)));
+}
+
+/// A setting [`TrainConfig::validate`] refuses, as a usage error naming the flag that set
+/// it: every flag is named after its field but `--arena`, given once per arena, and
+/// `--init-action-lambda`, which sets one value of `init_action`. (The fields no flag sets
+/// keep the paper's values, which validate.)
+fn usage(e: &ConfigError) -> UsageError {
+    let flag = match e.field() {
+        "init_action" => "init-action-lambda".to_owned(),
+        "arenas" => "arena".to_owned(),
+        field => field.replace('_', "-"),
+    };
+    UsageError(format!("--{flag}: {e}"))
+}
+
+/// Runs `rpf train`.
+pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
+    let config = config(args)?;
+    config.validate().map_err(|e| usage(&e))?;
+    let out = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("out/train-{}", args.method.name())));
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let log_path = out.join("train.jsonl");
-    let mut log_file = std::fs::OpenOptions::new()
-        .create(true)
-        .append(args.resume.is_some())
-        .write(true)
-        .truncate(args.resume.is_none())
-        .open(&log_path)
-        .with_context(|| format!("opening {}", log_path.display()))?;
-
+    let mut log_file = open_log(&log_path, args.resume.is_some())?;
     let val_path = out.join("validation.jsonl");
-    let mut val_file = std::fs::OpenOptions::new()
-        .create(true)
-        .append(args.resume.is_some())
-        .write(true)
-        .truncate(args.resume.is_none())
-        .open(&val_path)
-        .with_context(|| format!("opening {}", val_path.display()))?;
+    let mut val_file = open_log(&val_path, args.resume.is_some())?;
 
     let bar = ProgressBar::new(config.episodes as u64).with_style(
         ProgressStyle::with_template(
@@ -266,7 +228,7 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
     }
     let all = read_log(&log_path)?;
     let svg = out.join("training.svg");
-    curve(&svg, &all, &args.method).map_err(|e| anyhow::anyhow!("writing {}: {e}", svg.display()))?;
+    curve(&svg, &all, args.method.name()).map_err(|e| anyhow::anyhow!("writing {}: {e}", svg.display()))?;
     if let Some(last) = outcome.log.last() {
         println!(
             "trained {} episodes in {:.0} s ({:.0} robot-steps/s in rollouts, {:.1} ms per update)",
@@ -287,6 +249,17 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         svg.display()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// A JSON-lines log: appended to when resuming, so it holds the whole run, else new.
+fn open_log(path: &Path, resume: bool) -> anyhow::Result<std::fs::File> {
+    std::fs::OpenOptions::new()
+        .create(true)
+        .append(resume)
+        .write(true)
+        .truncate(!resume)
+        .open(path)
+        .with_context(|| format!("opening {}", path.display()))
 }
 
 fn read_log(path: &Path) -> anyhow::Result<Vec<EpisodeLog>> {

@@ -380,14 +380,32 @@ impl DroneLink {
     /// estimate and its Kalman variances) at `period`
     /// (10 ms to 2.55 s).
     pub async fn start_telemetry(&self, period: Duration) -> Result<TelemetryStream<'_>, LinkError> {
-        let mut block = self.bounded("create telemetry block", self.cf.log.create_block()).await?;
-        for name in TELEMETRY_VARIABLES {
-            self.bounded("add telemetry variable", block.add_variable(name)).await?;
+        let block = self.start_block(&TELEMETRY_VARIABLES, period, &TELEMETRY_STEPS).await?;
+        Ok(TelemetryStream { block })
+    }
+
+    /// Starts the pose log block (`stateEstimate.x/y/z` and `.yaw`, floats: 16 bytes) at
+    /// `period` (10 ms to 2.55 s): the drone's own position for a fleet positioned on board
+    /// (Lighthouse, Loco, CrazySim), which the station plans on instead of Motive's.
+    pub async fn start_pose_log(&self, period: Duration) -> Result<PoseStream<'_>, LinkError> {
+        let block = self.start_block(&POSE_VARIABLES, period, &POSE_STEPS).await?;
+        Ok(PoseStream { block })
+    }
+
+    async fn start_block(
+        &self,
+        variables: &[&str],
+        period: Duration,
+        steps: &'static LogSteps,
+    ) -> Result<LogBlock<'_>, LinkError> {
+        let mut block = self.bounded(steps.create, self.cf.log.create_block()).await?;
+        for name in variables {
+            self.bounded(steps.add, block.add_variable(name)).await?;
         }
         let period = LogPeriod::from_millis(period.as_millis().try_into().unwrap_or(u64::MAX))
-            .map_err(self.lib("telemetry period"))?;
-        let stream = self.bounded("start telemetry", block.start(period)).await?;
-        Ok(TelemetryStream { link: self, stream })
+            .map_err(self.lib(steps.period))?;
+        let stream = self.bounded(steps.start, block.start(period)).await?;
+        Ok(LogBlock { link: self, stream, what: steps.sample })
     }
 
     /// Link statistics now.
@@ -414,31 +432,73 @@ impl DroneLink {
     }
 }
 
-/// Started telemetry; dropping it deletes the log block on the drone.
-pub struct TelemetryStream<'a> {
-    link: &'a DroneLink,
-    stream: LogStream,
+/// What each step of starting and reading a log block is called in its errors.
+struct LogSteps {
+    create: &'static str,
+    add: &'static str,
+    period: &'static str,
+    start: &'static str,
+    sample: &'static str,
 }
 
-impl TelemetryStream<'_> {
-    /// The next sample. Bounded by the request timeout plus nothing else: a log stream
-    /// that stops (lost link) gives a timeout error instead of waiting forever.
+const TELEMETRY_STEPS: LogSteps = LogSteps {
+    create: "create telemetry block",
+    add: "add telemetry variable",
+    period: "telemetry period",
+    start: "start telemetry",
+    sample: "telemetry sample",
+};
+
+const POSE_STEPS: LogSteps = LogSteps {
+    create: "create pose log block",
+    add: "add pose log variable",
+    period: "pose log period",
+    start: "start pose log",
+    sample: "pose sample",
+};
+
+/// A started log block; dropping it deletes the block on the drone.
+struct LogBlock<'a> {
+    link: &'a DroneLink,
+    stream: LogStream,
+    what: &'static str,
+}
+
+impl LogBlock<'_> {
+    /// The next sample, bounded by the request timeout: a log stream that stops (lost link)
+    /// gives a timeout error instead of waiting forever.
     ///
     /// A log packet too short for the block panics inside crazyflie-lib 0.8.2's
     /// `LogStream::next` (docs/link.md, "Upstream bugs"); that panic is caught at this
     /// boundary and the sample is an error ([`LinkError::Malformed`]): the packet was already
     /// taken off the stream, which stays usable for the next one.
-    pub async fn next(&self) -> Result<Telemetry, LinkError> {
-        const WHAT: &str = "telemetry sample";
+    async fn next(&self) -> Result<crazyflie_lib::subsystems::log::LogData, LinkError> {
+        let what = self.what;
         let next = std::panic::AssertUnwindSafe(self.stream.next()).catch_unwind();
-        let data = match self.link.bounded(WHAT, next.map(Ok)).await? {
-            Ok(data) => data.map_err(self.link.lib(WHAT))?,
+        match self.link.bounded(what, next.map(Ok)).await? {
+            Ok(data) => data.map_err(self.link.lib(what)),
             Err(panic) => {
                 let (uri, reason) = (self.link.uri.clone(), panic_text(&panic));
-                return Err(LinkError::Malformed { uri, what: WHAT, reason });
+                Err(LinkError::Malformed { uri, what, reason })
             }
-        };
-        let value = |name: &str| data.data.get(name).map(Value::to_f64_lossy).unwrap_or(f64::NAN);
+        }
+    }
+}
+
+fn value_of(data: &crazyflie_lib::subsystems::log::LogData, name: &str) -> f64 {
+    data.data.get(name).map(Value::to_f64_lossy).unwrap_or(f64::NAN)
+}
+
+/// Started telemetry; dropping it deletes the log block on the drone.
+pub struct TelemetryStream<'a> {
+    block: LogBlock<'a>,
+}
+
+impl TelemetryStream<'_> {
+    /// The next sample ([`LogBlock::next`]'s bound and panic containment).
+    pub async fn next(&self) -> Result<Telemetry, LinkError> {
+        let data = self.block.next().await?;
+        let value = |name: &str| value_of(&data, name);
         let mm = |name: &str| (value(name) / 1000.0) as f32;
         let var = |name: &str| value(name) as f32;
         Ok(Telemetry {
@@ -448,6 +508,39 @@ impl TelemetryStream<'_> {
             supervisor_bits: value("supervisor.info") as u16,
             estimate_m: [mm("stateEstimateZ.x"), mm("stateEstimateZ.y"), mm("stateEstimateZ.z")],
             position_variance_m2: [var("kalman.varPX"), var("kalman.varPY"), var("kalman.varPZ")],
+        })
+    }
+}
+
+/// Variables of the pose block, in [`OnboardPose`]'s order.
+pub const POSE_VARIABLES: [&str; 4] =
+    ["stateEstimate.x", "stateEstimate.y", "stateEstimate.z", "stateEstimate.yaw"];
+
+/// One sample of the drone's own pose estimate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OnboardPose {
+    /// Drone time of the sample, ms.
+    pub timestamp_ms: u32,
+    /// `stateEstimate.x/y/z`, m (NaN if the drone's TOC lacks one).
+    pub position_m: [f32; 3],
+    /// `stateEstimate.yaw`, converted from the firmware's degrees, rad.
+    pub yaw_rad: f32,
+}
+
+/// A started pose log block; dropping it deletes the block on the drone.
+pub struct PoseStream<'a> {
+    block: LogBlock<'a>,
+}
+
+impl PoseStream<'_> {
+    /// The next pose ([`LogBlock::next`]'s bound and panic containment).
+    pub async fn next(&self) -> Result<OnboardPose, LinkError> {
+        let data = self.block.next().await?;
+        let value = |name: &str| value_of(&data, name) as f32;
+        Ok(OnboardPose {
+            timestamp_ms: data.timestamp,
+            position_m: [value("stateEstimate.x"), value("stateEstimate.y"), value("stateEstimate.z")],
+            yaw_rad: value("stateEstimate.yaw").to_radians(),
         })
     }
 }

@@ -31,4 +31,6 @@ pub mod radio;
 pub mod session;
 pub mod udp;
 
-pub use client::{ConnectError, DroneLink, LinkError, LinkStatistics, Supervisor, Telemetry, Timeouts};
+pub use client::{
+    ConnectError, DroneLink, LinkError, LinkStatistics, OnboardPose, Supervisor, Telemetry, Timeouts,
+};

@@ -47,7 +47,8 @@ pub use error::PolicyError;
 pub use fleet::Fleet;
 pub use geometry::{Obstacle, Obstacles, Surface, Vec2};
 pub use method::{
-    Apf, Command, Method, MethodName, Orca, OrcaOptions, Ppo, Rpf, RpfOptions, RpfPaper, Shielded, plan,
+    Apf, BuildError, Command, Gains, Method, MethodBuilder, MethodName, Orca, OrcaOptions, Ppo, Rpf,
+    RpfOptions, RpfPaper, Shielded, plan,
 };
 pub use observation::Observation;
 pub use params::{MIN_DISTANCE, Params};

@@ -130,3 +130,29 @@ async fn telemetry_does_not_start_when_the_firmware_has_no_log_memory() {
         Ok(_) => panic!("telemetry started on a firmware without log memory"),
     }
 }
+
+/// The pose log block (`[mocap] source = "onboard"`) reads the drone's own estimate and yaw:
+/// a drone positioned on board, reset away from the origin, reports where it stands once
+/// its deck has settled the filter.
+#[tokio::test]
+async fn the_pose_log_reads_the_drones_own_estimate() {
+    let radio = LoopbackRadio::new(RadioConfig::default());
+    let at = Vector3::new(1.25, -0.5, 0.0);
+    let config = CrazyflieConfig { onboard_positioning: true, ..CrazyflieConfig::default() };
+    let firmware = SimFirmware::new(SimCrazyflie::new(config, at), 0xE7);
+    let (link, _drone) = radio.connect(firmware);
+    let uri = "radio://0/80/2M/E7E7E7E7E7";
+    let link = DroneLink::connect_from_link(link, uri, crazyflie_lib::NoTocCache, Timeouts::default())
+        .await
+        .expect("connects");
+    link.set_param("kalman.resetEstimation", 1u8).await.expect("reset");
+    let poses = link.start_pose_log(Duration::from_millis(20)).await.expect("the pose log starts");
+    let mut last = None;
+    for _ in 0..25 {
+        last = Some(poses.next().await.expect("a pose sample"));
+    }
+    let p = last.unwrap();
+    let [x, y, z] = p.position_m;
+    assert!((x - 1.25).abs() < 1e-3 && (y + 0.5).abs() < 1e-3 && z.abs() < 1e-3, "{p:?}");
+    assert!(p.yaw_rad.abs() < 1e-6, "{p:?}");
+}

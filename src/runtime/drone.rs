@@ -12,11 +12,11 @@ use std::pin::Pin;
 use std::time::Duration;
 
 use nalgebra::{UnitQuaternion, Vector3};
-use rpf_link::client::TelemetryStream;
+use rpf_link::client::{PoseStream, TelemetryStream};
 use rpf_link::codec::{HighLevel, Setpoint as LinkSetpoint, SupervisorCommand, Uplink};
 use rpf_link::{ConnectError, DroneLink, LinkError};
 use rpf_station::{
-    DroneStatus, LinkCommand, LinkReport, MissionCommand, MissionInput, SupervisorState, Vec3,
+    DroneStatus, LinkCommand, LinkReport, MissionCommand, MissionInput, OnboardPose, SupervisorState, Vec3,
 };
 use tokio::sync::{mpsc, oneshot, watch};
 use tokio::time::Instant;
@@ -68,6 +68,9 @@ pub struct DroneConfig {
     pub bench: bool,
     /// Send external poses on this link (false when the radio broadcasts them).
     pub unicast_poses: bool,
+    /// The pose log block's period when the drone positions itself (`[mocap] source =
+    /// "onboard"`): its estimates are the flight's poses. `None` with Motive.
+    pub pose_log: Option<Duration>,
     /// Where to note each pose's latency, if anywhere.
     pub probe: Option<LatencyProbe>,
     /// The drone's name, for the log line of a panic.
@@ -97,8 +100,10 @@ pub fn spawn(
     let (setpoint, setpoint_rx) = watch::channel(None);
     let (pose, pose_rx) = watch::channel(None);
     let (inject_panic, panic_rx) = oneshot::channel();
-    let DroneConfig { index, connect, telemetry, link_lost, bench, unicast_poses, probe, name } = config;
-    let settings = Settings { index, name: name.clone(), telemetry, link_lost, bench, unicast_poses, probe };
+    let DroneConfig { index, connect, telemetry, link_lost, bench, unicast_poses, pose_log, probe, name } =
+        config;
+    let settings =
+        Settings { index, name: name.clone(), telemetry, link_lost, bench, unicast_poses, pose_log, probe };
     let supervisor = reports.clone();
     let task = Task {
         config: settings,
@@ -148,6 +153,7 @@ struct Settings {
     link_lost: Duration,
     bench: bool,
     unicast_poses: bool,
+    pose_log: Option<Duration>,
     probe: Option<LatencyProbe>,
 }
 
@@ -190,18 +196,12 @@ impl Task {
                 return;
             }
         };
-        // Telemetry first: without battery and supervisor samples and the silence timer
-        // they feed, the drone would fly without its failsafes. Refused before arming.
-        let reason = match link.start_telemetry(self.config.telemetry).await {
-            Ok(telemetry) => {
+        let reason = match self.start_logs(&link).await {
+            Some((telemetry, poses)) => {
                 self.report(LinkReport::Input(MissionInput::Connected));
-                self.fly(&link, &telemetry).await
+                self.fly(&link, &telemetry, poses.as_ref()).await
             }
-            Err(e) => {
-                tracing::error!(
-                    "{}: {e}: telemetry did not start (no battery readings, no link-silence timer): never armed",
-                    self.config.name
-                );
+            None => {
                 self.report(LinkReport::Input(MissionInput::NoTelemetry));
                 None
             }
@@ -213,8 +213,43 @@ impl Task {
         link.disconnect().await;
     }
 
+    /// Starts telemetry and, for a drone that positions itself, its pose log; `None` (after
+    /// logging why) if either fails: without battery and supervisor samples and the silence
+    /// timer they feed, or without its poses, the drone would fly blind. Refused before
+    /// arming.
+    async fn start_logs<'l>(
+        &self,
+        link: &'l DroneLink,
+    ) -> Option<(TelemetryStream<'l>, Option<PoseStream<'l>>)> {
+        let name = &self.config.name;
+        let telemetry = match link.start_telemetry(self.config.telemetry).await {
+            Ok(t) => t,
+            Err(e) => {
+                tracing::error!(
+                    "{name}: {e}: telemetry did not start (no battery readings, no link-silence timer): never armed"
+                );
+                return None;
+            }
+        };
+        let Some(period) = self.config.pose_log else { return Some((telemetry, None)) };
+        match link.start_pose_log(period).await {
+            Ok(poses) => Some((telemetry, Some(poses))),
+            Err(e) => {
+                tracing::error!(
+                    "{name}: {e}: the pose log did not start (no on-board position to fly on): never armed"
+                );
+                None
+            }
+        }
+    }
+
     /// Serves the connected link until the station ends (`None`) or the link is lost.
-    async fn fly(&mut self, link: &DroneLink, telemetry: &TelemetryStream<'_>) -> Option<String> {
+    async fn fly(
+        &mut self,
+        link: &DroneLink,
+        telemetry: &TelemetryStream<'_>,
+        poses: Option<&PoseStream<'_>>,
+    ) -> Option<String> {
         let mut inject_panic = self.inject_panic.take();
         let mut heard = Instant::now();
         let mut streaming = true;
@@ -282,6 +317,17 @@ impl Task {
                             self.report(LinkReport::Quality(f64::from(q)));
                         }
                     }
+                },
+                Some(pose) = async { Some(poses?.next().await) }, if poses.is_some() => match pose {
+                    Ok(p) => {
+                        heard = Instant::now();
+                        let pose = OnboardPose { position: p.position_m, yaw: p.yaw_rad };
+                        self.report(LinkReport::Pose(pose));
+                    }
+                    // A malformed or missing sample is no pose: the stored one ages into the
+                    // stale and lost failsafes.
+                    Err(e @ LinkError::Malformed { .. }) => tracing::warn!("{e}"),
+                    Err(_) => {}
                 },
                 () = tokio::time::sleep_until(silence) => {
                     return Some(format!("no telemetry for {:?}", self.config.link_lost));

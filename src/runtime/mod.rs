@@ -9,11 +9,13 @@
 
 mod broadcast;
 pub mod drone;
+mod options;
+mod replay;
+use replay::ReplayClock;
 pub mod output;
 pub mod record;
 pub mod sim;
 
-use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -25,12 +27,12 @@ use rpf_station::duration::{MAX_SECONDS, bounded};
 use rpf_station::summary::{FlightLog, Summary};
 use rpf_station::{Action, BodySample, Fleet, Flight, FlightEvent, LinkReport, Planning};
 use tokio::sync::mpsc;
-use tokio::time::Instant;
 
 use drone::{Connector, DroneConfig, DroneHandle};
 use output::Output;
 use record::{Record, RecordTx, Recorder};
 
+pub use options::{Options, Poses, Signal};
 pub use output::StatusMode;
 
 /// The up axis `[mocap]` says Motive streams, in rpf-mocap's terms.
@@ -47,64 +49,6 @@ pub fn mode(fleet: &Fleet) -> rpf_mocap::Mode {
         rpf_station::Transmission::Multicast => rpf_mocap::Mode::Multicast,
         rpf_station::Transmission::Unicast => rpf_mocap::Mode::Unicast,
     }
-}
-
-/// What the operator did.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Signal {
-    /// Ctrl-C or SIGTERM: land all (a second one is an emergency stop).
-    Stop,
-}
-
-/// How a station run is set up.
-pub struct Options {
-    /// The fleet.
-    pub fleet: Fleet,
-    /// The fleet file's text and name, kept in the recording.
-    pub fleet_text: String,
-    /// The fleet file's name.
-    pub fleet_origin: String,
-    /// Where to record the flight, if anywhere.
-    pub record: Option<PathBuf>,
-    /// How to show progress.
-    pub status: StatusMode,
-    /// Bench mode: drones are never armed (see [`drone::DroneConfig::bench`]).
-    pub bench: bool,
-    /// Land all once the flight has lasted this long, s (a bound for unattended runs).
-    pub time_limit: Option<f64>,
-    /// Note every external pose's datagram-to-CRTP latency here (`rpf sim --bench`).
-    pub latency: Option<drone::LatencyProbe>,
-    /// Station seconds per real second: 1 except in a sped-up dry run (`rpf sim --speed`),
-    /// whose simulated drones and Motive run as fast.
-    pub speed: f64,
-    /// The clock the station reads (and the NatNet client of [`Poses::Live`] must stamp its
-    /// datagrams with): the system's, or a dry run's world clock
-    /// ([`sim::DryRunClock::mocap`]), which stands still while the machine stalls.
-    pub clock: rpf_mocap::Clock,
-    /// Injected faults: (drone, station time) at which that drone's task panics
-    /// (`rpf sim --panic-task`); empty outside tests of the supervisor.
-    pub panic_tasks: Vec<(usize, f64)>,
-}
-
-/// Where poses come from.
-pub enum Poses {
-    /// Motive or a simulated Motive, through the NatNet client.
-    Live(Box<LiveClient>),
-    /// Recorded frames, played on the recording's own timeline.
-    Replay {
-        /// The frames, in recorded order.
-        frames: VecDeque<PoseFrame>,
-        /// The station's clock origin in the recording (UNIX epoch), if it holds one;
-        /// otherwise the first frame's receive time is station time 0.
-        origin: Option<Duration>,
-        /// The recorded tick times, if the recording holds them (a station recording);
-        /// otherwise the replay ticks every `1/rate_hz` from the first frame.
-        ticks: Vec<f64>,
-        /// Playback speed (1 = as recorded).
-        speed: f64,
-        /// Station seconds per second of the recording's clock (a sped-up dry run's).
-        recorded_speed: f64,
-    },
 }
 
 /// How a run ended.
@@ -138,13 +82,11 @@ impl Outcome {
     }
 }
 
-/// A replay's timeline: station time of a recorded receive time, and the playback speed.
-#[derive(Clone, Copy)]
-struct ReplayClock {
-    origin: Duration,
-    recorded_speed: f64,
-    start_t: f64,
-    speed: f64,
+/// A drone's rigid body as the recording names it: the fleet file's id (or its place in
+/// the file) and name.
+fn body_of(index: usize, d: &rpf_station::Drone) -> (i32, std::sync::Arc<str>) {
+    let (id, name) = sim::body_of(index, d);
+    (id, name.into())
 }
 
 /// How long Motive may take to answer the NatNet handshake before the operator is warned.
@@ -169,6 +111,10 @@ struct Station {
     phases: Vec<rpf_station::Phase>,
     legs: Vec<usize>,
     panic_tasks: Vec<(usize, f64)>,
+    /// With `source = "onboard"`: the clock that stamps the drones' pose samples as frames
+    /// of the recording (`/mocap/poses`, `/mocap/tf`), and the frames' count so far.
+    onboard: Option<(rpf_mocap::Clock, i32)>,
+    bodies: Vec<(i32, std::sync::Arc<str>)>,
 }
 
 /// Runs the station until every mission has finished (or an emergency stop).
@@ -187,7 +133,7 @@ pub async fn run(
     let fleet = &options.fleet;
     let names: Vec<String> = fleet.drones.iter().map(|d| d.name.clone()).collect();
     let origin = match &poses {
-        Poses::Live(_) => options.clock.now(),
+        Poses::Live(_) | Poses::Onboard => options.clock.now(),
         Poses::Replay { frames, origin, .. } => {
             origin.or_else(|| frames.front().map(|f| f.received)).unwrap_or_default()
         }
@@ -229,12 +175,25 @@ pub async fn run(
         // log_rate_hz within 0.4–100 Hz).
         let telemetry = bounded(1.0 / d.log_rate_hz, 0.01, 2.5);
         let link_lost = bounded(fleet.safety.link_lost_s, 0.0, MAX_SECONDS).max(telemetry * 3);
-        let unicast_poses = d.radio.and_then(|r| radios.get(r)).is_none_or(Option::is_none);
+        let onboard = fleet.mocap.onboard();
+        let unicast_poses = !onboard && d.radio.and_then(|r| radios.get(r)).is_none_or(Option::is_none);
+        // The log subsystem's periods are whole 10 ms up to 2.55 s (the fleet check keeps
+        // the onboard rate_hz within 1–100 Hz).
+        let pose_log = onboard.then(|| bounded(1.0 / fleet.mocap.rate_hz, 0.01, 2.5));
         let probe = options.latency.clone();
         let bench = options.bench;
         let name = d.name.clone();
-        let config =
-            DroneConfig { index: i, connect, telemetry, link_lost, bench, unicast_poses, probe, name };
+        let config = DroneConfig {
+            index: i,
+            connect,
+            telemetry,
+            link_lost,
+            bench,
+            unicast_poses,
+            pose_log,
+            probe,
+            name,
+        };
         let (handle, join) = drone::spawn(config, reports_tx.clone(), records.clone());
         drones.push(Some(handle));
         joins.push(join);
@@ -242,14 +201,14 @@ pub async fn run(
     drop(reports_tx);
     // Station time of a receive time: seconds since the origin, times the clock's speed.
     let clock_speed = match &poses {
-        Poses::Live(_) => options.speed,
+        Poses::Live(_) | Poses::Onboard => options.speed,
         Poses::Replay { recorded_speed, .. } => *recorded_speed,
     };
     let start_t = match &poses {
         Poses::Replay { frames, .. } => {
             frames.front().map_or(0.0, |f| f.received.saturating_sub(origin).as_secs_f64() * clock_speed)
         }
-        Poses::Live(_) => 0.0,
+        Poses::Live(_) | Poses::Onboard => 0.0,
     };
     let n = fleet.drones.len();
     // Only a replay compares its setpoints with the recording's; a flight need not keep them.
@@ -277,12 +236,18 @@ pub async fn run(
         phases: vec![rpf_station::Phase::Connecting; n],
         legs: vec![0; n],
         panic_tasks: options.panic_tasks.clone(),
+        onboard: fleet.mocap.onboard().then(|| (options.clock.clone(), 0)),
+        bodies: fleet.drones.iter().enumerate().map(|(i, d)| body_of(i, d)).collect(),
     };
     let period = 1.0 / fleet.planner.rate_hz;
     match poses {
         Poses::Live(client) => {
             let clock = (options.clock.clone(), origin, clock_speed);
-            station.run_live(*client, clock, period, &mut signals).await
+            station.run_live(Some(*client), clock, period, &mut signals).await
+        }
+        Poses::Onboard => {
+            let clock = (options.clock.clone(), origin, clock_speed);
+            station.run_live(None, clock, period, &mut signals).await
         }
         Poses::Replay { frames, ticks, speed, .. } => {
             let clock = ReplayClock { origin, recorded_speed: clock_speed, start_t, speed };
@@ -396,7 +361,12 @@ impl Station {
     /// status, recording), then handled as a lost link (docs/failsafes.md).
     fn on_report(&mut self, t: f64, drone: usize, report: drone::Report) {
         match report {
-            drone::Report::Link(report) => self.flight.handle_link(t, drone, report),
+            drone::Report::Link(report) => {
+                if let LinkReport::Pose(pose) = report {
+                    self.record_onboard_pose(drone, pose);
+                }
+                self.flight.handle_link(t, drone, report);
+            }
             drone::Report::Panicked(message) => {
                 let name = self.names.get(drone).map_or("?", String::as_str);
                 let text = format!("{name}: drone task panicked ({message}): handled as a lost link");
@@ -408,6 +378,18 @@ impl Station {
                 self.flight.handle_link(t, drone, lost);
             }
         }
+    }
+
+    /// Records a drone's own pose sample as a one-body frame, so that a recording of a
+    /// fleet positioned on board holds its positions where Foxglove and `rpf mocap` look.
+    fn record_onboard_pose(&mut self, drone: usize, pose: rpf_station::OnboardPose) {
+        let (Some(records), Some((clock, count)), Some((id, name))) =
+            (&self.records, &mut self.onboard, self.bodies.get(drone))
+        else {
+            return;
+        };
+        *count = count.wrapping_add(1);
+        records.send(Record::Frame(record::onboard_frame(*count, clock.now(), (*id, name), pose)));
     }
 
     /// Fires the injected panics that are due (`rpf sim --panic-task`).
@@ -437,9 +419,11 @@ impl Station {
         }
     }
 
+    /// The live loop: NatNet frames from `client` (none when the drones position
+    /// themselves), ticks on the clock, link reports and signals.
     async fn run_live(
         &mut self,
-        mut client: LiveClient,
+        mut client: Option<LiveClient>,
         (clock, origin, speed): (rpf_mocap::Clock, Duration, f64),
         period: f64,
         signals: &mut mpsc::UnboundedReceiver<Signal>,
@@ -450,8 +434,10 @@ impl Station {
         let mut ticks = tokio::time::interval(bounded(period / speed, 1e-3, MAX_SECONDS));
         ticks.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
         let records = self.records.clone();
-        let mut connected = false;
-        let server = client.session().config().server;
+        // Without Motive there is no handshake to wait for.
+        let mut connected = client.is_none();
+        let server = client.as_ref().map(|c| c.session().config().server);
+        let server = server.map_or_else(|| "-".to_owned(), |s| s.to_string());
         let handshake = tokio::time::sleep(MOTIVE_ANSWER);
         tokio::pin!(handshake);
         let mut tap = move |received: Duration, bytes: &[u8]| {
@@ -468,7 +454,12 @@ impl Station {
                 // Frames first: the latency from a datagram to its CRTP packets is the
                 // station's tightest path; every other input waits microseconds at most.
                 biased;
-                event = client.next_event_tapped(&mut tap) => match event {
+                event = async {
+                    match client.as_mut() {
+                        Some(c) => c.next_event_tapped(&mut tap).await,
+                        None => std::future::pending().await,
+                    }
+                } => match event {
                     Ok(Event::Frame(frame)) => {
                         let t = at(frame.received);
                         self.on_frame(t, frame);
@@ -499,62 +490,6 @@ impl Station {
                          right?); drones wait for their poses up to connect_timeout_s"
                     );
                 }
-            }
-        }
-    }
-
-    async fn run_replay(
-        &mut self,
-        mut frames: VecDeque<PoseFrame>,
-        clock: ReplayClock,
-        recorded_ticks: Vec<f64>,
-        period: f64,
-        signals: &mut mpsc::UnboundedReceiver<Signal>,
-    ) {
-        let ReplayClock { origin, recorded_speed, start_t, speed } = clock;
-        let real_start = Instant::now();
-        let now = move || start_t + real_start.elapsed().as_secs_f64() * speed;
-        let at = move |t: f64| real_start + bounded((t - start_t) / speed, 0.0, MAX_SECONDS);
-        let mut recorded = recorded_ticks.into_iter().filter(|&t| t >= start_t).peekable();
-        let mut grid = start_t;
-        let mut ended = false;
-        loop {
-            self.pump();
-            if self.flight.finished() {
-                return;
-            }
-            let frame_t =
-                frames.front().map(|f| f.received.saturating_sub(origin).as_secs_f64() * recorded_speed);
-            let tick_t = match recorded.peek() {
-                Some(&t) => t,
-                None => grid,
-            };
-            if frame_t.is_none() && !ended {
-                // The recording is over: whatever still flies lands.
-                ended = true;
-                self.output.event(now(), "end of the recording: landing every drone");
-                self.flight.stop(tick_t);
-            }
-            let (t, is_frame) = match frame_t {
-                Some(f) if f <= tick_t => (f, true),
-                _ => (tick_t, false),
-            };
-            tokio::select! {
-                () = tokio::time::sleep_until(at(t)) => {
-                    if is_frame {
-                        if let Some(frame) = frames.pop_front() {
-                            self.on_frame(t, frame);
-                        }
-                    } else {
-                        self.on_tick(t);
-                        if recorded.peek() == Some(&t) {
-                            recorded.next();
-                        }
-                        grid = t + period;
-                    }
-                }
-                Some((i, report)) = self.reports.recv() => self.on_report(now(), i, report),
-                Some(Signal::Stop) = signals.recv() => self.on_signal(now()),
             }
         }
     }

@@ -209,3 +209,32 @@ fn write(r: &mut FlightRecorder, names: &[String], log: Duration, record: Record
     }
     Ok(())
 }
+
+/// A drone's own pose sample (`source = "onboard"`) as a one-body frame received at
+/// `received`: the recording keeps it on the pose and transform channels, where Foxglove and
+/// `rpf mocap` read positions. A non-finite sample is kept, marked untracked.
+pub fn onboard_frame(
+    frame_number: i32,
+    received: Duration,
+    (id, name): (i32, &std::sync::Arc<str>),
+    pose: rpf_station::OnboardPose,
+) -> PoseFrame {
+    let (sin, cos) = (pose.yaw / 2.0).sin_cos();
+    let valid = pose.position.iter().all(|v| v.is_finite()) && pose.yaw.is_finite();
+    PoseFrame {
+        frame_number,
+        timestamp: received.as_secs_f64(),
+        mid_exposure: None,
+        server_latency: None,
+        received,
+        models_changed: false,
+        bodies: vec![rpf_mocap::BodyPose {
+            id,
+            name: Some(std::sync::Arc::clone(name)),
+            position: pose.position,
+            orientation: [0.0, 0.0, sin, cos],
+            valid,
+            mean_marker_error: 0.0,
+        }],
+    }
+}

@@ -57,7 +57,12 @@ pub fn world_spec(fleet: &Fleet) -> WorldSpec {
         })
         .collect();
     let network = usize::from(fleet.enabled().any(|d| d.radio.is_none()));
-    WorldSpec { radios: fleet.radios.len() + network, mocap_rate_hz: fleet.mocap.rate_hz, drones }
+    WorldSpec {
+        radios: fleet.radios.len() + network,
+        mocap_rate_hz: fleet.mocap.motive_rate_hz(),
+        drones,
+        onboard_positioning: fleet.mocap.onboard(),
+    }
 }
 
 /// Starts the world for `fleet`: its drones on their starts, on the floor. Returns the

@@ -13,6 +13,9 @@
 //! total     = poses + setpoints + logs  ≤  budget
 //! ```
 //!
+//! With `[mocap] source = "onboard"` no pose is forwarded (`poses` = 0) and each drone's
+//! pose log block adds its rate, `[mocap] rate_hz`, to `logs`.
+//!
 //! Not counted: acks' retries and the high-level commands (takeoff, land), which are brief.
 
 use crate::fleet::Fleet;
@@ -46,13 +49,22 @@ impl RadioLoad {
 
 /// The load of radio `radio` (an index into [`Fleet::radios`]).
 pub fn load(fleet: &Fleet, radio: usize) -> RadioLoad {
-    let logs: f64 = fleet.on_radio(radio).map(|d| d.log_rate_hz + d.status_rate_hz).sum();
+    let logs: f64 = fleet.on_radio(radio).map(|d| log_rate_hz(fleet, d)).sum();
     with_drones(fleet, radio, fleet.on_radio(radio).count(), logs)
+}
+
+/// The log packets per second one drone sends: its state and status blocks, and its pose
+/// block when it positions itself.
+fn log_rate_hz(fleet: &Fleet, d: &crate::fleet::Drone) -> f64 {
+    let pose = if fleet.mocap.onboard() { fleet.mocap.rate_hz } else { 0.0 };
+    d.log_rate_hz + d.status_rate_hz + pose
 }
 
 fn with_drones(fleet: &Fleet, radio: usize, n: usize, logs: f64) -> RadioLoad {
     let r = &fleet.radios[radio];
-    let pose_packets = if r.pose_broadcast {
+    let pose_packets = if fleet.mocap.onboard() {
+        0
+    } else if r.pose_broadcast {
         let per = if r.pose_orientation { POSES_PER_PACKET } else { POSITIONS_PER_PACKET };
         n.div_ceil(per)
     } else {
@@ -70,10 +82,11 @@ fn with_drones(fleet: &Fleet, radio: usize, n: usize, logs: f64) -> RadioLoad {
 /// How many drones like the ones on radio `radio` (their mean log rates) it can carry.
 pub fn drones_that_fit(fleet: &Fleet, radio: usize) -> usize {
     let on: Vec<_> = fleet.on_radio(radio).collect();
+    let pose_logs = if fleet.mocap.onboard() { fleet.mocap.rate_hz } else { 0.0 };
     let per_drone_logs = if on.is_empty() {
-        crate::fleet::defaults::LOG_RATE_HZ + crate::fleet::defaults::STATUS_RATE_HZ
+        crate::fleet::defaults::LOG_RATE_HZ + crate::fleet::defaults::STATUS_RATE_HZ + pose_logs
     } else {
-        on.iter().map(|d| d.log_rate_hz + d.status_rate_hz).sum::<f64>() / on.len() as f64
+        on.iter().map(|d| log_rate_hz(fleet, d)).sum::<f64>() / on.len() as f64
     };
     let mut n = 0;
     // Bounded: 10 000 drones is past any radio's budget at any valid rate.
@@ -85,4 +98,24 @@ pub fn drones_that_fit(fleet: &Fleet, radio: usize) -> usize {
         n += 1;
     }
     n
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::check_str;
+    use crate::testkit::BASE;
+
+    #[test]
+    fn a_fleet_positioned_on_board_sends_no_poses_and_fetches_its_pose_logs() {
+        let natnet = check_str(BASE, "t.toml").fleet.unwrap();
+        let text = BASE.replacen("server = \"192.168.1.10\"", "source = \"onboard\"\nrate_hz = 40", 1);
+        let checked = check_str(&text, "t.toml");
+        let onboard = checked.fleet.unwrap();
+        let (before, after) = (super::load(&natnet, 0), super::load(&onboard, 0));
+        assert!(before.poses > 0.0);
+        assert_eq!(after.poses, 0.0);
+        assert_eq!(after.setpoints, before.setpoints);
+        assert_eq!(after.logs, before.logs + 40.0 * after.drones as f64);
+        assert!(super::drones_that_fit(&onboard, 0) < super::drones_that_fit(&natnet, 0));
+    }
 }

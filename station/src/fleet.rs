@@ -6,7 +6,7 @@ use std::net::{IpAddr, Ipv4Addr};
 
 use rpf_planner::{MethodName, Obstacle, Obstacles, Params, PolicySource, Vec2};
 
-pub use crate::schema::{RigidBody, Transmission, UpAxis};
+pub use crate::schema::{PositionSource, RigidBody, Transmission, UpAxis};
 use crate::uri::{Datarate, DroneUri};
 
 /// The defaults of keys a fleet file may leave out, in one place (docs/fleet.md lists them
@@ -20,6 +20,12 @@ pub mod defaults {
     pub const MULTICAST_GROUP: [u8; 4] = [239, 255, 42, 99];
     /// Motive's default capture rate, Hz.
     pub const MOCAP_RATE_HZ: f64 = 120.0;
+    /// The pose log block's default rate with `source = "onboard"`, Hz: five samples within
+    /// the default `pose_stale_s`, so one lost log packet is no stale pose.
+    pub const ONBOARD_RATE_HZ: f64 = 50.0;
+    /// The pose log block's fastest rate, Hz: the log subsystem's period is counted in
+    /// 10 ms.
+    pub const ONBOARD_RATE_MAX_HZ: f64 = 100.0;
     /// Packets a Crazyradio sends per second before USB becomes the bottleneck: the dongle is
     /// serviced in 1 ms USB intervals (Bitcraze, 2016, "Crazyswarm"; crtp.md §12).
     pub const RADIO_BUDGET: f64 = 1000.0;
@@ -113,9 +119,12 @@ impl Fleet {
     }
 }
 
-/// `[mocap]`: how to reach Motive.
+/// `[mocap]`: where positions come from, and how to reach Motive.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Mocap {
+    /// Motive's NatNet stream, or each drone's own estimate. With
+    /// [`PositionSource::Onboard`] the NatNet fields below are unused.
+    pub source: PositionSource,
     /// The Motive PC.
     pub server: IpAddr,
     /// The station's interface on the mocap network (0.0.0.0: let the OS pick).
@@ -130,8 +139,23 @@ pub struct Mocap {
     pub data_port: u16,
     /// Motive's streamed up axis.
     pub up_axis: UpAxis,
-    /// The frame rate Motive is expected to stream at, Hz; the pose store warns below it.
+    /// The frame rate Motive is expected to stream at, Hz; with `source = "onboard"`, the
+    /// rate of each drone's pose log block.
     pub rate_hz: f64,
+}
+
+impl Mocap {
+    /// The drones position themselves: poses come from their pose log blocks, none is
+    /// forwarded, and no NatNet client runs.
+    pub fn onboard(&self) -> bool {
+        self.source == PositionSource::Onboard
+    }
+
+    /// The frame rate of a Motive streaming for this fleet (a simulated one: the dry run,
+    /// `rpf sim --serve`): `rate_hz`, or Motive's default when `rate_hz` is the pose log's.
+    pub fn motive_rate_hz(&self) -> f64 {
+        if self.onboard() { defaults::MOCAP_RATE_HZ } else { self.rate_hz }
+    }
 }
 
 /// `[[radio]]`: one Crazyradio and what it sends.
@@ -239,26 +263,8 @@ impl Drone {
 }
 
 /// `[planner] gains`: how RPF reads its gains from the policy (docs/rpf.md, "Sampled
-/// gains").
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Gains {
-    /// Drawn from the Gaussian the policy was trained with, correlated over
-    /// `correlation_s`; drone i draws from stream i of `seed`.
-    Sampled {
-        /// Correlation time, s.
-        correlation_s: f64,
-        /// The seed of the drones' streams.
-        seed: u64,
-    },
-    /// The network's mean.
-    Mean,
-}
-
-impl Default for Gains {
-    fn default() -> Self {
-        Gains::Sampled { correlation_s: defaults::CORRELATION_S, seed: 0 }
-    }
-}
+/// gains"); the planner owns the type, so the fleet file and `rpf eval` mean the same.
+pub use rpf_planner::Gains;
 
 /// `[safety]`: the thresholds of docs/failsafes.md.
 #[derive(Clone, Debug, PartialEq)]

@@ -31,65 +31,18 @@ use nalgebra::{Quaternion, UnitQuaternion};
 use rpf_planner::Method;
 
 use crate::fleet::{Fleet, LegMode, RigidBody};
-use crate::mission::{Mission, MissionCommand, MissionInput, Phase};
+use crate::mission::{Mission, Phase};
 use crate::pace::Pace;
 use crate::planning::{Action, Planning};
 use crate::pose_store::{Freshness, Pose, PoseBounds, PoseStore, Rejections, Vec3};
-use crate::preflight::{DroneStatus, Passed};
+use crate::preflight::Passed;
 use crate::safety::SafetyEvent;
+
+mod io;
+pub use io::{BodySample, Forward, LinkCommand, LinkReport, OnboardPose};
 
 /// How long a drone may hold for separation before it lands, s.
 pub const SEPARATION_LAND_S: f64 = 2.0;
-
-/// What the runtime sends on one drone's link.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum LinkCommand {
-    /// A mission step (connect, configure, arm, takeoff, notify, land, disarm).
-    Mission(MissionCommand),
-    /// Motors off now; the drone locks until rebooted.
-    EmergencyStop,
-}
-
-/// What a drone's link reported.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum LinkReport {
-    /// A mission step finished, or the link is lost.
-    Input(MissionInput),
-    /// A telemetry sample: battery, supervisor, the drone's estimate and its variances (the
-    /// battery failsafe and the pre-flight gates read it).
-    Status(DroneStatus),
-    /// The link quality, 0..1 (share of packets acknowledged).
-    Quality(f64),
-}
-
-/// A mocap body as the flight takes it: Z-up metres and a unit quaternion `[x, y, z, w]`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct BodySample<'a> {
-    /// Motive's streaming id.
-    pub id: i32,
-    /// Its rigid body name, once MODELDEF named it.
-    pub name: Option<&'a str>,
-    /// Position, m.
-    pub position: [f32; 3],
-    /// Orientation `[x, y, z, w]`.
-    pub orientation: [f32; 4],
-    /// Motive tracked it in this frame; an untracked body's pose is ignored.
-    pub valid: bool,
-}
-
-/// A pose the runtime forwards to a drone's estimator (the Kalman filter's external pose).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Forward {
-    /// The drone.
-    pub drone: usize,
-    /// Its radio (index into `fleet.radios`); `None` for a drone over UDP, whose poses go
-    /// one by one over its own link.
-    pub radio: Option<usize>,
-    /// Position, m.
-    pub position: Vec3,
-    /// Orientation.
-    pub orientation: UnitQuaternion<f64>,
-}
 
 /// Something the operator and the recording should know about; each is reported once,
 /// when it begins.
@@ -163,6 +116,8 @@ pub struct Flight<M = Box<dyn Method + Send>> {
     bodies: Vec<RigidBody>,
     radios: Vec<Option<usize>>,
     enabled: Vec<bool>,
+    /// Poses come from the drones' own estimates ([`LinkReport::Pose`]), not from frames.
+    onboard: bool,
     legs: LegMode,
     poses: PoseStore,
     missions: Vec<Mission>,
@@ -187,8 +142,9 @@ impl<M: Method> Flight<M> {
     /// mission begins by connecting; disabled drones are never driven.
     pub fn new(fleet: &Fleet, planning: Planning<M>, now: f64) -> Self {
         let n = fleet.drones.len();
+        let on_board = |m: Mission| if fleet.mocap.onboard() { m.positioned_on_board() } else { m };
         let mut missions: Vec<Mission> =
-            fleet.drones.iter().map(|d| Mission::new(d, &fleet.safety, now)).collect();
+            fleet.drones.iter().map(|d| on_board(Mission::new(d, &fleet.safety, now))).collect();
         for (m, d) in missions.iter_mut().zip(&fleet.drones) {
             if !d.enabled {
                 m.land(now, 0.0); // cancels: a disabled drone's mission is over
@@ -199,6 +155,7 @@ impl<M: Method> Flight<M> {
             bodies: fleet.drones.iter().map(|d| d.rigid_body.clone()).collect(),
             radios: fleet.drones.iter().map(|d| d.radio).collect(),
             enabled: fleet.drones.iter().map(|d| d.enabled).collect(),
+            onboard: fleet.mocap.onboard(),
             legs: fleet.planner.legs,
             poses: PoseStore::new(n, &fleet.safety).with_bounds(PoseBounds::around(&fleet.arena)),
             missions,
@@ -257,6 +214,10 @@ impl<M: Method> Flight<M> {
         bodies: impl IntoIterator<Item = BodySample<'a>>,
         mut forward: impl FnMut(Forward),
     ) {
+        if self.onboard {
+            // The drones position themselves: a mocap frame is no pose of theirs.
+            return;
+        }
         for (pace, admitted) in self.paces.iter_mut().zip(&mut self.admitted) {
             *admitted = pace.admit(now);
         }
@@ -310,6 +271,16 @@ impl<M: Method> Flight<M> {
                 self.missions[drone].handle_status(now, &status);
             }
             LinkReport::Quality(q) => self.quality[drone] = Some(q),
+            LinkReport::Pose(p) if self.onboard => {
+                let [x, y, z] = p.position.map(f64::from);
+                let orientation = UnitQuaternion::from_euler_angles(0.0, 0.0, f64::from(p.yaw));
+                let pose = Pose { time: now, position: Vec3::new(x, y, z), orientation: Some(orientation) };
+                // A refused estimate (non-finite, implausible) keeps the stored pose, which
+                // ages into the stale and lost failsafes, as a refused Motive pose does.
+                let _ = self.poses.handle_pose(drone, pose);
+                self.note_rejections(now);
+            }
+            LinkReport::Pose(_) => {}
         }
     }
 

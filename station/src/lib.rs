@@ -86,8 +86,11 @@ use std::path::Path;
 
 pub use budget::RadioLoad;
 pub use diagnostic::{Diagnostic, Diagnostics, LineCol, Severity, line_col};
-pub use fleet::{Arena, Drone, Fleet, Gains, Mocap, Planner, Radio, RigidBody, Safety, Transmission, UpAxis};
-pub use flight::{BodySample, Flight, FlightEvent, Forward, LinkCommand, LinkReport};
+pub use fleet::{
+    Arena, Drone, Fleet, Gains, Mocap, Planner, PositionSource, Radio, RigidBody, Safety, Transmission,
+    UpAxis,
+};
+pub use flight::{BodySample, Flight, FlightEvent, Forward, LinkCommand, LinkReport, OnboardPose};
 pub use mission::{Mission, MissionCommand, MissionInput, Phase, Refusal};
 pub use pace::Pace;
 pub use planning::{Action, MethodError, Planning, Setpoint, configured_method, method_with_policy};

@@ -168,6 +168,9 @@ pub struct Mission {
     leg: usize,
     hold_s: f64,
     arrived_at: f64,
+    /// The pose is the drone's own estimate ([`Mission::positioned_on_board`]): the start
+    /// is checked once the filter has settled, not on the first pose.
+    on_board: bool,
 }
 
 impl Mission {
@@ -193,7 +196,17 @@ impl Mission {
             leg: 0,
             hold_s: drone.hold_s,
             arrived_at: now,
+            on_board: false,
         }
+    }
+
+    /// The drone positions itself (`[mocap] source = "onboard"`): right after the
+    /// estimator's reset its pose is the filter's origin, not where it stands, so "on its
+    /// start" is judged by the pose that passes the gates (Kalman settled), not the first.
+    #[must_use]
+    pub fn positioned_on_board(mut self) -> Self {
+        self.on_board = true;
+        self
     }
 
     /// Where the mission is.
@@ -281,6 +294,10 @@ impl Mission {
     pub fn handle_pose(&mut self, now: f64, pose: Option<&Pose>, freshness: Freshness) {
         let fresh = if freshness == Freshness::Fresh { pose } else { None };
         match (self.phase, fresh) {
+            (Phase::AwaitingPose, Some(p)) if self.on_board && self.preflight.is_some() => {
+                self.enter(Phase::Checking, now);
+                self.check(now, Some(p));
+            }
             (Phase::AwaitingPose, Some(p)) => {
                 let off = (p.position.xy() - self.start).norm();
                 if off > self.start_tolerance {
@@ -327,6 +344,11 @@ impl Mission {
         match preflight.verdict(now, motive.map(|p| p.position)) {
             Verdict::Wait => {}
             Verdict::Pass(passed) => {
+                let off = motive.map_or(0.0, |p| (p.position.xy() - self.start).norm());
+                if self.on_board && off > self.start_tolerance {
+                    self.enter(Phase::Refused(Refusal::NotAtStart(off)), now);
+                    return;
+                }
                 self.passed = Some(passed);
                 self.enter(Phase::Arming, now);
                 self.commands.push_back(MissionCommand::Arm);

@@ -79,12 +79,11 @@
 use std::sync::Arc;
 
 use rpf_planner::{
-    Apf, Command, Correlated, FastPolicy, Method, MethodName, Obstacles, Orca, OrcaOptions, Params,
-    PolicyError, PolicySource, Ppo, RobotState, Rpf, RpfOptions, RpfPaper, Sampling, SamplingError, Vec2,
-    method::KindMismatch,
+    Apf, BuildError, Command, FastPolicy, Method, MethodBuilder, MethodName, Obstacles, OrcaOptions, Params,
+    PolicyError, PolicySource, RobotState, RpfOptions, SamplingError, Vec2, method::KindMismatch,
 };
 
-use crate::fleet::{Fleet, Gains, Planner};
+use crate::fleet::{Fleet, Planner};
 use crate::mission::{LANDED_HEIGHT, Mission, Phase, TAKEOFF_TOLERANCE};
 use crate::pose_store::{PoseStore, Vec3};
 use crate::safety::{DroneTick, HoldReason, LandReason, SafetyEvent, SafetyFilter, Verdict};
@@ -152,6 +151,9 @@ pub enum MethodError {
         /// Why.
         source: SamplingError,
     },
+    /// Any other reason rpf-planner's [`MethodBuilder`] gives.
+    #[error(transparent)]
+    Build(BuildError),
 }
 
 /// The planner `[planner]` names, ready to tick: `rpf` and `ppo` load `planner.policy` here,
@@ -170,33 +172,24 @@ pub fn method_with_policy(
     planner: &Planner,
     policy: Option<Arc<FastPolicy>>,
 ) -> Result<Box<dyn Method + Send>, MethodError> {
-    let kind = |source| MethodError::Kind { policy: planner.policy.clone(), source };
-    let policy = || policy.clone().ok_or(MethodError::NoPolicy(planner.method));
-    Ok(match planner.method {
-        MethodName::Apf => Box::new(Apf { eta: planner.apf_gains.0, lambda: planner.apf_gains.1 }),
-        MethodName::Orca => {
-            Box::new(Orca::new(OrcaOptions { time_step: 1.0 / planner.rate_hz, ..OrcaOptions::default() }))
-        }
-        MethodName::Rpf | MethodName::RpfPaper => {
-            let policy = policy()?;
-            let sampling = match planner.gains {
-                Gains::Mean => Sampling::Mean,
-                Gains::Sampled { correlation_s, seed } => Sampling::Correlated(
-                    Correlated::new(policy.log_std(), correlation_s, 1.0 / planner.rate_hz, seed)
-                        .map_err(|source| MethodError::Sampling { policy: planner.policy.clone(), source })?,
-                ),
-            };
-            let paper = RpfPaper::with_sampling(policy, sampling).map_err(kind)?;
-            if planner.method == MethodName::RpfPaper {
-                Box::new(paper)
-            } else {
-                Box::new(Rpf::new(paper, station_rpf_options(1.0 / planner.rate_hz))?)
-            }
-        }
-        MethodName::Ppo => Box::new(Ppo::new(policy()?).map_err(kind)?),
+    let tick_s = 1.0 / planner.rate_hz;
+    let mut builder = MethodBuilder::new(planner.method, tick_s);
+    builder
+        .gains(planner.gains)
+        .apf(Apf { eta: planner.apf_gains.0, lambda: planner.apf_gains.1 })
+        .orca(OrcaOptions { time_step: tick_s, ..OrcaOptions::default() })
+        .rpf(station_rpf_options(tick_s));
+    builder.build(policy).map_err(|e| match e {
+        BuildError::NoPolicy(method) => MethodError::NoPolicy(method),
+        BuildError::Kind(source) => MethodError::Kind { policy: planner.policy.clone(), source },
+        BuildError::Sampling(source) => MethodError::Sampling { policy: planner.policy.clone(), source },
+        BuildError::Shield(e) => MethodError::Shield(e),
+        other => MethodError::Build(other),
     })
 }
 
+/// `[planner] gains` as rpf-planner's [`rpf_planner::Gains`], which builds the method: the
+/// fleet file's enum has the same two kinds and fields.
 /// The product planner as the station flies it: the shield's guarantee holds for the
 /// setpoints, and a Crazyflie follows its setpoint with a lag (its position controller
 /// turns the lead into speed over about 0.5 s, docs/station.md), so the station keeps

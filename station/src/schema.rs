@@ -18,7 +18,8 @@ type Opt<T> = Option<Spanned<T>>;
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct MocapSpec {
-    pub server: Spanned<String>,
+    pub source: Opt<PositionSource>,
+    pub server: Opt<String>,
     pub local_interface: Opt<String>,
     pub transmission: Opt<Transmission>,
     pub multicast_group: Opt<String>,
@@ -26,6 +27,17 @@ pub(crate) struct MocapSpec {
     pub data_port: Opt<u16>,
     pub up_axis: Opt<UpAxis>,
     pub rate_hz: Opt<f64>,
+}
+
+/// Where each drone's position comes from (`[mocap] source`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PositionSource {
+    /// Motive's NatNet stream; the station forwards each drone's pose to its estimator.
+    Natnet,
+    /// The drone's own estimate (Lighthouse, Loco, CrazySim), read from a log block; no
+    /// Motive, no external poses.
+    Onboard,
 }
 
 /// How Motive sends frames (Motive's "Transmission Type").

@@ -1,71 +1,21 @@
 //! Proof that the station's planner tick allocates nothing once built, with the RPF, APF
 //! and PPO methods, through takeoff, flight, arrival, events and a failsafe landing.
 //!
-//! As planner/tests/alloc.rs: a counting global allocator wraps the system one and counts
-//! every allocation and reallocation per thread, so other tests running on other threads
-//! do not disturb the count.
+//! As planner/tests/alloc.rs: the counting global allocator of `rpf_testkit::alloc` wraps
+//! the system one and counts every allocation and reallocation per thread, so other tests
+//! running on other threads do not disturb the count.
 
 mod support;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::hint::black_box;
 use std::sync::Arc;
 
 use rpf_planner::{FastPolicy, Method, MethodName, PolicyKind, PolicyWeights};
 use rpf_station::{Action, Phase, method_with_policy};
+use rpf_testkit::alloc::{Counting, allocations_in};
 use support::{Flight, six};
-
-struct Counting;
-
-thread_local! {
-    // `const` and without a destructor: reading it never allocates or registers anything.
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn count_one() {
-    // `try_with` fails only while the thread is being torn down; nothing is measured then.
-    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-}
-
-// SAFETY: every method forwards to `System` with the caller's arguments unchanged, so the
-// `GlobalAlloc` contract holds exactly as it does for `System`; counting touches only a
-// thread-local `Cell`.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count_one();
-        // SAFETY: the caller upholds `alloc`'s contract, which `System.alloc` shares.
-        unsafe { System.alloc(layout) }
-    }
-
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        count_one();
-        // SAFETY: as for `alloc`.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count_one();
-        // SAFETY: `ptr` came from this allocator, i.e. from `System`, with `layout`.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: `ptr` came from this allocator, i.e. from `System`, with `layout`.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
-
-/// Allocations made by this thread while running `f`, and its result.
-fn allocations_in<R>(f: impl FnOnce() -> R) -> (usize, R) {
-    let before = ALLOCATIONS.with(Cell::get);
-    let r = black_box(f());
-    let after = ALLOCATIONS.with(Cell::get);
-    (after - before, r)
-}
 
 const TICKS: usize = 300;
 

@@ -2,8 +2,15 @@
 //!
 //! - [`proptest_config`]: how many cases a fuzzing generator runs and from which seed
 //!   (docs/fuzzing.md).
+//! - [`alloc`]: the counting global allocator that proves a tick allocates nothing
+//!   (planner/tests/alloc.rs, station/tests/alloc.rs).
 
-#![forbid(unsafe_code)]
+// `deny`, not `forbid`, so that `alloc` alone can allow it: a global allocator is an
+// `unsafe impl GlobalAlloc`. Nothing else here needs `unsafe`.
+#![deny(unsafe_code)]
+
+#[allow(unsafe_code)]
+pub mod alloc;
 
 use proptest::test_runner::{Config, RngSeed};
 

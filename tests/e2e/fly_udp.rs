@@ -1,7 +1,8 @@
 //! `rpf fly` over UDP, two processes: `rpf sim --serve` serves the default fleet's drones
 //! and its simulated Motive; `rpf fly` of a fleet file whose URIs are their `udp://`
-//! addresses flies them. Real time (the served drones cannot be sped up), so these run in
-//! CI's release step.
+//! addresses flies them, on the served Motive's poses or (`source = "onboard"`) on the
+//! drones' own estimates with no Motive at all. Real time (the served drones cannot be sped
+//! up), so these run in CI's release step.
 
 use std::collections::HashMap;
 use std::io::{BufRead, BufReader};
@@ -15,7 +16,8 @@ use crate::stderr;
 /// A running `rpf sim --serve`, killed when dropped.
 struct Served {
     child: Child,
-    motive: String,
+    /// The simulated Motive's command address; `None` when the served fleet positions itself.
+    motive: Option<String>,
     drones: HashMap<String, String>,
 }
 
@@ -34,8 +36,21 @@ fn default_fleet() -> String {
 
 /// Serves the default fleet on free ports; reads where each drone and Motive listen.
 fn serve(dir: &Path) -> Served {
+    serve_text(dir, &default_fleet())
+}
+
+/// The default fleet positioned on board: `[mocap]` holds only `source = "onboard"`.
+fn onboard_fleet() -> String {
+    let text = default_fleet();
+    let start = text.find("[mocap]").unwrap();
+    let end = start + text[start..].find("\n# ---").unwrap();
+    format!("{}[mocap]\nsource = \"onboard\"\n{}", &text[..start], &text[end..])
+}
+
+/// Serves the fleet `text` on free ports; reads where each drone (and Motive) listen.
+fn serve_text(dir: &Path, text: &str) -> Served {
     let path = dir.join("served.toml");
-    std::fs::write(&path, default_fleet()).unwrap();
+    std::fs::write(&path, text).unwrap();
     let mut child = Command::new(env!("CARGO_BIN_EXE_rpf"))
         .args(["sim", path.to_str().unwrap(), "--serve", "--base-port", "0", "--motive", "127.0.0.1:0"])
         .args(["--duration", "300"])
@@ -45,7 +60,10 @@ fn serve(dir: &Path) -> Served {
         .expect("rpf sim --serve starts");
     let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
     let first = lines.next().unwrap().unwrap();
-    let motive = first.split_whitespace().nth(3).expect("the Motive address").to_owned();
+    let motive = first
+        .strip_prefix("simulated Motive on ")
+        .map(|rest| rest.split_whitespace().next().unwrap().to_owned());
+    assert!(motive.is_some() || first.starts_with("no simulated Motive"), "{first}");
     let drones = lines
         .by_ref()
         .take(6)
@@ -61,10 +79,16 @@ fn serve(dir: &Path) -> Served {
 /// The default fleet with its enabled drones at their served `udp://` addresses and
 /// `[mocap]` at the served Motive.
 fn fly_fleet(dir: &Path, served: &Served) -> PathBuf {
-    let (host, port) = served.motive.rsplit_once(':').unwrap();
+    fleet_at(dir, served, &default_fleet())
+}
+
+/// `text` with its enabled drones at their served `udp://` addresses and, if the served
+/// fleet has a Motive, `[mocap]` at it.
+fn fleet_at(dir: &Path, served: &Served, text: &str) -> PathBuf {
+    let (host, port) = served.motive.as_deref().and_then(|m| m.rsplit_once(':')).unwrap_or_default();
     let mut name = String::new();
     let mut out = String::new();
-    for line in default_fleet().lines() {
+    for line in text.lines() {
         let line = if let Some(n) = line.strip_prefix("name = ") {
             name = n.trim_matches('"').to_owned();
             line.to_owned()
@@ -120,9 +144,14 @@ fn fly_over_udp_flies_the_served_fleet_and_its_recording_replays() {
 #[test]
 #[ignore = "real time: CI's release step"]
 fn ctrl_c_on_fly_over_udp_lands_everyone_and_exits_130() {
+    ctrl_c_lands_everyone(&default_fleet());
+    ctrl_c_lands_everyone(&onboard_fleet());
+}
+
+fn ctrl_c_lands_everyone(text: &str) {
     let dir = tempfile::tempdir().unwrap();
-    let served = serve(dir.path());
-    let fleet = fly_fleet(dir.path(), &served);
+    let served = serve_text(dir.path(), text);
+    let fleet = fleet_at(dir.path(), &served, text);
     let mut run = fly(dir.path(), &fleet, &["--no-record"]);
     run.wait_for("cf1: flying", Duration::from_secs(60));
     run.signal("-INT");
@@ -136,9 +165,14 @@ fn ctrl_c_on_fly_over_udp_lands_everyone_and_exits_130() {
 #[test]
 #[ignore = "real time: CI's release step"]
 fn killing_the_serving_process_mid_flight_is_reported_as_lost_links() {
+    killing_the_server_loses_every_link(&default_fleet());
+    killing_the_server_loses_every_link(&onboard_fleet());
+}
+
+fn killing_the_server_loses_every_link(text: &str) {
     let dir = tempfile::tempdir().unwrap();
-    let served = serve(dir.path());
-    let fleet = fly_fleet(dir.path(), &served);
+    let served = serve_text(dir.path(), text);
+    let fleet = fleet_at(dir.path(), &served, text);
     let mut run = fly(dir.path(), &fleet, &["--no-record"]);
     run.wait_for("cf1: flying", Duration::from_secs(60));
     drop(served);
@@ -150,4 +184,43 @@ fn killing_the_serving_process_mid_flight_is_reported_as_lost_links() {
         let outcome = drone(&s, name)["outcome"].as_str().unwrap().to_owned();
         assert!(outcome.contains("link lost"), "{name}: {outcome}: {s:#}");
     }
+}
+
+#[test]
+#[ignore = "real time, about a minute: CI's release step"]
+fn fly_over_udp_positioned_on_board_flies_with_no_motive_at_all() {
+    let dir = tempfile::tempdir().unwrap();
+    let served = serve_text(dir.path(), &onboard_fleet());
+    assert!(served.motive.is_none(), "a fleet positioned on board is served without a Motive");
+    let fleet = fleet_at(dir.path(), &served, &onboard_fleet());
+    let check = crate::rpf(dir.path(), &["check", fleet.to_str().unwrap()]);
+    assert!(check.status.success(), "{}\n{}", String::from_utf8_lossy(&check.stdout), stderr(&check));
+
+    let rec = dir.path().join("flight.mcap");
+    let run = fly(dir.path(), &fleet, &["--record", rec.to_str().unwrap()]);
+    let (status, log) = run.wait(Duration::from_secs(180));
+    assert_eq!(status.code(), Some(0), "{log}");
+    assert!(!log.contains("motion capture"), "no NatNet client ran: {log}");
+    let s = summary(&dir.path().join("summary.json"));
+    assert_eq!(s["arrived"], 6, "{s:#}");
+    assert_eq!(s["landed"], 6, "{s:#}");
+    assert_eq!(s["collisions"], 0, "{s:#}");
+    // No NatNet datagram was recorded; the drones' own poses are on /mocap/poses, each drone's
+    // from start to goal.
+    assert_eq!(s["recorded"]["datagrams"], 0, "{s:#}");
+    let bytes = std::fs::read(&rec).unwrap();
+    let poses: Vec<serde_json::Value> = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == rpf_mocap::POSES_TOPIC)
+        .map(|m| serde_json::from_slice(&m.data).unwrap())
+        .collect();
+    for name in ["cf1", "cf2", "cf3", "cf4", "cf5", "cf6"] {
+        let mine = poses.iter().filter(|p| p["bodies"][0]["name"] == name).count();
+        assert!(mine > 500, "{name}: {mine} pose samples recorded");
+    }
+    // Replay cannot play it (it plays Motive's datagrams), and says so.
+    let replay = crate::rpf(dir.path(), &["replay", rec.to_str().unwrap()]);
+    assert_eq!(replay.status.code(), Some(2), "{}", stderr(&replay));
+    assert!(stderr(&replay).contains("positions itself"), "{}", stderr(&replay));
 }

@@ -7,6 +7,7 @@ mod crowd;
 mod eval;
 mod fly_udp;
 mod mocap;
+mod onboard;
 mod replay_glitch;
 mod sim;
 mod soak;

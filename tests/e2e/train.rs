@@ -67,3 +67,43 @@ fn a_short_training_run_feeds_eval() {
     let o = rpf(dir.path(), &["train", "--episodes", "0"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 }
+
+/// Every flag is named after the setting it sets (`--gae-lambda` sets `gae_lambda`,
+/// `--init-action-lambda` λ of `init_action`, `--collision` `collision`); the names before
+/// the rename still work, hidden, and train exactly the same policy. A value out of range
+/// is a usage error naming the flag, whichever name typed it.
+#[test]
+fn renamed_flags_and_their_old_names_train_the_same_policy() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str, flags: [&str; 6]| {
+        let out = dir.path().join(name);
+        let mut args = vec!["train", "--episodes", "1", "--steps", "30", "--seed", "4"];
+        args.extend(["--validation-episodes", "0", "--out", out.to_str().unwrap()]);
+        args.extend(flags);
+        let o = rpf(dir.path(), &args);
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        std::fs::read(out.join("policy.onnx")).unwrap()
+    };
+    let new = run("new", ["--gae-lambda", "0.8", "--init-action-lambda", "3.5", "--collision", "continue"]);
+    let old = run("old", ["--gae-tau", "0.8", "--init-lambda", "3.5", "--collisions", "continue"]);
+    assert!(new == old, "the old flag names train another policy");
+    let default =
+        run("default", ["--gae-lambda", "0.9", "--init-action-lambda", "2.5", "--collision", "terminal"]);
+    assert!(new != default, "the flags changed nothing");
+
+    for (args, expect) in [
+        (["--gae-tau", "2"], "--gae-lambda: `gae_lambda` must lie in [0, 1], is 2"),
+        (["--gae-lambda", "-0.5"], "--gae-lambda: `gae_lambda` must lie in [0, 1], is -0.5"),
+        (["--init-lambda", "6"], "--init-action-lambda: `init_action[1]` must lie in [0, 5]"),
+        (["--gamma", "0"], "--gamma: `gamma` must lie in (0, 1], is 0"),
+    ] {
+        let o =
+            rpf(dir.path(), &["train", args[0], args[1], "--out", dir.path().join("bad").to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(expect), "{args:?}: {}", stderr(&o));
+    }
+    let o = rpf(dir.path(), &["train", "--method", "ppo", "--init-action-lambda", "3"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("only with --method rpf"), "{}", stderr(&o));
+    assert!(!dir.path().join("bad").exists(), "a refused run writes nothing");
+}

@@ -11,6 +11,7 @@ use rpf_sim::{Layout, World};
 
 /// How the dense goal term R_p is paid.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum Progress {
     /// The paper's `R_p = 1 − d_g/d_m` every step within d_m of the goal.
@@ -24,6 +25,7 @@ pub enum Progress {
 
 /// What a collision does to the robot.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum Collision {
     /// The robot takes the penalty once and leaves the episode (a terminal state).
@@ -35,6 +37,7 @@ pub enum Collision {
 
 /// What an arrived robot earns for the rest of the episode.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum AfterArrival {
     /// It sits on its goal to the end of the episode and keeps earning R_p there (almost 1
@@ -51,6 +54,7 @@ pub enum AfterArrival {
 /// What the critic sees. The actor always sees the paper's observation: neighbours within
 /// d_r only. The critic only steers learning and never flies, so it may see more.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum CriticView {
     /// The actor's observation.

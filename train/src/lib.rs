@@ -5,53 +5,33 @@
 //! training and flight use the same network code; candle computes only the gradient step.
 //! The world is `rpf-sim`'s; progress is reported through an event callback, and the
 //! caller decides how to show it.
+//!
+//! [`train`] runs [`TrainConfig`] (checked by [`TrainConfig::validate`]): episodes in
+//! turn (`episode`: the noisy policy acts, the world steps, the `learner` updates the
+//! actor and critic), a checkpoint every `checkpoint_every` episodes (`checkpoints`), each
+//! flown noise-free on fixed layouts (`validation`) to keep the best as `best.onnx`.
+//!
+//! Feature `clap` (default): [`clap::ValueEnum`] for the enumerated settings, so a command
+//! line takes the names their serde form has.
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+mod checkpoints;
+mod config;
 pub mod env;
+mod episode;
+mod error;
+mod learner;
 mod net;
 pub mod ppo;
 pub mod score;
 mod trainer;
+mod validation;
 
-use std::path::PathBuf;
-
+pub use config::{ConfigError, TrainConfig, TrainMethod};
 pub use env::{AfterArrival, Collision, CriticView, Progress, Reward, Terms};
+pub use episode::EpisodeLog;
+pub use error::TrainError;
 pub use score::{PathReturn, path_return};
-pub use trainer::{
-    EpisodeLog, Event, Score, TrainConfig, TrainMethod, TrainOutcome, Validation, arenas, train,
-};
-
-/// Why training stopped.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum TrainError {
-    /// A tensor operation failed.
-    #[error("tensor operation: {0}")]
-    Tensor(#[from] candle_core::Error),
-    /// A file could not be read or written.
-    #[error("{}: {source}", path.display())]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// Why.
-        source: std::io::Error,
-    },
-    /// A checkpoint is unusable.
-    #[error("{}: {reason}", path.display())]
-    Checkpoint {
-        /// The file.
-        path: PathBuf,
-        /// Why.
-        reason: String,
-    },
-    /// A scenario could not be laid out.
-    #[error(transparent)]
-    Scenario(#[from] rpf_sim::ScenarioError),
-    /// The settings are unusable.
-    #[error("{0}")]
-    Config(String),
-    /// The policy could not be exported.
-    #[error(transparent)]
-    Policy(#[from] rpf_planner::PolicyError),
-}
+pub use trainer::{Event, TrainOutcome, arenas, train};
+pub use validation::{Score, Validation};

@@ -9,11 +9,16 @@
 //!   `F = norm(v + a v⊥)`.
 //! * [`Orca`]: ORCA (optimal reciprocal collision avoidance) with RVO2's reciprocity, on
 //!   `dodgy_2d`'s lines, as the outside baseline.
+//!
+//! [`MethodBuilder`] builds any of them from its [`MethodName`], its [`Gains`] and its
+//! options: the station and `rpf eval` both build through it.
 
+mod build;
 mod fields;
 mod orca;
 mod rpf;
 
+pub use build::{BuildError, Gains, MethodBuilder, UnknownGains};
 pub use fields::{Apf, KindMismatch, Ppo, RpfPaper, rpf_command, turn_command};
 pub use orca::{Orca, OrcaOptions};
 pub use rpf::{Rpf, RpfOptions, Shielded};

@@ -23,7 +23,9 @@
 //! - External poses pull the state estimate towards the measurement; the controller acts
 //!   on the estimate ([`dynamics`] for the response, its time constant and limits).
 //!   `kalman.resetEstimation` puts the estimate on the origin with the filter's initial
-//!   variances, which the poses then settle ([`estimator`], faults included).
+//!   variances, which the poses then settle ([`estimator`], faults included). With
+//!   [`CrazyflieConfig::onboard_positioning`] a simulated deck (Lighthouse, Loco) gives the
+//!   filter the body's own position at 100 Hz instead, as CrazySim's firmware has it.
 //! - The supervisor's arming verdict, with the faults a station must refuse to fly: a
 //!   tumbled drone, one locked since an earlier emergency stop ([`SupervisorFault`]).
 //! - A discharging battery ([`battery`]).
@@ -100,7 +102,16 @@ pub struct CrazyflieConfig {
     pub estimator: EstimatorFault,
     /// A supervisor fault present from boot.
     pub supervisor: Option<SupervisorFault>,
+    /// An on-board positioning system (a Lighthouse deck, Loco anchors, CrazySim's own
+    /// pose): the estimator measures the body's position itself every
+    /// [`ONBOARD_FIX_STEPS`] integration steps, so the drone flies without external poses
+    /// (`[mocap] source = "onboard"`). External poses are still fused when they come.
+    pub onboard_positioning: bool,
 }
+
+/// Integration steps between two fixes of the on-board positioning system: 5 × 2 ms, a
+/// 100 Hz fix, about the rate a Lighthouse deck's sweeps give the filter.
+pub const ONBOARD_FIX_STEPS: u32 = 5;
 
 /// A state in which the supervisor will not let the drone fly.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -140,6 +151,8 @@ pub struct SimCrazyflie {
     /// Integrated up to here, s since boot.
     time_s: f64,
     boot_position: Vector3<f64>,
+    /// Integration steps since the on-board positioning system's last fix.
+    steps_since_fix: u32,
 }
 
 impl SimCrazyflie {
@@ -158,6 +171,7 @@ impl SimCrazyflie {
             lock_reason: None,
             time_s: 0.0,
             boot_position,
+            steps_since_fix: 0,
         };
         cf.boot();
         cf
@@ -392,6 +406,13 @@ impl SimCrazyflie {
         let drive = if self.motors_on() { drive } else { Drive::MotorsOff };
         self.body.step(&drive, self.estimator.offset());
         self.estimator.predict(dynamics::STEP);
+        if self.config.onboard_positioning {
+            self.steps_since_fix += 1;
+            if self.steps_since_fix >= ONBOARD_FIX_STEPS {
+                self.steps_since_fix = 0;
+                self.estimator.measure(self.body.position, self.body.position);
+            }
+        }
         self.battery.drain(dynamics::STEP, self.motors_on() && !matches!(drive, Drive::MotorsOff));
     }
 

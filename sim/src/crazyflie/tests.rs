@@ -266,3 +266,31 @@ fn relative_go_tos_that_overflow_f64_are_refused() {
     cf.advance(ms(4000));
     assert!(cf.position().iter().all(|c| c.is_finite()));
 }
+
+#[test]
+fn onboard_positioning_settles_the_filter_without_external_poses() {
+    let at = v(1.5, -2.0, 0.0);
+    let config = CrazyflieConfig { onboard_positioning: true, ..Default::default() };
+    let mut cf = SimCrazyflie::new(config, at);
+    cf.reset_estimator(ms(0));
+    assert!(close(cf.estimate(), v(0.0, 0.0, 0.0), 1e-9), "the reset puts the estimate on the origin");
+    cf.advance(ms(500));
+    assert!(close(cf.estimate(), at, 1e-3), "{:?}", cf.estimate());
+    assert!(cf.position_variance_m2().iter().all(|p| *p < 1e-4), "{:?}", cf.position_variance_m2());
+    // Without the deck the same reset never settles: no pose reaches the filter.
+    let mut cf = SimCrazyflie::new(CrazyflieConfig::default(), at);
+    cf.reset_estimator(ms(0));
+    cf.advance(ms(500));
+    assert!(close(cf.estimate(), v(0.0, 0.0, 0.0), 1e-9));
+    assert!(cf.position_variance_m2().iter().all(|p| *p > 1e-3), "{:?}", cf.position_variance_m2());
+    // A deck whose fixes never reach the filter is the NoPoses fault too.
+    let config = CrazyflieConfig {
+        onboard_positioning: true,
+        estimator: EstimatorFault::NoPoses,
+        ..Default::default()
+    };
+    let mut cf = SimCrazyflie::new(config, at);
+    cf.reset_estimator(ms(0));
+    cf.advance(ms(500));
+    assert!(cf.position_variance_m2().iter().all(|p| *p > 1e-3));
+}

@@ -41,6 +41,10 @@ pub struct WorldSpec {
     pub mocap_rate_hz: f64,
     /// The drones in fleet order, `None` for a disabled one (never simulated).
     pub drones: Vec<Option<DroneSpec>>,
+    /// The drones position themselves (`[mocap] source = "onboard"`): each carries a
+    /// simulated positioning deck ([`CrazyflieConfig::onboard_positioning`]). The simulated
+    /// Motive still streams, for a station that listens anyway.
+    pub onboard_positioning: bool,
 }
 
 /// Why the world did not start.
@@ -137,7 +141,8 @@ pub async fn start(
             radio: d.radio,
             radios: radios.len(),
         })?;
-        let mut config = CrazyflieConfig::default();
+        let mut config =
+            CrazyflieConfig { onboard_positioning: spec.onboard_positioning, ..CrazyflieConfig::default() };
         if let Some((_, s)) = faults.battery_life.iter().find(|(n, _)| *n == d.name) {
             config.battery.flight_s = *s;
         }

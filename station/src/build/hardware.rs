@@ -8,7 +8,7 @@ use toml::Spanned;
 use super::{Max, RadioSpans, Spans, checked, num, positive, span_of, within};
 use crate::diagnostic::Diagnostic;
 use crate::fleet::{Mocap, Radio, defaults as d};
-use crate::schema::{Transmission, UpAxis};
+use crate::schema::{PositionSource, Transmission, UpAxis};
 use crate::uri::{Datarate, MAX_CHANNEL};
 
 /// The highest channel whose 2 MHz-wide signal (±1 MHz) stays inside the 2400–2483.5 MHz band.
@@ -30,8 +30,21 @@ fn ip(out: &mut Vec<Diagnostic>, key: &str, v: &Spanned<String>, example: &str) 
 pub(super) fn mocap(m: &Spanned<crate::schema::MocapSpec>, out: &mut Vec<Diagnostic>) -> Mocap {
     let table = m.span();
     let m = m.get_ref();
+    let source = m.source.as_ref().map_or(PositionSource::Natnet, |s| *s.get_ref());
+    if source == PositionSource::Onboard {
+        return onboard(m, table, out);
+    }
     let any = IpAddr::V4(Ipv4Addr::UNSPECIFIED);
-    let server = ip(out, "server", &m.server, "192.168.1.10").unwrap_or(any);
+    let server = match &m.server {
+        Some(server) => ip(out, "server", server, "192.168.1.10").unwrap_or(any),
+        None => {
+            out.push(
+                Diagnostic::error(table.start..table.start, "[mocap] has no `server`: the Motive PC's address")
+                    .help("add server = \"192.168.1.10\" (your Motive PC), or source = \"onboard\" for drones that position themselves (docs/fleet.md)"),
+            );
+            any
+        }
+    };
     let local_interface =
         m.local_interface.as_ref().and_then(|v| ip(out, "local_interface", v, "192.168.1.20"));
     let group_default = Ipv4Addr::from(d::MULTICAST_GROUP);
@@ -70,6 +83,7 @@ pub(super) fn mocap(m: &Spanned<crate::schema::MocapSpec>, out: &mut Vec<Diagnos
     let rate_hz =
         within(out, "rate_hz", rate, d::MOCAP_RATE_HZ, (1.0, 1000.0), "Hz", "Motive's camera frame rate");
     Mocap {
+        source,
         server,
         local_interface: local_interface.unwrap_or(any),
         transmission: m.transmission.as_ref().map_or(Transmission::Multicast, |t| *t.get_ref()),
@@ -77,6 +91,52 @@ pub(super) fn mocap(m: &Spanned<crate::schema::MocapSpec>, out: &mut Vec<Diagnos
         command_port,
         data_port,
         up_axis: m.up_axis.as_ref().map_or(UpAxis::Z, |u| *u.get_ref()),
+        rate_hz,
+    }
+}
+
+/// `source = "onboard"`: only `rate_hz` (the pose log block's) means anything; a NatNet key
+/// is a warning, since the lab may be switching sources and nothing is lost by ignoring it.
+fn onboard(m: &crate::schema::MocapSpec, table: std::ops::Range<usize>, out: &mut Vec<Diagnostic>) -> Mocap {
+    let natnet_keys = [
+        ("server", m.server.as_ref().map(Spanned::span)),
+        ("local_interface", m.local_interface.as_ref().map(Spanned::span)),
+        ("transmission", m.transmission.as_ref().map(Spanned::span)),
+        ("multicast_group", m.multicast_group.as_ref().map(Spanned::span)),
+        ("command_port", m.command_port.as_ref().map(Spanned::span)),
+        ("data_port", m.data_port.as_ref().map(Spanned::span)),
+        ("up_axis", m.up_axis.as_ref().map(Spanned::span)),
+    ];
+    for (key, span) in natnet_keys {
+        if let Some(span) = span {
+            out.push(
+                Diagnostic::warning(
+                    span,
+                    format!("`{key}` is for Motive and unused with source = \"onboard\""),
+                )
+                .help("the drones' own estimates position them; remove the key, or set source = \"natnet\""),
+            );
+        }
+    }
+    let rate = num(&m.rate_hz, d::ONBOARD_RATE_HZ, &table);
+    let rate_hz = within(
+        out,
+        "rate_hz",
+        rate,
+        d::ONBOARD_RATE_HZ,
+        (1.0, d::ONBOARD_RATE_MAX_HZ),
+        "Hz",
+        "the pose log block's rate with source = \"onboard\"; log periods are whole 10 ms",
+    );
+    Mocap {
+        source: PositionSource::Onboard,
+        server: IpAddr::V4(Ipv4Addr::LOCALHOST),
+        local_interface: IpAddr::V4(Ipv4Addr::UNSPECIFIED),
+        transmission: Transmission::Multicast,
+        multicast_group: Ipv4Addr::from(d::MULTICAST_GROUP),
+        command_port: d::COMMAND_PORT,
+        data_port: d::DATA_PORT,
+        up_axis: UpAxis::Z,
         rate_hz,
     }
 }
@@ -125,11 +185,32 @@ pub(super) fn radio(
         },
     };
     let pose_rate = num(&r.pose_rate_hz, mocap.rate_hz, &table);
+    if mocap.onboard()
+        && let Some(key) = [
+            ("pose_broadcast", r.pose_broadcast.as_ref().map(Spanned::span)),
+            ("pose_orientation", r.pose_orientation.as_ref().map(Spanned::span)),
+            ("pose_rate_hz", r.pose_rate_hz.as_ref().map(Spanned::span)),
+        ]
+        .into_iter()
+        .find_map(|(k, s)| s.map(|s| (k, s)))
+    {
+        out.push(
+            Diagnostic::warning(
+                key.1,
+                format!(
+                    "`{}` sets how Motive's poses are forwarded, and none are with source = \"onboard\"",
+                    key.0
+                ),
+            )
+            .help("remove the key, or set [mocap] source = \"natnet\""),
+        );
+    }
+    // With source = "onboard" no pose is forwarded: the rate is unused (and warned about).
     let pose_rate_hz = checked(
         out,
         pose_rate,
         mocap.rate_hz,
-        |v| v >= 1.0 && v <= mocap.rate_hz,
+        |v| mocap.onboard() || (v >= 1.0 && v <= mocap.rate_hz),
         |v| {
             (
                 format!("`pose_rate_hz` must lie in [1, {}] Hz (the mocap rate), is {v}", mocap.rate_hz),
@@ -155,4 +236,32 @@ pub(super) fn radio(
         pose_rate_hz,
         budget,
     }
+}
+
+/// With `source = "onboard"` a pose is as old as the last log sample, so `pose_stale_s` must
+/// span two log periods: one lost log packet must not hold the fleet.
+pub(super) fn onboard_staleness(
+    raw: &super::RawFleet,
+    mocap: &Mocap,
+    pose_stale_s: f64,
+    out: &mut Vec<Diagnostic>,
+) {
+    let period = 1.0 / mocap.rate_hz;
+    if !mocap.onboard() || pose_stale_s >= 2.0 * period - 1e-9 {
+        return;
+    }
+    let stale = raw.safety.as_ref().and_then(|s| s.get_ref().pose_stale_s.as_ref().map(Spanned::span));
+    let rate = raw.mocap.as_ref().and_then(|m| m.get_ref().rate_hz.as_ref().map(Spanned::span));
+    let Some(span) = stale.or(rate).or_else(|| raw.mocap.as_ref().map(Spanned::span)) else { return };
+    out.push(
+        Diagnostic::error(
+            span,
+            format!(
+                "`pose_stale_s` ({pose_stale_s} s) is shorter than two pose log periods ({:.3} s at rate_hz = {} with source = \"onboard\"): every lost log packet would hold the drone",
+                2.0 * period,
+                mocap.rate_hz
+            ),
+        )
+        .help(format!("raise [mocap] rate_hz to at least {:.0}, or pose_stale_s to {:.2}", (2.0 / pose_stale_s).ceil(), 2.0 * period)),
+    );
 }

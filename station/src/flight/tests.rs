@@ -1,7 +1,8 @@
 //! The flight's fleet-wide decisions in virtual time, with ideal drones.
 
 use super::*;
-use crate::preflight::SupervisorState;
+use crate::mission::{MissionCommand, MissionInput};
+use crate::preflight::{DroneStatus, SupervisorState};
 use crate::safety::{HoldReason, LandReason};
 use crate::testkit::BASE as FILE;
 
@@ -43,6 +44,12 @@ struct Ideal {
     hidden: Vec<bool>,
     /// Each drone's battery, V, in the telemetry it sends every tick.
     battery: Vec<f64>,
+    /// The drones position themselves (`source = "onboard"`): their estimates come as
+    /// [`LinkReport::Pose`], and Motive's frames must change nothing.
+    onboard: bool,
+    /// Ticks left, per drone, of a filter still settling after its reset: its estimate is
+    /// the origin and its variances high.
+    settling: Vec<u32>,
 }
 
 impl Ideal {
@@ -68,6 +75,8 @@ impl Ideal {
             pin: vec![None; n],
             hidden: vec![false; n],
             battery: vec![4.1; n],
+            onboard: fleet.mocap.onboard(),
+            settling: vec![0; n],
         }
     }
 
@@ -82,7 +91,10 @@ impl Ideal {
             self.sent.push((i, c));
             let input = match c {
                 LinkCommand::Mission(MissionCommand::Connect) => Some(MissionInput::Connected),
-                LinkCommand::Mission(MissionCommand::Configure) => Some(MissionInput::Configured),
+                LinkCommand::Mission(MissionCommand::Configure) => {
+                    self.settling[i] = 5;
+                    Some(MissionInput::Configured)
+                }
                 LinkCommand::Mission(MissionCommand::Arm) => Some(MissionInput::Armed),
                 LinkCommand::Mission(MissionCommand::Disarm) => Some(MissionInput::Disarmed),
                 LinkCommand::Mission(MissionCommand::Takeoff { height, duration }) => {
@@ -128,17 +140,27 @@ impl Ideal {
                 valid: true,
             })
             .collect();
-        self.flight.handle_frame(now, bodies, |_| {});
+        let mut forwarded = 0;
+        self.flight.handle_frame(now, bodies, |_| forwarded += 1);
+        assert!(!self.onboard || forwarded == 0, "a fleet positioned on board forwards no pose");
         if self.answer {
-            // Telemetry: a settled filter on the truth, a ready supervisor.
+            // Telemetry: a settled filter on the truth (or one settling on the origin after
+            // its reset), a ready supervisor.
             for (i, at) in self.at.iter().enumerate() {
+                let settling = self.settling[i] > 0;
+                self.settling[i] = self.settling[i].saturating_sub(1);
+                let estimate = if settling { Vec3::zeros() } else { *at };
                 let status = DroneStatus {
                     battery_v: self.battery[i],
-                    estimate: *at,
-                    position_variance_m2: [1e-5; 3],
+                    estimate,
+                    position_variance_m2: [if settling { 1.0 } else { 1e-5 }; 3],
                     supervisor: SupervisorState::READY,
                 };
                 self.flight.handle_link(now, i, LinkReport::Status(status));
+                if self.onboard && !self.hidden[i] {
+                    let position = [estimate.x as f32, estimate.y as f32, estimate.z as f32];
+                    self.flight.handle_link(now, i, LinkReport::Pose(OnboardPose { position, yaw: 0.0 }));
+                }
             }
         }
         self.flight.tick(now);
@@ -594,4 +616,42 @@ fn independent_drones_go_on_alone() {
     // cf2 holds 0 s, cf1 3 s: cf2 sets off on each leg without waiting for cf1.
     assert!(when(1, 1) + 2.5 < when(0, 1) && when(1, 2) + 2.5 < when(0, 2), "{starts:?}");
     assert_eq!(f.phases(), vec![Phase::Done; 3]);
+}
+
+#[test]
+fn a_fleet_positioned_on_board_flies_on_its_estimates_and_judges_its_start_once_settled() {
+    let onboard = lanes().replace("[mocap]\n", "[mocap]\nsource = \"onboard\"\n");
+    let onboard = onboard.lines().filter(|l| !l.starts_with("server")).collect::<Vec<_>>().join("\n");
+    let mut f = Ideal::new(&onboard);
+    assert!(f.onboard);
+    for _ in 0..600 {
+        f.step();
+        if f.flight.finished() {
+            break;
+        }
+    }
+    // Right after each reset the estimate sat on the origin, 1 m or more from every start:
+    // no drone was refused for it, and each flew to its goal and landed.
+    assert_eq!(f.phases(), vec![Phase::Done; 3], "{:?}", f.at);
+    for i in 0..3 {
+        assert!(f.flight.goal_distance(i).is_some_and(|g| g < 0.1), "cf{} {:?}", i + 1, f.at[i]);
+    }
+    // An estimate that settles off its start is refused there, as a Motive pose is.
+    let mut f = Ideal::new(&onboard);
+    f.at[1].x += 0.5;
+    for _ in 0..600 {
+        f.step();
+        if f.flight.finished() {
+            break;
+        }
+    }
+    assert!(
+        matches!(f.phases()[1], Phase::Refused(crate::mission::Refusal::NotAtStart(d)) if (d - 0.5).abs() < 1e-6),
+        "{:?}",
+        f.phases()
+    );
+    // With Motive, a drone's link pose is ignored: its mocap pose stands.
+    let mut f = Ideal::new(&lanes());
+    f.flight.handle_link(0.05, 0, LinkReport::Pose(OnboardPose { position: [3.0, 3.0, 0.0], yaw: 0.0 }));
+    assert!(f.flight.poses().latest(0).is_none());
 }

@@ -87,7 +87,7 @@ impl Record {
 }
 
 /// Writes the records as a JSON array.
-pub fn write_json(path: &Path, records: &[Record]) -> std::io::Result<()> {
+pub(crate) fn write_json(path: &Path, records: &[Record]) -> std::io::Result<()> {
     let text = serde_json::to_string_pretty(records).map_err(std::io::Error::other)?;
     std::fs::write(path, text + "\n")
 }
@@ -111,7 +111,7 @@ fn cell(values: impl Iterator<Item = f64>, digits: usize) -> String {
 
 /// The table of means (± sample standard deviation over seeds) per scenario × method,
 /// then one table per family; `described` gives each family's one-line description.
-pub fn markdown(
+pub(crate) fn markdown(
     records: &[Record],
     methods: &[String],
     command: &str,

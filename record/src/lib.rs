@@ -12,9 +12,12 @@
 //! reads the mocap side of the same file); [`compare_setpoints`] pairs the recorded setpoints
 //! with those a replay produced and reports the largest difference.
 //!
-//! It lives beside the runtime rather than in `rpf-station` because it does I/O (it writes
-//! and reads files); like the station's cores it keeps no clock: every record takes its log time (since the UNIX epoch, the mocap channels'
+//! A crate of its own rather than part of `rpf-station` because it does I/O (it writes and
+//! reads files), and out of the binary because it defines a file format that the recorder,
+//! `rpf replay` and tests share; like the station's cores it keeps no clock: every record takes its log time (since the UNIX epoch, the mocap channels'
 //! clock) and its station time `t` as arguments.
+
+#![forbid(unsafe_code)]
 
 mod compare;
 mod read;

@@ -1,0 +1,73 @@
+//! How a station run is set up: the fleet and its sinks ([`Options`]), where poses come
+//! from ([`Poses`]), and the operator's signals.
+
+use std::collections::VecDeque;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use rpf_mocap::{LiveClient, PoseFrame};
+use rpf_station::Fleet;
+
+use super::drone;
+use super::output::StatusMode;
+
+/// What the operator did.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Signal {
+    /// Ctrl-C or SIGTERM: land all (a second one is an emergency stop).
+    Stop,
+}
+
+/// How a station run is set up.
+pub struct Options {
+    /// The fleet.
+    pub fleet: Fleet,
+    /// The fleet file's text and name, kept in the recording.
+    pub fleet_text: String,
+    /// The fleet file's name.
+    pub fleet_origin: String,
+    /// Where to record the flight, if anywhere.
+    pub record: Option<PathBuf>,
+    /// How to show progress.
+    pub status: StatusMode,
+    /// Bench mode: drones are never armed (see [`drone::DroneConfig::bench`]).
+    pub bench: bool,
+    /// Land all once the flight has lasted this long, s (a bound for unattended runs).
+    pub time_limit: Option<f64>,
+    /// Note every external pose's datagram-to-CRTP latency here (`rpf sim --bench`).
+    pub latency: Option<drone::LatencyProbe>,
+    /// Station seconds per real second: 1 except in a sped-up dry run (`rpf sim --speed`),
+    /// whose simulated drones and Motive run as fast.
+    pub speed: f64,
+    /// The clock the station reads (and the NatNet client of [`Poses::Live`] must stamp its
+    /// datagrams with): the system's, or a dry run's world clock
+    /// ([`sim::DryRunClock::mocap`]), which stands still while the machine stalls.
+    pub clock: rpf_mocap::Clock,
+    /// Injected faults: (drone, station time) at which that drone's task panics
+    /// (`rpf sim --panic-task`); empty outside tests of the supervisor.
+    pub panic_tasks: Vec<(usize, f64)>,
+}
+
+/// Where poses come from.
+pub enum Poses {
+    /// Motive or a simulated Motive, through the NatNet client.
+    Live(Box<LiveClient>),
+    /// The drones' own estimates, from their pose log blocks (`[mocap] source =
+    /// "onboard"`): no NatNet client runs, and the wall (or dry-run) clock paces the ticks.
+    Onboard,
+    /// Recorded frames, played on the recording's own timeline.
+    Replay {
+        /// The frames, in recorded order.
+        frames: VecDeque<PoseFrame>,
+        /// The station's clock origin in the recording (UNIX epoch), if it holds one;
+        /// otherwise the first frame's receive time is station time 0.
+        origin: Option<Duration>,
+        /// The recorded tick times, if the recording holds them (a station recording);
+        /// otherwise the replay ticks every `1/rate_hz` from the first frame.
+        ticks: Vec<f64>,
+        /// Playback speed (1 = as recorded).
+        speed: f64,
+        /// Station seconds per second of the recording's clock (a sped-up dry run's).
+        recorded_speed: f64,
+    },
+}

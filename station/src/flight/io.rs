@@ -1,0 +1,71 @@
+//! What goes in and out of the [`super::Flight`]: the link's commands and reports, mocap
+//! bodies, and the poses the runtime forwards.
+
+use nalgebra::UnitQuaternion;
+
+use crate::mission::{MissionCommand, MissionInput};
+use crate::pose_store::Vec3;
+use crate::preflight::DroneStatus;
+
+/// What the runtime sends on one drone's link.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LinkCommand {
+    /// A mission step (connect, configure, arm, takeoff, notify, land, disarm).
+    Mission(MissionCommand),
+    /// Motors off now; the drone locks until rebooted.
+    EmergencyStop,
+}
+
+/// What a drone's link reported.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LinkReport {
+    /// A mission step finished, or the link is lost.
+    Input(MissionInput),
+    /// A telemetry sample: battery, supervisor, the drone's estimate and its variances (the
+    /// battery failsafe and the pre-flight gates read it).
+    Status(DroneStatus),
+    /// The link quality, 0..1 (share of packets acknowledged).
+    Quality(f64),
+    /// The drone's own pose estimate (its pose log block), for a fleet positioned on board
+    /// (`[mocap] source = "onboard"`): the pose the flight plans on, in place of Motive's.
+    /// Ignored when Motive positions the fleet.
+    Pose(OnboardPose),
+}
+
+/// A pose the drone estimated itself: Z-up metres and yaw.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OnboardPose {
+    /// Position, m.
+    pub position: [f32; 3],
+    /// Yaw, rad.
+    pub yaw: f32,
+}
+
+/// A mocap body as the flight takes it: Z-up metres and a unit quaternion `[x, y, z, w]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BodySample<'a> {
+    /// Motive's streaming id.
+    pub id: i32,
+    /// Its rigid body name, once MODELDEF named it.
+    pub name: Option<&'a str>,
+    /// Position, m.
+    pub position: [f32; 3],
+    /// Orientation `[x, y, z, w]`.
+    pub orientation: [f32; 4],
+    /// Motive tracked it in this frame; an untracked body's pose is ignored.
+    pub valid: bool,
+}
+
+/// A pose the runtime forwards to a drone's estimator (the Kalman filter's external pose).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Forward {
+    /// The drone.
+    pub drone: usize,
+    /// Its radio (index into `fleet.radios`); `None` for a drone over UDP, whose poses go
+    /// one by one over its own link.
+    pub radio: Option<usize>,
+    /// Position, m.
+    pub position: Vec3,
+    /// Orientation.
+    pub orientation: UnitQuaternion<f64>,
+}

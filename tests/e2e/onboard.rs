@@ -1,0 +1,55 @@
+//! The dry run of a fleet positioned on board (`[mocap] source = "onboard"`): its simulated
+//! drones carry a positioning deck, the station runs no NatNet client and plans on each
+//! drone's own pose log, and the estimator gate still catches a deck that never settles.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use crate::station::{Running, drone, summary};
+
+/// The default fleet with `[mocap]` holding only `source = "onboard"`, written to `dir`.
+fn onboard_fleet(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/fleet.toml")).unwrap();
+    let start = text.find("[mocap]").unwrap();
+    let end = start + text[start..].find("\n# ---").unwrap();
+    let text = format!("{}[mocap]\nsource = \"onboard\"\n{}", &text[..start], &text[end..]);
+    let path = dir.join("onboard.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn sim(dir: &Path, extra: &[&str]) -> Running {
+    let fleet = onboard_fleet(dir);
+    let summary = dir.join("summary.json");
+    let mut args = vec!["sim", fleet.to_str().unwrap(), "--summary", summary.to_str().unwrap()];
+    args.extend_from_slice(&["--time-limit", "60", "--speed", "4"]);
+    args.extend_from_slice(extra);
+    Running::start(dir, &args)
+}
+
+#[test]
+fn a_fleet_positioned_on_board_flies_its_dry_run_on_its_own_estimates() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("flight.mcap");
+    let run = sim(dir.path(), &["--record", rec.to_str().unwrap()]);
+    let (status, log) = run.wait(Duration::from_secs(120));
+    assert_eq!(status.code(), Some(0), "{log}");
+    assert!(!log.contains("motion capture:"), "no NatNet client ran: {log}");
+    let s = summary(&dir.path().join("summary.json"));
+    assert_eq!(s["arrived"], 6, "{s:#}");
+    assert_eq!(s["landed"], 6, "{s:#}");
+    assert_eq!(s["collisions"], 0, "{s:#}");
+    assert_eq!(s["recorded"]["datagrams"], 0, "{s:#}");
+}
+
+#[test]
+fn a_deck_that_never_settles_the_filter_is_refused_before_arming() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = sim(dir.path(), &["--no-record", "--no-poses", "cf1"]);
+    let (status, log) = run.wait(Duration::from_secs(120));
+    assert_eq!(status.code(), Some(1), "{log}");
+    let s = summary(&dir.path().join("summary.json"));
+    let outcome = drone(&s, "cf1")["outcome"].as_str().unwrap().to_owned();
+    assert!(outcome.contains("estimator"), "cf1: {outcome}: {s:#}");
+    assert_eq!(s["landed"], 5, "{s:#}");
+}
