@@ -10,7 +10,8 @@ use crazyflie_lib::{Crazyflie, TocCache, Value};
 use futures::FutureExt;
 use nalgebra::{UnitQuaternion, Vector3};
 
-use crate::codec::Setpoint;
+use crate::codec::CrtpSetpoint;
+pub use crate::telemetry::{OnboardPose, POSE_VARIABLES, Supervisor, TELEMETRY_VARIABLES, Telemetry};
 
 /// Bounds on the awaits of a [`DroneLink`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -127,66 +128,6 @@ pub struct LinkStatistics {
     pub avg_retries: Option<f32>,
 }
 
-/// One telemetry sample from the log subsystem.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Telemetry {
-    /// Drone time of the sample, ms.
-    pub timestamp_ms: u32,
-    /// `pm.vbat`, V.
-    pub battery_v: f32,
-    /// `pm.state` (0 battery, 1 charging, 2 charged, 3 low power, 4 shutdown).
-    pub power_state: i8,
-    /// `supervisor.info`: bits as in [`crate::codec::supervisor_bits`].
-    pub supervisor_bits: u16,
-    /// The drone's own position estimate, `stateEstimateZ.x/y/z` (logged in mm), m.
-    pub estimate_m: [f32; 3],
-    /// The Kalman filter's position variances `kalman.varPX/varPY/varPZ`, m²: they fall
-    /// and settle once the filter has converged on the external poses.
-    pub position_variance_m2: [f32; 3],
-}
-
-impl Telemetry {
-    /// What the supervisor says of arming, as [`crate::codec::supervisor_bits`] reads it.
-    pub fn supervisor(&self) -> Supervisor {
-        use crate::codec::supervisor_bits as b;
-        let on = |bit: u16| self.supervisor_bits & bit != 0;
-        Supervisor {
-            can_be_armed: on(b::CAN_BE_ARMED),
-            tumbled: on(b::IS_TUMBLED),
-            locked: on(b::IS_LOCKED),
-            crashed: on(b::IS_CRASHED),
-        }
-    }
-}
-
-/// The supervisor's verdict on a drone's arming (from `supervisor.info`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Supervisor {
-    /// The drone may be armed.
-    pub can_be_armed: bool,
-    /// The drone is upside down or on its side.
-    pub tumbled: bool,
-    /// Locked until rebooted (emergency stop, setpoint watchdog).
-    pub locked: bool,
-    /// Crashed: it needs a recovery request before it flies again.
-    pub crashed: bool,
-}
-
-/// Variables of the telemetry block, in [`Telemetry`]'s order: 25 bytes, within the 26 a
-/// log packet carries (hence the estimate as `stateEstimateZ`'s int16 millimetres, not
-/// `stateEstimate`'s floats, which would need 31).
-pub const TELEMETRY_VARIABLES: [&str; 9] = [
-    "pm.vbat",
-    "pm.state",
-    "supervisor.info",
-    "stateEstimateZ.x",
-    "stateEstimateZ.y",
-    "stateEstimateZ.z",
-    "kalman.varPX",
-    "kalman.varPY",
-    "kalman.varPZ",
-];
-
 /// A connected drone.
 pub struct DroneLink {
     cf: Crazyflie,
@@ -275,19 +216,19 @@ impl DroneLink {
     }
 
     /// Streams one setpoint. Returns once queued: setpoints are not acknowledged.
-    pub async fn send_setpoint(&self, setpoint: Setpoint) -> Result<(), LinkError> {
+    pub async fn send_setpoint(&self, setpoint: CrtpSetpoint) -> Result<(), LinkError> {
         let c = &self.cf.commander;
         let sent = match setpoint {
-            Setpoint::Position { position_m: [x, y, z], yaw_deg } => {
+            CrtpSetpoint::Position { position_m: [x, y, z], yaw_deg } => {
                 c.setpoint_position(x, y, z, yaw_deg).await
             }
-            Setpoint::VelocityWorld { velocity_mps: [vx, vy, vz], yaw_rate_deg_s } => {
+            CrtpSetpoint::VelocityWorld { velocity_mps: [vx, vy, vz], yaw_rate_deg_s } => {
                 c.setpoint_velocity_world(vx, vy, vz, yaw_rate_deg_s).await
             }
-            Setpoint::Hover { vx_body_mps, vy_body_mps, yaw_rate_deg_s, z_distance_m } => {
+            CrtpSetpoint::Hover { vx_body_mps, vy_body_mps, yaw_rate_deg_s, z_distance_m } => {
                 c.setpoint_hover(vx_body_mps, vy_body_mps, yaw_rate_deg_s, z_distance_m).await
             }
-            Setpoint::Stop => c.setpoint_stop().await,
+            CrtpSetpoint::Stop => c.setpoint_stop().await,
         };
         sent.map_err(self.lib("send setpoint"))
     }
@@ -351,13 +292,13 @@ impl DroneLink {
         self.cf.supervisor.send_emergency_stop_watchdog().await.map_err(self.lib("emergency-stop keepalive"))
     }
 
-    /// Carries out one [`crate::session::Action`].
-    pub async fn apply(&self, action: crate::session::Action) -> Result<(), LinkError> {
-        use crate::session::{Action, DroneCommand};
+    /// Carries out one [`crate::session::SessionAction`].
+    pub async fn apply(&self, action: crate::session::SessionAction) -> Result<(), LinkError> {
+        use crate::session::{DroneCommand, SessionAction};
         match action {
-            Action::NotifySetpointStop => self.notify_setpoint_stop().await,
-            Action::Keepalive => self.emergency_stop_keepalive().await,
-            Action::Command(command) => match command {
+            SessionAction::NotifySetpointStop => self.notify_setpoint_stop().await,
+            SessionAction::Keepalive => self.emergency_stop_keepalive().await,
+            SessionAction::Command(command) => match command {
                 DroneCommand::Setpoint(setpoint) => self.send_setpoint(setpoint).await,
                 DroneCommand::TakeOff { height_m, duration } => self.take_off(height_m, duration).await,
                 DroneCommand::Land { height_m, duration } => self.land(height_m, duration).await,
@@ -510,21 +451,6 @@ impl TelemetryStream<'_> {
             position_variance_m2: [var("kalman.varPX"), var("kalman.varPY"), var("kalman.varPZ")],
         })
     }
-}
-
-/// Variables of the pose block, in [`OnboardPose`]'s order.
-pub const POSE_VARIABLES: [&str; 4] =
-    ["stateEstimate.x", "stateEstimate.y", "stateEstimate.z", "stateEstimate.yaw"];
-
-/// One sample of the drone's own pose estimate.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct OnboardPose {
-    /// Drone time of the sample, ms.
-    pub timestamp_ms: u32,
-    /// `stateEstimate.x/y/z`, m (NaN if the drone's TOC lacks one).
-    pub position_m: [f32; 3],
-    /// `stateEstimate.yaw`, converted from the firmware's degrees, rad.
-    pub yaw_rad: f32,
 }
 
 /// A started pose log block; dropping it deletes the block on the drone.

@@ -7,6 +7,8 @@
 //!   await that could hang (crazyflie-lib's handshake waits have no timeout of their own).
 //!   It runs over any crazyflie-link `Connection`: a Crazyradio's, or rpf-sim's loopback
 //!   one to a simulated Crazyflie ([`client::DroneLink::connect_from_link`]).
+//! - [`telemetry`]: what the log blocks report ([`Telemetry`], [`OnboardPose`]), shared by
+//!   the client and the session.
 //! - [`session`]: the sans-IO per-drone decisions (hand-over rule, emergency-stop
 //!   keepalive, lost/locked/low-battery events) between the station and a `DroneLink`.
 //! - [`radio`]: a TOC cache on disk, packed external-pose broadcasts through the shared
@@ -29,6 +31,7 @@ pub mod client;
 pub mod codec;
 pub mod radio;
 pub mod session;
+pub mod telemetry;
 pub mod udp;
 
 pub use client::{

@@ -8,18 +8,22 @@
 //!
 //! - **Hand-over.** After streamed setpoints, a high-level command must follow a
 //!   notify-setpoint-stop or the firmware ignores it and the setpoint watchdog locks the
-//!   drone (`docs/link.md`). The session inserts the notify-stop itself.
+//!   drone (`docs/link.md`). The session inserts the notify-stop itself, or sends it when the
+//!   station hands control back ([`Session::hand_over`]); after a hand-over no setpoint goes
+//!   out until the next take-off, since one would take the commander back from the
+//!   high-level landing.
 //! - **Keepalive.** With [`SessionConfig::keepalive`] set, an emergency-stop keepalive goes
 //!   out at that period from the first command on; once started the firmware stops the
 //!   drone if keepalives stop for 1 s, so a dead station grounds its drones.
-//! - **Lost.** No telemetry for [`SessionConfig::lost_after`] raises [`SessionEvent::Lost`]
-//!   once, until telemetry returns.
+//! - **Lost.** Nothing heard (telemetry or another log sample, [`Session::heard`]) for
+//!   [`SessionConfig::lost_after`] raises [`SessionEvent::Lost`] once, until a sample
+//!   returns.
 
 use std::collections::VecDeque;
 use std::time::Duration;
 
-use crate::client::Telemetry;
-use crate::codec::{Setpoint, supervisor_bits};
+use crate::codec::{CrtpSetpoint, supervisor_bits};
+use crate::telemetry::Telemetry;
 
 /// Settings of a session.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -44,7 +48,7 @@ impl Default for SessionConfig {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum DroneCommand {
     /// Stream a setpoint.
-    Setpoint(Setpoint),
+    Setpoint(CrtpSetpoint),
     /// High-level take-off to an absolute height.
     TakeOff {
         /// Height, m.
@@ -76,7 +80,7 @@ pub enum DroneCommand {
 
 /// One thing to send, in order.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Action {
+pub enum SessionAction {
     /// A station command, as given.
     Command(DroneCommand),
     /// Notify-setpoint-stop, inserted before a high-level command that follows streaming.
@@ -109,7 +113,10 @@ pub enum SessionEvent {
 pub struct Session {
     config: SessionConfig,
     streaming: bool,
-    actions: VecDeque<Action>,
+    /// Control was handed back to the high-level commander; setpoints are dropped until a
+    /// take-off.
+    handed_over: bool,
+    actions: VecDeque<SessionAction>,
     events: VecDeque<SessionEvent>,
     next_keepalive: Option<Duration>,
     last_heard: Option<Duration>,
@@ -124,6 +131,7 @@ impl Session {
         Self {
             config,
             streaming: false,
+            handed_over: false,
             actions: VecDeque::new(),
             events: VecDeque::new(),
             next_keepalive: None,
@@ -134,35 +142,60 @@ impl Session {
         }
     }
 
-    /// The station asks for `command` at `now`.
+    /// The station asks for `command` at `now`. A setpoint after a hand-over (and before
+    /// the next take-off) is dropped: it sends nothing.
     pub fn handle_command(&mut self, now: Duration, command: DroneCommand) {
+        match command {
+            DroneCommand::Setpoint(_) if self.handed_over => return,
+            DroneCommand::TakeOff { .. } => self.handed_over = false,
+            _ => {}
+        }
         let high_level = matches!(
             command,
             DroneCommand::TakeOff { .. } | DroneCommand::Land { .. } | DroneCommand::GoTo { .. }
         );
         if high_level && self.streaming {
-            self.actions.push_back(Action::NotifySetpointStop);
+            self.actions.push_back(SessionAction::NotifySetpointStop);
             self.streaming = false;
         }
         if matches!(command, DroneCommand::Setpoint(_)) {
             self.streaming = true;
         }
-        self.actions.push_back(Action::Command(command));
+        self.actions.push_back(SessionAction::Command(command));
         if let Some(period) = self.config.keepalive
             && self.next_keepalive.is_none()
         {
-            self.actions.push_back(Action::Keepalive);
+            self.actions.push_back(SessionAction::Keepalive);
             self.next_keepalive = Some(now.saturating_add(period));
         }
     }
 
-    /// A telemetry sample arrived at `now`.
-    pub fn handle_telemetry(&mut self, now: Duration, sample: &Telemetry) {
+    /// The station hands control back to the high-level commander (before a landing): a
+    /// notify-setpoint-stop goes out, and no setpoint after it until the next take-off.
+    pub fn hand_over(&mut self) {
+        self.actions.push_back(SessionAction::NotifySetpointStop);
+        self.streaming = false;
+        self.handed_over = true;
+    }
+
+    /// Whether setpoints are dropped (after a hand-over, before the next take-off).
+    pub fn handed_over(&self) -> bool {
+        self.handed_over
+    }
+
+    /// A log sample other than telemetry (the on-board pose) arrived at `now`: the drone is
+    /// heard.
+    pub fn heard(&mut self, now: Duration) {
         self.last_heard = Some(now);
         if self.lost {
             self.lost = false;
             self.events.push_back(SessionEvent::Found);
         }
+    }
+
+    /// A telemetry sample arrived at `now`.
+    pub fn handle_telemetry(&mut self, now: Duration, sample: &Telemetry) {
+        self.heard(now);
         let locked = sample.supervisor_bits & supervisor_bits::IS_LOCKED != 0;
         if locked && !self.locked {
             self.events.push_back(SessionEvent::Locked);
@@ -180,7 +213,7 @@ impl Session {
         if let (Some(period), Some(due)) = (self.config.keepalive, self.next_keepalive)
             && now >= due
         {
-            self.actions.push_back(Action::Keepalive);
+            self.actions.push_back(SessionAction::Keepalive);
             // From now, not from `due`: after a stall, one keepalive, not a burst.
             self.next_keepalive = Some(now.saturating_add(period));
         }
@@ -194,7 +227,7 @@ impl Session {
     }
 
     /// The next thing to send.
-    pub fn poll_action(&mut self) -> Option<Action> {
+    pub fn poll_action(&mut self) -> Option<SessionAction> {
         self.actions.pop_front()
     }
 
@@ -219,7 +252,7 @@ mod tests {
         Duration::from_millis(t)
     }
 
-    fn drain(s: &mut Session) -> Vec<Action> {
+    fn drain(s: &mut Session) -> Vec<SessionAction> {
         std::iter::from_fn(|| s.poll_action()).collect()
     }
 
@@ -234,7 +267,7 @@ mod tests {
         }
     }
 
-    const HOLD: Setpoint = Setpoint::Position { position_m: [0.0, 0.0, 1.0], yaw_deg: 0.0 };
+    const HOLD: CrtpSetpoint = CrtpSetpoint::Position { position_m: [0.0, 0.0, 1.0], yaw_deg: 0.0 };
     const LAND: DroneCommand = DroneCommand::Land { height_m: 0.0, duration: Duration::from_secs(2) };
 
     #[test]
@@ -246,9 +279,43 @@ mod tests {
         s.handle_command(ms(200), DroneCommand::Setpoint(HOLD));
         s.handle_command(ms(300), LAND);
         let actions = drain(&mut s);
-        assert_eq!(actions[2..], [Action::NotifySetpointStop, Action::Command(LAND)]);
+        assert_eq!(actions[2..], [SessionAction::NotifySetpointStop, SessionAction::Command(LAND)]);
         s.handle_command(ms(400), LAND);
-        assert_eq!(drain(&mut s), [Action::Command(LAND)]);
+        assert_eq!(drain(&mut s), [SessionAction::Command(LAND)]);
+    }
+
+    #[test]
+    fn after_a_hand_over_no_setpoint_goes_out_until_the_next_take_off() {
+        let mut s = Session::new(SessionConfig::default(), ms(0));
+        s.handle_command(ms(0), DroneCommand::Setpoint(HOLD));
+        s.hand_over();
+        s.handle_command(ms(100), LAND);
+        assert_eq!(
+            drain(&mut s),
+            [
+                SessionAction::Command(DroneCommand::Setpoint(HOLD)),
+                SessionAction::NotifySetpointStop,
+                SessionAction::Command(LAND)
+            ],
+            "one notify-stop: the land after the hand-over needs no second"
+        );
+        assert!(s.handed_over());
+        s.handle_command(ms(200), DroneCommand::Setpoint(HOLD));
+        assert!(drain(&mut s).is_empty(), "a late setpoint would take the commander back from the landing");
+        let takeoff = DroneCommand::TakeOff { height_m: 1.0, duration: Duration::from_secs(2) };
+        s.handle_command(ms(300), takeoff);
+        s.handle_command(ms(400), DroneCommand::Setpoint(HOLD));
+        assert_eq!(
+            drain(&mut s),
+            [SessionAction::Command(takeoff), SessionAction::Command(DroneCommand::Setpoint(HOLD))]
+        );
+        // Any sample counts as heard for the silence timer.
+        let mut s = Session::new(SessionConfig::default(), ms(0));
+        s.heard(ms(900));
+        s.handle_timeout(ms(1500));
+        assert_eq!(s.poll_event(), None);
+        s.handle_timeout(ms(1901));
+        assert_eq!(s.poll_event(), Some(SessionEvent::Lost { last_heard: ms(900) }));
     }
 
     #[test]
@@ -256,17 +323,20 @@ mod tests {
         let config = SessionConfig { keepalive: Some(ms(250)), ..Default::default() };
         let mut s = Session::new(config, ms(0));
         s.handle_timeout(ms(1000));
-        assert!(!drain(&mut s).contains(&Action::Keepalive), "off until the first command");
+        assert!(!drain(&mut s).contains(&SessionAction::Keepalive), "off until the first command");
         s.handle_command(ms(1000), DroneCommand::Arm(true));
-        assert_eq!(drain(&mut s), [Action::Command(DroneCommand::Arm(true)), Action::Keepalive]);
+        assert_eq!(
+            drain(&mut s),
+            [SessionAction::Command(DroneCommand::Arm(true)), SessionAction::Keepalive]
+        );
         s.handle_telemetry(ms(1000), &sample(4.0, 0));
         assert_eq!(s.poll_timeout(), Some(ms(1250)), "the keepalive, before the lost timer at 2 s");
         s.handle_timeout(ms(1249));
         assert!(drain(&mut s).is_empty());
         s.handle_timeout(ms(1250));
-        assert_eq!(drain(&mut s), [Action::Keepalive]);
+        assert_eq!(drain(&mut s), [SessionAction::Keepalive]);
         s.handle_timeout(ms(3000));
-        assert_eq!(drain(&mut s), [Action::Keepalive], "one after a stall, not a burst");
+        assert_eq!(drain(&mut s), [SessionAction::Keepalive], "one after a stall, not a burst");
     }
 
     /// A caller's clock near its end (a fuzzed or corrupt time) saturates: no overflow panic.
@@ -279,7 +349,7 @@ mod tests {
         s.handle_telemetry(end, &sample(4.0, 0));
         assert_eq!(s.poll_timeout(), Some(Duration::MAX));
         s.handle_timeout(Duration::MAX);
-        assert!(drain(&mut s).contains(&Action::Keepalive));
+        assert!(drain(&mut s).contains(&SessionAction::Keepalive));
     }
 
     #[test]

@@ -4,7 +4,7 @@
 //! * `drone_step_sampled`: the same step with sampled gains (the default in flight).
 //! * `drone_step_tract`: the same step with the policy run by tract instead.
 //! * `policy_forward/{fast,tract}`: the network alone on the same observation.
-//! * `fleet_tick/rpf/N`: `Fleet::tick` for N robots at one robot per 10 m².
+//! * `fleet_tick/rpf/N`: `FleetTick::tick` for N robots at one robot per 10 m².
 
 use std::hint::black_box;
 use std::sync::Arc;
@@ -19,7 +19,7 @@ use rpf_planner::method::Method;
 use rpf_planner::policy::TractPolicy;
 use rpf_planner::wall::soft_wall_following;
 use rpf_planner::{
-    Command, Correlated, FastPolicy, Fleet, Observation, Obstacle, Obstacles, Params, PolicyKind,
+    Command, Correlated, FastPolicy, FleetTick, Observation, Obstacle, Obstacles, Params, PolicyKind,
     PolicyWeights, RobotState, Rpf, RpfOptions, RpfPaper, Sampling, Situation, Vec2, load_policy, plan,
     save_policy,
 };
@@ -171,7 +171,7 @@ fn fleet(c: &mut Criterion) {
             .sum();
         eprintln!("fleet_tick/rpf/{n}: {:.1} neighbours within d_r on average", pairs as f64 / n as f64);
         let mut out = vec![Command::hold(&robots[0]); n];
-        let mut fleet = Fleet::with_capacity(n);
+        let mut fleet = FleetTick::with_capacity(n);
         g.throughput(Throughput::Elements(n as u64));
         g.bench_with_input(BenchmarkId::new("rpf", n), &n, |bench, _| {
             bench.iter(|| {

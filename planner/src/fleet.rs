@@ -14,7 +14,7 @@ use crate::situation::{RobotState, Situation};
 
 /// The planner of a whole fleet; its buffers are sized once and reused every tick.
 #[derive(Clone, Debug, Default)]
-pub struct Fleet {
+pub struct FleetTick {
     /// Bucket b holds `order[bucket_start[b]..bucket_start[b + 1]]`.
     bucket_start: Vec<u32>,
     /// Table size − 1 (a power of two minus one).
@@ -24,12 +24,12 @@ pub struct Fleet {
     neighbours: Vec<RobotState>,
 }
 
-impl Fleet {
+impl FleetTick {
     /// A fleet planner whose buffers hold `capacity` robots (more robots still work: the
     /// buffers then grow once).
     pub fn with_capacity(capacity: usize) -> Self {
         let table = table_size(capacity);
-        Fleet {
+        FleetTick {
             bucket_start: Vec::with_capacity(table + 2),
             mask: table - 1,
             order: Vec::with_capacity(capacity),
@@ -41,7 +41,7 @@ impl Fleet {
     /// Plans every robot of the snapshot `robots` (goal `goals[i]` for robot i) with
     /// `method`, writing robot i's command into `out[i]`. Robot i is robot i to the method
     /// too ([`Situation::robot`]); when the snapshot leaves robots out, give their fleet
-    /// indices with [`Fleet::tick_with_ids`].
+    /// indices with [`FleetTick::tick_with_ids`].
     ///
     /// Allocation-free once the buffers have reached the fleet's size.
     ///
@@ -59,7 +59,7 @@ impl Fleet {
         self.run(method, params, obstacles, robots, |i| i, goals, out);
     }
 
-    /// As [`Fleet::tick`], with robot i of the snapshot known to the method as `ids[i]`:
+    /// As [`FleetTick::tick`], with robot i of the snapshot known to the method as `ids[i]`:
     /// the station's snapshot holds only the drones Motive sees, and a drone must keep its
     /// per-robot state when another drops out.
     ///
@@ -208,7 +208,7 @@ mod tests {
         let goals = vec![Vec2::new(9.0, 9.0); 3];
         let mut out = vec![Command::hold(&robots[0]); 3];
         let mut who = Who(Vec::new());
-        let mut fleet = Fleet::with_capacity(3);
+        let mut fleet = FleetTick::with_capacity(3);
         fleet.tick(&mut who, &params, &Obstacles::none(), &robots, &goals, &mut out);
         assert_eq!(who.0, [0, 1, 2]);
         // Drone 1 of four dropped out of the snapshot: the others keep their indices.
@@ -233,7 +233,14 @@ mod tests {
             let goals = vec![Vec2::new(100.0, 100.0); n];
             let mut out = vec![Command::hold(&robots[0]); n];
             let mut count = Count(Vec::new());
-            Fleet::with_capacity(4).tick(&mut count, &params, &Obstacles::none(), &robots, &goals, &mut out);
+            FleetTick::with_capacity(4).tick(
+                &mut count,
+                &params,
+                &Obstacles::none(),
+                &robots,
+                &goals,
+                &mut out,
+            );
             for (i, me) in robots.iter().enumerate() {
                 let brute = robots
                     .iter()
@@ -252,7 +259,14 @@ mod tests {
             (0..12).map(|k| RobotState::at_rest(Vec2::new(k as f64 * 1.1, (k % 3) as f64), 0.3)).collect();
         let goals: Vec<_> = (0..12).map(|k| Vec2::new(20.0 - k as f64, 5.0)).collect();
         let mut out = vec![Command::hold(&robots[0]); 12];
-        Fleet::default().tick(&mut Apf::default(), &params, &Obstacles::none(), &robots, &goals, &mut out);
+        FleetTick::default().tick(
+            &mut Apf::default(),
+            &params,
+            &Obstacles::none(),
+            &robots,
+            &goals,
+            &mut out,
+        );
         for i in 0..12 {
             let others: Vec<_> =
                 robots.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, r)| *r).collect();

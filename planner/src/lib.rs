@@ -18,14 +18,14 @@
 //! folder.
 //!
 //! ```
-//! use rpf_planner::{Apf, Command, Fleet, Obstacle, Obstacles, Params, RobotState, Vec2};
+//! use rpf_planner::{Apf, Command, FleetTick, Obstacle, Obstacles, Params, RobotState, Vec2};
 //!
 //! let params = Params::default();
 //! let obstacles = Obstacles::new(vec![Obstacle::Circle { center: Vec2::new(2.0, 0.1), radius: 0.5 }]);
 //! let goals = [Vec2::new(4.0, 0.0), Vec2::new(0.0, 0.0)];
 //! let robots = [RobotState::facing(goals[1], goals[0]), RobotState::facing(goals[0], goals[1])];
 //! let mut out = [Command::hold(&robots[0]); 2];
-//! Fleet::with_capacity(2).tick(&mut Apf::default(), &params, &obstacles, &robots, &goals, &mut out);
+//! FleetTick::with_capacity(2).tick(&mut Apf::default(), &params, &obstacles, &robots, &goals, &mut out);
 //! assert!((out[0].velocity.norm() - params.speed).abs() < 1e-12);
 //! ```
 #![forbid(unsafe_code)]
@@ -44,7 +44,7 @@ mod situation;
 pub mod wall;
 
 pub use error::PolicyError;
-pub use fleet::Fleet;
+pub use fleet::FleetTick;
 pub use geometry::{Obstacle, Obstacles, Surface, Vec2};
 pub use method::{
     Apf, BuildError, Command, Gains, Method, MethodBuilder, MethodName, Orca, OrcaOptions, Ppo, Rpf,

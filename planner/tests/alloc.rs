@@ -8,7 +8,7 @@ use std::f64::consts::TAU;
 use std::sync::Arc;
 
 use rpf_planner::{
-    Apf, Command, Correlated, FastPolicy, Fleet, Method, Obstacle, Obstacles, Orca, Params, PolicyKind,
+    Apf, Command, Correlated, FastPolicy, FleetTick, Method, Obstacle, Obstacles, Orca, Params, PolicyKind,
     PolicyWeights, Ppo, RobotState, Rpf, RpfOptions, RpfPaper, Sampling, ShieldOptions, Shielded, Situation,
     Vec2, plan,
 };
@@ -61,7 +61,7 @@ fn integrate(robots: &mut [RobotState], out: &[Command]) -> f64 {
 fn fleet_allocations(method: &mut impl Method) -> (usize, f64) {
     let Scene { params, obstacles, mut robots, goals } = scene();
     let mut out = vec![Command::hold(&robots[0]); ROBOTS];
-    let mut fleet = Fleet::with_capacity(ROBOTS);
+    let mut fleet = FleetTick::with_capacity(ROBOTS);
     fleet.tick(method, &params, &obstacles, &robots, &goals, &mut out);
     integrate(&mut robots, &out);
     allocations_in(|| {

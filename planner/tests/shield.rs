@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use proptest::prelude::*;
 use rpf_planner::{
-    Apf, Command, FastPolicy, Fleet, Method, Obstacle, Obstacles, Params, PolicyKind, PolicyWeights,
+    Apf, Command, FastPolicy, FleetTick, Method, Obstacle, Obstacles, Params, PolicyKind, PolicyWeights,
     RobotState, Rpf, RpfOptions, RpfPaper, ShieldOptions, Shielded, Vec2, load_policy,
 };
 
@@ -38,7 +38,7 @@ fn fly(
     let mut robots: Vec<RobotState> =
         starts.iter().zip(goals).map(|(s, g)| RobotState::facing(*s, *g)).collect();
     let mut out = vec![Command::hold(&robots[0]); robots.len()];
-    let mut fleet = Fleet::with_capacity(robots.len());
+    let mut fleet = FleetTick::with_capacity(robots.len());
     let mut flown = Flown { separation: f64::INFINITY, clearance: f64::INFINITY, arrived: 0 };
     for _ in 0..ticks {
         fleet.tick(method, &params, obstacles, &robots, goals, &mut out);

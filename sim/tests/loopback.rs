@@ -75,7 +75,7 @@ mod drone_link {
         self, ConnectionStatus, ConnectionTrait, Packet, RadioLinkStatistics,
     };
     use rpf_link::client::{ConnectError, DroneLink, LinkError, Timeouts};
-    use rpf_link::codec::{Setpoint, supervisor_bits};
+    use rpf_link::codec::{CrtpSetpoint, supervisor_bits};
 
     const URI: &str = "radio://0/80/2M/E7E7E7E701";
 
@@ -163,7 +163,7 @@ mod drone_link {
         let (link, drone) = loopback(&radio, CrazyflieConfig::default()).await;
         link.take_off(1.0, Duration::from_secs(2)).await.expect("take off");
         tokio::time::sleep(Duration::from_secs(3)).await;
-        let hold = Setpoint::Position { position_m: [0.0, 0.0, 1.0], yaw_deg: 0.0 };
+        let hold = CrtpSetpoint::Position { position_m: [0.0, 0.0, 1.0], yaw_deg: 0.0 };
         link.send_setpoint(hold).await.expect("setpoint");
         tokio::time::sleep(Duration::from_millis(800)).await;
         assert!(drone.with(|fw| fw.drone().is_leveling_out()), "levelled out after 500 ms");
@@ -178,7 +178,7 @@ mod drone_link {
         let lossy = LoopbackRadio::new(RadioConfig { loss: 0.3, seed: 1, ..RadioConfig::default() });
         let (link, _drone) = loopback(&lossy, CrazyflieConfig::default()).await;
         for _ in 0..100 {
-            link.send_setpoint(Setpoint::Stop).await.expect("queued");
+            link.send_setpoint(CrtpSetpoint::Stop).await.expect("queued");
             tokio::time::sleep(Duration::from_millis(5)).await;
         }
         let stats = link.link_statistics().await;
@@ -190,7 +190,7 @@ mod drone_link {
         let slow = LoopbackRadio::new(RadioConfig { packets_per_second: 200.0, ..RadioConfig::default() });
         let (link, _drone) = loopback(&slow, CrazyflieConfig::default()).await;
         for _ in 0..500 {
-            link.send_setpoint(Setpoint::Stop).await.expect("queued");
+            link.send_setpoint(CrtpSetpoint::Stop).await.expect("queued");
             tokio::time::sleep(Duration::from_millis(1)).await;
         }
         let stats = link.link_statistics().await;
@@ -224,7 +224,7 @@ async fn a_toc_cache_on_disk_spares_the_second_connection_the_toc_download() {
 #[tokio::test(start_paused = true)]
 async fn a_session_hands_over_from_streaming_to_landing_by_itself() {
     use rpf_link::client::{DroneLink, Timeouts};
-    use rpf_link::codec::Setpoint;
+    use rpf_link::codec::CrtpSetpoint;
     use rpf_link::session::{DroneCommand, Session, SessionConfig};
 
     let radio = LoopbackRadio::new(RadioConfig::default());
@@ -258,7 +258,7 @@ async fn a_session_hands_over_from_streaming_to_landing_by_itself() {
     for _ in 0..30 {
         tick(&link, &mut session, start, None).await;
     }
-    let hold = DroneCommand::Setpoint(Setpoint::Position { position_m: [0.5, 0.0, 1.0], yaw_deg: 0.0 });
+    let hold = DroneCommand::Setpoint(CrtpSetpoint::Position { position_m: [0.5, 0.0, 1.0], yaw_deg: 0.0 });
     for _ in 0..20 {
         tick(&link, &mut session, start, Some(hold)).await;
     }
@@ -276,7 +276,7 @@ async fn a_session_hands_over_from_streaming_to_landing_by_itself() {
 #[tokio::test(start_paused = true)]
 async fn drones_on_one_radio_share_its_budget() {
     use rpf_link::client::{DroneLink, Timeouts};
-    use rpf_link::codec::Setpoint;
+    use rpf_link::codec::CrtpSetpoint;
 
     // 300 transactions/s shared by two drones each offered 250 setpoints/s.
     let shared = LoopbackRadio::new(RadioConfig { packets_per_second: 300.0, ..RadioConfig::default() });
@@ -292,7 +292,7 @@ async fn drones_on_one_radio_share_its_budget() {
     let start = tokio::time::Instant::now();
     for _ in 0..500 {
         for link in &links {
-            link.send_setpoint(Setpoint::Stop).await.expect("queued");
+            link.send_setpoint(CrtpSetpoint::Stop).await.expect("queued");
         }
         tokio::time::sleep(Duration::from_millis(4)).await;
     }

@@ -13,7 +13,8 @@ use std::time::Duration;
 
 use nalgebra::{UnitQuaternion, Vector3};
 use rpf_link::client::{PoseStream, TelemetryStream};
-use rpf_link::codec::{HighLevel, Setpoint as LinkSetpoint, SupervisorCommand, Uplink};
+use rpf_link::codec::{CrtpSetpoint, HighLevel, SupervisorCommand, Uplink};
+use rpf_link::session::{DroneCommand, Session, SessionAction, SessionConfig, SessionEvent};
 use rpf_link::{ConnectError, DroneLink, LinkError};
 use rpf_station::{
     DroneStatus, LinkCommand, LinkReport, MissionCommand, MissionInput, OnboardPose, SupervisorState, Vec3,
@@ -44,7 +45,7 @@ pub struct DroneHandle {
     /// Link commands, in order.
     pub commands: mpsc::UnboundedSender<LinkCommand>,
     /// The setpoint to stream; `None` streams nothing.
-    pub setpoint: watch::Sender<Option<LinkSetpoint>>,
+    pub setpoint: watch::Sender<Option<CrtpSetpoint>>,
     /// The external pose to send (unicast); unused for drones on a broadcasting radio.
     pub pose: watch::Sender<Option<PoseOut>>,
     /// Makes the task panic when sent (`rpf sim --panic-task`, the injected fault that
@@ -160,7 +161,7 @@ struct Settings {
 struct Task {
     config: Settings,
     commands: mpsc::UnboundedReceiver<LinkCommand>,
-    setpoint: watch::Receiver<Option<LinkSetpoint>>,
+    setpoint: watch::Receiver<Option<CrtpSetpoint>>,
     pose: watch::Receiver<Option<PoseOut>>,
     inject_panic: Option<oneshot::Receiver<()>>,
     reports: mpsc::UnboundedSender<(usize, Report)>,
@@ -243,7 +244,10 @@ impl Task {
         }
     }
 
-    /// Serves the connected link until the station ends (`None`) or the link is lost.
+    /// Serves the connected link until the station ends (`None`) or the link is lost: a thin
+    /// driver around rpf-link's [`Session`], which owns the firmware's rules (the hand-over
+    /// before a high-level command, no setpoint after it, the link-silence timer). Events
+    /// in (commands, setpoints, samples, the session's deadline), the session's actions out.
     async fn fly(
         &mut self,
         link: &DroneLink,
@@ -251,35 +255,34 @@ impl Task {
         poses: Option<&PoseStream<'_>>,
     ) -> Option<String> {
         let mut inject_panic = self.inject_panic.take();
-        let mut heard = Instant::now();
-        let mut streaming = true;
+        let start = Instant::now();
+        let now = move || start.elapsed();
+        let config =
+            SessionConfig { keepalive: None, lost_after: self.config.link_lost, ..SessionConfig::default() };
+        let mut session = Session::new(config, now());
         let mut quality_at = Instant::now();
         loop {
-            let silence = heard + self.config.link_lost;
+            let wake = session.poll_timeout().map(|d| start + d);
             tokio::select! {
                 biased;
                 reason = link.disconnected() => return Some(reason),
                 command = self.commands.recv() => match command {
                     None => return None,
                     Some(c) => {
-                        if matches!(c, LinkCommand::Mission(MissionCommand::NotifySetpointStop)) {
-                            // No setpoint may follow: it would take the commander back from the
-                            // high-level landing.
-                            streaming = false;
-                        }
-                        match tokio::time::timeout(COMMAND_TIMEOUT, self.command(link, c)).await {
+                        let run = self.command(link, &mut session, now(), c);
+                        match tokio::time::timeout(COMMAND_TIMEOUT, run).await {
                             Ok(Ok(())) => {}
                             Ok(Err(e)) => tracing::warn!("{e}"),
                             Err(_) => tracing::warn!("{}: {c:?}: no answer within {COMMAND_TIMEOUT:?}", link.uri()),
                         }
                     }
                 },
-                changed = self.setpoint.changed(), if streaming => {
+                changed = self.setpoint.changed(), if !session.handed_over() => {
                     if changed.is_err() { return None; }
                     let setpoint = *self.setpoint.borrow_and_update();
                     if let Some(s) = setpoint {
-                        self.record(&Uplink::Setpoint(s));
-                        if let Err(e) = link.send_setpoint(s).await {
+                        session.handle_command(now(), DroneCommand::Setpoint(s));
+                        if let Err(e) = self.send(link, &mut session).await {
                             tracing::debug!("{e}");
                         }
                     }
@@ -287,23 +290,14 @@ impl Task {
                 changed = self.pose.changed(), if self.config.unicast_poses => {
                     if changed.is_err() { return None; }
                     let pose = *self.pose.borrow_and_update();
-                    if let Some((p, q, received)) = pose {
-                        let position = Vector3::new(p.x as f32, p.y as f32, p.z as f32);
-                        let q32 = q.cast::<f32>();
-                        let c = q32.quaternion();
-                        self.record(&Uplink::ExternalPose { position_m: position.into(), quat_xyzw: [c.i, c.j, c.k, c.w] });
-                        if let Err(e) = link.send_external_pose(position, q32).await {
-                            tracing::debug!("{e}");
-                        } else if let Some(probe) = &self.config.probe {
-                            let latency = rpf_mocap::now().saturating_sub(received);
-                            probe.lock().unwrap_or_else(|p| p.into_inner()).push(latency);
-                        }
+                    if let Some(pose) = pose {
+                        self.forward_pose(link, pose).await;
                     }
                 },
                 sample = telemetry.next() => {
                     match sample {
                         Ok(s) => {
-                            heard = Instant::now();
+                            session.handle_telemetry(now(), &s);
                             self.report(LinkReport::Status(status(&s)));
                         }
                         // A malformed sample is dropped like a missing one: it does not
@@ -311,6 +305,8 @@ impl Task {
                         Err(e @ LinkError::Malformed { .. }) => tracing::warn!("{e}"),
                         Err(_) => {}
                     }
+                    // Battery and lock are the flight's to judge (from the status above).
+                    while session.poll_event().is_some() {}
                     if quality_at.elapsed() >= Duration::from_millis(500) {
                         quality_at = Instant::now();
                         if let Some(q) = link.link_statistics().await.link_quality {
@@ -320,7 +316,7 @@ impl Task {
                 },
                 Some(pose) = async { Some(poses?.next().await) }, if poses.is_some() => match pose {
                     Ok(p) => {
-                        heard = Instant::now();
+                        session.heard(now());
                         let pose = OnboardPose { position: p.position_m, yaw: p.yaw_rad };
                         self.report(LinkReport::Pose(pose));
                     }
@@ -329,8 +325,13 @@ impl Task {
                     Err(e @ LinkError::Malformed { .. }) => tracing::warn!("{e}"),
                     Err(_) => {}
                 },
-                () = tokio::time::sleep_until(silence) => {
-                    return Some(format!("no telemetry for {:?}", self.config.link_lost));
+                () = sleep_until(wake) => {
+                    session.handle_timeout(now());
+                    while let Some(event) = session.poll_event() {
+                        if matches!(event, SessionEvent::Lost { .. }) {
+                            return Some(format!("no telemetry for {:?}", self.config.link_lost));
+                        }
+                    }
                 }
                 sent = async { inject_panic.as_mut()?.await.ok() }, if inject_panic.is_some() => {
                     if sent.is_some() {
@@ -343,8 +344,51 @@ impl Task {
         }
     }
 
-    async fn command(&self, link: &DroneLink, command: LinkCommand) -> Result<(), LinkError> {
+    /// Sends an external pose (unicast) and notes its latency for the probe.
+    async fn forward_pose(&self, link: &DroneLink, (p, q, received): PoseOut) {
+        let position = Vector3::new(p.x as f32, p.y as f32, p.z as f32);
+        let q32 = q.cast::<f32>();
+        let c = q32.quaternion();
+        self.record(&Uplink::ExternalPose { position_m: position.into(), quat_xyzw: [c.i, c.j, c.k, c.w] });
+        if let Err(e) = link.send_external_pose(position, q32).await {
+            tracing::debug!("{e}");
+        } else if let Some(probe) = &self.config.probe {
+            let latency = rpf_mocap::now().saturating_sub(received);
+            probe.lock().unwrap_or_else(|p| p.into_inner()).push(latency);
+        }
+    }
+
+    /// Sends what the session decided, in order, recording each packet; every action is
+    /// tried, and the first failure is returned.
+    async fn send(&self, link: &DroneLink, session: &mut Session) -> Result<(), LinkError> {
+        let mut first = Ok(());
+        while let Some(action) = session.poll_action() {
+            self.record(&uplink_of(&action));
+            if let Err(e) = link.apply(action).await
+                && first.is_ok()
+            {
+                first = Err(e);
+            }
+        }
+        first
+    }
+
+    async fn command(
+        &self,
+        link: &DroneLink,
+        session: &mut Session,
+        now: Duration,
+        command: LinkCommand,
+    ) -> Result<(), LinkError> {
         let bench = self.config.bench;
+        // In bench mode the drone is never armed, taken off or landed: it reports as if.
+        let mut drive = async |command: DroneCommand| -> Result<(), LinkError> {
+            if bench {
+                return Ok(());
+            }
+            session.handle_command(now, command);
+            self.send(link, session).await
+        };
         match command {
             LinkCommand::Mission(MissionCommand::Connect) => {}
             LinkCommand::Mission(MissionCommand::Configure) => {
@@ -358,53 +402,73 @@ impl Task {
                 self.report(LinkReport::Input(MissionInput::Configured));
             }
             LinkCommand::Mission(MissionCommand::Arm) => {
-                if !bench {
-                    self.record(&Uplink::Supervisor(SupervisorCommand::Arm { arm: true }));
-                    link.arm(true).await?;
-                }
+                drive(DroneCommand::Arm(true)).await?;
                 self.report(LinkReport::Input(MissionInput::Armed));
             }
             LinkCommand::Mission(MissionCommand::Takeoff { height, duration }) => {
-                if !bench {
-                    self.record(&Uplink::HighLevel(HighLevel::Takeoff {
-                        group_mask: 0,
-                        height_m: height as f32,
-                        yaw_rad: 0.0,
-                        use_current_yaw: true,
-                        duration_s: duration.as_secs_f32(),
-                    }));
-                    link.take_off(height as f32, duration).await?;
-                }
+                drive(DroneCommand::TakeOff { height_m: height as f32, duration }).await?;
             }
             LinkCommand::Mission(MissionCommand::NotifySetpointStop) => {
-                self.record(&Uplink::NotifySetpointsStop { remain_valid_ms: 0 });
-                link.notify_setpoint_stop().await?;
+                // Sent in bench mode too: it ends the setpoints, as in flight.
+                session.hand_over();
+                self.send(link, session).await?;
             }
             LinkCommand::Mission(MissionCommand::Land { duration }) => {
-                if !bench {
-                    self.record(&Uplink::HighLevel(HighLevel::Land {
-                        group_mask: 0,
-                        height_m: 0.0,
-                        yaw_rad: 0.0,
-                        use_current_yaw: true,
-                        duration_s: duration.as_secs_f32(),
-                    }));
-                    link.land(0.0, duration).await?;
-                }
+                drive(DroneCommand::Land { height_m: 0.0, duration }).await?;
             }
             LinkCommand::Mission(MissionCommand::Disarm) => {
-                if !bench {
-                    self.record(&Uplink::Supervisor(SupervisorCommand::Arm { arm: false }));
-                    link.arm(false).await?;
-                }
+                drive(DroneCommand::Arm(false)).await?;
                 self.report(LinkReport::Input(MissionInput::Disarmed));
             }
             LinkCommand::EmergencyStop => {
-                self.record(&Uplink::Supervisor(SupervisorCommand::EmergencyStop));
-                link.emergency_stop().await?;
+                session.handle_command(now, DroneCommand::EmergencyStop);
+                self.send(link, session).await?;
             }
         }
         Ok(())
+    }
+}
+
+/// The packet a session action sends, as the recording keeps it (the bytes crazyflie-lib
+/// puts on the link for the same call).
+fn uplink_of(action: &SessionAction) -> Uplink {
+    match *action {
+        SessionAction::NotifySetpointStop => Uplink::NotifySetpointsStop { remain_valid_ms: 0 },
+        SessionAction::Keepalive => Uplink::Supervisor(SupervisorCommand::EmergencyStopWatchdog),
+        SessionAction::Command(command) => match command {
+            DroneCommand::Setpoint(s) => Uplink::Setpoint(s),
+            DroneCommand::TakeOff { height_m, duration } => Uplink::HighLevel(HighLevel::Takeoff {
+                group_mask: 0,
+                height_m,
+                yaw_rad: 0.0,
+                use_current_yaw: true,
+                duration_s: duration.as_secs_f32(),
+            }),
+            DroneCommand::Land { height_m, duration } => Uplink::HighLevel(HighLevel::Land {
+                group_mask: 0,
+                height_m,
+                yaw_rad: 0.0,
+                use_current_yaw: true,
+                duration_s: duration.as_secs_f32(),
+            }),
+            DroneCommand::GoTo { position_m, yaw_rad, duration } => Uplink::HighLevel(HighLevel::GoTo {
+                group_mask: 0,
+                relative: false,
+                linear: false,
+                position_m,
+                yaw_rad,
+                duration_s: duration.as_secs_f32(),
+            }),
+            DroneCommand::Arm(arm) => Uplink::Supervisor(SupervisorCommand::Arm { arm }),
+            DroneCommand::EmergencyStop => Uplink::Supervisor(SupervisorCommand::EmergencyStop),
+        },
+    }
+}
+
+async fn sleep_until(at: Option<Instant>) {
+    match at {
+        Some(at) => tokio::time::sleep_until(at).await,
+        None => std::future::pending().await,
     }
 }
 

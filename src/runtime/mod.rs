@@ -20,7 +20,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use anyhow::Context as _;
-use rpf_link::codec::Setpoint as LinkSetpoint;
+use rpf_link::codec::CrtpSetpoint;
 use rpf_link::radio::PoseBroadcaster;
 use rpf_mocap::{Event, LiveClient, PoseFrame};
 use rpf_station::duration::{MAX_SECONDS, bounded};
@@ -30,7 +30,7 @@ use tokio::sync::mpsc;
 
 use drone::{Connector, DroneConfig, DroneHandle};
 use output::Output;
-use record::{Record, RecordTx, Recorder};
+use record::{Record, RecordTx, RecorderThread};
 
 pub use options::{Options, Poses, Signal};
 pub use output::StatusMode;
@@ -139,7 +139,7 @@ pub async fn run(
         }
     };
     let recorder = match &options.record {
-        Some(path) => Some(Recorder::start(
+        Some(path) => Some(RecorderThread::start(
             path,
             &options.fleet_text,
             &options.fleet_origin,
@@ -150,7 +150,7 @@ pub async fn run(
         )?),
         None => None,
     };
-    let records = recorder.as_ref().map(Recorder::sender);
+    let records = recorder.as_ref().map(RecorderThread::sender);
     let (reports_tx, reports) = mpsc::unbounded_channel();
     let mut radios = Vec::with_capacity(fleet.radios.len());
     let mut joins = Vec::new();
@@ -332,7 +332,7 @@ impl Station {
             if let (Some(s), Some(Some(d))) = (action.setpoint(), self.drones.get(i)) {
                 let [x, y, z] = [s.position.x, s.position.y, s.position.z].map(|v| v as f32);
                 let yaw_deg = s.yaw.to_degrees() as f32;
-                d.setpoint.send_replace(Some(LinkSetpoint::Position { position_m: [x, y, z], yaw_deg }));
+                d.setpoint.send_replace(Some(CrtpSetpoint::Position { position_m: [x, y, z], yaw_deg }));
                 if let Some(r) = &self.records {
                     r.send(Record::Setpoint { t, drone: i, action: *action });
                 }
@@ -494,7 +494,7 @@ impl Station {
         }
     }
 
-    async fn finish(mut self, fleet: &Fleet, recorder: Option<Recorder>) -> anyhow::Result<Outcome> {
+    async fn finish(mut self, fleet: &Fleet, recorder: Option<RecorderThread>) -> anyhow::Result<Outcome> {
         self.pump();
         // Closing the command channels ends the drone tasks once they have sent what is
         // queued (an emergency stop included); a link that hangs is not waited for long.
@@ -507,7 +507,7 @@ impl Station {
         for (i, m) in self.flight.missions().iter().enumerate() {
             self.phases[i] = m.phase();
         }
-        let recorded = recorder.as_ref().map(Recorder::counts);
+        let recorded = recorder.as_ref().map(RecorderThread::counts);
         let recording = match recorder {
             Some(r) => Some(tokio::task::spawn_blocking(move || r.finish()).await.context("recorder")??),
             None => None,

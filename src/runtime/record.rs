@@ -126,13 +126,13 @@ impl RecordTx {
     }
 }
 
-/// A running recorder: [`Recorder::finish`] waits for everything sent to be written.
-pub struct Recorder {
+/// A running recorder: [`RecorderThread::finish`] waits for everything sent to be written.
+pub struct RecorderThread {
     tx: RecordTx,
     thread: std::thread::JoinHandle<anyhow::Result<PathBuf>>,
 }
 
-impl Recorder {
+impl RecorderThread {
     /// Starts writing `path` (its directory is created). The fleet file's text and name and
     /// the station clock's origin go into the file's metadata, so a replay can rebuild the
     /// same fleet and timeline.

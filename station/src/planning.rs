@@ -260,7 +260,7 @@ struct Memory {
 /// record [`Planning::events`] and [`Planning::gains`].
 pub struct Planning<M = Box<dyn Method + Send>> {
     method: M,
-    planner: rpf_planner::Fleet,
+    planner: rpf_planner::FleetTick,
     filter: SafetyFilter,
     params: Params,
     lead_s: f64,
@@ -323,7 +323,7 @@ impl<M: Method> Planning<M> {
         let events = n * n.saturating_sub(1) / 2 + 2 * n;
         Planning {
             method,
-            planner: rpf_planner::Fleet::with_capacity(n),
+            planner: rpf_planner::FleetTick::with_capacity(n),
             filter: SafetyFilter::new(fleet),
             params: fleet.planner.params,
             lead_s: fleet.planner.lookahead_s.max(1.0 / fleet.planner.rate_hz),

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
-use crate::station::{Running, drone, replay_reproduces, summary};
+use crate::station::{Running, drone, every_drone_home, replay_reproduces, summary};
 use crate::stderr;
 
 /// A running `rpf sim --serve`, killed when dropped.
@@ -118,23 +118,27 @@ fn fly(dir: &Path, fleet: &Path, extra: &[&str]) -> Running {
     Running::start(dir, &args)
 }
 
+/// `rpf check` accepts `fleet`, and `rpf fly` of it, recorded, exits 0: the recording and
+/// the flight's log.
+fn checked_recorded_flight(dir: &Path, fleet: &Path) -> (PathBuf, String) {
+    let check = crate::rpf(dir, &["check", fleet.to_str().unwrap()]);
+    assert!(check.status.success(), "{}\n{}", String::from_utf8_lossy(&check.stdout), stderr(&check));
+    let rec = dir.join("flight.mcap");
+    let run = fly(dir, fleet, &["--record", rec.to_str().unwrap()]);
+    let (status, log) = run.wait(Duration::from_secs(180));
+    assert_eq!(status.code(), Some(0), "{log}");
+    (rec, log)
+}
+
 #[test]
 #[ignore = "real time, about a minute: CI's release step"]
 fn fly_over_udp_flies_the_served_fleet_and_its_recording_replays() {
     let dir = tempfile::tempdir().unwrap();
     let served = serve(dir.path());
     let fleet = fly_fleet(dir.path(), &served);
-    let check = crate::rpf(dir.path(), &["check", fleet.to_str().unwrap()]);
-    assert!(check.status.success(), "{}\n{}", String::from_utf8_lossy(&check.stdout), stderr(&check));
-
-    let rec = dir.path().join("flight.mcap");
-    let run = fly(dir.path(), &fleet, &["--record", rec.to_str().unwrap()]);
-    let (status, log) = run.wait(Duration::from_secs(180));
-    assert_eq!(status.code(), Some(0), "{log}");
+    let (rec, _log) = checked_recorded_flight(dir.path(), &fleet);
     let s = summary(&dir.path().join("summary.json"));
-    assert_eq!(s["arrived"], 6, "{s:#}");
-    assert_eq!(s["landed"], 6, "{s:#}");
-    assert_eq!(s["collisions"], 0, "{s:#}");
+    every_drone_home(&s);
     drop(served);
 
     // Replayed with its simulated drones: the same setpoints, tick for tick.
@@ -193,18 +197,10 @@ fn fly_over_udp_positioned_on_board_flies_with_no_motive_at_all() {
     let served = serve_text(dir.path(), &onboard_fleet());
     assert!(served.motive.is_none(), "a fleet positioned on board is served without a Motive");
     let fleet = fleet_at(dir.path(), &served, &onboard_fleet());
-    let check = crate::rpf(dir.path(), &["check", fleet.to_str().unwrap()]);
-    assert!(check.status.success(), "{}\n{}", String::from_utf8_lossy(&check.stdout), stderr(&check));
-
-    let rec = dir.path().join("flight.mcap");
-    let run = fly(dir.path(), &fleet, &["--record", rec.to_str().unwrap()]);
-    let (status, log) = run.wait(Duration::from_secs(180));
-    assert_eq!(status.code(), Some(0), "{log}");
+    let (rec, log) = checked_recorded_flight(dir.path(), &fleet);
     assert!(!log.contains("motion capture"), "no NatNet client ran: {log}");
     let s = summary(&dir.path().join("summary.json"));
-    assert_eq!(s["arrived"], 6, "{s:#}");
-    assert_eq!(s["landed"], 6, "{s:#}");
-    assert_eq!(s["collisions"], 0, "{s:#}");
+    every_drone_home(&s);
     // No NatNet datagram was recorded; the drones' own poses are on /mocap/poses, each drone's
     // from start to goal.
     assert_eq!(s["recorded"]["datagrams"], 0, "{s:#}");

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use crate::station::{Running, drone, summary};
+use crate::station::{Running, drone, every_drone_home, sim_of, summary};
 
 /// The default fleet with `[mocap]` holding only `source = "onboard"`, written to `dir`.
 fn onboard_fleet(dir: &Path) -> PathBuf {
@@ -19,12 +19,9 @@ fn onboard_fleet(dir: &Path) -> PathBuf {
 }
 
 fn sim(dir: &Path, extra: &[&str]) -> Running {
-    let fleet = onboard_fleet(dir);
-    let summary = dir.join("summary.json");
-    let mut args = vec!["sim", fleet.to_str().unwrap(), "--summary", summary.to_str().unwrap()];
-    args.extend_from_slice(&["--time-limit", "60", "--speed", "4"]);
+    let mut args = vec!["--speed", "4"];
     args.extend_from_slice(extra);
-    Running::start(dir, &args)
+    sim_of(dir, &onboard_fleet(dir), &args)
 }
 
 #[test]
@@ -36,9 +33,7 @@ fn a_fleet_positioned_on_board_flies_its_dry_run_on_its_own_estimates() {
     assert_eq!(status.code(), Some(0), "{log}");
     assert!(!log.contains("motion capture:"), "no NatNet client ran: {log}");
     let s = summary(&dir.path().join("summary.json"));
-    assert_eq!(s["arrived"], 6, "{s:#}");
-    assert_eq!(s["landed"], 6, "{s:#}");
-    assert_eq!(s["collisions"], 0, "{s:#}");
+    every_drone_home(&s);
     assert_eq!(s["recorded"]["datagrams"], 0, "{s:#}");
 }
 

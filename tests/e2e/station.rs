@@ -100,13 +100,25 @@ pub(crate) fn summary(path: &Path) -> Value {
     serde_json::from_str(&text).unwrap()
 }
 
+/// The default fleet's six enabled drones all arrived and landed, and none collided.
+pub(crate) fn every_drone_home(s: &Value) {
+    assert_eq!(s["arrived"], 6, "{s:#}");
+    assert_eq!(s["landed"], 6, "{s:#}");
+    assert_eq!(s["collisions"], 0, "{s:#}");
+}
+
 pub(crate) fn drone<'a>(s: &'a Value, name: &str) -> &'a Value {
     s["drones"].as_array().unwrap().iter().find(|d| d["name"] == name).unwrap()
 }
 
 /// `rpf sim` with `extra` arguments on the default fleet, in `dir`, bounded in time.
 fn sim(dir: &Path, extra: &[&str]) -> Running {
-    let fleet = repo("fleet.toml");
+    sim_of(dir, &repo("fleet.toml"), extra)
+}
+
+/// `rpf sim` with `extra` arguments on `fleet`, in `dir`, its summary in `dir/summary.json`,
+/// bounded in time.
+pub(crate) fn sim_of(dir: &Path, fleet: &Path, extra: &[&str]) -> Running {
     let summary = dir.join("summary.json");
     let mut args = vec!["sim", fleet.to_str().unwrap(), "--summary", summary.to_str().unwrap()];
     args.extend_from_slice(&["--time-limit", "60"]);

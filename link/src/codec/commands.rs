@@ -4,7 +4,7 @@
 /// Generic-commander setpoints (port 7 channel 0). Only type 7 takes yaw, in degrees.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
-pub enum Setpoint {
+pub enum CrtpSetpoint {
     /// Type 0: zero setpoint, motors stop.
     Stop,
     /// Type 7: absolute position and yaw, no velocity feed-forward.

@@ -18,7 +18,7 @@ pub mod quat;
 mod uplink;
 
 pub use commands::{
-    HighLevel, LogControl, LogVariable, PackedPose, PackedPosition, Setpoint, SupervisorCommand,
+    CrtpSetpoint, HighLevel, LogControl, LogVariable, PackedPose, PackedPosition, SupervisorCommand,
 };
 pub use downlink::{Downlink, TocItemName};
 pub use uplink::Uplink;

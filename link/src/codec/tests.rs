@@ -32,7 +32,7 @@ fn crazyflie_lib(packet: Uplink, vector: &str) {
 }
 
 fn position(x: f32, y: f32, z: f32, yaw_deg: f32) -> Uplink {
-    Uplink::Setpoint(Setpoint::Position { position_m: [x, y, z], yaw_deg })
+    Uplink::Setpoint(CrtpSetpoint::Position { position_m: [x, y, z], yaw_deg })
 }
 
 const IDENTITY: [f32; 4] = [0.0, 0.0, 0.0, 1.0];
@@ -65,7 +65,10 @@ fn cflib_notify_setpoint_stop() {
 #[test]
 fn cflib_velocity_world_setpoint() {
     cflib(
-        Uplink::Setpoint(Setpoint::VelocityWorld { velocity_mps: [0.1, -0.2, 0.3], yaw_rate_deg_s: 10.0 }),
+        Uplink::Setpoint(CrtpSetpoint::VelocityWorld {
+            velocity_mps: [0.1, -0.2, 0.3],
+            yaw_rate_deg_s: 10.0,
+        }),
         "7c 08 cd cc cc 3d cd cc 4c be 9a 99 99 3e 00 00 20 41",
     );
 }
@@ -73,7 +76,7 @@ fn cflib_velocity_world_setpoint() {
 #[test]
 fn cflib_hover_setpoint() {
     cflib(
-        Uplink::Setpoint(Setpoint::Hover {
+        Uplink::Setpoint(CrtpSetpoint::Hover {
             vx_body_mps: 0.1,
             vy_body_mps: 0.2,
             yaw_rate_deg_s: 5.0,
@@ -85,7 +88,7 @@ fn cflib_hover_setpoint() {
 
 #[test]
 fn cflib_stop_setpoint() {
-    cflib(Uplink::Setpoint(Setpoint::Stop), "7c 00");
+    cflib(Uplink::Setpoint(CrtpSetpoint::Stop), "7c 00");
 }
 
 #[test]

@@ -1,7 +1,7 @@
 //! Packets a ground station sends to a Crazyflie.
 
 use super::commands::{
-    HighLevel, LogControl, LogVariable, PackedPose, PackedPosition, Setpoint, SupervisorCommand,
+    CrtpSetpoint, HighLevel, LogControl, LogVariable, PackedPose, PackedPosition, SupervisorCommand,
 };
 use super::{DecodeError, MAX_PAYLOAD, Reader, header, is_null, open, port, put_f32s, quat, to_mm};
 
@@ -13,7 +13,7 @@ use super::{DecodeError, MAX_PAYLOAD, Reader, header, is_null, open, port, put_f
 #[non_exhaustive]
 pub enum Uplink {
     /// A streamed setpoint (port 7 channel 0).
-    Setpoint(Setpoint),
+    Setpoint(CrtpSetpoint),
     /// Hands control back from streamed setpoints to the high-level commander (port 7
     /// channel 1). The firmware ignores the validity, which is kept for wire compatibility.
     NotifySetpointsStop {
@@ -98,18 +98,18 @@ impl Uplink {
             Uplink::Setpoint(s) => {
                 out.push(header(port::COMMANDER_GENERIC, CH_SETPOINT));
                 match *s {
-                    Setpoint::Stop => out.push(0),
-                    Setpoint::Position { position_m, yaw_deg } => {
+                    CrtpSetpoint::Stop => out.push(0),
+                    CrtpSetpoint::Position { position_m, yaw_deg } => {
                         out.push(7);
                         put_f32s(out, &position_m);
                         put_f32s(out, &[yaw_deg]);
                     }
-                    Setpoint::VelocityWorld { velocity_mps, yaw_rate_deg_s } => {
+                    CrtpSetpoint::VelocityWorld { velocity_mps, yaw_rate_deg_s } => {
                         out.push(8);
                         put_f32s(out, &velocity_mps);
                         put_f32s(out, &[yaw_rate_deg_s]);
                     }
-                    Setpoint::Hover { vx_body_mps, vy_body_mps, yaw_rate_deg_s, z_distance_m } => {
+                    CrtpSetpoint::Hover { vx_body_mps, vy_body_mps, yaw_rate_deg_s, z_distance_m } => {
                         out.push(10);
                         put_f32s(out, &[vx_body_mps, vy_body_mps, yaw_rate_deg_s, z_distance_m]);
                     }
@@ -372,7 +372,7 @@ fn encode_high_level(hl: &HighLevel, out: &mut Vec<u8>) {
     }
 }
 
-fn decode_setpoint(bytes: &[u8]) -> Result<Setpoint, DecodeError> {
+fn decode_setpoint(bytes: &[u8]) -> Result<CrtpSetpoint, DecodeError> {
     let r = Reader::new(bytes, "setpoint");
     let kind = r.u8(1)?;
     let four = || -> Result<[f32; 4], DecodeError> {
@@ -383,19 +383,19 @@ fn decode_setpoint(bytes: &[u8]) -> Result<Setpoint, DecodeError> {
     Ok(match kind {
         0 => {
             Reader::new(bytes, "stop setpoint").exact(2)?;
-            Setpoint::Stop
+            CrtpSetpoint::Stop
         }
         7 => {
             let [x, y, z, yaw_deg] = four()?;
-            Setpoint::Position { position_m: [x, y, z], yaw_deg }
+            CrtpSetpoint::Position { position_m: [x, y, z], yaw_deg }
         }
         8 => {
             let [vx, vy, vz, yaw_rate_deg_s] = four()?;
-            Setpoint::VelocityWorld { velocity_mps: [vx, vy, vz], yaw_rate_deg_s }
+            CrtpSetpoint::VelocityWorld { velocity_mps: [vx, vy, vz], yaw_rate_deg_s }
         }
         10 => {
             let [vx_body_mps, vy_body_mps, yaw_rate_deg_s, z_distance_m] = four()?;
-            Setpoint::Hover { vx_body_mps, vy_body_mps, yaw_rate_deg_s, z_distance_m }
+            CrtpSetpoint::Hover { vx_body_mps, vy_body_mps, yaw_rate_deg_s, z_distance_m }
         }
         k => {
             return Err(DecodeError::UnknownKind {

@@ -1,6 +1,6 @@
 //! The per-tick forward pass: fixed-size arrays, no allocation, vectorisable loops.
 
-use super::{ACTOR_IN, Action, EMBED_DIM, HIDDEN, MAX_ACTION_DIM, PolicyKind, PolicyWeights};
+use super::{ACTOR_IN, EMBED_DIM, HIDDEN, MAX_ACTION_DIM, PolicyAction, PolicyKind, PolicyWeights};
 use crate::observation::{LOCAL_DIM, NEIGHBOUR_DIM, Observation};
 
 /// A policy ready for the 10 Hz loop.
@@ -136,8 +136,8 @@ impl FastPolicy {
     }
 
     /// The bounded action for one observation.
-    pub fn action(&self, obs: &Observation) -> Action {
-        Action::from_outputs(self.kind, &self.forward(obs))
+    pub fn action(&self, obs: &Observation) -> PolicyAction {
+        PolicyAction::from_outputs(self.kind, &self.forward(obs))
     }
 }
 

@@ -115,7 +115,7 @@ fn sigmoid(x: f32) -> f32 {
 
 /// A bounded action of a policy.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Action {
+pub enum PolicyAction {
     /// RPF gains.
     Gains {
         /// Obstacle gain η ∈ [0, 0.1].
@@ -127,12 +127,12 @@ pub enum Action {
     Turn(f64),
 }
 
-impl Action {
+impl PolicyAction {
     /// The action of squashed outputs `y` of a policy of `kind`.
     pub fn from_outputs(kind: PolicyKind, y: &[f32; MAX_ACTION_DIM]) -> Self {
         match kind {
-            PolicyKind::Gains => Action::Gains { eta: f64::from(y[0]), lambda: f64::from(y[1]) },
-            PolicyKind::Turn => Action::Turn(f64::from(y[0])),
+            PolicyKind::Gains => PolicyAction::Gains { eta: f64::from(y[0]), lambda: f64::from(y[1]) },
+            PolicyKind::Turn => PolicyAction::Turn(f64::from(y[0])),
         }
     }
 }

@@ -16,7 +16,7 @@ use super::toc::{
     toc_id,
 };
 use rpf_link::codec::{
-    Downlink, HighLevel, LogControl, LogVariable, Setpoint, SupervisorCommand, TocItemName, Uplink, port,
+    CrtpSetpoint, Downlink, HighLevel, LogControl, LogVariable, SupervisorCommand, TocItemName, Uplink, port,
 };
 
 /// CRTP protocol version reported (firmware 2a18fc2).
@@ -176,22 +176,22 @@ impl SimFirmware {
         match packet {
             Uplink::Setpoint(setpoint) => {
                 let command = match setpoint {
-                    Setpoint::Position { position_m, yaw_deg } => Command::Position {
+                    CrtpSetpoint::Position { position_m, yaw_deg } => Command::Position {
                         position: vector(position_m),
                         yaw: f64::from(yaw_deg).to_radians(),
                     },
-                    Setpoint::VelocityWorld { velocity_mps, yaw_rate_deg_s } => Command::Velocity {
+                    CrtpSetpoint::VelocityWorld { velocity_mps, yaw_rate_deg_s } => Command::Velocity {
                         velocity: vector(velocity_mps),
                         yaw_rate: f64::from(yaw_rate_deg_s).to_radians(),
                     },
-                    Setpoint::Hover { vx_body_mps, vy_body_mps, yaw_rate_deg_s, z_distance_m } => {
+                    CrtpSetpoint::Hover { vx_body_mps, vy_body_mps, yaw_rate_deg_s, z_distance_m } => {
                         Command::Hover {
                             velocity_body: [vx_body_mps.into(), vy_body_mps.into()],
                             yaw_rate: f64::from(yaw_rate_deg_s).to_radians(),
                             height: z_distance_m.into(),
                         }
                     }
-                    Setpoint::Stop => Command::StopSetpoint,
+                    CrtpSetpoint::Stop => Command::StopSetpoint,
                     other => return ignore(&other),
                 };
                 if !command.is_finite() {

@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use rpf_planner::{Command, Fleet, Method, Vec2};
+use rpf_planner::{Command, FleetTick, Method, Vec2};
 
 use crate::kinematic::scenario::{Layout, Scenario, ScenarioError};
 use crate::kinematic::world::World;
@@ -66,7 +66,7 @@ pub fn run_episode(
     let mut world = World::new(&layout, scenario.dt);
     let n = world.robots.len();
     let r = world.params.safety_radius;
-    let mut fleet = Fleet::with_capacity(n);
+    let mut fleet = FleetTick::with_capacity(n);
     let mut commands: Vec<Command> = world.robots.iter().map(Command::hold).collect();
     let mut paths: Vec<Vec<Vec2>> =
         if record_paths { world.robots.iter().map(|r| vec![r.position]).collect() } else { Vec::new() };

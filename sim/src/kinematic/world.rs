@@ -80,7 +80,7 @@ impl World {
 mod tests {
     use super::*;
     use crate::kinematic::Scenario;
-    use rpf_planner::{Apf, Fleet};
+    use rpf_planner::{Apf, FleetTick};
 
     /// The symmetric trap of `docs/rpf.md`: from an exactly symmetric circle, vanilla APF
     /// drives all eight robots onto the ring where attraction and the inter-robot force
@@ -91,7 +91,7 @@ mod tests {
         s.start_perturbation = 0.0;
         let layout = s.layout(0).unwrap();
         let mut world = World::new(&layout, s.dt);
-        let mut fleet = Fleet::with_capacity(8);
+        let mut fleet = FleetTick::with_capacity(8);
         let mut commands: Vec<Command> = world.robots.iter().map(Command::hold).collect();
         let ring = 7.0 / (1.0 + 0.5 / (std::f64::consts::PI / 16.0).tan());
         assert!((ring - 1.992).abs() < 1e-3);

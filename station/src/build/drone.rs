@@ -6,7 +6,7 @@ use std::ops::Range;
 use toml::Spanned;
 
 use super::DroneSpans;
-use super::flight::v2;
+use super::arena_planner_safety::v2;
 use super::{LOG_RATE_HZ, MAX_HEIGHT_M, MIN_TAKEOFF_HEIGHT_M, Max, Spans, num, positive, span_of, within};
 use crate::diagnostic::Diagnostic;
 use crate::fleet::{Arena, Drone, Radio, defaults as d};

@@ -169,14 +169,14 @@ fn velocity_and_hover_setpoints_move_the_drone() {
     send(&mut fw, 0, Uplink::HighLevel(takeoff));
     fw.handle_timeout(Duration::from_millis(2000));
     let forward =
-        Setpoint::Hover { vx_body_mps: 0.5, vy_body_mps: 0.0, yaw_rate_deg_s: 0.0, z_distance_m: 1.2 };
+        CrtpSetpoint::Hover { vx_body_mps: 0.5, vy_body_mps: 0.0, yaw_rate_deg_s: 0.0, z_distance_m: 1.2 };
     for t in (2000..4000).step_by(100) {
         send(&mut fw, t, Uplink::Setpoint(forward));
     }
     fw.handle_timeout(Duration::from_millis(4000));
     let p = fw.drone().position();
     assert!(p.x > 0.7 && p.y.abs() < 1e-6 && (p.z - 1.2).abs() < 0.05, "{p:?}");
-    let up = Setpoint::VelocityWorld { velocity_mps: [0.0, 0.0, -0.5], yaw_rate_deg_s: 0.0 };
+    let up = CrtpSetpoint::VelocityWorld { velocity_mps: [0.0, 0.0, -0.5], yaw_rate_deg_s: 0.0 };
     for t in (4000..5000).step_by(100) {
         send(&mut fw, t, Uplink::Setpoint(up));
     }
@@ -217,9 +217,9 @@ fn non_finite_position_setpoints_are_ignored() {
         let mut fw = hovering();
         let before = fw.drone().supervisor_bits();
         for setpoint in [
-            Setpoint::Position { position_m: [bad, 0.0, 0.5], yaw_deg: 0.0 },
-            Setpoint::Position { position_m: [0.0, 0.0, bad], yaw_deg: 0.0 },
-            Setpoint::Position { position_m: [0.0, 0.0, 0.5], yaw_deg: bad },
+            CrtpSetpoint::Position { position_m: [bad, 0.0, 0.5], yaw_deg: 0.0 },
+            CrtpSetpoint::Position { position_m: [0.0, 0.0, bad], yaw_deg: 0.0 },
+            CrtpSetpoint::Position { position_m: [0.0, 0.0, 0.5], yaw_deg: bad },
         ] {
             assert!(send(&mut fw, 2000, Uplink::Setpoint(setpoint)).is_empty());
         }
@@ -239,11 +239,26 @@ fn non_finite_velocity_and_hover_setpoints_are_ignored() {
     for bad in BAD {
         let mut fw = hovering();
         let packets = [
-            Setpoint::VelocityWorld { velocity_mps: [bad, 0.0, 0.0], yaw_rate_deg_s: 0.0 },
-            Setpoint::VelocityWorld { velocity_mps: [0.0, 0.0, 0.0], yaw_rate_deg_s: bad },
-            Setpoint::Hover { vx_body_mps: bad, vy_body_mps: 0.0, yaw_rate_deg_s: 0.0, z_distance_m: 0.5 },
-            Setpoint::Hover { vx_body_mps: 0.0, vy_body_mps: 0.0, yaw_rate_deg_s: bad, z_distance_m: 0.5 },
-            Setpoint::Hover { vx_body_mps: 0.0, vy_body_mps: 0.0, yaw_rate_deg_s: 0.0, z_distance_m: bad },
+            CrtpSetpoint::VelocityWorld { velocity_mps: [bad, 0.0, 0.0], yaw_rate_deg_s: 0.0 },
+            CrtpSetpoint::VelocityWorld { velocity_mps: [0.0, 0.0, 0.0], yaw_rate_deg_s: bad },
+            CrtpSetpoint::Hover {
+                vx_body_mps: bad,
+                vy_body_mps: 0.0,
+                yaw_rate_deg_s: 0.0,
+                z_distance_m: 0.5,
+            },
+            CrtpSetpoint::Hover {
+                vx_body_mps: 0.0,
+                vy_body_mps: 0.0,
+                yaw_rate_deg_s: bad,
+                z_distance_m: 0.5,
+            },
+            CrtpSetpoint::Hover {
+                vx_body_mps: 0.0,
+                vy_body_mps: 0.0,
+                yaw_rate_deg_s: 0.0,
+                z_distance_m: bad,
+            },
         ];
         for setpoint in packets {
             send(&mut fw, 2000, Uplink::Setpoint(setpoint));
@@ -256,10 +271,14 @@ fn non_finite_velocity_and_hover_setpoints_are_ignored() {
     }
     // A good setpoint after bad ones is flown as usual.
     let mut fw = hovering();
-    let bad = Setpoint::Position { position_m: [f32::NAN, 0.0, 0.5], yaw_deg: 0.0 };
+    let bad = CrtpSetpoint::Position { position_m: [f32::NAN, 0.0, 0.5], yaw_deg: 0.0 };
     send(&mut fw, 2000, Uplink::Setpoint(bad));
     for t in (2000..5000).step_by(100) {
-        send(&mut fw, t, Uplink::Setpoint(Setpoint::Position { position_m: [0.3, 0.0, 0.5], yaw_deg: 0.0 }));
+        send(
+            &mut fw,
+            t,
+            Uplink::Setpoint(CrtpSetpoint::Position { position_m: [0.3, 0.0, 0.5], yaw_deg: 0.0 }),
+        );
     }
     assert!((fw.drone().position().x - 0.3).abs() < 0.02, "{:?}", fw.drone().position());
 }
@@ -465,9 +484,9 @@ proptest::proptest! {
 #[test]
 fn a_stream_of_bad_setpoints_trips_the_watchdog_as_silence_would() {
     let mut fw = hovering();
-    let good = Setpoint::Position { position_m: [0.0, 0.0, 0.5], yaw_deg: 0.0 };
+    let good = CrtpSetpoint::Position { position_m: [0.0, 0.0, 0.5], yaw_deg: 0.0 };
     send(&mut fw, 2000, Uplink::Setpoint(good));
-    let bad = Setpoint::Position { position_m: [0.0, 0.0, f32::NAN], yaw_deg: 0.0 };
+    let bad = CrtpSetpoint::Position { position_m: [0.0, 0.0, f32::NAN], yaw_deg: 0.0 };
     for t in (2100..4500).step_by(100) {
         send(&mut fw, t, Uplink::Setpoint(bad));
     }
