@@ -40,7 +40,7 @@ pub fn run(args: &FlyArgs) -> anyhow::Result<ExitCode> {
     let runtime = station_run::runtime()?;
     let outcome = runtime.block_on(async {
         let context = Arc::new(LinkContext::new());
-        let poses = if fleet.mocap.onboard() {
+        let poses: Poses = if fleet.mocap.onboard() {
             Poses::Onboard
         } else {
             Poses::Live(Box::new(connect_motive(&fleet).await?))
@@ -48,7 +48,9 @@ pub fn run(args: &FlyArgs) -> anyhow::Result<ExitCode> {
         let connectors = radio_connectors(&fleet, &cache, &context);
         let broadcasters = broadcasters(&fleet, &context).await?;
         let signals = station_run::signals();
-        rpf::runtime::run(options, planning, poses, connectors, broadcasters, signals).await
+        Ok::<_, anyhow::Error>(
+            rpf::runtime::run(options, planning, poses, connectors, broadcasters, signals).await?,
+        )
     })?;
     args.run.report(&outcome)
 }

@@ -358,7 +358,7 @@ async fn serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
     if let Some(path) = &args.fleet {
         let fleet = rpf_station::Fleet::load(path).map_err(|e| UsageError(e.to_string()))?;
         for (i, d) in fleet.enabled().enumerate() {
-            let (id, name) = rpf::runtime::sim::body_of(i, d);
+            let (id, name) = rpf::dryrun::body_of(i, d);
             bodies.push(SceneBody::at(id, name, [d.start.x as f32, d.start.y as f32, 0.0]));
         }
     }

@@ -139,20 +139,19 @@ fn replay(
             RadioKind::Sim => {
                 // Simulated drones take the setpoints; Motive is the recording, so the
                 // world's own simulated Motive is not used.
-                let faults = rpf::runtime::sim::Faults::default();
-                let clock = rpf::runtime::sim::DryRunClock::system();
-                let (world, connectors, _client) =
-                    rpf::runtime::sim::start(&fleet, &faults, 1.0, &clock).await?;
+                let faults = rpf::dryrun::Faults::default();
+                let clock = rpf::dryrun::DryRunClock::system();
+                let (world, connectors, _client) = rpf::dryrun::start(&fleet, &faults, 1.0, &clock).await?;
                 let outcome = rpf::runtime::run(options, planning, poses, connectors, vec![], signals).await;
                 drop(world);
-                outcome
+                Ok::<_, anyhow::Error>(outcome?)
             }
             RadioKind::Real => {
                 let cache =
                     rpf_link::radio::FileTocCache::new(".rpf/toc").context("the TOC cache .rpf/toc")?;
                 let context = std::sync::Arc::new(crazyflie_lib::crazyflie_link::LinkContext::new());
                 let connectors = crate::fly::radio_connectors(&fleet, &cache, &context);
-                rpf::runtime::run(options, planning, poses, connectors, vec![], signals).await
+                Ok(rpf::runtime::run(options, planning, poses, connectors, vec![], signals).await?)
             }
         }
     })?;

@@ -14,8 +14,8 @@ use std::time::Duration;
 
 use anyhow::Context as _;
 use nalgebra::Vector3;
+use rpf::dryrun::{Faults, body_of};
 use rpf::runtime::Poses;
-use rpf::runtime::sim::{Faults, body_of};
 use rpf_mocap::natnet::Version;
 use rpf_sim::crazyflie::firmware::SimFirmware;
 use rpf_sim::crazyflie::{CrazyflieConfig, SimCrazyflie};
@@ -126,18 +126,17 @@ pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
     }
     if !args.serve {
         let faults = args.faults(&fleet)?;
-        rpf::runtime::sim::check_speed(&fleet, args.speed).map_err(UsageError)?;
+        rpf::dryrun::check_speed(&fleet, args.speed).map_err(UsageError)?;
         let mut options = args.run.options("sim", fleet.clone(), &args.file, false)?;
         options.speed = args.speed;
         options.panic_tasks = args.panic_tasks(&fleet)?;
         // One clock for the whole world and the station: a stall of the machine stops it.
-        let clock = rpf::runtime::sim::DryRunClock::new(args.speed);
+        let clock = rpf::dryrun::DryRunClock::new(args.speed);
         options.clock = clock.mocap();
         let planning = station_run::planning(&fleet)?;
         let runtime = station_run::runtime()?;
         let outcome = runtime.block_on(async {
-            let (world, connectors, client) =
-                rpf::runtime::sim::start(&fleet, &faults, args.speed, &clock).await?;
+            let (world, connectors, client) = rpf::dryrun::start(&fleet, &faults, args.speed, &clock).await?;
             let signals = station_run::signals();
             let outcome = rpf::runtime::run(
                 options,
@@ -150,7 +149,7 @@ pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
             )
             .await;
             drop(world);
-            outcome
+            Ok::<_, anyhow::Error>(outcome?)
         })?;
         return args.run.report(&outcome);
     }

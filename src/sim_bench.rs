@@ -94,11 +94,11 @@ pub fn run(fleet: &Fleet, sizes: &[usize], seconds: f64) -> anyhow::Result<ExitC
             panic_tasks: Vec::new(),
         };
         runtime.block_on(async {
-            let faults = rpf::runtime::sim::Faults::default();
+            let faults = rpf::dryrun::Faults::default();
             let (world, connectors, client) = {
                 // The system clock: the latency probe compares receive times with it.
-                let clock = rpf::runtime::sim::DryRunClock::system();
-                rpf::runtime::sim::start(&fleet, &faults, 1.0, &clock).await?
+                let clock = rpf::dryrun::DryRunClock::system();
+                rpf::dryrun::start(&fleet, &faults, 1.0, &clock).await?
             };
             let (_keep, signals) = tokio::sync::mpsc::unbounded_channel();
             let outcome = rpf::runtime::run(
@@ -112,7 +112,7 @@ pub fn run(fleet: &Fleet, sizes: &[usize], seconds: f64) -> anyhow::Result<ExitC
             .await;
             drop(world);
             drop(_keep);
-            outcome.map(|_| ())
+            Ok::<_, anyhow::Error>(outcome.map(|_| ())?)
         })?;
         let mut samples = std::mem::take(&mut *probe.lock().unwrap_or_else(|p| p.into_inner()));
         if samples.is_empty() {

@@ -546,7 +546,7 @@ fn a_sped_up_dry_run_flies_and_replays_at_its_speed() {
     );
 }
 
-/// The fastest speed `rpf sim` accepts on the default fleet (`rpf::runtime::sim::max_speed`).
+/// The fastest speed `rpf sim` accepts on the default fleet (`rpf::dryrun::max_speed`).
 const LARGEST_SPEED: &str = "20";
 
 #[test]

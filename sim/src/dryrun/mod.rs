@@ -14,7 +14,7 @@
 //! - here: the speed limits of a sped-up run ([`max_speed`], [`check_speed`]).
 //!
 //! The fleet file, the station's connectors and its NatNet client are not here: the binary
-//! (`src/runtime/sim.rs`) turns a fleet into a [`WorldSpec`] and the links into connectors.
+//! (`src/dryrun.rs`) turns a fleet into a [`WorldSpec`] and the links into connectors.
 
 pub mod clock;
 pub mod world;

@@ -4,8 +4,15 @@
 //! its events. Being one task, it needs no lock, and the order it saw things in is the
 //! order a replay sees them in: every frame handled before a tick was received before it.
 //!
-//! Around it: one task per drone link ([`drone`]), the recorder thread ([`record`]), the
-//! live status ([`output`]) and, in the dry run, the simulated world ([`sim`]).
+//! Around it: one task per drone link ([`drone`]), the recorder thread ([`record`]) and the
+//! live status ([`output`]). The binary chooses the sources (a NatNet client, the drones'
+//! pose logs, a recording), the connectors (radio, UDP, or the dry run's loopback links)
+//! and the clock, and calls [`run`].
+//!
+//! This crate is to rpf-station what quinn is to quinn-proto: the pure flight there, the
+//! tasks, channels and clocks here; it may not depend on rpf-sim (the dry run's wiring is
+//! the binary's).
+#![forbid(unsafe_code)]
 
 mod broadcast;
 pub mod drone;
@@ -14,12 +21,10 @@ mod replay;
 use replay::ReplayClock;
 pub mod output;
 pub mod record;
-pub mod sim;
 
 use std::path::PathBuf;
 use std::time::Duration;
 
-use anyhow::Context as _;
 use rpf_link::codec::CrtpSetpoint;
 use rpf_link::radio::PoseBroadcaster;
 use rpf_mocap::{Event, LiveClient, PoseFrame};
@@ -82,11 +87,46 @@ impl Outcome {
     }
 }
 
-/// A drone's rigid body as the recording names it: the fleet file's id (or its place in
-/// the file) and name.
-fn body_of(index: usize, d: &rpf_station::Drone) -> (i32, std::sync::Arc<str>) {
-    let (id, name) = sim::body_of(index, d);
+/// A drone's rigid body as the recording (and a simulated Motive) names it: the fleet
+/// file's id, or its place in the file counted from 1, and its name.
+pub fn body_of(index: usize, drone: &rpf_station::Drone) -> (i32, String) {
+    let fallback = i32::try_from(index + 1).unwrap_or(i32::MAX);
+    match &drone.rigid_body {
+        rpf_station::RigidBody::Name(name) => (fallback, name.clone()),
+        rpf_station::RigidBody::Id(id) => (*id, drone.name.clone()),
+    }
+}
+
+/// [`body_of`] with a shared name, as each recorded frame holds it.
+fn recorded_body(index: usize, d: &rpf_station::Drone) -> (i32, std::sync::Arc<str>) {
+    let (id, name) = body_of(index, d);
     (id, name.into())
+}
+
+/// Why a station run could not start or finish its recording.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RuntimeError {
+    /// The recording's directory could not be made.
+    #[error("creating {}: {source}", path.display())]
+    CreateDir {
+        /// The directory.
+        path: PathBuf,
+        /// What the OS said.
+        source: std::io::Error,
+    },
+    /// The recording could not be created, written or finished (it names the file).
+    #[error(transparent)]
+    Recording(#[from] rpf_record::RecordError),
+    /// The recorder thread could not be started.
+    #[error("starting the recorder thread: {0}")]
+    RecorderThread(std::io::Error),
+    /// The recorder thread panicked: the recording may be cut short.
+    #[error("the recorder thread panicked: the recording may be cut short")]
+    RecorderPanicked,
+    /// Waiting for the recorder failed (the runtime is shutting down).
+    #[error("waiting for the recorder: {0}")]
+    Join(tokio::task::JoinError),
 }
 
 /// How long Motive may take to answer the NatNet handshake before the operator is warned.
@@ -129,7 +169,7 @@ pub async fn run(
     connectors: Vec<Option<Connector>>,
     broadcasters: Vec<Option<PoseBroadcaster>>,
     mut signals: mpsc::UnboundedReceiver<Signal>,
-) -> anyhow::Result<Outcome> {
+) -> Result<Outcome, RuntimeError> {
     let fleet = &options.fleet;
     let names: Vec<String> = fleet.drones.iter().map(|d| d.name.clone()).collect();
     let origin = match &poses {
@@ -237,7 +277,7 @@ pub async fn run(
         legs: vec![0; n],
         panic_tasks: options.panic_tasks.clone(),
         onboard: fleet.mocap.onboard().then(|| (options.clock.clone(), 0)),
-        bodies: fleet.drones.iter().enumerate().map(|(i, d)| body_of(i, d)).collect(),
+        bodies: fleet.drones.iter().enumerate().map(|(i, d)| recorded_body(i, d)).collect(),
     };
     let period = 1.0 / fleet.planner.rate_hz;
     match poses {
@@ -494,7 +534,11 @@ impl Station {
         }
     }
 
-    async fn finish(mut self, fleet: &Fleet, recorder: Option<RecorderThread>) -> anyhow::Result<Outcome> {
+    async fn finish(
+        mut self,
+        fleet: &Fleet,
+        recorder: Option<RecorderThread>,
+    ) -> Result<Outcome, RuntimeError> {
         self.pump();
         // Closing the command channels ends the drone tasks once they have sent what is
         // queued (an emergency stop included); a link that hangs is not waited for long.
@@ -509,7 +553,9 @@ impl Station {
         }
         let recorded = recorder.as_ref().map(RecorderThread::counts);
         let recording = match recorder {
-            Some(r) => Some(tokio::task::spawn_blocking(move || r.finish()).await.context("recorder")??),
+            Some(r) => {
+                Some(tokio::task::spawn_blocking(move || r.finish()).await.map_err(RuntimeError::Join)??)
+            }
             None => None,
         };
         let mut summary = self.log.summary(&self.phases);

@@ -1,5 +1,5 @@
 //! The recorder: a thread that writes what the station hands it to an MCAP file through
-//! `crate::recording::FlightRecorder`, so file I/O never stalls the station loop. The
+//! `rpf_record::FlightRecorder`, so file I/O never stalls the station loop. The
 //! station sends and moves on; the channel is unbounded because dropping a record would
 //! lose data, and the writer keeps up with a fleet's few hundred messages per second.
 
@@ -9,8 +9,9 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
-use crate::recording::FlightRecorder;
-use anyhow::Context as _;
+use rpf_record::FlightRecorder;
+
+use crate::RuntimeError;
 use rpf_mocap::PoseFrame;
 use rpf_station::summary::RecordedCounts;
 use rpf_station::{Action, Phase};
@@ -129,7 +130,7 @@ impl RecordTx {
 /// A running recorder: [`RecorderThread::finish`] waits for everything sent to be written.
 pub struct RecorderThread {
     tx: RecordTx,
-    thread: std::thread::JoinHandle<anyhow::Result<PathBuf>>,
+    thread: std::thread::JoinHandle<Result<PathBuf, RuntimeError>>,
 }
 
 impl RecorderThread {
@@ -144,28 +145,27 @@ impl RecorderThread {
         clock_origin: Duration,
         clock_speed: f64,
         clock: rpf_mocap::Clock,
-    ) -> anyhow::Result<Self> {
+    ) -> Result<Self, RuntimeError> {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+            std::fs::create_dir_all(dir)
+                .map_err(|source| RuntimeError::CreateDir { path: dir.to_path_buf(), source })?;
         }
         let mut metadata = BTreeMap::new();
         metadata.insert("rpf_version".to_owned(), env!("CARGO_PKG_VERSION").to_owned());
         let mut recorder =
-            FlightRecorder::create(path, fleet_text, fleet_origin, clock_origin, clock_speed, &metadata)
-                .with_context(|| format!("creating the recording {}", path.display()))?;
+            FlightRecorder::create(path, fleet_text, fleet_origin, clock_origin, clock_speed, &metadata)?;
         let (tx, mut rx) = mpsc::unbounded_channel::<(Duration, Record)>();
         let path = path.to_owned();
         let thread = std::thread::Builder::new()
             .name("recorder".into())
             .spawn(move || {
                 while let Some((log, record)) = rx.blocking_recv() {
-                    write(&mut recorder, &names, log, record)
-                        .with_context(|| format!("writing the recording {}", path.display()))?;
+                    write(&mut recorder, &names, log, record)?;
                 }
-                recorder.finish().with_context(|| format!("finishing the recording {}", path.display()))?;
+                recorder.finish()?;
                 Ok(path)
             })
-            .context("starting the recorder thread")?;
+            .map_err(RuntimeError::RecorderThread)?;
         Ok(Self { tx: RecordTx { tx, clock, sent: Arc::default() }, thread })
     }
 
@@ -186,13 +186,18 @@ impl RecorderThread {
     }
 
     /// Closes the channel (every sender must be dropped) and waits for the file.
-    pub fn finish(self) -> anyhow::Result<PathBuf> {
+    pub fn finish(self) -> Result<PathBuf, RuntimeError> {
         drop(self.tx);
-        self.thread.join().map_err(|_| anyhow::anyhow!("the recorder thread panicked"))?
+        self.thread.join().map_err(|_| RuntimeError::RecorderPanicked)?
     }
 }
 
-fn write(r: &mut FlightRecorder, names: &[String], log: Duration, record: Record) -> anyhow::Result<()> {
+fn write(
+    r: &mut FlightRecorder,
+    names: &[String],
+    log: Duration,
+    record: Record,
+) -> Result<(), rpf_record::RecordError> {
     let name = |i: usize| names.get(i).map_or("?", String::as_str);
     match record {
         Record::Datagram { received, bytes } => r.record_datagram(received, &bytes)?,

@@ -12,9 +12,9 @@ use rpf_link::client::{DroneLink, Timeouts};
 use rpf_mocap::{ClientConfig, LiveClient, Mode};
 use rpf_sim::dryrun::{DroneSpec, WorldSpec};
 pub use rpf_sim::dryrun::{DryRunClock, Faults, MAX_CLOCK_STEP_S, MAX_SPEED, REAL_TIME_SLACK_S, World};
-use rpf_station::{Drone, Fleet, RigidBody};
+use rpf_station::Fleet;
 
-use super::drone::Connector;
+use rpf_runtime::drone::Connector;
 
 /// The fastest `--speed` that flies `fleet` as in real time: its `pose_stale_s` of
 /// simulated time must stay above a few of the machine's timer ticks
@@ -29,14 +29,9 @@ pub fn check_speed(fleet: &Fleet, speed: f64) -> Result<(), String> {
     rpf_sim::dryrun::check_speed(fleet.safety.pose_stale_s, speed)
 }
 
-/// A drone's body in the simulated Motive: its rigid body id and name from the fleet file.
-pub fn body_of(index: usize, drone: &Drone) -> (i32, String) {
-    let fallback = i32::try_from(index + 1).unwrap_or(i32::MAX);
-    match &drone.rigid_body {
-        RigidBody::Name(name) => (fallback, name.clone()),
-        RigidBody::Id(id) => (*id, drone.name.clone()),
-    }
-}
+/// A drone's body in the simulated Motive: its rigid body id and name from the fleet file
+/// (the runtime's, which names the recording's bodies the same way).
+pub use rpf_runtime::body_of;
 
 /// The simulated world of `fleet`: its enabled drones, their radios and Motive's rate. The
 /// drones over UDP share one more simulated radio, standing in for the network: the dry
@@ -71,7 +66,7 @@ pub fn world_spec(fleet: &Fleet) -> WorldSpec {
 ///
 /// With `speed` above 1 the world runs that many times faster than real time: the drones'
 /// firmware, their radios' airtime, the simulated Motive's frames and the faults' times
-/// (the station's clock must be sped up to match: [`super::Options::speed`]), so the
+/// (the station's clock must be sped up to match: [`rpf_runtime::Options::speed`]), so the
 /// flight is the real-time one, only sooner over ([`max_speed`] bounds it).
 pub async fn start(
     fleet: &Fleet,
