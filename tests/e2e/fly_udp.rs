@@ -40,7 +40,7 @@ fn serve(dir: &Path) -> Served {
 }
 
 /// The default fleet positioned on board: `[mocap]` holds only `source = "onboard"`.
-fn onboard_fleet() -> String {
+pub(crate) fn onboard_fleet() -> String {
     let text = default_fleet();
     let start = text.find("[mocap]").unwrap();
     let end = start + text[start..].find("\n# ---").unwrap();

@@ -9,12 +9,8 @@ use crate::station::{Running, drone, every_drone_home, sim_of, summary};
 
 /// The default fleet with `[mocap]` holding only `source = "onboard"`, written to `dir`.
 fn onboard_fleet(dir: &Path) -> PathBuf {
-    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/fleet.toml")).unwrap();
-    let start = text.find("[mocap]").unwrap();
-    let end = start + text[start..].find("\n# ---").unwrap();
-    let text = format!("{}[mocap]\nsource = \"onboard\"\n{}", &text[..start], &text[end..]);
     let path = dir.join("onboard.toml");
-    std::fs::write(&path, text).unwrap();
+    std::fs::write(&path, crate::fly_udp::onboard_fleet()).unwrap();
     path
 }
 

@@ -79,7 +79,9 @@ pub(crate) fn run_episode(
     let layout = scenario.layout(rand::Rng::random(&mut rng))?;
     let mut env = TrainEnv::new(&layout, scenario.dt, kind, config.reward(), config.steps);
     let n = env.len();
-    let mut buffers: Vec<Vec<Transition>> = (0..n).map(|_| Vec::with_capacity(config.update_every)).collect();
+    // A buffer holds at most `update_every` transitions, and never more than an episode's.
+    let window = config.update_every.min(config.steps);
+    let mut buffers: Vec<Vec<Transition>> = (0..n).map(|_| Vec::with_capacity(window)).collect();
     let mut tally = Tally::new(n);
     let mut log_std = learner.log_std()?;
     for t in 1..=config.steps {
