@@ -11,9 +11,10 @@ use anyhow::Context;
 use rpf_mocap::natnet::Version;
 use rpf_mocap::{
     ClientConfig, DEFAULT_COMMAND_PORT, DEFAULT_DATA_PORT, DEFAULT_MULTICAST_GROUP, Event, LiveClient, Mode,
-    PoseFrame, Recorder, UpAxis,
+    PoseFrame, UpAxis,
 };
-use rpf_sim::motive::{FixedScene, Impairments, MotiveConfig, Occlusion, SceneBody, SimMotive};
+use rpf_record::Recorder;
+use rpf_sim::motive::{FixedScene, Impairments, MotiveConfig, SceneBody, SimMotive, spec};
 
 use crate::UsageError;
 
@@ -282,78 +283,36 @@ async fn record(args: &RecordArgs) -> anyhow::Result<ExitCode> {
     metadata.insert("server".to_string(), config.session.server.to_string());
     metadata.insert("mode".to_string(), args.connect.mode.clone());
     metadata.insert("up_axis_of_stream".to_string(), args.connect.up.clone());
-    let mut recorder =
+    let recorder =
         Recorder::create(&args.out, &metadata).with_context(|| format!("creating {}", args.out.display()))?;
     // Open without waiting, so SERVERINFO and MODELDEF are recorded too: a replay needs them.
     let mut client = LiveClient::open(config).await?;
-    let mut frames = 0;
-    let mut failed = None;
-    while args.count.is_none_or(|n| frames < n) {
-        let mut taken = Vec::new();
-        let mut tap = |t, d: &[u8]| taken.push((t, d.to_vec()));
-        let event = tokio::select! {
-            e = tokio::time::timeout(wait, client.next_event_tapped(&mut tap)) => e,
-            _ = tokio::signal::ctrl_c() => break,
-        };
-        for (t, d) in taken {
-            recorder.record_datagram(t, &d).context("recording")?;
-        }
-        match event {
-            Ok(Ok(Event::Frame(f))) => {
-                frames += 1;
-                recorder.record_frame(&f).context("recording")?;
-            }
-            Ok(Ok(Event::Connected(_))) => eprintln!("{}", describe_server(&client)),
-            Ok(Ok(Event::Models(_))) => eprintln!("{}", describe_bodies(&client)),
-            Ok(Ok(_)) => {}
-            Ok(Err(e)) => {
-                failed = Some(anyhow::Error::new(e));
-                break;
-            }
-            Err(_) => {
-                failed = Some(anyhow::anyhow!("no data from {} for {wait:?}", args.connect.server));
-                break;
-            }
-        }
-    }
-    // Finish the file even after a failure: what was received stays readable and indexed.
-    recorder.finish().with_context(|| format!("finishing {}", args.out.display()))?;
+    let stop = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    let print = |event: &Event, client: &LiveClient| match event {
+        Event::Connected(_) => eprintln!("{}", describe_server(client)),
+        Event::Models(_) => eprintln!("{}", describe_bodies(client)),
+        _ => {}
+    };
+    let (_, failed) = rpf_record::record_live(&mut client, recorder, args.count, wait, stop, print)
+        .await
+        .with_context(|| format!("finishing {}", args.out.display()))?;
     eprintln!("{}; wrote {}", summary(&client), args.out.display());
     match failed {
-        Some(e) => Err(e),
+        Some(rpf_record::LiveRecordError::Silent { wait }) => {
+            Err(anyhow::anyhow!("no data from {} for {wait:?}", args.connect.server))
+        }
+        Some(e) => Err(e.into()),
         None => Ok(ExitCode::SUCCESS),
     }
-}
-
-fn parse_body(spec: &str, id: i32) -> Result<SceneBody, UsageError> {
-    let bad = || UsageError(format!("--body {spec}: expected NAME=X,Y,Z (metres)"));
-    let (name, xyz) = spec.split_once('=').ok_or_else(bad)?;
-    let v: Vec<f32> =
-        xyz.split(',').map(|c| c.trim().parse()).collect::<Result<_, _>>().map_err(|_| bad())?;
-    let [x, y, z] = v[..] else { return Err(bad()) };
-    if name.is_empty() || ![x, y, z].iter().all(|c| c.is_finite()) {
-        return Err(bad());
-    }
-    Ok(SceneBody::at(id, name, [x, y, z]))
-}
-
-fn parse_occlusion(spec: &str, bodies: &[SceneBody]) -> Result<Occlusion, UsageError> {
-    let bad = |why: &str| UsageError(format!("--occlude {spec}: {why}"));
-    let (name, window) = spec.split_once('=').ok_or_else(|| bad("expected NAME=FROM-UNTIL"))?;
-    let body = bodies.iter().find(|b| b.name == name).ok_or_else(|| bad("no --body of that name"))?;
-    let (from, until) = window.split_once('-').ok_or_else(|| bad("expected FROM-UNTIL in seconds"))?;
-    let secs = |s: &str| crate::bounds::seconds().check(s).ok().map(Duration::from_secs_f64);
-    let (Some(from), Some(until)) = (secs(from), secs(until)) else {
-        return Err(bad("FROM and UNTIL must be seconds from 0 to a day (86400)"));
-    };
-    Ok(Occlusion { id: body.id, from, until })
 }
 
 async fn serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
     let version = if args.natnet == "3.0" { Version::new(3, 0, 0, 0) } else { Version::V4_1 };
     let mut bodies = Vec::new();
-    for (i, spec) in args.bodies.iter().enumerate() {
-        bodies.push(parse_body(spec, i as i32 + 1)?);
+    for (i, body) in args.bodies.iter().enumerate() {
+        bodies.push(spec::body(body, i as i32 + 1).map_err(|e| UsageError(e.to_string()))?);
     }
     if let Some(path) = &args.fleet {
         let fleet = rpf_station::Fleet::load(path).map_err(|e| UsageError(e.to_string()))?;
@@ -365,8 +324,11 @@ async fn serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
     if bodies.is_empty() {
         bodies.push(SceneBody::at(1, "cf1", [0.0, 0.0, 0.0]));
     }
-    let occlusions =
-        args.occlusions.iter().map(|o| parse_occlusion(o, &bodies)).collect::<Result<Vec<_>, _>>()?;
+    let occlusions = args
+        .occlusions
+        .iter()
+        .map(|o| spec::occlusion(o, &bodies).map_err(|e| UsageError(e.to_string())))
+        .collect::<Result<Vec<_>, _>>()?;
     let mut config = MotiveConfig::new(version, args.rate, mode(&args.mode));
     config.data_port = args.data_port;
     config.multicast_group = args.group;

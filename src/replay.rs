@@ -9,11 +9,9 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context as _;
-use rpf::recording::{FlightRecord, RecordedSetpoint, compare_setpoints};
+use rpf::recording::{FlightRecord, compare_setpoints};
 use rpf::runtime::Poses;
 use rpf_mocap::Recording;
-use rpf_planner::{PolicySource, Shipped};
-use rpf_station::{Action, Fleet};
 
 use crate::station_run::{self, RunArgs};
 use crate::{UsageError, bounds};
@@ -89,7 +87,8 @@ fn replay(
 ) -> anyhow::Result<ExitCode> {
     let mut fleet = station_run::load_fleet(fleet_path)?;
     if let Some(base) = policy_base
-        && let Some(note) = rebase_policy(&mut fleet.planner.policy, fleet_path, &base)
+        && let Some(note) =
+            rpf_station::stored_fleet::rebase_policy(&mut fleet.planner.policy, fleet_path, &base)
     {
         eprintln!("note: {note}");
     }
@@ -105,9 +104,9 @@ fn replay(
     }
     let up = rpf::runtime::up_axis(&fleet);
     let recording = match ext {
-        "mcap" => Recording::from_mcap(path, up),
-        "pcap" | "pcapng" => Recording::from_capture(path, up),
-        "csv" => Recording::from_motive_csv(path, up),
+        "mcap" => rpf::recording::read_mocap(path, up).map_err(|e| e.to_string()),
+        "pcap" | "pcapng" => Recording::from_capture(path, up).map_err(|e| e.to_string()),
+        "csv" => Recording::from_motive_csv(path, up).map_err(|e| e.to_string()),
         _ => {
             return Err(UsageError(format!(
                 "{}: not a recording rpf reads (.mcap, .pcap, .pcapng or .csv)",
@@ -130,34 +129,24 @@ fn replay(
         None => (None, Vec::new(), 1.0),
     };
     let frames: std::collections::VecDeque<_> = recording.collect();
-    let ticks = timeline(path, &frames, origin, ticks, recorded_speed, fleet.safety.land_timeout_s)?;
+    let kept =
+        rpf::runtime::replay_ticks(&frames, origin, ticks, recorded_speed, fleet.safety.land_timeout_s)
+            .map_err(|e| UsageError(format!("{}: {e}", path.display())))?;
+    if kept.dropped > 0 {
+        eprintln!(
+            "warning: {}: {} recorded ticks after t = {:.1} s, long after the last mocap frame at {:.1} s, are not replayed",
+            path.display(),
+            kept.dropped,
+            kept.limit_s,
+            kept.last_frame_s
+        );
+    }
+    let ticks = kept.ticks;
     let poses = Poses::Replay { frames, origin, ticks, speed: args.speed, recorded_speed };
-    let runtime = station_run::runtime()?;
-    let outcome = runtime.block_on(async {
-        let signals = station_run::signals();
-        match args.radio {
-            RadioKind::Sim => {
-                // Simulated drones take the setpoints; Motive is the recording, so the
-                // world's own simulated Motive is not used.
-                let faults = rpf::dryrun::Faults::default();
-                let clock = rpf::dryrun::DryRunClock::system();
-                let (world, connectors, _client) = rpf::dryrun::start(&fleet, &faults, 1.0, &clock).await?;
-                let outcome = rpf::runtime::run(options, planning, poses, connectors, vec![], signals).await;
-                drop(world);
-                Ok::<_, anyhow::Error>(outcome?)
-            }
-            RadioKind::Real => {
-                let cache =
-                    rpf_link::radio::FileTocCache::new(".rpf/toc").context("the TOC cache .rpf/toc")?;
-                let context = std::sync::Arc::new(crazyflie_lib::crazyflie_link::LinkContext::new());
-                let connectors = crate::fly::radio_connectors(&fleet, &cache, &context);
-                Ok(rpf::runtime::run(options, planning, poses, connectors, vec![], signals).await?)
-            }
-        }
-    })?;
+    let outcome = fly(args.radio, &fleet, options, planning, poses)?;
     let mut code = args.run.report(&outcome)?;
     if let Some(record) = record.filter(|r| !r.setpoints.is_empty()) {
-        let replayed = replayed_setpoints(&fleet, &outcome.setpoints);
+        let replayed = outcome.replayed_setpoints(&fleet);
         let tolerance = 0.5 / fleet.planner.rate_hz;
         let comparison = compare_setpoints(&record.setpoints, &replayed, tolerance);
         println!("setpoints: {comparison}");
@@ -171,154 +160,36 @@ fn replay(
     Ok(code)
 }
 
-/// A stored fleet that names a policy file names it relative to the original fleet file, but
-/// was resolved against the temporary copy at `copy`: move it back under `base`, the
-/// original's folder. A fleet that names none flies the shipped policy, as it did when
-/// recorded. Recordings made before the policies were built in name `models/rpf.onnx` (the
-/// default fleet's key): when that file is not there, the shipped policy of the same name
-/// replays them, and the returned note says so.
-fn rebase_policy(policy: &mut PolicySource, copy: &Path, base: &Path) -> Option<String> {
-    let PolicySource::File(path) = policy else { return None };
-    let rel = path.strip_prefix(copy.parent().unwrap_or(Path::new(""))).ok()?.to_path_buf();
-    let rebased = base.join(&rel);
-    let shipped = Shipped::ALL.into_iter().find(|s| rel == Path::new("models").join(s.file_name()));
-    match shipped {
-        Some(s) if !rebased.is_file() => {
-            *policy = PolicySource::Shipped(s);
-            Some(format!(
-                "the recording's fleet names {}, which is not here; replaying with {s}",
-                rebased.display()
-            ))
+/// Flies the replay: its setpoints go to simulated drones, or to the fleet's real ones
+/// kept disarmed.
+fn fly(
+    radio: RadioKind,
+    fleet: &rpf_station::Fleet,
+    options: rpf::runtime::Options,
+    planning: rpf_station::Planning,
+    poses: Poses,
+) -> anyhow::Result<rpf::runtime::Outcome> {
+    let runtime = station_run::runtime()?;
+    runtime.block_on(async {
+        let signals = station_run::signals();
+        match radio {
+            RadioKind::Sim => {
+                // Simulated drones take the setpoints; Motive is the recording, so the
+                // world's own simulated Motive is not used.
+                let faults = rpf::dryrun::Faults::default();
+                let clock = rpf::dryrun::DryRunClock::system();
+                let (world, connectors, _client) = rpf::dryrun::start(fleet, &faults, 1.0, &clock).await?;
+                let outcome = rpf::runtime::run(options, planning, poses, connectors, vec![], signals).await;
+                drop(world);
+                Ok::<_, anyhow::Error>(outcome?)
+            }
+            RadioKind::Real => {
+                let cache =
+                    rpf_link::radio::FileTocCache::new(".rpf/toc").context("the TOC cache .rpf/toc")?;
+                let context = std::sync::Arc::new(crazyflie_lib::crazyflie_link::LinkContext::new());
+                let connectors = crate::fly::radio_connectors(fleet, &cache, &context);
+                Ok(rpf::runtime::run(options, planning, poses, connectors, vec![], signals).await?)
+            }
         }
-        _ => {
-            *path = rebased;
-            None
-        }
-    }
-}
-
-/// How long after a recording's last mocap frame, beyond `land_timeout_s`, its recorded
-/// ticks are still followed, s. When the frames end the replay lands every drone itself and
-/// is over within `land_timeout_s` (docs/failsafes.md, Ctrl-C); a recorded tick much later
-/// would only be waited for. A minute covers the ticks a station records after Motive went
-/// quiet (drones holding, then landing, as their poses go stale and lost).
-const TICKS_AFTER_LAST_FRAME_S: f64 = 60.0;
-
-/// Checks the recording's timeline before anything waits on it: the frames span at most a
-/// day (a corrupt receive time would otherwise be slept towards), and recorded ticks past
-/// the last frame by more than `land_timeout_s` + [`TICKS_AFTER_LAST_FRAME_S`] are dropped
-/// with a warning. The ticks themselves were range-checked when the file was read.
-fn timeline(
-    path: &Path,
-    frames: &std::collections::VecDeque<rpf_mocap::PoseFrame>,
-    origin: Option<std::time::Duration>,
-    mut ticks: Vec<f64>,
-    recorded_speed: f64,
-    land_timeout_s: f64,
-) -> anyhow::Result<Vec<f64>> {
-    let received = || frames.iter().map(|f| f.received);
-    let (Some(first), Some(last)) = (received().min(), received().max()) else { return Ok(ticks) };
-    let span = last.saturating_sub(first).as_secs_f64();
-    if span > rpf_station::duration::MAX_SECONDS {
-        return Err(UsageError(format!(
-            "{}: its mocap frames span {span:.0} s, more than a day ({} s): a corrupt receive time?",
-            path.display(),
-            rpf_station::duration::MAX_SECONDS
-        ))
-        .into());
-    }
-    let origin = origin.unwrap_or(first);
-    let end = last.saturating_sub(origin).as_secs_f64() * recorded_speed;
-    let limit = end + land_timeout_s.max(0.0) + TICKS_AFTER_LAST_FRAME_S;
-    let before = ticks.len();
-    ticks.retain(|&t| t <= limit);
-    if ticks.len() < before {
-        eprintln!(
-            "warning: {}: {} recorded ticks after t = {limit:.1} s, long after the last mocap frame at {end:.1} s, are not replayed",
-            path.display(),
-            before - ticks.len()
-        );
-    }
-    Ok(ticks)
-}
-
-fn replayed_setpoints(fleet: &Fleet, setpoints: &[(f64, usize, Action)]) -> Vec<RecordedSetpoint> {
-    setpoints
-        .iter()
-        .filter_map(|(t, i, action)| {
-            let s = action.setpoint()?;
-            Some(RecordedSetpoint {
-                t: *t,
-                drone: *i,
-                name: fleet.drones[*i].name.clone(),
-                hold: matches!(action, Action::Hold(..)),
-                position: [s.position.x, s.position.y, s.position.z],
-                yaw: s.yaw,
-            })
-        })
-        .collect()
-}
-
-#[cfg(test)]
-mod tests {
-    use std::collections::VecDeque;
-    use std::time::Duration;
-
-    use rpf_mocap::PoseFrame;
-
-    use super::*;
-
-    fn frames(received_s: &[u64]) -> VecDeque<PoseFrame> {
-        let frame = |&s: &u64| PoseFrame {
-            frame_number: 0,
-            timestamp: 0.0,
-            mid_exposure: None,
-            server_latency: None,
-            received: Duration::from_secs(s),
-            models_changed: false,
-            bodies: Vec::new(),
-        };
-        received_s.iter().map(frame).collect()
-    }
-
-    #[test]
-    fn a_recorded_fleet_keeps_the_shipped_policy_and_rebases_a_named_file() {
-        let copy = Path::new("/tmp/xyz/fleet.toml");
-        let lab = tempfile::tempdir().unwrap();
-        let base = lab.path();
-        let mut shipped = PolicySource::Shipped(Shipped::Rpf);
-        assert_eq!(rebase_policy(&mut shipped, copy, base), None);
-        assert_eq!(shipped, PolicySource::Shipped(Shipped::Rpf));
-        // A file the fleet named, next to the original fleet file.
-        std::fs::create_dir_all(base.join("models")).unwrap();
-        std::fs::write(base.join("models/rpf.onnx"), b"").unwrap();
-        let mut named = PolicySource::File("/tmp/xyz/models/rpf.onnx".into());
-        assert_eq!(rebase_policy(&mut named, copy, base), None);
-        assert_eq!(named, PolicySource::File(base.join("models/rpf.onnx")));
-        let mut own = PolicySource::File("/tmp/xyz/mine.onnx".into());
-        assert_eq!(rebase_policy(&mut own, copy, base), None);
-        assert_eq!(own, PolicySource::File(base.join("mine.onnx")));
-        // An older recording replayed away from the repository: the old default, built in now.
-        let mut old = PolicySource::File("/tmp/xyz/models/ppo.onnx".into());
-        let note = rebase_policy(&mut old, copy, base).unwrap();
-        assert_eq!(old, PolicySource::Shipped(Shipped::Ppo));
-        assert!(note.contains("models/ppo.onnx") && note.contains("the shipped policy ppo.onnx"), "{note}");
-        // An absolute path elsewhere stays.
-        let mut absolute = PolicySource::File("/opt/policies/p.onnx".into());
-        assert_eq!(rebase_policy(&mut absolute, copy, base), None);
-        assert_eq!(absolute, PolicySource::File("/opt/policies/p.onnx".into()));
-    }
-
-    #[test]
-    fn regression_16_ticks_long_after_the_last_frame_are_dropped_and_a_span_beyond_a_day_refused() {
-        let path = Path::new("r.mcap");
-        let origin = Some(Duration::from_secs(100));
-        // Frames from 100 to 120 s: station time 0 to 20 s; with land_timeout_s 10, ticks up
-        // to 90 s are kept.
-        let kept =
-            timeline(path, &frames(&[100, 110, 120]), origin, vec![0.1, 20.0, 89.0, 91.0, 8e4], 1.0, 10.0);
-        assert_eq!(kept.unwrap(), [0.1, 20.0, 89.0]);
-        let err = timeline(path, &frames(&[100, 100 + 86_401]), origin, vec![], 1.0, 10.0).unwrap_err();
-        assert!(err.to_string().contains("r.mcap: its mocap frames span 86401 s, more than a day"), "{err}");
-    }
+    })
 }

@@ -13,13 +13,12 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::Context as _;
-use nalgebra::Vector3;
 use rpf::dryrun::{Faults, body_of};
 use rpf::runtime::Poses;
 use rpf_mocap::natnet::Version;
-use rpf_sim::crazyflie::firmware::SimFirmware;
-use rpf_sim::crazyflie::{CrazyflieConfig, SimCrazyflie};
-use rpf_sim::motive::{FnScene, MotiveConfig, SceneBody, SimMotive};
+use rpf_sim::dryrun::fault_spec::{self, FaultSpecError, FaultSpecs};
+use rpf_sim::motive::{MotiveConfig, SimMotive};
+use rpf_sim::served::{self, ServedDrone};
 use rpf_sim::udp::{self, DEFAULT_BASE_PORT};
 use rpf_station::Fleet;
 
@@ -158,90 +157,30 @@ pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
     runtime.block_on(serve(args, &fleet))
 }
 
+// The fault specs' times and the flags' own bounds share one ceiling.
+const _: () = assert!(rpf_sim::range::MAX_SECONDS == bounds::MAX_SECONDS);
+
 impl SimArgs {
+    /// The fault flags as the dry run's schedule, each drone they name one of the fleet's.
     fn faults(&self, fleet: &Fleet) -> anyhow::Result<Faults> {
-        let probability = |flag: &str, p: f64| {
-            if (0.0..=1.0).contains(&p) {
-                Ok(p)
-            } else {
-                Err(UsageError(format!("{flag} {p}: a probability is between 0 and 1")))
-            }
+        let specs = FaultSpecs {
+            mocap_loss: self.mocap_loss,
+            radio_loss: self.radio_loss,
+            occlude: &self.occlude,
+            kill_link: &self.kill_link,
+            gust: &self.gust,
+            estimate_bias: &self.estimate_bias,
+            battery_charge: &self.battery_charge,
+            battery_life: &self.battery_life,
+            no_telemetry: &self.no_telemetry,
+            no_poses: &self.no_poses,
+            tumbled: &self.tumbled,
+            locked: &self.locked,
         };
-        let mut faults = Faults {
-            mocap_loss: probability("--mocap-loss", self.mocap_loss)?,
-            radio_loss: probability("--radio-loss", self.radio_loss)?,
-            ..Faults::default()
-        };
-        for o in &self.occlude {
-            let (drone, span) = split("--occlude", o, "DRONE:T0-T1")?;
-            let (a, b) = span
-                .split_once('-')
-                .ok_or_else(|| UsageError(format!("--occlude {o}: expected DRONE:T0-T1, e.g. cf2:5-7")))?;
-            let (a, b) = (seconds("--occlude", o, a)?, seconds("--occlude", o, b)?);
-            if b <= a {
-                return Err(UsageError(format!("--occlude {o}: T1 must come after T0")).into());
-            }
-            faults.occlusions.push((drone, a, b));
-        }
-        for k in &self.kill_link {
-            let (drone, t) = split("--kill-link", k, "DRONE:T")?;
-            faults.kill_links.push((drone, seconds("--kill-link", k, &t)?));
-        }
-        for g in &self.gust {
-            let form = "DRONE:T:DX,DY, e.g. cf1:4:0.5,0";
-            let mut parts = g.splitn(3, ':');
-            let (Some(drone), Some(t), Some(d)) = (parts.next(), parts.next(), parts.next()) else {
-                return Err(UsageError(format!("--gust {g}: expected {form}")).into());
-            };
-            let t = seconds("--gust", g, t)?;
-            faults.gusts.push((drone.to_owned(), t, metres_xy("--gust", g, d, form)?));
-        }
-        for b in &self.estimate_bias {
-            let form = "DRONE:DX,DY, e.g. cf1:0.5,0";
-            let (drone, d) = split("--estimate-bias", b, form)?;
-            faults.estimate_bias.push((drone, metres_xy("--estimate-bias", b, &d, form)?));
-        }
-        for c in &self.battery_charge {
-            let (drone, v) = split("--battery-charge", c, "DRONE:CHARGE, e.g. cf1:0.3")?;
-            let charge = bounds::probability().check(&v).map_err(|why| {
-                UsageError(format!("--battery-charge {c}: {v:?} is not a charge from 0 to 1: {why}"))
-            })?;
-            faults.battery_charge.push((drone, charge));
-        }
-        faults.no_poses.clone_from(&self.no_poses);
-        faults.tumbled.clone_from(&self.tumbled);
-        faults.locked.clone_from(&self.locked);
-        for b in &self.battery_life {
-            let (drone, s) = split("--battery-life", b, "DRONE:S")?;
-            let life = seconds("--battery-life", b, &s)?;
-            if life <= 0.0 {
-                return Err(UsageError(format!("--battery-life {b}: a battery lasts more than 0 s")).into());
-            }
-            faults.battery_life.push((drone, life));
-        }
-        faults.no_telemetry.clone_from(&self.no_telemetry);
+        let faults = specs.faults().map_err(usage)?;
         let enabled = |name: &str| fleet.enabled().any(|d| d.name == name);
-        let named = faults
-            .occlusions
-            .iter()
-            .map(|(d, ..)| ("--occlude", d))
-            .chain(faults.kill_links.iter().map(|(d, _)| ("--kill-link", d)))
-            .chain(faults.gusts.iter().map(|(d, ..)| ("--gust", d)))
-            .chain(faults.battery_life.iter().map(|(d, _)| ("--battery-life", d)))
-            .chain(faults.no_telemetry.iter().map(|d| ("--no-telemetry", d)))
-            .chain(faults.no_poses.iter().map(|d| ("--no-poses", d)))
-            .chain(faults.estimate_bias.iter().map(|(d, _)| ("--estimate-bias", d)))
-            .chain(faults.battery_charge.iter().map(|(d, _)| ("--battery-charge", d)))
-            .chain(faults.tumbled.iter().map(|d| ("--tumbled", d)))
-            .chain(faults.locked.iter().map(|d| ("--locked", d)));
-        for (flag, drone) in named {
-            if !enabled(drone) {
-                return Err(UsageError(format!(
-                    "{flag}: no enabled drone named {drone:?} in {}",
-                    self.file.display()
-                ))
-                .into());
-            }
+        if let Some((flag, drone)) = faults.drones_named().find(|(_, d)| !enabled(d)) {
+            return Err(self.no_drone(flag, drone).into());
         }
         Ok(faults)
     }
@@ -251,46 +190,24 @@ impl SimArgs {
         self.panic_task
             .iter()
             .map(|p| {
-                let (drone, t) = split("--panic-task", p, "DRONE:T")?;
-                let t = seconds("--panic-task", p, &t)?;
-                let i = fleet.drones.iter().position(|d| d.enabled && d.name == drone).ok_or_else(|| {
-                    UsageError(format!(
-                        "--panic-task: no enabled drone named {drone:?} in {}",
-                        self.file.display()
-                    ))
-                })?;
+                let (drone, t) = fault_spec::panic_task(p).map_err(usage)?;
+                let i = fleet
+                    .drones
+                    .iter()
+                    .position(|d| d.enabled && d.name == drone)
+                    .ok_or_else(|| self.no_drone("--panic-task", &drone))?;
                 Ok((i, t))
             })
             .collect()
     }
-}
 
-fn split(flag: &str, value: &str, form: &str) -> Result<(String, String), UsageError> {
-    value
-        .split_once(':')
-        .map(|(d, rest)| (d.to_owned(), rest.to_owned()))
-        .ok_or_else(|| UsageError(format!("{flag} {value}: expected {form}")))
-}
-
-/// `DX,DY` in metres in a fault flag: two finite numbers, at most 100 m each.
-fn metres_xy(flag: &str, value: &str, d: &str, form: &str) -> Result<[f64; 2], UsageError> {
-    let parsed: Result<Vec<f64>, _> = d.split(',').map(|v| v.trim().parse::<f64>()).collect();
-    let parsed =
-        parsed.map_err(|_| UsageError(format!("{flag} {value}: {d:?} is not DX,DY in metres ({form})")))?;
-    let [dx, dy] = parsed[..] else {
-        return Err(UsageError(format!("{flag} {value}: expected {form}")));
-    };
-    if !(dx.abs() <= 100.0 && dy.abs() <= 100.0) {
-        return Err(UsageError(format!("{flag} {value}: DX,DY must be finite metres, at most 100 each")));
+    fn no_drone(&self, flag: &str, drone: &str) -> UsageError {
+        UsageError(format!("{flag}: no enabled drone named {drone:?} in {}", self.file.display()))
     }
-    Ok([dx, dy])
 }
 
-/// A time in a fault flag: finite, from 0 to a day (`bounds::MAX_SECONDS`).
-fn seconds(flag: &str, value: &str, s: &str) -> Result<f64, UsageError> {
-    bounds::seconds()
-        .check(s)
-        .map_err(|why| UsageError(format!("{flag} {value}: {s:?} is not a number of seconds: {why}")))
+fn usage(e: FaultSpecError) -> UsageError {
+    UsageError(e.to_string())
 }
 
 async fn serve(args: &SimArgs, fleet: &Fleet) -> anyhow::Result<ExitCode> {
@@ -298,17 +215,13 @@ async fn serve(args: &SimArgs, fleet: &Fleet) -> anyhow::Result<ExitCode> {
     if drones.is_empty() {
         return Err(UsageError(format!("{}: no enabled [[drone]] to serve", args.file.display())).into());
     }
-    let firmware: Vec<SimFirmware> = drones
+    let to_serve: Vec<ServedDrone> = drones
         .iter()
-        .map(|d| {
-            let at = Vector3::new(d.start.x, d.start.y, 0.0);
-            // Served drones position themselves too (a simulated deck), so a station may fly
-            // them on the simulated Motive's poses or on their own estimates (`source`).
-            let config = CrazyflieConfig { onboard_positioning: true, ..CrazyflieConfig::default() };
-            SimFirmware::new(SimCrazyflie::new(config, at), d.uri.radio_id().unwrap_or(0))
-        })
+        .map(|d| ServedDrone { start: [d.start.x, d.start.y], radio_id: d.uri.radio_id().unwrap_or(0) })
         .collect();
-    let server = Arc::new(udp::serve(firmware, args.base_port).await.context("serving the drones over UDP")?);
+    let server = Arc::new(
+        served::serve_drones(&to_serve, args.base_port).await.context("serving the drones over UDP")?,
+    );
 
     let bodies: Vec<(i32, String)> = drones.iter().enumerate().map(|(i, d)| body_of(i, d)).collect();
     // A fleet that positions itself is served without a Motive: nothing streams NatNet.
@@ -343,15 +256,7 @@ async fn serve_motive(
     server: &Arc<udp::UdpServer>,
     bodies: &[(i32, String)],
 ) -> anyhow::Result<SimMotive> {
-    let scene_server = Arc::clone(server);
-    let scene_bodies = bodies.to_vec();
-    let scene = FnScene(move |_t: Duration, out: &mut Vec<SceneBody>| {
-        for (n, (id, name)) in scene_bodies.iter().enumerate() {
-            if let Some(p) = scene_server.with_drone(n, |f| f.drone().position()) {
-                out.push(SceneBody::at(*id, name.clone(), [p.x as f32, p.y as f32, p.z as f32]));
-            }
-        }
-    });
+    let scene = served::scene(Arc::clone(server), bodies.to_vec());
     let rate_hz = fleet.mocap.motive_rate_hz();
     let mut config = MotiveConfig::new(Version::V4_1, rate_hz, rpf::runtime::mode(fleet));
     config.data_port = fleet.mocap.data_port;

@@ -12,60 +12,12 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use rpf::runtime::{Options, Poses, StatusMode};
-use rpf_planner::Vec2;
-use rpf_station::{DroneUri, Fleet, RadioUri, RigidBody};
+use rpf_station::Fleet;
+use rpf_station::bench_fleet::{self, BenchFleetError};
+use rpf_station::percentiles::Percentiles;
 
 use crate::UsageError;
 use crate::station_run;
-
-/// `fleet` with its drones, radios and arena replaced by `n` drones on a ring, ten per radio.
-fn ring(fleet: &Fleet, n: usize) -> anyhow::Result<Fleet> {
-    let mut f = fleet.clone();
-    let template = f
-        .drones
-        .first()
-        .cloned()
-        .ok_or_else(|| UsageError("the fleet file has no [[drone]] to copy for the bench".into()))?;
-    let radio =
-        f.radios.first().cloned().ok_or_else(|| UsageError("the fleet file has no [[radio]]".into()))?;
-    let radius = (n as f64 * 0.6 / std::f64::consts::TAU).max(1.5);
-    let half = radius + 1.5;
-    f.arena.min = Vec2::new(-half, -half);
-    f.arena.max = Vec2::new(half, half);
-    f.arena.obstacles.clear();
-    f.radios = (0..n.div_ceil(10))
-        .map(|r| {
-            let mut radio = radio.clone();
-            radio.dongle = r as u8;
-            radio.channel = 10 * r as u8;
-            radio.pose_broadcast = false;
-            radio.pose_rate_hz = radio.pose_rate_hz.min(f.mocap.rate_hz);
-            radio
-        })
-        .collect();
-    f.drones = (0..n)
-        .map(|k| {
-            let a = std::f64::consts::TAU * k as f64 / n as f64;
-            let start = Vec2::new(radius * a.cos(), radius * a.sin());
-            let name = format!("cf{k}");
-            let r = k / 10;
-            let uri: RadioUri = format!("radio://{r}/{}/2M/E7E7E7E7{:02X}", 10 * r, k % 256)
-                .parse()
-                .map_err(|e| anyhow::anyhow!("bench URI: {e}"))?;
-            Ok(rpf_station::Drone {
-                name: name.clone(),
-                rigid_body: RigidBody::Name(name),
-                uri: DroneUri::Radio(uri),
-                radio: Some(r),
-                start,
-                legs: vec![-start],
-                enabled: true,
-                ..template.clone()
-            })
-        })
-        .collect::<anyhow::Result<_>>()?;
-    Ok(f)
-}
 
 /// Runs the bench for each fleet size; prints one line per size.
 pub fn run(fleet: &Fleet, sizes: &[usize], seconds: f64) -> anyhow::Result<ExitCode> {
@@ -77,7 +29,12 @@ pub fn run(fleet: &Fleet, sizes: &[usize], seconds: f64) -> anyhow::Result<ExitC
         if n == 0 {
             return Err(UsageError("--bench-drones: a fleet needs at least one drone".into()).into());
         }
-        let fleet = ring(fleet, n)?;
+        let fleet = bench_fleet::ring(fleet, n).map_err(|e| match e {
+            BenchFleetError::NoDrone | BenchFleetError::NoRadio => {
+                anyhow::Error::new(UsageError(e.to_string()))
+            }
+            other => anyhow::Error::new(other),
+        })?;
         let planning = station_run::planning(&fleet)?;
         let probe = Arc::new(Mutex::new(Vec::with_capacity(n * 1000)));
         let options = Options {
@@ -114,18 +71,17 @@ pub fn run(fleet: &Fleet, sizes: &[usize], seconds: f64) -> anyhow::Result<ExitC
             drop(_keep);
             Ok::<_, anyhow::Error>(outcome.map(|_| ())?)
         })?;
-        let mut samples = std::mem::take(&mut *probe.lock().unwrap_or_else(|p| p.into_inner()));
-        if samples.is_empty() {
+        let samples = std::mem::take(&mut *probe.lock().unwrap_or_else(|p| p.into_inner()));
+        let Some(p) = Percentiles::of(samples) else {
             return Err(anyhow::anyhow!("{n} drones: no external pose was sent"));
-        }
-        samples.sort();
-        let at = |q: f64| samples[((samples.len() - 1) as f64 * q).round() as usize].as_secs_f64() * 1e6;
+        };
+        let us = |d: Duration| d.as_secs_f64() * 1e6;
         println!(
             "datagram → CRTP, {n} drones: p50 {:.0} µs, p99 {:.0} µs, max {:.0} µs over {} poses ({} s, {} Hz mocap, {} planner)",
-            at(0.5),
-            at(0.99),
-            at(1.0),
-            samples.len(),
+            us(p.p50),
+            us(p.p99),
+            us(p.max),
+            p.count,
             seconds,
             fleet.mocap.rate_hz,
             fleet.planner.method

@@ -1,14 +1,13 @@
 //! `rpf train`: PPO training with a progress bar, a JSON-lines log and a training-curve SVG.
 
-use std::io::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
-use plotters::prelude::*;
+use rpf_train::recent::Recent;
 use rpf_train::{
-    AfterArrival, Collision, ConfigError, CriticView, EpisodeLog, Event, Progress, TrainConfig, TrainMethod,
+    AfterArrival, Collision, ConfigError, CriticView, Event, Progress, TrainConfig, TrainMethod, log_file,
     train,
 };
 
@@ -167,9 +166,9 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("out/train-{}", args.method.name())));
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let log_path = out.join("train.jsonl");
-    let mut log_file = open_log(&log_path, args.resume.is_some())?;
+    let mut log = log_file::open(&log_path, args.resume.is_some())?;
     let val_path = out.join("validation.jsonl");
-    let mut val_file = open_log(&val_path, args.resume.is_some())?;
+    let mut val_log = log_file::open(&val_path, args.resume.is_some())?;
 
     let bar = ProgressBar::new(config.episodes as u64).with_style(
         ProgressStyle::with_template(
@@ -177,29 +176,22 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         )
         .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let mut window: Vec<EpisodeLog> = Vec::new();
+    let mut recent = Recent::default();
     let mut io_error = None;
     let outcome = train(&config, &out, args.resume.as_deref(), &mut |e| match e {
         Event::Episode(l) => {
             if bar.position() == 0 {
                 bar.set_position(l.episode as u64);
             }
-            window.push(l.clone());
-            if window.len() > 20 {
-                window.remove(0);
-            }
-            let n = window.len() as f32;
-            let ret = window.iter().map(|l| l.return_mean).sum::<f32>() / n;
-            let success = window.iter().filter(|l| l.success).count() as f32 / n;
-            let coll =
-                window.iter().map(|l| (l.collisions_robot + l.collisions_obstacle) as f32).sum::<f32>() / n;
+            let m = recent.push(l);
             bar.set_message(format!(
-                "return {ret:.1}, success {:.0} %, collisions {coll:.2} (last 20)",
-                success * 100.0
+                "return {:.1}, success {:.0} %, collisions {:.2} (last 20)",
+                m.return_mean,
+                m.success_rate * 100.0,
+                m.collisions
             ));
             bar.inc(1);
-            let line = serde_json::to_string(l).unwrap_or_default();
-            if let Err(err) = writeln!(log_file, "{line}") {
+            if let Err(err) = log_file::append(&mut log, l) {
                 io_error.get_or_insert(err);
             }
         }
@@ -215,8 +207,7 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
                 v.collisions,
                 if v.best { " (best so far: best.onnx)" } else { "" }
             ));
-            let line = serde_json::to_string(v).unwrap_or_default();
-            if let Err(err) = writeln!(val_file, "{line}") {
+            if let Err(err) = log_file::append(&mut val_log, v) {
                 io_error.get_or_insert(err);
             }
         }
@@ -226,9 +217,12 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
     if let Some(e) = io_error {
         return Err(anyhow::anyhow!(e).context(format!("writing {}", log_path.display())));
     }
-    let all = read_log(&log_path)?;
+    let all = log_file::read(&log_path)?;
     let svg = out.join("training.svg");
-    curve(&svg, &all, args.method.name()).map_err(|e| anyhow::anyhow!("writing {}: {e}", svg.display()))?;
+    rpf_train::curve::svg(&all, args.method.name())
+        .map_err(anyhow::Error::new)
+        .and_then(|text| std::fs::write(&svg, text).map_err(anyhow::Error::new))
+        .map_err(|e| anyhow::anyhow!("writing {}: {e}", svg.display()))?;
     if let Some(last) = outcome.log.last() {
         println!(
             "trained {} episodes in {:.0} s ({:.0} robot-steps/s in rollouts, {:.1} ms per update)",
@@ -249,78 +243,4 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         svg.display()
     );
     Ok(ExitCode::SUCCESS)
-}
-
-/// A JSON-lines log: appended to when resuming, so it holds the whole run, else new.
-fn open_log(path: &Path, resume: bool) -> anyhow::Result<std::fs::File> {
-    std::fs::OpenOptions::new()
-        .create(true)
-        .append(resume)
-        .write(true)
-        .truncate(!resume)
-        .open(path)
-        .with_context(|| format!("opening {}", path.display()))
-}
-
-fn read_log(path: &Path) -> anyhow::Result<Vec<EpisodeLog>> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    text.lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty())
-        .map(|(k, l)| serde_json::from_str(l).with_context(|| format!("{}:{}", path.display(), k + 1)))
-        .collect()
-}
-
-/// Return (moving average over 20 episodes) and success rate against episode.
-fn curve(
-    path: &Path,
-    log: &[EpisodeLog],
-    method: &str,
-) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
-    let avg = |f: &dyn Fn(&EpisodeLog) -> f64| -> Vec<(f64, f64)> {
-        (0..log.len())
-            .map(|i| {
-                let w = &log[i.saturating_sub(19)..=i];
-                (log[i].episode as f64, w.iter().map(f).sum::<f64>() / w.len() as f64)
-            })
-            .collect()
-    };
-    let ret = avg(&|l| f64::from(l.return_mean));
-    let success = avg(&|l| if l.success { 1.0 } else { 0.0 });
-    let x1 = log.last().map_or(1.0, |l| l.episode as f64 + 1.0);
-    let (lo, hi) =
-        ret.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (_, y)| (a.min(*y), b.max(*y)));
-    let (lo, hi) = if lo.is_finite() && hi > lo { (lo, hi) } else { (-1.0, 1.0) };
-    let root = SVGBackend::new(path, (900, 560)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let (top, bottom) = root.split_vertically(300);
-    let mut c = ChartBuilder::on(&top)
-        .caption(
-            format!("rpf train --method {method}: return per robot (mean of 20 episodes)"),
-            ("sans-serif", 15),
-        )
-        .margin(10)
-        .x_label_area_size(28)
-        .y_label_area_size(50)
-        .build_cartesian_2d(0.0..x1, lo..hi)?;
-    c.configure_mesh()
-        .y_desc("return")
-        .x_label_formatter(&|x| format!("{x:.0}"))
-        .y_label_formatter(&|y| format!("{y:.0}"))
-        .draw()?;
-    c.draw_series(LineSeries::new(ret, BLUE.stroke_width(2)))?;
-    let mut c = ChartBuilder::on(&bottom)
-        .caption("success rate (mean of 20 episodes)", ("sans-serif", 15))
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(50)
-        .build_cartesian_2d(0.0..x1, 0.0..1.0)?;
-    c.configure_mesh()
-        .x_desc("episode")
-        .y_desc("success")
-        .x_label_formatter(&|x| format!("{x:.0}"))
-        .draw()?;
-    c.draw_series(LineSeries::new(success, RED.stroke_width(2)))?;
-    root.present()?;
-    Ok(())
 }

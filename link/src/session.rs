@@ -8,10 +8,11 @@
 //!
 //! - **Hand-over.** After streamed setpoints, a high-level command must follow a
 //!   notify-setpoint-stop or the firmware ignores it and the setpoint watchdog locks the
-//!   drone (`docs/link.md`). The session inserts the notify-stop itself, or sends it when the
-//!   station hands control back ([`Session::hand_over`]); after a hand-over no setpoint goes
-//!   out until the next take-off, since one would take the commander back from the
-//!   high-level landing.
+//!   drone (`docs/link.md`). The session inserts the notify-stop itself (the station's
+//!   mission only asks to land), or sends it when the station hands control back without a
+//!   landing ([`Session::hand_over`], a bench run); after a landing or a hand-over no
+//!   setpoint goes out until the next take-off, since one would take the commander back
+//!   from the high-level landing.
 //! - **Keepalive.** With [`SessionConfig::keepalive`] set, an emergency-stop keepalive goes
 //!   out at that period from the first command on; once started the firmware stops the
 //!   drone if keepalives stop for 1 s, so a dead station grounds its drones.
@@ -142,12 +143,14 @@ impl Session {
         }
     }
 
-    /// The station asks for `command` at `now`. A setpoint after a hand-over (and before
-    /// the next take-off) is dropped: it sends nothing.
+    /// The station asks for `command` at `now`. A landing hands the commander over (see
+    /// [`Session::hand_over`]): a setpoint after it, and before the next take-off, is
+    /// dropped and sends nothing, since it would override the high-level landing.
     pub fn handle_command(&mut self, now: Duration, command: DroneCommand) {
         match command {
             DroneCommand::Setpoint(_) if self.handed_over => return,
             DroneCommand::TakeOff { .. } => self.handed_over = false,
+            DroneCommand::Land { .. } => self.handed_over = true,
             _ => {}
         }
         let high_level = matches!(
@@ -282,6 +285,9 @@ mod tests {
         assert_eq!(actions[2..], [SessionAction::NotifySetpointStop, SessionAction::Command(LAND)]);
         s.handle_command(ms(400), LAND);
         assert_eq!(drain(&mut s), [SessionAction::Command(LAND)]);
+        // A setpoint that was already on its way when the landing went out is dropped.
+        s.handle_command(ms(450), DroneCommand::Setpoint(HOLD));
+        assert!(drain(&mut s).is_empty(), "a setpoint after the landing would override it");
     }
 
     #[test]

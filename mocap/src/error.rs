@@ -56,15 +56,6 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
-    /// An MCAP file could not be written or read.
-    #[error("MCAP {what}: {source}")]
-    Mcap {
-        /// What was being done ("write message on /natnet/datagram", "read", …).
-        what: String,
-        /// The mcap crate's error.
-        #[source]
-        source: mcap::McapError,
-    },
     /// A pcap/pcapng capture could not be read.
     #[error("capture {path}: {reason}")]
     Capture {
@@ -73,8 +64,9 @@ pub enum Error {
         /// What is wrong with it.
         reason: String,
     },
-    /// A recording (MCAP, pcap or pcapng) holds a record or value that cannot be replayed:
-    /// a timestamp no capture can hold, a record the MCAP reader would panic on.
+    /// A capture (pcap or pcapng) holds a record or value that cannot be replayed: a
+    /// timestamp no capture can hold. (An MCAP record the mcap crate would panic on is
+    /// rpf-record's `RecordError::Malformed`, with the same text.)
     #[error("{path}: byte {offset}: {reason}")]
     Malformed {
         /// The file.

@@ -2,16 +2,17 @@
 //!
 //! Bytes become a [`PoseFrame`] here: Z-up, metres, each body named, each frame stamped with
 //! Motive's mid-exposure time and our receive time. Everything the station needs from motion
-//! capture comes through one trait, [`PoseSource`]:
+//! capture comes as these frames:
 //!
 //! | source | how |
 //! |---|---|
 //! | Motive in the lab | [`LiveClient::connect`] with a [`ClientConfig`] (multicast or unicast) |
 //! | simulated Motive | rpf-sim's `motive::SimMotive::spawn`, then a [`LiveClient`] as above: the same client code |
-//! | a recording | [`Replay`] of a [`Recording`] from our MCAP, a pcap/pcapng capture or a Motive CSV export |
+//! | a recording | a [`Recording`] from our MCAP (read by rpf-record's `read_mocap`), a pcap/pcapng capture or a Motive CSV export, which the station's replay plays on its recorded timeline (rpf-runtime) |
 //!
-//! and [`Recorder`] writes MCAP files (raw NatNet datagrams plus decoded poses) that the station
-//! can add its own channels to.
+//! The MCAP recording format (raw NatNet datagrams plus decoded poses, and the station's
+//! channels beside them) is rpf-record's: its `Recorder` writes the mocap channels and its
+//! `read_mocap` re-decodes them through [`Recording::from_datagrams`].
 //!
 //! # Layers
 //! - [`Session`] is the NatNet client as a sans-IO state machine (quinn-proto style): connect
@@ -22,7 +23,8 @@
 //!   an argument.
 //! - [`LiveClient`] drives a `Session` over tokio UDP sockets (the multicast group is joined on a
 //!   configured interface; ports are configurable, 1510/1511 by default).
-//! - [`Recording`] re-decodes recorded datagrams through a passive `Session`; [`Replay`] paces it.
+//! - [`Recording`] re-decodes recorded datagrams (of a capture, or handed over by rpf-record's
+//!   MCAP reader) through a passive `Session`.
 //!
 //! # What it does not do
 //! No skeletons, markers, force plates or devices (decoded by `natnet`, not turned into poses);
@@ -60,7 +62,6 @@ mod error;
 mod net;
 mod pose;
 mod ratelimit;
-mod record;
 mod replay;
 mod session;
 mod stats;
@@ -72,9 +73,6 @@ pub use net::{
 };
 pub use pose::{BodyPose, PoseFrame, UpAxis};
 pub use ratelimit::WarnLimiter;
-pub use record::{DATAGRAM_TOPIC, NATNET_ENCODING, POSES_TOPIC, Recorder, TRANSFORMS_TOPIC, WORLD_FRAME};
-pub use replay::{
-    AnySource, Pacing, PoseSource, Recording, Replay, UnsafeMcapRecord, find_unsafe_mcap_record,
-};
+pub use replay::Recording;
 pub use session::{Counters, DropReason, Event, Inbound, Mode, Session, SessionConfig, Transmit, Verdict};
 pub use stats::FrameStats;

@@ -1,11 +1,9 @@
-//! Replay sources: the real pcapng capture, a Motive CSV export, pacing. (Recording a
-//! simulated Motive to MCAP and replaying it: `sim/tests/motive_record.rs`.)
+//! Replay sources: the real pcapng capture, a Motive CSV export. (Recording a
+//! simulated Motive to MCAP and replaying it: rpf-record's `record/tests/motive_record.rs`.)
 
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 
-use rpf_mocap::{Pacing, PoseFrame, PoseSource, Recording, Replay, UpAxis};
-use tokio::time::{Instant, timeout};
+use rpf_mocap::{PoseFrame, Recording, UpAxis};
 
 fn capture() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/natnet-motive21/raw/traffic.pcapng")
@@ -58,47 +56,6 @@ fn cut_captures_give_a_prefix_and_never_panic() {
     }
 }
 
-#[tokio::test(start_paused = true)]
-async fn replay_paces_by_recorded_time_in_virtual_time() {
-    for speed in [1.0, 4.0] {
-        let rec = Recording::from_capture(&capture(), UpAxis::Y).unwrap();
-        let span = rec.duration();
-        let mut replay = Replay::new(rec, Pacing::Speed(speed)).unwrap();
-        let start = Instant::now();
-        let mut n = 0;
-        while let Some(_f) = replay.next_frame().await.unwrap() {
-            n += 1;
-        }
-        let took = start.elapsed().as_secs_f64();
-        assert_eq!(n, 518);
-        let expected = span.as_secs_f64() / speed;
-        assert!((took - expected).abs() < 0.01, "speed {speed}: {took} s, expected {expected} s");
-    }
-}
-
-#[tokio::test]
-async fn replay_at_speed_on_the_real_clock_and_as_fast_as_possible() {
-    let rec = Recording::from_capture(&capture(), UpAxis::Y).unwrap();
-    let span = rec.duration();
-    let mut replay = Replay::new(rec.clone(), Pacing::Speed(20.0)).unwrap();
-    let start = std::time::Instant::now();
-    let mut last = None;
-    while let Some(f) = timeout(Duration::from_secs(5), replay.next_frame()).await.unwrap().unwrap() {
-        last = Some(f.frame_number);
-    }
-    // Sleeps never end early, so a paced replay cannot be quicker than its schedule.
-    assert!(start.elapsed() >= span.div_f64(20.0), "{:?}", start.elapsed());
-    assert_eq!(last, Some(163_251));
-
-    let mut fast = Replay::new(rec, Pacing::AsFastAsPossible).unwrap();
-    let mut numbers = Vec::new();
-    while let Some(f) = fast.next_frame().await.unwrap() {
-        numbers.push(f.frame_number);
-    }
-    assert_eq!(numbers, (162_734..=163_251).collect::<Vec<_>>());
-    assert!(Replay::new(Recording::default(), Pacing::Speed(0.0)).is_err());
-}
-
 fn csv_fixture() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/motive-csv/take.csv")
 }
@@ -142,16 +99,4 @@ fn bad_motive_csv_names_the_line() {
     assert!(err.contains("Rotation Type XYZ"), "{err}");
     std::fs::write(&path, "Format Version,1.23\n").unwrap();
     assert!(Recording::from_motive_csv(&path, UpAxis::Y).is_err());
-}
-
-#[tokio::test]
-async fn any_source_plays_a_replay() {
-    let rec = Recording::from_capture(&capture(), UpAxis::Y).unwrap();
-    let mut source = rpf_mocap::AnySource::Replay(Replay::new(rec, Pacing::AsFastAsPossible).unwrap());
-    let mut n = 0;
-    while let Some(f) = source.next_frame().await.unwrap() {
-        assert_eq!(f.frame_number, 162_734 + n);
-        n += 1;
-    }
-    assert_eq!(n, 518);
 }

@@ -8,6 +8,8 @@
 //! that follows the arena's aspect) and the [`Layout`] (title as a caption or in a band of
 //! its own), because both outputs predate this crate and keep their shape.
 //!
+//! [`training_curve`] draws `rpf train`'s return and success rate against the episode.
+//!
 //! What this crate does not do: no file I/O (the SVG is returned as a string, the caller
 //! writes it), no axes other than metres, no colours per series beyond the palette.
 //!
@@ -32,6 +34,7 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+mod curve;
 mod view;
 
 use plotters::coord::Shift;
@@ -39,6 +42,7 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use rpf_planner::{Obstacle, Vec2};
 
+pub use curve::{CURVE_WINDOW, EpisodePoint, RETURN_COLOR, SUCCESS_COLOR, training_curve};
 pub use view::{fitted_view, square_view};
 
 /// A colour, 8 bits per channel.
@@ -161,6 +165,9 @@ pub enum PlotError {
     /// Plotters failed to draw an element.
     #[error("drawing the trajectories: {0}")]
     Draw(String),
+    /// Plotters failed to draw the training curve ([`training_curve`]).
+    #[error("drawing the training curve: {0}")]
+    Curve(String),
 }
 
 fn draw_err(e: impl std::fmt::Display) -> PlotError {

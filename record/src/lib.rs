@@ -1,16 +1,19 @@
 //! The flight recording: the station's channels in the MCAP file of a flight, and reading them
 //! back.
 //!
-//! A flight is one MCAP file. [`FlightRecorder`] wraps rpf-mocap's [`Recorder`], which writes
-//! the motion capture (the raw NatNet datagrams, the record of truth, and the decoded poses),
+//! This crate owns the MCAP recording format, both halves of it. A flight is one MCAP file.
+//! [`FlightRecorder`] wraps the [`Recorder`], which writes the motion capture (the raw NatNet
+//! datagrams, the record of truth, and the decoded poses; `rpf mocap record` uses it alone),
 //! and adds what the station decided and sent: the setpoints, the raw CRTP packets per drone,
 //! the planner's gains, the mission phases and the events, plus a metadata record with the
 //! fleet file and the station's clock origin, so a replay rebuilds the same fleet and runs
 //! it on the same clock. docs/recording.md lists every channel and key.
 //!
-//! [`FlightRecord::read`] reads the station's side back (`rpf_mocap::Recording::from_mcap`
-//! reads the mocap side of the same file); [`compare_setpoints`] pairs the recorded setpoints
-//! with those a replay produced and reports the largest difference.
+//! [`FlightRecord::read`] reads the station's side back and [`read_mocap`] the mocap side of
+//! the same file (re-decoded by rpf-mocap's passive session, the code the live client runs);
+//! both refuse, before the mcap crate reads them, the records it would panic on
+//! ([`find_unsafe_mcap_record`]). [`compare_setpoints`] pairs the recorded setpoints with those
+//! a replay produced and reports the largest difference.
 //!
 //! A crate of its own rather than part of `rpf-station` because it does I/O (it writes and
 //! reads files), and out of the binary because it defines a file format that the recorder,
@@ -20,6 +23,10 @@
 #![forbid(unsafe_code)]
 
 mod compare;
+mod guard;
+mod live;
+mod mocap_reader;
+mod mocap_writer;
 mod read;
 #[cfg(test)]
 mod tests;
@@ -30,13 +37,19 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use rpf_mocap::{PoseFrame, Recorder};
+use rpf_mocap::PoseFrame;
 use serde::Serialize;
 
 use rpf_station::Action;
 use rpf_station::HoldReason;
 
 pub use compare::{SetpointComparison, compare_setpoints};
+pub use guard::{UnsafeMcapRecord, find_unsafe_mcap_record};
+pub use live::{LiveRecordError, record_live};
+pub use mocap_reader::read_mocap;
+pub use mocap_writer::{
+    DATAGRAM_TOPIC, NATNET_ENCODING, POSES_TOPIC, Recorder, TRANSFORMS_TOPIC, WORLD_FRAME, WriteError,
+};
 pub use read::{FlightRecord, RecordedEvent, RecordedGains, RecordedPhase, RecordedSetpoint};
 
 /// Topic of the setpoints streamed to the drones (JSON, schema `rpf.station.Setpoint`).
@@ -106,9 +119,9 @@ pub enum RecordError {
         path: PathBuf,
         /// What was being written ("setpoint", "CRTP packet for cf2", …).
         what: String,
-        /// rpf-mocap's error, with the MCAP or OS error inside.
+        /// The [`Recorder`]'s error, with the MCAP or OS error inside.
         #[source]
-        source: rpf_mocap::Error,
+        source: WriteError,
     },
     /// The file could not be read.
     #[error("{}: {source}", path.display())]
@@ -126,6 +139,37 @@ pub enum RecordError {
         path: PathBuf,
         /// What is wrong with it.
         reason: String,
+    },
+    /// The mcap crate could not open the file for [`read_mocap`] (not an MCAP file, a bad
+    /// header). The text is that of rpf-mocap's `Error::Mcap` when the reader lived there.
+    #[error("MCAP open {}: {source}", path.display())]
+    Open {
+        /// The recording.
+        path: PathBuf,
+        /// The mcap crate's error.
+        #[source]
+        source: mcap::McapError,
+    },
+    /// The file holds a record the mcap crate would panic on ([`find_unsafe_mcap_record`]),
+    /// found by [`read_mocap`] before the crate reads it.
+    #[error("{}: byte {offset}: {reason}", path.display())]
+    Malformed {
+        /// The recording.
+        path: PathBuf,
+        /// Byte offset of the record in the file.
+        offset: usize,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// rpf-mocap could not set up the session that re-decodes the datagrams for
+    /// [`read_mocap`] (not expected: a passive session without a version cannot fail).
+    #[error("{source}")]
+    Mocap {
+        /// The recording.
+        path: PathBuf,
+        /// rpf-mocap's error.
+        #[source]
+        source: rpf_mocap::Error,
     },
     /// A message on a station topic is not the JSON its schema describes.
     #[error("{}: message {index} on {topic}: {source}", path.display())]
@@ -301,7 +345,7 @@ impl FlightRecorder {
         self.recorder.set_flush_interval(interval);
     }
 
-    fn error(&self, what: impl Into<String>) -> impl FnOnce(rpf_mocap::Error) -> RecordError {
+    fn error(&self, what: impl Into<String>) -> impl FnOnce(WriteError) -> RecordError {
         let (path, what) = (self.path.clone(), what.into());
         move |source| RecordError::Write { path, what, source }
     }
@@ -435,7 +479,7 @@ impl FlightRecorder {
         file.flush().map_err(|source| RecordError::Write {
             path: path.clone(),
             what: "finish".into(),
-            source: rpf_mocap::Error::File { path: path.clone(), source },
+            source: WriteError::File { path: path.clone(), source },
         })
     }
 }

@@ -218,7 +218,7 @@ impl FlightRecord {
             return Err(mcap_error("not an MCAP file (no MCAP magic at the start)".to_owned()));
         }
         // mcap 0.26 panics on some malformed records: refuse those before it reads them.
-        if let Some(bad) = rpf_mocap::find_unsafe_mcap_record(bytes) {
+        if let Some(bad) = super::find_unsafe_mcap_record(bytes) {
             return Err(mcap_error(bad.to_string()));
         }
         let records =

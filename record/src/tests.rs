@@ -5,7 +5,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use rpf_mocap::natnet::Version;
-use rpf_mocap::{Event, Mode, PoseFrame, Recorder, Recording, Session, SessionConfig, UpAxis};
+use rpf_mocap::{Event, Mode, PoseFrame, Session, SessionConfig, UpAxis};
 use rpf_sim::motive::{FixedScene, MotiveConfig, MotiveCore, SceneBody};
 
 use super::*;
@@ -141,8 +141,8 @@ fn a_flight_reads_back_and_its_poses_still_replay() {
     assert_eq!(got.setpoints.iter().filter(|s| s.hold).count(), 12);
     assert_eq!(got.crtp_packets, BTreeMap::from(NAMES.map(|n| (n.to_owned(), 20))));
 
-    // The mocap side of the same file replays through rpf-mocap, frame for frame.
-    let replayed: Vec<PoseFrame> = Recording::from_mcap(&path, UpAxis::Z).unwrap().collect();
+    // The mocap side of the same file replays through rpf-mocap's session, frame for frame.
+    let replayed: Vec<PoseFrame> = read_mocap(&path, UpAxis::Z).unwrap().collect();
     assert_eq!(replayed.len(), 200);
     assert_eq!(replayed, frames);
 

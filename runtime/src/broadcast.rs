@@ -23,10 +23,8 @@ impl RadioPoses {
 
     /// Adds drone `id`'s pose (the last byte of its address) to this frame's broadcast.
     pub fn push(&mut self, id: u8, f: &Forward) {
-        let p = f.position.cast::<f32>();
-        let q = f.orientation.cast::<f32>();
-        let q = q.quaternion();
-        self.frame.push(PackedPose { id, position_m: [p.x, p.y, p.z], quat_xyzw: [q.i, q.j, q.k, q.w] });
+        let (position_m, quat_xyzw) = rpf_station::hops::crtp_pose(f);
+        self.frame.push(PackedPose { id, position_m, quat_xyzw });
     }
 
     /// Hands this frame's poses to the radio task, replacing any it has not sent yet.

@@ -11,7 +11,7 @@ use std::future::Future;
 use std::pin::Pin;
 use std::time::Duration;
 
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use rpf_link::client::{PoseStream, TelemetryStream};
 use rpf_link::codec::{CrtpSetpoint, HighLevel, SupervisorCommand, Uplink};
 use rpf_link::session::{DroneCommand, Session, SessionAction, SessionConfig, SessionEvent};
@@ -32,9 +32,10 @@ const COMMAND_TIMEOUT: Duration = Duration::from_secs(5);
 pub type Connector =
     Box<dyn FnOnce() -> Pin<Box<dyn Future<Output = Result<DroneLink, ConnectError>> + Send>> + Send>;
 
-/// A pose for the drone's estimator, with the receive time (UNIX epoch) of the NatNet
+/// A pose for the drone's estimator as CRTP carries it (metres and `[x, y, z, w]`, `f32`:
+/// `rpf_station::hops::crtp_pose`), with the receive time (UNIX epoch) of the NatNet
 /// datagram it came in, for the latency probe.
-pub type PoseOut = (Vec3, UnitQuaternion<f64>, Duration);
+pub type PoseOut = ([f32; 3], [f32; 4], Duration);
 
 /// Datagram-to-CRTP latencies: for each external pose sent, the time from its NatNet
 /// datagram's arrival to crazyflie-lib taking the packet (`rpf sim --bench`).
@@ -345,12 +346,12 @@ impl Task {
     }
 
     /// Sends an external pose (unicast) and notes its latency for the probe.
-    async fn forward_pose(&self, link: &DroneLink, (p, q, received): PoseOut) {
-        let position = Vector3::new(p.x as f32, p.y as f32, p.z as f32);
-        let q32 = q.cast::<f32>();
-        let c = q32.quaternion();
-        self.record(&Uplink::ExternalPose { position_m: position.into(), quat_xyzw: [c.i, c.j, c.k, c.w] });
-        if let Err(e) = link.send_external_pose(position, q32).await {
+    async fn forward_pose(&self, link: &DroneLink, (position_m, quat_xyzw, received): PoseOut) {
+        self.record(&Uplink::ExternalPose { position_m, quat_xyzw });
+        let [x, y, z, w] = quat_xyzw;
+        // Unit already (the flight's quaternion, cast): renormalising would change its bits.
+        let q = UnitQuaternion::new_unchecked(Quaternion::new(w, x, y, z));
+        if let Err(e) = link.send_external_pose(Vector3::from(position_m), q).await {
             tracing::debug!("{e}");
         } else if let Some(probe) = &self.config.probe {
             let latency = rpf_mocap::now().saturating_sub(received);
@@ -408,8 +409,8 @@ impl Task {
             LinkCommand::Mission(MissionCommand::Takeoff { height, duration }) => {
                 drive(DroneCommand::TakeOff { height_m: height as f32, duration }).await?;
             }
-            LinkCommand::Mission(MissionCommand::NotifySetpointStop) => {
-                // Sent in bench mode too: it ends the setpoints, as in flight.
+            LinkCommand::Mission(MissionCommand::Land { .. }) if bench => {
+                // No landing on the bench, but the setpoints end as in flight.
                 session.hand_over();
                 self.send(link, session).await?;
             }

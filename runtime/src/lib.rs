@@ -16,20 +16,22 @@
 
 mod broadcast;
 pub mod drone;
+mod error;
 mod options;
-mod replay;
-use replay::ReplayClock;
+mod outcome;
+mod replay_ticks;
+mod timeline;
+use timeline::{Beat, Recorded, Timeline, Wall};
 pub mod output;
 pub mod record;
 
-use std::path::PathBuf;
 use std::time::Duration;
 
 use rpf_link::codec::CrtpSetpoint;
 use rpf_link::radio::PoseBroadcaster;
-use rpf_mocap::{Event, LiveClient, PoseFrame};
+use rpf_mocap::PoseFrame;
 use rpf_station::duration::{MAX_SECONDS, bounded};
-use rpf_station::summary::{FlightLog, Summary};
+use rpf_station::summary::FlightLog;
 use rpf_station::{Action, BodySample, Fleet, Flight, FlightEvent, LinkReport, Planning};
 use tokio::sync::mpsc;
 
@@ -37,8 +39,11 @@ use drone::{Connector, DroneConfig, DroneHandle};
 use output::Output;
 use record::{Record, RecordTx, RecorderThread};
 
+pub use error::RuntimeError;
 pub use options::{Options, Poses, Signal};
+pub use outcome::Outcome;
 pub use output::StatusMode;
+pub use replay_ticks::{ReplayTicks, SpanError, TICKS_AFTER_LAST_FRAME_S, replay_ticks};
 
 /// The up axis `[mocap]` says Motive streams, in rpf-mocap's terms.
 pub fn up_axis(fleet: &Fleet) -> rpf_mocap::UpAxis {
@@ -53,37 +58,6 @@ pub fn mode(fleet: &Fleet) -> rpf_mocap::Mode {
     match fleet.mocap.transmission {
         rpf_station::Transmission::Multicast => rpf_mocap::Mode::Multicast,
         rpf_station::Transmission::Unicast => rpf_mocap::Mode::Unicast,
-    }
-}
-
-/// How a run ended.
-#[derive(Debug)]
-pub struct Outcome {
-    /// What the flight measured.
-    pub summary: Summary,
-    /// The flight's trajectories as SVG.
-    pub svg: Option<String>,
-    /// The recording's path, if one was written.
-    pub recording: Option<PathBuf>,
-    /// The operator stopped it.
-    pub stopped: bool,
-    /// An emergency stop was sent.
-    pub emergency: bool,
-    /// Every enabled drone's mission ended on the ground: landed and disarmed, or never
-    /// taken off.
-    pub on_the_ground: bool,
-    /// The setpoints the ticks decided: (station time, drone, action); kept by replays only.
-    pub setpoints: Vec<(f64, usize, Action)>,
-}
-
-impl Outcome {
-    /// Every enabled drone arrived and landed, nothing collided, and nobody stopped it.
-    pub fn success(&self) -> bool {
-        let s = &self.summary;
-        !self.stopped
-            && !self.emergency
-            && s.collisions == 0
-            && s.drones.iter().filter(|d| d.enabled).all(|d| d.arrived && d.landed)
     }
 }
 
@@ -103,34 +77,12 @@ fn recorded_body(index: usize, d: &rpf_station::Drone) -> (i32, std::sync::Arc<s
     (id, name.into())
 }
 
-/// Why a station run could not start or finish its recording.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum RuntimeError {
-    /// The recording's directory could not be made.
-    #[error("creating {}: {source}", path.display())]
-    CreateDir {
-        /// The directory.
-        path: PathBuf,
-        /// What the OS said.
-        source: std::io::Error,
-    },
-    /// The recording could not be created, written or finished (it names the file).
-    #[error(transparent)]
-    Recording(#[from] rpf_record::RecordError),
-    /// The recorder thread could not be started.
-    #[error("starting the recorder thread: {0}")]
-    RecorderThread(std::io::Error),
-    /// The recorder thread panicked: the recording may be cut short.
-    #[error("the recorder thread panicked: the recording may be cut short")]
-    RecorderPanicked,
-    /// Waiting for the recorder failed (the runtime is shutting down).
-    #[error("waiting for the recorder: {0}")]
-    Join(tokio::task::JoinError),
+/// One input of the station loop.
+enum Input {
+    Beat(Beat),
+    Report(usize, drone::Report),
+    Stop,
 }
-
-/// How long Motive may take to answer the NatNet handshake before the operator is warned.
-const MOTIVE_ANSWER: Duration = Duration::from_secs(5);
 
 struct Station {
     flight: Flight,
@@ -171,19 +123,23 @@ pub async fn run(
     mut signals: mpsc::UnboundedReceiver<Signal>,
 ) -> Result<Outcome, RuntimeError> {
     let fleet = &options.fleet;
-    let names: Vec<String> = fleet.drones.iter().map(|d| d.name.clone()).collect();
-    let origin = match &poses {
-        Poses::Live(_) | Poses::Onboard => options.clock.now(),
-        Poses::Replay { frames, origin, .. } => {
-            origin.or_else(|| frames.front().map(|f| f.received)).unwrap_or_default()
+    let period = 1.0 / fleet.planner.rate_hz;
+    // A replay's timeline is its recording; a flight's, the clock and Motive if it has one.
+    let timeline = match poses {
+        Poses::Replay { frames, origin, ticks, speed, recorded_speed } => {
+            Ok(Recorded::new(frames, origin, recorded_speed, ticks, period, speed))
         }
+        Poses::Live(client) => Err(Some(*client)),
+        Poses::Onboard => Err(None),
     };
+    let origin = timeline.as_ref().map_or_else(|_| options.clock.now(), Recorded::origin);
+    let names: Vec<String> = fleet.drones.iter().map(|d| d.name.clone()).collect();
     let recorder = match &options.record {
         Some(path) => Some(RecorderThread::start(
             path,
             &options.fleet_text,
             &options.fleet_origin,
-            names.clone(),
+            names,
             origin,
             options.speed,
             options.clock.clone(),
@@ -191,20 +147,54 @@ pub async fn run(
         None => None,
     };
     let records = recorder.as_ref().map(RecorderThread::sender);
-    let (reports_tx, reports) = mpsc::unbounded_channel();
-    let mut radios = Vec::with_capacity(fleet.radios.len());
-    let mut joins = Vec::new();
-    let mut broadcasters = broadcasters.into_iter();
-    for r in 0..fleet.radios.len() {
-        match broadcasters.next().flatten() {
-            Some(b) => {
-                let (tx, join) = broadcast::spawn(b, r, records.clone());
-                radios.push(Some(broadcast::RadioPoses::new(tx)));
-                joins.push(join);
-            }
-            None => radios.push(None),
+    let mut station =
+        Station::start(&options, planning, timeline.as_ref().ok(), connectors, broadcasters, records);
+    match timeline {
+        Ok(recorded) => station.fly(recorded, &mut signals).await,
+        Err(client) => {
+            let wall = Wall::new(
+                options.clock.clone(),
+                origin,
+                options.speed,
+                client,
+                period,
+                station.records.clone(),
+            );
+            station.fly(wall, &mut signals).await;
         }
     }
+    station.finish(fleet, recorder).await
+}
+
+/// The radios' broadcast tasks, one per radio that has a broadcaster.
+fn spawn_radios(
+    radios: usize,
+    broadcasters: Vec<Option<PoseBroadcaster>>,
+    records: Option<&RecordTx>,
+    joins: &mut Vec<tokio::task::JoinHandle<()>>,
+) -> Vec<Option<broadcast::RadioPoses>> {
+    let mut broadcasters = broadcasters.into_iter();
+    (0..radios)
+        .map(|r| {
+            let b = broadcasters.next().flatten()?;
+            let (tx, join) = broadcast::spawn(b, r, records.cloned());
+            joins.push(join);
+            Some(broadcast::RadioPoses::new(tx))
+        })
+        .collect()
+}
+
+/// The drone tasks, one per enabled drone that has a connector.
+fn spawn_drones(
+    options: &Options,
+    connectors: Vec<Option<Connector>>,
+    radios: &[Option<broadcast::RadioPoses>],
+    reports: &mpsc::UnboundedSender<(usize, drone::Report)>,
+    records: Option<&RecordTx>,
+    joins: &mut Vec<tokio::task::JoinHandle<()>>,
+) -> Vec<Option<DroneHandle>> {
+    let fleet = &options.fleet;
+    let onboard = fleet.mocap.onboard();
     let mut drones = Vec::with_capacity(fleet.drones.len());
     for (i, (d, connect)) in fleet.drones.iter().zip(connectors).enumerate() {
         let Some(connect) = connect.filter(|_| d.enabled) else {
@@ -214,90 +204,114 @@ pub async fn run(
         // crazyflie-lib takes log periods of 10 ms to 2.55 s (the fleet check keeps
         // log_rate_hz within 0.4–100 Hz).
         let telemetry = bounded(1.0 / d.log_rate_hz, 0.01, 2.5);
-        let link_lost = bounded(fleet.safety.link_lost_s, 0.0, MAX_SECONDS).max(telemetry * 3);
-        let onboard = fleet.mocap.onboard();
-        let unicast_poses = !onboard && d.radio.and_then(|r| radios.get(r)).is_none_or(Option::is_none);
-        // The log subsystem's periods are whole 10 ms up to 2.55 s (the fleet check keeps
-        // the onboard rate_hz within 1–100 Hz).
-        let pose_log = onboard.then(|| bounded(1.0 / fleet.mocap.rate_hz, 0.01, 2.5));
-        let probe = options.latency.clone();
-        let bench = options.bench;
-        let name = d.name.clone();
         let config = DroneConfig {
             index: i,
             connect,
             telemetry,
-            link_lost,
-            bench,
-            unicast_poses,
-            pose_log,
-            probe,
-            name,
+            link_lost: bounded(fleet.safety.link_lost_s, 0.0, MAX_SECONDS).max(telemetry * 3),
+            bench: options.bench,
+            unicast_poses: !onboard && d.radio.and_then(|r| radios.get(r)).is_none_or(Option::is_none),
+            // The log subsystem's periods are whole 10 ms up to 2.55 s (the fleet check
+            // keeps the onboard rate_hz within 1–100 Hz).
+            pose_log: onboard.then(|| bounded(1.0 / fleet.mocap.rate_hz, 0.01, 2.5)),
+            probe: options.latency.clone(),
+            name: d.name.clone(),
         };
-        let (handle, join) = drone::spawn(config, reports_tx.clone(), records.clone());
+        let (handle, join) = drone::spawn(config, reports.clone(), records.cloned());
         drones.push(Some(handle));
         joins.push(join);
     }
-    drop(reports_tx);
-    // Station time of a receive time: seconds since the origin, times the clock's speed.
-    let clock_speed = match &poses {
-        Poses::Live(_) | Poses::Onboard => options.speed,
-        Poses::Replay { recorded_speed, .. } => *recorded_speed,
-    };
-    let start_t = match &poses {
-        Poses::Replay { frames, .. } => {
-            frames.front().map_or(0.0, |f| f.received.saturating_sub(origin).as_secs_f64() * clock_speed)
-        }
-        Poses::Live(_) | Poses::Onboard => 0.0,
-    };
-    let n = fleet.drones.len();
-    // Only a replay compares its setpoints with the recording's; a flight need not keep them.
-    let keep_setpoints = matches!(poses, Poses::Replay { .. });
-    // A replay's Motive is a recording: its drones' pre-flight gates passed in the recorded
-    // flight, and here would compare a drone with poses of the past (Mission::skip_preflight).
-    let flight = Flight::new(fleet, planning, start_t);
-    let flight = if keep_setpoints { flight.without_preflight() } else { flight };
-    let mut station = Station {
-        flight,
-        names: names.clone(),
-        drones,
-        radios,
-        ids: fleet.drones.iter().map(|d| d.uri.radio_id().unwrap_or(0)).collect(),
-        joins,
-        reports,
-        records,
-        log: FlightLog::new(fleet),
-        output: Output::new(options.status, names),
-        time_limit: options.time_limit,
-        stops: 0,
-        setpoints: Vec::new(),
-        keep_setpoints,
-        positions: vec![None; n],
-        phases: vec![rpf_station::Phase::Connecting; n],
-        legs: vec![0; n],
-        panic_tasks: options.panic_tasks.clone(),
-        onboard: fleet.mocap.onboard().then(|| (options.clock.clone(), 0)),
-        bodies: fleet.drones.iter().enumerate().map(|(i, d)| recorded_body(i, d)).collect(),
-    };
-    let period = 1.0 / fleet.planner.rate_hz;
-    match poses {
-        Poses::Live(client) => {
-            let clock = (options.clock.clone(), origin, clock_speed);
-            station.run_live(Some(*client), clock, period, &mut signals).await
-        }
-        Poses::Onboard => {
-            let clock = (options.clock.clone(), origin, clock_speed);
-            station.run_live(None, clock, period, &mut signals).await
-        }
-        Poses::Replay { frames, ticks, speed, .. } => {
-            let clock = ReplayClock { origin, recorded_speed: clock_speed, start_t, speed };
-            station.run_replay(frames, clock, ticks, period, &mut signals).await
-        }
-    }
-    station.finish(fleet, recorder).await
+    drones
 }
 
 impl Station {
+    /// Starts the drone and radio tasks. A replay (`recorded`) starts at its recording's
+    /// first frame, skips the pre-flight gates and keeps its setpoints for the comparison.
+    fn start(
+        options: &Options,
+        planning: Planning,
+        recorded: Option<&Recorded>,
+        connectors: Vec<Option<Connector>>,
+        broadcasters: Vec<Option<PoseBroadcaster>>,
+        records: Option<RecordTx>,
+    ) -> Self {
+        let fleet = &options.fleet;
+        let names: Vec<String> = fleet.drones.iter().map(|d| d.name.clone()).collect();
+        let mut joins = Vec::new();
+        let radios = spawn_radios(fleet.radios.len(), broadcasters, records.as_ref(), &mut joins);
+        let (reports_tx, reports) = mpsc::unbounded_channel();
+        let drones = spawn_drones(options, connectors, &radios, &reports_tx, records.as_ref(), &mut joins);
+        let start_t = recorded.map_or(0.0, Recorded::start_t);
+        // Only a replay compares its setpoints with the recording's; a flight need not keep
+        // them. A replay's Motive is a recording: its drones' pre-flight gates passed in the
+        // recorded flight, and here would compare a drone with poses of the past
+        // (Mission::skip_preflight).
+        let keep_setpoints = recorded.is_some();
+        let flight = Flight::new(fleet, planning, start_t);
+        let flight = if keep_setpoints { flight.without_preflight() } else { flight };
+        let n = fleet.drones.len();
+        Station {
+            flight,
+            names: names.clone(),
+            drones,
+            radios,
+            ids: fleet.drones.iter().map(|d| d.uri.radio_id().unwrap_or(0)).collect(),
+            joins,
+            reports,
+            records,
+            log: FlightLog::new(fleet),
+            output: Output::new(options.status, names),
+            time_limit: options.time_limit,
+            stops: 0,
+            setpoints: Vec::new(),
+            keep_setpoints,
+            positions: vec![None; n],
+            phases: vec![rpf_station::Phase::Connecting; n],
+            legs: vec![0; n],
+            panic_tasks: options.panic_tasks.clone(),
+            onboard: fleet.mocap.onboard().then(|| (options.clock.clone(), 0)),
+            bodies: fleet.drones.iter().enumerate().map(|(i, d)| recorded_body(i, d)).collect(),
+        }
+    }
+
+    /// The station loop, the same for a flight and a replay: the timeline's frames and
+    /// ticks, the drones' reports and the operator's signals, one at a time, each followed
+    /// by sending what the flight decided.
+    async fn fly<T: Timeline>(&mut self, mut timeline: T, signals: &mut mpsc::UnboundedReceiver<Signal>) {
+        loop {
+            self.pump();
+            if self.flight.finished() {
+                return;
+            }
+            let input = if T::FIRST {
+                tokio::select! {
+                    biased;
+                    beat = timeline.next() => Input::Beat(beat),
+                    Some((i, report)) = self.reports.recv() => Input::Report(i, report),
+                    Some(Signal::Stop) = signals.recv() => Input::Stop,
+                }
+            } else {
+                tokio::select! {
+                    beat = timeline.next() => Input::Beat(beat),
+                    Some((i, report)) = self.reports.recv() => Input::Report(i, report),
+                    Some(Signal::Stop) = signals.recv() => Input::Stop,
+                }
+            };
+            match input {
+                Input::Beat(Beat::Frame(t, frame)) => self.on_frame(t, frame),
+                Input::Beat(Beat::Tick(t)) => self.on_tick(t),
+                Input::Beat(Beat::Note(t, text)) => self.output.event(t, &text),
+                Input::Beat(Beat::End(t)) => {
+                    self.output.event(timeline.now(), "end of the recording: landing every drone");
+                    self.flight.stop(t);
+                }
+                Input::Beat(Beat::Idle) => {}
+                Input::Report(i, report) => self.on_report(timeline.now(), i, report),
+                Input::Stop => self.on_signal(timeline.now()),
+            }
+        }
+    }
+
     /// Sends what the flight decided and reports what happened.
     fn pump(&mut self) {
         while let Some((i, command)) = self.flight.poll_command() {
@@ -343,7 +357,8 @@ impl Station {
             Some(Some(radio)) => radio.push(ids[f.drone], &f),
             _ => {
                 if let Some(Some(d)) = drones.get(f.drone) {
-                    d.pose.send_replace(Some((f.position, f.orientation, received)));
+                    let (position_m, quat_xyzw) = rpf_station::hops::crtp_pose(&f);
+                    d.pose.send_replace(Some((position_m, quat_xyzw, received)));
                 }
             }
         });
@@ -370,9 +385,8 @@ impl Station {
         }
         for (i, action) in self.flight.actions().iter().enumerate() {
             if let (Some(s), Some(Some(d))) = (action.setpoint(), self.drones.get(i)) {
-                let [x, y, z] = [s.position.x, s.position.y, s.position.z].map(|v| v as f32);
-                let yaw_deg = s.yaw.to_degrees() as f32;
-                d.setpoint.send_replace(Some(CrtpSetpoint::Position { position_m: [x, y, z], yaw_deg }));
+                let (position_m, yaw_deg) = rpf_station::hops::crtp_setpoint(s);
+                d.setpoint.send_replace(Some(CrtpSetpoint::Position { position_m, yaw_deg }));
                 if let Some(r) = &self.records {
                     r.send(Record::Setpoint { t, drone: i, action: *action });
                 }
@@ -456,81 +470,6 @@ impl Station {
         } else {
             self.output.event(t, "emergency stop: motors off");
             self.flight.emergency_stop(t);
-        }
-    }
-
-    /// The live loop: NatNet frames from `client` (none when the drones position
-    /// themselves), ticks on the clock, link reports and signals.
-    async fn run_live(
-        &mut self,
-        mut client: Option<LiveClient>,
-        (clock, origin, speed): (rpf_mocap::Clock, Duration, f64),
-        period: f64,
-        signals: &mut mpsc::UnboundedReceiver<Signal>,
-    ) {
-        let at = move |received: Duration| received.saturating_sub(origin).as_secs_f64() * speed;
-        let now = move || at(clock.now());
-        // A zero period would panic in tokio: at least a millisecond.
-        let mut ticks = tokio::time::interval(bounded(period / speed, 1e-3, MAX_SECONDS));
-        ticks.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
-        let records = self.records.clone();
-        // Without Motive there is no handshake to wait for.
-        let mut connected = client.is_none();
-        let server = client.as_ref().map(|c| c.session().config().server);
-        let server = server.map_or_else(|| "-".to_owned(), |s| s.to_string());
-        let handshake = tokio::time::sleep(MOTIVE_ANSWER);
-        tokio::pin!(handshake);
-        let mut tap = move |received: Duration, bytes: &[u8]| {
-            if let Some(r) = &records {
-                r.send(Record::Datagram { received, bytes: bytes.to_vec() });
-            }
-        };
-        loop {
-            self.pump();
-            if self.flight.finished() {
-                return;
-            }
-            tokio::select! {
-                // Frames first: the latency from a datagram to its CRTP packets is the
-                // station's tightest path; every other input waits microseconds at most.
-                biased;
-                event = async {
-                    match client.as_mut() {
-                        Some(c) => c.next_event_tapped(&mut tap).await,
-                        None => std::future::pending().await,
-                    }
-                } => match event {
-                    Ok(Event::Frame(frame)) => {
-                        let t = at(frame.received);
-                        self.on_frame(t, frame);
-                    }
-                    Ok(Event::Connected(info)) => {
-                        connected = true;
-                        let v = info.protocol_version;
-                        let text = format!(
-                            "motion capture: {} at {server}, NatNet {}.{}",
-                            info.application_name, v.major, v.minor
-                        );
-                        self.output.event(now(), &text);
-                    }
-                    Ok(_) => {}
-                    Err(e) => {
-                        tracing::warn!("motion capture: {e}");
-                        tokio::time::sleep(Duration::from_millis(10)).await;
-                    }
-                },
-                _ = ticks.tick() => self.on_tick(now()),
-                Some((i, report)) = self.reports.recv() => self.on_report(now(), i, report),
-                Some(Signal::Stop) = signals.recv() => self.on_signal(now()),
-                () = &mut handshake, if !connected => {
-                    connected = true; // warn once
-                    tracing::warn!(
-                        "motion capture: no answer from Motive at {server} within {MOTIVE_ANSWER:?} (is Motive \
-                         streaming, with this PC's address as a unicast client or the multicast interface \
-                         right?); drones wait for their poses up to connect_timeout_s"
-                    );
-                }
-            }
         }
     }
 

@@ -15,6 +15,8 @@
 //!     ones.
 //!   - [`udp`]: the same simulated drones as raw CRTP over UDP, for cflib's `udp://`
 //!     (`rpf sim --serve`).
+//!   - [`served`]: those drones over UDP and a Motive scene that follows them, the lab
+//!     `rpf sim --serve` runs with no station.
 //!   - [`motive`]: a simulated OptiTrack Motive, a NatNet 3.0/4.1 server, for rpf-mocap's
 //!     client.
 //!   - [`dryrun`]: the dry run's world (`rpf sim`): all of the above joined on one clock,
@@ -42,6 +44,8 @@ pub mod dryrun;
 pub mod kinematic;
 pub mod loopback;
 pub mod motive;
+pub mod range;
+pub mod served;
 pub mod udp;
 
 pub use kinematic::{Episode, Layout, Metrics, Scenario, ScenarioError, World, run_episode, scenario};

@@ -180,8 +180,17 @@ fn duplicates(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
     );
 }
 
+/// The arena's geometry: heights under the geofence's top, then every start and goal inside
+/// the geofence and clear of obstacles, then the drones apart where they stand together.
 fn geometry(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
-    let (arena, safety, r) = (&fleet.arena, &fleet.safety, fleet.planner.params.safety_radius);
+    heights(fleet, spans, out);
+    places(fleet, spans, out);
+    separations(fleet, spans, out);
+}
+
+/// Takeoff heights at or above the geofence's top.
+fn heights(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
+    let (arena, safety) = (&fleet.arena, &fleet.safety);
     let top = arena.ceiling - safety.geofence_margin;
     // Drones that inherit one height share its span: one error names them all.
     let mut too_high: Vec<(Range<usize>, Vec<&str>, f64)> = Vec::new();
@@ -209,6 +218,12 @@ fn geometry(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
             .help(format!("lower the height below {top} m or raise the arena's ceiling")),
         );
     }
+}
+
+/// Each enabled drone's start and goals: inside the geofence and at least r from every
+/// obstacle's surface.
+fn places(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
+    let (arena, safety, r) = (&fleet.arena, &fleet.safety, fleet.planner.params.safety_radius);
     for (d, s) in fleet.drones.iter().zip(&spans.drones).filter(|(d, _)| d.enabled) {
         let many = d.legs.len() > 1;
         let goals = d.legs.iter().zip(&s.legs).enumerate().map(|(k, (g, span))| {
@@ -251,6 +266,11 @@ fn geometry(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
             }
         }
     }
+}
+
+/// The enabled drones at least `min_separation` apart wherever they stand together.
+fn separations(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
+    let safety = &fleet.safety;
     let enabled: Vec<_> = fleet.drones.iter().zip(&spans.drones).filter(|(d, _)| d.enabled).collect();
     // Where the drones stand together: on their starts; at each leg when they go on
     // together (a drone with fewer legs waits at its last); at their last goals, where they

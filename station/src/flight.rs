@@ -27,17 +27,17 @@
 
 use std::collections::VecDeque;
 
-use nalgebra::{Quaternion, UnitQuaternion};
 use rpf_planner::Method;
 
 use crate::fleet::{Fleet, LegMode, RigidBody};
 use crate::mission::{Mission, Phase};
 use crate::pace::Pace;
 use crate::planning::{Action, Planning};
-use crate::pose_store::{Freshness, Pose, PoseBounds, PoseStore, Rejections, Vec3};
+use crate::pose_store::{Freshness, Pose, PoseBounds, PoseStore, Rejections};
 use crate::preflight::Passed;
 use crate::safety::SafetyEvent;
 
+pub mod hops;
 mod io;
 pub use io::{BodySample, Forward, LinkCommand, LinkReport, OnboardPose};
 
@@ -229,10 +229,8 @@ impl<M: Method> Flight<M> {
             if !body.valid {
                 continue;
             }
-            let [x, y, z] = body.position.map(f64::from);
-            let [qx, qy, qz, qw] = body.orientation.map(f64::from);
-            let orientation = UnitQuaternion::from_quaternion(Quaternion::new(qw, qx, qy, qz));
-            let pose = Pose { time: now, position: Vec3::new(x, y, z), orientation: Some(orientation) };
+            let (position, orientation) = hops::station_pose(&body);
+            let pose = Pose { time: now, position, orientation: Some(orientation) };
             // A rejected pose (non-finite, implausible, or not newer) keeps the stored one,
             // which ages into the stale and lost failsafes; it is neither planned on nor
             // forwarded to the drone.
@@ -272,9 +270,8 @@ impl<M: Method> Flight<M> {
             }
             LinkReport::Quality(q) => self.quality[drone] = Some(q),
             LinkReport::Pose(p) if self.onboard => {
-                let [x, y, z] = p.position.map(f64::from);
-                let orientation = UnitQuaternion::from_euler_angles(0.0, 0.0, f64::from(p.yaw));
-                let pose = Pose { time: now, position: Vec3::new(x, y, z), orientation: Some(orientation) };
+                let (position, orientation) = hops::onboard_station_pose(&p);
+                let pose = Pose { time: now, position, orientation: Some(orientation) };
                 // A refused estimate (non-finite, implausible) keeps the stored pose, which
                 // ages into the stale and lost failsafes, as a refused Motive pose does.
                 let _ = self.poses.handle_pose(drone, pose);

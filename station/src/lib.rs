@@ -16,6 +16,8 @@
 //! - [`Planning`]: the 10 Hz planner tick: one snapshot of every drone, the configured
 //!   planner, position setpoints, the safety filter, and an [`Action`] per drone
 //!   (docs/station.md).
+//! - [`bench_fleet`] and [`percentiles`]: the latency bench's ring fleets, built from a
+//!   fleet file, and the figures of its samples (`rpf sim --bench`).
 //! - [`status`]: the live status table and the safety events as log lines.
 //! - [`summary`]: a flight's figures (arrivals, collisions, separation, distance,
 //!   smoothness) as text, JSON and an SVG of the trajectories (docs/station.md).
@@ -64,6 +66,7 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+pub mod bench_fleet;
 pub mod budget;
 mod build;
 mod checks;
@@ -73,12 +76,15 @@ pub mod fleet;
 pub mod flight;
 pub mod mission;
 mod pace;
+pub mod percentiles;
 pub mod planning;
 pub mod pose_store;
 pub mod preflight;
+mod refusal;
 pub mod safety;
 mod schema;
 pub mod status;
+pub mod stored_fleet;
 pub mod summary;
 mod uri;
 
@@ -90,6 +96,7 @@ pub use fleet::{
     Arena, Drone, Fleet, Gains, Mocap, Planner, PositionSource, Radio, RigidBody, Safety, Transmission,
     UpAxis,
 };
+pub use flight::hops;
 pub use flight::{BodySample, Flight, FlightEvent, Forward, LinkCommand, LinkReport, OnboardPose};
 pub use mission::{Mission, MissionCommand, MissionInput, Phase, Refusal};
 pub use pace::Pace;

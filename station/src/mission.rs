@@ -18,7 +18,8 @@ use crate::duration::{bounded, bounded_secs};
 
 use crate::fleet::{Drone, Safety};
 use crate::pose_store::{Freshness, Pose};
-use crate::preflight::{DroneStatus, Gates, Passed, Preflight, SupervisorRefusal, Verdict};
+use crate::preflight::{DroneStatus, Gates, Passed, Preflight, Verdict};
+pub use crate::refusal::Refusal;
 
 /// Climb rate of the high-level takeoff, m/s: gentle enough that the Kalman filter and the
 /// external poses keep up (Crazyswarm2's examples take off at about 0.5 m/s).
@@ -52,9 +53,8 @@ pub enum MissionCommand {
         /// `takeoff_timeout_s`.
         duration: Duration,
     },
-    /// Hand the commander back from streamed setpoints to the high-level commander.
-    NotifySetpointStop,
-    /// High-level landing.
+    /// High-level landing. The link's session hands the commander back from streamed
+    /// setpoints first (notify-setpoint-stop, a firmware rule rpf-link owns).
     Land {
         /// Duration: the descent at [`LAND_SPEED`], at least [`MIN_MANOEUVRE_S`], and with
         /// its [`LAND_GRACE_S`] within `land_timeout_s`, from any height.
@@ -81,34 +81,6 @@ pub enum MissionInput {
     /// timer's samples) could not be started: the drone would fly without its failsafe
     /// inputs, so it is refused before arming (docs/failsafes.md).
     NoTelemetry,
-}
-
-/// Why a drone never took off.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Refusal {
-    /// The link did not open, or broke before takeoff.
-    LinkLost,
-    /// Connecting, configuring or arming took longer than `connect_timeout_s`.
-    Timeout,
-    /// Motive did not track its rigid body within `connect_timeout_s`.
-    Untracked,
-    /// Motive sees it this far (m) from its start, more than `start_tolerance`.
-    NotAtStart(f64),
-    /// The runtime asked it to land before takeoff.
-    Cancelled,
-    /// Its telemetry (battery, supervisor) did not start: no battery failsafe and no
-    /// link-silence timer, so it is never armed.
-    NoTelemetry,
-    /// Its supervisor will not let it fly.
-    Supervisor(SupervisorRefusal),
-    /// Its battery rests at this voltage (V), below `battery_takeoff_v`.
-    BatteryLow(f64),
-    /// Its Kalman filter did not settle within `connect_timeout_s`; the largest position
-    /// variance of the last sample, m².
-    EstimatorUnsettled(f64),
-    /// Its own position estimate is this far (m) from Motive's pose, more than
-    /// `estimate_tolerance`.
-    EstimateOff(f64),
 }
 
 /// Where a mission is.
@@ -421,10 +393,6 @@ impl Mission {
     pub fn land(&mut self, now: f64, height: f64) {
         match self.phase {
             Phase::Flying | Phase::Holding | Phase::TakingOff => {
-                if self.streams_setpoints() {
-                    // Streamed setpoints override the high-level commander until this.
-                    self.commands.push_back(MissionCommand::NotifySetpointStop);
-                }
                 // A glitched or spoofed height (1e25 m) still lands within the timeout.
                 let limit = self.land_timeout_s - LAND_GRACE_S;
                 let descent = height.max(0.0) / LAND_SPEED;

@@ -17,8 +17,9 @@
 //! turns a filter that never settles into [`Refusal::EstimatorUnsettled`].
 
 use crate::fleet::Safety;
-use crate::mission::Refusal;
 use crate::pose_store::Vec3;
+use crate::refusal::Refusal;
+pub use crate::refusal::SupervisorRefusal;
 
 /// How long every position variance must stay below `kalman_variance_m2` before the
 /// filter counts as converged, s: ten samples at the default 10 Hz telemetry, as cflib's
@@ -55,19 +56,6 @@ impl SupervisorState {
     /// A supervisor that lets the drone arm.
     pub const READY: SupervisorState =
         SupervisorState { can_be_armed: true, tumbled: false, locked: false, crashed: false };
-}
-
-/// Why the supervisor will not let a drone fly; the first that applies, worst first.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum SupervisorRefusal {
-    /// Locked (an earlier emergency stop or watchdog cut): only a reboot recovers.
-    Locked,
-    /// Crashed: a recovery request is needed.
-    Crashed,
-    /// Tumbled.
-    Tumbled,
-    /// It says it cannot be armed.
-    CannotArm,
 }
 
 impl SupervisorState {

@@ -2,6 +2,9 @@
 //!
 //! - [`proptest_config`]: how many cases a fuzzing generator runs and from which seed
 //!   (docs/fuzzing.md).
+//! - [`mutate`] and [`natnet_gen`]: the fuzzing generators' byte mutations and NatNet
+//!   datagrams, which the mocap client's and the recordings' generators both feed
+//!   (mocap/tests/fuzz_session.rs, record/tests/fuzz_mcap.rs).
 //! - [`alloc`]: the counting global allocator that proves a tick allocates nothing
 //!   (planner/tests/alloc.rs, station/tests/alloc.rs).
 
@@ -11,6 +14,8 @@
 
 #[allow(unsafe_code)]
 pub mod alloc;
+pub mod mutate;
+pub mod natnet_gen;
 
 use proptest::test_runner::{Config, RngSeed};
 

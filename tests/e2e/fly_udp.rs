@@ -208,7 +208,7 @@ fn fly_over_udp_positioned_on_board_flies_with_no_motive_at_all() {
     let poses: Vec<serde_json::Value> = mcap::MessageStream::new(&bytes)
         .unwrap()
         .map(|m| m.unwrap())
-        .filter(|m| m.channel.topic == rpf_mocap::POSES_TOPIC)
+        .filter(|m| m.channel.topic == rpf_record::POSES_TOPIC)
         .map(|m| serde_json::from_slice(&m.data).unwrap())
         .collect();
     for name in ["cf1", "cf2", "cf3", "cf4", "cf5", "cf6"] {

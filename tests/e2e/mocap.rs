@@ -3,7 +3,7 @@
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use rpf_mocap::{Recording, UpAxis};
+use rpf_mocap::UpAxis;
 
 use crate::{rpf, stderr};
 
@@ -89,7 +89,7 @@ fn record_then_replay_the_mcap() {
     assert!(out.status.success(), "{}", stderr(&out));
     assert!(started.elapsed() < Duration::from_secs(15));
     let path = dir.path().join("take.mcap");
-    let rec = Recording::from_mcap(&path, UpAxis::Z).unwrap();
+    let rec = rpf_record::read_mocap(&path, UpAxis::Z).unwrap();
     assert_eq!(rec.truncated(), None);
     let frames: Vec<_> = rec.collect();
     assert_eq!(frames.len(), 100);
@@ -101,7 +101,7 @@ fn record_then_replay_the_mcap() {
     let live: Vec<String> = mcap::MessageStream::new(&bytes)
         .unwrap()
         .map(|m| m.unwrap())
-        .filter(|m| m.channel.topic == rpf_mocap::POSES_TOPIC)
+        .filter(|m| m.channel.topic == rpf_record::POSES_TOPIC)
         .map(|m| String::from_utf8(m.data.to_vec()).unwrap())
         .collect();
     let replayed: Vec<String> = frames.iter().map(|f| f.to_json().to_string()).collect();

@@ -11,6 +11,10 @@
 //! actor and critic), a checkpoint every `checkpoint_every` episodes (`checkpoints`), each
 //! flown noise-free on fixed layouts (`validation`) to keep the best as `best.onnx`.
 //!
+//! [`log_file`] writes and reads back the JSON-lines logs a caller keeps of the events;
+//! [`curve`] draws the training curve of a log; [`recent`] keeps the means of the last
+//! episodes for a progress display.
+//!
 //! Feature `clap` (default): [`clap::ValueEnum`] for the enumerated settings, so a command
 //! line takes the names their serde form has.
 #![forbid(unsafe_code)]
@@ -18,12 +22,15 @@
 
 mod checkpoints;
 mod config;
+pub mod curve;
 pub mod env;
 mod episode;
 mod error;
 mod learner;
+pub mod log_file;
 mod net;
 pub mod ppo;
+pub mod recent;
 pub mod score;
 mod trainer;
 mod validation;
@@ -32,6 +39,7 @@ pub use config::{ConfigError, TrainConfig, TrainMethod};
 pub use env::{AfterArrival, Collision, CriticView, Progress, Reward, Terms};
 pub use episode::EpisodeLog;
 pub use error::TrainError;
+pub use log_file::LogError;
 pub use score::{PathReturn, path_return};
 pub use trainer::{Event, TrainOutcome, arenas, train};
 pub use validation::{Score, Validation};

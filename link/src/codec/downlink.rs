@@ -200,73 +200,24 @@ impl Downlink {
         if is_null(bytes[0]) {
             return Ok(Downlink::Null);
         }
-        let unknown_kind = |kind: u8| DecodeError::UnknownKind { port: p, channel: ch, kind, offset: 1 };
-        let r = Reader::new(bytes, "packet");
-        match (p, ch) {
-            (port::PLATFORM, 1) => {
-                let r = Reader::new(bytes, "protocol version");
-                match r.u8(1)? {
-                    0x00 => {
-                        r.exact(3)?;
-                        Ok(Downlink::ProtocolVersion(r.u8(2)?))
-                    }
-                    k => Err(unknown_kind(k)),
-                }
-            }
+        let at = (p, ch);
+        match at {
+            (port::PLATFORM, 1) => decode_protocol_version(at, bytes),
             (port::LINK, 0) => {
                 let mut data = heapless::Vec::new();
                 // `open` capped the packet at 31 bytes, so the payload fits.
-                let _ = data.extend_from_slice(r.rest(1));
+                let _ = data.extend_from_slice(Reader::new(bytes, "packet").rest(1));
                 Ok(Downlink::Echo(data))
             }
-            (port::LINK, 1) => {
-                let text = std::str::from_utf8(r.rest(1)).map_err(|e| DecodeError::Field {
-                    what: "link-service source (UTF-8)",
-                    offset: 1 + e.valid_up_to(),
-                    value: bytes[1 + e.valid_up_to()].into(),
-                })?;
-                // `open` capped the payload at 30 bytes.
-                Ok(Downlink::LinkServiceSource(text.try_into().unwrap_or_default()))
-            }
-            (port::LOG | port::PARAM, 0) => match r.u8(1)? {
-                0x03 => {
-                    let r = Reader::new(bytes, "TOC info");
-                    let log_limits = if p == port::LOG {
-                        r.exact(10)?;
-                        Some((r.u8(8)?, r.u8(9)?))
-                    } else {
-                        r.exact(8)?;
-                        None
-                    };
-                    Ok(Downlink::TocInfo { port: p, count: r.u16(2)?, crc: r.u32(4)?, log_limits })
-                }
-                0x02 => decode_toc_item(p, bytes),
-                k => Err(unknown_kind(k)),
-            },
-            (port::MEM, 0) => {
-                let r = Reader::new(bytes, "memory count");
-                match r.u8(1)? {
-                    0x01 => {
-                        r.exact(3)?;
-                        Ok(Downlink::MemoryCount(r.u8(2)?))
-                    }
-                    k => Err(unknown_kind(k)),
-                }
-            }
+            (port::LINK, 1) => decode_link_service_source(bytes),
+            (port::LOG | port::PARAM, 0) => decode_toc(at, bytes),
+            (port::MEM, 0) => decode_memory_count(at, bytes),
             (port::LOG, 1) => {
                 let r = Reader::new(bytes, "log control answer");
                 r.exact(4)?;
                 Ok(Downlink::LogControlAck { command: r.u8(1)?, block: r.u8(2)?, error: r.u8(3)? })
             }
-            (port::LOG, 2) => {
-                let r = Reader::new(bytes, "log data");
-                r.at_least(5)?;
-                let stamp = [r.u8(2)?, r.u8(3)?, r.u8(4)?, 0];
-                let mut values = heapless::Vec::new();
-                // At most 31 - 5 = 26 bytes remain: `open` capped the packet.
-                let _ = values.extend_from_slice(r.rest(5));
-                Ok(Downlink::LogData { block: r.u8(1)?, timestamp_ms: u32::from_le_bytes(stamp), values })
-            }
+            (port::LOG, 2) => decode_log_data(bytes),
             (port::PARAM, 1) => {
                 let r = Reader::new(bytes, "param value");
                 r.at_least(5)?;
@@ -282,32 +233,108 @@ impl Downlink {
                 r.at_least(5)?;
                 Ok(Downlink::HighLevelAck { command: r.u8(1)?, ret: r.u8(4)? })
             }
-            (port::SUPERVISOR, 1) => {
-                let r = Reader::new(bytes, "supervisor answer");
-                let kind = r.u8(1)?;
-                if !matches!(kind, 0x81 | 0x82) {
-                    return Err(unknown_kind(kind));
-                }
-                r.exact(4)?;
-                let (success, flag) = (r.u8(2)? != 0, r.u8(3)? != 0);
-                Ok(if kind == 0x81 {
-                    Downlink::ArmAck { success, armed: flag }
-                } else {
-                    Downlink::RecoverAck { success, recovered: flag }
-                })
-            }
-            (port::SUPERVISOR, 0) => {
-                let r = Reader::new(bytes, "supervisor state");
-                match r.u8(1)? {
-                    0x8C => {
-                        r.exact(4)?;
-                        Ok(Downlink::StateBitfield(r.u16(2)?))
-                    }
-                    k => Err(unknown_kind(k)),
-                }
-            }
+            (port::SUPERVISOR, 1) => decode_supervisor_answer(at, bytes),
+            (port::SUPERVISOR, 0) => decode_supervisor_state(at, bytes),
             _ => Err(DecodeError::UnknownChannel { port: p, channel: ch }),
         }
+    }
+}
+
+/// The kind byte at offset 1 of a packet on `(port, channel)` names nothing known.
+fn unknown_kind((port, channel): (u8, u8), kind: u8) -> DecodeError {
+    DecodeError::UnknownKind { port, channel, kind, offset: 1 }
+}
+
+fn decode_protocol_version(at: (u8, u8), bytes: &[u8]) -> Result<Downlink, DecodeError> {
+    let r = Reader::new(bytes, "protocol version");
+    match r.u8(1)? {
+        0x00 => {
+            r.exact(3)?;
+            Ok(Downlink::ProtocolVersion(r.u8(2)?))
+        }
+        k => Err(unknown_kind(at, k)),
+    }
+}
+
+/// The source string must be UTF-8; the error points at its first bad byte.
+fn decode_link_service_source(bytes: &[u8]) -> Result<Downlink, DecodeError> {
+    let r = Reader::new(bytes, "packet");
+    let text = std::str::from_utf8(r.rest(1)).map_err(|e| DecodeError::Field {
+        what: "link-service source (UTF-8)",
+        offset: 1 + e.valid_up_to(),
+        value: bytes[1 + e.valid_up_to()].into(),
+    })?;
+    // `open` capped the payload at 30 bytes.
+    Ok(Downlink::LinkServiceSource(text.try_into().unwrap_or_default()))
+}
+
+/// Channel 0 of the log and param ports: only the log's TOC info carries the block limits.
+fn decode_toc(at: (u8, u8), bytes: &[u8]) -> Result<Downlink, DecodeError> {
+    let (p, _) = at;
+    match Reader::new(bytes, "packet").u8(1)? {
+        0x03 => {
+            let r = Reader::new(bytes, "TOC info");
+            let log_limits = if p == port::LOG {
+                r.exact(10)?;
+                Some((r.u8(8)?, r.u8(9)?))
+            } else {
+                r.exact(8)?;
+                None
+            };
+            Ok(Downlink::TocInfo { port: p, count: r.u16(2)?, crc: r.u32(4)?, log_limits })
+        }
+        0x02 => decode_toc_item(p, bytes),
+        k => Err(unknown_kind(at, k)),
+    }
+}
+
+fn decode_memory_count(at: (u8, u8), bytes: &[u8]) -> Result<Downlink, DecodeError> {
+    let r = Reader::new(bytes, "memory count");
+    match r.u8(1)? {
+        0x01 => {
+            r.exact(3)?;
+            Ok(Downlink::MemoryCount(r.u8(2)?))
+        }
+        k => Err(unknown_kind(at, k)),
+    }
+}
+
+/// The timestamp is 24 bits on the wire, widened here to a `u32`.
+fn decode_log_data(bytes: &[u8]) -> Result<Downlink, DecodeError> {
+    let r = Reader::new(bytes, "log data");
+    r.at_least(5)?;
+    let stamp = [r.u8(2)?, r.u8(3)?, r.u8(4)?, 0];
+    let mut values = heapless::Vec::new();
+    // At most 31 - 5 = 26 bytes remain: `open` capped the packet.
+    let _ = values.extend_from_slice(r.rest(5));
+    Ok(Downlink::LogData { block: r.u8(1)?, timestamp_ms: u32::from_le_bytes(stamp), values })
+}
+
+/// Port 9 channel 1: the arm and recover answers share one layout `[kind, success, flag]`;
+/// a kind that is neither is reported as unknown whatever its length.
+fn decode_supervisor_answer(at: (u8, u8), bytes: &[u8]) -> Result<Downlink, DecodeError> {
+    let r = Reader::new(bytes, "supervisor answer");
+    let kind = r.u8(1)?;
+    if !matches!(kind, 0x81 | 0x82) {
+        return Err(unknown_kind(at, kind));
+    }
+    r.exact(4)?;
+    let (success, flag) = (r.u8(2)? != 0, r.u8(3)? != 0);
+    Ok(if kind == 0x81 {
+        Downlink::ArmAck { success, armed: flag }
+    } else {
+        Downlink::RecoverAck { success, recovered: flag }
+    })
+}
+
+fn decode_supervisor_state(at: (u8, u8), bytes: &[u8]) -> Result<Downlink, DecodeError> {
+    let r = Reader::new(bytes, "supervisor state");
+    match r.u8(1)? {
+        0x8C => {
+            r.exact(4)?;
+            Ok(Downlink::StateBitfield(r.u16(2)?))
+        }
+        k => Err(unknown_kind(at, k)),
     }
 }
 

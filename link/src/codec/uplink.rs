@@ -95,26 +95,7 @@ impl Uplink {
     /// Appends header and payload to `out`.
     pub fn encode(&self, out: &mut Vec<u8>) {
         match self {
-            Uplink::Setpoint(s) => {
-                out.push(header(port::COMMANDER_GENERIC, CH_SETPOINT));
-                match *s {
-                    CrtpSetpoint::Stop => out.push(0),
-                    CrtpSetpoint::Position { position_m, yaw_deg } => {
-                        out.push(7);
-                        put_f32s(out, &position_m);
-                        put_f32s(out, &[yaw_deg]);
-                    }
-                    CrtpSetpoint::VelocityWorld { velocity_mps, yaw_rate_deg_s } => {
-                        out.push(8);
-                        put_f32s(out, &velocity_mps);
-                        put_f32s(out, &[yaw_rate_deg_s]);
-                    }
-                    CrtpSetpoint::Hover { vx_body_mps, vy_body_mps, yaw_rate_deg_s, z_distance_m } => {
-                        out.push(10);
-                        put_f32s(out, &[vx_body_mps, vy_body_mps, yaw_rate_deg_s, z_distance_m]);
-                    }
-                }
-            }
+            Uplink::Setpoint(s) => encode_setpoint(s, out),
             Uplink::NotifySetpointsStop { remain_valid_ms } => {
                 out.extend_from_slice(&[header(port::COMMANDER_GENERIC, CH_META), 0]);
                 out.extend_from_slice(&remain_valid_ms.to_le_bytes());
@@ -128,43 +109,10 @@ impl Uplink {
                 put_f32s(out, position_m);
                 put_f32s(out, quat_xyzw);
             }
-            Uplink::PackedPositions(items) => {
-                out.push(header(port::LOCALIZATION, CH_EXT_POSITION_PACKED));
-                for item in items {
-                    out.push(item.id);
-                    for c in item.position_m {
-                        out.extend_from_slice(&to_mm(c).to_le_bytes());
-                    }
-                }
-            }
-            Uplink::PackedPoses(items) => {
-                out.extend_from_slice(&[header(port::LOCALIZATION, CH_LOC_GENERIC), LOC_EXT_POSE_PACKED]);
-                for item in items {
-                    out.push(item.id);
-                    for c in item.position_m {
-                        out.extend_from_slice(&to_mm(c).to_le_bytes());
-                    }
-                    out.extend_from_slice(&quat::compress(item.quat_xyzw).to_le_bytes());
-                }
-            }
+            Uplink::PackedPositions(items) => encode_packed_positions(items, out),
+            Uplink::PackedPoses(items) => encode_packed_poses(items, out),
             Uplink::HighLevel(hl) => encode_high_level(hl, out),
-            Uplink::Supervisor(cmd) => match cmd {
-                SupervisorCommand::Arm { arm } => {
-                    out.extend_from_slice(&[header(port::SUPERVISOR, 1), 0x01, u8::from(*arm)])
-                }
-                SupervisorCommand::RecoverCrash => {
-                    out.extend_from_slice(&[header(port::SUPERVISOR, 1), 0x02])
-                }
-                SupervisorCommand::EmergencyStop => {
-                    out.extend_from_slice(&[header(port::SUPERVISOR, 1), 0x03])
-                }
-                SupervisorCommand::EmergencyStopWatchdog => {
-                    out.extend_from_slice(&[header(port::SUPERVISOR, 1), 0x04])
-                }
-                SupervisorCommand::GetStateBitfield => {
-                    out.extend_from_slice(&[header(port::SUPERVISOR, 0), 0x0C])
-                }
-            },
+            Uplink::Supervisor(cmd) => encode_supervisor(cmd, out),
             Uplink::GetProtocolVersion => out.extend_from_slice(&[header(port::PLATFORM, 1), 0x00]),
             Uplink::LinkServiceSource => out.extend_from_slice(&[header(port::LINK, 1), 0x00]),
             Uplink::Echo(data) => {
@@ -181,25 +129,7 @@ impl Uplink {
                 out.extend_from_slice(&id.to_le_bytes());
             }
             Uplink::MemoryCount => out.extend_from_slice(&[header(port::MEM, 0), 0x01]),
-            Uplink::LogControl(control) => {
-                out.push(header(port::LOG, 1));
-                match control {
-                    LogControl::CreateBlock { block, variables } => {
-                        out.extend_from_slice(&[0x06, *block]);
-                        put_variables(out, variables);
-                    }
-                    LogControl::AppendBlock { block, variables } => {
-                        out.extend_from_slice(&[0x07, *block]);
-                        put_variables(out, variables);
-                    }
-                    LogControl::DeleteBlock { block } => out.extend_from_slice(&[0x02, *block]),
-                    LogControl::StartBlock { block, period_10ms } => {
-                        out.extend_from_slice(&[0x03, *block, *period_10ms])
-                    }
-                    LogControl::StopBlock { block } => out.extend_from_slice(&[0x04, *block]),
-                    LogControl::Reset => out.push(0x05),
-                }
-            }
+            Uplink::LogControl(control) => encode_log_control(control, out),
             Uplink::ParamRead { id } => {
                 out.push(header(port::PARAM, 1));
                 out.extend_from_slice(&id.to_le_bytes());
@@ -216,132 +146,232 @@ impl Uplink {
     pub fn decode(bytes: &[u8]) -> Result<Self, DecodeError> {
         let (p, ch) = open(bytes)?;
         if is_null(bytes[0]) {
-            let mut data = heapless::Vec::new();
-            // `open` capped the packet at 31 bytes, so the payload fits.
-            let _ = data.extend_from_slice(&bytes[1..]);
-            return Ok(Uplink::Null(data));
+            return Ok(Uplink::Null(payload(bytes)));
         }
-        let unknown_kind =
-            |kind: u8, offset: usize| DecodeError::UnknownKind { port: p, channel: ch, kind, offset };
-        let kind = Reader::new(bytes, "packet").u8(1);
-        match (p, ch) {
+        let at = (p, ch);
+        match at {
             (port::COMMANDER_GENERIC, CH_SETPOINT) => decode_setpoint(bytes).map(Uplink::Setpoint),
-            (port::COMMANDER_GENERIC, CH_META) => {
-                let r = Reader::new(bytes, "notify-setpoints-stop");
-                match r.u8(1)? {
-                    0 => {
-                        r.exact(6)?;
-                        Ok(Uplink::NotifySetpointsStop { remain_valid_ms: r.u32(2)? })
-                    }
-                    k => Err(unknown_kind(k, 1)),
-                }
-            }
+            (port::COMMANDER_GENERIC, CH_META) => decode_commander_meta(at, bytes),
             (port::LOCALIZATION, CH_EXT_POSITION) => {
                 let r = Reader::new(bytes, "external position");
                 r.exact(13)?;
                 Ok(Uplink::ExternalPosition { position_m: r.f32s(1)? })
             }
-            (port::LOCALIZATION, CH_LOC_GENERIC) => match kind? {
-                LOC_EXT_POSE => {
-                    let r = Reader::new(bytes, "external pose");
-                    r.exact(30)?;
-                    Ok(Uplink::ExternalPose { position_m: r.f32s(2)?, quat_xyzw: r.f32s(14)? })
-                }
-                LOC_EXT_POSE_PACKED => decode_packed_poses(bytes),
-                LOC_EMERGENCY_STOP => {
-                    Reader::new(bytes, "legacy emergency stop").exact(2)?;
-                    Ok(Uplink::Supervisor(SupervisorCommand::EmergencyStop))
-                }
-                LOC_EMERGENCY_STOP_WATCHDOG => {
-                    Reader::new(bytes, "legacy emergency-stop watchdog").exact(2)?;
-                    Ok(Uplink::Supervisor(SupervisorCommand::EmergencyStopWatchdog))
-                }
-                k => Err(unknown_kind(k, 1)),
-            },
+            (port::LOCALIZATION, CH_LOC_GENERIC) => decode_localization_generic(at, bytes),
             (port::LOCALIZATION, CH_EXT_POSITION_PACKED) => decode_packed_positions(bytes),
             (port::SETPOINT_HL, _) => decode_high_level(bytes).map(Uplink::HighLevel),
-            (port::SUPERVISOR, 1) => {
-                let what = "supervisor command";
-                let r = Reader::new(bytes, what);
-                let cmd = match r.u8(1)? {
-                    0x01 => {
-                        r.exact(3)?;
-                        SupervisorCommand::Arm { arm: r.u8(2)? != 0 }
-                    }
-                    0x02 => SupervisorCommand::RecoverCrash,
-                    0x03 => SupervisorCommand::EmergencyStop,
-                    0x04 => SupervisorCommand::EmergencyStopWatchdog,
-                    k => return Err(unknown_kind(k, 1)),
-                };
-                if !matches!(cmd, SupervisorCommand::Arm { .. }) {
-                    r.exact(2)?;
-                }
-                Ok(Uplink::Supervisor(cmd))
+            (port::SUPERVISOR, 1) => decode_supervisor_command(at, bytes),
+            (port::SUPERVISOR, 0) => request(
+                at,
+                bytes,
+                (0x0C, "supervisor state query"),
+                Uplink::Supervisor(SupervisorCommand::GetStateBitfield),
+            ),
+            (port::PLATFORM, 1) => {
+                request(at, bytes, (0x00, "protocol-version request"), Uplink::GetProtocolVersion)
             }
-            (port::SUPERVISOR, 0) => match kind? {
-                0x0C => {
-                    Reader::new(bytes, "supervisor state query").exact(2)?;
-                    Ok(Uplink::Supervisor(SupervisorCommand::GetStateBitfield))
-                }
-                k => Err(unknown_kind(k, 1)),
-            },
-            (port::PLATFORM, 1) => match kind? {
-                0x00 => {
-                    Reader::new(bytes, "protocol-version request").exact(2)?;
-                    Ok(Uplink::GetProtocolVersion)
-                }
-                k => Err(unknown_kind(k, 1)),
-            },
-            (port::LINK, 1) => match kind? {
-                0x00 => {
-                    Reader::new(bytes, "link-service source request").exact(2)?;
-                    Ok(Uplink::LinkServiceSource)
-                }
-                k => Err(unknown_kind(k, 1)),
-            },
-            (port::LINK, 0) => {
-                let mut data = heapless::Vec::new();
-                // `open` capped the packet at 31 bytes, so the payload fits.
-                let _ = data.extend_from_slice(&bytes[1..]);
-                Ok(Uplink::Echo(data))
+            (port::LINK, 1) => {
+                request(at, bytes, (0x00, "link-service source request"), Uplink::LinkServiceSource)
             }
-            (port::LOG | port::PARAM, 0) => match kind? {
-                TOC_INFO => {
-                    Reader::new(bytes, "TOC info request").exact(2)?;
-                    Ok(Uplink::TocInfo { port: p })
-                }
-                TOC_GET_ITEM => {
-                    let r = Reader::new(bytes, "TOC item request");
-                    r.exact(4)?;
-                    Ok(Uplink::TocItem { port: p, id: r.u16(2)? })
-                }
-                k => Err(unknown_kind(k, 1)),
-            },
-            (port::MEM, 0) => match kind? {
-                0x01 => {
-                    Reader::new(bytes, "memory count request").exact(2)?;
-                    Ok(Uplink::MemoryCount)
-                }
-                k => Err(unknown_kind(k, 1)),
-            },
+            (port::LINK, 0) => Ok(Uplink::Echo(payload(bytes))),
+            (port::LOG | port::PARAM, 0) => decode_toc_request(at, bytes),
+            (port::MEM, 0) => request(at, bytes, (0x01, "memory count request"), Uplink::MemoryCount),
             (port::LOG, 1) => decode_log_control(bytes).map(Uplink::LogControl),
             (port::PARAM, 1) => {
                 let r = Reader::new(bytes, "param read");
                 r.exact(3)?;
                 Ok(Uplink::ParamRead { id: r.u16(1)? })
             }
-            (port::PARAM, 2) => {
-                let r = Reader::new(bytes, "param write");
-                r.at_least(4)?;
-                let mut value = heapless::Vec::new();
-                if value.extend_from_slice(r.rest(3)).is_err() {
-                    return Err(DecodeError::Length { what: "param write", expected: 11, got: bytes.len() });
-                }
-                Ok(Uplink::ParamWrite { id: r.u16(1)?, value })
-            }
+            (port::PARAM, 2) => decode_param_write(bytes),
             _ => Err(DecodeError::UnknownChannel { port: p, channel: ch }),
         }
     }
+}
+
+/// The kind byte at offset 1 of a packet on `(port, channel)` names nothing known.
+fn unknown_kind((port, channel): (u8, u8), kind: u8) -> DecodeError {
+    DecodeError::UnknownKind { port, channel, kind, offset: 1 }
+}
+
+/// Everything after the header, for the packets that carry bytes through unread.
+fn payload(bytes: &[u8]) -> heapless::Vec<u8, MAX_PAYLOAD> {
+    let mut data = heapless::Vec::new();
+    // `open` capped the packet at 31 bytes, so the payload fits.
+    let _ = data.extend_from_slice(&bytes[1..]);
+    data
+}
+
+/// A request that is its kind byte alone: `kind` with `what` naming it in a length error.
+/// The kind is read first, so a packet of another kind is reported as that, not as too long.
+fn request(
+    at: (u8, u8),
+    bytes: &[u8],
+    (kind, what): (u8, &'static str),
+    packet: Uplink,
+) -> Result<Uplink, DecodeError> {
+    match Reader::new(bytes, "packet").u8(1)? {
+        k if k == kind => {
+            Reader::new(bytes, what).exact(2)?;
+            Ok(packet)
+        }
+        k => Err(unknown_kind(at, k)),
+    }
+}
+
+fn encode_setpoint(s: &CrtpSetpoint, out: &mut Vec<u8>) {
+    out.push(header(port::COMMANDER_GENERIC, CH_SETPOINT));
+    match *s {
+        CrtpSetpoint::Stop => out.push(0),
+        CrtpSetpoint::Position { position_m, yaw_deg } => {
+            out.push(7);
+            put_f32s(out, &position_m);
+            put_f32s(out, &[yaw_deg]);
+        }
+        CrtpSetpoint::VelocityWorld { velocity_mps, yaw_rate_deg_s } => {
+            out.push(8);
+            put_f32s(out, &velocity_mps);
+            put_f32s(out, &[yaw_rate_deg_s]);
+        }
+        CrtpSetpoint::Hover { vx_body_mps, vy_body_mps, yaw_rate_deg_s, z_distance_m } => {
+            out.push(10);
+            put_f32s(out, &[vx_body_mps, vy_body_mps, yaw_rate_deg_s, z_distance_m]);
+        }
+    }
+}
+
+fn encode_packed_positions(items: &[PackedPosition], out: &mut Vec<u8>) {
+    out.push(header(port::LOCALIZATION, CH_EXT_POSITION_PACKED));
+    for item in items {
+        out.push(item.id);
+        for c in item.position_m {
+            out.extend_from_slice(&to_mm(c).to_le_bytes());
+        }
+    }
+}
+
+fn encode_packed_poses(items: &[PackedPose], out: &mut Vec<u8>) {
+    out.extend_from_slice(&[header(port::LOCALIZATION, CH_LOC_GENERIC), LOC_EXT_POSE_PACKED]);
+    for item in items {
+        out.push(item.id);
+        for c in item.position_m {
+            out.extend_from_slice(&to_mm(c).to_le_bytes());
+        }
+        out.extend_from_slice(&quat::compress(item.quat_xyzw).to_le_bytes());
+    }
+}
+
+/// Commands go on channel 1, the state query on channel 0.
+fn encode_supervisor(cmd: &SupervisorCommand, out: &mut Vec<u8>) {
+    match cmd {
+        SupervisorCommand::Arm { arm } => {
+            out.extend_from_slice(&[header(port::SUPERVISOR, 1), 0x01, u8::from(*arm)])
+        }
+        SupervisorCommand::RecoverCrash => out.extend_from_slice(&[header(port::SUPERVISOR, 1), 0x02]),
+        SupervisorCommand::EmergencyStop => out.extend_from_slice(&[header(port::SUPERVISOR, 1), 0x03]),
+        SupervisorCommand::EmergencyStopWatchdog => {
+            out.extend_from_slice(&[header(port::SUPERVISOR, 1), 0x04])
+        }
+        SupervisorCommand::GetStateBitfield => out.extend_from_slice(&[header(port::SUPERVISOR, 0), 0x0C]),
+    }
+}
+
+fn encode_log_control(control: &LogControl, out: &mut Vec<u8>) {
+    out.push(header(port::LOG, 1));
+    match control {
+        LogControl::CreateBlock { block, variables } => {
+            out.extend_from_slice(&[0x06, *block]);
+            put_variables(out, variables);
+        }
+        LogControl::AppendBlock { block, variables } => {
+            out.extend_from_slice(&[0x07, *block]);
+            put_variables(out, variables);
+        }
+        LogControl::DeleteBlock { block } => out.extend_from_slice(&[0x02, *block]),
+        LogControl::StartBlock { block, period_10ms } => out.extend_from_slice(&[0x03, *block, *period_10ms]),
+        LogControl::StopBlock { block } => out.extend_from_slice(&[0x04, *block]),
+        LogControl::Reset => out.push(0x05),
+    }
+}
+
+/// Port 7 channel 1: only notify-setpoints-stop is defined there.
+fn decode_commander_meta(at: (u8, u8), bytes: &[u8]) -> Result<Uplink, DecodeError> {
+    let r = Reader::new(bytes, "notify-setpoints-stop");
+    match r.u8(1)? {
+        0 => {
+            r.exact(6)?;
+            Ok(Uplink::NotifySetpointsStop { remain_valid_ms: r.u32(2)? })
+        }
+        k => Err(unknown_kind(at, k)),
+    }
+}
+
+/// Port 6 channel 1, the generic localization channel: poses, and the legacy emergency
+/// stops, which decode to the supervisor's commands of the same meaning.
+fn decode_localization_generic(at: (u8, u8), bytes: &[u8]) -> Result<Uplink, DecodeError> {
+    match Reader::new(bytes, "packet").u8(1)? {
+        LOC_EXT_POSE => {
+            let r = Reader::new(bytes, "external pose");
+            r.exact(30)?;
+            Ok(Uplink::ExternalPose { position_m: r.f32s(2)?, quat_xyzw: r.f32s(14)? })
+        }
+        LOC_EXT_POSE_PACKED => decode_packed_poses(bytes),
+        LOC_EMERGENCY_STOP => {
+            Reader::new(bytes, "legacy emergency stop").exact(2)?;
+            Ok(Uplink::Supervisor(SupervisorCommand::EmergencyStop))
+        }
+        LOC_EMERGENCY_STOP_WATCHDOG => {
+            Reader::new(bytes, "legacy emergency-stop watchdog").exact(2)?;
+            Ok(Uplink::Supervisor(SupervisorCommand::EmergencyStopWatchdog))
+        }
+        k => Err(unknown_kind(at, k)),
+    }
+}
+
+/// Port 9 channel 1: arming carries one byte more than the other commands.
+fn decode_supervisor_command(at: (u8, u8), bytes: &[u8]) -> Result<Uplink, DecodeError> {
+    let r = Reader::new(bytes, "supervisor command");
+    let cmd = match r.u8(1)? {
+        0x01 => {
+            r.exact(3)?;
+            SupervisorCommand::Arm { arm: r.u8(2)? != 0 }
+        }
+        0x02 => SupervisorCommand::RecoverCrash,
+        0x03 => SupervisorCommand::EmergencyStop,
+        0x04 => SupervisorCommand::EmergencyStopWatchdog,
+        k => return Err(unknown_kind(at, k)),
+    };
+    if !matches!(cmd, SupervisorCommand::Arm { .. }) {
+        r.exact(2)?;
+    }
+    Ok(Uplink::Supervisor(cmd))
+}
+
+/// Channel 0 of the log and param ports: the same TOC requests for either table.
+fn decode_toc_request(at: (u8, u8), bytes: &[u8]) -> Result<Uplink, DecodeError> {
+    let (p, _) = at;
+    match Reader::new(bytes, "packet").u8(1)? {
+        TOC_INFO => {
+            Reader::new(bytes, "TOC info request").exact(2)?;
+            Ok(Uplink::TocInfo { port: p })
+        }
+        TOC_GET_ITEM => {
+            let r = Reader::new(bytes, "TOC item request");
+            r.exact(4)?;
+            Ok(Uplink::TocItem { port: p, id: r.u16(2)? })
+        }
+        k => Err(unknown_kind(at, k)),
+    }
+}
+
+/// Port 2 channel 2: a value of one to eight bytes after the id.
+fn decode_param_write(bytes: &[u8]) -> Result<Uplink, DecodeError> {
+    let r = Reader::new(bytes, "param write");
+    r.at_least(4)?;
+    let mut value = heapless::Vec::new();
+    if value.extend_from_slice(r.rest(3)).is_err() {
+        return Err(DecodeError::Length { what: "param write", expected: 11, got: bytes.len() });
+    }
+    Ok(Uplink::ParamWrite { id: r.u16(1)?, value })
 }
 
 fn put_variables(out: &mut Vec<u8>, variables: &[LogVariable]) {

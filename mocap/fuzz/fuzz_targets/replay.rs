@@ -3,11 +3,11 @@
 
 use std::path::{Path, PathBuf};
 
-use rpf_mocap::{Error, Recording, UpAxis};
+use rpf_mocap::{Recording, UpAxis};
 
 /// Writes `bytes` to a file named `name` in the temporary directory (one per process, so
 /// parallel fuzzing jobs do not share it) and opens it with `open`, both up axes.
-pub fn replay(bytes: &[u8], name: &str, open: fn(&Path, UpAxis) -> Result<Recording, Error>) {
+pub fn replay<E>(bytes: &[u8], name: &str, open: fn(&Path, UpAxis) -> Result<Recording, E>) {
     let path: PathBuf = std::env::temp_dir().join(format!("rpf-fuzz-{}-{name}", std::process::id()));
     std::fs::write(&path, bytes).unwrap();
     for up in [UpAxis::Y, UpAxis::Z] {

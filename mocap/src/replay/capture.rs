@@ -8,7 +8,6 @@
 //! whatever the interface's `if_tsresol` (default microseconds): [`tick_duration`] applies
 //! the resolution itself.
 
-use std::collections::VecDeque;
 use std::net::SocketAddr;
 use std::path::Path;
 use std::time::Duration;
@@ -19,8 +18,8 @@ use pcap_file::pcap::PcapParser;
 use pcap_file::pcapng::blocks::interface_description::InterfaceDescriptionOption;
 use pcap_file::pcapng::{Block, PcapNgParser};
 
-use super::Recording;
-use crate::{DEFAULT_COMMAND_PORT, DEFAULT_DATA_PORT, Error, Session, UpAxis};
+use super::{Recording, Redecoder};
+use crate::{DEFAULT_COMMAND_PORT, DEFAULT_DATA_PORT, Error, UpAxis};
 
 const PCAPNG_MAGIC: [u8; 4] = [0x0a, 0x0d, 0x0d, 0x0a];
 
@@ -34,21 +33,17 @@ impl Recording {
     /// Like [`Self::from_capture`], for a server configured with other ports.
     pub fn from_capture_with_ports(path: &Path, up_axis: UpAxis, ports: &[u16]) -> Result<Self, Error> {
         let bytes = std::fs::read(path).map_err(|source| Error::File { path: path.to_path_buf(), source })?;
-        let mut session = Session::passive(up_axis, None)?;
-        let mut frames = VecDeque::new();
+        let mut decoder = Redecoder::new(path, up_axis)?;
         let mut feed = |t: Duration, link: DataLink, data: &[u8]| {
             let Some((from, payload)) = udp_payload(link, data, ports) else { return };
-            if let Err(e) = session.handle_datagram(t, from, payload) {
-                tracing::debug!("{}: datagram at {t:?}: {e}", path.display());
-            }
-            Self::from_session(&mut session, &mut frames);
+            decoder.feed(t, from, payload);
         };
         let truncated = if bytes.starts_with(&PCAPNG_MAGIC) {
             read_pcapng(&bytes, &mut feed).map_err(|e| e.into_error(path))?
         } else {
             read_pcap(&bytes, &mut feed).map_err(|e| e.into_error(path))?
         };
-        Ok(Self { frames, counters: session.counters().clone(), truncated })
+        Ok(decoder.finish(truncated))
     }
 }
 

@@ -174,31 +174,7 @@ impl SimFirmware {
 
     fn act(&mut self, now: Duration, packet: Uplink) {
         match packet {
-            Uplink::Setpoint(setpoint) => {
-                let command = match setpoint {
-                    CrtpSetpoint::Position { position_m, yaw_deg } => Command::Position {
-                        position: vector(position_m),
-                        yaw: f64::from(yaw_deg).to_radians(),
-                    },
-                    CrtpSetpoint::VelocityWorld { velocity_mps, yaw_rate_deg_s } => Command::Velocity {
-                        velocity: vector(velocity_mps),
-                        yaw_rate: f64::from(yaw_rate_deg_s).to_radians(),
-                    },
-                    CrtpSetpoint::Hover { vx_body_mps, vy_body_mps, yaw_rate_deg_s, z_distance_m } => {
-                        Command::Hover {
-                            velocity_body: [vx_body_mps.into(), vy_body_mps.into()],
-                            yaw_rate: f64::from(yaw_rate_deg_s).to_radians(),
-                            height: z_distance_m.into(),
-                        }
-                    }
-                    CrtpSetpoint::Stop => Command::StopSetpoint,
-                    other => return ignore(&other),
-                };
-                if !command.is_finite() {
-                    return self.reject("a setpoint with a non-finite value", &setpoint);
-                }
-                self.drone.handle(now, command);
-            }
+            Uplink::Setpoint(setpoint) => self.setpoint(now, setpoint),
             Uplink::NotifySetpointsStop { .. } => {
                 self.drone.handle(now, Command::NotifySetpointsStop);
             }
@@ -234,44 +210,79 @@ impl SimFirmware {
             }
             Uplink::Echo(data) => self.send(Downlink::Echo(data)),
             Uplink::Null(_) => {}
-            Uplink::TocInfo { port: p } => {
-                let (count, id, log_limits) = if p == port::LOG {
-                    let id = toc_id(LOG_TOC.iter().map(|e| (e.0, e.1)));
-                    (LOG_TOC.len(), id, Some((MAX_LOG_BLOCKS as u8, MAX_LOG_VARIABLES as u8)))
-                } else {
-                    (PARAM_TOC.len(), toc_id(PARAM_TOC.iter().map(|e| (e.0, e.1))), None)
-                };
-                self.send(Downlink::TocInfo { port: p, count: count as u16, crc: id, log_limits });
-            }
-            Uplink::TocItem { port: p, id } => {
-                let entry = if p == port::LOG {
-                    LOG_TOC.get(usize::from(id)).map(|e| (e.0, e.1))
-                } else {
-                    PARAM_TOC.get(usize::from(id)).map(|e| (e.0, e.1))
-                };
-                // The firmware answers an index past the end with nothing useful either.
-                if let Some((name, item_type)) = entry
-                    && let Some(name) = TocItemName::parse(name)
-                {
-                    self.send(Downlink::TocItem { port: p, id, item_type, name });
-                }
-            }
+            Uplink::TocInfo { port: p } => self.toc_info(p),
+            Uplink::TocItem { port: p, id } => self.toc_item(p, id),
             Uplink::MemoryCount => self.send(Downlink::MemoryCount(0)),
             Uplink::LogControl(control) => self.log_control(now, control),
-            Uplink::ParamRead { id } => {
-                let reply = match PARAM_TOC.get(usize::from(id)) {
-                    Some(&(_, ty, _)) => Downlink::ParamValue {
-                        id,
-                        status: 0,
-                        value: param_value_bytes(ty, self.params[usize::from(id)]),
-                    },
-                    None => Downlink::ParamValue { id, status: ENOENT, value: heapless::Vec::new() },
-                };
-                self.send(reply);
-            }
+            Uplink::ParamRead { id } => self.param_read(id),
             Uplink::ParamWrite { id, value } => self.param_write(now, id, &value),
             other => ignore(&other),
         }
+    }
+
+    /// A streamed setpoint, in the model's units (radians, f64). A setpoint with a NaN or
+    /// an infinity is rejected whole rather than handed to the dynamics.
+    fn setpoint(&mut self, now: Duration, setpoint: CrtpSetpoint) {
+        let command = match setpoint {
+            CrtpSetpoint::Position { position_m, yaw_deg } => {
+                Command::Position { position: vector(position_m), yaw: f64::from(yaw_deg).to_radians() }
+            }
+            CrtpSetpoint::VelocityWorld { velocity_mps, yaw_rate_deg_s } => Command::Velocity {
+                velocity: vector(velocity_mps),
+                yaw_rate: f64::from(yaw_rate_deg_s).to_radians(),
+            },
+            CrtpSetpoint::Hover { vx_body_mps, vy_body_mps, yaw_rate_deg_s, z_distance_m } => {
+                Command::Hover {
+                    velocity_body: [vx_body_mps.into(), vy_body_mps.into()],
+                    yaw_rate: f64::from(yaw_rate_deg_s).to_radians(),
+                    height: z_distance_m.into(),
+                }
+            }
+            CrtpSetpoint::Stop => Command::StopSetpoint,
+            other => return ignore(&other),
+        };
+        if !command.is_finite() {
+            return self.reject("a setpoint with a non-finite value", &setpoint);
+        }
+        self.drone.handle(now, command);
+    }
+
+    /// Size and CRC of the log or param TOC; only the log's answer carries the block limits.
+    fn toc_info(&mut self, p: u8) {
+        let (count, id, log_limits) = if p == port::LOG {
+            let id = toc_id(LOG_TOC.iter().map(|e| (e.0, e.1)));
+            (LOG_TOC.len(), id, Some((MAX_LOG_BLOCKS as u8, MAX_LOG_VARIABLES as u8)))
+        } else {
+            (PARAM_TOC.len(), toc_id(PARAM_TOC.iter().map(|e| (e.0, e.1))), None)
+        };
+        self.send(Downlink::TocInfo { port: p, count: count as u16, crc: id, log_limits });
+    }
+
+    fn toc_item(&mut self, p: u8, id: u16) {
+        let entry = if p == port::LOG {
+            LOG_TOC.get(usize::from(id)).map(|e| (e.0, e.1))
+        } else {
+            PARAM_TOC.get(usize::from(id)).map(|e| (e.0, e.1))
+        };
+        // The firmware answers an index past the end with nothing useful either.
+        if let Some((name, item_type)) = entry
+            && let Some(name) = TocItemName::parse(name)
+        {
+            self.send(Downlink::TocItem { port: p, id, item_type, name });
+        }
+    }
+
+    /// A param read; an index past the TOC is answered with ENOENT and no value.
+    fn param_read(&mut self, id: u16) {
+        let reply = match PARAM_TOC.get(usize::from(id)) {
+            Some(&(_, ty, _)) => Downlink::ParamValue {
+                id,
+                status: 0,
+                value: param_value_bytes(ty, self.params[usize::from(id)]),
+            },
+            None => Downlink::ParamValue { id, status: ENOENT, value: heapless::Vec::new() },
+        };
+        self.send(reply);
     }
 
     fn high_level(&mut self, now: Duration, command: HighLevel) {

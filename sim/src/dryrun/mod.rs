@@ -11,15 +11,18 @@
 //! - [`clock`]: [`DryRunClock`], the one clock the whole world and the station read.
 //! - [`world`]: [`start`] builds and runs the [`World`] from a [`WorldSpec`] (what the fleet
 //!   file says, reduced to what the simulation needs) and schedules the faults.
+//! - [`fault_spec`]: `rpf sim`'s fault flags parsed into [`Faults`] ([`FaultSpecs`]).
 //! - here: the speed limits of a sped-up run ([`max_speed`], [`check_speed`]).
 //!
 //! The fleet file, the station's connectors and its NatNet client are not here: the binary
 //! (`src/dryrun.rs`) turns a fleet into a [`WorldSpec`] and the links into connectors.
 
 pub mod clock;
+pub mod fault_spec;
 pub mod world;
 
 pub use clock::{DryRunClock, MAX_CLOCK_STEP_S};
+pub use fault_spec::{FaultSpecError, FaultSpecs};
 pub use world::{DroneSpec, World, WorldError, WorldSpec, start};
 
 /// The faults to inject; times are seconds from the start of the run.

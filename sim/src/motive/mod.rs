@@ -1,5 +1,7 @@
 //! A simulated Motive: a NatNet server for dry runs and CI.
 //!
+//! [`spec`] parses the scene's bodies and occlusions from `rpf mocap serve`'s flags.
+//!
 //! [`MotiveCore`] is the sans-IO server: it answers NAT_CONNECT and NAT_REQUEST_MODELDEF,
 //! keeps the unicast clients that send keepalives, and encodes one frame per
 //! [`MotiveCore::handle_tick`] from a [`Scene`], with the configured noise, occlusions, loss
@@ -48,7 +50,9 @@
 mod core;
 mod scene;
 mod server;
+pub mod spec;
 
 pub use self::core::{Impairments, MotiveConfig, MotiveCore, MotiveCounters, Occlusion};
 pub use scene::{FixedScene, FnScene, Scene, SceneBody};
 pub use server::SimMotive;
+pub use spec::{BodySpecError, OcclusionSpecError};

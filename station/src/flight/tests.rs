@@ -2,6 +2,7 @@
 
 use super::*;
 use crate::mission::{MissionCommand, MissionInput};
+use crate::pose_store::Vec3;
 use crate::preflight::{DroneStatus, SupervisorState};
 use crate::safety::{HoldReason, LandReason};
 use crate::testkit::BASE as FILE;
@@ -231,12 +232,12 @@ fn the_fleet_takes_off_together_flies_to_its_goals_and_lands() {
         });
         assert!(passed.is_some_and(|p| p.battery_v == 4.1 && p.estimate_off < 1e-9), "{passed:?}");
     }
-    // The last command to each drone disarms it, after a notify-setpoint-stop and a land.
+    // The last command to each drone disarms it, after a land (the link's session sends the
+    // notify-setpoint-stop before it).
     for i in 0..3 {
         let mine: Vec<_> = f.sent.iter().filter(|(d, _)| *d == i).map(|(_, c)| *c).collect();
         let n = mine.len();
-        assert!(matches!(mine[n - 3], LinkCommand::Mission(MissionCommand::NotifySetpointStop)), "{mine:?}");
-        assert!(matches!(mine[n - 2], LinkCommand::Mission(MissionCommand::Land { .. })));
+        assert!(matches!(mine[n - 2], LinkCommand::Mission(MissionCommand::Land { .. })), "{mine:?}");
         assert_eq!(mine[n - 1], LinkCommand::Mission(MissionCommand::Disarm));
     }
 }

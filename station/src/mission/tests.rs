@@ -100,10 +100,7 @@ fn the_whole_mission_in_order() {
     m.arrived(10.0);
     assert_eq!(m.phase(), Phase::Holding);
     m.land(12.0, 1.0);
-    assert_eq!(
-        drain(&mut m),
-        [MissionCommand::NotifySetpointStop, MissionCommand::Land { duration: secs(1.0 / LAND_SPEED) }]
-    );
+    assert_eq!(drain(&mut m), [MissionCommand::Land { duration: secs(1.0 / LAND_SPEED) }]);
     m.handle_pose(14.0, Some(&pose(14.0, 1.0, 1.0, 0.4)), Freshness::Fresh);
     assert_eq!(m.phase(), Phase::Landing);
     m.handle_pose(15.0, Some(&pose(15.0, 1.0, 1.0, 0.04)), Freshness::Fresh);
@@ -143,7 +140,6 @@ fn a_takeoff_that_never_reaches_its_height_lands() {
     drain(&mut m);
     m.handle_timeout(2.0 + f.safety.takeoff_timeout_s, Freshness::Fresh, Some(0.3));
     assert_eq!(m.phase(), Phase::Landing);
-    // No NotifySetpointStop: nothing was streamed yet.
     assert_eq!(drain(&mut m), [MissionCommand::Land { duration: secs(1.0) }]);
 }
 

@@ -264,7 +264,6 @@ impl<M: Method> Flight<M> {
                 MissionCommand::Disarm => m.handle_input(self.now, MissionInput::Disarmed),
                 MissionCommand::Takeoff { height, .. } => self.positions[i].z = height,
                 MissionCommand::Land { .. } => self.positions[i].z = ON_FLOOR,
-                MissionCommand::NotifySetpointStop => {}
             }
         }
     }

@@ -1,5 +1,6 @@
 //! Our MCAP recordings of a simulated Motive, whole and cut off, replayed to the frames the
-//! live client produced.
+//! live client produced (moved from `sim/tests/motive_record.rs` with the recorder: rpf-record
+//! already tests against rpf-sim, and rpf-sim's tests would need rpf-record).
 
 use std::collections::BTreeMap;
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
@@ -7,13 +8,13 @@ use std::path::Path;
 use std::time::Duration;
 
 use rpf_mocap::natnet::Version;
-use rpf_mocap::{ClientConfig, Event, LiveClient, Mode, PoseFrame, Recorder, Recording, UpAxis};
+use rpf_mocap::{ClientConfig, Event, LiveClient, Mode, PoseFrame, UpAxis};
+use rpf_record::{Recorder, read_mocap};
 use rpf_sim::motive::{FixedScene, MotiveConfig, SceneBody, SimMotive};
-use tokio::time::timeout;
 
 /// Serves on loopback, records `n` frames' datagrams and poses to `path`, and returns the
 /// frames the live client produced.
-async fn record_live(path: &Path, n: usize, flush: Duration) -> Vec<PoseFrame> {
+async fn record_simulated(path: &Path, n: usize, flush: Duration) -> Vec<PoseFrame> {
     let localhost = IpAddr::V4(Ipv4Addr::LOCALHOST);
     let scene =
         FixedScene(vec![SceneBody::at(1, "cf1", [0.0, 0.0, 1.0]), SceneBody::at(2, "cf2", [1.0, 1.0, 0.5])]);
@@ -26,22 +27,18 @@ async fn record_live(path: &Path, n: usize, flush: Duration) -> Vec<PoseFrame> {
     let mut recorder = Recorder::create(path, &BTreeMap::new()).unwrap();
     recorder.set_flush_interval(flush);
     let mut frames = Vec::new();
-    timeout(Duration::from_secs(10), async {
-        while frames.len() < n {
-            let mut datagrams = Vec::new();
-            let event = client.next_event_tapped(&mut |t, d| datagrams.push((t, d.to_vec()))).await.unwrap();
-            for (t, d) in datagrams {
-                recorder.record_datagram(t, &d).unwrap();
-            }
-            if let Event::Frame(f) = event {
-                recorder.record_frame(&f).unwrap();
-                frames.push(f);
-            }
+    let keep = |event: &Event, _: &LiveClient| {
+        if let Event::Frame(f) = event {
+            frames.push(f.clone());
         }
-    })
-    .await
-    .unwrap();
-    recorder.finish().unwrap();
+    };
+    let count = u64::try_from(n).unwrap();
+    let stop = tokio::time::sleep(Duration::from_secs(10));
+    let recorded =
+        rpf_record::record_live(&mut client, recorder, Some(count), Duration::from_secs(5), stop, keep);
+    let (got, failed) = recorded.await.unwrap();
+    assert!(failed.is_none(), "{failed:?}");
+    assert_eq!(got, count);
     frames
 }
 
@@ -49,8 +46,8 @@ async fn record_live(path: &Path, n: usize, flush: Duration) -> Vec<PoseFrame> {
 async fn an_mcap_recording_replays_to_the_same_frames() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("live.mcap");
-    let live = record_live(&path, 120, Duration::from_secs(1)).await;
-    let rec = Recording::from_mcap(&path, UpAxis::Z).unwrap();
+    let live = record_simulated(&path, 120, Duration::from_secs(1)).await;
+    let rec = read_mocap(&path, UpAxis::Z).unwrap();
     assert_eq!(rec.truncated(), None);
     let replayed: Vec<PoseFrame> = rec.collect();
     assert_eq!(replayed, live);
@@ -82,14 +79,14 @@ async fn a_cut_off_mcap_replays_up_to_its_last_complete_chunk() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("live.mcap");
     // A chunk every 50 ms of recording: ~12 frames per chunk at 240 Hz.
-    let live = record_live(&path, 240, Duration::from_millis(50)).await;
+    let live = record_simulated(&path, 240, Duration::from_millis(50)).await;
     let bytes = std::fs::read(&path).unwrap();
     let cut_path = dir.path().join("cut.mcap");
     let mut previous = 0;
     for fraction in [0.3, 0.6, 0.9] {
         let cut = (bytes.len() as f64 * fraction) as usize;
         std::fs::write(&cut_path, &bytes[..cut]).unwrap();
-        let rec = Recording::from_mcap(&cut_path, UpAxis::Z).unwrap();
+        let rec = read_mocap(&cut_path, UpAxis::Z).unwrap();
         assert!(rec.truncated().is_some(), "cut at {cut} of {}", bytes.len());
         let got: Vec<PoseFrame> = rec.collect();
         assert!(got.len() > previous, "more file, more frames: {} after {previous}", got.len());
@@ -98,4 +95,28 @@ async fn a_cut_off_mcap_replays_up_to_its_last_complete_chunk() {
     }
     // At most one chunk (≤ 50 ms ≈ 12 frames, plus its datagram neighbours) is lost at 90 %.
     assert!(previous + 40 > (live.len() as f64 * 0.9) as usize, "{previous} of {}", live.len());
+}
+
+#[tokio::test]
+async fn a_silent_server_ends_the_recording_with_the_file_finished() {
+    let localhost = IpAddr::V4(Ipv4Addr::LOCALHOST);
+    // A socket that never answers: a Motive that is not streaming.
+    let silent = std::net::UdpSocket::bind(SocketAddr::new(localhost, 0)).unwrap();
+    let mut config = ClientConfig::new(silent.local_addr().unwrap(), Mode::Unicast);
+    config.local = localhost;
+    let mut client = LiveClient::open(config).await.unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("silent.mcap");
+    let recorder = Recorder::create(&path, &BTreeMap::new()).unwrap();
+    let wait = Duration::from_millis(200);
+    let stop = std::future::pending();
+    let (frames, failed) =
+        rpf_record::record_live(&mut client, recorder, None, wait, stop, |_, _| {}).await.unwrap();
+    assert_eq!(frames, 0);
+    assert!(
+        matches!(failed, Some(rpf_record::LiveRecordError::Silent { wait: w }) if w == wait),
+        "{failed:?}"
+    );
+    let rec = read_mocap(&path, UpAxis::Z).unwrap();
+    assert_eq!((rec.len(), rec.truncated()), (0, None), "finished and readable");
 }

@@ -1,19 +1,45 @@
-//! Recording to MCAP: the raw NatNet datagrams with their receive times, and the decoded
-//! poses, on channels documented in `docs/recording.md`.
+//! Writing the mocap channels of an MCAP recording: the raw NatNet datagrams with their
+//! receive times, and the decoded poses, on channels documented in `docs/recording.md`.
 //!
 //! The raw datagrams are the record of truth: a replay re-decodes them with the same
-//! [`Session`](crate::Session) code as the live client, so a decoder fix applies to old
-//! recordings too. The decoded channels are for people and tools (Foxglove, scripts).
-//! Other components add their own channels with [`Recorder::add_channel`] and
-//! [`Recorder::write`].
+//! [`Session`](rpf_mocap::Session) code as the live client ([`read_mocap`](crate::read_mocap)),
+//! so a decoder fix applies to old recordings too. The decoded channels are for people and
+//! tools (Foxglove, scripts). Other components add their own channels with
+//! [`Recorder::add_channel`] and [`Recorder::write`]; [`FlightRecorder`](crate::FlightRecorder)
+//! adds the station's.
 
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use crate::{Error, PoseFrame};
+use rpf_mocap::PoseFrame;
+
+/// Why the [`Recorder`] could not write (the texts rpf-mocap's `Error::File` and
+/// `Error::Mcap` had when the recorder lived there).
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum WriteError {
+    /// The file could not be created or written.
+    #[error("{path}: {source}")]
+    File {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The mcap crate could not write a record.
+    #[error("MCAP {what}: {source}")]
+    Mcap {
+        /// What was being done ("write on channel 3", "add schema rpf.station.Tick", …).
+        what: String,
+        /// The mcap crate's error.
+        #[source]
+        source: mcap::McapError,
+    },
+}
 
 /// Topic of the raw NatNet datagrams (message encoding `natnet`, no schema).
 pub const DATAGRAM_TOPIC: &str = "/natnet/datagram";
@@ -57,24 +83,26 @@ pub struct Recorder<W: Write + Seek> {
     last_flush: Option<Duration>,
 }
 
-fn mcap_error(what: impl Into<String>) -> impl FnOnce(mcap::McapError) -> Error {
-    move |source| Error::Mcap { what: what.into(), source }
+fn mcap_error(what: impl Into<String>) -> impl FnOnce(mcap::McapError) -> WriteError {
+    move |source| WriteError::Mcap { what: what.into(), source }
 }
 
 impl Recorder<BufWriter<File>> {
     /// Creates (or truncates) the file at `path`. `metadata` goes on the datagram channel
     /// (server address, mode, …: whatever helps a reader of the file later).
-    pub fn create(path: &Path, metadata: &BTreeMap<String, String>) -> Result<Self, Error> {
-        let file = File::create(path).map_err(|source| Error::File { path: path.to_path_buf(), source })?;
+    pub fn create(path: &Path, metadata: &BTreeMap<String, String>) -> Result<Self, WriteError> {
+        let file =
+            File::create(path).map_err(|source| WriteError::File { path: path.to_path_buf(), source })?;
         Self::new(BufWriter::new(file), metadata)
     }
 }
 
 impl<W: Write + Seek> Recorder<W> {
     /// Starts a recording on `w` with the three mocap channels.
-    pub fn new(w: W, metadata: &BTreeMap<String, String>) -> Result<Self, Error> {
+    pub fn new(w: W, metadata: &BTreeMap<String, String>) -> Result<Self, WriteError> {
         // Uncompressed chunks: readable by every MCAP reader without a codec, and the build
-        // needs no C compiler for zstd/lz4. Compression can be switched on later.
+        // needs no C compiler for zstd/lz4. Compression can be switched on later. The library
+        // field stays "rpf-mocap", where this writer began: the file format is unchanged.
         let options = mcap::WriteOptions::new().compression(None).profile("").library("rpf-mocap");
         let mut writer = options.create(w).map_err(mcap_error("create"))?;
         let datagrams = writer
@@ -116,7 +144,7 @@ impl<W: Write + Seek> Recorder<W> {
         message_encoding: &str,
         schema: Option<(&str, &str, &[u8])>,
         metadata: &BTreeMap<String, String>,
-    ) -> Result<u16, Error> {
+    ) -> Result<u16, WriteError> {
         let schema_id = match schema {
             Some((name, encoding, data)) => self
                 .writer
@@ -130,7 +158,7 @@ impl<W: Write + Seek> Recorder<W> {
     }
 
     /// Writes one message on `channel`, logged at `log_time` (since the UNIX epoch).
-    pub fn write(&mut self, channel: u16, log_time: Duration, data: &[u8]) -> Result<(), Error> {
+    pub fn write(&mut self, channel: u16, log_time: Duration, data: &[u8]) -> Result<(), WriteError> {
         let t = u64::try_from(log_time.as_nanos()).unwrap_or(u64::MAX);
         let header = mcap::records::MessageHeader {
             channel_id: channel,
@@ -154,18 +182,22 @@ impl<W: Write + Seek> Recorder<W> {
     /// its fleet file and clock origin so a replay can rebuild the flight). Metadata records
     /// sit between chunks, not in one, so one written at the start survives a crash that cuts
     /// the file later, and `mcap list metadata` and Foxglove show it without reading messages.
-    pub fn write_metadata(&mut self, name: &str, metadata: &BTreeMap<String, String>) -> Result<(), Error> {
+    pub fn write_metadata(
+        &mut self,
+        name: &str,
+        metadata: &BTreeMap<String, String>,
+    ) -> Result<(), WriteError> {
         let record = mcap::records::Metadata { name: name.to_owned(), metadata: metadata.clone() };
         self.writer.write_metadata(&record).map_err(mcap_error(format!("write metadata {name}")))
     }
 
     /// Records a raw NatNet datagram received at `received`.
-    pub fn record_datagram(&mut self, received: Duration, datagram: &[u8]) -> Result<(), Error> {
+    pub fn record_datagram(&mut self, received: Duration, datagram: &[u8]) -> Result<(), WriteError> {
         self.write(self.datagrams, received, datagram)
     }
 
     /// Records a decoded frame on the pose and transform channels.
-    pub fn record_frame(&mut self, frame: &PoseFrame) -> Result<(), Error> {
+    pub fn record_frame(&mut self, frame: &PoseFrame) -> Result<(), WriteError> {
         let json = frame.to_json().to_string();
         self.write(self.poses, frame.received, json.as_bytes())?;
         let stamp =
@@ -191,12 +223,12 @@ impl<W: Write + Seek> Recorder<W> {
 
     /// Closes the open chunk and flushes it to the OS: everything written so far survives a
     /// crash from here on.
-    pub fn flush(&mut self) -> Result<(), Error> {
+    pub fn flush(&mut self) -> Result<(), WriteError> {
         self.writer.flush().map_err(mcap_error("flush"))
     }
 
     /// Writes the summary and footer (a complete, indexed file) and returns the writer.
-    pub fn finish(mut self) -> Result<W, Error> {
+    pub fn finish(mut self) -> Result<W, WriteError> {
         self.writer.finish().map_err(mcap_error("finish"))?;
         Ok(self.writer.into_inner())
     }

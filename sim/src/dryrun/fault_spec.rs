@@ -1,0 +1,377 @@
+//! The fault flags of `rpf sim` as [`Faults`]: each flag's value, a spec like `cf2:5-7`,
+//! parsed into the schedule the dry run's world injects.
+//!
+//! The parsers live beside [`Faults`] so that a spec's form and its bounds change with the
+//! field they fill. Every refusal is a [`FaultSpecError`] whose message names the flag and
+//! the spec as typed, then the problem, so the binary only reports it as a usage error.
+//! Times are seconds from 0 to a day ([`crate::range::MAX_SECONDS`]) and displacements at
+//! most [`MAX_DISPLACEMENT_M`] per axis, so no spec reaches a conversion that panics.
+
+use super::Faults;
+use crate::range::{self, RangeError};
+
+/// The largest gust or estimate bias along each axis, m: far beyond any lab, short of
+/// anything that would overflow the simulation.
+pub const MAX_DISPLACEMENT_M: f64 = 100.0;
+
+/// A fault flag's value that could not be used.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{flag} {spec}: {problem}")]
+pub struct FaultSpecError {
+    /// The flag, with its dashes (`--occlude`).
+    pub flag: &'static str,
+    /// The value as typed.
+    pub spec: String,
+    /// What is wrong with it.
+    pub problem: SpecProblem,
+}
+
+/// What is wrong with a fault spec.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SpecProblem {
+    /// It does not have the flag's form (which is shown, with an example where it helps).
+    #[error("expected {0}")]
+    Form(&'static str),
+    /// A time is not seconds from 0 to a day.
+    #[error("{text:?} is not a number of seconds: {why}")]
+    Seconds {
+        /// The time as typed.
+        text: String,
+        /// Why it was refused.
+        why: RangeError,
+    },
+    /// An occlusion ends before it starts.
+    #[error("T1 must come after T0")]
+    Order,
+    /// A displacement is not two numbers.
+    #[error("{text:?} is not DX,DY in metres ({form})")]
+    NotMetres {
+        /// The displacement as typed.
+        text: String,
+        /// The flag's form.
+        form: &'static str,
+    },
+    /// A displacement is not finite or longer than [`MAX_DISPLACEMENT_M`] along an axis.
+    #[error("DX,DY must be finite metres, at most 100 each")]
+    TooFar,
+    /// A battery's charge is not from 0 to 1.
+    #[error("{text:?} is not a charge from 0 to 1: {why}")]
+    Charge {
+        /// The charge as typed.
+        text: String,
+        /// Why it was refused.
+        why: RangeError,
+    },
+    /// A battery that lasts no time at all.
+    #[error("a battery lasts more than 0 s")]
+    EmptyBattery,
+    /// A loss probability outside `[0, 1]`.
+    #[error("a probability is between 0 and 1")]
+    Probability,
+}
+
+/// The fault flags of one `rpf sim` run, as given: each list holds one spec per use of its
+/// flag, in order.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FaultSpecs<'a> {
+    /// `--mocap-loss`.
+    pub mocap_loss: f64,
+    /// `--radio-loss`.
+    pub radio_loss: f64,
+    /// `--occlude DRONE:T0-T1`.
+    pub occlude: &'a [String],
+    /// `--kill-link DRONE:T`.
+    pub kill_link: &'a [String],
+    /// `--gust DRONE:T:DX,DY`.
+    pub gust: &'a [String],
+    /// `--estimate-bias DRONE:DX,DY`.
+    pub estimate_bias: &'a [String],
+    /// `--battery-charge DRONE:CHARGE`.
+    pub battery_charge: &'a [String],
+    /// `--battery-life DRONE:S`.
+    pub battery_life: &'a [String],
+    /// `--no-telemetry DRONE`.
+    pub no_telemetry: &'a [String],
+    /// `--no-poses DRONE`.
+    pub no_poses: &'a [String],
+    /// `--tumbled DRONE`.
+    pub tumbled: &'a [String],
+    /// `--locked DRONE`.
+    pub locked: &'a [String],
+}
+
+impl FaultSpecs<'_> {
+    /// The schedule these flags ask for, or the first spec that is wrong (flags in the order
+    /// of the fields, each flag's specs in order). Drone names are not checked here: the
+    /// dry run's world does not know the fleet file; see [`Faults::drones_named`].
+    pub fn faults(&self) -> Result<Faults, FaultSpecError> {
+        let mut faults = Faults {
+            mocap_loss: probability("--mocap-loss", self.mocap_loss)?,
+            radio_loss: probability("--radio-loss", self.radio_loss)?,
+            ..Faults::default()
+        };
+        faults.occlusions = self.occlude.iter().map(|s| occlusion(s)).collect::<Result<_, _>>()?;
+        faults.kill_links = self.kill_link.iter().map(|s| kill_link(s)).collect::<Result<_, _>>()?;
+        faults.gusts = self.gust.iter().map(|s| gust(s)).collect::<Result<_, _>>()?;
+        faults.estimate_bias =
+            self.estimate_bias.iter().map(|s| estimate_bias(s)).collect::<Result<_, _>>()?;
+        faults.battery_charge =
+            self.battery_charge.iter().map(|s| battery_charge(s)).collect::<Result<_, _>>()?;
+        faults.battery_life = self.battery_life.iter().map(|s| battery_life(s)).collect::<Result<_, _>>()?;
+        faults.no_telemetry = self.no_telemetry.to_vec();
+        faults.no_poses = self.no_poses.to_vec();
+        faults.tumbled = self.tumbled.to_vec();
+        faults.locked = self.locked.to_vec();
+        Ok(faults)
+    }
+}
+
+impl Faults {
+    /// Every drone a fault names, with the flag that named it, so the caller can check the
+    /// names against its fleet and say which flag named a drone it does not have.
+    pub fn drones_named(&self) -> impl Iterator<Item = (&'static str, &str)> {
+        self.occlusions
+            .iter()
+            .map(|(d, ..)| ("--occlude", d.as_str()))
+            .chain(self.kill_links.iter().map(|(d, _)| ("--kill-link", d.as_str())))
+            .chain(self.gusts.iter().map(|(d, ..)| ("--gust", d.as_str())))
+            .chain(self.battery_life.iter().map(|(d, _)| ("--battery-life", d.as_str())))
+            .chain(self.no_telemetry.iter().map(|d| ("--no-telemetry", d.as_str())))
+            .chain(self.no_poses.iter().map(|d| ("--no-poses", d.as_str())))
+            .chain(self.estimate_bias.iter().map(|(d, _)| ("--estimate-bias", d.as_str())))
+            .chain(self.battery_charge.iter().map(|(d, _)| ("--battery-charge", d.as_str())))
+            .chain(self.tumbled.iter().map(|d| ("--tumbled", d.as_str())))
+            .chain(self.locked.iter().map(|d| ("--locked", d.as_str())))
+    }
+}
+
+/// `--occlude DRONE:T0-T1`: the drone is hidden from the cameras from T0 until T1.
+pub fn occlusion(spec: &str) -> Result<(String, f64, f64), FaultSpecError> {
+    const FLAG: &str = "--occlude";
+    let (drone, span) = split(FLAG, spec, "DRONE:T0-T1")?;
+    let (a, b) = span
+        .split_once('-')
+        .ok_or_else(|| error(FLAG, spec, SpecProblem::Form("DRONE:T0-T1, e.g. cf2:5-7")))?;
+    let (a, b) = (seconds(FLAG, spec, a)?, seconds(FLAG, spec, b)?);
+    if b <= a {
+        return Err(error(FLAG, spec, SpecProblem::Order));
+    }
+    Ok((drone.to_owned(), a, b))
+}
+
+/// `--kill-link DRONE:T`: the drone's radio link is cut at T.
+pub fn kill_link(spec: &str) -> Result<(String, f64), FaultSpecError> {
+    drone_at("--kill-link", spec)
+}
+
+/// `--panic-task DRONE:T`: the station's task for the drone panics at T (a station fault,
+/// not the world's; the same form as `--kill-link`).
+pub fn panic_task(spec: &str) -> Result<(String, f64), FaultSpecError> {
+    drone_at("--panic-task", spec)
+}
+
+/// `--gust DRONE:T:DX,DY`: at T the drone is moved by (DX, DY) metres.
+pub fn gust(spec: &str) -> Result<(String, f64, [f64; 2]), FaultSpecError> {
+    const FLAG: &str = "--gust";
+    const FORM: &str = "DRONE:T:DX,DY, e.g. cf1:4:0.5,0";
+    let mut parts = spec.splitn(3, ':');
+    let (Some(drone), Some(t), Some(d)) = (parts.next(), parts.next(), parts.next()) else {
+        return Err(error(FLAG, spec, SpecProblem::Form(FORM)));
+    };
+    let t = seconds(FLAG, spec, t)?;
+    Ok((drone.to_owned(), t, metres_xy(FLAG, spec, d, FORM)?))
+}
+
+/// `--estimate-bias DRONE:DX,DY`: the drone's filter converges (DX, DY) metres off.
+pub fn estimate_bias(spec: &str) -> Result<(String, [f64; 2]), FaultSpecError> {
+    const FLAG: &str = "--estimate-bias";
+    const FORM: &str = "DRONE:DX,DY, e.g. cf1:0.5,0";
+    let (drone, d) = split(FLAG, spec, FORM)?;
+    Ok((drone.to_owned(), metres_xy(FLAG, spec, d, FORM)?))
+}
+
+/// `--battery-charge DRONE:CHARGE`: the drone's battery boots at this charge, 0 to 1.
+pub fn battery_charge(spec: &str) -> Result<(String, f64), FaultSpecError> {
+    const FLAG: &str = "--battery-charge";
+    let (drone, v) = split(FLAG, spec, "DRONE:CHARGE, e.g. cf1:0.3")?;
+    let charge =
+        range::unit(v).map_err(|why| error(FLAG, spec, SpecProblem::Charge { text: v.to_owned(), why }))?;
+    Ok((drone.to_owned(), charge))
+}
+
+/// `--battery-life DRONE:S`: a full battery of the drone lasts S seconds of flight (S > 0).
+pub fn battery_life(spec: &str) -> Result<(String, f64), FaultSpecError> {
+    const FLAG: &str = "--battery-life";
+    let (drone, s) = split(FLAG, spec, "DRONE:S")?;
+    let life = seconds(FLAG, spec, s)?;
+    if life <= 0.0 {
+        return Err(error(FLAG, spec, SpecProblem::EmptyBattery));
+    }
+    Ok((drone.to_owned(), life))
+}
+
+/// A loss probability given as a number (the binary's flag parser bounds it already; this
+/// keeps a caller that builds the flags itself from scheduling an impossible loss).
+pub fn probability(flag: &'static str, p: f64) -> Result<f64, FaultSpecError> {
+    if (0.0..=1.0).contains(&p) { Ok(p) } else { Err(error(flag, &p.to_string(), SpecProblem::Probability)) }
+}
+
+fn error(flag: &'static str, spec: &str, problem: SpecProblem) -> FaultSpecError {
+    FaultSpecError { flag, spec: spec.to_owned(), problem }
+}
+
+/// `DRONE:REST` at the first colon.
+fn split<'s>(
+    flag: &'static str,
+    spec: &'s str,
+    form: &'static str,
+) -> Result<(&'s str, &'s str), FaultSpecError> {
+    spec.split_once(':').ok_or_else(|| error(flag, spec, SpecProblem::Form(form)))
+}
+
+/// `DRONE:T`.
+fn drone_at(flag: &'static str, spec: &str) -> Result<(String, f64), FaultSpecError> {
+    let (drone, t) = split(flag, spec, "DRONE:T")?;
+    Ok((drone.to_owned(), seconds(flag, spec, t)?))
+}
+
+/// A time in a spec: seconds from 0 to a day.
+fn seconds(flag: &'static str, spec: &str, text: &str) -> Result<f64, FaultSpecError> {
+    range::seconds(text).map_err(|why| error(flag, spec, SpecProblem::Seconds { text: text.to_owned(), why }))
+}
+
+/// `DX,DY` in metres: two finite numbers, at most [`MAX_DISPLACEMENT_M`] each.
+fn metres_xy(
+    flag: &'static str,
+    spec: &str,
+    text: &str,
+    form: &'static str,
+) -> Result<[f64; 2], FaultSpecError> {
+    let parsed: Result<Vec<f64>, _> = text.split(',').map(|v| v.trim().parse::<f64>()).collect();
+    let parsed =
+        parsed.map_err(|_| error(flag, spec, SpecProblem::NotMetres { text: text.to_owned(), form }))?;
+    let [dx, dy] = parsed[..] else {
+        return Err(error(flag, spec, SpecProblem::Form(form)));
+    };
+    if !(dx.abs() <= MAX_DISPLACEMENT_M && dy.abs() <= MAX_DISPLACEMENT_M) {
+        return Err(error(flag, spec, SpecProblem::TooFar));
+    }
+    Ok([dx, dy])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn message<T: std::fmt::Debug>(r: Result<T, FaultSpecError>) -> String {
+        r.unwrap_err().to_string()
+    }
+
+    #[test]
+    fn good_specs_fill_the_schedule_in_order() {
+        let s = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        let (occlude, kill, gust, bias) =
+            (s(&["cf2:5-7"]), s(&["cf1:3"]), s(&["cf1:4:-0.5, 0"]), s(&["cf3:0.5,0"]));
+        let (charge, life, named) = (s(&["cf1:0.3"]), s(&["cf4:60"]), s(&["cf5"]));
+        let specs = FaultSpecs {
+            mocap_loss: 0.1,
+            occlude: &occlude,
+            kill_link: &kill,
+            gust: &gust,
+            estimate_bias: &bias,
+            battery_charge: &charge,
+            battery_life: &life,
+            tumbled: &named,
+            ..FaultSpecs::default()
+        };
+        let f = specs.faults().unwrap();
+        assert_eq!(f.mocap_loss, 0.1);
+        assert_eq!(f.occlusions, [("cf2".to_string(), 5.0, 7.0)]);
+        assert_eq!(f.kill_links, [("cf1".to_string(), 3.0)]);
+        assert_eq!(f.gusts, [("cf1".to_string(), 4.0, [-0.5, 0.0])]);
+        assert_eq!(f.estimate_bias, [("cf3".to_string(), [0.5, 0.0])]);
+        assert_eq!(f.battery_charge, [("cf1".to_string(), 0.3)]);
+        assert_eq!(f.battery_life, [("cf4".to_string(), 60.0)]);
+        let named: Vec<_> = f.drones_named().collect();
+        assert_eq!(
+            named,
+            [
+                ("--occlude", "cf2"),
+                ("--kill-link", "cf1"),
+                ("--gust", "cf1"),
+                ("--battery-life", "cf4"),
+                ("--estimate-bias", "cf3"),
+                ("--battery-charge", "cf1"),
+                ("--tumbled", "cf5"),
+            ]
+        );
+        assert_eq!(panic_task("cf2:86400"), Ok(("cf2".to_string(), 86_400.0)));
+    }
+
+    #[test]
+    fn each_bad_spec_says_what_is_wrong_with_flag_and_spec() {
+        assert_eq!(message(occlusion("cf1")), "--occlude cf1: expected DRONE:T0-T1");
+        assert_eq!(message(occlusion("cf1:5")), "--occlude cf1:5: expected DRONE:T0-T1, e.g. cf2:5-7");
+        assert_eq!(message(occlusion("cf1:7-5")), "--occlude cf1:7-5: T1 must come after T0");
+        assert_eq!(
+            message(occlusion("cf1:a-5")),
+            "--occlude cf1:a-5: \"a\" is not a number of seconds: not a number; expected one in [0, 86400]"
+        );
+        assert_eq!(message(kill_link("cf1")), "--kill-link cf1: expected DRONE:T");
+        assert_eq!(message(panic_task("cf2")), "--panic-task cf2: expected DRONE:T");
+        assert_eq!(message(gust("cf1:2")), "--gust cf1:2: expected DRONE:T:DX,DY, e.g. cf1:4:0.5,0");
+        assert_eq!(
+            message(gust("cf1:2:x,0")),
+            "--gust cf1:2:x,0: \"x,0\" is not DX,DY in metres (DRONE:T:DX,DY, e.g. cf1:4:0.5,0)"
+        );
+        assert_eq!(
+            message(gust("cf1:2:1,2,3")),
+            "--gust cf1:2:1,2,3: expected DRONE:T:DX,DY, e.g. cf1:4:0.5,0"
+        );
+        assert_eq!(
+            message(estimate_bias("cf1")),
+            "--estimate-bias cf1: expected DRONE:DX,DY, e.g. cf1:0.5,0"
+        );
+        assert_eq!(
+            message(battery_charge("cf1:1.5")),
+            "--battery-charge cf1:1.5: \"1.5\" is not a charge from 0 to 1: must lie in [0, 1]"
+        );
+        assert_eq!(
+            message(battery_charge("cf1")),
+            "--battery-charge cf1: expected DRONE:CHARGE, e.g. cf1:0.3"
+        );
+        assert_eq!(message(battery_life("cf4:0")), "--battery-life cf4:0: a battery lasts more than 0 s");
+        assert_eq!(message(battery_life("cf4")), "--battery-life cf4: expected DRONE:S");
+        assert_eq!(
+            message(probability("--mocap-loss", 1.5)),
+            "--mocap-loss 1.5: a probability is between 0 and 1"
+        );
+        let occlude = ["cf1:1-2".to_string(), "cf1:2-1".to_string()];
+        let e = FaultSpecs { occlude: &occlude, ..FaultSpecs::default() }.faults().unwrap_err();
+        assert_eq!((e.flag, e.spec.as_str(), e.problem), ("--occlude", "cf1:2-1", SpecProblem::Order));
+    }
+
+    #[test]
+    fn times_and_displacements_that_would_overflow_are_refused() {
+        assert_eq!(
+            message(kill_link("cf1:1e300")),
+            "--kill-link cf1:1e300: \"1e300\" is not a number of seconds: must lie in [0, 86400]"
+        );
+        assert_eq!(
+            message(panic_task("cf2:inf")),
+            "--panic-task cf2:inf: \"inf\" is not a number of seconds: must lie in [0, 86400]"
+        );
+        assert!(
+            message(occlusion("cf2:0-1e300")).starts_with("--occlude cf2:0-1e300: \"1e300\" is not a number")
+        );
+        assert!(message(battery_life("cf4:1e300")).contains("must lie in [0, 86400]"));
+        for d in ["1e300,0", "0,NaN", "100.5,0", "0,-inf"] {
+            assert_eq!(
+                message(gust(&format!("cf1:1:{d}"))),
+                format!("--gust cf1:1:{d}: DX,DY must be finite metres, at most 100 each")
+            );
+        }
+        assert_eq!(gust("cf1:1:-100,100").unwrap().2, [-100.0, 100.0]);
+        assert!(probability("--radio-loss", f64::NAN).is_err());
+    }
+}
