@@ -135,33 +135,22 @@ impl Timeline for Wall {
                 r.send(Record::Datagram { received, bytes: bytes.to_vec() });
             }
         };
-        let mut failed = false;
-        let beat = tokio::select! {
+        let woke = tokio::select! {
             biased;
             event = async {
                 match client.as_mut() {
                     Some(c) => c.next_event_tapped(&mut tap).await,
                     None => std::future::pending().await,
                 }
-            } => Some(event),
-            _ = ticks.tick() => None,
+            } => Woke::Event(event),
+            _ = ticks.tick() => Woke::Tick,
             () = handshake.as_mut(), if *waiting => {
                 *waiting = false; // warn once
-                failed = true;
-                None
+                Woke::NoAnswer
             }
         };
-        if failed {
-            tracing::warn!(
-                "motion capture: no answer from Motive at {} within {MOTIVE_ANSWER:?} (is Motive streaming, \
-                 with this PC's address as a unicast client or the multicast interface right?); drones wait \
-                 for their poses up to connect_timeout_s",
-                self.server
-            );
-            return Beat::Idle;
-        }
-        match beat {
-            Some(event) => {
+        match woke {
+            Woke::Event(event) => {
                 let error = event.is_err();
                 let beat = self.on_event(event);
                 if error {
@@ -170,9 +159,26 @@ impl Timeline for Wall {
                 }
                 beat
             }
-            None => Beat::Tick(self.now()),
+            Woke::Tick => Beat::Tick(self.now()),
+            Woke::NoAnswer => {
+                tracing::warn!(
+                    "motion capture: no answer from Motive at {} within {MOTIVE_ANSWER:?} (is Motive streaming, \
+                     with this PC's address as a unicast client or the multicast interface right?); drones wait \
+                     for their poses up to connect_timeout_s",
+                    self.server
+                );
+                Beat::Idle
+            }
         }
     }
+}
+
+/// What woke a [`Wall`] timeline.
+enum Woke {
+    Event(Result<Event, rpf_mocap::Error>),
+    Tick,
+    /// Motive has not answered the handshake within [`MOTIVE_ANSWER`].
+    NoAnswer,
 }
 
 /// A replay's timeline: a recording's frames and ticks at their recorded station times,
