@@ -60,7 +60,9 @@ pub struct UsageError(String);
 
 fn main() -> ExitCode {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+        // The Foxglove SDK logs each client and the server's start and stop at info: rpf says
+        // what matters of those itself (`live view: ws://…`).
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,foxglove=warn"));
     tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)

@@ -142,7 +142,10 @@ fn replay(
         );
     }
     let ticks = kept.ticks;
-    let poses = Poses::Replay { frames, origin, ticks, speed: args.speed, recorded_speed };
+    // A steered flight's commands, given to the replay at the times the flight took them.
+    let commands =
+        record.as_ref().map_or_else(Vec::new, |r| r.commands.iter().map(|c| (c.t, c.command)).collect());
+    let poses = Poses::Replay { frames, origin, ticks, speed: args.speed, recorded_speed, commands };
     let outcome = fly(args.radio, &fleet, options, planning, poses)?;
     let mut code = args.run.report(&outcome)?;
     if let Some(record) = record.filter(|r| !r.setpoints.is_empty()) {

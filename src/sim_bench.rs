@@ -49,6 +49,8 @@ pub fn run(fleet: &Fleet, sizes: &[usize], seconds: f64) -> anyhow::Result<ExitC
             speed: 1.0,
             clock: rpf_mocap::Clock::system(),
             panic_tasks: Vec::new(),
+            // A benchmark of the station's latency: nothing beside it.
+            live: None,
         };
         runtime.block_on(async {
             let faults = rpf::dryrun::Faults::default();

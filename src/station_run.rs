@@ -37,6 +37,18 @@ pub struct RunArgs {
     /// Only warnings and the summary.
     #[arg(long, short)]
     quiet: bool,
+    /// Serve the live view (Foxglove WebSocket) on this address; port 0 picks a free one
+    /// (docs/live.md). A busy port is a warning: the flight goes on without the view.
+    #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:8765", conflicts_with = "no_live")]
+    live: std::net::SocketAddr,
+    /// Do not serve the live view (a recording still holds its channels).
+    #[arg(long)]
+    no_live: bool,
+    /// Take goals and commands from the live view on an address other than loopback. The
+    /// protocol has no authentication: anyone who reaches the port can then steer the fleet
+    /// (docs/live.md, "Control").
+    #[arg(long)]
+    live_control: bool,
 }
 
 impl RunArgs {
@@ -71,6 +83,8 @@ impl RunArgs {
             speed: 1.0,
             clock: rpf_mocap::Clock::system(),
             panic_tasks: Vec::new(),
+            live: (!self.no_live)
+                .then_some(rpf::runtime::LiveSetup { addr: self.live, remote_control: self.live_control }),
         })
     }
 

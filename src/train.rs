@@ -1,21 +1,27 @@
 //! `rpf train`: PPO training with a progress bar, a JSON-lines log and a training-curve SVG.
+//!
+//! The learner (candle) is built only with the binary's `train` feature; without it the
+//! command still takes its flags (`rpf train --help`) and says how to get the trainer.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+#[cfg(feature = "train")]
 use anyhow::Context;
+#[cfg(feature = "train")]
 use indicatif::{ProgressBar, ProgressStyle};
+#[cfg(feature = "train")]
 use rpf_train::recent::Recent;
-use rpf_train::{
-    AfterArrival, Collision, ConfigError, CriticView, Event, Progress, TrainConfig, TrainMethod, log_file,
-    train,
-};
+use rpf_train::{AfterArrival, Collision, CriticView, Progress, TrainMethod};
+#[cfg(feature = "train")]
+use rpf_train::{ConfigError, Event, TrainConfig, log_file, train};
 
 use crate::UsageError;
 
-/// Arguments of `rpf train`. Each flag is named after the [`TrainConfig`] field it sets;
-/// the names before that (`--gae-tau`, `--init-lambda`, `--collisions`) still work, as
-/// hidden aliases, so old commands run unchanged.
+/// Arguments of `rpf train`. Each flag is named after the
+/// [`TrainConfig`](rpf_train::TrainConfig) field it sets; the names before that
+/// (`--gae-tau`, `--init-lambda`, `--collisions`) still work, as hidden aliases, so old
+/// commands run unchanged.
 #[derive(Debug, clap::Args)]
 pub struct TrainArgs {
     /// `rpf` trains the gains policy; `ppo` the paper's vanilla PPO baseline.
@@ -106,6 +112,7 @@ fn reward() -> impl clap::builder::TypedValueParser<Value = f32> {
 }
 
 /// The paper's settings for `--method`, with every flag given applied; not yet validated.
+#[cfg(feature = "train")]
 fn config(args: &TrainArgs) -> Result<TrainConfig, UsageError> {
     let mut config = TrainConfig::paper(args.method);
     config.seed = args.seed;
@@ -140,6 +147,7 @@ fn config(args: &TrainArgs) -> Result<TrainConfig, UsageError> {
 }
 
 /// `*field = value` if the flag was given.
+#[cfg(feature = "train")]
 fn set<T>(field: &mut T, value: Option<T>) {
     if let Some(v) = value {
         *field = v;
@@ -150,6 +158,7 @@ fn set<T>(field: &mut T, value: Option<T>) {
 /// it: every flag is named after its field but `--arena`, given once per arena, and
 /// `--init-action-lambda`, which sets one value of `init_action`. (The fields no flag sets
 /// keep the paper's values, which validate.)
+#[cfg(feature = "train")]
 fn usage(e: &ConfigError) -> UsageError {
     let flag = match e.field() {
         "init_action" => "init-action-lambda".to_owned(),
@@ -160,6 +169,7 @@ fn usage(e: &ConfigError) -> UsageError {
 }
 
 /// Runs `rpf train`.
+#[cfg(feature = "train")]
 pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
     let config = config(args)?;
     config.validate().map_err(|e| usage(&e))?;
@@ -243,4 +253,15 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
         svg.display()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+/// `rpf train` in a build without the trainer: a usage error saying how to build it.
+#[cfg(not(feature = "train"))]
+pub fn run(_args: &TrainArgs) -> anyhow::Result<ExitCode> {
+    Err(UsageError(
+        "this rpf was built without the trainer: build it with `cargo run --release --features train -- train …` \
+         (or `cargo install --path . --features train`)"
+            .into(),
+    )
+    .into())
 }

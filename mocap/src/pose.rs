@@ -92,6 +92,30 @@ pub struct PoseFrame {
 }
 
 impl PoseFrame {
+    /// The tracked bodies as a `foxglove.FrameTransforms` JSON object: one transform from
+    /// `parent` to each valid body (named by MODELDEF, else `body<id>`), stamped with the
+    /// receive time. The `/mocap/tf` channel of a recording and of the live view, so that the
+    /// two draw alike.
+    pub fn transforms_json(&self, parent: &str) -> serde_json::Value {
+        let stamp = serde_json::json!({"sec": self.received.as_secs(), "nsec": self.received.subsec_nanos()});
+        let transforms: Vec<_> = self
+            .bodies
+            .iter()
+            .filter(|b| b.valid)
+            .map(|b| {
+                let name = b.name.as_deref().map_or_else(|| format!("body{}", b.id), str::to_string);
+                let [x, y, z] = b.position;
+                let [qx, qy, qz, qw] = b.orientation;
+                serde_json::json!({
+                    "timestamp": stamp, "parent_frame_id": parent, "child_frame_id": name,
+                    "translation": {"x": x, "y": y, "z": z},
+                    "rotation": {"x": qx, "y": qy, "z": qz, "w": qw},
+                })
+            })
+            .collect();
+        serde_json::json!({ "transforms": transforms })
+    }
+
     /// The frame as one JSON object: `frame, t` (Motive's timestamp, s), `received` (s since
     /// the UNIX epoch), `mid_exposure` and `server_latency` (s, or null), and
     /// `bodies: [{id, name, pos, quat, valid, err}]` (`quat` is `[x, y, z, w]`; NaN is null).

@@ -22,6 +22,7 @@
 
 #![forbid(unsafe_code)]
 
+mod commands;
 mod compare;
 mod guard;
 mod live;
@@ -43,12 +44,14 @@ use serde::Serialize;
 use rpf_station::Action;
 use rpf_station::HoldReason;
 
+pub use commands::{COMMANDS_TOPIC, RecordedCommand};
 pub use compare::{SetpointComparison, compare_setpoints};
 pub use guard::{UnsafeMcapRecord, find_unsafe_mcap_record};
 pub use live::{LiveRecordError, record_live};
 pub use mocap_reader::read_mocap;
 pub use mocap_writer::{
-    DATAGRAM_TOPIC, NATNET_ENCODING, POSES_TOPIC, Recorder, TRANSFORMS_TOPIC, WORLD_FRAME, WriteError,
+    DATAGRAM_TOPIC, NATNET_ENCODING, POSES_TOPIC, Recorder, TRANSFORMS_SCHEMA, TRANSFORMS_TOPIC, WORLD_FRAME,
+    WriteError,
 };
 pub use read::{FlightRecord, RecordedEvent, RecordedGains, RecordedPhase, RecordedSetpoint};
 
@@ -240,8 +243,11 @@ pub struct FlightRecorder {
     ticks: u16,
     phases: u16,
     events: u16,
+    commands: u16,
     /// One channel per drone, created when its first packet is recorded.
     crtp: HashMap<String, u16>,
+    /// The live view's channels (`/scene`, …), created when their first message is.
+    published: HashMap<String, u16>,
 }
 
 #[derive(Serialize)]
@@ -328,6 +334,7 @@ impl FlightRecorder {
         let ticks = json(TICKS_TOPIC, "rpf.station.Tick", TICK_SCHEMA)?;
         let phases = json(PHASES_TOPIC, "rpf.station.Phase", PHASE_SCHEMA)?;
         let events = json(EVENTS_TOPIC, "rpf.station.Event", EVENT_SCHEMA)?;
+        let commands = json(COMMANDS_TOPIC, "rpf.station.Command", commands::COMMAND_SCHEMA)?;
         Ok(Self {
             path: path.to_owned(),
             recorder,
@@ -336,7 +343,9 @@ impl FlightRecorder {
             ticks,
             phases,
             events,
+            commands,
             crtp: HashMap::new(),
+            published: HashMap::new(),
         })
     }
 
@@ -461,6 +470,45 @@ impl FlightRecorder {
         text: &str,
     ) -> Result<(), RecordError> {
         self.write_json(self.events, log_time, "event", &EventOut { t, kind, drone, text })
+    }
+
+    /// Records an operator's command that the flight took at station time `t`, from
+    /// `client`; `names` are the fleet's drone names, by index.
+    pub fn record_command(
+        &mut self,
+        log_time: Duration,
+        t: f64,
+        command: &rpf_station::OperatorCommand,
+        names: &[String],
+        client: &str,
+    ) -> Result<(), RecordError> {
+        let json = commands::CommandJson::new(t, command, names, client);
+        self.write_json(self.commands, log_time, "command", &json)
+    }
+
+    /// Records a message of the live view on its own channel (`topic`, its encoding and
+    /// schema `(name, encoding, data)`), made at its first message: a recording opened in
+    /// Foxglove shows what the live view showed.
+    pub fn record_published(
+        &mut self,
+        log_time: Duration,
+        topic: &str,
+        encoding: &str,
+        schema: Option<(&str, &str, &[u8])>,
+        data: &[u8],
+    ) -> Result<(), RecordError> {
+        let channel = match self.published.get(topic) {
+            Some(&channel) => channel,
+            None => {
+                let channel = self
+                    .recorder
+                    .add_channel(topic, encoding, schema, &BTreeMap::new())
+                    .map_err(self.error(format!("channel {topic}")))?;
+                self.published.insert(topic.to_owned(), channel);
+                channel
+            }
+        };
+        self.recorder.write(channel, log_time, data).map_err(self.error(format!("message on {topic}")))
     }
 
     /// Closes the open chunk and hands it to the OS: everything so far survives a crash.

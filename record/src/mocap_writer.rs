@@ -64,7 +64,9 @@ const POSE_SCHEMA: &str = r#"{"title":"rpf.mocap.PoseFrame","type":"object","pro
 "quat":{"type":"array","items":{"type":["number","null"]},"description":"x, y, z, w"},
 "valid":{"type":"boolean"},"err":{"type":["number","null"],"description":"mean marker error, m"}}}}}}"#;
 
-const TRANSFORMS_SCHEMA: &str = r#"{"title":"foxglove.FrameTransforms","type":"object","properties":{
+/// JSON schema of [`TRANSFORMS_TOPIC`], Foxglove's `FrameTransforms` in JSON: the live view
+/// publishes its `/mocap/tf` with the same, so a recording and the live view draw alike.
+pub const TRANSFORMS_SCHEMA: &str = r#"{"title":"foxglove.FrameTransforms","type":"object","properties":{
 "transforms":{"type":"array","items":{"type":"object","properties":{
 "timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},
 "parent_frame_id":{"type":"string"},"child_frame_id":{"type":"string"},
@@ -200,24 +202,7 @@ impl<W: Write + Seek> Recorder<W> {
     pub fn record_frame(&mut self, frame: &PoseFrame) -> Result<(), WriteError> {
         let json = frame.to_json().to_string();
         self.write(self.poses, frame.received, json.as_bytes())?;
-        let stamp =
-            serde_json::json!({"sec": frame.received.as_secs(), "nsec": frame.received.subsec_nanos()});
-        let transforms: Vec<_> = frame
-            .bodies
-            .iter()
-            .filter(|b| b.valid)
-            .map(|b| {
-                let name = b.name.as_deref().map_or_else(|| format!("body{}", b.id), str::to_string);
-                let [x, y, z] = b.position;
-                let [qx, qy, qz, qw] = b.orientation;
-                serde_json::json!({
-                    "timestamp": stamp, "parent_frame_id": WORLD_FRAME, "child_frame_id": name,
-                    "translation": {"x": x, "y": y, "z": z},
-                    "rotation": {"x": qx, "y": qy, "z": qz, "w": qw},
-                })
-            })
-            .collect();
-        let tf = serde_json::json!({ "transforms": transforms }).to_string();
+        let tf = frame.transforms_json(WORLD_FRAME).to_string();
         self.write(self.transforms, frame.received, tf.as_bytes())
     }
 

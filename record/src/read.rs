@@ -111,6 +111,8 @@ pub struct FlightRecord {
     pub phases: Vec<RecordedPhase>,
     /// The events.
     pub events: Vec<RecordedEvent>,
+    /// The operator's accepted commands, in order.
+    pub commands: Vec<crate::RecordedCommand>,
     /// CRTP packets sent, per drone name.
     pub crtp_packets: BTreeMap<String, usize>,
     /// Where and why reading stopped early, for a file cut off mid-write (a crash, a kill, a
@@ -190,6 +192,7 @@ enum Content {
     Ticks,
     Phases,
     Events,
+    Commands,
     Crtp(String),
     Other,
 }
@@ -244,6 +247,7 @@ impl FlightRecord {
                         TICKS_TOPIC => Content::Ticks,
                         PHASES_TOPIC => Content::Phases,
                         EVENTS_TOPIC => Content::Events,
+                        crate::COMMANDS_TOPIC => Content::Commands,
                         topic => match topic.strip_prefix(CRTP_TOPIC_PREFIX) {
                             Some(name) => {
                                 Content::Crtp(c.metadata.get("drone").map_or(name, |d| d).to_owned())
@@ -362,6 +366,19 @@ impl FlightRecord {
             Content::Events => {
                 let EventIn { t, kind, drone, text } = parse(data, channel, path)?;
                 self.events.push(RecordedEvent { t, kind, drone, text });
+            }
+            Content::Commands => {
+                let c: crate::commands::CommandJson = parse(data, channel, path)?;
+                let after = self.commands.last().map_or(0.0, |c| c.t);
+                let command = c.command(after).map_err(|(field, value, expected)| RecordError::Value {
+                    path: path.to_owned(),
+                    topic: channel.topic.clone(),
+                    index: channel.messages,
+                    field,
+                    value,
+                    expected,
+                })?;
+                self.commands.push(command);
             }
             Content::Crtp(name) => *self.crtp_packets.entry(name.clone()).or_default() += 1,
             Content::Other => {}

@@ -125,6 +125,20 @@ fn fly(path: &Path, ticks: usize, flush: Duration) -> (FlightRecord, Vec<PoseFra
     }
     let t = ticks as f64 * 0.1;
     expected.events.push(event(&mut rec, t, "battery_low", Some("cf3"), "3.45 V"));
+    // An operator's commands, and a message of the live view on a channel of its own.
+    let names: Vec<String> = NAMES.map(str::to_owned).to_vec();
+    let log = ORIGIN + Duration::from_secs_f64(t);
+    let commands = [
+        (t, rpf_station::OperatorCommand::Goal { drone: 1, goal: rpf_planner::Vec2::new(0.5, -0.25) }),
+        (t + 0.05, rpf_station::OperatorCommand::LandAll),
+    ];
+    for (t, command) in commands {
+        rec.record_command(log, t, &command, &names, "client 1 on 127.0.0.1:8765").unwrap();
+        expected.commands.push(RecordedCommand { t, command, client: "client 1 on 127.0.0.1:8765".into() });
+    }
+    let schema = ("foxglove.SceneUpdate", "protobuf", &b"descriptor"[..]);
+    rec.record_published(log, "/scene", "protobuf", Some(schema), &[0x12, 0x00]).unwrap();
+    rec.record_published(log, "/scene", "protobuf", Some(schema), &[0x12, 0x01]).unwrap();
     rec.finish().unwrap();
     (expected, frames)
 }
@@ -151,15 +165,30 @@ fn a_flight_reads_back_and_its_poses_still_replay() {
     let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary");
     let mut topics: Vec<_> = summary.channels.values().map(|c| c.topic.as_str()).collect();
     topics.sort();
-    let station = ["/crtp/cf1", "/crtp/cf2", "/crtp/cf3", "/mocap/poses", "/mocap/tf", "/natnet/datagram"];
-    let json =
-        ["/station/events", "/station/gains", "/station/phases", "/station/setpoints", "/station/ticks"];
+    let station =
+        ["/crtp/cf1", "/crtp/cf2", "/crtp/cf3", "/mocap/poses", "/mocap/tf", "/natnet/datagram", "/scene"];
+    let json = [
+        "/station/commands",
+        "/station/events",
+        "/station/gains",
+        "/station/phases",
+        "/station/setpoints",
+        "/station/ticks",
+    ];
     assert_eq!(topics, [&station[..], &json[..]].concat());
     for c in summary.channels.values().filter(|c| c.topic.starts_with("/station/")) {
         let schema = c.schema.as_ref().expect("a schema");
         assert_eq!((c.message_encoding.as_str(), schema.encoding.as_str()), ("json", "jsonschema"));
         serde_json::from_slice::<serde_json::Value>(&schema.data).expect("the schema is JSON");
     }
+    let scene = summary.channels.values().find(|c| c.topic == "/scene").unwrap();
+    let schema = scene.schema.as_ref().unwrap();
+    assert_eq!((scene.message_encoding.as_str(), schema.name.as_str()), ("protobuf", "foxglove.SceneUpdate"));
+    assert_eq!(
+        summary.stats.as_ref().map(|s| s.channel_message_counts[&scene.id]),
+        Some(2),
+        "one channel, both messages"
+    );
     assert_eq!(summary.metadata_indexes.iter().map(|m| m.name.as_str()).collect::<Vec<_>>(), [METADATA_NAME]);
 
     // The setpoint messages are the documented JSON.

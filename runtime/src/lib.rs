@@ -17,6 +17,7 @@
 mod broadcast;
 pub mod drone;
 mod error;
+mod live;
 mod options;
 mod outcome;
 mod replay_ticks;
@@ -40,6 +41,7 @@ use output::Output;
 use record::{Record, RecordTx, RecorderThread};
 
 pub use error::RuntimeError;
+pub use live::LiveSetup;
 pub use options::{Options, Poses, Signal};
 pub use outcome::Outcome;
 pub use output::StatusMode;
@@ -80,6 +82,7 @@ fn recorded_body(index: usize, d: &rpf_station::Drone) -> (i32, std::sync::Arc<s
 /// One input of the station loop.
 enum Input {
     Beat(Beat),
+    Request(rpf_live::LiveRequest),
     Report(usize, drone::Report),
     Stop,
 }
@@ -107,6 +110,11 @@ struct Station {
     /// of the recording (`/mocap/poses`, `/mocap/tf`), and the frames' count so far.
     onboard: Option<(rpf_mocap::Clock, i32)>,
     bodies: Vec<(i32, std::sync::Arc<str>)>,
+    /// The live view, served or only recorded; `None` when neither.
+    live: Option<live::LiveLink>,
+    /// Who sent the command being taken, named in its event.
+    client: Option<String>,
+    clock: rpf_mocap::Clock,
 }
 
 /// Runs the station until every mission has finished (or an emergency stop).
@@ -126,8 +134,8 @@ pub async fn run(
     let period = 1.0 / fleet.planner.rate_hz;
     // A replay's timeline is its recording; a flight's, the clock and Motive if it has one.
     let timeline = match poses {
-        Poses::Replay { frames, origin, ticks, speed, recorded_speed } => {
-            Ok(Recorded::new(frames, origin, recorded_speed, ticks, period, speed))
+        Poses::Replay { frames, origin, ticks, speed, recorded_speed, commands } => {
+            Ok(Recorded::new(frames, origin, recorded_speed, ticks, period, speed).with_commands(commands))
         }
         Poses::Live(client) => Err(Some(*client)),
         Poses::Onboard => Err(None),
@@ -147,8 +155,10 @@ pub async fn run(
         None => None,
     };
     let records = recorder.as_ref().map(RecorderThread::sender);
+    let live = live::start(options.live, fleet, records.as_ref()).await;
     let mut station =
         Station::start(&options, planning, timeline.as_ref().ok(), connectors, broadcasters, records);
+    station.live = live;
     match timeline {
         Ok(recorded) => station.fly(recorded, &mut signals).await,
         Err(client) => {
@@ -271,6 +281,9 @@ impl Station {
             panic_tasks: options.panic_tasks.clone(),
             onboard: fleet.mocap.onboard().then(|| (options.clock.clone(), 0)),
             bodies: fleet.drones.iter().enumerate().map(|(i, d)| recorded_body(i, d)).collect(),
+            live: None,
+            client: None,
+            clock: options.clock.clone(),
         }
     }
 
@@ -289,23 +302,34 @@ impl Station {
                     beat = timeline.next() => Input::Beat(beat),
                     Some((i, report)) = self.reports.recv() => Input::Report(i, report),
                     Some(Signal::Stop) = signals.recv() => Input::Stop,
+                    request = live::next(&mut self.live) => Input::Request(request),
                 }
             } else {
                 tokio::select! {
                     beat = timeline.next() => Input::Beat(beat),
                     Some((i, report)) = self.reports.recv() => Input::Report(i, report),
                     Some(Signal::Stop) = signals.recv() => Input::Stop,
+                    request = live::next(&mut self.live) => Input::Request(request),
                 }
             };
             match input {
                 Input::Beat(Beat::Frame(t, frame)) => self.on_frame(t, frame),
                 Input::Beat(Beat::Tick(t)) => self.on_tick(t),
-                Input::Beat(Beat::Note(t, text)) => self.output.event(t, &text),
+                Input::Beat(Beat::Note(t, text)) => self.tell(t, rpf_live::LogLevel::Info, &text),
                 Input::Beat(Beat::End(t)) => {
-                    self.output.event(timeline.now(), "end of the recording: landing every drone");
+                    self.tell(
+                        timeline.now(),
+                        rpf_live::LogLevel::Info,
+                        "end of the recording: landing every drone",
+                    );
                     self.flight.stop(t);
                 }
+                Input::Beat(Beat::Command(t, command)) => {
+                    // A refusal was logged; a replay goes on as the recorded flight did.
+                    let _ = self.on_command(t, command, None);
+                }
                 Input::Beat(Beat::Idle) => {}
+                Input::Request(request) => self.on_request(timeline.now(), request),
                 Input::Report(i, report) => self.on_report(timeline.now(), i, report),
                 Input::Stop => self.on_signal(timeline.now()),
             }
@@ -331,14 +355,40 @@ impl Station {
                 FlightEvent::Stop | FlightEvent::EmergencyStop | FlightEvent::StopTimeout => {
                     ("operator", None)
                 }
+                FlightEvent::Command(
+                    rpf_station::OperatorCommand::Goal { drone, .. }
+                    | rpf_station::OperatorCommand::Land { drone },
+                ) => ("operator", Some(drone)),
+                FlightEvent::Command(_) => ("operator", None),
                 _ => ("fleet", None),
             };
-            let text = output::describe(&event, &self.names);
+            // The summary's leg is the new goal's (FlightLog::redirected).
+            if let FlightEvent::Command(rpf_station::OperatorCommand::Goal { drone, goal }) = event
+                && let Some(m) = self.flight.missions().get(drone)
+            {
+                self.log.redirected(drone, m.leg(), goal);
+            }
+            let mut text = output::describe(&event, &self.names);
+            if let (FlightEvent::Command(_), Some(client)) = (&event, &self.client) {
+                text = format!("{text} (from {client})");
+            }
             if let Some(r) = &self.records {
                 r.send(Record::Event { t, kind, drone, text: text.clone() });
             }
-            self.output.event(t, &text);
+            let warn = matches!(
+                event,
+                FlightEvent::Safety(_) | FlightEvent::EmergencyStop | FlightEvent::StopTimeout
+            );
+            self.tell(t, if warn { rpf_live::LogLevel::Warning } else { rpf_live::LogLevel::Info }, &text);
         }
+    }
+
+    /// Tells the operator: the terminal (or the log) and the live view's `/station/log`.
+    fn tell(&mut self, t: f64, level: rpf_live::LogLevel, text: &str) {
+        if let Some(live) = &self.live {
+            live.view.event(self.clock.now(), level, text);
+        }
+        self.output.event(t, text);
     }
 
     fn on_frame(&mut self, t: f64, frame: PoseFrame) {
@@ -365,6 +415,9 @@ impl Station {
         for radio in self.radios.iter_mut().flatten() {
             radio.flush();
         }
+        if let Some(live) = &self.live {
+            live.view.frame(self.clock.now(), &frame);
+        }
         if let Some(r) = &self.records {
             r.send(Record::Frame(frame));
         }
@@ -375,7 +428,7 @@ impl Station {
             && t >= limit
             && !self.flight.stopping()
         {
-            self.output.event(t, &format!("time limit of {limit} s reached: landing all"));
+            self.tell(t, rpf_live::LogLevel::Info, &format!("time limit of {limit} s reached: landing all"));
             self.flight.stop(t);
         }
         self.inject_panics(t);
@@ -409,6 +462,9 @@ impl Station {
         }
         self.log.observe(t, &self.positions, &self.phases, &self.legs);
         self.output.tick(t, &self.flight);
+        if let Some(live) = &mut self.live {
+            live.view.tick(self.clock.now(), t, &self.flight);
+        }
     }
 
     /// A drone task's report. A panicked task is that drone's fault: reported (log, live
@@ -427,7 +483,7 @@ impl Station {
                 if let Some(r) = &self.records {
                     r.send(Record::Event { t, kind: "link", drone: Some(drone), text: text.clone() });
                 }
-                self.output.event(t, &text);
+                self.tell(t, rpf_live::LogLevel::Warning, &text);
                 let lost = LinkReport::Input(rpf_station::MissionInput::LinkLost);
                 self.flight.handle_link(t, drone, lost);
             }
@@ -465,10 +521,14 @@ impl Station {
     fn on_signal(&mut self, t: f64) {
         self.stops += 1;
         if self.stops == 1 {
-            self.output.event(t, "stop: landing every drone (Ctrl-C again for an emergency stop)");
+            self.tell(
+                t,
+                rpf_live::LogLevel::Info,
+                "stop: landing every drone (Ctrl-C again for an emergency stop)",
+            );
             self.flight.stop(t);
         } else {
-            self.output.event(t, "emergency stop: motors off");
+            self.tell(t, rpf_live::LogLevel::Warning, "emergency stop: motors off");
             self.flight.emergency_stop(t);
         }
     }
@@ -479,6 +539,8 @@ impl Station {
         recorder: Option<RecorderThread>,
     ) -> Result<Outcome, RuntimeError> {
         self.pump();
+        // The view's last messages are recorded before the recorder closes.
+        self.live = None;
         // Closing the command channels ends the drone tasks once they have sent what is
         // queued (an emergency stop included); a link that hangs is not waited for long.
         self.drones.clear();

@@ -46,6 +46,8 @@ pub struct Options {
     /// Injected faults: (drone, station time) at which that drone's task panics
     /// (`rpf sim --panic-task`); empty outside tests of the supervisor.
     pub panic_tasks: Vec<(usize, f64)>,
+    /// Serve the live view here (`--live`; `None`: `--no-live`).
+    pub live: Option<super::LiveSetup>,
 }
 
 /// Where poses come from.
@@ -69,5 +71,7 @@ pub enum Poses {
         speed: f64,
         /// Station seconds per second of the recording's clock (a sped-up dry run's).
         recorded_speed: f64,
+        /// The operator's commands the recorded flight took, at their station times.
+        commands: Vec<(f64, rpf_station::OperatorCommand)>,
     },
 }

@@ -5,7 +5,7 @@
 use std::io::Write as _;
 
 use rpf_station::status::{StatusRow, describe_event, render_table};
-use rpf_station::{Flight, FlightEvent};
+use rpf_station::{Flight, FlightEvent, OperatorCommand};
 
 /// How to show progress.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -162,6 +162,16 @@ pub fn describe(event: &FlightEvent, names: &[String]) -> String {
         FlightEvent::Stop => "stop: landing every drone".to_owned(),
         FlightEvent::EmergencyStop => "emergency stop sent to every drone".to_owned(),
         FlightEvent::StopTimeout => "drones still airborne after land_timeout_s: emergency stop".to_owned(),
+        FlightEvent::Command(c) => match c {
+            OperatorCommand::Goal { drone, goal } => {
+                format!("operator: {} → goal [{:.2}, {:.2}]", name(*drone), goal.x, goal.y)
+            }
+            OperatorCommand::Land { drone } => format!("operator: land {}", name(*drone)),
+            OperatorCommand::LandAll => "operator: land all".to_owned(),
+            OperatorCommand::EmergencyStop => "operator: emergency stop".to_owned(),
+            OperatorCommand::HoldAll => "operator: hold all".to_owned(),
+            OperatorCommand::ResumeAll => "operator: resume all".to_owned(),
+        },
         FlightEvent::PosesRejected(r) => format!(
             "{}: {} mocap pose{} refused, counted as lost samples (latest: {})",
             name(r.drone),

@@ -88,6 +88,17 @@ pub enum Record {
         /// Station time, s.
         t: f64,
     },
+    /// The flight took an operator's command (a replay gives it the same, at the same time).
+    Command {
+        /// Station time, s.
+        t: f64,
+        /// The command.
+        command: rpf_station::OperatorCommand,
+        /// Who sent it.
+        client: String,
+    },
+    /// A message of the live view, on its own channel.
+    Published(rpf_live::Published),
 }
 
 /// The station's end of the recorder; cheap to clone. Sending never blocks.
@@ -211,6 +222,11 @@ fn write(
         }
         Record::Event { t, kind, drone, text } => r.record_event(log, t, kind, drone.map(name), &text)?,
         Record::Tick { t } => r.record_tick(log, t)?,
+        Record::Command { t, command, client } => r.record_command(log, t, &command, names, &client)?,
+        Record::Published(p) => {
+            let schema = p.schema.as_ref().map(|(n, e, d)| (n.as_str(), e.as_str(), d.as_slice()));
+            r.record_published(log, &p.topic, &p.encoding, schema, &p.data)?;
+        }
     }
     Ok(())
 }

@@ -29,6 +29,8 @@ pub(crate) enum Beat {
     Note(f64, String),
     /// The recording is over at this station time: whatever still flies lands.
     End(f64),
+    /// An operator's command the recorded flight took at this station time.
+    Command(f64, rpf_station::OperatorCommand),
     /// Nothing for the flight (a NatNet message that is not a frame, a warning logged).
     Idle,
 }
@@ -195,6 +197,8 @@ pub(crate) struct Recorded {
     speed: f64,
     real_start: Instant,
     ended: bool,
+    /// The operator's recorded commands, each given before the first beat after it.
+    commands: VecDeque<(f64, rpf_station::OperatorCommand)>,
 }
 
 impl Recorded {
@@ -224,7 +228,15 @@ impl Recorded {
             speed,
             real_start: Instant::now(),
             ended: false,
+            commands: VecDeque::new(),
         }
+    }
+
+    /// The recorded flight's operator commands, at their station times, in order: the
+    /// replay gives each to the flight between the same two beats as the flight took it.
+    pub(crate) fn with_commands(mut self, commands: Vec<(f64, rpf_station::OperatorCommand)>) -> Self {
+        self.commands = commands.into();
+        self
     }
 
     /// The recording's station clock origin (UNIX epoch).
@@ -265,6 +277,14 @@ impl Timeline for Recorded {
             Some(f) if f <= tick_t => (f, true),
             _ => (tick_t, false),
         };
+        // The flight took it after every beat up to its time, before any later one.
+        if let Some(&(c, command)) = self.commands.front()
+            && c < t
+        {
+            tokio::time::sleep_until(self.due(c)).await;
+            self.commands.pop_front();
+            return Beat::Command(c, command);
+        }
         // Nothing changes before the sleep ends: dropped while asleep, the beat is kept.
         tokio::time::sleep_until(self.due(t)).await;
         if is_frame {
@@ -309,6 +329,7 @@ mod tests {
                 Beat::Frame(t, _) => format!("frame {t:.2}"),
                 Beat::Tick(t) => format!("tick {t:.2}"),
                 Beat::End(t) => format!("end {t:.2}"),
+                Beat::Command(t, _) => format!("command {t:.2}"),
                 Beat::Note(..) | Beat::Idle => "other".into(),
             });
         }
@@ -327,6 +348,24 @@ mod tests {
             ["frame 0.00", "tick 0.00", "frame 0.05", "frame 0.10", "end 0.10", "tick 0.10", "tick 0.20"];
         assert_eq!(got, want);
         assert_eq!(start.elapsed(), Duration::from_millis(200));
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn a_recorded_command_comes_between_the_beats_it_came_between() {
+        let frames = [1_000, 1_050, 1_100].map(frame).into();
+        let origin = Some(Duration::from_millis(1_000));
+        let commands = vec![
+            (0.07, rpf_station::OperatorCommand::HoldAll),
+            (0.1, rpf_station::OperatorCommand::ResumeAll),
+        ];
+        let mut timeline =
+            Recorded::new(frames, origin, 1.0, vec![0.0, 0.1], 0.1, 1.0).with_commands(commands);
+        let got = beats(&mut timeline, 7).await;
+        // The second, at a tick's own time, came after that tick (a due beat goes first).
+        let want =
+            ["frame 0.00", "tick 0.00", "frame 0.05", "command 0.07", "frame 0.10", "end 0.10", "tick 0.10"];
+        assert_eq!(got, want);
+        assert_eq!(beats(&mut timeline, 1).await, ["command 0.10"]);
     }
 
     #[tokio::test(start_paused = true)]

@@ -234,9 +234,10 @@ fn places(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
             if !(p.x.is_finite() && p.y.is_finite()) {
                 continue;
             }
-            if spans.arena_ok && !arena.contains(&p, safety.geofence_margin) {
-                out.push(
-                    Diagnostic::error(span.clone(), format!(
+            for problem in place_problems(arena, safety.geofence_margin, r, p) {
+                let diagnostic = match problem {
+                    PlaceProblem::OutsideFence if !spans.arena_ok => continue,
+                    PlaceProblem::OutsideFence => Diagnostic::error(span.clone(), format!(
                         "drone \"{}\"'s {what} [{}, {}] is outside the geofence (the arena shrunk by {} m)",
                         d.name, p.x, p.y, safety.geofence_margin
                     ))
@@ -247,25 +248,57 @@ fn places(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
                         arena.min.y + safety.geofence_margin,
                         arena.max.y - safety.geofence_margin
                     )),
-                );
-            }
-            for (k, o) in arena.obstacles.iter().enumerate() {
-                let dist = o.surface(&p).distance;
-                if dist < r {
-                    out.push(
-                        Diagnostic::error(span.clone(), format!(
-                            "drone \"{}\"'s {what} is {} obstacle {} (surface distance {:.3} m < r = {r} m)",
-                            d.name,
-                            if dist < 0.0 { "inside" } else { "too close to" },
-                            k + 1,
-                            dist
-                        ))
-                        .help(format!("move the {what} at least r = {r} m clear of the obstacle ([[arena.obstacles]] number {})", k + 1)),
-                    );
-                }
+                    PlaceProblem::NearObstacle { obstacle: k, distance: dist } => Diagnostic::error(span.clone(), format!(
+                        "drone \"{}\"'s {what} is {} obstacle {} (surface distance {:.3} m < r = {r} m)",
+                        d.name,
+                        if dist < 0.0 { "inside" } else { "too close to" },
+                        k + 1,
+                        dist
+                    ))
+                    .help(format!("move the {what} at least r = {r} m clear of the obstacle ([[arena.obstacles]] number {})", k + 1)),
+                };
+                out.push(diagnostic);
             }
         }
     }
+}
+
+/// Why a point is no place for a drone to start or end: `rpf check` applies this rule to
+/// every start and goal, and the flight to every goal the operator sends
+/// ([`crate::Flight::command`]), so that a live goal is as sound as one in the file.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum PlaceProblem {
+    /// Outside the arena shrunk by the geofence margin.
+    OutsideFence,
+    /// Closer than r to obstacle `obstacle` (0-based) or inside it: `distance` to its
+    /// surface, m, negative inside.
+    NearObstacle { obstacle: usize, distance: f64 },
+}
+
+/// Every [`PlaceProblem`] of `p` in `arena` with geofence margin `margin` and safety radius
+/// `r`: the geofence first, then each obstacle in order. A non-finite point is outside.
+pub(crate) fn place_problems(
+    arena: &crate::fleet::Arena,
+    margin: f64,
+    r: f64,
+    p: Vec2,
+) -> impl Iterator<Item = PlaceProblem> + '_ {
+    let fence = (!arena.contains(&p, margin)).then_some(PlaceProblem::OutsideFence);
+    let obstacles = arena.obstacles.iter().enumerate().filter_map(move |(obstacle, o)| {
+        let distance = o.surface(&p).distance;
+        (distance < r).then_some(PlaceProblem::NearObstacle { obstacle, distance })
+    });
+    fence.into_iter().chain(obstacles)
+}
+
+/// The first [`place_problems`] of `p`, if any.
+pub(crate) fn place_problem(
+    arena: &crate::fleet::Arena,
+    margin: f64,
+    r: f64,
+    p: Vec2,
+) -> Option<PlaceProblem> {
+    place_problems(arena, margin, r, p).next()
 }
 
 /// The enabled drones at least `min_separation` apart wherever they stand together.

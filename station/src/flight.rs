@@ -24,6 +24,11 @@
 //! - **Stop** (Ctrl-C, SIGTERM): every drone lands, the drones on the ground cancel, and the
 //!   flight ends when all missions have finished or `land_timeout_s` has passed.
 //! - **Emergency stop** (a second Ctrl-C): an emergency stop to every connected drone.
+//! - **Operator commands** while it runs ([`Flight::command`], the live view's goals and
+//!   services): a new goal for one drone, land one, land all, emergency stop, hold all and
+//!   resume. The rules that keep them safe live here, not in the view: a goal is checked as
+//!   `rpf check` checks the file's, and a refused command changes nothing. While held, no
+//!   drone goes on to its next leg; take-offs, landings and the failsafes go on.
 
 use std::collections::VecDeque;
 
@@ -39,7 +44,9 @@ use crate::safety::SafetyEvent;
 
 pub mod hops;
 mod io;
+mod operator;
 pub use io::{BodySample, Forward, LinkCommand, LinkReport, OnboardPose};
+pub use operator::{CommandRefused, OperatorCommand};
 
 /// How long a drone may hold for separation before it lands, s.
 pub const SEPARATION_LAND_S: f64 = 2.0;
@@ -101,6 +108,9 @@ pub enum FlightEvent {
     /// [`crate::PLAUSIBLE_MARGIN_M`]): to the failsafes they are lost samples. Reported at
     /// most once per [`crate::pose_store::REJECTION_REPORT_S`] per drone, with the count.
     PosesRejected(Rejections),
+    /// The operator's command was accepted ([`Flight::command`]); the events it causes
+    /// follow it. Recorded so that a flight's log says who changed its course, and when.
+    Command(OperatorCommand),
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -135,6 +145,8 @@ pub struct Flight<M = Box<dyn Method + Send>> {
     unknown_bodies: u64,
     commands: VecDeque<(usize, LinkCommand)>,
     events: VecDeque<(f64, FlightEvent)>,
+    /// What an operator's command is checked against.
+    rules: operator::Rules,
 }
 
 impl<M: Method> Flight<M> {
@@ -180,6 +192,7 @@ impl<M: Method> Flight<M> {
             unknown_bodies: 0,
             commands: VecDeque::with_capacity(4 * n),
             events: VecDeque::with_capacity(4 * n),
+            rules: operator::Rules::new(fleet),
         };
         // Each enabled mission's first command, Connect.
         for i in 0..n {
@@ -281,11 +294,13 @@ impl<M: Method> Flight<M> {
         }
     }
 
-    /// The operator asks to land everything (first Ctrl-C, SIGTERM).
+    /// The operator asks to land everything (first Ctrl-C, SIGTERM). It ends a hold: the
+    /// drones land rather than hover.
     pub fn stop(&mut self, now: f64) {
         if self.stop != Stop::Flying {
             return;
         }
+        self.planning.set_paused(false);
         self.stop = Stop::Landing { deadline: now + self.land_timeout_s };
         self.events.push_back((now, FlightEvent::Stop));
         for i in 0..self.missions.len() {
@@ -303,6 +318,7 @@ impl<M: Method> Flight<M> {
             return;
         }
         self.stop = Stop::Emergency;
+        self.planning.set_paused(false);
         self.events.push_back((now, FlightEvent::EmergencyStop));
         self.commands.retain(|_| false);
         for (i, m) in self.missions.iter().enumerate() {
@@ -385,6 +401,10 @@ impl<M: Method> Flight<M> {
     /// ([`LegMode::Independent`]), or all at once when every drone flying a leg has arrived
     /// at it and held, or is at its last goal ([`LegMode::Together`]).
     fn next_legs(&mut self, now: f64) {
+        if self.planning.paused() {
+            // The operator's hold: nobody sets off until it ends.
+            return;
+        }
         let flying = |m: &Mission| matches!(m.phase(), Phase::Flying | Phase::Holding);
         if self.legs == LegMode::Together {
             let mut group = self.missions.iter().zip(&self.enabled).filter(|(m, e)| **e && flying(m));
@@ -550,5 +570,7 @@ fn safety_key(e: &SafetyEvent) -> (u8, usize, usize, u8) {
     }
 }
 
+#[cfg(test)]
+mod operator_tests;
 #[cfg(test)]
 mod tests;

@@ -97,7 +97,10 @@ pub use fleet::{
     UpAxis,
 };
 pub use flight::hops;
-pub use flight::{BodySample, Flight, FlightEvent, Forward, LinkCommand, LinkReport, OnboardPose};
+pub use flight::{
+    BodySample, CommandRefused, Flight, FlightEvent, Forward, LinkCommand, LinkReport, OnboardPose,
+    OperatorCommand,
+};
 pub use mission::{Mission, MissionCommand, MissionInput, Phase, Refusal};
 pub use pace::Pace;
 pub use planning::{Action, MethodError, Planning, Setpoint, configured_method, method_with_policy};

@@ -140,6 +140,9 @@ pub struct Mission {
     leg: usize,
     hold_s: f64,
     arrived_at: f64,
+    /// The goal the operator sent ([`Mission::redirect`]): it replaces the current leg's
+    /// goal, and is the mission's last.
+    redirect: Option<Vec2>,
     /// The pose is the drone's own estimate ([`Mission::positioned_on_board`]): the start
     /// is checked once the filter has settled, not on the first pose.
     on_board: bool,
@@ -168,6 +171,7 @@ impl Mission {
             leg: 0,
             hold_s: drone.hold_s,
             arrived_at: now,
+            redirect: None,
             on_board: false,
         }
     }
@@ -353,7 +357,59 @@ impl Mission {
 
     /// The goal of the leg it flies (or holds at) now, m.
     pub fn goal(&self) -> Vec2 {
-        self.legs.get(self.leg % self.legs.len().max(1)).copied().unwrap_or(self.start)
+        self.redirect.unwrap_or_else(|| self.leg_goal(self.leg))
+    }
+
+    /// Leg `leg`'s goal as the fleet file gives it (`goals`, repeated).
+    fn leg_goal(&self, leg: usize) -> Vec2 {
+        self.legs.get(leg % self.legs.len().max(1)).copied().unwrap_or(self.start)
+    }
+
+    /// Where the mission ends: its last leg's goal, or the operator's ([`Mission::redirect`]).
+    /// Other goals must keep clear of it.
+    pub fn final_goal(&self) -> Vec2 {
+        self.redirect.unwrap_or_else(|| self.leg_goal(self.leg_count.saturating_sub(1)))
+    }
+
+    /// The operator sends the drone to `goal` to land there: it replaces the legs left, so
+    /// this becomes its last ([`Mission::last_leg`]). A drone flying a leg flies this one in
+    /// its stead (the leg keeps its number); one holding at a goal sets off on a new leg
+    /// (the next number), so that leg numbers, as the summary counts them, only grow. A
+    /// drone not yet in the air flies it after its take-off. Returns whether it was taken:
+    /// a landing or finished mission takes no goal.
+    pub fn redirect(&mut self, now: f64, goal: Vec2) -> bool {
+        match self.phase {
+            Phase::Holding => {
+                self.leg = self.leg.saturating_add(1);
+                self.enter(Phase::Flying, now);
+            }
+            Phase::Connecting
+            | Phase::Configuring
+            | Phase::AwaitingPose
+            | Phase::Checking
+            | Phase::Arming
+            | Phase::Ready
+            | Phase::TakingOff
+            | Phase::Flying => {}
+            Phase::Landing
+            | Phase::Disarming
+            | Phase::Done
+            | Phase::Refused(_)
+            | Phase::LinkLost
+            | Phase::LandTimeout => return false,
+        }
+        self.leg_count = self.leg.saturating_add(1);
+        self.redirect = Some(goal);
+        true
+    }
+
+    /// The goal of leg `leg` (0-based; a repeated list comes round again), m; `None` past
+    /// the last leg. The live view draws the legs still to fly.
+    pub fn goal_of_leg(&self, leg: usize) -> Option<Vec2> {
+        if leg >= self.leg_count {
+            return None;
+        }
+        self.legs.get(leg % self.legs.len().max(1)).copied()
     }
 
     /// The leg it flies now, 0-based, of [`Mission::leg_count`].

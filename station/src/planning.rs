@@ -287,6 +287,8 @@ pub struct Planning<M = Box<dyn Method + Send>> {
     gains: Vec<Option<(f64, f64)>>,
     events: Vec<SafetyEvent>,
     now: Option<f64>,
+    /// The operator's hold ([`Planning::set_paused`]).
+    paused: bool,
 }
 
 impl<M> std::fmt::Debug for Planning<M> {
@@ -345,6 +347,7 @@ impl<M: Method> Planning<M> {
             gains: vec![None; n],
             events: Vec::with_capacity(events),
             now: None,
+            paused: false,
         }
     }
 
@@ -401,7 +404,12 @@ impl<M: Method> Planning<M> {
         self.robot_ids.clear();
         self.robot_goals.clear();
         for (i, mission) in missions.iter().enumerate() {
-            self.roles[i] = Role::of(mission.phase());
+            self.roles[i] = match Role::of(mission.phase()) {
+                // The operator's hold: the drone streams its last setpoint again, unplanned,
+                // as an arrived one does; the filter still judges it.
+                Role::Flying if self.paused => Role::Holding,
+                role => role,
+            };
             self.slot[i] = None;
             let Some(pose) = poses.latest(i) else { continue };
             let position = pose.position.xy();
@@ -544,6 +552,20 @@ impl<M: Method> Planning<M> {
     /// planned, and for methods without gains).
     pub fn gains(&self) -> &[Option<(f64, f64)>] {
         &self.gains
+    }
+
+    /// The operator's hold (`HoldAll`, [`crate::Flight::command`]): while paused, every
+    /// flying drone is ticked as an arrived one, streaming its last setpoint (its position,
+    /// if it has streamed none) and not planned, so it hovers where it was and arrives
+    /// nowhere. Everything else goes on: takeoffs, landings, and every failsafe (geofence,
+    /// stale or lost poses, battery, separation), which judge the held setpoint as any other.
+    pub fn set_paused(&mut self, paused: bool) {
+        self.paused = paused;
+    }
+
+    /// Whether the operator's hold is on ([`Planning::set_paused`]).
+    pub fn paused(&self) -> bool {
+        self.paused
     }
 
     /// The time of the last tick.

@@ -83,6 +83,8 @@ struct Track {
     legs: Vec<LegTrack>,
     /// The flying distance already given to a leg, m.
     attributed: f64,
+    /// The operator's goal ([`FlightLog::redirected`]) and the leg that flies it.
+    redirect: Option<(usize, Vec2)>,
 }
 
 /// One leg of a drone's mission so far.
@@ -132,6 +134,7 @@ impl FlightLog {
                 leg_count: d.leg_count().max(1),
                 legs: Vec::with_capacity(d.legs.len().min(64)),
                 attributed: 0.0,
+                redirect: None,
             })
             .collect();
         FlightLog {
@@ -169,6 +172,19 @@ impl FlightLog {
             track.leg(now - first, phase, leg);
         }
         self.separations(positions, phases);
+    }
+
+    /// The operator sent drone `drone` to `goal` ([`crate::OperatorCommand::Goal`]); leg
+    /// `leg` ([`crate::Mission::leg`] after the command) flies it and is the drone's last.
+    /// Call it on the [`crate::FlightEvent::Command`], so that the drone counts as arrived
+    /// at the operator's goal, not the file's, and its leg lists the goal it flew. A drone
+    /// not in the fleet is ignored.
+    pub fn redirected(&mut self, drone: usize, leg: usize, goal: Vec2) {
+        let Some(track) = self.tracks.get_mut(drone) else { return };
+        track.leg_count = leg.saturating_add(1);
+        track.redirect = Some((leg, goal));
+        // Its last goal is a new one: arriving at the file's no longer counts.
+        track.arrived = false;
     }
 
     /// Distances between the drones in the air, and contact onsets.
@@ -280,7 +296,10 @@ impl Track {
             .iter()
             .enumerate()
             .map(|(k, l)| {
-                let g = self.goals.get(k % self.goals.len().max(1)).copied().unwrap_or_else(Vec2::zeros);
+                let g = match self.redirect {
+                    Some((leg, goal)) if leg == k => goal,
+                    _ => self.goals.get(k % self.goals.len().max(1)).copied().unwrap_or_else(Vec2::zeros),
+                };
                 LegSummary { goal: [g.x, g.y], arrived_s: l.arrived_at, flying_distance_m: l.flying_distance }
             })
             .collect()

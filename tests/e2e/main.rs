@@ -6,6 +6,7 @@ mod check;
 mod crowd;
 mod eval;
 mod fly_udp;
+mod live;
 mod mocap;
 mod onboard;
 mod replay_glitch;

@@ -1,9 +1,11 @@
-//! `rpf train`.
+//! `rpf train`. Training needs the binary's `train` feature (`--all-features`, as the
+//! README's test command runs); without it `rpf train` says how to build the trainer.
 
 use crate::{rpf, stderr};
 
 /// A few short episodes through the binary: a log line per episode, a curve, and a policy
 /// that `rpf eval --policy` flies.
+#[cfg(feature = "train")]
 #[test]
 fn a_short_training_run_feeds_eval() {
     let dir = tempfile::tempdir().unwrap();
@@ -72,6 +74,7 @@ fn a_short_training_run_feeds_eval() {
 /// `--init-action-lambda` λ of `init_action`, `--collision` `collision`); the names before
 /// the rename still work, hidden, and train exactly the same policy. A value out of range
 /// is a usage error naming the flag, whichever name typed it.
+#[cfg(feature = "train")]
 #[test]
 fn renamed_flags_and_their_old_names_train_the_same_policy() {
     let dir = tempfile::tempdir().unwrap();
@@ -106,4 +109,21 @@ fn renamed_flags_and_their_old_names_train_the_same_policy() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("only with --method rpf"), "{}", stderr(&o));
     assert!(!dir.path().join("bad").exists(), "a refused run writes nothing");
+}
+
+/// Without the `train` feature `rpf train` still takes its flags, then refuses as a usage
+/// error (exit 2) saying how to build the trainer, and writes nothing.
+#[cfg(not(feature = "train"))]
+#[test]
+fn without_the_train_feature_rpf_train_says_how_to_get_the_trainer() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = rpf(dir.path(), &["train", "--help"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("--episodes"));
+    let out = dir.path().join("run");
+    let o = rpf(dir.path(), &["train", "--episodes", "2", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("built without the trainer"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--features train"), "{}", stderr(&o));
+    assert!(!out.exists(), "a refused run writes nothing");
 }

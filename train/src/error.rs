@@ -9,6 +9,7 @@ use crate::config::ConfigError;
 #[non_exhaustive]
 pub enum TrainError {
     /// A tensor operation failed.
+    #[cfg(feature = "learner")]
     #[error("tensor operation: {0}")]
     Tensor(#[from] candle_core::Error),
     /// A file could not be read or written.

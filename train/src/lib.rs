@@ -17,29 +17,49 @@
 //!
 //! Feature `clap` (default): [`clap::ValueEnum`] for the enumerated settings, so a command
 //! line takes the names their serde form has.
+//!
+//! Feature `learner` (default): the training itself, everything that needs candle
+//! ([`train`], its checkpoints, validation and logs: `curve`, `log_file`, `recent`).
+//! Without it the crate is the settings ([`TrainConfig`]), the reward ([`env`], [`score`])
+//! and the PPO arithmetic ([`ppo`]), which `rpf eval` scores flights with: candle is most
+//! of a cold build, and the flight binary, which never trains, leaves it out (`rpf` builds
+//! the learner only with its `train` feature).
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+#[cfg(feature = "learner")]
 mod checkpoints;
 mod config;
+#[cfg(feature = "learner")]
 pub mod curve;
 pub mod env;
+#[cfg(feature = "learner")]
 mod episode;
 mod error;
+#[cfg(feature = "learner")]
 mod learner;
+#[cfg(feature = "learner")]
 pub mod log_file;
+#[cfg(feature = "learner")]
 mod net;
 pub mod ppo;
+#[cfg(feature = "learner")]
 pub mod recent;
 pub mod score;
+#[cfg(feature = "learner")]
 mod trainer;
+#[cfg(feature = "learner")]
 mod validation;
 
 pub use config::{ConfigError, TrainConfig, TrainMethod};
 pub use env::{AfterArrival, Collision, CriticView, Progress, Reward, Terms};
+#[cfg(feature = "learner")]
 pub use episode::EpisodeLog;
 pub use error::TrainError;
+#[cfg(feature = "learner")]
 pub use log_file::LogError;
 pub use score::{PathReturn, path_return};
+#[cfg(feature = "learner")]
 pub use trainer::{Event, TrainOutcome, arenas, train};
+#[cfg(feature = "learner")]
 pub use validation::{Score, Validation};

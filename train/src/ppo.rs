@@ -12,6 +12,7 @@ use rpf_planner::PolicyKind;
 /// ln √(2π).
 const LN_SQRT_2PI: f64 = 0.918_938_533_204_672_8;
 /// ln √(2π) as f32, for the tensor version of the log-density.
+#[cfg(feature = "learner")]
 pub(crate) const LN_SQRT_2PI_F32: f32 = 0.918_938_5;
 
 /// Generalised advantage estimates and returns of one robot's trajectory segment.

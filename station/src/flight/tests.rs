@@ -11,7 +11,7 @@ use crate::testkit::BASE as FILE;
 /// within 0.8 m and no obstacle, so the fixed-gain
 /// APF the tests plan with never meets its symmetric deadlocks: these tests are about
 /// the fleet's decisions, not the planner.
-fn lanes() -> String {
+pub(super) fn lanes() -> String {
     FILE.replace("obstacles = [{ shape = \"circle\", center = [0.0, 0.0], radius = 0.3 }]\n", "")
         .replace("goal = [1.0, 1.0]", "goal = [-1.0, 1.0]")
         .replace("start = [0.0, -1.5]", "start = [0.0, -1.0]")
@@ -24,7 +24,7 @@ fn lanes() -> String {
         )
 }
 
-fn edit(from: &str, to: &str) -> String {
+pub(super) fn edit(from: &str, to: &str) -> String {
     let base = lanes();
     assert!(base.contains(from));
     base.replacen(from, to, 1)
@@ -32,15 +32,15 @@ fn edit(from: &str, to: &str) -> String {
 
 /// Drones that do at once what they are told: setpoints are reached by the next tick,
 /// takeoffs and landings move at their commanded rate. Motive sees them exactly.
-struct Ideal {
-    flight: Flight,
-    at: Vec<Vec3>,
+pub(super) struct Ideal {
+    pub(super) flight: Flight,
+    pub(super) at: Vec<Vec3>,
     climb: Vec<Option<(f64, f64)>>, // target height, rate m/s
-    sent: Vec<(usize, LinkCommand)>,
-    now: f64,
+    pub(super) sent: Vec<(usize, LinkCommand)>,
+    pub(super) now: f64,
     answer: bool,
     /// Drones held at a place whatever they are told (a gust, a drone fighting wind).
-    pin: Vec<Option<Vec3>>,
+    pub(super) pin: Vec<Option<Vec3>>,
     /// Drones Motive does not see this tick.
     hidden: Vec<bool>,
     /// Each drone's battery, V, in the telemetry it sends every tick.
@@ -54,7 +54,7 @@ struct Ideal {
 }
 
 impl Ideal {
-    fn new(text: &str) -> Self {
+    pub(super) fn new(text: &str) -> Self {
         Self::planned(text, |fleet| Planning::new(fleet).expect("apf"))
     }
 
@@ -82,7 +82,7 @@ impl Ideal {
     }
 
     /// One 10 Hz tick: the drones answer the commands, Motive streams, the flight ticks.
-    fn step(&mut self) {
+    pub(super) fn step(&mut self) {
         self.now += 0.1;
         let now = self.now;
         // A drone told to land this tick ignores the setpoint of the same tick, as the
@@ -167,11 +167,11 @@ impl Ideal {
         self.flight.tick(now);
     }
 
-    fn events(&mut self) -> Vec<FlightEvent> {
+    pub(super) fn events(&mut self) -> Vec<FlightEvent> {
         std::iter::from_fn(|| self.flight.poll_event()).map(|(_, e)| e).collect()
     }
 
-    fn phases(&self) -> Vec<Phase> {
+    pub(super) fn phases(&self) -> Vec<Phase> {
         self.flight.missions().iter().map(Mission::phase).collect()
     }
 }

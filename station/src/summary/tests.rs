@@ -226,3 +226,30 @@ fn the_svg_draws_the_arena_and_a_path_a_start_and_a_goal_per_drone() {
     assert!(svg.contains("<polygon"), "the obstacle");
     assert!(svg.contains("1/2 arrived"), "the title");
 }
+
+#[test]
+fn a_drone_the_operator_redirects_arrives_at_the_operators_goal() {
+    let fleet = fleet();
+    let mut log = FlightLog::new(&fleet);
+    let mut legs = [0, 0, 0];
+    let tick = |log: &mut FlightLog, t: f64, phase: Phase, x: f64, legs: &[usize]| {
+        let positions = [Some(Vec3::new(x, -1.0, 1.0)), None, None];
+        log.observe(t, &positions, &[phase, Connecting, Connecting], legs);
+    };
+    tick(&mut log, 0.0, Flying, -1.0, &legs);
+    tick(&mut log, 0.1, Holding, -0.9, &legs);
+    assert!(log.summary(&[Holding, Connecting, Connecting]).drones[0].arrived);
+    // Sent on from its goal: a second leg, to (0.5, -1).
+    log.redirected(0, 1, Vec2::new(0.5, -1.0));
+    legs[0] = 1;
+    tick(&mut log, 0.2, Flying, -0.5, &legs);
+    let s = log.summary(&[Flying, Connecting, Connecting]);
+    assert!(!s.drones[0].arrived, "not yet at the operator's goal");
+    tick(&mut log, 0.3, Holding, 0.5, &legs);
+    let s = log.summary(&[Holding, Connecting, Connecting]);
+    assert!(s.drones[0].arrived);
+    let goals: Vec<[f64; 2]> = s.drones[0].legs.iter().map(|l| l.goal).collect();
+    assert_eq!(goals, [[1.0, 1.0], [0.5, -1.0]]);
+    assert!(s.drones[0].legs[1].arrived_s.is_some_and(|t| close(t, 0.3)));
+    log.redirected(9, 0, Vec2::zeros()); // not the fleet's: ignored
+}

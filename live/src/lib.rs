@@ -1,0 +1,235 @@
+//! The live view and live control: the flight as Foxglove draws it, served over the
+//! Foxglove WebSocket protocol while `rpf fly`, `rpf sim` and `rpf replay` run, and the
+//! operator's goals and commands coming back the same way.
+//!
+//! [`Live`] owns a Foxglove context and its channels (`docs/live.md` lists them): `/scene`
+//! (`foxglove.SceneUpdate`: arena, geofence, obstacles, each drone with its goal, legs,
+//! safety radius, recent path and next setpoint), `/mocap/tf` (`foxglove.FrameTransforms`,
+//! the recording's JSON), `/station/drones` (a JSON row per drone to plot: setpoint, gains,
+//! battery, link quality, pose age) and `/station/log` (`foxglove.Log`). One logging call
+//! feeds every sink of the context: the WebSocket server ([`Live::serve`]) and the flight's
+//! recording ([`Live::record_into`]), so a recording opened in Foxglove looks like the view.
+//!
+//! Control ([`control`]) turns the clients' requests into [`Request`]s for the station loop,
+//! which validates them against the flight (rpf-station owns those rules) and answers each.
+//! The protocol has no authentication: control is on when the server is bound to loopback,
+//! and bound anywhere else only when the operator asks for it.
+#![forbid(unsafe_code)]
+
+pub mod control;
+mod drones;
+mod scene;
+mod sink;
+
+use std::net::SocketAddr;
+use std::sync::Arc;
+use std::time::Duration;
+
+use foxglove::messages::{Log, SceneUpdate, Timestamp, log::Level};
+use foxglove::websocket::Capability;
+use foxglove::{Channel, Context, PartialMetadata, RawChannel, Schema, WebSocketServerHandle};
+use rpf_mocap::PoseFrame;
+use rpf_station::{Fleet, Flight};
+use tokio::sync::mpsc;
+
+pub use control::{LiveRequest, Request};
+pub use sink::Published;
+
+/// Topic of the scene (`foxglove.SceneUpdate`, protobuf).
+pub const SCENE_TOPIC: &str = "/scene";
+/// Topic of the drones' plottable state (JSON, schema `rpf.live.Drones`).
+pub const DRONES_TOPIC: &str = "/station/drones";
+/// Topic of the operator's log (`foxglove.Log`, protobuf).
+pub const LOG_TOPIC: &str = "/station/log";
+/// The recording's transforms topic and world frame: the view's are the same.
+pub use rpf_record::{TRANSFORMS_TOPIC, WORLD_FRAME};
+
+/// Why the live view could not be served.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum LiveError {
+    /// The WebSocket server did not start (a busy port, an address not of this machine).
+    #[error("cannot serve the live view on {addr}: {source}")]
+    Serve {
+        /// The address asked for.
+        addr: SocketAddr,
+        /// The SDK's error.
+        #[source]
+        source: foxglove::FoxgloveError,
+    },
+    /// A channel could not be made (the SDK refused its schema).
+    #[error("live channel {topic}: {source}")]
+    Channel {
+        /// The topic.
+        topic: &'static str,
+        /// The SDK's error.
+        #[source]
+        source: foxglove::FoxgloveError,
+    },
+}
+
+/// A log line's level on `/station/log`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LogLevel {
+    /// What happened (phases, legs, take-off, landing).
+    Info,
+    /// A failsafe or a refused command.
+    Warning,
+}
+
+/// The live view of one flight (see the crate docs).
+pub struct Live {
+    context: Arc<Context>,
+    scene: Channel<SceneUpdate>,
+    transforms: Arc<RawChannel>,
+    drones: Arc<RawChannel>,
+    log: Channel<Log>,
+    view: scene::SceneBuilder,
+    rows: drones::Table,
+    server: Option<WebSocketServerHandle>,
+    /// The recording's sink, taken off the context when the view ends: the recorder
+    /// finishes its file once every sender is gone, whatever the server's tasks still hold.
+    recording: Option<foxglove::SinkId>,
+}
+
+/// Where the view is served and whether it may be steered.
+#[derive(Clone, Copy, Debug)]
+pub struct Serving {
+    /// The address the server listens on (the port chosen, if 0 was asked).
+    pub addr: SocketAddr,
+    /// Whether goals and services are taken (loopback, or the operator allowed it).
+    pub control: bool,
+}
+
+impl Live {
+    /// The live view of `fleet`'s flight; nothing is served or recorded until
+    /// [`Live::serve`] or [`Live::record_into`] adds a sink.
+    pub fn new(fleet: &Fleet) -> Result<Self, LiveError> {
+        let context = Context::new();
+        let json = |topic: &'static str, name: &str, schema: &str| {
+            context
+                .channel_builder(topic)
+                .message_encoding("json")
+                .schema(Schema::new(name, "jsonschema", schema.as_bytes().to_vec()))
+                .build_raw()
+                .map_err(|source| LiveError::Channel { topic, source })
+        };
+        let transforms = json(TRANSFORMS_TOPIC, "foxglove.FrameTransforms", rpf_record::TRANSFORMS_SCHEMA)?;
+        let drones = json(DRONES_TOPIC, "rpf.live.Drones", drones::SCHEMA)?;
+        Ok(Live {
+            scene: context.channel_builder(SCENE_TOPIC).build::<SceneUpdate>(),
+            log: context.channel_builder(LOG_TOPIC).build::<Log>(),
+            context,
+            transforms,
+            drones,
+            view: scene::SceneBuilder::new(fleet),
+            rows: drones::Table::new(fleet),
+            server: None,
+            recording: None,
+        })
+    }
+
+    /// Serves the view on `addr` (port 0: a free one). Control is on when `addr` is loopback
+    /// or `remote_control` is set; otherwise every goal and service is refused with the
+    /// reason. Returns where it listens and the requests for the station loop.
+    pub async fn serve(
+        &mut self,
+        addr: SocketAddr,
+        remote_control: bool,
+    ) -> Result<(Serving, mpsc::UnboundedReceiver<LiveRequest>), LiveError> {
+        let control = addr.ip().is_loopback() || remote_control;
+        let (tx, rx) = mpsc::unbounded_channel();
+        let gate = control::Gate::new(tx, control, addr);
+        let server = self
+            .context
+            .websocket_server()
+            .name("rpf")
+            .bind(addr.ip().to_string(), addr.port())
+            .capabilities([Capability::ClientPublish, Capability::Services])
+            .supported_encodings(["json"])
+            .services(control::services(&gate))
+            .listener(Arc::new(gate))
+            .start()
+            .await
+            .map_err(|source| LiveError::Serve { addr, source })?;
+        let served = SocketAddr::new(addr.ip(), server.port());
+        self.server = Some(server);
+        Ok((Serving { addr: served, control }, rx))
+    }
+
+    /// Hands every message the view logs, but those the recording writes itself
+    /// (`/mocap/tf`), to `record`: the recorder's way into the same logging calls.
+    pub fn record_into(&mut self, record: impl Fn(Published) + Send + Sync + 'static) {
+        let sink = Arc::new(sink::RecordSink::new(record, &[TRANSFORMS_TOPIC]));
+        let id = foxglove::Sink::id(&*sink);
+        if let Some(old) = self.recording.replace(id) {
+            self.context.remove_sink(old);
+        }
+        self.context.add_sink(sink);
+    }
+
+    /// A mocap frame: its bodies on `/mocap/tf`, stamped with `stamp` (the station clock's
+    /// UNIX time).
+    pub fn frame(&self, stamp: Duration, frame: &PoseFrame) {
+        if self.transforms.has_sinks() {
+            let json = frame.transforms_json(WORLD_FRAME).to_string();
+            self.transforms.log_with_meta(json.as_bytes(), at(stamp));
+        }
+    }
+
+    /// A planner tick at station time `t`: the scene and the drones' rows.
+    pub fn tick(&mut self, stamp: Duration, t: f64, flight: &Flight) {
+        self.view.observe(t, flight);
+        if self.scene.has_sinks() {
+            let update = self.view.update(timestamp(stamp), flight);
+            self.scene.log_with_meta(&update, at(stamp));
+        }
+        if self.drones.has_sinks() {
+            let json = self.rows.json(t, flight);
+            self.drones.log_with_meta(json.as_bytes(), at(stamp));
+        }
+    }
+
+    /// An event for the operator's log.
+    pub fn event(&self, stamp: Duration, level: LogLevel, text: &str) {
+        let level = match level {
+            LogLevel::Info => Level::Info,
+            LogLevel::Warning => Level::Warning,
+        };
+        let log = Log {
+            timestamp: Some(timestamp(stamp)),
+            level: level as i32,
+            message: text.to_owned(),
+            name: "rpf".to_owned(),
+            file: String::new(),
+            line: 0,
+        };
+        self.log.log_with_meta(&log, at(stamp));
+    }
+
+    /// Stops serving (clients are disconnected) and recording.
+    pub fn stop(&mut self) {
+        if let Some(server) = self.server.take() {
+            drop(server.stop());
+        }
+        if let Some(id) = self.recording.take() {
+            self.context.remove_sink(id);
+        }
+    }
+}
+
+impl Drop for Live {
+    fn drop(&mut self) {
+        self.stop();
+    }
+}
+
+/// A UNIX time as Foxglove's timestamp (saturating past 2106).
+fn timestamp(stamp: Duration) -> Timestamp {
+    let sec = u32::try_from(stamp.as_secs()).unwrap_or(u32::MAX);
+    Timestamp::new(sec, stamp.subsec_nanos())
+}
+
+fn at(stamp: Duration) -> PartialMetadata {
+    PartialMetadata::with_log_time(u64::try_from(stamp.as_nanos()).unwrap_or(u64::MAX))
+}

@@ -1,0 +1,150 @@
+//! `/station/commands`: the operator's accepted commands (the live view's goals and
+//! services), at the station time the flight took them, so that `rpf replay` gives a
+//! steered flight the same commands at the same instants and reproduces its setpoints.
+
+use serde::{Deserialize, Serialize};
+
+use rpf_planner::Vec2;
+use rpf_station::OperatorCommand;
+use rpf_station::duration::MAX_SECONDS;
+
+/// Topic of the operator's accepted commands (JSON, schema `rpf.station.Command`).
+pub const COMMANDS_TOPIC: &str = "/station/commands";
+
+pub(crate) const COMMAND_SCHEMA: &str = r#"{"title":"rpf.station.Command","type":"object","properties":{
+"t":{"type":"number","description":"station time the flight took it, s"},
+"command":{"type":"string","enum":["goal","land","land_all","emergency_stop","hold_all","resume_all"]},
+"drone":{"type":["integer","null"],"description":"index in the fleet file (goal, land)"},
+"name":{"type":["string","null"],"description":"drone name (goal, land)"},
+"x":{"type":["number","null"],"description":"goal, m"},"y":{"type":["number","null"],"description":"goal, m"},
+"client":{"type":"string","description":"who sent it"}}}"#;
+
+/// A command as the recording holds it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RecordedCommand {
+    /// Station time the flight took it, s.
+    pub t: f64,
+    /// The command.
+    pub command: OperatorCommand,
+    /// Who sent it.
+    pub client: String,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+enum Kind {
+    Goal,
+    Land,
+    LandAll,
+    EmergencyStop,
+    HoldAll,
+    ResumeAll,
+}
+
+#[derive(Serialize, Deserialize)]
+pub(crate) struct CommandJson {
+    t: f64,
+    command: Kind,
+    drone: Option<usize>,
+    name: Option<String>,
+    x: Option<f64>,
+    y: Option<f64>,
+    client: String,
+}
+
+impl CommandJson {
+    pub(crate) fn new(t: f64, command: &OperatorCommand, names: &[String], client: &str) -> Self {
+        let (kind, drone, goal) = match *command {
+            OperatorCommand::Goal { drone, goal } => (Kind::Goal, Some(drone), Some(goal)),
+            OperatorCommand::Land { drone } => (Kind::Land, Some(drone), None),
+            OperatorCommand::LandAll => (Kind::LandAll, None, None),
+            OperatorCommand::EmergencyStop => (Kind::EmergencyStop, None, None),
+            OperatorCommand::HoldAll => (Kind::HoldAll, None, None),
+            OperatorCommand::ResumeAll => (Kind::ResumeAll, None, None),
+        };
+        CommandJson {
+            t,
+            command: kind,
+            drone,
+            name: drone.and_then(|d| names.get(d).cloned()),
+            x: goal.map(|g| g.x),
+            y: goal.map(|g| g.y),
+            client: client.to_owned(),
+        }
+    }
+
+    /// The command back, or what is wrong with it (`after`: the station time of the one
+    /// before, which it may not precede).
+    pub(crate) fn command(self, after: f64) -> Result<RecordedCommand, (&'static str, f64, String)> {
+        let t = self.t;
+        if !(after..=MAX_SECONDS).contains(&t) {
+            return Err((
+                "t",
+                t,
+                format!("a station time from {after} (the command before) to {MAX_SECONDS} s"),
+            ));
+        }
+        let drone = || self.drone.ok_or(("drone", f64::NAN, "a drone index".to_owned()));
+        let command = match self.command {
+            Kind::Goal => {
+                let finite = |field, v: Option<f64>| {
+                    v.filter(|v| v.is_finite()).ok_or((
+                        field,
+                        v.unwrap_or(f64::NAN),
+                        "a finite goal, m".to_owned(),
+                    ))
+                };
+                let goal = Vec2::new(finite("x", self.x)?, finite("y", self.y)?);
+                OperatorCommand::Goal { drone: drone()?, goal }
+            }
+            Kind::Land => OperatorCommand::Land { drone: drone()? },
+            Kind::LandAll => OperatorCommand::LandAll,
+            Kind::EmergencyStop => OperatorCommand::EmergencyStop,
+            Kind::HoldAll => OperatorCommand::HoldAll,
+            Kind::ResumeAll => OperatorCommand::ResumeAll,
+        };
+        Ok(RecordedCommand { t, command, client: self.client })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn read(json: &str, after: f64) -> Result<RecordedCommand, (&'static str, f64, String)> {
+        serde_json::from_str::<CommandJson>(json).unwrap().command(after)
+    }
+
+    #[test]
+    fn every_command_reads_back_as_written() {
+        let names = ["cf1".to_owned(), "cf2".to_owned()];
+        let commands = [
+            OperatorCommand::Goal { drone: 1, goal: Vec2::new(0.25, -1.5) },
+            OperatorCommand::Land { drone: 0 },
+            OperatorCommand::LandAll,
+            OperatorCommand::EmergencyStop,
+            OperatorCommand::HoldAll,
+            OperatorCommand::ResumeAll,
+        ];
+        for (k, command) in commands.into_iter().enumerate() {
+            let t = k as f64;
+            let json = serde_json::to_string(&CommandJson::new(t, &command, &names, "client 2")).unwrap();
+            let back = read(&json, 0.0).unwrap();
+            assert_eq!(back, RecordedCommand { t, command, client: "client 2".into() }, "{json}");
+        }
+    }
+
+    #[test]
+    fn a_command_out_of_order_or_without_its_goal_is_refused_by_field() {
+        let goal = r#"{"t":2,"command":"goal","drone":0,"name":"cf1","x":1,"y":null,"client":"c"}"#;
+        assert_eq!(read(goal, 0.0).unwrap_err().0, "y");
+        let land = r#"{"t":2,"command":"land","drone":null,"name":null,"x":null,"y":null,"client":"c"}"#;
+        assert_eq!(read(land, 0.0).unwrap_err().0, "drone");
+        let early = r#"{"t":1,"command":"hold_all","drone":null,"name":null,"x":null,"y":null,"client":"c"}"#;
+        let (field, value, expected) = read(early, 1.5).unwrap_err();
+        assert_eq!((field, value), ("t", 1.0));
+        assert!(expected.contains("from 1.5"), "{expected}");
+        let late = early.replace("\"t\":1", "\"t\":1e300");
+        assert_eq!(read(&late, 0.0).unwrap_err().0, "t");
+    }
+}
