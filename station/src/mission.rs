@@ -403,13 +403,14 @@ impl Mission {
         true
     }
 
-    /// The goal of leg `leg` (0-based; a repeated list comes round again), m; `None` past
-    /// the last leg. The live view draws the legs still to fly.
+    /// The goal of leg `leg` (0-based; a repeated list comes round again; the leg flown now
+    /// has the operator's goal if it sent one), m; `None` past the last leg. The live view
+    /// draws the legs still to fly.
     pub fn goal_of_leg(&self, leg: usize) -> Option<Vec2> {
         if leg >= self.leg_count {
             return None;
         }
-        self.legs.get(leg % self.legs.len().max(1)).copied()
+        Some(if leg == self.leg { self.goal() } else { self.leg_goal(leg) })
     }
 
     /// The leg it flies now, 0-based, of [`Mission::leg_count`].

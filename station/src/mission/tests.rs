@@ -274,3 +274,18 @@ fn a_mission_without_preflight_arms_on_its_start_at_once() {
     assert_eq!(drain(&mut m), [MissionCommand::Arm]);
     assert_eq!(m.preflight_passed(), None);
 }
+
+#[test]
+fn a_redirect_is_the_goal_of_the_leg_flown_and_the_last() {
+    let (mut m, f) = mission();
+    let file_goal = f.drones[0].legs[0];
+    to_ready(&mut m);
+    m.take_off(2.0);
+    m.handle_pose(4.4, Some(&pose(4.4, -1.0, -1.0, 0.95)), Freshness::Fresh);
+    assert_eq!((m.goal_of_leg(0), m.goal_of_leg(1)), (Some(file_goal), None));
+    let to = Vec2::new(0.4, -0.3);
+    assert!(m.redirect(5.0, to));
+    // What the live view draws as the legs left is what the planner flies to.
+    assert_eq!((m.goal(), m.goal_of_leg(m.leg()), m.goal_of_leg(m.leg() + 1)), (to, Some(to), None));
+    assert!(m.last_leg() && m.final_goal() == to);
+}
