@@ -179,7 +179,7 @@ impl Live {
 
     /// A planner tick at station time `t`: the scene and the drones' rows.
     pub fn tick(&mut self, stamp: Duration, t: f64, flight: &Flight) {
-        self.view.observe(t, flight);
+        self.view.observe(flight);
         if self.scene.has_sinks() {
             let update = self.view.update(timestamp(stamp), flight);
             self.scene.log_with_meta(&update, at(stamp));

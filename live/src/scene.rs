@@ -47,7 +47,7 @@ impl SceneBuilder {
     }
 
     /// Adds each drone's latest position to its path.
-    pub(crate) fn observe(&mut self, _t: f64, flight: &Flight) {
+    pub(crate) fn observe(&mut self, flight: &Flight) {
         for (i, path) in self.paths.iter_mut().enumerate() {
             if let Some(p) = flight.poses().latest(i) {
                 if path.len() >= self.path_len {
