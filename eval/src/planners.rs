@@ -141,11 +141,13 @@ impl Planners {
             let o = RpfOptions::default();
             format!(
                 "rpf: {path}, {gains}; goal relief within {} m, detour of {:.0}° after {} s without {} m of \
-                 progress, safety layer (margins {} m / {} m, γ = {})",
+                 progress, keeping right on meeting a robot in a passage under {} m, safety layer (margins {} \
+                 m / {} m, γ = {})",
                 o.goal_relief_m,
                 o.detour_rad.to_degrees(),
                 o.stall_s,
                 o.progress_m,
+                o.passage_m,
                 o.shield.robot_margin_m,
                 o.shield.obstacle_margin_m,
                 o.shield.closing_rate

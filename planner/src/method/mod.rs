@@ -16,6 +16,7 @@
 mod build;
 mod fields;
 mod orca;
+mod passage;
 mod rpf;
 
 pub use build::{BuildError, Gains, MethodBuilder, UnknownGains};

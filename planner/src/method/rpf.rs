@@ -1,7 +1,7 @@
 //! The product's planner (`rpf`): the paper's learned field, made safe and complete on
 //! fleets and layouts it never trained on.
 //!
-//! Four changes to [`RpfPaper`], each for a failure measured on fleets beyond the
+//! Five changes to [`RpfPaper`], each for a failure measured on fleets beyond the
 //! paper's (docs/rpf.md, "The product planner"):
 //!
 //! 0. **Repulsion only, scaled.** The field keeps the repelling half of the inter-robot
@@ -21,7 +21,11 @@
 //!    drivers keep right. A detour that brings no progress doubles the next one's turn;
 //!    beside an obstacle the turn stays small, except near a boxed-in goal
 //!    ([`WIDE_NEAR_GOAL_AFTER`]).
-//! 3. **The shield** ([`Shield`]) under everything: no contact, whatever the policy's gains.
+//! 3. **Keeping right in a passage.** A robot that meets another head-on in a passage
+//!    narrower than [`RpfOptions::passage_m`] leaves the walls to the shield and turns
+//!    right ([`super::passage`]): the paper's nearest-wall repulsion otherwise pins both
+//!    to the corridor's centre line, nose to nose.
+//! 4. **The shield** ([`Shield`]) under everything: no contact, whatever the policy's gains.
 
 use crate::apf::{Forces, attractive, inter_robot_repulsion, repulsive};
 use crate::geometry::Vec2;
@@ -30,6 +34,7 @@ use crate::shield::{Shield, ShieldError, ShieldOptions};
 use crate::situation::Situation;
 use crate::wall::soft_wall_following;
 
+use super::passage::meets_in_passage;
 use super::{Command, Info, Method, RpfPaper};
 
 /// The product planner's settings beyond the paper's.
@@ -50,6 +55,11 @@ pub struct RpfOptions {
     /// Factor κ on the field's inter-robot repulsion (the repelling half of F_in): the
     /// field only keeps robots comfortably apart, the shield keeps them safe.
     pub inter_robot_scale: f64,
+    /// Width below which two facing surfaces make a passage, m: meeting another robot
+    /// there, a robot keeps right ([`super::passage`]).
+    pub passage_m: f64,
+    /// Gap beyond contact (2r) within which a robot ahead counts as met, m.
+    pub meeting_m: f64,
 }
 
 impl Default for RpfOptions {
@@ -62,6 +72,8 @@ impl Default for RpfOptions {
             detour_s: 2.0,
             detour_rad: 0.2,
             inter_robot_scale: 0.2,
+            passage_m: 0.8,
+            meeting_m: 0.15,
         }
     }
 }
@@ -134,6 +146,8 @@ impl Rpf {
         check("stall_s", options.stall_s, 0.0, 3600.0, "in [0, 3600] s")?;
         check("detour_s", options.detour_s, 0.0, 3600.0, "in [0, 3600] s")?;
         check("detour_rad", options.detour_rad, 0.0, std::f64::consts::PI, "in [0, π] rad")?;
+        check("passage_m", options.passage_m, 0.0, 10.0, "in [0, 10] m")?;
+        check("meeting_m", options.meeting_m, 0.0, 10.0, "in [0, 10] m")?;
         let shield = Shield::new(options.shield)?;
         let step = options.shield.step_s;
         Ok(Rpf {
@@ -209,6 +223,13 @@ impl Method for Rpf {
                 * self.options.inter_robot_scale,
         };
         let goal_m = s.goal_distance();
+        let near_wall = nearest.as_ref().is_some_and(|n| n.distance < WALL_NEAR_M);
+        let mut turn = self.detour(s.robot, goal_m, near_wall);
+        let o = &self.options;
+        if meets_in_passage(params, s, nearest.as_ref(), o.passage_m, o.meeting_m) {
+            forces.repulsive = Vec2::zeros();
+            turn = Some(turn.map_or(o.detour_rad, |t| t.max(o.detour_rad)));
+        }
         if goal_m < self.options.goal_relief_m {
             let k = (goal_m / self.options.goal_relief_m).powi(2);
             forces.repulsive *= k;
@@ -217,8 +238,7 @@ impl Method for Rpf {
         let steer = soft_wall_following(&forces, &s.me.direction(), params.wall_threshold);
         let mut info = Info { gains: Some((eta, lambda)), area: Some(steer.area), ..Info::default() };
         let mut planned = Command::along(params, &s.me, &steer.force, info).velocity;
-        let near_wall = nearest.as_ref().is_some_and(|n| n.distance < WALL_NEAR_M);
-        if let Some(turn) = self.detour(s.robot, goal_m, near_wall) {
+        if let Some(turn) = turn {
             let (sin, cos) = (-turn).sin_cos();
             planned = Vec2::new(cos * planned.x - sin * planned.y, sin * planned.x + cos * planned.y);
             info.detour = true;
@@ -324,6 +344,64 @@ mod tests {
         assert!(first.info.detour && second.info.detour, "{first:?} {second:?}");
         let turn = |c: &Command| -c.velocity.y.atan2(c.velocity.x);
         assert!(turn(&first) > 0.0 && turn(&second) > 1.5 * turn(&first), "{first:?} {second:?}");
+    }
+
+    /// Two robots swapping ends of a corridor 0.6 m wide and 4 m long, on its centre line:
+    /// without keeping right they stop nose to nose for good (the walls hold both on the
+    /// line); with it they step to opposite walls, pass, and never touch.
+    #[test]
+    fn robots_meeting_head_on_in_a_corridor_keep_right_and_pass() {
+        let fly = |options: RpfOptions| {
+            let params = Params::default();
+            let wall = |sign: f64| Obstacle::Rect {
+                center: Vec2::new(0.0, sign * 1.3),
+                half_extents: Vec2::new(2.0, 1.0),
+                yaw: 0.0,
+            };
+            let room = Obstacles::new(vec![
+                wall(1.0),
+                wall(-1.0),
+                Obstacle::Border { min: Vec2::new(-4.0, -3.0), max: Vec2::new(4.0, 3.0) },
+            ]);
+            let goals = [Vec2::new(3.0, 0.0), Vec2::new(-3.0, 0.0)];
+            let mut robots = [RobotState::facing(goals[1], goals[0]), RobotState::facing(goals[0], goals[1])];
+            let shipped = crate::policy::Shipped::of_kind(PolicyKind::Gains).load().unwrap();
+            let mut planner = Rpf::new(RpfPaper::new(Arc::new(shipped.fast)).unwrap(), options).unwrap();
+            let mut least = f64::INFINITY;
+            for _ in 0..600 {
+                let planned: Vec<Command> = (0..2)
+                    .map(|i| {
+                        let others = [robots[1 - i]];
+                        let s = Situation {
+                            robot: i,
+                            me: robots[i],
+                            goal: goals[i],
+                            obstacles: &room,
+                            others: &others,
+                        };
+                        planner.plan(&params, &s)
+                    })
+                    .collect();
+                for ((r, c), g) in robots.iter_mut().zip(&planned).zip(&goals) {
+                    // As in the kinematic world: a robot within r of its goal has arrived and stays.
+                    if (r.position - g).norm() >= params.safety_radius {
+                        *r = RobotState {
+                            position: r.position + c.velocity * 0.1,
+                            heading: c.heading,
+                            velocity: c.velocity,
+                        };
+                    }
+                }
+                least = least.min((robots[0].position - robots[1].position).norm());
+            }
+            let home = robots.iter().zip(&goals).all(|(r, g)| (r.position - g).norm() < params.safety_radius);
+            (home, least)
+        };
+        let (home, least) = fly(RpfOptions::default());
+        assert!(home, "both reach their goals");
+        assert!(least >= 0.2, "no contact: {least}");
+        let (home, _) = fly(RpfOptions { passage_m: 0.0, ..RpfOptions::default() });
+        assert!(!home, "without the rule the pair deadlocks, so the test tests it");
     }
 
     /// The turns of the first `n` detours of a robot that never moves, `goal_m` from its
