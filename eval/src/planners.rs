@@ -141,8 +141,8 @@ impl Planners {
             let o = RpfOptions::default();
             format!(
                 "rpf: {path}, {gains}; goal relief within {} m, detour of {:.0}° after {} s without {} m of \
-                 progress, keeping right on meeting a robot in a passage under {} m, safety layer (margins {} \
-                 m / {} m, γ = {})",
+                 progress, rules for passages under {} m (keeping right on meeting a robot; in single file \
+                 giving way, both walls repelling), safety layer (margins {} m / {} m, γ = {})",
                 o.goal_relief_m,
                 o.detour_rad.to_degrees(),
                 o.stall_s,

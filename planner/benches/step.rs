@@ -2,8 +2,9 @@
 //!
 //! * `drone_step`: `plan` with RPF (observation, fast forward, forces, wall-following).
 //! * `drone_step_sampled`: the same step with sampled gains (the default in flight).
-//! * `drone_step_product`, `…_crowded`, `…_passage`: the product planner, eight neighbours
-//!   0.8–5 m away, eight 0.26–0.4 m away, and nose to nose with one in a narrow corridor.
+//! * `drone_step_product`, `…_crowded`, `…_passage`, `…_single_file`: the product planner,
+//!   eight neighbours 0.8–5 m away, eight 0.26–0.4 m away, and nose to nose with one in a
+//!   narrow corridor and in a single-file one.
 //! * `drone_step_tract`: the same step with the policy run by tract instead.
 //! * `policy_forward/{fast,tract}`: the network alone on the same observation.
 //! * `fleet_tick/rpf/N`: `FleetTick::tick` for N robots at one robot per 10 m².
@@ -129,20 +130,32 @@ fn drone(c: &mut Criterion) {
     });
     // In a corridor 0.6 m wide, nose to nose with a robot coming the other way: the rule
     // for passages applies (obstacle term dropped, a turn to the right).
-    let corridor = Obstacles::new(
-        [1.0, -1.0]
-            .map(|sign| Obstacle::Rect {
-                center: Vec2::new(0.0, sign * 1.3),
-                half_extents: Vec2::new(2.0, 1.0),
-                yaw: 0.0,
-            })
-            .to_vec(),
-    );
+    // Two walls 4 m long along x, `width_m` apart about the robot.
+    let corridor_of = |width_m: f64| {
+        Obstacles::new(
+            [1.0, -1.0]
+                .map(|sign| Obstacle::Rect {
+                    center: Vec2::new(0.0, sign * (1.0 + width_m / 2.0)),
+                    half_extents: Vec2::new(2.0, 1.0),
+                    yaw: 0.0,
+                })
+                .to_vec(),
+        )
+    };
+    let corridor = corridor_of(0.6);
     let oncoming = [RobotState::at_rest(Vec2::new(0.24, 0.01), std::f64::consts::PI)];
     let passage = Situation { obstacles: &corridor, others: &oncoming, ..s };
     assert!(plan(&mut product, &d.params, &passage).info.detour, "the rule for passages applies");
     c.bench_function("drone_step_product_passage", |bench| {
         bench.iter(|| plan(&mut product, &d.params, black_box(&passage)))
+    });
+    // The same pair in a corridor 0.4 m wide: single file, so this robot (the one further
+    // back) gives way, and both walls repel.
+    let narrow = corridor_of(0.4);
+    let single_file = Situation { obstacles: &narrow, others: &oncoming, ..s };
+    assert!(plan(&mut product, &d.params, &single_file).velocity.x < 0.0, "this robot gives way");
+    c.bench_function("drone_step_product_single_file", |bench| {
+        bench.iter(|| plan(&mut product, &d.params, black_box(&single_file)))
     });
     c.bench_function("drone_step_tract", |bench| {
         bench.iter(|| tract_step(&mut loaded.tract, &d.params, black_box(&s)))

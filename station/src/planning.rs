@@ -330,7 +330,7 @@ impl<M: Method> Planning<M> {
             params: fleet.planner.params,
             lead_s: fleet.planner.lookahead_s.max(1.0 / fleet.planner.rate_hz),
             tick_s: 1.0 / fleet.planner.rate_hz,
-            obstacles: fleet.arena.planner_obstacles(),
+            obstacles: SafetyFilter::planner_obstacles(fleet),
             heights: fleet.drones.iter().map(|d| d.takeoff_height).collect(),
             starts: fleet.drones.iter().map(|d| d.start).collect(),
             memory,

@@ -7,6 +7,8 @@
 //! state machine's job ([`crate::mission`]); the filter reports the condition every tick it
 //! holds, and the runtime logs the changes.
 
+use rpf_planner::{Obstacle, Obstacles, Vec2};
+
 use crate::fleet::{Fleet, Safety};
 use crate::pose_store::{Freshness, Vec3};
 
@@ -141,6 +143,27 @@ impl SafetyFilter {
             fence_min: Vec3::new(a.min.x + m, a.min.y + m, f64::NEG_INFINITY),
             fence_max: Vec3::new(a.max.x - m, a.max.y - m, a.ceiling - m),
         }
+    }
+
+    /// The obstacles the station's planner avoids: the arena's, and for a netted arena
+    /// (`border_is_obstacle`) a border at the geofence widened by `r`, not at the net.
+    ///
+    /// The planner's safety layer keeps a drone's centre `r` + its obstacle margin from every
+    /// surface. With the border at the net it let a drone fly up to that close to the net,
+    /// past the fence (0.2 m in by default), and the geofence landed a drone that was only
+    /// passing another along the net (docs/failsafes.md). Widened by `r`, the border keeps
+    /// every drone inside the fence by the obstacle margin, and a goal on the fence itself
+    /// (which `rpf check` accepts) is still within arrival distance `r`. The fence is never
+    /// widened past the net.
+    pub fn planner_obstacles(fleet: &Fleet) -> Obstacles {
+        let a = &fleet.arena;
+        let mut items = a.obstacles.clone();
+        if a.border_is_obstacle {
+            let inset = (fleet.safety.geofence_margin - fleet.planner.params.safety_radius).max(0.0);
+            let shift = Vec2::new(inset, inset);
+            items.push(Obstacle::Border { min: a.min + shift, max: a.max - shift });
+        }
+        Obstacles::new(items)
     }
 
     /// Whether `p` lies inside the geofence.

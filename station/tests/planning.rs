@@ -150,6 +150,26 @@ fn a_drone_or_a_setpoint_outside_the_geofence_lands() {
     assert!(matches!(f.action(0), Action::Fly(_)), "{:?}", f.action(0));
 }
 
+/// The station gives its planner the net at the geofence widened by r, so the safety layer
+/// under rpf (which keeps r + 0.05 m from any surface) stops a drone pressed at the net
+/// 0.05 m inside the fence. With the border at the net itself it let the drone on to 1.85 m,
+/// past the fence at 1.8 m, and the geofence landed it (the soak did: docs/rpf.md).
+#[test]
+fn the_safety_layer_stops_a_drone_pressed_at_the_net_inside_the_fence() {
+    let mut fleet = six("orca");
+    fleet.planner.lookahead_s = 0.1;
+    let shield = rpf_station::planning::station_rpf_options(0.1).shield;
+    let mut f = Flight::new(fleet, rpf_planner::Shielded::new(Scripted::new(), shield).unwrap());
+    f.take_off();
+    f.run_until(1.0, |_| false);
+    f.positions[1] = Vec3::new(1.5, 0.5, 1.0);
+    f.planning.method_mut().inner_mut().velocity = Some(Vec2::new(0.5, 0.0));
+    let landed = f.run_until(10.0, |f| f.missions[1].phase() != Phase::Flying);
+    assert!(!landed, "{:?} at {:?}", f.missions[1].phase(), f.positions[1]);
+    let x = f.positions[1].x;
+    assert!(x > 1.7 && x <= 1.75 + 1e-9, "stopped at x = {x}");
+}
+
 #[test]
 fn a_setpoints_lead_is_pulled_inside_the_fence_while_the_next_step_stays_inside() {
     // With the default half-second lead, a drone 0.2 m inside the fence heading out at

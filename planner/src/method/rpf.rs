@@ -21,10 +21,11 @@
 //!    drivers keep right. A detour that brings no progress doubles the next one's turn;
 //!    beside an obstacle the turn stays small, except near a boxed-in goal
 //!    ([`WIDE_NEAR_GOAL_AFTER`]).
-//! 3. **Keeping right in a passage.** A robot that meets another head-on in a passage
+//! 3. **Narrow passages** ([`super::passage`]). The paper's nearest-wall repulsion pins a
+//!    robot to a corridor's centre line. A robot that meets another head-on in a passage
 //!    narrower than [`RpfOptions::passage_m`] leaves the walls to the shield and turns
-//!    right ([`super::passage`]): the paper's nearest-wall repulsion otherwise pins both
-//!    to the corridor's centre line, nose to nose.
+//!    right; where the two cannot pass side by side, one of them backs out instead, and
+//!    there both walls repel, so a robot flies the centre line instead of zigzagging.
 //! 4. **The shield** ([`Shield`]) under everything: no contact, whatever the policy's gains.
 
 use crate::apf::{Forces, attractive, inter_robot_repulsion, repulsive};
@@ -34,7 +35,7 @@ use crate::shield::{Shield, ShieldError, ShieldOptions};
 use crate::situation::Situation;
 use crate::wall::soft_wall_following;
 
-use super::passage::meets_in_passage;
+use super::passage::{Passage, Widths, facing_wall, meeting};
 use super::{Command, Info, Method, RpfPaper};
 
 /// The product planner's settings beyond the paper's.
@@ -56,7 +57,8 @@ pub struct RpfOptions {
     /// field only keeps robots comfortably apart, the shield keeps them safe.
     pub inter_robot_scale: f64,
     /// Width below which two facing surfaces make a passage, m: meeting another robot
-    /// there, a robot keeps right ([`super::passage`]).
+    /// there, a robot keeps right, or one of the two backs out where they cannot pass side
+    /// by side ([`super::passage`]). 0 switches these rules off.
     pub passage_m: f64,
     /// Gap beyond contact (2r) within which a robot ahead counts as met, m.
     pub meeting_m: f64,
@@ -226,11 +228,31 @@ impl Method for Rpf {
         let near_wall = nearest.as_ref().is_some_and(|n| n.distance < WALL_NEAR_M);
         let mut turn = self.detour(s.robot, goal_m, near_wall);
         let o = &self.options;
-        if meets_in_passage(params, s, nearest.as_ref(), o.passage_m, o.meeting_m) {
-            forces.repulsive = Vec2::zeros();
-            turn = Some(turn.map_or(o.detour_rad, |t| t.max(o.detour_rad)));
+        let r = params.safety_radius;
+        let widths = Widths {
+            passage_m: o.passage_m,
+            single_file_m: 2.0 * (r + o.shield.obstacle_margin_m) + 2.0 * r + o.shield.robot_margin_m,
+            meeting_m: o.meeting_m,
+        };
+        if let Some(wall) = facing_wall(s, nearest.as_ref(), widths) {
+            forces.repulsive += repulsive(&wall, eta, params.influence_range);
         }
-        if goal_m < self.options.goal_relief_m {
+        let rule = meeting(params, s, nearest.as_ref(), widths);
+        match rule {
+            Passage::Free => {}
+            Passage::KeepRight => {
+                forces.repulsive = Vec2::zeros();
+                turn = Some(turn.map_or(o.detour_rad, |t| t.max(o.detour_rad)));
+            }
+            // The field stays whole, so walls and the arena's border still turn the robot as it
+            // backs out; only its pull changes, from the goal to away from the other.
+            Passage::GiveWay { pull } => {
+                forces.attractive = pull;
+                turn = None;
+            }
+        }
+        let giving_way = matches!(rule, Passage::GiveWay { .. });
+        if goal_m < self.options.goal_relief_m && !giving_way {
             let k = (goal_m / self.options.goal_relief_m).powi(2);
             forces.repulsive *= k;
             forces.inter_robot *= k;
@@ -243,6 +265,7 @@ impl Method for Rpf {
             planned = Vec2::new(cos * planned.x - sin * planned.y, sin * planned.x + cos * planned.y);
             info.detour = true;
         }
+        info.detour |= giving_way;
         let velocity = self.shield.filter(params, s, planned);
         info.shielded = self.shield.acted();
         Command::flying(&s.me, velocity, info)
@@ -267,6 +290,11 @@ impl<M: Method> Shielded<M> {
     /// `inner`, filtered.
     pub fn new(inner: M, options: ShieldOptions) -> Result<Self, ShieldError> {
         Ok(Shielded { inner, shield: Shield::new(options)? })
+    }
+
+    /// The method under the filter, to steer it (tests script it).
+    pub fn inner_mut(&mut self) -> &mut M {
+        &mut self.inner
     }
 }
 
@@ -346,16 +374,19 @@ mod tests {
         assert!(turn(&first) > 0.0 && turn(&second) > 1.5 * turn(&first), "{first:?} {second:?}");
     }
 
-    /// Two robots swapping ends of a corridor 0.6 m wide and 4 m long, on its centre line:
-    /// without keeping right they stop nose to nose for good (the walls hold both on the
-    /// line); with it they step to opposite walls, pass, and never touch.
+    /// Two robots swapping ends of a corridor 4 m long, on its centre line. 0.6 m wide:
+    /// without the rules for passages they stop nose to nose for good (the walls hold both on
+    /// the line); with them they step to opposite walls and pass. 0.4 m wide (single file):
+    /// one backs out of the corridor, steps aside and lets the other through. They never
+    /// touch.
     #[test]
-    fn robots_meeting_head_on_in_a_corridor_keep_right_and_pass() {
-        let fly = |options: RpfOptions| {
+    fn robots_meeting_head_on_in_a_corridor_pass_or_give_way() {
+        let fly = |options: RpfOptions, width: f64| {
             let params = Params::default();
             let wall = |sign: f64| Obstacle::Rect {
-                center: Vec2::new(0.0, sign * 1.3),
-                half_extents: Vec2::new(2.0, 1.0),
+                // Wall to wall across the room: the only way is through.
+                center: Vec2::new(0.0, sign * (1.5 + width / 2.0)),
+                half_extents: Vec2::new(2.0, 1.5),
                 yaw: 0.0,
             };
             let room = Obstacles::new(vec![
@@ -368,7 +399,10 @@ mod tests {
             let shipped = crate::policy::Shipped::of_kind(PolicyKind::Gains).load().unwrap();
             let mut planner = Rpf::new(RpfPaper::new(Arc::new(shipped.fast)).unwrap(), options).unwrap();
             let mut least = f64::INFINITY;
-            for _ in 0..600 {
+            // 150 s: in single file the one giving way steps aside at the mouth, and the
+            // paper's field may run it along the wall face before it finds the mouth again
+            // (as both robots do before they first enter).
+            for _ in 0..1500 {
                 let planned: Vec<Command> = (0..2)
                     .map(|i| {
                         let others = [robots[1 - i]];
@@ -397,11 +431,13 @@ mod tests {
             let home = robots.iter().zip(&goals).all(|(r, g)| (r.position - g).norm() < params.safety_radius);
             (home, least)
         };
-        let (home, least) = fly(RpfOptions::default());
-        assert!(home, "both reach their goals");
-        assert!(least >= 0.2, "no contact: {least}");
-        let (home, _) = fly(RpfOptions { passage_m: 0.0, ..RpfOptions::default() });
-        assert!(!home, "without the rule the pair deadlocks, so the test tests it");
+        for width in [0.6, 0.4] {
+            let (home, least) = fly(RpfOptions::default(), width);
+            assert!(home, "{width} m: both reach their goals");
+            assert!(least >= 0.2, "{width} m: no contact: {least}");
+            let (home, _) = fly(RpfOptions { passage_m: 0.0, ..RpfOptions::default() }, width);
+            assert!(!home, "{width} m: without the rules the pair deadlocks, so the test tests them");
+        }
     }
 
     /// The turns of the first `n` detours of a robot that never moves, `goal_m` from its

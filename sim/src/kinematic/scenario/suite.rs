@@ -31,7 +31,7 @@ pub struct Suite {
 
 /// The test families: every family, several sizes each, N up to 64, none trained or
 /// validated on.
-const GENERALISATION: [&str; 30] = [
+const GENERALISATION: [&str; 34] = [
     "circle-4-r1",
     "circle-16-r3",
     "circle-24-r8",
@@ -50,10 +50,15 @@ const GENERALISATION: [&str; 30] = [
     "door-6-w1.2",
     "door-16-w0.6",
     "corridor-8-w0.8-l3",
-    // Two-way corridors a pair can only pass in by stepping to the walls (added with the
-    // rule for passages, never run before it was final).
+    // Two-way corridors a pair can only pass in by stepping to the walls, and single file
+    // (added with the rules for passages, never run before they were final).
     "corridor-2-w0.55-l5",
     "corridor-10-w0.65-l3",
+    "corridor-4-w0.43-l3",
+    "door-6-w0.45",
+    // Single file, added with the second version of giving way (never run before it).
+    "corridor-6-w0.44-l2",
+    "door-4-w0.42",
     "funnel-16-w0.8",
     "parked-8-g0.5",
     "parked-16-g0.4",
@@ -68,7 +73,7 @@ const GENERALISATION: [&str; 30] = [
 
 /// Families held out of training and of the test, for choosing checkpoints and settings:
 /// the same generators at other parameters.
-const VALIDATION: [&str; 26] = [
+const VALIDATION: [&str; 28] = [
     "circle-12-r4.5",
     "circle-48-r12",
     // Dense rings, doors and funnels narrower than two robots, a bigger clutter and the
@@ -95,10 +100,13 @@ const VALIDATION: [&str; 26] = [
     "labroom-6",
     "grid-25-s0.8",
     "line-6-s0.8",
-    // Narrow two-way corridors: the rule for passages was made on these (docs/rpf.md).
+    // Narrow two-way corridors and single file: the rules for passages were made on these
+    // (docs/rpf.md).
     "corridor-2-w0.6-l4",
     "corridor-2-w0.5-l3",
     "corridor-12-w0.6-l2",
+    "corridor-2-w0.4-l2",
+    "corridor-4-w0.4-l2",
 ];
 
 /// Every suite.
