@@ -17,8 +17,8 @@
 //!   arena's border still turn it (a first version backed straight out with the field off
 //!   and, in the station's room, ran a drone into the geofence: docs/rpf.md).
 //! * **In single file** the zigzag between the walls leaves a robot a fifth of its speed
-//!   along the passage: [`facing_wall`] gives the rpf field the facing wall's repulsion too,
-//!   so the two cancel on the centre line.
+//!   along the passage: in a long one, [`facing_wall`] gives the rpf field the facing
+//!   wall's repulsion too, so the two cancel on the centre line.
 
 use crate::geometry::{Obstacles, Surface, Vec2};
 use crate::params::Params;
