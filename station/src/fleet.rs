@@ -199,9 +199,16 @@ pub struct Arena {
 impl Arena {
     /// The obstacles the planner avoids: the listed ones, and the border if it repels.
     pub fn planner_obstacles(&self) -> Obstacles {
+        self.obstacles_with_border_in(0.0)
+    }
+
+    /// The listed obstacles, and the border moved `inset_m` in on every side if it repels
+    /// (the station's planner sees it at the geofence: [`crate::SafetyFilter::planner_obstacles`]).
+    pub fn obstacles_with_border_in(&self, inset_m: f64) -> Obstacles {
         let mut items = self.obstacles.clone();
         if self.border_is_obstacle {
-            items.push(Obstacle::Border { min: self.min, max: self.max });
+            let shift = Vec2::new(inset_m, inset_m);
+            items.push(Obstacle::Border { min: self.min + shift, max: self.max - shift });
         }
         Obstacles::new(items)
     }

@@ -7,7 +7,7 @@
 //! state machine's job ([`crate::mission`]); the filter reports the condition every tick it
 //! holds, and the runtime logs the changes.
 
-use rpf_planner::{Obstacle, Obstacles, Vec2};
+use rpf_planner::Obstacles;
 
 use crate::fleet::{Fleet, Safety};
 use crate::pose_store::{Freshness, Vec3};
@@ -156,14 +156,8 @@ impl SafetyFilter {
     /// (which `rpf check` accepts) is still within arrival distance `r`. The fence is never
     /// widened past the net.
     pub fn planner_obstacles(fleet: &Fleet) -> Obstacles {
-        let a = &fleet.arena;
-        let mut items = a.obstacles.clone();
-        if a.border_is_obstacle {
-            let inset = (fleet.safety.geofence_margin - fleet.planner.params.safety_radius).max(0.0);
-            let shift = Vec2::new(inset, inset);
-            items.push(Obstacle::Border { min: a.min + shift, max: a.max - shift });
-        }
-        Obstacles::new(items)
+        let inset_m = (fleet.safety.geofence_margin - fleet.planner.params.safety_radius).max(0.0);
+        fleet.arena.obstacles_with_border_in(inset_m)
     }
 
     /// Whether `p` lies inside the geofence.

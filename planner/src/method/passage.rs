@@ -78,10 +78,7 @@ pub(super) fn meeting(params: &Params, s: &Situation<'_>, nearest: Option<&Surfa
     let Some(other) = robot_ahead(params, s, w.meeting_m) else { return Passage::Free };
     let width = nearest.and_then(|n| facing(s.obstacles, &s.me.position, n, w.passage_m)).map(|(w, _)| w);
     let me_single = width.is_some_and(|v| v < w.single_file());
-    let other_single = s
-        .obstacles
-        .nearest(&other.position)
-        .is_some_and(|n| facing(s.obstacles, &other.position, &n, w.single_file()).is_some());
+    let other_single = in_single_file(s.obstacles, &other.position, w);
     if me_single || other_single {
         let away = s.me.position - other.position;
         let apart_m = away.norm();
@@ -125,10 +122,15 @@ pub(super) fn facing_wall(s: &Situation<'_>, nearest: Option<&Surface>, w: Width
     let near = nearest?;
     let (_, wall) = facing(s.obstacles, &s.me.position, near, w.single_file())?;
     let along = Vec2::new(-near.normal.y, near.normal.x) * LONG_M;
-    let single_file_at = |q: Vec2| {
-        s.obstacles.nearest(&q).is_some_and(|n| facing(s.obstacles, &q, &n, w.single_file()).is_some())
-    };
-    (single_file_at(s.me.position + along) && single_file_at(s.me.position - along)).then_some(wall)
+    let p = s.me.position;
+    (in_single_file(s.obstacles, &(p + along), w) && in_single_file(s.obstacles, &(p - along), w))
+        .then_some(wall)
+}
+
+/// Whether a robot at `p` is in single file: its nearest surface and one facing it across
+/// `p` closer together than single-file width.
+fn in_single_file(obstacles: &Obstacles, p: &Vec2, w: Widths) -> bool {
+    obstacles.nearest(p).is_some_and(|n| facing(obstacles, p, &n, w.single_file()).is_some())
 }
 
 /// How far along a single-file passage it must go on either side of a robot for both walls
