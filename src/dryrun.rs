@@ -79,12 +79,27 @@ pub async fn start(
         .into_iter()
         .zip(&fleet.drones)
         .map(|(link, d)| {
-            let link = link?;
+            let mut link = Some(link?);
             let uri = d.uri.to_string();
+            // The simulated radio link is opened once; a second call (after it died: the
+            // drone was powered off) finds nothing to connect to.
             let connect: Connector = Box::new(move || {
+                let (link, uri) = (link.take(), uri.clone());
                 Box::pin(async move {
-                    DroneLink::connect_from_link(link, &uri, crazyflie_lib::NoTocCache, Timeouts::default())
-                        .await
+                    match link {
+                        Some(link) => {
+                            DroneLink::connect_from_link(
+                                link,
+                                &uri,
+                                crazyflie_lib::NoTocCache,
+                                Timeouts::default(),
+                            )
+                            .await
+                        }
+                        None => {
+                            Err(rpf_link::ConnectError::Timeout { uri, after: std::time::Duration::ZERO })
+                        }
+                    }
                 })
             });
             Some(connect)

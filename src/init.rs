@@ -71,7 +71,12 @@ mod tests {
     #[test]
     fn the_written_fleet_checks_clean_and_flies_the_shipped_policy() {
         let c = rpf_station::check_str(DEFAULT_FLEET, "fleet.toml");
-        assert!(c.diagnostics.items.is_empty(), "{}", c.diagnostics);
+        // The default fleet swaps places: each goal is another drone's pad, which `rpf
+        // check` warns of (a refused drone blocks it); nothing else is reported.
+        let others: Vec<_> =
+            c.diagnostics.items.iter().filter(|d| !d.message.contains("its pad blocks the goal")).collect();
+        assert!(others.is_empty(), "{}", c.diagnostics);
+        assert_eq!(c.diagnostics.items.len(), 6, "{}", c.diagnostics);
         let fleet = c.fleet.unwrap();
         assert_eq!(fleet.planner.policy, rpf_planner::PolicySource::Shipped(rpf_planner::Shipped::Rpf));
     }

@@ -19,8 +19,10 @@ mod station_run;
 mod train;
 
 use std::process::ExitCode;
+use std::time::Duration;
 
 use clap::{Parser, Subcommand};
+use rpf::runtime::terminal;
 
 /// Fly Crazyflie fleets with the reinforced potential field planner.
 #[derive(Debug, Parser)]
@@ -58,23 +60,51 @@ enum Command {
 #[error("{0}")]
 pub struct UsageError(String);
 
+/// How long rpf waits, on its way out, for a terminal or pipe to take what is queued for it:
+/// one that does not read (Ctrl-S, a pipe nobody reads) loses the rest, not the exit.
+const EXIT_FLUSH: Duration = Duration::from_secs(3);
+
 fn main() -> ExitCode {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         // The Foxglove SDK logs each client and the server's start and stop at info: rpf says
         // what matters of those itself (`live view: ws://…`).
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,foxglove=warn"));
+    // Log lines are queued, never written by whoever logs (the station loop, a drone task):
+    // a terminal that stops reading drops and counts them instead (rpf_runtime::terminal).
     tracing_subscriber::fmt()
         .with_env_filter(filter)
-        .with_writer(std::io::stderr)
+        .with_writer(|| terminal::stderr().writer())
         .with_ansi(console::Term::stderr().is_term())
         .with_target(false)
         .init();
-    match run(Cli::parse()) {
+    let default_hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| panic_message(info, &default_hook)));
+    let code = match run(Cli::parse()) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            rpf::runtime::errln!("error: {e:#}");
             if e.downcast_ref::<UsageError>().is_some() { ExitCode::from(2) } else { ExitCode::FAILURE }
         }
+    };
+    terminal::flush(EXIT_FLUSH);
+    code
+}
+
+/// A panic's message through the stderr queue, so a panicking drone task never blocks its
+/// worker thread on a terminal that does not read; a panic of the main thread, which ends
+/// rpf, waits a little for it to be written. Backtraces are the default hook's.
+fn panic_message(
+    info: &std::panic::PanicHookInfo<'_>,
+    default_hook: &(dyn Fn(&std::panic::PanicHookInfo<'_>) + Send + Sync),
+) {
+    if std::env::var_os("RUST_BACKTRACE").is_some_and(|v| v != "0") {
+        return default_hook(info);
+    }
+    let thread = std::thread::current();
+    let name = thread.name().unwrap_or("<unnamed>");
+    rpf::runtime::errln!("thread '{name}' {info}");
+    if name == "main" {
+        terminal::flush(EXIT_FLUSH);
     }
 }
 

@@ -13,6 +13,8 @@ use rpf::recording::{FlightRecord, compare_setpoints};
 use rpf::runtime::Poses;
 use rpf_mocap::Recording;
 
+use rpf::runtime::{errln, outln};
+
 use crate::station_run::{self, RunArgs};
 use crate::{UsageError, bounds};
 
@@ -69,7 +71,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
             // A policy file the stored fleet names is relative to where it was: see rebase_policy.
             let p = dir.join("fleet.toml");
             std::fs::write(&p, text).context("writing the recording's fleet file")?;
-            eprintln!("fleet: the recording's copy of {origin}");
+            errln!("fleet: the recording's copy of {origin}");
             let base = Path::new(&origin).parent().map(Path::to_path_buf).unwrap_or_default();
             return replay(args, &p, Some(base), record, &ext);
         }
@@ -90,7 +92,7 @@ fn replay(
         && let Some(note) =
             rpf_station::stored_fleet::rebase_policy(&mut fleet.planner.policy, fleet_path, &base)
     {
-        eprintln!("note: {note}");
+        errln!("note: {note}");
     }
     let path = &args.recording;
     if fleet.mocap.onboard() {
@@ -117,7 +119,7 @@ fn replay(
     }
     .map_err(|e| UsageError(format!("{}: {e}", path.display())))?;
     if let Some(why) = recording.truncated() {
-        eprintln!("warning: {} is cut short ({why}); replaying what it holds", path.display());
+        errln!("warning: {} is cut short ({why}); replaying what it holds", path.display());
     }
     if recording.is_empty() {
         return Err(UsageError(format!("{}: no mocap frames to replay", path.display())).into());
@@ -133,7 +135,7 @@ fn replay(
         rpf::runtime::replay_ticks(&frames, origin, ticks, recorded_speed, fleet.safety.land_timeout_s)
             .map_err(|e| UsageError(format!("{}: {e}", path.display())))?;
     if kept.dropped > 0 {
-        eprintln!(
+        errln!(
             "warning: {}: {} recorded ticks after t = {:.1} s, long after the last mocap frame at {:.1} s, are not replayed",
             path.display(),
             kept.dropped,
@@ -152,11 +154,11 @@ fn replay(
         let replayed = outcome.replayed_setpoints(&fleet);
         let tolerance = 0.5 / fleet.planner.rate_hz;
         let comparison = compare_setpoints(&record.setpoints, &replayed, tolerance);
-        println!("setpoints: {comparison}");
+        outln!("setpoints: {comparison}");
         if let Some(max) = args.max_difference
             && (comparison.max_position_diff_m > max || comparison.compared == 0)
         {
-            eprintln!("error: replayed setpoints differ by more than --max-difference {max} m");
+            errln!("error: replayed setpoints differ by more than --max-difference {max} m");
             code = ExitCode::FAILURE;
         }
     }

@@ -22,6 +22,8 @@ use rpf_sim::served::{self, ServedDrone};
 use rpf_sim::udp::{self, DEFAULT_BASE_PORT};
 use rpf_station::Fleet;
 
+use rpf::runtime::outln;
+
 use crate::station_run::{self, RunArgs};
 use crate::{UsageError, bounds};
 
@@ -62,6 +64,11 @@ pub struct SimArgs {
     /// Cut a drone's radio link at T seconds (repeatable).
     #[arg(long, value_name = "DRONE:T")]
     kill_link: Vec<String>,
+    /// Pause a drone's link (without DRONE, every drone's) at T seconds for S seconds:
+    /// nothing gets through either way while the firmware flies on (repeatable). With
+    /// --serve, T counts from the start of serving.
+    #[arg(long, value_name = "[DRONE:]T:S")]
+    link_pause: Vec<String>,
     /// A gust moves a drone by DX, DY metres at T seconds (repeatable).
     #[arg(long, value_name = "DRONE:T:DX,DY", allow_hyphen_values = true)]
     gust: Vec<String>,
@@ -73,6 +80,10 @@ pub struct SimArgs {
     /// panic is caught, reported and handled as a lost link (docs/failsafes.md).
     #[arg(long, value_name = "DRONE:T")]
     panic_task: Vec<String>,
+    /// Stall the station loop at T seconds for S seconds (repeatable), as a write that blocks
+    /// would: tests the loop's tick watch (docs/failsafes.md, "The station loop stalls").
+    #[arg(long, value_name = "T:S", value_parser = stall)]
+    stall_loop: Vec<(f64, f64)>,
     /// The drone's simulated firmware has no log memory free, so its telemetry (battery,
     /// supervisor) cannot start: the station must refuse it before arming (repeatable).
     #[arg(long, value_name = "DRONE")]
@@ -96,6 +107,38 @@ pub struct SimArgs {
     /// it (repeatable).
     #[arg(long, value_name = "DRONE")]
     locked: Vec<String>,
+    /// The firmware the simulated drones run (with --serve too): 2023.11, 2024.10, 2025.02,
+    /// 2025.09, 2025.12.1, 2026.04, 2026.08 or crazysim (the SITL build), with -brushless
+    /// for an arming-required build (2.1 Brushless, Bolt); DRONE:BUILD for one drone
+    /// (repeatable, later ones win). Default: 2026.08 on a Crazyflie 2.1, auto-arming.
+    #[arg(long, value_name = "[DRONE:]BUILD")]
+    firmware: Vec<String>,
+    /// The drone boots crashed: it flies only after a crash-recovery request (repeatable).
+    #[arg(long, value_name = "DRONE")]
+    crashed: Vec<String>,
+    /// The drone's emergency stop does nothing, by packet, param or watchdog: the station
+    /// must report the stop unconfirmed (repeatable).
+    #[arg(long, value_name = "DRONE")]
+    ignores_estop: Vec<String>,
+    /// The drone's emergency-stop packets are lost; the param stabilizer.stop still stops it
+    /// (repeatable).
+    #[arg(long, value_name = "DRONE")]
+    ignores_estop_packets: Vec<String>,
+    /// With --serve: answer no null packet, as the bare firmware (and CrazySim's 2024
+    /// plugin) do. By default the server answers a lone 0xFF probe itself, as CrazySim's
+    /// current plugin does, so that stock cflib's scan_interfaces() finds the drones.
+    #[arg(long, requires = "serve")]
+    silent_nulls: bool,
+    /// With --serve: CrazySim's 2024 handshake: a client is relayed only after it sends a
+    /// lone 0xF3, and a lone 0xF4 disconnects it.
+    #[arg(long, requires = "serve")]
+    crazysim_handshake: bool,
+    /// With --serve: lose the first request of each of these kinds, as a full receive queue
+    /// loses one (comma-separated: link-source, protocol, firmware-version, toc-info,
+    /// toc-item, mem, log-reset, log-create, log-start, param-read, param-write,
+    /// high-level, arm; or all).
+    #[arg(long, value_name = "KINDS", requires = "serve", value_parser = lose_first)]
+    lose_first: Option<rpf_sim::udp::loss::LoseFirst>,
     /// Measure the station's latency from a NatNet datagram to the CRTP packets it causes,
     /// with rings of simulated drones flying the fleet file's planner, and print p50/p99.
     #[arg(long)]
@@ -129,6 +172,7 @@ pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
         let mut options = args.run.options("sim", fleet.clone(), &args.file, false)?;
         options.speed = args.speed;
         options.panic_tasks = args.panic_tasks(&fleet)?;
+        options.stalls = args.stall_loop.clone();
         // One clock for the whole world and the station: a stall of the machine stops it.
         let clock = rpf::dryrun::DryRunClock::new(args.speed);
         options.clock = clock.mocap();
@@ -147,6 +191,7 @@ pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
                 signals,
             )
             .await;
+            report_locks(&world, &fleet);
             drop(world);
             Ok::<_, anyhow::Error>(outcome?)
         })?;
@@ -176,6 +221,11 @@ impl SimArgs {
             no_poses: &self.no_poses,
             tumbled: &self.tumbled,
             locked: &self.locked,
+            link_pause: &self.link_pause,
+            firmware: &self.firmware,
+            crashed: &self.crashed,
+            ignores_estop: &self.ignores_estop,
+            ignores_estop_packets: &self.ignores_estop_packets,
         };
         let faults = specs.faults().map_err(usage)?;
         let enabled = |name: &str| fleet.enabled().any(|d| d.name == name);
@@ -206,6 +256,48 @@ impl SimArgs {
     }
 }
 
+/// `T:S`: a stall of S seconds at station time T, both within a day.
+fn stall(text: &str) -> Result<(f64, f64), String> {
+    let (t, s) = text.split_once(':').ok_or_else(|| format!("{text:?}: expected T:S (seconds)"))?;
+    let seconds = |v: &str| {
+        v.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|x| (0.0..=bounds::MAX_SECONDS).contains(x))
+            .ok_or_else(|| format!("{v:?} is not a number of seconds in [0, {}]", bounds::MAX_SECONDS))
+    };
+    Ok((seconds(t)?, seconds(s)?))
+}
+
+/// `--lose-first KINDS`.
+fn lose_first(text: &str) -> Result<rpf_sim::udp::loss::LoseFirst, String> {
+    text.parse().map_err(|e: rpf_sim::udp::loss::UnknownRequestKind| e.to_string())
+}
+
+/// Says which simulated drones ended the run locked, and why: the simulated firmware's
+/// own account (its setpoint watchdog cut the motors in the air, an emergency stop),
+/// which a dry run can tell and a real flight only learns from the drone's telemetry.
+fn report_locks(world: &rpf::dryrun::World, fleet: &Fleet) {
+    for (i, reason) in world.locked() {
+        let name = fleet.drones.get(i).map_or("?", |d| d.name.as_str());
+        tracing::warn!("dry run: {name}'s simulated firmware is locked: {}", lock_text(reason));
+    }
+}
+
+/// Why a simulated firmware locked, for the operator.
+fn lock_text(reason: rpf_sim::crazyflie::LockReason) -> &'static str {
+    match reason {
+        rpf_sim::crazyflie::LockReason::SetpointTimeout => {
+            "its setpoint watchdog cut the motors (no setpoint for 2 s in flight)"
+        }
+        rpf_sim::crazyflie::LockReason::EmergencyStop => "an emergency stop",
+        rpf_sim::crazyflie::LockReason::EmergencyStopWatchdog => "its emergency-stop keepalive stopped",
+        rpf_sim::crazyflie::LockReason::FreeFall => {
+            "its supervisor let it free-fall (tumbled while levelling out, or disarmed in flight before 2025.02)"
+        }
+    }
+}
+
 fn usage(e: FaultSpecError) -> UsageError {
     UsageError(e.to_string())
 }
@@ -215,28 +307,38 @@ async fn serve(args: &SimArgs, fleet: &Fleet) -> anyhow::Result<ExitCode> {
     if drones.is_empty() {
         return Err(UsageError(format!("{}: no enabled [[drone]] to serve", args.file.display())).into());
     }
-    let to_serve: Vec<ServedDrone> = drones
-        .iter()
-        .map(|d| ServedDrone { start: [d.start.x, d.start.y], radio_id: d.uri.radio_id().unwrap_or(0) })
-        .collect();
+    // The firmware and supervisor faults apply to served drones as to the dry run's.
+    let faults = args.faults(fleet)?;
+    let to_serve: Vec<ServedDrone> = drones.iter().map(|d| served_drone(d, &faults)).collect();
+    let config = udp::ServeConfig {
+        answer_null_probes: !args.silent_nulls,
+        crazysim_handshake: args.crazysim_handshake,
+        lose_first: args.lose_first.clone().unwrap_or_default(),
+        ..udp::ServeConfig::default()
+    };
     let server = Arc::new(
-        served::serve_drones(&to_serve, args.base_port).await.context("serving the drones over UDP")?,
+        served::serve_drones_with(&to_serve, args.base_port, config)
+            .await
+            .context("serving the drones over UDP")?,
     );
 
     let bodies: Vec<(i32, String)> = drones.iter().enumerate().map(|(i, d)| body_of(i, d)).collect();
     // A fleet that positions itself is served without a Motive: nothing streams NatNet.
     let motive = if fleet.mocap.onboard() {
-        println!("no simulated Motive: the fleet positions itself ([mocap] source = \"onboard\")");
+        outln!("no simulated Motive: the fleet positions itself ([mocap] source = \"onboard\")");
         None
     } else {
         Some(serve_motive(args, fleet, &server, &bodies).await?)
     };
     for ((drone, addr), (id, name)) in drones.iter().zip(server.addresses()).zip(&bodies) {
-        println!(
+        outln!(
             "{:<8} udp://{addr}  rigid body {name} ({id})  at ({:.2}, {:.2})",
-            drone.name, drone.start.x, drone.start.y
+            drone.name,
+            drone.start.x,
+            drone.start.y
         );
     }
+    let _pauses = pause_links(&server, &drones, &faults);
     match args.duration {
         Some(s) => {
             let d = Duration::try_from_secs_f64(s)
@@ -246,7 +348,71 @@ async fn serve(args: &SimArgs, fleet: &Fleet) -> anyhow::Result<ExitCode> {
         None => tokio::signal::ctrl_c().await.context("waiting for Ctrl-C")?,
     }
     drop(motive);
+    // The served firmware's own account of who had its motors cut, as the dry run gives it.
+    for (n, drone) in drones.iter().enumerate() {
+        if let Some(Some(reason)) = server.with_drone(n, |f| f.drone().lock_reason()) {
+            outln!("served: {}'s simulated firmware is locked: {}", drone.name, lock_text(reason));
+        }
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+/// A fleet drone as `rpf sim --serve` serves it: its firmware (`--firmware`) and the
+/// supervisor fault a flag gives it, the last flag winning as in the dry run.
+fn served_drone(d: &rpf_station::Drone, faults: &Faults) -> ServedDrone {
+    use rpf_sim::crazyflie::SupervisorFault;
+    let mut served = ServedDrone::new([d.start.x, d.start.y], d.uri.radio_id().unwrap_or(0));
+    let named = |list: &[String]| list.contains(&d.name);
+    if let Some((_, build)) =
+        faults.firmware.iter().rev().find(|(n, _)| n.as_ref().is_none_or(|n| *n == d.name))
+    {
+        served.firmware = *build;
+    }
+    for (list, fault) in [
+        (&faults.tumbled, SupervisorFault::Tumbled),
+        (&faults.locked, SupervisorFault::Locked),
+        (&faults.crashed, SupervisorFault::Crashed),
+        (&faults.ignores_estop, SupervisorFault::IgnoresEmergencyStop),
+        (&faults.ignores_estop_packets, SupervisorFault::IgnoresEmergencyStopPackets),
+    ] {
+        if named(list) {
+            served.fault = Some(fault);
+        }
+    }
+    served
+}
+
+/// Schedules `--link-pause` on the served drones (times from now, the start of serving):
+/// each paused drone's datagrams are dropped both ways while its firmware flies on. The
+/// tasks end with the returned guard.
+fn pause_links(server: &Arc<udp::UdpServer>, drones: &[&rpf_station::Drone], faults: &Faults) -> AbortOnDrop {
+    let mut tasks = Vec::new();
+    for (name, at, seconds) in &faults.link_pauses {
+        let paused: Vec<usize> = match name {
+            Some(name) => drones.iter().position(|d| &d.name == name).into_iter().collect(),
+            None => (0..drones.len()).collect(),
+        };
+        let (server, at) = (Arc::clone(server), Duration::try_from_secs_f64(*at).unwrap_or(Duration::MAX));
+        let pause = Duration::try_from_secs_f64(*seconds).unwrap_or(Duration::MAX);
+        tasks.push(tokio::spawn(async move {
+            tokio::time::sleep(at).await;
+            for n in paused {
+                server.stall(n, pause);
+            }
+        }));
+    }
+    AbortOnDrop(tasks)
+}
+
+/// Tasks aborted when dropped.
+struct AbortOnDrop(Vec<tokio::task::JoinHandle<()>>);
+
+impl Drop for AbortOnDrop {
+    fn drop(&mut self) {
+        for t in &self.0 {
+            t.abort();
+        }
+    }
 }
 
 /// The simulated Motive streaming the served drones' bodies, on `args.motive`.
@@ -268,6 +434,6 @@ async fn serve_motive(
             anyhow::Error::new(other).context(format!("starting the simulated Motive on {}", args.motive))
         }
     })?;
-    println!("simulated Motive on {} (NatNet 4.1, {rate_hz} Hz)", motive.command_addr());
+    outln!("simulated Motive on {} (NatNet 4.1, {rate_hz} Hz)", motive.command_addr());
     Ok(motive)
 }

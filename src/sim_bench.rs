@@ -51,6 +51,7 @@ pub fn run(fleet: &Fleet, sizes: &[usize], seconds: f64) -> anyhow::Result<ExitC
             panic_tasks: Vec::new(),
             // A benchmark of the station's latency: nothing beside it.
             live: None,
+            stalls: Vec::new(),
         };
         runtime.block_on(async {
             let faults = rpf::dryrun::Faults::default();

@@ -4,13 +4,19 @@
 //!
 //! Exit codes: 0 every enabled drone arrived and landed without a collision; 1 the flight
 //! ended otherwise (a refusal, a failsafe landing, a lost link, an emergency stop) or failed;
-//! 2 bad input; 130 the operator stopped it (Ctrl-C or SIGTERM) and every drone landed.
+//! 2 bad input; 128 + the signal's number when a signal stopped it and every drone landed:
+//! 130 Ctrl-C (SIGINT, or the live view's land all), 143 SIGTERM, 129 SIGHUP, 131 SIGQUIT.
+//!
+//! Everything printed goes through rpf-runtime's terminal queues: a terminal that does not
+//! read, or a pipe closed early (`rpf sim | head -1`), loses lines (counted), never the
+//! flight, the summary files or the exit code.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context as _;
-use rpf::runtime::{Options, Outcome, Signal, StatusMode};
+use rpf::runtime::{Options, Outcome, Signal, StatusMode, StopSignal};
+use rpf::runtime::{errln, outln};
 use rpf_station::Fleet;
 use tokio::sync::mpsc;
 
@@ -54,8 +60,7 @@ pub struct RunArgs {
 impl RunArgs {
     /// The station's options for `fleet` read from `path`.
     pub fn options(&self, command: &str, fleet: Fleet, path: &Path, bench: bool) -> anyhow::Result<Options> {
-        let fleet_text =
-            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let fleet_text = rpf_station::read_fleet_text(path)?;
         if let Some(limit) = self.time_limit
             && !(limit.is_finite() && limit > 0.0)
         {
@@ -83,25 +88,59 @@ impl RunArgs {
             speed: 1.0,
             clock: rpf_mocap::Clock::system(),
             panic_tasks: Vec::new(),
+            stalls: Vec::new(),
             live: (!self.no_live)
                 .then_some(rpf::runtime::LiveSetup { addr: self.live, remote_control: self.live_control }),
         })
     }
 
-    /// Prints the outcome, writes the summary files, and gives the exit code.
+    /// Writes the summary files, prints the outcome, and gives the exit code. The files come
+    /// first, so that a terminal that does not read cannot cost them; a file that cannot be
+    /// written is an error line and exit 1 (unless the run already failed), never the others
+    /// lost.
     pub fn report(&self, outcome: &Outcome) -> anyhow::Result<ExitCode> {
-        println!("{}", outcome.summary);
+        let mut failed = false;
+        let mut written = |path: &Path, what: &str, result: anyhow::Result<()>| match result {
+            Ok(()) => true,
+            Err(e) => {
+                errln!("error: writing the {what} {}: {e:#}", path.display());
+                failed = true;
+                false
+            }
+        };
         let plot = self.plot.clone().or_else(|| outcome.recording.as_ref().map(|r| r.with_extension("svg")));
-        if let (Some(path), Some(svg)) = (&plot, &outcome.svg) {
-            std::fs::write(path, svg).with_context(|| format!("writing {}", path.display()))?;
-            println!("trajectories: {}", path.display());
-        }
+        let plot = match (&plot, &outcome.svg) {
+            (Some(path), Some(svg)) => {
+                written(path, "trajectory plot", std::fs::write(path, svg).map_err(Into::into))
+                    .then_some(path)
+            }
+            _ => None,
+        };
         if let Some(path) = &self.summary {
-            let json = serde_json::to_string_pretty(&outcome.summary).context("summary as JSON")?;
-            std::fs::write(path, json + "\n").with_context(|| format!("writing {}", path.display()))?;
+            let json = summary_json(outcome).map(|j| j + "\n");
+            written(path, "summary", json.and_then(|j| std::fs::write(path, j).map_err(Into::into)));
         }
-        Ok(exit_code(outcome))
+        outln!("{}{}", outcome.summary, outcome.health);
+        if let Some(path) = plot {
+            outln!("trajectories: {}", path.display());
+        }
+        // The recording asked for is missing: the run did not do all it was told to.
+        failed |= outcome.health.recording_error.is_some();
+        let code = exit_code(outcome);
+        Ok(if failed && code == ExitCode::SUCCESS { ExitCode::FAILURE } else { code })
     }
+}
+
+/// The summary's JSON: the flight's figures, and the station's own as `station`.
+fn summary_json(outcome: &Outcome) -> anyhow::Result<String> {
+    #[derive(serde::Serialize)]
+    struct File<'a> {
+        #[serde(flatten)]
+        summary: &'a rpf_station::summary::Summary,
+        station: &'a rpf::runtime::StationHealth,
+    }
+    let file = File { summary: &outcome.summary, station: &outcome.health };
+    serde_json::to_string_pretty(&file).context("summary as JSON")
 }
 
 /// The documented exit code of a run (module docs).
@@ -109,35 +148,49 @@ pub fn exit_code(outcome: &Outcome) -> ExitCode {
     if outcome.success() {
         ExitCode::SUCCESS
     } else if outcome.stopped && !outcome.emergency && outcome.on_the_ground {
-        ExitCode::from(130)
+        ExitCode::from(128 + outcome.signal.map_or(2, StopSignal::number))
     } else {
         ExitCode::FAILURE
     }
 }
 
-/// Ctrl-C and SIGTERM as [`Signal::Stop`]s, for as long as the run lasts.
+/// Ctrl-C, SIGTERM, SIGHUP and SIGQUIT as [`Signal::Stop`]s, for as long as the run lasts:
+/// each lands the fleet before rpf exits (a second is the emergency stop), where their
+/// default would kill rpf with the drones in the air. Installed before anything connects.
 pub fn signals() -> mpsc::UnboundedReceiver<Signal> {
     let (tx, rx) = mpsc::unbounded_channel();
-    tokio::spawn(async move {
-        #[cfg(unix)]
-        let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
-        loop {
-            #[cfg(unix)]
-            let terminate = async {
-                match term.as_mut() {
-                    Some(t) => {
-                        t.recv().await;
-                    }
-                    None => std::future::pending::<()>().await,
+    #[cfg(unix)]
+    {
+        use tokio::signal::unix::{SignalKind, signal};
+        let kinds = [
+            (SignalKind::interrupt(), StopSignal::Interrupt),
+            (SignalKind::terminate(), StopSignal::Terminate),
+            (SignalKind::hangup(), StopSignal::Hangup),
+            (SignalKind::quit(), StopSignal::Quit),
+        ];
+        for (kind, stop) in kinds {
+            // Registered here, not in the task: a signal from now on is caught.
+            let mut stream = match signal(kind) {
+                Ok(s) => s,
+                Err(e) => {
+                    errln!("warning: cannot catch {stop}: {e}");
+                    continue;
                 }
             };
-            #[cfg(not(unix))]
-            let terminate = std::future::pending::<()>();
-            tokio::select! {
-                r = tokio::signal::ctrl_c() => if r.is_err() { return },
-                () = terminate => {}
-            }
-            if tx.send(Signal::Stop).is_err() {
+            let tx = tx.clone();
+            tokio::spawn(async move {
+                while stream.recv().await.is_some() {
+                    if tx.send(Signal::Stop(stop)).is_err() {
+                        return;
+                    }
+                }
+            });
+        }
+    }
+    #[cfg(not(unix))]
+    tokio::spawn(async move {
+        while tokio::signal::ctrl_c().await.is_ok() {
+            if tx.send(Signal::Stop(StopSignal::Interrupt)).is_err() {
                 return;
             }
         }

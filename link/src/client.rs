@@ -5,13 +5,19 @@
 use std::time::Duration;
 
 use crazyflie_lib::crazyflie_link::{self, LinkContext};
-use crazyflie_lib::subsystems::log::{LogPeriod, LogStream};
 use crazyflie_lib::{Crazyflie, TocCache, Value};
 use futures::FutureExt;
 use nalgebra::{UnitQuaternion, Vector3};
 
-use crate::codec::CrtpSetpoint;
-pub use crate::telemetry::{OnboardPose, POSE_VARIABLES, Supervisor, TELEMETRY_VARIABLES, Telemetry};
+use crate::codec::{CrtpSetpoint, Uplink};
+use crate::compat::{self, CompatConnection, FirmwareInfo, RawSender};
+use crate::stop::StopMeans;
+pub use crate::telemetry::{
+    BATTERY_VARIABLES, OnboardPose, POSE_VARIABLES, Supervisor, TELEMETRY_VARIABLES, Telemetry,
+};
+pub use logs::{PoseStream, TelemetryStream};
+
+mod logs;
 
 /// Bounds on the awaits of a [`DroneLink`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -63,6 +69,22 @@ pub enum ConnectError {
         /// What libusb or crazyradio reported.
         reason: String,
     },
+    /// The drone's firmware speaks a CRTP protocol rpf does not fly: it is refused before
+    /// anything else is sent, naming its release and the release needed.
+    #[error(
+        "{uri}: firmware protocol {protocol} ({releases}) is not supported: rpf flies protocol {min}-{max} \
+         (firmware 2023.11 or later); {advice}",
+        releases = compat::releases_of(*protocol),
+        min = compat::MIN_PROTOCOL,
+        max = compat::MAX_PROTOCOL,
+        advice = compat::advice(*protocol)
+    )]
+    UnsupportedFirmware {
+        /// The drone.
+        uri: String,
+        /// The protocol version it reported.
+        protocol: u8,
+    },
     /// A UDP link could not be opened, or its peer did not answer.
     #[error(transparent)]
     Udp(#[from] crate::udp::UdpError),
@@ -100,6 +122,16 @@ pub enum LinkError {
         /// What the library said.
         source: crazyflie_lib::Error,
     },
+    /// The drone's log TOC lacks a variable a block needs (a firmware without that group).
+    #[error("{uri}: the {block} log block needs `{variable}`, which the drone's firmware does not log")]
+    MissingVariable {
+        /// The drone.
+        uri: String,
+        /// The block ("telemetry", "pose").
+        block: &'static str,
+        /// The variable, `group.name`.
+        variable: String,
+    },
     /// The library panicked on what the drone sent (crazyflie-lib 0.8.2 indexes a log data
     /// packet without checking its length, docs/link.md); the panic was caught here.
     #[error("{uri}: {what}: crazyflie-lib panicked on a malformed packet: {reason}")]
@@ -133,6 +165,8 @@ pub struct DroneLink {
     cf: Crazyflie,
     uri: String,
     timeouts: Timeouts,
+    firmware: FirmwareInfo,
+    raw: RawSender,
 }
 
 impl DroneLink {
@@ -143,12 +177,37 @@ impl DroneLink {
         toc_cache: T,
         timeouts: Timeouts,
     ) -> Result<Self, ConnectError> {
+        let (link, protocol, raw) = CompatConnection::wrap(link);
+        let link = crazyflie_link::Connection::new(Box::new(link));
         let handshake = Crazyflie::connect_from_link(link, toc_cache);
-        match tokio::time::timeout(timeouts.connect, handshake).await {
-            Err(_) => Err(ConnectError::Timeout { uri: uri.to_owned(), after: timeouts.connect }),
-            Ok(Err(source)) => Err(ConnectError::Link { uri: uri.to_owned(), source }),
-            Ok(Ok(cf)) => Ok(Self { cf, uri: uri.to_owned(), timeouts }),
-        }
+        let cf = match tokio::time::timeout(timeouts.connect, handshake).await {
+            Err(_) => return Err(ConnectError::Timeout { uri: uri.to_owned(), after: timeouts.connect }),
+            Ok(Err(crazyflie_lib::Error::ProtocolVersionNotSupported { found, .. })) => {
+                return Err(ConnectError::UnsupportedFirmware { uri: uri.to_owned(), protocol: found });
+            }
+            Ok(Err(source)) => return Err(ConnectError::Link { uri: uri.to_owned(), source }),
+            Ok(Ok(cf)) => cf,
+        };
+        // The library checked the version it was shown, so the drone has answered.
+        let protocol = protocol.get().unwrap_or(crazyflie_lib::MIN_SUPPORTED_PROTOCOL_VERSION);
+        // The release tag is for the operator only: a drone that does not answer it flies.
+        let tag = tokio::time::timeout(timeouts.request, cf.platform.firmware_version()).await;
+        let release = tag.ok().and_then(Result::ok).map(|t| t.trim_end_matches('\0').to_owned());
+        let firmware = FirmwareInfo { protocol, release };
+        Ok(Self { cf, uri: uri.to_owned(), timeouts, firmware, raw })
+    }
+
+    /// The drone's firmware, as it answered at connect.
+    pub fn firmware(&self) -> &FirmwareInfo {
+        &self.firmware
+    }
+
+    async fn send_raw(&self, what: &'static str, packet: Uplink) -> Result<(), LinkError> {
+        self.raw.send(&packet).await.map_err(|e| LinkError::Lib {
+            uri: self.uri.clone(),
+            what,
+            source: crazyflie_lib::Error::LinkError(e),
+        })
     }
 
     /// Opens a radio (or USB) link by URI, e.g. `radio://0/80/2M/E7E7E7E701`, and connects.
@@ -276,20 +335,43 @@ impl DroneLink {
         go.await.map_err(self.lib("go to"))
     }
 
-    /// Arms (or disarms) the motors.
+    /// Arms (or disarms) the motors: on the supervisor port from protocol 12, on the
+    /// platform port before it (the only arming those releases have).
     pub async fn arm(&self, arm: bool) -> Result<(), LinkError> {
-        self.cf.supervisor.send_arming_request(arm).await.map_err(self.lib("arm"))
+        if self.firmware.has_supervisor_port() {
+            self.cf.supervisor.send_arming_request(arm).await.map_err(self.lib("arm"))
+        } else {
+            self.send_raw("arm", Uplink::PlatformArm { arm }).await
+        }
     }
 
-    /// Emergency stop: motors off, the drone locks until rebooted.
+    /// Emergency stop by the release's first means ([`StopMeans::of`]): motors off, the
+    /// drone locks until rebooted. Sent, not confirmed: the drone's telemetry confirms it.
     pub async fn emergency_stop(&self) -> Result<(), LinkError> {
-        self.cf.supervisor.send_emergency_stop().await.map_err(self.lib("emergency stop"))
+        self.emergency_stop_by(StopMeans::of(&self.firmware)[0]).await
+    }
+
+    /// Emergency stop by one given means.
+    pub async fn emergency_stop_by(&self, means: StopMeans) -> Result<(), LinkError> {
+        match means {
+            StopMeans::SupervisorPort => {
+                self.cf.supervisor.send_emergency_stop().await.map_err(self.lib("emergency stop"))
+            }
+            StopMeans::LocalizationPort => self.send_raw("emergency stop", Uplink::LegacyEmergencyStop).await,
+            StopMeans::Param => self.set_param("stabilizer.stop", 1u8).await,
+        }
     }
 
     /// Emergency-stop watchdog keepalive: after the first, the drone stops itself when
-    /// 1000 ms pass without one, a guard against the station itself dying.
+    /// 1000 ms pass without one, a guard against the station itself dying. The supervisor
+    /// port's from protocol 12, the localization port's before it.
     pub async fn emergency_stop_keepalive(&self) -> Result<(), LinkError> {
-        self.cf.supervisor.send_emergency_stop_watchdog().await.map_err(self.lib("emergency-stop keepalive"))
+        if self.firmware.has_supervisor_port() {
+            let keepalive = self.cf.supervisor.send_emergency_stop_watchdog();
+            keepalive.await.map_err(self.lib("emergency-stop keepalive"))
+        } else {
+            self.send_raw("emergency-stop keepalive", Uplink::LegacyEmergencyStopWatchdog).await
+        }
     }
 
     /// Carries out one [`crate::session::SessionAction`].
@@ -298,6 +380,7 @@ impl DroneLink {
         match action {
             SessionAction::NotifySetpointStop => self.notify_setpoint_stop().await,
             SessionAction::Keepalive => self.emergency_stop_keepalive().await,
+            SessionAction::Stop(means) => self.emergency_stop_by(means).await,
             SessionAction::Command(command) => match command {
                 DroneCommand::Setpoint(setpoint) => self.send_setpoint(setpoint).await,
                 DroneCommand::TakeOff { height_m, duration } => self.take_off(height_m, duration).await,
@@ -315,38 +398,6 @@ impl DroneLink {
     pub async fn set_param(&self, name: &str, value: impl Into<Value>) -> Result<(), LinkError> {
         let value = value.into();
         self.bounded("set param", self.cf.param.set(name, value)).await
-    }
-
-    /// Starts a telemetry log block (battery, power state, supervisor state, the position
-    /// estimate and its Kalman variances) at `period`
-    /// (10 ms to 2.55 s).
-    pub async fn start_telemetry(&self, period: Duration) -> Result<TelemetryStream<'_>, LinkError> {
-        let block = self.start_block(&TELEMETRY_VARIABLES, period, &TELEMETRY_STEPS).await?;
-        Ok(TelemetryStream { block })
-    }
-
-    /// Starts the pose log block (`stateEstimate.x/y/z` and `.yaw`, floats: 16 bytes) at
-    /// `period` (10 ms to 2.55 s): the drone's own position for a fleet positioned on board
-    /// (Lighthouse, Loco, CrazySim), which the station plans on instead of Motive's.
-    pub async fn start_pose_log(&self, period: Duration) -> Result<PoseStream<'_>, LinkError> {
-        let block = self.start_block(&POSE_VARIABLES, period, &POSE_STEPS).await?;
-        Ok(PoseStream { block })
-    }
-
-    async fn start_block(
-        &self,
-        variables: &[&str],
-        period: Duration,
-        steps: &'static LogSteps,
-    ) -> Result<LogBlock<'_>, LinkError> {
-        let mut block = self.bounded(steps.create, self.cf.log.create_block()).await?;
-        for name in variables {
-            self.bounded(steps.add, block.add_variable(name)).await?;
-        }
-        let period = LogPeriod::from_millis(period.as_millis().try_into().unwrap_or(u64::MAX))
-            .map_err(self.lib(steps.period))?;
-        let stream = self.bounded(steps.start, block.start(period)).await?;
-        Ok(LogBlock { link: self, stream, what: steps.sample })
     }
 
     /// Link statistics now.
@@ -370,104 +421,6 @@ impl DroneLink {
     /// Closes the link.
     pub async fn disconnect(self) {
         self.cf.disconnect().await;
-    }
-}
-
-/// What each step of starting and reading a log block is called in its errors.
-struct LogSteps {
-    create: &'static str,
-    add: &'static str,
-    period: &'static str,
-    start: &'static str,
-    sample: &'static str,
-}
-
-const TELEMETRY_STEPS: LogSteps = LogSteps {
-    create: "create telemetry block",
-    add: "add telemetry variable",
-    period: "telemetry period",
-    start: "start telemetry",
-    sample: "telemetry sample",
-};
-
-const POSE_STEPS: LogSteps = LogSteps {
-    create: "create pose log block",
-    add: "add pose log variable",
-    period: "pose log period",
-    start: "start pose log",
-    sample: "pose sample",
-};
-
-/// A started log block; dropping it deletes the block on the drone.
-struct LogBlock<'a> {
-    link: &'a DroneLink,
-    stream: LogStream,
-    what: &'static str,
-}
-
-impl LogBlock<'_> {
-    /// The next sample, bounded by the request timeout: a log stream that stops (lost link)
-    /// gives a timeout error instead of waiting forever.
-    ///
-    /// A log packet too short for the block panics inside crazyflie-lib 0.8.2's
-    /// `LogStream::next` (docs/link.md, "Upstream bugs"); that panic is caught at this
-    /// boundary and the sample is an error ([`LinkError::Malformed`]): the packet was already
-    /// taken off the stream, which stays usable for the next one.
-    async fn next(&self) -> Result<crazyflie_lib::subsystems::log::LogData, LinkError> {
-        let what = self.what;
-        let next = std::panic::AssertUnwindSafe(self.stream.next()).catch_unwind();
-        match self.link.bounded(what, next.map(Ok)).await? {
-            Ok(data) => data.map_err(self.link.lib(what)),
-            Err(panic) => {
-                let (uri, reason) = (self.link.uri.clone(), panic_text(&panic));
-                Err(LinkError::Malformed { uri, what, reason })
-            }
-        }
-    }
-}
-
-fn value_of(data: &crazyflie_lib::subsystems::log::LogData, name: &str) -> f64 {
-    data.data.get(name).map(Value::to_f64_lossy).unwrap_or(f64::NAN)
-}
-
-/// Started telemetry; dropping it deletes the log block on the drone.
-pub struct TelemetryStream<'a> {
-    block: LogBlock<'a>,
-}
-
-impl TelemetryStream<'_> {
-    /// The next sample ([`LogBlock::next`]'s bound and panic containment).
-    pub async fn next(&self) -> Result<Telemetry, LinkError> {
-        let data = self.block.next().await?;
-        let value = |name: &str| value_of(&data, name);
-        let mm = |name: &str| (value(name) / 1000.0) as f32;
-        let var = |name: &str| value(name) as f32;
-        Ok(Telemetry {
-            timestamp_ms: data.timestamp,
-            battery_v: value("pm.vbat") as f32,
-            power_state: value("pm.state") as i8,
-            supervisor_bits: value("supervisor.info") as u16,
-            estimate_m: [mm("stateEstimateZ.x"), mm("stateEstimateZ.y"), mm("stateEstimateZ.z")],
-            position_variance_m2: [var("kalman.varPX"), var("kalman.varPY"), var("kalman.varPZ")],
-        })
-    }
-}
-
-/// A started pose log block; dropping it deletes the block on the drone.
-pub struct PoseStream<'a> {
-    block: LogBlock<'a>,
-}
-
-impl PoseStream<'_> {
-    /// The next pose ([`LogBlock::next`]'s bound and panic containment).
-    pub async fn next(&self) -> Result<OnboardPose, LinkError> {
-        let data = self.block.next().await?;
-        let value = |name: &str| value_of(&data, name) as f32;
-        Ok(OnboardPose {
-            timestamp_ms: data.timestamp,
-            position_m: [value("stateEstimate.x"), value("stateEstimate.y"), value("stateEstimate.z")],
-            yaw_rad: value("stateEstimate.yaw").to_radians(),
-        })
     }
 }
 

@@ -16,14 +16,26 @@
 //! - **Keepalive.** With [`SessionConfig::keepalive`] set, an emergency-stop keepalive goes
 //!   out at that period from the first command on; once started the firmware stops the
 //!   drone if keepalives stop for 1 s, so a dead station grounds its drones.
-//! - **Lost.** Nothing heard (telemetry or another log sample, [`Session::heard`]) for
-//!   [`SessionConfig::lost_after`] raises [`SessionEvent::Lost`] once, until a sample
-//!   returns.
+//! - **Lost, then unreachable.** Nothing heard (telemetry or another log sample,
+//!   [`Session::heard`]) for [`SessionConfig::lost_after`] raises [`SessionEvent::Lost`]
+//!   once, until a sample returns: the link is silent, but the firmware can still be
+//!   caught. It levels out 500 ms after the last streamed setpoint it received and cuts the
+//!   motors only at [`SessionConfig::watchdog_shutdown`] (2 s); a drone on the high-level
+//!   commander never times out. [`SessionEvent::Unreachable`] says when that window has
+//!   passed: the silence outlasted the watchdog counted from the last setpoint that could
+//!   have reached the drone (the last one sent before the silence was declared) or from the
+//!   last sample, whichever is later. Until then the station keeps trying.
+//! - **Recovery.** When a sample returns after a silence ([`SessionEvent::Found`]) and the
+//!   session had handed the drone over to a high-level landing, the landing is sent again
+//!   (after a notify-setpoint-stop) unless the sample shows the high-level commander
+//!   active: the first one may have been lost in the silence (UDP does not retransmit), and
+//!   a drone still on the streamed commander would otherwise lock at its watchdog.
 
 use std::collections::VecDeque;
 use std::time::Duration;
 
 use crate::codec::{CrtpSetpoint, supervisor_bits};
+use crate::stop::{StopConfig, StopConfirmation, StopMeans, StopOutcome};
 use crate::telemetry::Telemetry;
 
 /// Settings of a session.
@@ -37,11 +49,24 @@ pub struct SessionConfig {
     pub lost_after: Duration,
     /// `pm.vbat` under which [`SessionEvent::LowBattery`] is raised, V.
     pub low_battery_v: f32,
+    /// The firmware's setpoint watchdog: a setpoint this old cuts the motors and locks the
+    /// drone (`COMMANDER_WDT_TIMEOUT_SHUTDOWN`, 2000 ms in every release since 2023.06). A
+    /// silent drone is [`SessionEvent::Unreachable`] this long after the last setpoint that
+    /// could have reached it.
+    pub watchdog_shutdown: Duration,
 }
+
+/// The firmware's `COMMANDER_WDT_TIMEOUT_SHUTDOWN` (`supervisor.c`).
+pub const WATCHDOG_SHUTDOWN: Duration = Duration::from_millis(2000);
 
 impl Default for SessionConfig {
     fn default() -> Self {
-        Self { keepalive: None, lost_after: Duration::from_secs(1), low_battery_v: 3.2 }
+        Self {
+            keepalive: None,
+            lost_after: Duration::from_secs(1),
+            low_battery_v: 3.2,
+            watchdog_shutdown: WATCHDOG_SHUTDOWN,
+        }
     }
 }
 
@@ -88,17 +113,30 @@ pub enum SessionAction {
     NotifySetpointStop,
     /// An emergency-stop keepalive.
     Keepalive,
+    /// An emergency stop by this means: the first of the drone's, or the next while the
+    /// drone has not confirmed the last ([`crate::stop`]).
+    Stop(StopMeans),
 }
 
 /// Something the station should know about the drone.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum SessionEvent {
-    /// No telemetry for `lost_after`; raised once per silence.
+    /// No telemetry for `lost_after`; raised once per silence. The drone may still be
+    /// caught: see [`SessionEvent::Unreachable`].
     Lost {
         /// When the last telemetry arrived.
         last_heard: Duration,
     },
-    /// Telemetry came back after [`SessionEvent::Lost`].
+    /// Still silent past the firmware's setpoint watchdog, counted from the last setpoint
+    /// that could have reached the drone: if nothing got through it has cut its motors and
+    /// locked; if the landing got through it lands on its own. Either way the station can
+    /// no longer catch it. Raised once per silence, after [`SessionEvent::Lost`].
+    Unreachable {
+        /// When the last telemetry arrived.
+        last_heard: Duration,
+    },
+    /// Telemetry came back after [`SessionEvent::Lost`] (or even after
+    /// [`SessionEvent::Unreachable`]).
     Found,
     /// The supervisor reports the drone locked (e-stop or setpoint watchdog): reboot needed.
     Locked,
@@ -107,6 +145,8 @@ pub enum SessionEvent {
         /// `pm.vbat`, V.
         battery_v: f32,
     },
+    /// What the drone said of an emergency stop ([`crate::stop`]).
+    Stop(StopOutcome),
 }
 
 /// The sans-IO state of one drone's link.
@@ -122,8 +162,18 @@ pub struct Session {
     next_keepalive: Option<Duration>,
     last_heard: Option<Duration>,
     lost: bool,
+    /// [`SessionEvent::Unreachable`] was raised for this silence.
+    unreachable: bool,
+    /// When the last streamed setpoint that could have reached the drone went out: the last
+    /// one sent before the link was declared silent.
+    fed_at: Option<Duration>,
+    /// The landing the session handed the drone over to, sent again on recovery.
+    landing: Option<DroneCommand>,
     locked: bool,
     low_battery: bool,
+    /// The emergency stop, from its first request to the drone's word.
+    stop: Option<StopConfirmation>,
+    stop_config: StopConfig,
 }
 
 impl Session {
@@ -138,8 +188,13 @@ impl Session {
             next_keepalive: None,
             last_heard: Some(now),
             lost: false,
+            unreachable: false,
+            fed_at: None,
+            landing: None,
             locked: false,
             low_battery: false,
+            stop: None,
+            stop_config: StopConfig::default(),
         }
     }
 
@@ -147,10 +202,25 @@ impl Session {
     /// [`Session::hand_over`]): a setpoint after it, and before the next take-off, is
     /// dropped and sends nothing, since it would override the high-level landing.
     pub fn handle_command(&mut self, now: Duration, command: DroneCommand) {
+        if command == DroneCommand::EmergencyStop {
+            // Once asked, the stop is the session's until the drone confirms it.
+            if self.stop.is_none() {
+                self.stop = Some(StopConfirmation::new(self.stop_config, now));
+                self.drain_stop();
+            }
+            return;
+        }
         match command {
             DroneCommand::Setpoint(_) if self.handed_over => return,
-            DroneCommand::TakeOff { .. } => self.handed_over = false,
-            DroneCommand::Land { .. } => self.handed_over = true,
+            DroneCommand::Setpoint(_) if !self.lost => self.fed_at = Some(now),
+            DroneCommand::TakeOff { .. } => {
+                self.handed_over = false;
+                self.landing = None;
+            }
+            DroneCommand::Land { .. } => {
+                self.handed_over = true;
+                self.landing = Some(command);
+            }
             _ => {}
         }
         let high_level = matches!(
@@ -192,13 +262,58 @@ impl Session {
         self.last_heard = Some(now);
         if self.lost {
             self.lost = false;
+            self.unreachable = false;
             self.events.push_back(SessionEvent::Found);
         }
     }
 
-    /// A telemetry sample arrived at `now`.
+    /// The link was opened again (the old one died during a silence): the landing the
+    /// drone was handed over to goes out again at once, after a notify-setpoint-stop, since
+    /// the firmware may still be on the streamed commander and nothing tells yet whether
+    /// the first one arrived. A landing it already flies is planned again from where it is.
+    pub fn reconnected(&mut self) {
+        if let Some(land) = self.landing {
+            self.actions.push_back(SessionAction::NotifySetpointStop);
+            self.actions.push_back(SessionAction::Command(land));
+        }
+    }
+
+    /// The link object died (crazyflie-link's timeout, a USB error): the drone is
+    /// silent from here if it was not already ([`SessionEvent::Lost`] is raised now), and
+    /// [`Session::reachable_until`] bounds the station's attempts to open a new one.
+    pub fn link_down(&mut self) {
+        if !self.lost {
+            self.lost = true;
+            let last_heard = self.last_heard.unwrap_or_default();
+            self.events.push_back(SessionEvent::Lost { last_heard });
+        }
+    }
+
+    /// Whether the link is silent now (after [`SessionEvent::Lost`], before a sample).
+    pub fn silent(&self) -> bool {
+        self.lost
+    }
+
+    /// A telemetry sample arrived at `now`. The first one after a silence re-sends the
+    /// landing the drone was handed over to, unless it shows the high-level commander
+    /// flying it (or the drone no longer flying).
     pub fn handle_telemetry(&mut self, now: Duration, sample: &Telemetry) {
+        if let Some(stop) = &mut self.stop {
+            stop.handle_telemetry(now, sample);
+        }
+        self.drain_stop();
+        let recovered = self.lost;
         self.heard(now);
+        let bits = sample.supervisor_bits;
+        let on_its_own =
+            bits & supervisor_bits::HL_CONTROL_ACTIVE != 0 || bits & supervisor_bits::IS_FLYING == 0;
+        if recovered
+            && let Some(land) = self.landing
+            && !on_its_own
+        {
+            self.actions.push_back(SessionAction::NotifySetpointStop);
+            self.actions.push_back(SessionAction::Command(land));
+        }
         let locked = sample.supervisor_bits & supervisor_bits::IS_LOCKED != 0;
         if locked && !self.locked {
             self.events.push_back(SessionEvent::Locked);
@@ -211,8 +326,29 @@ impl Session {
         self.low_battery = low;
     }
 
+    /// The stop means of the drone's release ([`crate::stop::StopMeans::of`]), known once
+    /// it is connected; before, the supervisor port's order is assumed.
+    pub fn set_stop_means(&mut self, means: &'static [StopMeans]) {
+        self.stop_config.means = means;
+    }
+
+    /// Queues what the stop confirmation has due: the next means, and its outcome.
+    fn drain_stop(&mut self) {
+        let Some(stop) = &mut self.stop else { return };
+        while let Some(means) = stop.poll_send() {
+            self.actions.push_back(SessionAction::Stop(means));
+        }
+        while let Some(outcome) = stop.poll_outcome() {
+            self.events.push_back(SessionEvent::Stop(outcome));
+        }
+    }
+
     /// Time passed: keepalives fall due, silence becomes loss.
     pub fn handle_timeout(&mut self, now: Duration) {
+        if let Some(stop) = &mut self.stop {
+            stop.handle_timeout(now);
+        }
+        self.drain_stop();
         if let (Some(period), Some(due)) = (self.config.keepalive, self.next_keepalive)
             && now >= due
         {
@@ -227,6 +363,25 @@ impl Session {
             self.lost = true;
             self.events.push_back(SessionEvent::Lost { last_heard: last });
         }
+        if let (Some(last), Some(until)) = (self.last_heard, self.reachable_until())
+            && self.lost
+            && !self.unreachable
+            && now > until
+        {
+            self.unreachable = true;
+            self.events.push_back(SessionEvent::Unreachable { last_heard: last });
+        }
+    }
+
+    /// While silent: until when the firmware could still be caught, the setpoint watchdog's
+    /// shutdown counted from the last setpoint that could have reached it or from the last
+    /// sample, whichever is later. `None` when not silent.
+    pub fn reachable_until(&self) -> Option<Duration> {
+        if !self.lost {
+            return None;
+        }
+        let from = self.fed_at.max(self.last_heard)?;
+        Some(from.saturating_add(self.config.watchdog_shutdown))
     }
 
     /// The next thing to send.
@@ -243,10 +398,19 @@ impl Session {
     pub fn poll_timeout(&self) -> Option<Duration> {
         let lost_at =
             if self.lost { None } else { self.last_heard.map(|t| t.saturating_add(self.config.lost_after)) };
-        [self.next_keepalive, lost_at].into_iter().flatten().min()
+        // Just past the window: `handle_timeout` raises it once `now` exceeds it.
+        let unreachable_at = if self.unreachable {
+            None
+        } else {
+            self.reachable_until().map(|t| t.saturating_add(Duration::from_millis(1)))
+        };
+        let stop_at = self.stop.as_ref().and_then(StopConfirmation::poll_timeout);
+        [self.next_keepalive, lost_at, unreachable_at, stop_at].into_iter().flatten().min()
     }
 }
 
+#[cfg(test)]
+mod silence_tests;
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -366,6 +530,8 @@ mod tests {
         assert_eq!(s.poll_event(), None, "exactly the limit is not lost yet");
         s.handle_timeout(ms(1101));
         assert_eq!(s.poll_event(), Some(SessionEvent::Lost { last_heard: ms(100) }));
+        s.handle_timeout(ms(5000));
+        assert_eq!(s.poll_event(), Some(SessionEvent::Unreachable { last_heard: ms(100) }));
         s.handle_timeout(ms(5000));
         assert_eq!(s.poll_event(), None);
         s.handle_telemetry(ms(5000), &sample(4.0, 0));

@@ -28,24 +28,46 @@ impl Telemetry {
         let on = |bit: u16| self.supervisor_bits & bit != 0;
         Supervisor {
             can_be_armed: on(b::CAN_BE_ARMED),
+            armed: on(b::IS_ARMED),
+            auto_arming: on(b::IS_AUTO_ARMED),
+            can_fly: on(b::CAN_FLY),
+            flying: on(b::IS_FLYING),
             tumbled: on(b::IS_TUMBLED),
             locked: on(b::IS_LOCKED),
             crashed: on(b::IS_CRASHED),
+            high_level_active: on(b::HL_CONTROL_ACTIVE),
+            high_level_finished: on(b::HL_TRAJ_FINISHED),
         }
     }
 }
 
-/// The supervisor's verdict on a drone's arming (from `supervisor.info`).
+/// What the supervisor reports (`supervisor.info`, as the firmware's `updateLogData`
+/// computes it; firmware.md has the table).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Supervisor {
-    /// The drone may be armed.
+    /// 0x0001: only in the state *pre-flight checks passed*, so clear on every armed drone
+    /// (an auto-armed Crazyflie 2.1 reads 0x000E idle): it says "waiting for an arming
+    /// request", not "able to fly".
     pub can_be_armed: bool,
+    /// 0x0002: armed (auto-arming arms at boot).
+    pub armed: bool,
+    /// 0x0004: the build arms itself (`MOTORS_REQUIRE_ARMING` = n, the Crazyflie 2.1
+    /// default).
+    pub auto_arming: bool,
+    /// 0x0008: the motors may run (ready to fly, flying, levelling out, landed).
+    pub can_fly: bool,
+    /// 0x0010: flying or levelling out; clears once the thrust has been idle for 2 s.
+    pub flying: bool,
     /// The drone is upside down or on its side.
     pub tumbled: bool,
     /// Locked until rebooted (emergency stop, setpoint watchdog).
     pub locked: bool,
     /// Crashed: it needs a recovery request before it flies again.
     pub crashed: bool,
+    /// 0x0100: the high-level commander is flying a trajectory (its landing included).
+    pub high_level_active: bool,
+    /// 0x0200: the high-level commander's trajectory has finished.
+    pub high_level_finished: bool,
 }
 
 /// Variables of the telemetry block, in [`Telemetry`]'s order: 25 bytes, within the 26 a
@@ -62,6 +84,10 @@ pub const TELEMETRY_VARIABLES: [&str; 9] = [
     "kalman.varPY",
     "kalman.varPZ",
 ];
+
+/// The battery's variables of the telemetry block: a firmware without the `pm` group (run as
+/// a host process) flies without them (`DroneLink::start_telemetry`).
+pub const BATTERY_VARIABLES: [&str; 2] = ["pm.vbat", "pm.state"];
 
 /// Variables of the pose block, in [`OnboardPose`]'s order.
 pub const POSE_VARIABLES: [&str; 4] =

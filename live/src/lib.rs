@@ -13,11 +13,15 @@
 //! Control ([`control`]) turns the clients' requests into [`Request`]s for the station loop,
 //! which validates them against the flight (rpf-station owns those rules) and answers each.
 //! The protocol has no authentication: control is on when the server is bound to loopback,
-//! and bound anywhere else only when the operator asks for it.
+//! and bound anywhere else only when the operator asks for it. Every connection passes a
+//! TCP front first ([`admission`], `front.rs`) that refuses an `Origin` or `Host` not of the
+//! operator's tools: a web page in the operator's browser cannot reach the view.
 #![forbid(unsafe_code)]
 
+pub mod admission;
 pub mod control;
 mod drones;
+mod front;
 mod scene;
 mod sink;
 
@@ -29,7 +33,8 @@ use foxglove::messages::{Log, SceneUpdate, Timestamp, log::Level};
 use foxglove::websocket::Capability;
 use foxglove::{Channel, Context, PartialMetadata, RawChannel, Schema, WebSocketServerHandle};
 use rpf_mocap::PoseFrame;
-use rpf_station::{Fleet, Flight};
+use rpf_station::{Fleet, Flight, LiveAccess};
+use tokio::net::TcpListener;
 use tokio::sync::mpsc;
 
 pub use control::{LiveRequest, Request};
@@ -48,7 +53,16 @@ pub use rpf_record::{TRANSFORMS_TOPIC, WORLD_FRAME};
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum LiveError {
-    /// The WebSocket server did not start (a busy port, an address not of this machine).
+    /// The port could not be bound (busy, or an address not of this machine).
+    #[error("cannot serve the live view on {addr}: {source}")]
+    Bind {
+        /// The address asked for.
+        addr: SocketAddr,
+        /// The operating system's reason.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The WebSocket server did not start behind the front.
     #[error("cannot serve the live view on {addr}: {source}")]
     Serve {
         /// The address asked for.
@@ -87,6 +101,10 @@ pub struct Live {
     view: scene::SceneBuilder,
     rows: drones::Table,
     server: Option<WebSocketServerHandle>,
+    /// The front that judges each connection before the server sees it.
+    front: Option<front::Front>,
+    /// The fleet file's additions to who may connect (`[live]`).
+    access: LiveAccess,
     /// The recording's sink, taken off the context when the view ends: the recorder
     /// finishes its file once every sender is gone, whatever the server's tasks still hold.
     recording: Option<foxglove::SinkId>,
@@ -99,6 +117,10 @@ pub struct Serving {
     pub addr: SocketAddr,
     /// Whether goals and services are taken (loopback, or the operator allowed it).
     pub control: bool,
+    /// Where the Foxglove server listens behind the front (127.0.0.1), and whether that port
+    /// is one browsers refuse to connect to (else a page that finds it could skip the front:
+    /// warn the operator).
+    pub internal: (SocketAddr, bool),
 }
 
 impl Live {
@@ -125,36 +147,71 @@ impl Live {
             view: scene::SceneBuilder::new(fleet),
             rows: drones::Table::new(fleet),
             server: None,
+            front: None,
+            access: fleet.live.clone(),
             recording: None,
         })
     }
 
     /// Serves the view on `addr` (port 0: a free one). Control is on when `addr` is loopback
     /// or `remote_control` is set; otherwise every goal and service is refused with the
-    /// reason. Returns where it listens and the requests for the station loop.
+    /// reason. Each connection is judged by its `Origin` and `Host` first ([`admission`]).
+    /// Returns where it listens and the requests for the station loop.
     pub async fn serve(
         &mut self,
         addr: SocketAddr,
         remote_control: bool,
     ) -> Result<(Serving, mpsc::UnboundedReceiver<LiveRequest>), LiveError> {
-        let control = addr.ip().is_loopback() || remote_control;
+        let listener = TcpListener::bind(addr).await.map_err(|source| LiveError::Bind { addr, source })?;
+        let served = listener.local_addr().map_err(|source| LiveError::Bind { addr, source })?;
+        let control = served.ip().is_loopback() || remote_control;
         let (tx, rx) = mpsc::unbounded_channel();
-        let gate = control::Gate::new(tx, control, addr);
-        let server = self
-            .context
-            .websocket_server()
-            .name("rpf")
-            .bind(addr.ip().to_string(), addr.port())
-            .capabilities([Capability::ClientPublish, Capability::Services])
-            .supported_encodings(["json"])
-            .services(control::services(&gate))
-            .listener(Arc::new(gate))
-            .start()
-            .await
-            .map_err(|source| LiveError::Serve { addr, source })?;
-        let served = SocketAddr::new(addr.ip(), server.port());
+        let gate = control::Gate::new(tx, control, served);
+        let (server, internal) = self.internal_server(&gate, served).await?;
+        self.front =
+            Some(front::start(listener, internal.0, admission::Admission::new(served, &self.access)));
         self.server = Some(server);
-        Ok((Serving { addr: served, control }, rx))
+        Ok((Serving { addr: served, control, internal }, rx))
+    }
+
+    /// The Foxglove server on 127.0.0.1, on the first free port browsers refuse
+    /// ([`front::INTERNAL_PORTS`]), else on any free one.
+    async fn internal_server(
+        &self,
+        gate: &control::Gate,
+        served: SocketAddr,
+    ) -> Result<(WebSocketServerHandle, (SocketAddr, bool)), LiveError> {
+        let loopback = std::net::Ipv4Addr::LOCALHOST;
+        let ports = front::INTERNAL_PORTS.iter().map(|p| (*p, true)).chain([(0, false)]);
+        let mut last = None;
+        for (port, blocked) in ports {
+            let started = self
+                .context
+                .websocket_server()
+                .name("rpf")
+                .bind(loopback.to_string(), port)
+                .capabilities([Capability::ClientPublish, Capability::Services])
+                .supported_encodings(["json"])
+                .services(control::services(gate))
+                .listener(Arc::new(gate.clone()))
+                .start()
+                .await;
+            match started {
+                Ok(server) => {
+                    let at = SocketAddr::new(loopback.into(), server.port());
+                    return Ok((server, (at, blocked)));
+                }
+                Err(e) => last = Some(e),
+            }
+        }
+        let source = last.unwrap_or(foxglove::FoxgloveError::ServerAlreadyStarted);
+        Err(LiveError::Serve { addr: served, source })
+    }
+
+    /// Connections the front refused (a foreign `Origin` or `Host`, a malformed or slow
+    /// request head), each logged at WARN, the first ten one by one.
+    pub fn refused_connections(&self) -> u64 {
+        self.front.as_ref().map_or(0, front::Front::refused)
     }
 
     /// Hands every message the view logs, but those the recording writes itself
@@ -209,6 +266,7 @@ impl Live {
 
     /// Stops serving (clients are disconnected) and recording.
     pub fn stop(&mut self) {
+        self.front = None;
         if let Some(server) = self.server.take() {
             drop(server.stop());
         }

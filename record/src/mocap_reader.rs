@@ -14,8 +14,8 @@ use crate::{DATAGRAM_TOPIC, RecordError};
 /// pcapng captures take. A file cut off mid-write yields the frames of its complete chunks
 /// and says where it stopped in [`Recording::truncated`].
 pub fn read_mocap(path: &Path, up_axis: UpAxis) -> Result<Recording, RecordError> {
-    let bytes =
-        std::fs::read(path).map_err(|source| RecordError::Read { path: path.to_path_buf(), source })?;
+    let bytes = rpf_files::read(path, u64::MAX, "a recording")
+        .map_err(|source| RecordError::Read { path: path.to_path_buf(), source })?;
     // mcap 0.26 panics on some malformed records: refuse those before it reads them.
     if let Some(bad) = find_unsafe_mcap_record(&bytes) {
         return Err(RecordError::Malformed {

@@ -209,8 +209,8 @@ impl FlightRecord {
     /// mocap ones. A file cut off mid-write reads up to its last complete chunk and says so
     /// in [`Self::truncated`]; a message that is not the JSON of its topic is an error.
     pub fn read(path: &Path) -> Result<Self, RecordError> {
-        let bytes =
-            std::fs::read(path).map_err(|source| RecordError::Read { path: path.to_owned(), source })?;
+        let bytes = rpf_files::read(path, u64::MAX, "a recording")
+            .map_err(|source| RecordError::Read { path: path.to_owned(), source })?;
         Self::from_bytes(&bytes, path)
     }
 

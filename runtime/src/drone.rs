@@ -3,6 +3,11 @@
 //! value wins: a watch channel holds one value, so a slow radio skips stale ones instead of
 //! queueing them), and reports link results, battery samples and a lost link.
 //!
+//! A silent link is a recovery, not a goodbye ([`recover`]): the flight is told it is
+//! silent (and lands the drone), the landing goes out again when the drone is heard, a link
+//! that died is opened again, and only once the firmware's setpoint watchdog is past is
+//! the drone reported lost.
+//!
 //! A task that panics (a bug here or in crazyflie-lib) is caught by the supervisor
 //! [`spawn`] wraps it in: the panic is logged as that drone's fault, with its message, and
 //! reported to the flight as a lost link (docs/failsafes.md, "drone task panics").
@@ -13,12 +18,11 @@ use std::time::Duration;
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use rpf_link::client::{PoseStream, TelemetryStream};
-use rpf_link::codec::{CrtpSetpoint, HighLevel, SupervisorCommand, Uplink};
-use rpf_link::session::{DroneCommand, Session, SessionAction, SessionConfig, SessionEvent};
+use rpf_link::codec::{CrtpSetpoint, Uplink};
+use rpf_link::session::{DroneCommand, Session, SessionConfig};
+use rpf_link::stop::StopMeans;
 use rpf_link::{ConnectError, DroneLink, LinkError};
-use rpf_station::{
-    DroneStatus, LinkCommand, LinkReport, MissionCommand, MissionInput, OnboardPose, SupervisorState, Vec3,
-};
+use rpf_station::{LinkCommand, LinkReport, MissionCommand, MissionInput, OnboardPose};
 use tokio::sync::{mpsc, oneshot, watch};
 use tokio::time::Instant;
 
@@ -28,9 +32,16 @@ use super::record::{Record, RecordTx};
 /// the mission's own timeouts decide what a failure means.
 const COMMAND_TIMEOUT: Duration = Duration::from_secs(5);
 
-/// Opens a drone's link when its mission says so.
+mod recover;
+mod supervise;
+mod wire;
+use supervise::supervise;
+use wire::{status, uplink_of};
+
+/// Opens a drone's link: when its mission says so, and again if the link dies while the
+/// drone can still be caught. A connector that cannot open a second link returns an error.
 pub type Connector =
-    Box<dyn FnOnce() -> Pin<Box<dyn Future<Output = Result<DroneLink, ConnectError>> + Send>> + Send>;
+    Box<dyn FnMut() -> Pin<Box<dyn Future<Output = Result<DroneLink, ConnectError>> + Send>> + Send>;
 
 /// A pose for the drone's estimator as CRTP carries it (metres and `[x, y, z, w]`, `f32`:
 /// `rpf_station::hops::crtp_pose`), with the receive time (UNIX epoch) of the NatNet
@@ -77,6 +88,10 @@ pub struct DroneConfig {
     pub probe: Option<LatencyProbe>,
     /// The drone's name, for the log line of a panic.
     pub name: String,
+    /// How many times faster than real time the station's clock runs (a sped-up dry run;
+    /// 1 otherwise): the link's timers (silence, the firmware's watchdog) count in its
+    /// time, as the simulated firmware does.
+    pub speed: f64,
 }
 
 /// The message of the injected panic (`rpf sim --panic-task`).
@@ -90,6 +105,15 @@ pub enum Report {
     /// The task panicked, with the panic's message: the drone's fault, which the station
     /// reports and then takes as a lost link.
     Panicked(String),
+    /// Something the operator should know about the drone's link (a silence, what the
+    /// drone says when it is heard again), already naming the drone; `warning` for the
+    /// ones that need attention.
+    Note {
+        /// Shown as a warning.
+        warning: bool,
+        /// The line, naming the drone.
+        text: String,
+    },
 }
 
 /// Starts drone `config.index`'s task; reports go to `reports` tagged with its index.
@@ -102,10 +126,30 @@ pub fn spawn(
     let (setpoint, setpoint_rx) = watch::channel(None);
     let (pose, pose_rx) = watch::channel(None);
     let (inject_panic, panic_rx) = oneshot::channel();
-    let DroneConfig { index, connect, telemetry, link_lost, bench, unicast_poses, pose_log, probe, name } =
-        config;
-    let settings =
-        Settings { index, name: name.clone(), telemetry, link_lost, bench, unicast_poses, pose_log, probe };
+    let DroneConfig {
+        index,
+        connect,
+        telemetry,
+        link_lost,
+        bench,
+        unicast_poses,
+        pose_log,
+        probe,
+        name,
+        speed,
+    } = config;
+    let speed = if speed.is_finite() && speed > 0.0 { speed } else { 1.0 };
+    let settings = Settings {
+        index,
+        name: name.clone(),
+        telemetry,
+        link_lost,
+        bench,
+        unicast_poses,
+        pose_log,
+        probe,
+        speed,
+    };
     let supervisor = reports.clone();
     let task = Task {
         config: settings,
@@ -115,36 +159,11 @@ pub fn spawn(
         inject_panic: Some(panic_rx),
         reports,
         records,
+        silence: recover::Silence::default(),
     };
     let inner = tokio::spawn(task.run(connect));
     let join = tokio::spawn(supervise(index, name, inner, supervisor));
     (DroneHandle { commands, setpoint, pose, inject_panic: Some(inject_panic) }, join)
-}
-
-/// Waits for drone `index`'s task; if it panicked, logs the panic as that drone's fault and
-/// reports it ([`Report::Panicked`]); the station takes that as a lost link (in the air:
-/// `LinkLost`, the others fly on; on the ground: refused). The task's link was dropped
-/// with it, so the drone hears no more setpoints: its firmware's watchdog takes over, as
-/// for any lost link (docs/failsafes.md).
-async fn supervise(
-    index: usize,
-    name: String,
-    task: tokio::task::JoinHandle<()>,
-    reports: mpsc::UnboundedSender<(usize, Report)>,
-) {
-    let Err(error) = task.await else { return };
-    if !error.is_panic() {
-        // Cancelled: the runtime is shutting down.
-        return;
-    }
-    let panic = error.into_panic();
-    let message = panic
-        .downcast_ref::<String>()
-        .map(String::as_str)
-        .or_else(|| panic.downcast_ref::<&str>().copied())
-        .unwrap_or("(no message)");
-    tracing::error!("{name}: drone task panicked: {message}; its link counts as lost");
-    let _ = reports.send((index, Report::Panicked(message.to_owned())));
 }
 
 /// [`DroneConfig`] without the connector, which is used once, first.
@@ -157,6 +176,7 @@ struct Settings {
     unicast_poses: bool,
     pose_log: Option<Duration>,
     probe: Option<LatencyProbe>,
+    speed: f64,
 }
 
 struct Task {
@@ -167,12 +187,38 @@ struct Task {
     inject_panic: Option<oneshot::Receiver<()>>,
     reports: mpsc::UnboundedSender<(usize, Report)>,
     records: Option<RecordTx>,
+    silence: recover::Silence,
+}
+
+/// How serving one link ended.
+enum End {
+    /// The station closed the channels.
+    Station,
+    /// The link object died (crazyflie-link's timeout, a USB error), for this reason.
+    Died(String),
 }
 
 impl Task {
     fn report(&self, report: LinkReport) {
         // The station has ended if nobody listens.
         let _ = self.reports.send((self.config.index, Report::Link(report)));
+    }
+
+    /// The session's clock: time since `start` on the station's clock (sped up with it).
+    fn clock(&self, start: Instant) -> Duration {
+        start.elapsed().mul_f64(self.config.speed)
+    }
+
+    /// The tokio instant at which the session's clock reads `at`.
+    fn instant(&self, start: Instant, at: Duration) -> Instant {
+        start + at.div_f64(self.config.speed)
+    }
+
+    /// Tells the operator, naming the drone: the station shows and records it.
+    fn note(&self, warning: bool, text: String) {
+        let text = format!("{}: {text}", self.config.name);
+        tracing::debug!("{text}");
+        let _ = self.reports.send((self.config.index, Report::Note { warning, text }));
     }
 
     fn record(&self, packet: &Uplink) {
@@ -183,14 +229,14 @@ impl Task {
         }
     }
 
-    async fn run(mut self, connect: Connector) {
+    async fn run(mut self, mut connect: Connector) {
         // The first command is always Connect; anything else before it means the mission
         // was cancelled.
         match self.commands.recv().await {
             Some(LinkCommand::Mission(MissionCommand::Connect)) => {}
             _ => return,
         }
-        let link = match connect().await {
+        let mut link = match connect().await {
             Ok(link) => link,
             Err(e) => {
                 tracing::warn!("{e}");
@@ -198,19 +244,36 @@ impl Task {
                 return;
             }
         };
-        let reason = match self.start_logs(&link).await {
-            Some((telemetry, poses)) => {
-                self.report(LinkReport::Input(MissionInput::Connected));
-                self.fly(&link, &telemetry, poses.as_ref()).await
+        tracing::info!("{}: connected: {}", self.config.name, link.firmware());
+        let start = Instant::now();
+        let config =
+            SessionConfig { keepalive: None, lost_after: self.config.link_lost, ..SessionConfig::default() };
+        let mut session = Session::new(config, self.clock(start));
+        session.set_stop_means(StopMeans::of(link.firmware()));
+        let mut pending = Vec::new();
+        let mut first = true;
+        loop {
+            let end = match self.start_logs(&link).await {
+                Some((telemetry, poses)) => {
+                    if first {
+                        self.report(LinkReport::Input(MissionInput::Connected));
+                    }
+                    self.fly(&link, &telemetry, poses.as_ref(), &mut session, start, &mut pending).await
+                }
+                None if first => {
+                    self.report(LinkReport::Input(MissionInput::NoTelemetry));
+                    End::Station
+                }
+                None => End::Died("its logs did not start again".to_owned()),
+            };
+            first = false;
+            let End::Died(reason) = end else { break };
+            tracing::warn!("{}: link died: {reason}", link.uri());
+            link.disconnect().await;
+            match self.reopen(&mut connect, &mut session, start, &mut pending).await {
+                Some(again) => link = again,
+                None => return,
             }
-            None => {
-                self.report(LinkReport::Input(MissionInput::NoTelemetry));
-                None
-            }
-        };
-        if let Some(reason) = reason {
-            tracing::warn!("{}: link lost: {reason}", link.uri());
-            self.report(LinkReport::Input(MissionInput::LinkLost));
         }
         link.disconnect().await;
     }
@@ -233,6 +296,13 @@ impl Task {
                 return None;
             }
         };
+        if !telemetry.has_battery() {
+            tracing::warn!(
+                "{name}: its firmware logs no battery (no pm.vbat, pm.state: a simulator without a battery \
+                 model): flying it with the battery gate and the battery failsafes off"
+            );
+            self.report(LinkReport::Input(MissionInput::NoBatteryLog));
+        }
         let Some(period) = self.config.pose_log else { return Some((telemetry, None)) };
         match link.start_pose_log(period).await {
             Ok(poses) => Some((telemetry, Some(poses))),
@@ -254,60 +324,53 @@ impl Task {
         link: &DroneLink,
         telemetry: &TelemetryStream<'_>,
         poses: Option<&PoseStream<'_>>,
-    ) -> Option<String> {
+        session: &mut Session,
+        start: Instant,
+        pending: &mut Vec<LinkCommand>,
+    ) -> End {
         let mut inject_panic = self.inject_panic.take();
-        let start = Instant::now();
-        let now = move || start.elapsed();
-        let config =
-            SessionConfig { keepalive: None, lost_after: self.config.link_lost, ..SessionConfig::default() };
-        let mut session = Session::new(config, now());
+        let speed = self.config.speed;
+        let now = move || start.elapsed().mul_f64(speed);
+        // What the session queued while no link was open (the landing after a reconnect)
+        // goes first, then the commands that waited for a link.
+        self.send_logged(link, session).await;
+        for c in std::mem::take(pending) {
+            self.run_command(link, session, now(), c).await;
+        }
         let mut quality_at = Instant::now();
+        // When the drone was last heard. A pose the link does not carry now would only
+        // queue (crazyflie-link resends until acked and keeps the rest behind) and, stale
+        // by then, delay the landing that catches a drone after a stall.
+        let mut heard = now();
+        let overdue = self.config.telemetry * 3;
         loop {
-            let wake = session.poll_timeout().map(|d| start + d);
+            let wake = session.poll_timeout().map(|d| self.instant(start, d));
             tokio::select! {
                 biased;
-                reason = link.disconnected() => return Some(reason),
+                reason = link.disconnected() => return End::Died(reason),
                 command = self.commands.recv() => match command {
-                    None => return None,
-                    Some(c) => {
-                        let run = self.command(link, &mut session, now(), c);
-                        match tokio::time::timeout(COMMAND_TIMEOUT, run).await {
-                            Ok(Ok(())) => {}
-                            Ok(Err(e)) => tracing::warn!("{e}"),
-                            Err(_) => tracing::warn!("{}: {c:?}: no answer within {COMMAND_TIMEOUT:?}", link.uri()),
-                        }
-                    }
+                    None => return End::Station,
+                    Some(c) => self.run_command(link, session, now(), c).await,
                 },
                 changed = self.setpoint.changed(), if !session.handed_over() => {
-                    if changed.is_err() { return None; }
+                    if changed.is_err() { return End::Station; }
                     let setpoint = *self.setpoint.borrow_and_update();
                     if let Some(s) = setpoint {
                         session.handle_command(now(), DroneCommand::Setpoint(s));
-                        if let Err(e) = self.send(link, &mut session).await {
-                            tracing::debug!("{e}");
-                        }
+                        self.send_logged(link, session).await;
                     }
                 },
                 changed = self.pose.changed(), if self.config.unicast_poses => {
-                    if changed.is_err() { return None; }
+                    if changed.is_err() { return End::Station; }
                     let pose = *self.pose.borrow_and_update();
-                    if let Some(pose) = pose {
+                    if let Some(pose) = pose && now().saturating_sub(heard) <= overdue {
                         self.forward_pose(link, pose).await;
                     }
                 },
                 sample = telemetry.next() => {
-                    match sample {
-                        Ok(s) => {
-                            session.handle_telemetry(now(), &s);
-                            self.report(LinkReport::Status(status(&s)));
-                        }
-                        // A malformed sample is dropped like a missing one: it does not
-                        // restart the silence timer.
-                        Err(e @ LinkError::Malformed { .. }) => tracing::warn!("{e}"),
-                        Err(_) => {}
+                    if self.on_sample(link, session, now(), sample).await {
+                        heard = now();
                     }
-                    // Battery and lock are the flight's to judge (from the status above).
-                    while session.poll_event().is_some() {}
                     if quality_at.elapsed() >= Duration::from_millis(500) {
                         quality_at = Instant::now();
                         if let Some(q) = link.link_statistics().await.link_quality {
@@ -317,7 +380,9 @@ impl Task {
                 },
                 Some(pose) = async { Some(poses?.next().await) }, if poses.is_some() => match pose {
                     Ok(p) => {
+                        heard = now();
                         session.heard(now());
+                        self.session_events(session, now());
                         let pose = OnboardPose { position: p.position_m, yaw: p.yaw_rad };
                         self.report(LinkReport::Pose(pose));
                     }
@@ -328,11 +393,8 @@ impl Task {
                 },
                 () = sleep_until(wake) => {
                     session.handle_timeout(now());
-                    while let Some(event) = session.poll_event() {
-                        if matches!(event, SessionEvent::Lost { .. }) {
-                            return Some(format!("no telemetry for {:?}", self.config.link_lost));
-                        }
-                    }
+                    self.session_events(session, now());
+                    self.send_logged(link, session).await;
                 }
                 sent = async { inject_panic.as_mut()?.await.ok() }, if inject_panic.is_some() => {
                     if sent.is_some() {
@@ -342,6 +404,42 @@ impl Task {
                     inject_panic = None;
                 }
             }
+        }
+    }
+
+    /// A telemetry sample, or why none came; returns whether the drone was heard. The
+    /// first sample after a silence may send the landing again (the session decides).
+    async fn on_sample(
+        &mut self,
+        link: &DroneLink,
+        session: &mut Session,
+        now: Duration,
+        sample: Result<rpf_link::Telemetry, LinkError>,
+    ) -> bool {
+        match sample {
+            Ok(s) => {
+                session.handle_telemetry(now, &s);
+                self.heard_again(now, &s);
+                self.session_events(session, now);
+                self.report(LinkReport::Status(status(&s)));
+                self.send_logged(link, session).await;
+                true
+            }
+            // A malformed sample is dropped like a missing one: it does not restart the
+            // silence timer.
+            Err(e @ LinkError::Malformed { .. }) => {
+                tracing::warn!("{e}");
+                false
+            }
+            Err(_) => false,
+        }
+    }
+
+    /// [`Task::send`], its failure logged: a send that fails is a lost packet, which the
+    /// silence timer and the mission's timeouts judge.
+    async fn send_logged(&self, link: &DroneLink, session: &mut Session) {
+        if let Err(e) = self.send(link, session).await {
+            tracing::debug!("{e}");
         }
     }
 
@@ -372,6 +470,17 @@ impl Task {
             }
         }
         first
+    }
+
+    /// Carries out one command, bounded by [`COMMAND_TIMEOUT`]; a failure is logged (the
+    /// mission's timeouts decide what it means).
+    async fn run_command(&self, link: &DroneLink, session: &mut Session, now: Duration, c: LinkCommand) {
+        let run = self.command(link, session, now, c);
+        match tokio::time::timeout(COMMAND_TIMEOUT, run).await {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => tracing::warn!("{e}"),
+            Err(_) => tracing::warn!("{}: {c:?}: no answer within {COMMAND_TIMEOUT:?}", link.uri()),
+        }
     }
 
     async fn command(
@@ -430,85 +539,9 @@ impl Task {
     }
 }
 
-/// The packet a session action sends, as the recording keeps it (the bytes crazyflie-lib
-/// puts on the link for the same call).
-fn uplink_of(action: &SessionAction) -> Uplink {
-    match *action {
-        SessionAction::NotifySetpointStop => Uplink::NotifySetpointsStop { remain_valid_ms: 0 },
-        SessionAction::Keepalive => Uplink::Supervisor(SupervisorCommand::EmergencyStopWatchdog),
-        SessionAction::Command(command) => match command {
-            DroneCommand::Setpoint(s) => Uplink::Setpoint(s),
-            DroneCommand::TakeOff { height_m, duration } => Uplink::HighLevel(HighLevel::Takeoff {
-                group_mask: 0,
-                height_m,
-                yaw_rad: 0.0,
-                use_current_yaw: true,
-                duration_s: duration.as_secs_f32(),
-            }),
-            DroneCommand::Land { height_m, duration } => Uplink::HighLevel(HighLevel::Land {
-                group_mask: 0,
-                height_m,
-                yaw_rad: 0.0,
-                use_current_yaw: true,
-                duration_s: duration.as_secs_f32(),
-            }),
-            DroneCommand::GoTo { position_m, yaw_rad, duration } => Uplink::HighLevel(HighLevel::GoTo {
-                group_mask: 0,
-                relative: false,
-                linear: false,
-                position_m,
-                yaw_rad,
-                duration_s: duration.as_secs_f32(),
-            }),
-            DroneCommand::Arm(arm) => Uplink::Supervisor(SupervisorCommand::Arm { arm }),
-            DroneCommand::EmergencyStop => Uplink::Supervisor(SupervisorCommand::EmergencyStop),
-        },
-    }
-}
-
 async fn sleep_until(at: Option<Instant>) {
     match at {
         Some(at) => tokio::time::sleep_until(at).await,
         None => std::future::pending().await,
-    }
-}
-
-/// A link telemetry sample as the station reads it.
-fn status(s: &rpf_link::Telemetry) -> DroneStatus {
-    let supervisor = s.supervisor();
-    let [x, y, z] = s.estimate_m.map(f64::from);
-    DroneStatus {
-        battery_v: f64::from(s.battery_v),
-        estimate: Vec3::new(x, y, z),
-        position_variance_m2: s.position_variance_m2.map(f64::from),
-        supervisor: SupervisorState {
-            can_be_armed: supervisor.can_be_armed,
-            tumbled: supervisor.tumbled,
-            locked: supervisor.locked,
-            crashed: supervisor.crashed,
-        },
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[tokio::test]
-    async fn a_panicking_task_is_reported_as_a_lost_link() {
-        let (tx, mut rx) = mpsc::unbounded_channel();
-        let task = tokio::spawn(async { panic!("{INJECTED_PANIC}") });
-        supervise(3, "cf4".into(), task, tx.clone()).await;
-        assert_eq!(rx.try_recv(), Ok((3, Report::Panicked(INJECTED_PANIC.to_owned()))));
-        // A panic without a message is caught too.
-        let task = tokio::spawn(async { std::panic::panic_any(7_u32) });
-        supervise(1, "cf2".into(), task, tx.clone()).await;
-        assert_eq!(rx.try_recv(), Ok((1, Report::Panicked("(no message)".to_owned()))));
-        // A task that ends, or is cancelled at shutdown, reports nothing.
-        supervise(3, "cf4".into(), tokio::spawn(async {}), tx.clone()).await;
-        let pending = tokio::spawn(std::future::pending::<()>());
-        pending.abort();
-        supervise(3, "cf4".into(), pending, tx).await;
-        assert!(rx.try_recv().is_err());
     }
 }

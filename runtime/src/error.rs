@@ -27,3 +27,18 @@ pub enum RuntimeError {
     #[error("waiting for the recorder: {0}")]
     Join(tokio::task::JoinError),
 }
+
+/// `e` and its sources, each once: the OS's reason ("No space left on device") is at the
+/// bottom of a recording's error, and some layers repeat their source's text in their own.
+pub(crate) fn with_sources(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        let own = s.to_string();
+        if !text.contains(&own) {
+            text = format!("{text}: {own}");
+        }
+        source = s.source();
+    }
+    text
+}

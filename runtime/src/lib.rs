@@ -5,7 +5,9 @@
 //! order a replay sees them in: every frame handled before a tick was received before it.
 //!
 //! Around it: one task per drone link ([`drone`]), the recorder thread ([`record`]) and the
-//! live status ([`output`]). The binary chooses the sources (a NatNet client, the drones'
+//! live status ([`output`]). The loop waits on nothing but flight: the terminal
+//! ([`terminal`]), the recorder and the live view are queues that drop and count when full,
+//! and the loop watches its own ticks ([`tick_watch`]) against the firmware's watchdog. The binary chooses the sources (a NatNet client, the drones'
 //! pose logs, a recording), the connectors (radio, UDP, or the dry run's loopback links)
 //! and the clock, and calls [`run`].
 //!
@@ -21,29 +23,33 @@ mod live;
 mod options;
 mod outcome;
 mod replay_ticks;
+mod spawn;
+mod stops;
+use spawn::{spawn_drones, spawn_radios};
 mod timeline;
 use timeline::{Beat, Recorded, Timeline, Wall};
 pub mod output;
 pub mod record;
+pub mod terminal;
+pub mod tick_watch;
 
 use std::time::Duration;
 
 use rpf_link::codec::CrtpSetpoint;
 use rpf_link::radio::PoseBroadcaster;
 use rpf_mocap::PoseFrame;
-use rpf_station::duration::{MAX_SECONDS, bounded};
 use rpf_station::summary::FlightLog;
 use rpf_station::{Action, BodySample, Fleet, Flight, FlightEvent, LinkReport, Planning};
 use tokio::sync::mpsc;
 
-use drone::{Connector, DroneConfig, DroneHandle};
+use drone::{Connector, DroneHandle};
 use output::Output;
 use record::{Record, RecordTx, RecorderThread};
 
 pub use error::RuntimeError;
 pub use live::LiveSetup;
-pub use options::{Options, Poses, Signal};
-pub use outcome::Outcome;
+pub use options::{Options, Poses, Signal, StopSignal};
+pub use outcome::{Outcome, StationHealth};
 pub use output::StatusMode;
 pub use replay_ticks::{ReplayTicks, SpanError, TICKS_AFTER_LAST_FRAME_S, replay_ticks};
 
@@ -79,12 +85,17 @@ fn recorded_body(index: usize, d: &rpf_station::Drone) -> (i32, std::sync::Arc<s
     (id, name.into())
 }
 
+/// How long the summary waits for the recorder to write what is queued and finish the
+/// file: the queue holds seconds of records, so a disk that takes longer is not answering,
+/// and the summary is not held hostage by it.
+const RECORDER_FINISH: Duration = Duration::from_secs(10);
+
 /// One input of the station loop.
 enum Input {
     Beat(Beat),
     Request(rpf_live::LiveRequest),
     Report(usize, drone::Report),
-    Stop,
+    Stop(StopSignal),
 }
 
 struct Station {
@@ -100,6 +111,19 @@ struct Station {
     output: Output,
     time_limit: Option<f64>,
     stops: u32,
+    /// The signal that first stopped the flight, which the exit code names.
+    stopped_by: Option<StopSignal>,
+    /// The recorder thread, whose warnings the loop tells as they come.
+    recorder: Option<RecorderThread>,
+    /// Why the recording could not start, if it could not.
+    record_error: Option<String>,
+    ticks: tick_watch::TickWatch,
+    /// Injected stalls of the loop: (station time, seconds) (`rpf sim --stall-loop`).
+    stalls: Vec<(f64, f64)>,
+    /// The planner's period, s.
+    period: f64,
+    /// Station seconds per real second.
+    speed: f64,
     setpoints: Vec<(f64, usize, Action)>,
     keep_setpoints: bool,
     positions: Vec<Option<rpf_station::Vec3>>,
@@ -142,8 +166,11 @@ pub async fn run(
     };
     let origin = timeline.as_ref().map_or_else(|_| options.clock.now(), Recorded::origin);
     let names: Vec<String> = fleet.drones.iter().map(|d| d.name.clone()).collect();
-    let recorder = match &options.record {
-        Some(path) => Some(RecorderThread::start(
+    // A recording that cannot start (a full disk takes the file's first bytes) is a warning:
+    // the flight flies, and the summary says the recording is missing.
+    let mut record_error = None;
+    let recorder = options.record.as_ref().and_then(|path| {
+        let started = RecorderThread::start(
             path,
             &options.fleet_text,
             &options.fleet_origin,
@@ -151,14 +178,22 @@ pub async fn run(
             origin,
             options.speed,
             options.clock.clone(),
-        )?),
-        None => None,
-    };
+        );
+        started
+            .map_err(|e| {
+                let e = error::with_sources(&e);
+                crate::errln!("warning: recording failed: {e}; the flight goes on unrecorded");
+                record_error = Some(e);
+            })
+            .ok()
+    });
     let records = recorder.as_ref().map(RecorderThread::sender);
     let live = live::start(options.live, fleet, records.as_ref()).await;
     let mut station =
         Station::start(&options, planning, timeline.as_ref().ok(), connectors, broadcasters, records);
     station.live = live;
+    station.recorder = recorder;
+    station.record_error = record_error;
     match timeline {
         Ok(recorded) => station.fly(recorded, &mut signals).await,
         Err(client) => {
@@ -173,65 +208,7 @@ pub async fn run(
             station.fly(wall, &mut signals).await;
         }
     }
-    station.finish(fleet, recorder).await
-}
-
-/// The radios' broadcast tasks, one per radio that has a broadcaster.
-fn spawn_radios(
-    radios: usize,
-    broadcasters: Vec<Option<PoseBroadcaster>>,
-    records: Option<&RecordTx>,
-    joins: &mut Vec<tokio::task::JoinHandle<()>>,
-) -> Vec<Option<broadcast::RadioPoses>> {
-    let mut broadcasters = broadcasters.into_iter();
-    (0..radios)
-        .map(|r| {
-            let b = broadcasters.next().flatten()?;
-            let (tx, join) = broadcast::spawn(b, r, records.cloned());
-            joins.push(join);
-            Some(broadcast::RadioPoses::new(tx))
-        })
-        .collect()
-}
-
-/// The drone tasks, one per enabled drone that has a connector.
-fn spawn_drones(
-    options: &Options,
-    connectors: Vec<Option<Connector>>,
-    radios: &[Option<broadcast::RadioPoses>],
-    reports: &mpsc::UnboundedSender<(usize, drone::Report)>,
-    records: Option<&RecordTx>,
-    joins: &mut Vec<tokio::task::JoinHandle<()>>,
-) -> Vec<Option<DroneHandle>> {
-    let fleet = &options.fleet;
-    let onboard = fleet.mocap.onboard();
-    let mut drones = Vec::with_capacity(fleet.drones.len());
-    for (i, (d, connect)) in fleet.drones.iter().zip(connectors).enumerate() {
-        let Some(connect) = connect.filter(|_| d.enabled) else {
-            drones.push(None);
-            continue;
-        };
-        // crazyflie-lib takes log periods of 10 ms to 2.55 s (the fleet check keeps
-        // log_rate_hz within 0.4–100 Hz).
-        let telemetry = bounded(1.0 / d.log_rate_hz, 0.01, 2.5);
-        let config = DroneConfig {
-            index: i,
-            connect,
-            telemetry,
-            link_lost: bounded(fleet.safety.link_lost_s, 0.0, MAX_SECONDS).max(telemetry * 3),
-            bench: options.bench,
-            unicast_poses: !onboard && d.radio.and_then(|r| radios.get(r)).is_none_or(Option::is_none),
-            // The log subsystem's periods are whole 10 ms up to 2.55 s (the fleet check
-            // keeps the onboard rate_hz within 1–100 Hz).
-            pose_log: onboard.then(|| bounded(1.0 / fleet.mocap.rate_hz, 0.01, 2.5)),
-            probe: options.latency.clone(),
-            name: d.name.clone(),
-        };
-        let (handle, join) = drone::spawn(config, reports.clone(), records.cloned());
-        drones.push(Some(handle));
-        joins.push(join);
-    }
-    drones
+    station.finish(fleet).await
 }
 
 impl Station {
@@ -273,6 +250,13 @@ impl Station {
             output: Output::new(options.status, names),
             time_limit: options.time_limit,
             stops: 0,
+            stopped_by: None,
+            recorder: None,
+            record_error: None,
+            ticks: tick_watch::TickWatch::new(1.0 / fleet.planner.rate_hz),
+            stalls: options.stalls.clone(),
+            period: 1.0 / fleet.planner.rate_hz,
+            speed: options.speed,
             setpoints: Vec::new(),
             keep_setpoints,
             positions: vec![None; n],
@@ -292,6 +276,9 @@ impl Station {
     /// by sending what the flight decided.
     async fn fly<T: Timeline>(&mut self, mut timeline: T, signals: &mut mpsc::UnboundedReceiver<Signal>) {
         loop {
+            while let Some(warning) = self.recorder.as_ref().and_then(RecorderThread::warning) {
+                self.tell(timeline.now(), rpf_live::LogLevel::Warning, &warning);
+            }
             self.pump();
             if self.flight.finished() {
                 return;
@@ -301,20 +288,20 @@ impl Station {
                     biased;
                     beat = timeline.next() => Input::Beat(beat),
                     Some((i, report)) = self.reports.recv() => Input::Report(i, report),
-                    Some(Signal::Stop) = signals.recv() => Input::Stop,
+                    Some(Signal::Stop(s)) = signals.recv() => Input::Stop(s),
                     request = live::next(&mut self.live) => Input::Request(request),
                 }
             } else {
                 tokio::select! {
                     beat = timeline.next() => Input::Beat(beat),
                     Some((i, report)) = self.reports.recv() => Input::Report(i, report),
-                    Some(Signal::Stop) = signals.recv() => Input::Stop,
+                    Some(Signal::Stop(s)) = signals.recv() => Input::Stop(s),
                     request = live::next(&mut self.live) => Input::Request(request),
                 }
             };
             match input {
                 Input::Beat(Beat::Frame(t, frame)) => self.on_frame(t, frame),
-                Input::Beat(Beat::Tick(t)) => self.on_tick(t),
+                Input::Beat(Beat::Tick(t)) => self.on_tick(t).await,
                 Input::Beat(Beat::Note(t, text)) => self.tell(t, rpf_live::LogLevel::Info, &text),
                 Input::Beat(Beat::End(t)) => {
                     self.tell(
@@ -331,7 +318,7 @@ impl Station {
                 Input::Beat(Beat::Idle) => {}
                 Input::Request(request) => self.on_request(timeline.now(), request),
                 Input::Report(i, report) => self.on_report(timeline.now(), i, report),
-                Input::Stop => self.on_signal(timeline.now()),
+                Input::Stop(s) => self.on_signal(timeline.now(), s),
             }
         }
     }
@@ -355,6 +342,9 @@ impl Station {
                 FlightEvent::Stop | FlightEvent::EmergencyStop | FlightEvent::StopTimeout => {
                     ("operator", None)
                 }
+                FlightEvent::StopWord { drone, .. } | FlightEvent::StopUnanswered { drone } => {
+                    ("stop", Some(drone))
+                }
                 FlightEvent::Command(
                     rpf_station::OperatorCommand::Goal { drone, .. }
                     | rpf_station::OperatorCommand::Land { drone },
@@ -377,7 +367,11 @@ impl Station {
             }
             let warn = matches!(
                 event,
-                FlightEvent::Safety(_) | FlightEvent::EmergencyStop | FlightEvent::StopTimeout
+                FlightEvent::Safety(_)
+                    | FlightEvent::EmergencyStop
+                    | FlightEvent::StopTimeout
+                    | FlightEvent::StopUnanswered { .. }
+                    | FlightEvent::StopWord { report: rpf_station::StopReport::Unconfirmed { .. }, .. }
             );
             self.tell(t, if warn { rpf_live::LogLevel::Warning } else { rpf_live::LogLevel::Info }, &text);
         }
@@ -388,7 +382,7 @@ impl Station {
         if let Some(live) = &self.live {
             live.view.event(self.clock.now(), level, text);
         }
-        self.output.event(t, text);
+        self.output.event(t, text, level == rpf_live::LogLevel::Warning);
     }
 
     fn on_frame(&mut self, t: f64, frame: PoseFrame) {
@@ -423,7 +417,9 @@ impl Station {
         }
     }
 
-    fn on_tick(&mut self, t: f64) {
+    async fn on_tick(&mut self, t: f64) {
+        self.watch_tick(t);
+        self.inject_stalls(t).await;
         if let Some(limit) = self.time_limit
             && t >= limit
             && !self.flight.stopping()
@@ -477,6 +473,13 @@ impl Station {
                 }
                 self.flight.handle_link(t, drone, report);
             }
+            drone::Report::Note { warning, text } => {
+                if let Some(r) = &self.records {
+                    r.send(Record::Event { t, kind: "link", drone: Some(drone), text: text.clone() });
+                }
+                let level = if warning { rpf_live::LogLevel::Warning } else { rpf_live::LogLevel::Info };
+                self.tell(t, level, &text);
+            }
             drone::Report::Panicked(message) => {
                 let name = self.names.get(drone).map_or("?", String::as_str);
                 let text = format!("{name}: drone task panicked ({message}): handled as a lost link");
@@ -518,26 +521,8 @@ impl Station {
         });
     }
 
-    fn on_signal(&mut self, t: f64) {
-        self.stops += 1;
-        if self.stops == 1 {
-            self.tell(
-                t,
-                rpf_live::LogLevel::Info,
-                "stop: landing every drone (Ctrl-C again for an emergency stop)",
-            );
-            self.flight.stop(t);
-        } else {
-            self.tell(t, rpf_live::LogLevel::Warning, "emergency stop: motors off");
-            self.flight.emergency_stop(t);
-        }
-    }
-
-    async fn finish(
-        mut self,
-        fleet: &Fleet,
-        recorder: Option<RecorderThread>,
-    ) -> Result<Outcome, RuntimeError> {
+    async fn finish(mut self, fleet: &Fleet) -> Result<Outcome, RuntimeError> {
+        let recorder = self.recorder.take();
         self.pump();
         // The view's last messages are recorded before the recorder closes.
         self.live = None;
@@ -553,12 +538,29 @@ impl Station {
             self.phases[i] = m.phase();
         }
         let recorded = recorder.as_ref().map(RecorderThread::counts);
-        let recording = match recorder {
+        let records_dropped = recorder.as_ref().map_or(0, RecorderThread::dropped);
+        // A recording that failed is the summary's news, never the reason it is lost.
+        let (recording, recording_error) = match recorder {
             Some(r) => {
-                Some(tokio::task::spawn_blocking(move || r.finish()).await.map_err(RuntimeError::Join)??)
+                // A thread of its own, not spawn_blocking: dropping the runtime would wait
+                // for a blocking task for ever, and a disk that hangs must not hang rpf.
+                let (tx, finished) = tokio::sync::oneshot::channel();
+                let waiter = std::thread::Builder::new().name("recorder-finish".into());
+                let _ = waiter.spawn(move || tx.send(r.finish()));
+                match tokio::time::timeout(RECORDER_FINISH, finished).await {
+                    Ok(Ok(Ok(path))) => (Some(path), None),
+                    Ok(Ok(Err(e))) => (None, Some(error::with_sources(&e))),
+                    Ok(Err(_)) => (None, Some(RuntimeError::RecorderPanicked.to_string())),
+                    Err(_) => {
+                        (None, Some(format!("the disk did not take the rest within {RECORDER_FINISH:?}")))
+                    }
+                }
             }
-            None => None,
+            None => (None, self.record_error.take()),
         };
+        if let Some(e) = &recording_error {
+            crate::errln!("error: the recording failed: {e}");
+        }
         let mut summary = self.log.summary(&self.phases);
         summary.recording = recording.as_ref().map(|p| p.display().to_string());
         summary.recorded = recorded;
@@ -570,10 +572,19 @@ impl Station {
             }
         };
         self.output.finish();
+        let health = StationHealth {
+            late_ticks: self.ticks.late,
+            longest_tick_gap_s: self.ticks.longest_gap_s,
+            output_dropped_lines: terminal::dropped(),
+            records_dropped,
+            recording_error,
+        };
         Ok(Outcome {
             summary,
             svg,
             recording,
+            health,
+            signal: self.stopped_by,
             stopped: self.stops > 0,
             emergency: self.flight.emergency(),
             on_the_ground: self.flight.missions().iter().zip(&fleet.drones).all(|(m, d)| {

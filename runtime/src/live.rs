@@ -43,7 +43,7 @@ pub(crate) async fn start(
     let mut view = match Live::new(fleet) {
         Ok(view) => view,
         Err(e) => {
-            eprintln!("warning: {e}: no live view");
+            crate::errln!("warning: {e}: no live view");
             return None;
         }
     };
@@ -55,9 +55,15 @@ pub(crate) async fn start(
     if let Some(setup) = setup {
         match view.serve(setup.addr, setup.remote_control).await {
             Ok((serving, rx)) => {
-                println!("live view: ws://{}", serving.addr);
+                crate::outln!("live view: ws://{}", serving.addr);
+                if !serving.internal.1 {
+                    crate::errln!(
+                        "warning: every port browsers refuse is in use: the live view's server listens on {}, which a web page could find and reach past the Origin check (docs/live.md, \"Who may connect\")",
+                        serving.internal.0
+                    );
+                }
                 if !serving.addr.ip().is_loopback() {
-                    eprintln!(
+                    crate::errln!(
                         "warning: the live view is served beyond loopback, on {}: anyone who reaches it sees the flight{}",
                         serving.addr,
                         if serving.control {
@@ -69,7 +75,7 @@ pub(crate) async fn start(
                 }
                 requests = Some(rx);
             }
-            Err(e) => eprintln!("warning: {e}: flying without the live view"),
+            Err(e) => crate::errln!("warning: {e}: flying without the live view"),
         }
     }
     Some(LiveLink { view, requests })

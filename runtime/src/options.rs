@@ -14,8 +14,45 @@ use super::output::StatusMode;
 /// What the operator did.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Signal {
-    /// Ctrl-C or SIGTERM: land all (a second one is an emergency stop).
-    Stop,
+    /// A signal that ends the session: land all (a second one, of any kind, is an
+    /// emergency stop).
+    Stop(StopSignal),
+}
+
+/// The signals that end a session, each of which lands the fleet first.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StopSignal {
+    /// SIGINT: Ctrl-C.
+    Interrupt,
+    /// SIGTERM: `kill`, a service manager stopping it.
+    Terminate,
+    /// SIGHUP: the terminal closed, the SSH session was lost.
+    Hangup,
+    /// SIGQUIT: Ctrl-\.
+    Quit,
+}
+
+impl StopSignal {
+    /// The signal's number on Linux and the BSDs; the exit code is 128 plus it.
+    pub fn number(self) -> u8 {
+        match self {
+            StopSignal::Hangup => 1,
+            StopSignal::Interrupt => 2,
+            StopSignal::Quit => 3,
+            StopSignal::Terminate => 15,
+        }
+    }
+}
+
+impl std::fmt::Display for StopSignal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            StopSignal::Interrupt => "SIGINT",
+            StopSignal::Terminate => "SIGTERM",
+            StopSignal::Hangup => "SIGHUP",
+            StopSignal::Quit => "SIGQUIT",
+        })
+    }
 }
 
 /// How a station run is set up.
@@ -48,6 +85,9 @@ pub struct Options {
     pub panic_tasks: Vec<(usize, f64)>,
     /// Serve the live view here (`--live`; `None`: `--no-live`).
     pub live: Option<super::LiveSetup>,
+    /// Injected stalls of the station loop: (station time, seconds) at which the loop waits,
+    /// as on a blocked write (`rpf sim --stall-loop`); empty outside tests of the tick watch.
+    pub stalls: Vec<(f64, f64)>,
 }
 
 /// Where poses come from.

@@ -1,11 +1,10 @@
 //! What the operator sees: on a terminal, a status table redrawn about twice a second with
 //! events printed above it; otherwise (a pipe, a log file, CI) one log line per event and a
-//! status line per drone every few seconds, through `tracing`.
-
-use std::io::Write as _;
+//! status line per drone every few seconds, through `tracing`. Both only queue
+//! ([`crate::terminal`]): a terminal that stops reading never stalls the loop.
 
 use rpf_station::status::{StatusRow, describe_event, render_table};
-use rpf_station::{Flight, FlightEvent, OperatorCommand};
+use rpf_station::{Flight, FlightEvent, OperatorCommand, StopReport};
 
 /// How to show progress.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -31,9 +30,6 @@ pub struct Output {
     names: Vec<String>,
     last_table: f64,
     last_log: f64,
-    drawn: usize,
-    table: String,
-    term: console::Term,
 }
 
 /// Seconds between table redraws.
@@ -44,33 +40,15 @@ const LOG_EVERY_S: f64 = 5.0;
 impl Output {
     /// An output for the drones `names` (in fleet order).
     pub fn new(mode: StatusMode, names: Vec<String>) -> Self {
-        Output {
-            mode,
-            names,
-            last_table: f64::NEG_INFINITY,
-            last_log: f64::NEG_INFINITY,
-            drawn: 0,
-            table: String::new(),
-            term: console::Term::stdout(),
-        }
+        Output { mode, names, last_table: f64::NEG_INFINITY, last_log: f64::NEG_INFINITY }
     }
 
-    fn clear(&mut self) {
-        if self.drawn > 0 {
-            let _ = self.term.clear_last_lines(self.drawn);
-            self.drawn = 0;
-        }
-    }
-
-    /// Something happened at station time `t`.
-    pub fn event(&mut self, t: f64, text: &str) {
+    /// Something happened at station time `t`; a `warning` is shown even when quiet.
+    pub fn event(&mut self, t: f64, text: &str, warning: bool) {
         match self.mode {
-            StatusMode::Table => {
-                // The event goes above the table, which is drawn again below it.
-                self.clear();
-                let _ = writeln!(&self.term, "{t:8.2} s  {text}");
-                self.draw();
-            }
+            // The event goes above the table, which the writer draws again below it.
+            StatusMode::Table => crate::terminal::stdout().line(format!("{t:8.2} s  {text}")),
+            StatusMode::Log | StatusMode::Quiet if warning => tracing::warn!("{t:8.2} s  {text}"),
             StatusMode::Log => tracing::info!("{t:8.2} s  {text}"),
             StatusMode::Quiet => {}
         }
@@ -93,9 +71,7 @@ impl Output {
         render_table(&format!("rpf  t = {t:.1} s"), &rows, &mut table);
         if self.mode == StatusMode::Table {
             self.last_table = t;
-            self.clear();
-            self.table = table;
-            self.draw();
+            crate::terminal::stdout().table(table);
         } else {
             self.last_log = t;
             for line in table.lines() {
@@ -104,14 +80,11 @@ impl Output {
         }
     }
 
-    fn draw(&mut self) {
-        let _ = self.term.write_str(&self.table);
-        self.drawn = self.table.lines().count();
-    }
-
     /// The run is over: leave the last table on screen.
     pub fn finish(&mut self) {
-        self.drawn = 0;
+        if self.mode == StatusMode::Table {
+            crate::terminal::stdout().end_table();
+        }
     }
 }
 
@@ -145,11 +118,16 @@ pub fn describe(event: &FlightEvent, names: &[String]) -> String {
             describe_event(e, &names)
         }
         FlightEvent::Preflight { drone, passed } => format!(
-            "{}: pre-flight checks passed: battery {:.2} V, position variance {:.1e} m², estimate {:.3} m from Motive",
+            "{}: pre-flight checks passed: {}, position variance {:.1e} m², estimate {:.3} m from Motive{}",
             name(*drone),
-            passed.battery_v,
+            if passed.battery_v.is_nan() {
+                "battery not logged".to_owned()
+            } else {
+                format!("battery {:.2} V", passed.battery_v)
+            },
             passed.variance_m2,
-            passed.estimate_off
+            passed.estimate_off,
+            if passed.needs_arming { "; arming it" } else { "" }
         ),
         FlightEvent::Leg { drone, leg, legs, goal } => {
             format!("{}: leg {} of {legs}, to ({:.2}, {:.2})", name(*drone), leg + 1, goal.x, goal.y)
@@ -160,7 +138,26 @@ pub fn describe(event: &FlightEvent, names: &[String]) -> String {
             format!("{} held for separation too long: landing it", name(*drone))
         }
         FlightEvent::Stop => "stop: landing every drone".to_owned(),
-        FlightEvent::EmergencyStop => "emergency stop sent to every drone".to_owned(),
+        FlightEvent::EmergencyStop => {
+            "emergency stop sent to every drone; waiting for each to report its motors off".to_owned()
+        }
+        FlightEvent::StopWord { drone, report } => match report {
+            StopReport::Confirmed { means, after_s, locked } => format!(
+                "{}: motors off, as it reports{} ({after_s:.2} s after the stop, by {means})",
+                name(*drone),
+                if *locked { " (locked: reboot it before it flies again)" } else { "" }
+            ),
+            StopReport::Unconfirmed { supervisor_bits } => format!(
+                "{}: emergency stop NOT confirmed: it still reports its motors allowed to run \
+                 (supervisor.info 0x{supervisor_bits:04X}) after every means its firmware has; still sending it",
+                name(*drone)
+            ),
+        },
+        FlightEvent::StopUnanswered { drone } => format!(
+            "{}: emergency stop unconfirmed: the drone said nothing within {} s (its link is silent)",
+            name(*drone),
+            rpf_station::flight::STOP_WORD_WAIT_S
+        ),
         FlightEvent::StopTimeout => "drones still airborne after land_timeout_s: emergency stop".to_owned(),
         FlightEvent::Command(c) => match c {
             OperatorCommand::Goal { drone, goal } => {

@@ -1,12 +1,15 @@
 //! The recorder: a thread that writes what the station hands it to an MCAP file through
-//! `rpf_record::FlightRecorder`, so file I/O never stalls the station loop. The
-//! station sends and moves on; the channel is unbounded because dropping a record would
-//! lose data, and the writer keeps up with a fleet's few hundred messages per second.
-
+//! `rpf_record::FlightRecorder`, so file I/O never stalls the station loop. The station
+//! hands records over a bounded queue ([`RECORD_QUEUE`] records, seconds of a large fleet's
+//! traffic) and moves on: a disk that does not keep up loses records, counted and told
+//! once, rather than the loop waiting or the queue growing without bound. A write that
+//! fails (a full disk, a removed drive) is told at once, in the terminal and the live view's
+//! log; the flight goes on unrecorded, and its summary is still printed and written, with
+//! the recording's error (docs/recording.md, "When the disk fails").
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 
 use rpf_record::FlightRecorder;
@@ -101,21 +104,28 @@ pub enum Record {
     Published(rpf_live::Published),
 }
 
+/// Records the queue to the recorder thread holds; more are dropped and counted.
+pub const RECORD_QUEUE: usize = 32 * 1024;
+
 /// The station's end of the recorder; cheap to clone. Sending never blocks.
 #[derive(Clone, Debug)]
 pub struct RecordTx {
-    tx: mpsc::UnboundedSender<(Duration, Record)>,
+    tx: mpsc::Sender<(Duration, Record)>,
     clock: rpf_mocap::Clock,
     sent: Arc<Sent>,
 }
 
-/// What the station handed over, by kind, counted as it is queued.
-#[derive(Debug, Default)]
+/// What the station handed over, by kind, counted as it is queued; what was dropped; and
+/// the warnings for the operator, which the station loop takes ([`RecorderThread::warnings`]).
+#[derive(Debug)]
 struct Sent {
     ticks: AtomicU64,
     setpoints: AtomicU64,
     crtp: AtomicU64,
     datagrams: AtomicU64,
+    dropped: AtomicU64,
+    told_full: AtomicBool,
+    warnings: std::sync::mpsc::Sender<String>,
 }
 
 impl RecordTx {
@@ -129,18 +139,59 @@ impl RecordTx {
             Record::Datagram { .. } => Some(&self.sent.datagrams),
             _ => None,
         };
-        // After the recorder failed its error is reported at the end; nothing to do here.
-        if self.tx.send((self.clock.now(), record)).is_ok()
-            && let Some(c) = counter
-        {
-            c.fetch_add(1, Ordering::Relaxed);
+        match self.tx.try_send((self.clock.now(), record)) {
+            Ok(()) => {
+                if let Some(c) = counter {
+                    c.fetch_add(1, Ordering::Relaxed);
+                }
+            }
+            Err(mpsc::error::TrySendError::Full(_)) => {
+                self.sent.dropped.fetch_add(1, Ordering::Relaxed);
+                if !self.sent.told_full.swap(true, Ordering::Relaxed) {
+                    let _ = self.sent.warnings.send(format!(
+                        "recording: the disk is not keeping up ({RECORD_QUEUE} records waiting): dropping records, \
+                         counted in the summary; the flight goes on"
+                    ));
+                }
+            }
+            // The recorder stopped (its error was told); nothing to do here.
+            Err(mpsc::error::TrySendError::Closed(_)) => {}
         }
+    }
+}
+
+/// Where the recorder thread writes: the flight's MCAP file, or a test's failing one.
+pub trait Sink: Send + 'static {
+    /// Writes one record (`names` are the drones', in fleet order).
+    fn write(
+        &mut self,
+        names: &[String],
+        log: Duration,
+        record: Record,
+    ) -> Result<(), rpf_record::RecordError>;
+    /// Completes the file.
+    fn finish(self: Box<Self>) -> Result<(), rpf_record::RecordError>;
+}
+
+impl Sink for FlightRecorder {
+    fn write(
+        &mut self,
+        names: &[String],
+        log: Duration,
+        record: Record,
+    ) -> Result<(), rpf_record::RecordError> {
+        write(self, names, log, record)
+    }
+
+    fn finish(self: Box<Self>) -> Result<(), rpf_record::RecordError> {
+        FlightRecorder::finish(*self)
     }
 }
 
 /// A running recorder: [`RecorderThread::finish`] waits for everything sent to be written.
 pub struct RecorderThread {
     tx: RecordTx,
+    warnings: std::sync::mpsc::Receiver<String>,
     thread: std::thread::JoinHandle<Result<PathBuf, RuntimeError>>,
 }
 
@@ -163,21 +214,65 @@ impl RecorderThread {
         }
         let mut metadata = BTreeMap::new();
         metadata.insert("rpf_version".to_owned(), env!("CARGO_PKG_VERSION").to_owned());
-        let mut recorder =
+        let recorder =
             FlightRecorder::create(path, fleet_text, fleet_origin, clock_origin, clock_speed, &metadata)?;
-        let (tx, mut rx) = mpsc::unbounded_channel::<(Duration, Record)>();
+        Self::on(Box::new(recorder), path, names, clock)
+    }
+
+    /// Starts the thread writing to `sink`, the recording at `path`.
+    pub fn on(
+        mut sink: Box<dyn Sink>,
+        path: &Path,
+        names: Vec<String>,
+        clock: rpf_mocap::Clock,
+    ) -> Result<Self, RuntimeError> {
+        let (tx, mut rx) = mpsc::channel::<(Duration, Record)>(RECORD_QUEUE);
+        let (warn, warnings) = std::sync::mpsc::channel();
+        let sent = Arc::new(Sent {
+            ticks: AtomicU64::new(0),
+            setpoints: AtomicU64::new(0),
+            crtp: AtomicU64::new(0),
+            datagrams: AtomicU64::new(0),
+            dropped: AtomicU64::new(0),
+            told_full: AtomicBool::new(false),
+            warnings: warn.clone(),
+        });
         let path = path.to_owned();
         let thread = std::thread::Builder::new()
             .name("recorder".into())
             .spawn(move || {
+                let mut failed = None;
                 while let Some((log, record)) = rx.blocking_recv() {
-                    write(&mut recorder, &names, log, record)?;
+                    // After a failed write the file is cut short: the rest is not written,
+                    // but still taken, so that the station's queue never fills behind it.
+                    if failed.is_none()
+                        && let Err(e) = sink.write(&names, log, record)
+                    {
+                        let _ = warn.send(format!(
+                            "recording failed: {}; the flight goes on unrecorded (the file is cut short)",
+                            crate::error::with_sources(&e)
+                        ));
+                        failed = Some(e);
+                    }
                 }
-                recorder.finish()?;
-                Ok(path)
+                let finished = sink.finish();
+                match failed {
+                    Some(e) => Err(e.into()),
+                    None => finished.map(|()| path).map_err(RuntimeError::from),
+                }
             })
             .map_err(RuntimeError::RecorderThread)?;
-        Ok(Self { tx: RecordTx { tx, clock, sent: Arc::default() }, thread })
+        Ok(Self { tx: RecordTx { tx, clock, sent }, warnings, thread })
+    }
+
+    /// The next warning for the operator (a failed write, a full queue), if any.
+    pub fn warning(&self) -> Option<String> {
+        self.warnings.try_recv().ok()
+    }
+
+    /// Records dropped because the queue was full.
+    pub fn dropped(&self) -> u64 {
+        self.tx.sent.dropped.load(Ordering::Relaxed)
     }
 
     /// What the station has handed over so far, by kind.
@@ -257,5 +352,88 @@ pub fn onboard_frame(
             valid,
             mean_marker_error: 0.0,
         }],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A disk that takes `ok` records, then fails every write; or (`gate`) one that waits.
+    struct Disk {
+        ok: usize,
+        gate: Option<std::sync::mpsc::Receiver<()>>,
+    }
+
+    impl Sink for Disk {
+        fn write(&mut self, _: &[String], _: Duration, _: Record) -> Result<(), rpf_record::RecordError> {
+            if let Some(gate) = &self.gate {
+                let _ = gate.recv();
+            }
+            if self.ok == 0 {
+                let source = std::io::Error::from_raw_os_error(28); // ENOSPC
+                return Err(rpf_record::RecordError::Read { path: "flight.mcap".into(), source });
+            }
+            self.ok -= 1;
+            Ok(())
+        }
+
+        fn finish(self: Box<Self>) -> Result<(), rpf_record::RecordError> {
+            Ok(())
+        }
+    }
+
+    fn start(disk: Disk) -> RecorderThread {
+        let names = vec!["cf1".to_owned()];
+        RecorderThread::on(Box::new(disk), Path::new("flight.mcap"), names, rpf_mocap::Clock::system())
+            .unwrap()
+    }
+
+    fn wait_warning(r: &RecorderThread) -> String {
+        for _ in 0..500 {
+            if let Some(w) = r.warning() {
+                return w;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        panic!("no warning");
+    }
+
+    #[test]
+    fn a_failing_write_is_told_at_once_and_the_rest_is_taken_without_writing() {
+        let r = start(Disk { ok: 3, gate: None });
+        let tx = r.sender();
+        for i in 0..10 {
+            tx.send(Record::Tick { t: f64::from(i) });
+        }
+        let warning = wait_warning(&r);
+        assert!(warning.contains("recording failed") && warning.contains("No space left"), "{warning}");
+        // Told once, and sending goes on without blocking or dropping.
+        for i in 0..1000 {
+            tx.send(Record::Tick { t: f64::from(i) });
+        }
+        drop(tx);
+        assert_eq!(r.dropped(), 0);
+        assert_eq!(r.counts().ticks, 1010);
+        assert!(r.warning().is_none());
+        let e = r.finish().unwrap_err();
+        assert!(e.to_string().contains("No space left"), "{e}");
+    }
+
+    #[test]
+    fn a_disk_that_does_not_keep_up_drops_and_counts_and_the_sender_never_waits() {
+        let (open, gate) = std::sync::mpsc::channel();
+        let r = start(Disk { ok: usize::MAX, gate: Some(gate) });
+        let tx = r.sender();
+        let extra = 100;
+        for i in 0..RECORD_QUEUE + extra {
+            tx.send(Record::Tick { t: i as f64 });
+        }
+        // The thread holds one record at most beyond the queue.
+        assert!((extra - 1..=extra).contains(&(r.dropped() as usize)), "{}", r.dropped());
+        assert!(wait_warning(&r).contains("not keeping up"));
+        drop(tx);
+        drop(open);
+        assert!(r.finish().is_ok());
     }
 }

@@ -11,9 +11,9 @@ use std::time::Duration;
 use nalgebra::Vector3;
 
 use crate::crazyflie::firmware::SimFirmware;
-use crate::crazyflie::{CrazyflieConfig, SimCrazyflie};
+use crate::crazyflie::{CrazyflieConfig, FirmwareBuild, SimCrazyflie, SupervisorFault};
 use crate::motive::{FnScene, Scene, SceneBody};
-use crate::udp::{self, UdpServer};
+use crate::udp::{self, ServeConfig, UdpServer};
 
 /// One drone to serve.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -22,20 +22,44 @@ pub struct ServedDrone {
     pub start: [f64; 2],
     /// The radio address's last byte its firmware answers to.
     pub radio_id: u8,
+    /// The firmware it runs (`--firmware`; the default is 2026.08 on a Crazyflie 2.1).
+    pub firmware: FirmwareBuild,
+    /// A supervisor fault it boots with, if any.
+    pub fault: Option<SupervisorFault>,
+}
+
+impl ServedDrone {
+    /// A stock Crazyflie 2.1 on the default firmware, standing at `start`.
+    pub fn new(start: [f64; 2], radio_id: u8) -> Self {
+        Self { start, radio_id, firmware: FirmwareBuild::default(), fault: None }
+    }
 }
 
 /// `drones` as simulated Crazyflies with a positioning deck, drone n on UDP port
 /// `base_port + n` of 127.0.0.1.
 pub async fn serve_drones(drones: &[ServedDrone], base_port: u16) -> std::io::Result<UdpServer> {
+    serve_drones_with(drones, base_port, ServeConfig::default()).await
+}
+
+/// [`serve_drones`] with the server's settings (`rpf sim --serve`'s flags).
+pub async fn serve_drones_with(
+    drones: &[ServedDrone],
+    base_port: u16,
+    config: ServeConfig,
+) -> std::io::Result<UdpServer> {
     let firmware = drones
         .iter()
         .map(|d| {
             let at = Vector3::new(d.start[0], d.start[1], 0.0);
-            let config = CrazyflieConfig { onboard_positioning: true, ..CrazyflieConfig::default() };
+            let config = CrazyflieConfig {
+                onboard_positioning: true,
+                supervisor: d.fault,
+                ..CrazyflieConfig::with_firmware(d.firmware)
+            };
             SimFirmware::new(SimCrazyflie::new(config, at), d.radio_id)
         })
         .collect();
-    udp::serve(firmware, base_port).await
+    udp::serve_with(firmware, base_port, config).await
 }
 
 /// The scene of `server`'s drones: drone n as the rigid body `bodies[n]` (id, name), where
@@ -56,8 +80,7 @@ mod tests {
 
     #[tokio::test]
     async fn the_scene_shows_each_served_drone_where_it_stands() {
-        let drones =
-            [ServedDrone { start: [1.0, -0.5], radio_id: 1 }, ServedDrone { start: [0.0, 2.0], radio_id: 2 }];
+        let drones = [ServedDrone::new([1.0, -0.5], 1), ServedDrone::new([0.0, 2.0], 2)];
         let server = Arc::new(serve_drones(&drones, 0).await.unwrap());
         assert_eq!(server.addresses().len(), 2);
         let mut scene = scene(Arc::clone(&server), vec![(1, "cf1".into()), (2, "cf2".into())]);

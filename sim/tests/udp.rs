@@ -87,7 +87,8 @@ async fn base_port_zero_lets_the_os_pick_each_port() {
     assert!(ports.iter().all(|&p| p != 0), "{ports:?}");
     let client = UdpSocket::bind("127.0.0.1:0").await.expect("client");
     client.connect(server.addresses()[2]).await.expect("connect");
-    assert_eq!(Downlink::decode(&exchange(&client, &[0xFF]).await), Ok(Downlink::Null));
+    let answer = exchange(&client, &bytes(Uplink::GetProtocolVersion)).await;
+    assert_eq!(Downlink::decode(&answer), Ok(Downlink::ProtocolVersion(12)));
 }
 
 #[tokio::test]
@@ -147,10 +148,13 @@ fn bytes(packet: Uplink) -> Vec<u8> {
 #[tokio::test]
 async fn a_second_client_is_ignored_while_the_first_talks() {
     let quiet = Duration::from_millis(400);
-    let server = serve_with(drones(1), 0, ServeConfig { client_timeout: quiet }).await.expect("free port");
+    let server = serve_with(drones(1), 0, ServeConfig { client_timeout: quiet, ..ServeConfig::default() })
+        .await
+        .expect("free port");
     let first = client_of(&server).await;
     let second = client_of(&server).await;
-    assert_eq!(Downlink::decode(&exchange(&first, &[0xFF]).await), Ok(Downlink::Null));
+    let version = bytes(Uplink::GetProtocolVersion);
+    assert_eq!(Downlink::decode(&exchange(&first, &version).await), Ok(Downlink::ProtocolVersion(12)));
     let takeoff = bytes(Uplink::HighLevel(HighLevel::Takeoff {
         group_mask: 0,
         height_m: 0.3,
@@ -159,16 +163,16 @@ async fn a_second_client_is_ignored_while_the_first_talks() {
         duration_s: 0.2,
     }));
     // For 600 ms, longer than the timeout, the first client keeps talking every 75 ms;
-    // the second's probes and take-offs are dropped unread and unanswered.
+    // the second's probes (answered, claiming nothing) and take-offs are dropped unread.
     for _ in 0..8 {
-        assert_eq!(Downlink::decode(&exchange(&first, &[0xFF]).await), Ok(Downlink::Null));
-        second.send(&[0xFF]).await.expect("send");
+        assert_eq!(Downlink::decode(&exchange(&first, &version).await), Ok(Downlink::ProtocolVersion(12)));
+        assert_eq!(Downlink::decode(&exchange(&second, &[0xFF]).await), Ok(Downlink::Null));
         second.send(&takeoff).await.expect("send");
         assert_eq!(hears_within(&second, Duration::from_millis(75)).await, None);
     }
     assert_eq!(server.with_drone(0, |fw| fw.drone().state()), Some(FlightState::Armed), "not taken off");
     let stats = server.stats(0).expect("drone 0");
-    assert_eq!((stats.received, stats.foreign_dropped, stats.clients), (9, 16, 1), "{stats:?}");
+    assert_eq!((stats.received, stats.foreign_dropped, stats.clients), (9, 8, 1), "{stats:?}");
     assert_eq!(hears_within(&first, Duration::from_millis(50)).await, None, "nothing of the second's");
 }
 
@@ -177,10 +181,13 @@ async fn a_new_client_is_accepted_once_the_first_goes_quiet() {
     use rpf_link::codec::{LogControl, LogVariable};
 
     let quiet = Duration::from_millis(200);
-    let server = serve_with(drones(1), 0, ServeConfig { client_timeout: quiet }).await.expect("free port");
+    let server = serve_with(drones(1), 0, ServeConfig { client_timeout: quiet, ..ServeConfig::default() })
+        .await
+        .expect("free port");
     let first = client_of(&server).await;
     let second = client_of(&server).await;
-    assert_eq!(Downlink::decode(&exchange(&first, &[0xFF]).await), Ok(Downlink::Null));
+    let version = bytes(Uplink::GetProtocolVersion);
+    assert_eq!(Downlink::decode(&exchange(&first, &version).await), Ok(Downlink::ProtocolVersion(12)));
     // The first starts a 100 ms log block, then falls silent: its samples keep coming
     // while nobody else claims the drone.
     let vbat = LogVariable { log_type: 7, id: 0 };
@@ -203,7 +210,7 @@ async fn a_new_client_is_accepted_once_the_first_goes_quiet() {
     assert_eq!(answer, Some(Ok(Downlink::ProtocolVersion(12))));
     // Now the first is the foreign one: dropped, and its samples go to the second.
     while hears_within(&first, Duration::from_millis(20)).await.is_some() {}
-    first.send(&[0xFF]).await.expect("send");
+    first.send(&version).await.expect("send");
     assert_eq!(hears_within(&first, Duration::from_millis(250)).await, None);
     let sample =
         hears_within(&second, Duration::from_millis(300)).await.expect("the samples follow the owner");

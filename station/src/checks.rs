@@ -10,7 +10,7 @@ use crate::budget::{self, RadioLoad};
 use crate::build::Spans;
 use crate::diagnostic::Diagnostic;
 use crate::fleet::{Fleet, RigidBody};
-use crate::mission::{LAND_SPEED, TAKEOFF_SPEED};
+use crate::mission::{LAND_CONFIRM_S, LAND_SPEED, TAKEOFF_SPEED};
 use crate::uri::DroneUri;
 use rpf_planner::Vec2;
 
@@ -186,6 +186,44 @@ fn geometry(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
     heights(fleet, spans, out);
     places(fleet, spans, out);
     separations(fleet, spans, out);
+    pads(fleet, spans, out);
+}
+
+/// A warning for each goal within `min_separation` of another enabled drone's start: the
+/// fleet swaps places as long as that drone takes off, but one refused on its pad blocks
+/// the goal, and the drone flying there lands short after `stall_after_s`.
+fn pads(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
+    let safety = &fleet.safety;
+    let enabled: Vec<_> = fleet.drones.iter().zip(&spans.drones).filter(|(d, _)| d.enabled).collect();
+    let mut starts = Grid::new(safety.min_separation);
+    for (j, (b, _)) in enabled.iter().enumerate() {
+        starts.insert(b.start, j);
+    }
+    for (i, (a, sa)) in enabled.iter().enumerate() {
+        let many = a.legs.len() > 1;
+        for (k, (goal, span)) in a.legs.iter().zip(&sa.legs).enumerate() {
+            let Some(j) = starts.first_within_but(*goal, |j| enabled[j].0.start, i) else { continue };
+            let b = enabled[j].0;
+            let what = if many { format!("goal {}", k + 1) } else { "goal".to_owned() };
+            out.push(
+                Diagnostic::warning(
+                    span.clone(),
+                    format!(
+                        "drone \"{}\"'s {what} is {:.3} m from drone \"{}\"'s start, within min_separation {} m: if \"{}\" does not take off, its pad blocks the goal",
+                        a.name,
+                        (goal - b.start).norm(),
+                        b.name,
+                        safety.min_separation,
+                        b.name
+                    ),
+                )
+                .help(format!(
+                    "should \"{}\" be refused on its pad, \"{}\" lands short after stall_after_s = {} s; a goal at least {} m from every other start avoids it",
+                    b.name, a.name, safety.stall_after_s, safety.min_separation
+                )),
+            );
+        }
+    }
 }
 
 /// Takeoff heights at or above the geofence's top.
@@ -382,6 +420,11 @@ impl Grid {
     /// The lowest index inserted whose point (`at(index)`) lies closer than the cell's width
     /// to `p`.
     fn first_within(&self, p: Vec2, at: impl Fn(usize) -> Vec2) -> Option<usize> {
+        self.first_within_but(p, at, usize::MAX)
+    }
+
+    /// As [`Grid::first_within`], leaving out index `but`.
+    fn first_within_but(&self, p: Vec2, at: impl Fn(usize) -> Vec2, but: usize) -> Option<usize> {
         if !(p.x.is_finite() && p.y.is_finite() && self.cell > 0.0) {
             return None;
         }
@@ -393,7 +436,7 @@ impl Grid {
                     continue;
                 };
                 // Each list is in insertion order: its first hit is its lowest.
-                if let Some(&j) = list.iter().find(|&&j| (at(j) - p).norm() < self.cell) {
+                if let Some(&j) = list.iter().find(|&&j| j != but && (at(j) - p).norm() < self.cell) {
                     first = Some(first.map_or(j, |f| f.min(j)));
                 }
             }
@@ -403,8 +446,8 @@ impl Grid {
 }
 
 /// The highest drone's takeoff and landing fit their timeouts: the mission takes off at
-/// [`TAKEOFF_SPEED`] and lands at [`LAND_SPEED`], and a landing ends at most a second after
-/// its duration. Each report points at the timeout when the file sets it, else at the height.
+/// [`TAKEOFF_SPEED`] and lands at [`LAND_SPEED`], and the firmware reports a landing down within
+/// [`LAND_CONFIRM_S`] of its duration. Each report points at the timeout when the file sets it, else at the height.
 fn climbs(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
     let safety = &fleet.safety;
     let highest = fleet
@@ -429,16 +472,16 @@ fn climbs(fleet: &Fleet, spans: &Spans, out: &mut Vec<Diagnostic>) {
             .help(format!("raise takeoff_timeout_s above {up:.1} s, or lower the takeoff height")),
         );
     }
-    if down + 1.0 > safety.land_timeout_s {
+    if down + LAND_CONFIRM_S > safety.land_timeout_s {
         out.push(
             Diagnostic::error(
                 at(&spans.land_timeout),
                 format!(
-                    "drone \"{}\" needs {down:.1} s to land from {h} m at {LAND_SPEED} m/s, and 1 s more to settle: more than land_timeout_s = {} s",
+                    "drone \"{}\" needs {down:.1} s to land from {h} m at {LAND_SPEED} m/s, and {LAND_CONFIRM_S} s more for the firmware to report it down: more than land_timeout_s = {} s",
                     d.name, safety.land_timeout_s
                 ),
             )
-            .help(format!("raise land_timeout_s to {:.1} s or more, or lower the takeoff height", down + 1.0)),
+            .help(format!("raise land_timeout_s to {:.1} s or more, or lower the takeoff height", down + LAND_CONFIRM_S)),
         );
     }
 }

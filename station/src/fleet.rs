@@ -81,6 +81,9 @@ pub mod defaults {
     pub const TAKEOFF_TIMEOUT_S: f64 = 5.0;
     /// From the land command to being on the floor, s.
     pub const LAND_TIMEOUT_S: f64 = 10.0;
+    /// `[safety] stall_after_s`, s: a flying drone that has come no closer to its goal for
+    /// this long lands where it is (docs/failsafes.md, "No progress").
+    pub const STALL_AFTER_S: f64 = 20.0;
     /// How far from its start a drone may sit before takeoff, m.
     pub const START_TOLERANCE: f64 = 0.1;
     /// The drone's state log block, Hz (Crazyswarm2's pose log default).
@@ -103,6 +106,8 @@ pub struct Fleet {
     pub planner: Planner,
     /// Failsafe thresholds.
     pub safety: Safety,
+    /// Who may connect to the live view besides its built-in allow-list (`[live]`).
+    pub live: LiveAccess,
     /// Every drone, enabled or not, in file order.
     pub drones: Vec<Drone>,
 }
@@ -305,6 +310,18 @@ pub struct Safety {
     pub takeoff_timeout_s: f64,
     /// Bound on landing, s.
     pub land_timeout_s: f64,
+    /// How long a flying drone may come no closer to its goal before it lands where it is, s.
+    pub stall_after_s: f64,
+}
+
+/// `[live]`: the origins and host names the live view accepts on top of its own list
+/// (docs/live.md, "Who may connect"); rpf-live does the matching.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct LiveAccess {
+    /// Browser origins (`https://foxglove.example.org`), lowercase, without a trailing `/`.
+    pub allowed_origins: Vec<String>,
+    /// Host names the view may be reached by (`lab-pc.local`), lowercase, without a port.
+    pub allowed_hosts: Vec<String>,
 }
 
 /// `[[drone]]`, with `[defaults]` applied.

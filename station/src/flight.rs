@@ -21,6 +21,7 @@
 //!   `tracking_margin`; a planner that keeps aiming them at each other would keep them
 //!   hovering for ever. After [`SEPARATION_LAND_S`] of holding for either a drone lands in
 //!   place.
+//! - **A drone that stops getting closer lands** ([`crate::progress`], `stall_after_s`).
 //! - **Stop** (Ctrl-C, SIGTERM): every drone lands, the drones on the ground cancel, and the
 //!   flight ends when all missions have finished or `land_timeout_s` has passed.
 //! - **Emergency stop** (a second Ctrl-C): an emergency stop to every connected drone.
@@ -40,12 +41,16 @@ use crate::pace::Pace;
 use crate::planning::{Action, Planning};
 use crate::pose_store::{Freshness, Pose, PoseBounds, PoseStore, Rejections};
 use crate::preflight::Passed;
+use crate::progress::Progress;
 use crate::safety::SafetyEvent;
 
+mod emergency;
 pub mod hops;
 mod io;
+mod no_progress;
 mod operator;
-pub use io::{BodySample, Forward, LinkCommand, LinkReport, OnboardPose};
+pub use emergency::STOP_WORD_WAIT_S;
+pub use io::{BodySample, Forward, LinkCommand, LinkReport, OnboardPose, StopReport};
 pub use operator::{CommandRefused, OperatorCommand};
 
 /// How long a drone may hold for separation before it lands, s.
@@ -104,6 +109,19 @@ pub enum FlightEvent {
     EmergencyStop,
     /// The landing wait after a stop ran out with drones still airborne.
     StopTimeout,
+    /// A drone's word on the emergency stop.
+    StopWord {
+        /// The drone.
+        drone: usize,
+        /// What it said.
+        report: StopReport,
+    },
+    /// A drone said nothing of the emergency stop within [`STOP_WORD_WAIT_S`] (its link
+    /// silent): whether its motors stopped is not known.
+    StopUnanswered {
+        /// The drone.
+        drone: usize,
+    },
     /// Mocap poses of a drone were refused (non-finite, or beyond the arena by more than
     /// [`crate::PLAUSIBLE_MARGIN_M`]): to the failsafes they are lost samples. Reported at
     /// most once per [`crate::pose_store::REJECTION_REPORT_S`] per drone, with the count.
@@ -138,10 +156,14 @@ pub struct Flight<M = Box<dyn Method + Send>> {
     admitted: Vec<bool>,
     phases: Vec<Phase>,
     separation_since: Vec<Option<f64>>,
+    progress: Progress,
     active: Vec<SafetyEvent>,
     previous: Vec<SafetyEvent>,
     land_timeout_s: f64,
     stop: Stop,
+    /// Drones sent an emergency stop that have not said what became of it; until when.
+    stop_awaited: Vec<bool>,
+    stop_deadline: f64,
     unknown_bodies: u64,
     commands: VecDeque<(usize, LinkCommand)>,
     events: VecDeque<(f64, FlightEvent)>,
@@ -185,10 +207,13 @@ impl<M: Method> Flight<M> {
             admitted: vec![false; fleet.radios.len() + 1],
             phases,
             separation_since: vec![None; n],
+            progress: Progress::new(n, fleet.safety.stall_after_s),
             active: Vec::with_capacity(n * n),
             previous: Vec::with_capacity(n * n),
             land_timeout_s: fleet.safety.land_timeout_s,
             stop: Stop::Flying,
+            stop_awaited: vec![false; fleet.drones.len()],
+            stop_deadline: f64::INFINITY,
             unknown_bodies: 0,
             commands: VecDeque::with_capacity(4 * n),
             events: VecDeque::with_capacity(4 * n),
@@ -279,7 +304,16 @@ impl<M: Method> Flight<M> {
             }
             LinkReport::Status(status) => {
                 self.batteries[drone] = Some(status.battery_v);
-                self.missions[drone].handle_status(now, &status);
+                // After an emergency stop the missions stay as it found them (its report: below).
+                if self.stop != Stop::Emergency {
+                    self.missions[drone].handle_status(now, &status);
+                    self.drain(drone);
+                    self.note_phases(now);
+                }
+            }
+            LinkReport::Stop(report) => {
+                self.stop_awaited[drone] = false;
+                self.events.push_back((now, FlightEvent::StopWord { drone, report }));
             }
             LinkReport::Quality(q) => self.quality[drone] = Some(q),
             LinkReport::Pose(p) if self.onboard => {
@@ -311,28 +345,11 @@ impl<M: Method> Flight<M> {
         self.note_phases(now);
     }
 
-    /// The operator asks for an emergency stop (second Ctrl-C): every drone with a link
-    /// gets one, and the flight is over.
-    pub fn emergency_stop(&mut self, now: f64) {
-        if self.stop == Stop::Emergency {
-            return;
-        }
-        self.stop = Stop::Emergency;
-        self.planning.set_paused(false);
-        self.events.push_back((now, FlightEvent::EmergencyStop));
-        self.commands.retain(|_| false);
-        for (i, m) in self.missions.iter().enumerate() {
-            let connected = !matches!(m.phase(), Phase::Connecting | Phase::Refused(_) | Phase::LinkLost);
-            if self.enabled[i] && connected {
-                self.commands.push_back((i, LinkCommand::EmergencyStop));
-            }
-        }
-    }
-
     /// The 10 Hz tick: missions see their poses and deadlines, the fleet decides, the
     /// planner plans, and the commands and events it causes are queued.
     pub fn tick(&mut self, now: f64) {
         if self.stop == Stop::Emergency {
+            self.stop_words_due(now);
             return;
         }
         for i in 0..self.missions.len() {
@@ -344,6 +361,7 @@ impl<M: Method> Flight<M> {
         self.decide(now);
         self.planning.tick(now, &self.poses, &mut self.missions, &self.batteries);
         self.separation_policy(now);
+        self.progress_policy(now);
         for i in 0..self.missions.len() {
             self.drain(i);
         }
@@ -460,9 +478,11 @@ impl<M: Method> Flight<M> {
     fn note_phases(&mut self, now: f64) {
         for (i, m) in self.missions.iter().enumerate() {
             if self.phases[i] != m.phase() {
-                self.phases[i] = m.phase();
+                let was = std::mem::replace(&mut self.phases[i], m.phase());
                 if self.enabled[i] {
-                    if let (Phase::Arming, Some(passed)) = (m.phase(), m.preflight_passed()) {
+                    // The gates' figures, as the drone leaves them (to be armed, or ready).
+                    let leaves_gates = matches!(was, Phase::Checking | Phase::AwaitingPose);
+                    if let (true, Some(passed)) = (leaves_gates, m.preflight_passed()) {
                         self.events.push_back((now, FlightEvent::Preflight { drone: i, passed }));
                     }
                     self.events.push_back((now, FlightEvent::Phase { drone: i, phase: m.phase() }));
@@ -549,7 +569,9 @@ impl<M: Method> Flight<M> {
     /// Whether the flight is over: every enabled drone's mission has finished, or an
     /// emergency stop ended it.
     pub fn finished(&self) -> bool {
-        self.stop == Stop::Emergency
+        // After an emergency stop, once every drone sent one has said what became of it (or
+        // the wait for its word ran out).
+        (self.stop == Stop::Emergency && !self.stop_awaited.contains(&true))
             || self.missions.iter().zip(&self.enabled).all(|(m, e)| !*e || m.finished())
     }
 
@@ -572,5 +594,7 @@ fn safety_key(e: &SafetyEvent) -> (u8, usize, usize, u8) {
 
 #[cfg(test)]
 mod operator_tests;
+#[cfg(test)]
+mod progress_tests;
 #[cfg(test)]
 mod tests;

@@ -7,6 +7,8 @@
 //! - [`PoseStore`]: the latest mocap pose per drone, its age, a velocity estimate.
 //! - [`Pace`]: which mocap frames a radio forwards, to hold its `pose_rate_hz`.
 //! - [`SafetyFilter`]: fly, hold or land for every planned setpoint (docs/failsafes.md).
+//! - [`progress`]: whether each flying drone still gets closer to its goal; a stalled one
+//!   lands (`[safety] stall_after_s`).
 //! - [`Mission`]: one drone's mission from connecting to disarming, as a state machine.
 //! - [`duration::bounded`]: the one conversion of computed seconds into a `Duration`,
 //!   clamped to the caller's limits, that cannot panic.
@@ -80,6 +82,7 @@ pub mod percentiles;
 pub mod planning;
 pub mod pose_store;
 pub mod preflight;
+pub mod progress;
 mod refusal;
 pub mod safety;
 mod schema;
@@ -93,13 +96,13 @@ use std::path::Path;
 pub use budget::RadioLoad;
 pub use diagnostic::{Diagnostic, Diagnostics, LineCol, Severity, line_col};
 pub use fleet::{
-    Arena, Drone, Fleet, Gains, Mocap, Planner, PositionSource, Radio, RigidBody, Safety, Transmission,
-    UpAxis,
+    Arena, Drone, Fleet, Gains, LiveAccess, Mocap, Planner, PositionSource, Radio, RigidBody, Safety,
+    Transmission, UpAxis,
 };
 pub use flight::hops;
 pub use flight::{
     BodySample, CommandRefused, Flight, FlightEvent, Forward, LinkCommand, LinkReport, OnboardPose,
-    OperatorCommand,
+    OperatorCommand, StopReport,
 };
 pub use mission::{Mission, MissionCommand, MissionInput, Phase, Refusal};
 pub use pace::Pace;
@@ -165,8 +168,7 @@ pub fn check_str(text: &str, origin: &str) -> Checked {
 /// disk (only the commands that plan need it; `rpf check` still passes). A fleet that names
 /// no policy flies the shipped one, which is always there.
 pub fn check_file(path: &Path) -> Result<Checked, FleetError> {
-    let text =
-        std::fs::read_to_string(path).map_err(|source| FleetError::Io { path: path.to_owned(), source })?;
+    let text = read_fleet_text(path)?;
     let mut checked = check_str(&text, &path.display().to_string());
     if let Some(fleet) = &mut checked.fleet
         && let rpf_planner::PolicySource::File(policy) = &mut fleet.planner.policy
@@ -194,6 +196,16 @@ pub fn check_file(path: &Path) -> Result<Checked, FleetError> {
         }
     }
     Ok(checked)
+}
+
+/// The largest fleet file read: a lab's is some kilobytes; 25 000 drones are 3 MB.
+pub const FLEET_MAX_BYTES: u64 = 16 * rpf_files::MIB;
+
+/// The text of the fleet file at `path`: a regular file of at most [`FLEET_MAX_BYTES`]
+/// (`rpf check /dev/zero` is refused, not read until memory runs out).
+pub fn read_fleet_text(path: &Path) -> Result<String, FleetError> {
+    rpf_files::read_to_string(path, FLEET_MAX_BYTES, "a fleet file")
+        .map_err(|source| FleetError::Io { path: path.to_owned(), source })
 }
 
 impl Fleet {
@@ -252,6 +264,22 @@ mod tests {
         assert!(matches!(e, FleetError::Io { .. }) && e.to_string().contains("absent.toml"), "{e}");
         let e = Fleet::from_toml(&text.replace("channel = 80", "channel = 81"), "lab.toml").unwrap_err();
         assert!(e.to_string().ends_with("lab.toml: 2 errors, 1 warning"), "{e}");
+    }
+
+    #[test]
+    fn a_fleet_path_that_is_no_regular_file_or_too_large_is_refused_naming_it() {
+        let e = check_file(Path::new("/dev/zero")).unwrap_err();
+        assert_eq!(e.to_string(), "/dev/zero: a character device, not a regular file");
+        let dir = tempfile::tempdir().unwrap();
+        let big = dir.path().join("big.toml");
+        std::fs::write(&big, vec![b'#'; (FLEET_MAX_BYTES + 1) as usize]).unwrap();
+        let e = Fleet::load(&big).unwrap_err();
+        assert!(e.to_string().ends_with("more than a fleet file may hold (16.0 MiB)"), "{e}");
+        let fifo = dir.path().join("pipe.toml");
+        if std::process::Command::new("mkfifo").arg(&fifo).status().is_ok_and(|s| s.success()) {
+            let e = check_file(&fifo).unwrap_err();
+            assert!(e.to_string().ends_with("pipe.toml: a FIFO (named pipe), not a regular file"), "{e}");
+        }
     }
 
     #[test]

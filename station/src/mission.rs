@@ -10,7 +10,6 @@
 //! [`Mission::land`].
 
 use std::collections::VecDeque;
-use std::time::Duration;
 
 use rpf_planner::Vec2;
 
@@ -18,8 +17,11 @@ use crate::duration::{bounded, bounded_secs};
 
 use crate::fleet::{Drone, Safety};
 use crate::pose_store::{Freshness, Pose};
-use crate::preflight::{DroneStatus, Gates, Passed, Preflight, Verdict};
+use crate::preflight::{DroneStatus, Gates, Passed, Preflight, SupervisorRefusal, SupervisorState, Verdict};
 pub use crate::refusal::Refusal;
+pub use commands::{MissionCommand, MissionInput};
+
+mod commands;
 
 /// Climb rate of the high-level takeoff, m/s: gentle enough that the Kalman filter and the
 /// external poses keep up (Crazyswarm2's examples take off at about 0.5 m/s).
@@ -35,53 +37,11 @@ pub const LANDED_HEIGHT: f64 = 0.1;
 pub const MIN_MANOEUVRE_S: f64 = 1.0;
 /// How long after its duration a landing without poses counts as done, s.
 pub const LAND_GRACE_S: f64 = 1.0;
-
-/// What the runtime must do on the drone's link.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum MissionCommand {
-    /// Open the link (bounded by `connect_timeout_s`).
-    Connect,
-    /// Write the parameters: Kalman estimator, high-level commander on, reset the estimator.
-    Configure,
-    /// Arm the motors.
-    Arm,
-    /// High-level takeoff.
-    Takeoff {
-        /// Height, m.
-        height: f64,
-        /// Duration: the climb at [`TAKEOFF_SPEED`], at least [`MIN_MANOEUVRE_S`], at most
-        /// `takeoff_timeout_s`.
-        duration: Duration,
-    },
-    /// High-level landing. The link's session hands the commander back from streamed
-    /// setpoints first (notify-setpoint-stop, a firmware rule rpf-link owns).
-    Land {
-        /// Duration: the descent at [`LAND_SPEED`], at least [`MIN_MANOEUVRE_S`], and with
-        /// its [`LAND_GRACE_S`] within `land_timeout_s`, from any height.
-        duration: Duration,
-    },
-    /// Disarm the motors.
-    Disarm,
-}
-
-/// What the link reported.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum MissionInput {
-    /// The link is open.
-    Connected,
-    /// The parameters are written.
-    Configured,
-    /// The motors are armed.
-    Armed,
-    /// The motors are disarmed.
-    Disarmed,
-    /// The link is lost (no ack for `link_lost_s`) or could not be opened.
-    LinkLost,
-    /// The telemetry log block (battery, power and supervisor state, the link-silence
-    /// timer's samples) could not be started: the drone would fly without its failsafe
-    /// inputs, so it is refused before arming (docs/failsafes.md).
-    NoTelemetry,
-}
+/// How long after its duration the firmware may take to report a landing done, s: it
+/// clears its flying bit only once the thrust has been idle for 2 s
+/// (`IS_FLYING_HYSTERESIS_THRESHOLD`, supervisor.c), and the report comes with the next
+/// telemetry sample.
+pub const LAND_CONFIRM_S: f64 = 3.0;
 
 /// Where a mission is.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -146,6 +106,16 @@ pub struct Mission {
     /// The pose is the drone's own estimate ([`Mission::positioned_on_board`]): the start
     /// is checked once the filter has settled, not on the first pose.
     on_board: bool,
+    /// The link is silent ([`MissionInput::LinkSilent`]): neither a pose on the floor nor
+    /// a timeout ends the landing, only the drone's own word when it is heard again, or the
+    /// link's verdict that it is lost.
+    silent: bool,
+    /// The supervisor's latest report, and when it came: it decides when a landing is
+    /// done and when an arming request was taken.
+    supervisor: Option<(f64, SupervisorState)>,
+    /// The drone's build requires arming (the gates saw it waiting for the request): it is
+    /// disarmed after landing, an auto-armed one is not.
+    armed_by_request: bool,
 }
 
 impl Mission {
@@ -173,6 +143,9 @@ impl Mission {
             arrived_at: now,
             redirect: None,
             on_board: false,
+            supervisor: None,
+            armed_by_request: false,
+            silent: false,
         }
     }
 
@@ -233,9 +206,25 @@ impl Mission {
                 }
                 self.enter(Phase::AwaitingPose, now);
             }
-            (Phase::Arming, MissionInput::Armed) => self.enter(Phase::Ready, now),
+            // With gates, the drone's own report of being armed ends the arming
+            // ([`Mission::handle_status`]); without them (a replay) the request's sending does.
+            (Phase::Arming, MissionInput::Armed) if self.preflight.is_none() => self.enter(Phase::Ready, now),
             (Phase::Disarming, MissionInput::Disarmed) => self.enter(Phase::Done, now),
             (Phase::Disarming, MissionInput::LinkLost) => self.enter(Phase::Done, now),
+            (_, MissionInput::LinkFound) => self.silent = false,
+            (_, MissionInput::LinkSilent) if self.finished() => {}
+            (Phase::TakingOff | Phase::Flying | Phase::Holding, MissionInput::LinkSilent) => {
+                self.land(now, self.height);
+                self.silent = true;
+            }
+            (Phase::Landing | Phase::Disarming, MissionInput::LinkSilent) => {
+                self.silent = true;
+            }
+            (_, MissionInput::LinkSilent) => {
+                // On the ground: as before, a silent link refuses the drone.
+                self.commands.clear();
+                self.enter(Phase::Refused(Refusal::LinkLost), now);
+            }
             (_, MissionInput::LinkLost) if self.finished() => {}
             (_, MissionInput::LinkLost) if self.airborne() => {
                 self.commands.clear();
@@ -259,6 +248,11 @@ impl Mission {
             (_, MissionInput::NoTelemetry) => {
                 self.commands.clear();
                 self.enter(Phase::Refused(Refusal::NoTelemetry), now);
+            }
+            (_, MissionInput::NoBatteryLog) => {
+                if let Some(p) = &mut self.preflight {
+                    p.without_battery();
+                }
             }
             // A late or repeated report changes nothing.
             _ => {}
@@ -290,15 +284,56 @@ impl Mission {
             (Phase::TakingOff, Some(p)) if (p.position.z - self.height).abs() <= TAKEOFF_TOLERANCE => {
                 self.enter(Phase::Flying, now);
             }
-            (Phase::Landing, Some(p)) if p.position.z <= LANDED_HEIGHT => self.landed(now),
+            // A drone that reports its supervisor lands when it says so (handle_status).
+            (Phase::Landing, Some(p))
+                if p.position.z <= LANDED_HEIGHT && !self.reports_supervisor() && !self.silent =>
+            {
+                self.landed(now)
+            }
             _ => {}
         }
+    }
+
+    /// What a landing's duration leaves of `land_timeout_s`: the time the firmware takes to
+    /// report it down, or, without its reports, the grace after which it counts as down.
+    fn land_margin_s(&self) -> f64 {
+        if self.reports_supervisor() { LAND_CONFIRM_S } else { LAND_GRACE_S }
+    }
+
+    /// The drone reports its supervisor state (its telemetry runs): its own word, not a
+    /// height, ends its landing.
+    ///
+    /// Not in a replay ([`Mission::skip_preflight`]): its drones are not the ones its
+    /// Motive recorded, and they run on their own clock, so the recorded poses end it.
+    fn reports_supervisor(&self) -> bool {
+        self.preflight.is_some() && self.supervisor.is_some()
     }
 
     /// A telemetry sample (battery, supervisor, estimate): the pre-flight gates read it.
     pub fn handle_status(&mut self, now: f64, status: &DroneStatus) {
         if let Some(p) = &mut self.preflight {
             p.handle_status(now, status);
+        }
+        let supervisor = status.supervisor;
+        if supervisor.locked && self.airborne() && !self.finished() {
+            // The firmware cut its motors in the air (its setpoint watchdog after a silent
+            // link, or an emergency stop): it fell; nothing the station sends is taken
+            // until a reboot. Not a landing, whatever height it now shows.
+            self.commands.clear();
+            self.enter(Phase::LinkLost, now);
+            return;
+        }
+        self.supervisor = Some((now, supervisor));
+        match self.phase {
+            Phase::Arming if supervisor.armed && supervisor.can_fly => self.enter(Phase::Ready, now),
+            // Down by the firmware's word, with the estimate low as a cross-check (a drone
+            // set down on a table by a hand is not "landed" where the mission put it).
+            Phase::Landing
+                if self.reports_supervisor() && supervisor.down() && status.estimate.z <= LANDED_HEIGHT =>
+            {
+                self.landed(now)
+            }
+            _ => {}
         }
     }
 
@@ -326,16 +361,29 @@ impl Mission {
                     return;
                 }
                 self.passed = Some(passed);
-                self.enter(Phase::Arming, now);
-                self.commands.push_back(MissionCommand::Arm);
+                if passed.needs_arming {
+                    self.armed_by_request = true;
+                    self.enter(Phase::Arming, now);
+                    self.commands.push_back(MissionCommand::Arm);
+                } else {
+                    // Armed already (auto-arming): an arming request would change nothing.
+                    self.enter(Phase::Ready, now);
+                }
             }
             Verdict::Refuse(why) => self.enter(Phase::Refused(why), now),
         }
     }
 
+    /// The landing is done: a drone armed by request is disarmed (never before the firmware
+    /// says it is down: a disarm while flying cuts the motors at any height); an auto-armed
+    /// one re-arms itself on the firmware's way back to *ready to fly*, so it is left alone.
     fn landed(&mut self, now: f64) {
-        self.enter(Phase::Disarming, now);
-        self.commands.push_back(MissionCommand::Disarm);
+        if self.armed_by_request || !self.reports_supervisor() {
+            self.enter(Phase::Disarming, now);
+            self.commands.push_back(MissionCommand::Disarm);
+        } else {
+            self.enter(Phase::Done, now);
+        }
     }
 
     /// The fleet's go: a `Ready` drone takes off (other phases ignore it).
@@ -451,7 +499,7 @@ impl Mission {
         match self.phase {
             Phase::Flying | Phase::Holding | Phase::TakingOff => {
                 // A glitched or spoofed height (1e25 m) still lands within the timeout.
-                let limit = self.land_timeout_s - LAND_GRACE_S;
+                let limit = (self.land_timeout_s - self.land_margin_s()).max(MIN_MANOEUVRE_S);
                 let descent = height.max(0.0) / LAND_SPEED;
                 self.land_duration_s = bounded_secs(descent, MIN_MANOEUVRE_S, limit);
                 let duration = bounded(descent, MIN_MANOEUVRE_S, limit);
@@ -489,6 +537,7 @@ impl Mission {
             | Phase::Arming
             | Phase::Disarming => self.connect_timeout_s,
             Phase::TakingOff => self.takeoff_timeout_s,
+            Phase::Landing if self.reports_supervisor() => self.land_timeout_s,
             Phase::Landing => self.land_timeout_s.min(self.land_duration_s + LAND_GRACE_S),
             _ => return None,
         };
@@ -500,6 +549,10 @@ impl Mission {
     /// board); with poses still showing it airborne at `land_timeout_s`, it is reported.
     pub fn handle_timeout(&mut self, now: f64, freshness: Freshness, height: Option<f64>) {
         let Some(deadline) = self.poll_timeout() else { return };
+        if self.silent && self.phase == Phase::Landing {
+            // The link decides: heard again, or lost once the firmware is out of reach.
+            return;
+        }
         if now < deadline {
             return;
         }
@@ -509,12 +562,19 @@ impl Mission {
                 let why = self.preflight.as_ref().map_or(Refusal::Timeout, Preflight::timed_out);
                 self.enter(Phase::Refused(why), now);
             }
+            Phase::Arming if self.preflight.is_some() => {
+                // The request went out; the drone never said it was armed.
+                self.commands.clear();
+                self.enter(Phase::Refused(Refusal::Supervisor(SupervisorRefusal::NotArmed)), now);
+            }
             Phase::Connecting | Phase::Configuring | Phase::Arming => {
                 self.commands.clear();
                 self.enter(Phase::Refused(Refusal::Timeout), now);
             }
             Phase::Disarming => self.enter(Phase::Done, now),
             Phase::TakingOff => self.land(now, height.unwrap_or(self.height)),
+            // The firmware never said it was down: reported, never disarmed.
+            Phase::Landing if self.reports_supervisor() => self.enter(Phase::LandTimeout, now),
             Phase::Landing => {
                 let elapsed = now - self.since;
                 let seen_airborne =
@@ -530,5 +590,7 @@ impl Mission {
     }
 }
 
+#[cfg(test)]
+mod link_tests;
 #[cfg(test)]
 mod tests;

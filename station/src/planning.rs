@@ -8,7 +8,8 @@
 //!
 //! - **One snapshot, latest value wins.** Every drone with a pose, however old, enters the
 //!   snapshot at its latest position: drones on the ground, taking off, landing, arrived or
-//!   with a lost link are neighbours the others plan around. Only drones in
+//!   with a lost link are neighbours the others plan around. A drone refused before take-off
+//!   that Motive never saw enters at its start: its pad is occupied. Only drones in
 //!   [`Phase::Flying`] are planned.
 //! - **Setpoints.** A planned command (a 2-D velocity at the configured speed) becomes a
 //!   position ahead of where Motive sees the drone, `p + v · lookahead_s`, at the
@@ -268,6 +269,8 @@ pub struct Planning<M = Box<dyn Method + Send>> {
     obstacles: Obstacles,
     heights: Vec<f64>,
     starts: Vec<Vec2>,
+    /// The enabled drones: one refused before take-off still stands on its pad.
+    enabled: Vec<bool>,
     memory: Vec<Memory>,
     // The snapshot, the goals the planner sees and its commands, one per drone with a pose.
     robots: Vec<RobotState>,
@@ -333,6 +336,7 @@ impl<M: Method> Planning<M> {
             obstacles: SafetyFilter::planner_obstacles(fleet),
             heights: fleet.drones.iter().map(|d| d.takeoff_height).collect(),
             starts: fleet.drones.iter().map(|d| d.start).collect(),
+            enabled: fleet.drones.iter().map(|d| d.enabled).collect(),
             memory,
             robots: Vec::with_capacity(n),
             robot_ids: Vec::with_capacity(n),
@@ -411,14 +415,16 @@ impl<M: Method> Planning<M> {
                 role => role,
             };
             self.slot[i] = None;
-            let Some(pose) = poses.latest(i) else { continue };
-            let position = pose.position.xy();
+            // A drone refused before take-off that Motive does not see (untracked, never
+            // seen) still stands on its pad: the others plan around the pad.
+            let pad = self.enabled[i] && matches!(mission.phase(), Phase::Refused(_));
+            let (position, velocity) = match poses.latest(i) {
+                Some(pose) => (pose.position.xy(), poses.velocity(i).xy()),
+                None if pad => (self.starts[i], Vec2::zeros()),
+                None => continue,
+            };
             self.slot[i] = Some(self.robots.len());
-            self.robots.push(RobotState {
-                position,
-                heading: self.memory[i].heading,
-                velocity: poses.velocity(i).xy(),
-            });
+            self.robots.push(RobotState { position, heading: self.memory[i].heading, velocity });
             self.robot_ids.push(i);
             let planned = self.roles[i] == Role::Flying;
             self.robot_goals.push(if planned { mission.goal() } else { position });

@@ -2,7 +2,11 @@
 //! pose, before the station arms it (the checks cflib's `reset_estimator` and a careful
 //! pilot make by hand).
 //!
-//! - **The supervisor lets it fly**: it can be armed, and is not tumbled, locked or crashed.
+//! - **The supervisor lets it fly**, as the firmware means its `supervisor.info`: armed and
+//!   able to fly (an auto-armed Crazyflie 2.1 on stock firmware, 0x000E), or ready for an
+//!   arming request (a build that requires arming, 0x0001), and not tumbled, locked or
+//!   crashed. Bit 0x0001 "can be armed" alone decides nothing: the firmware clears it on
+//!   every armed drone (`supervisorCanArm`: only in *pre-flight checks passed*).
 //! - **The battery is above `battery_takeoff_v`**, at rest: a cell that rests lower sags
 //!   under hover load below `battery_critical_v` within seconds of take-off.
 //! - **The Kalman filter has converged on the external poses**: every position variance
@@ -39,27 +43,51 @@ pub struct DroneStatus {
     pub supervisor: SupervisorState,
 }
 
-/// What the supervisor reports of arming.
+/// What the supervisor reports (`supervisor.info`, decoded by rpf-link, which owns the bits'
+/// meaning): the gates and the landing read it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct SupervisorState {
-    /// It may be armed.
+    /// "Can be armed" (0x0001): set only in the firmware's state *pre-flight checks passed*,
+    /// i.e. on a drone whose build requires arming and that is not armed yet. Clear on every
+    /// armed drone, auto-armed ones included.
     pub can_be_armed: bool,
-    /// Upside down or on its side.
+    /// Armed (0x0002).
+    pub armed: bool,
+    /// The motors may run (0x0008, "can fly").
+    pub can_fly: bool,
+    /// Flying (0x0010): the firmware's own answer to "is it in the air", which stays set
+    /// until its thrust has been idle for 2 s.
+    pub flying: bool,
+    /// Upside down or on its side (0x0020).
     pub tumbled: bool,
-    /// Locked until rebooted.
+    /// Locked until rebooted (0x0040).
     pub locked: bool,
-    /// Crashed: it needs a recovery before it flies.
+    /// Crashed: it needs a recovery before it flies (0x0080).
     pub crashed: bool,
+    /// The high-level commander is flying a trajectory, its landing included (0x0100).
+    pub high_level_active: bool,
 }
 
 impl SupervisorState {
-    /// A supervisor that lets the drone arm.
-    pub const READY: SupervisorState =
-        SupervisorState { can_be_armed: true, tumbled: false, locked: false, crashed: false };
-}
+    /// An idle Crazyflie 2.1 on stock firmware (auto-arming): armed and able to fly
+    /// (`supervisor.info` 0x000E).
+    pub const READY: SupervisorState = SupervisorState {
+        can_be_armed: false,
+        armed: true,
+        can_fly: true,
+        flying: false,
+        tumbled: false,
+        locked: false,
+        crashed: false,
+        high_level_active: false,
+    };
 
-impl SupervisorState {
-    /// Why it may not fly, if it may not.
+    /// A drone whose build requires arming, idle and not armed yet (0x0001).
+    pub const AWAITING_ARMING: SupervisorState =
+        SupervisorState { can_be_armed: true, armed: false, can_fly: false, ..SupervisorState::READY };
+
+    /// Why it may never fly this mission, if so: the states only a reboot, a recovery or a
+    /// hand can end, worst first.
     pub fn refusal(&self) -> Option<SupervisorRefusal> {
         if self.locked {
             Some(SupervisorRefusal::Locked)
@@ -67,12 +95,40 @@ impl SupervisorState {
             Some(SupervisorRefusal::Crashed)
         } else if self.tumbled {
             Some(SupervisorRefusal::Tumbled)
-        } else if !self.can_be_armed {
-            Some(SupervisorRefusal::CannotArm)
         } else {
             None
         }
     }
+
+    /// Whether it can take off now, must be armed first, or neither (yet).
+    pub fn readiness(&self) -> Readiness {
+        if self.armed && self.can_fly {
+            Readiness::Flyable
+        } else if self.can_be_armed {
+            Readiness::NeedsArming
+        } else {
+            Readiness::NotReady
+        }
+    }
+
+    /// The firmware says the drone is down: not flying, and no high-level trajectory (a
+    /// landing) still running.
+    pub fn down(&self) -> bool {
+        !self.flying && !self.high_level_active
+    }
+}
+
+/// What the supervisor lets the station do with a drone on its pad.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Readiness {
+    /// Armed (by itself, with auto-arming, or by an earlier request) and able to fly: no
+    /// arming request is sent.
+    Flyable,
+    /// Its build requires arming and it is ready for the request.
+    NeedsArming,
+    /// Neither: a transient state (pre-flight checks not passed: on a charger, just reset)
+    /// that the gates wait out until `connect_timeout_s`.
+    NotReady,
 }
 
 /// The gates' thresholds (from `[safety]`).
@@ -117,12 +173,17 @@ pub struct Passed {
     pub variance_m2: f64,
     /// Distance between the estimate and Motive's pose, m.
     pub estimate_off: f64,
+    /// The supervisor waits for an arming request (its build requires arming); an armed
+    /// drone is not sent one.
+    pub needs_arming: bool,
 }
 
 /// One drone's gates.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Preflight {
     gates: Gates,
+    /// The drone logs no battery (`MissionInput::NoBatteryLog`): no battery gate.
+    no_battery: bool,
     latest: Option<DroneStatus>,
     /// Since when every variance has been below the bound, station time.
     settled_since: Option<f64>,
@@ -131,7 +192,12 @@ pub struct Preflight {
 impl Preflight {
     /// Gates with `gates`' thresholds and no sample yet.
     pub fn new(gates: Gates) -> Self {
-        Preflight { gates, latest: None, settled_since: None }
+        Preflight { gates, no_battery: false, latest: None, settled_since: None }
+    }
+
+    /// The drone's firmware logs no battery (a simulator): its battery is not gated.
+    pub fn without_battery(&mut self) {
+        self.no_battery = true;
     }
 
     /// Forgets every sample: the estimator was just reset, and samples from before say
@@ -160,8 +226,13 @@ impl Preflight {
         if let Some(why) = s.supervisor.refusal() {
             return Verdict::Refuse(Refusal::Supervisor(why));
         }
+        let needs_arming = match s.supervisor.readiness() {
+            Readiness::Flyable => false,
+            Readiness::NeedsArming => true,
+            Readiness::NotReady => return Verdict::Wait,
+        };
         // A NaN reading is refused too: it is not at or above the minimum.
-        let charged = s.battery_v >= self.gates.battery_takeoff_v;
+        let charged = self.no_battery || s.battery_v >= self.gates.battery_takeoff_v;
         if !charged {
             return Verdict::Refuse(Refusal::BatteryLow(s.battery_v));
         }
@@ -172,13 +243,21 @@ impl Preflight {
         if !agrees {
             return Verdict::Refuse(Refusal::EstimateOff(off));
         }
-        Verdict::Pass(Passed { battery_v: s.battery_v, variance_m2: max_variance(&s), estimate_off: off })
+        Verdict::Pass(Passed {
+            battery_v: s.battery_v,
+            variance_m2: max_variance(&s),
+            estimate_off: off,
+            needs_arming,
+        })
     }
 
     /// Why the drone is still waiting when its time is up.
     pub fn timed_out(&self) -> Refusal {
         match self.latest {
             None => Refusal::NoTelemetry,
+            Some(s) if s.supervisor.readiness() == Readiness::NotReady => {
+                Refusal::Supervisor(SupervisorRefusal::CannotFly)
+            }
             Some(s) => Refusal::EstimatorUnsettled(max_variance(&s)),
         }
     }
@@ -230,6 +309,27 @@ mod tests {
         assert_eq!(p.verdict(2.31, Some(at)), Verdict::Wait, "a reset forgets the samples");
     }
 
+    /// A firmware that logs no battery (a simulator) reads NaN volts: refused as a glitch,
+    /// unless the drone said it has no battery log, which turns that gate off alone.
+    #[test]
+    fn a_drone_without_a_battery_log_is_not_battery_gated() {
+        let at = Vec3::new(0.0, 0.0, 0.0);
+        let s = status(f64::NAN, 3e-5, at);
+        let mut p = Preflight::new(GATES);
+        p.handle_status(0.0, &s);
+        p.handle_status(1.0, &s);
+        assert!(matches!(p.verdict(1.0, Some(at)), Verdict::Refuse(Refusal::BatteryLow(_))));
+        p.without_battery();
+        assert!(matches!(p.verdict(1.0, Some(at)), Verdict::Pass(_)), "{:?}", p.verdict(1.0, Some(at)));
+        let tumbled =
+            DroneStatus { supervisor: SupervisorState { tumbled: true, ..SupervisorState::READY }, ..s };
+        p.handle_status(1.1, &tumbled);
+        assert_eq!(
+            p.verdict(1.1, Some(at)),
+            Verdict::Refuse(Refusal::Supervisor(SupervisorRefusal::Tumbled))
+        );
+    }
+
     #[test]
     fn each_gate_refuses_its_failure() {
         let at = Vec3::new(0.0, 0.0, 0.0);
@@ -246,20 +346,33 @@ mod tests {
             matches!(settled(status(4.1, 3e-5, off)), Verdict::Refuse(Refusal::EstimateOff(d)) if (d - 0.5).abs() < 1e-9)
         );
         for (state, why) in [
+            (SupervisorState { tumbled: true, ..SupervisorState::READY }, SupervisorRefusal::Tumbled),
             (
-                SupervisorState { tumbled: true, can_be_armed: false, ..SupervisorState::READY },
-                SupervisorRefusal::Tumbled,
-            ),
-            (
-                SupervisorState { locked: true, can_be_armed: false, ..SupervisorState::READY },
+                SupervisorState { locked: true, armed: false, can_fly: false, ..SupervisorState::READY },
                 SupervisorRefusal::Locked,
             ),
             (SupervisorState { crashed: true, ..SupervisorState::READY }, SupervisorRefusal::Crashed),
-            (SupervisorState { can_be_armed: false, ..SupervisorState::READY }, SupervisorRefusal::CannotArm),
+            (
+                SupervisorState { tumbled: true, ..SupervisorState::AWAITING_ARMING },
+                SupervisorRefusal::Tumbled,
+            ),
         ] {
             let s = DroneStatus { supervisor: state, ..status(4.1, 3e-5, at) };
             assert_eq!(settled(s), Verdict::Refuse(Refusal::Supervisor(why)), "{state:?}");
         }
+        // Armed and able to fly, or ready to be armed: both pass, and say which.
+        let flyable = settled(status(4.1, 3e-5, at));
+        assert!(matches!(flyable, Verdict::Pass(Passed { needs_arming: false, .. })), "{flyable:?}");
+        let s = DroneStatus { supervisor: SupervisorState::AWAITING_ARMING, ..status(4.1, 3e-5, at) };
+        assert!(matches!(settled(s), Verdict::Pass(Passed { needs_arming: true, .. })), "{:?}", settled(s));
+        // Neither (pre-flight checks not passed: on a charger): wait, then refuse naming it.
+        let idle =
+            SupervisorState { can_be_armed: false, armed: false, can_fly: false, ..SupervisorState::READY };
+        let s = DroneStatus { supervisor: idle, ..status(4.1, 3e-5, at) };
+        assert_eq!(settled(s), Verdict::Wait);
+        let mut p = Preflight::new(GATES);
+        p.handle_status(0.0, &s);
+        assert_eq!(p.timed_out(), Refusal::Supervisor(SupervisorRefusal::CannotFly));
         // The supervisor and the battery refuse at once, before the filter settles.
         let mut p = Preflight::new(GATES);
         p.handle_status(0.0, &status(3.5, 1e4, at));

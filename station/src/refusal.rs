@@ -38,6 +38,10 @@ pub enum SupervisorRefusal {
     Crashed,
     /// Tumbled.
     Tumbled,
-    /// It says it cannot be armed.
-    CannotArm,
+    /// Neither armed and able to fly nor ready for an arming request, until
+    /// `connect_timeout_s` (pre-flight checks not passed: on its charger, or just reset).
+    CannotFly,
+    /// Its build requires arming, and it did not report itself armed within
+    /// `connect_timeout_s` of the request.
+    NotArmed,
 }

@@ -49,6 +49,9 @@ pub enum LandReason {
     Geofence,
     /// Motive sees it on the floor while it should fly ([`DroneTick::down`]).
     Down,
+    /// It came no closer to its goal for `stall_after_s` ([`crate::progress`]); decided by
+    /// the flight, not the filter.
+    NoProgress,
 }
 
 /// Why a drone holds.

@@ -140,6 +140,16 @@ pub(crate) struct SafetySpec {
     pub connect_timeout_s: Opt<f64>,
     pub takeoff_timeout_s: Opt<f64>,
     pub land_timeout_s: Opt<f64>,
+    pub stall_after_s: Opt<f64>,
+}
+
+/// `[live]`: what the live view accepts besides its built-in allow-list (docs/live.md,
+/// "Who may connect").
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct LiveSpec {
+    pub allowed_origins: Opt<Vec<Spanned<String>>>,
+    pub allowed_hosts: Opt<Vec<Spanned<String>>>,
 }
 
 /// `[defaults]`: the per-drone settings every `[[drone]]` inherits unless it sets its own.
@@ -221,6 +231,7 @@ pub(crate) struct RawFleet {
     pub planner: Option<Spanned<PlannerSpec>>,
     pub safety: Option<Spanned<SafetySpec>>,
     pub defaults: Option<Spanned<DefaultsSpec>>,
+    pub live: Option<Spanned<LiveSpec>>,
     pub drones: Vec<Spanned<DroneSpec>>,
     /// Where each missing section would go: the end of the file.
     pub end: usize,
@@ -236,7 +247,7 @@ impl RawFleet {
 }
 
 /// The top-level sections, for "unknown section" messages.
-const SECTIONS: [&str; 7] = ["mocap", "radio", "arena", "planner", "safety", "defaults", "drone"];
+const SECTIONS: [&str; 8] = ["mocap", "radio", "arena", "planner", "safety", "defaults", "live", "drone"];
 
 /// Parses `text`, pushing one diagnostic per syntax error or per failing section or entry.
 /// Returns `None` on a syntax error; otherwise the parts that deserialised, with the others
@@ -282,6 +293,10 @@ pub(crate) fn parse(text: &str, out: &mut Vec<Diagnostic>) -> Option<RawFleet> {
             "defaults" => {
                 raw.defaults = one(value, out);
                 "defaults"
+            }
+            "live" => {
+                raw.live = one(value, out);
+                "live"
             }
             "radio" => {
                 raw.radios = many("radio", value, out);
@@ -492,8 +507,10 @@ mod tests {
             ("defaults", keys::<super::DefaultsSpec>()),
             ("drone", keys::<super::DroneSpec>()),
         ];
-        for (section, keys) in sections {
-            assert!(keys.len() >= 4, "{section}: read {keys:?}");
+        let live = keys::<super::LiveSpec>();
+        assert_eq!(live.len(), 2, "live: read {live:?}");
+        for (section, keys) in sections.into_iter().chain([("live", live)]) {
+            assert!(keys.len() >= 2, "{section}: read {keys:?}");
             for key in keys {
                 let quoted = format!("`{key}`");
                 let documented =

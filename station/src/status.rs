@@ -228,10 +228,16 @@ impl fmt::Display for Refusal {
 impl fmt::Display for SupervisorRefusal {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {
-            SupervisorRefusal::Locked => "locked (reboot it)",
-            SupervisorRefusal::Crashed => "crashed (needs a recovery)",
-            SupervisorRefusal::Tumbled => "tumbled",
-            SupervisorRefusal::CannotArm => "cannot be armed",
+            SupervisorRefusal::Locked => "locked (supervisor.info 0x0040; reboot it)",
+            SupervisorRefusal::Crashed => "crashed (supervisor.info 0x0080; it needs a crash recovery)",
+            SupervisorRefusal::Tumbled => "tumbled (supervisor.info 0x0020; put it upright)",
+            SupervisorRefusal::CannotFly => {
+                "cannot fly (supervisor.info shows neither armed with can-fly, 0x0002|0x0008, \
+                 nor can-be-armed, 0x0001: on its charger, or its pre-flight checks not passed)"
+            }
+            SupervisorRefusal::NotArmed => {
+                "not armed (supervisor.info 0x0002 still clear after the arming request)"
+            }
         })
     }
 }
@@ -244,6 +250,7 @@ impl fmt::Display for LandReason {
             LandReason::BatteryCritical => "battery critical",
             LandReason::Geofence => "geofence",
             LandReason::Down => "on the floor",
+            LandReason::NoProgress => "no progress toward its goal for stall_after_s",
         })
     }
 }
@@ -332,7 +339,7 @@ mod tests {
         assert_eq!(HoldReason::NonFinite.to_string(), "non-finite setpoint");
         assert_eq!(
             Phase::Refused(Refusal::Supervisor(SupervisorRefusal::Tumbled)).to_string(),
-            "refused: supervisor: tumbled"
+            "refused: supervisor: tumbled (supervisor.info 0x0020; put it upright)"
         );
         assert_eq!(Phase::Checking.to_string(), "pre-flight checks");
         // A drone of several legs says which it is on; one of a single leg does not.

@@ -34,7 +34,9 @@ fn init_then_check_sim_and_replay_in_an_empty_folder() {
 
     let o = rpf(dir, &["check"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert_eq!(stderr(&o), "", "no warning: the policy is the shipped one");
+    // No warning about the policy: it is the shipped one. (The default fleet swaps places,
+    // so each goal is another drone's pad: those warnings are expected.)
+    assert!(!stderr(&o).contains("policy"), "{}", stderr(&o));
     assert!(stdout(&o).contains("policy: the shipped policy rpf.onnx, built into rpf"), "{}", stdout(&o));
 
     assert!(!dir.join("models").exists());

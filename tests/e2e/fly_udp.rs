@@ -14,11 +14,11 @@ use crate::station::{Running, drone, every_drone_home, replay_reproduces, summar
 use crate::stderr;
 
 /// A running `rpf sim --serve`, killed when dropped.
-struct Served {
-    child: Child,
+pub(crate) struct Served {
+    pub(crate) child: Child,
     /// The simulated Motive's command address; `None` when the served fleet positions itself.
-    motive: Option<String>,
-    drones: HashMap<String, String>,
+    pub(crate) motive: Option<String>,
+    pub(crate) drones: HashMap<String, String>,
 }
 
 impl Drop for Served {
@@ -28,14 +28,14 @@ impl Drop for Served {
     }
 }
 
-fn default_fleet() -> String {
+pub(crate) fn default_fleet() -> String {
     let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/fleet.toml")).unwrap();
     // Unicast, so no multicast group is shared with other tests.
     text.replace("transmission = \"multicast\"", "transmission = \"unicast\"")
 }
 
 /// Serves the default fleet on free ports; reads where each drone and Motive listen.
-fn serve(dir: &Path) -> Served {
+pub(crate) fn serve(dir: &Path) -> Served {
     serve_text(dir, &default_fleet())
 }
 
@@ -49,11 +49,17 @@ pub(crate) fn onboard_fleet() -> String {
 
 /// Serves the fleet `text` on free ports; reads where each drone (and Motive) listen.
 fn serve_text(dir: &Path, text: &str) -> Served {
+    serve_with(dir, text, &[])
+}
+
+/// [`serve_text`] with more flags for `rpf sim --serve` (the firmware, its faults).
+pub(crate) fn serve_with(dir: &Path, text: &str, extra: &[&str]) -> Served {
     let path = dir.join("served.toml");
     std::fs::write(&path, text).unwrap();
     let mut child = Command::new(env!("CARGO_BIN_EXE_rpf"))
         .args(["sim", path.to_str().unwrap(), "--serve", "--base-port", "0", "--motive", "127.0.0.1:0"])
         .args(["--duration", "300"])
+        .args(extra)
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
@@ -84,7 +90,7 @@ fn fly_fleet(dir: &Path, served: &Served) -> PathBuf {
 
 /// `text` with its enabled drones at their served `udp://` addresses and, if the served
 /// fleet has a Motive, `[mocap]` at it.
-fn fleet_at(dir: &Path, served: &Served, text: &str) -> PathBuf {
+pub(crate) fn fleet_at(dir: &Path, served: &Served, text: &str) -> PathBuf {
     let (host, port) = served.motive.as_deref().and_then(|m| m.rsplit_once(':')).unwrap_or_default();
     let mut name = String::new();
     let mut out = String::new();
@@ -110,7 +116,7 @@ fn fleet_at(dir: &Path, served: &Served, text: &str) -> PathBuf {
     path
 }
 
-fn fly(dir: &Path, fleet: &Path, extra: &[&str]) -> Running {
+pub(crate) fn fly(dir: &Path, fleet: &Path, extra: &[&str]) -> Running {
     let summary = dir.join("summary.json");
     let mut args = vec!["fly", fleet.to_str().unwrap(), "--summary", summary.to_str().unwrap()];
     args.extend_from_slice(&["--time-limit", "90"]);
@@ -143,6 +149,28 @@ fn fly_over_udp_flies_the_served_fleet_and_its_recording_replays() {
 
     // Replayed with its simulated drones: the same setpoints, tick for tick.
     replay_reproduces(dir.path(), &rec);
+}
+
+/// The UDP peers of the real world (issue 30): a firmware that never answers a null, a
+/// CrazySim plugin that relays a client only after its `0xF3`, and a host firmware whose
+/// full receive queue loses the first request of every kind (protocol version, firmware
+/// version, TOC info and items, memory, log reset, create and start, params, high-level
+/// commands, arming), on a release without the supervisor port: the fleet flies all the
+/// same, each link retransmitting what went unanswered.
+#[test]
+#[ignore = "real time, about a minute: CI's release step"]
+fn fly_over_udp_survives_silent_nulls_a_lost_request_at_each_step_and_crazysims_handshake() {
+    let dir = tempfile::tempdir().unwrap();
+    let faults = ["--silent-nulls", "--crazysim-handshake", "--lose-first", "all", "--firmware", "2025.02"];
+    let served = serve_with(dir.path(), &default_fleet(), &faults);
+    let fleet = fly_fleet(dir.path(), &served);
+    let (status, log) = fly(dir.path(), &fleet, &["--no-record"]).wait(Duration::from_secs(180));
+    assert_eq!(status.code(), Some(0), "{log}");
+    for d in 1..=6 {
+        let connected = format!("cf{d}: connected: firmware 2025.02 (protocol 9)");
+        assert!(log.contains(&connected), "{connected}\n{log}");
+    }
+    every_drone_home(&summary(&dir.path().join("summary.json")));
 }
 
 #[test]

@@ -2,17 +2,25 @@
 
 mod anywhere;
 mod bounds;
+mod cflib;
 mod check;
 mod crowd;
 mod eval;
+mod firmware;
 mod fly_udp;
+mod inputs;
+mod link_stall;
 mod live;
 mod mocap;
 mod onboard;
+mod progress;
 mod replay_glitch;
+mod signals;
 mod sim;
 mod soak;
 mod station;
+mod station_faults;
+mod terminal;
 mod train;
 
 use std::path::{Path, PathBuf};

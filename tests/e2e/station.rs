@@ -361,7 +361,8 @@ fn a_drone_whose_telemetry_cannot_start_is_never_armed_and_the_others_fly() {
     assert_eq!(drone(&s, "cf2")["outcome"], "refused: telemetry did not start", "{s:#}");
     assert_eq!(drone(&s, "cf2")["landed"], false, "{s:#}");
     // The others fly. cf5's goal is cf2's pad, where cf2 stays on the ground as a
-    // neighbour to avoid: cf5 flies towards it and lands short at the time limit.
+    // neighbour to avoid: cf5 flies towards it and lands short once it comes no closer
+    // (docs/failsafes.md, "No progress").
     assert_eq!(s["landed"], 5, "{s:#}");
     for other in ["cf1", "cf3", "cf4", "cf6"] {
         assert_eq!(drone(&s, other)["arrived"], true, "{other}: {s:#}");

@@ -70,7 +70,7 @@ impl Learner {
     /// episodes it had done and its best validation score.
     pub(crate) fn load(&mut self, ckpt: &Path) -> Result<(usize, Option<Score>), TrainError> {
         let meta_path = ckpt.with_extension("json");
-        let text = std::fs::read_to_string(&meta_path)
+        let text = rpf_files::read_to_string(&meta_path, 16 * rpf_files::MIB, "a checkpoint's metadata")
             .map_err(|source| TrainError::Io { path: meta_path.clone(), source })?;
         let meta: CheckpointMeta = serde_json::from_str(&text)
             .map_err(|e| TrainError::Checkpoint { path: meta_path.clone(), reason: e.to_string() })?;
@@ -83,6 +83,8 @@ impl Learner {
                 ),
             });
         }
+        // candle maps the file: a device or a FIFO is refused before it is opened.
+        rpf_files::open_regular(ckpt).map_err(|source| TrainError::Io { path: ckpt.to_owned(), source })?;
         let tensors = candle_core::safetensors::load(ckpt, &self.dev)
             .map_err(|e| TrainError::Checkpoint { path: ckpt.to_owned(), reason: e.to_string() })?;
         let bad =

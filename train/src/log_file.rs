@@ -62,8 +62,9 @@ pub fn append(out: &mut impl Write, entry: &impl serde::Serialize) -> std::io::R
 
 /// Every episode of the `train.jsonl` at `path`, in order; blank lines are skipped.
 pub fn read(path: &Path) -> Result<Vec<EpisodeLog>, LogError> {
-    let text =
-        std::fs::read_to_string(path).map_err(|source| LogError::Read { path: path.to_owned(), source })?;
+    // A log of a million episodes is some 300 MiB.
+    let text = rpf_files::read_to_string(path, 2048 * rpf_files::MIB, "a training log")
+        .map_err(|source| LogError::Read { path: path.to_owned(), source })?;
     text.lines()
         .enumerate()
         .filter(|(_, l)| !l.trim().is_empty())

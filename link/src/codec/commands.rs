@@ -124,11 +124,12 @@ pub enum SupervisorCommand {
     },
     /// `[0x02]`: recover from a crash.
     RecoverCrash,
-    /// `[0x03]`: emergency stop; the drone locks until rebooted. Also decoded from the
-    /// deprecated port 6 channel 1 `[0x03]`.
+    /// `[0x03]`: emergency stop; the drone locks until rebooted. The deprecated port 6
+    /// channel 1 `[0x03]` is [`super::Uplink::LegacyEmergencyStop`].
     EmergencyStop,
     /// `[0x04]`: emergency-stop watchdog keepalive; after the first, the drone stops itself
-    /// when 1000 ms pass without one. Also decoded from port 6 channel 1 `[0x04]`.
+    /// when 1000 ms pass without one. Port 6 channel 1 `[0x04]` is
+    /// [`super::Uplink::LegacyEmergencyStopWatchdog`].
     EmergencyStopWatchdog,
     /// `[0x0C]` on channel 0: asks for the 16-bit state bitfield.
     GetStateBitfield,

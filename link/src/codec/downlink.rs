@@ -10,8 +10,17 @@ pub enum Downlink {
     /// An empty acknowledgement or null packet (`(header & 0xF3) == 0xF3`); it answers the
     /// `0xFF` probe of cflib's UDP driver.
     Null,
-    /// Port 13 channel 1 `[0x00, version]`.
+    /// Port 13 channel 1 `[0x00, version]`: the firmware writes the version as a 32-bit
+    /// int (`versionCommandProcess`), so the payload is 5 bytes; a 2-byte answer (older
+    /// simulators) is read too.
     ProtocolVersion(u8),
+    /// Port 13 channel 1 `[0x01, tag…]`: the firmware's release tag (`V_STAG`, not
+    /// NUL-terminated), e.g. `2025.09`, or `2025.09 +12` for a build past a release.
+    FirmwareVersion(heapless::String<MAX_PAYLOAD>),
+    /// Port 13 channel 0: the firmware echoes every platform command it handled
+    /// (`platformserviceHandler`), its first data byte overwritten with the result: a legacy
+    /// arming request `[0x01, arm]` comes back as `[0x01, success]`.
+    PlatformEcho(heapless::Vec<u8, MAX_PAYLOAD>),
     /// Port 15 channel 1: the link-service source string ("Bitcraze Crazyflie").
     LinkServiceSource(heapless::String<MAX_PAYLOAD>),
     /// Port 15 channel 0: an echoed payload.
@@ -126,7 +135,18 @@ impl Downlink {
     pub fn encode(&self, out: &mut Vec<u8>) {
         match self {
             Downlink::Null => out.push(0xFF),
-            Downlink::ProtocolVersion(v) => out.extend_from_slice(&[header(port::PLATFORM, 1), 0x00, *v]),
+            Downlink::ProtocolVersion(v) => {
+                out.extend_from_slice(&[header(port::PLATFORM, 1), 0x00]);
+                out.extend_from_slice(&u32::from(*v).to_le_bytes());
+            }
+            Downlink::FirmwareVersion(tag) => {
+                out.extend_from_slice(&[header(port::PLATFORM, 1), 0x01]);
+                out.extend_from_slice(&tag.as_bytes()[..tag.len().min(MAX_PAYLOAD - 1)]);
+            }
+            Downlink::PlatformEcho(data) => {
+                out.push(header(port::PLATFORM, 0));
+                out.extend_from_slice(data);
+            }
             Downlink::LinkServiceSource(s) => {
                 out.push(header(port::LINK, 1));
                 out.extend_from_slice(s.as_bytes());
@@ -202,13 +222,9 @@ impl Downlink {
         }
         let at = (p, ch);
         match at {
+            (port::PLATFORM, 0) => Ok(Downlink::PlatformEcho(rest(bytes))),
             (port::PLATFORM, 1) => decode_protocol_version(at, bytes),
-            (port::LINK, 0) => {
-                let mut data = heapless::Vec::new();
-                // `open` capped the packet at 31 bytes, so the payload fits.
-                let _ = data.extend_from_slice(Reader::new(bytes, "packet").rest(1));
-                Ok(Downlink::Echo(data))
-            }
+            (port::LINK, 0) => Ok(Downlink::Echo(rest(bytes))),
             (port::LINK, 1) => decode_link_service_source(bytes),
             (port::LOG | port::PARAM, 0) => decode_toc(at, bytes),
             (port::MEM, 0) => decode_memory_count(at, bytes),
@@ -245,12 +261,34 @@ fn unknown_kind((port, channel): (u8, u8), kind: u8) -> DecodeError {
     DecodeError::UnknownKind { port, channel, kind, offset: 1 }
 }
 
+/// Everything after the header.
+fn rest(bytes: &[u8]) -> heapless::Vec<u8, MAX_PAYLOAD> {
+    let mut data = heapless::Vec::new();
+    // `open` capped the packet at 31 bytes, so the payload fits.
+    let _ = data.extend_from_slice(Reader::new(bytes, "packet").rest(1));
+    data
+}
+
+/// The version channel's answers: the protocol version (an int32 on the firmware, whose
+/// low byte is the version; 2 bytes from a simulator that sends one) and the release tag.
 fn decode_protocol_version(at: (u8, u8), bytes: &[u8]) -> Result<Downlink, DecodeError> {
     let r = Reader::new(bytes, "protocol version");
     match r.u8(1)? {
         0x00 => {
-            r.exact(3)?;
+            if bytes.len() != 3 {
+                r.exact(6)?;
+            }
             Ok(Downlink::ProtocolVersion(r.u8(2)?))
+        }
+        0x01 => {
+            let tag = Reader::new(bytes, "packet").rest(2);
+            let tag = std::str::from_utf8(tag).map_err(|e| DecodeError::Field {
+                what: "firmware version (UTF-8)",
+                offset: 2 + e.valid_up_to(),
+                value: bytes[2 + e.valid_up_to()].into(),
+            })?;
+            // `open` capped the payload at 30 bytes.
+            Ok(Downlink::FirmwareVersion(tag.trim_end_matches('\0').try_into().unwrap_or_default()))
         }
         k => Err(unknown_kind(at, k)),
     }

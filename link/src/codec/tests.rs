@@ -221,6 +221,36 @@ fn fixed_packets_of_section_8_4() {
     crazyflie_lib(Uplink::LinkServiceSource, "f1 00");
 }
 
+/// The ports a release before protocol 12 has (firmware.md): arming on the platform port,
+/// the emergency stop and its keepalive on the localization port, as cflib sends them.
+#[test]
+fn legacy_command_ports() {
+    cflib(Uplink::PlatformArm { arm: true }, "dc 01 01");
+    cflib(Uplink::PlatformArm { arm: false }, "dc 01 00");
+    cflib(Uplink::PlatformRecoverCrash, "dc 02");
+    cflib(Uplink::LegacyEmergencyStop, "6d 03");
+    cflib(Uplink::LegacyEmergencyStopWatchdog, "6d 04");
+    cflib(Uplink::GetFirmwareVersion, "dd 01");
+    // The legacy stop is not the supervisor port's: a model of a release tells them apart.
+    assert_ne!(Uplink::decode(&hex("6d 03")), Ok(Uplink::Supervisor(SupervisorCommand::EmergencyStop)));
+}
+
+/// The firmware answers the protocol version as an int32 (`versionCommandProcess`: size 5)
+/// and the release tag without a NUL; a platform command comes back as it went.
+#[test]
+fn version_answers_as_the_firmware_sends_them() {
+    assert_eq!(Downlink::decode(&hex("d1 00 0a 00 00 00")), Ok(Downlink::ProtocolVersion(10)));
+    assert_eq!(Downlink::decode(&hex("d1 00 0c")), Ok(Downlink::ProtocolVersion(12)));
+    assert!(Downlink::decode(&hex("d1 00 0c 00")).is_err());
+    let tag = Downlink::decode(&hex("d1 01 32 30 32 35 2e 30 39"));
+    assert_eq!(tag, Ok(Downlink::FirmwareVersion("2025.09".try_into().unwrap())));
+    let mut out = Vec::new();
+    Downlink::ProtocolVersion(7).encode(&mut out);
+    assert_eq!(out[1..], [0x00, 7, 0, 0, 0]);
+    let echo = Downlink::decode(&hex("d0 01 01"));
+    assert_eq!(echo, Ok(Downlink::PlatformEcho(heapless::Vec::from_slice(&[1, 1]).unwrap())));
+}
+
 #[test]
 fn handshake_requests_of_section_9() {
     crazyflie_lib(Uplink::TocInfo { port: port::LOG }, "50 03");

@@ -5,6 +5,11 @@ use super::commands::{
 };
 use super::{DecodeError, MAX_PAYLOAD, Reader, header, is_null, open, port, put_f32s, quat, to_mm};
 
+mod payloads;
+use payloads::{
+    decode_high_level, decode_log_control, decode_packed_poses, decode_packed_positions, decode_setpoint,
+};
+
 /// One packet from the ground station to a Crazyflie.
 ///
 /// Positions are metres in the world frame, quaternions `[x, y, z, w]` (the wire order);
@@ -42,6 +47,22 @@ pub enum Uplink {
     Supervisor(SupervisorCommand),
     /// Asks for the CRTP protocol version (port 13 channel 1, `[0x00]`).
     GetProtocolVersion,
+    /// Asks for the firmware's release tag (port 13 channel 1, `[0x01]`), e.g. `2025.09`.
+    GetFirmwareVersion,
+    /// Arming through the platform port (port 13 channel 0, `[0x01, arm]`): the only way to
+    /// arm on releases before protocol 12, which have no supervisor port. The firmware
+    /// echoes the packet (`platformserviceHandler`).
+    PlatformArm {
+        /// Arm (true) or disarm.
+        arm: bool,
+    },
+    /// Crash recovery through the platform port (port 13 channel 0, `[0x02]`).
+    PlatformRecoverCrash,
+    /// The localization port's emergency stop (port 6 channel 1, type 3): every release
+    /// has it; from protocol 12 on it is deprecated in favour of the supervisor port's.
+    LegacyEmergencyStop,
+    /// The localization port's emergency-stop watchdog keepalive (port 6 channel 1, type 4).
+    LegacyEmergencyStopWatchdog,
     /// Asks the link service who answers (port 15 channel 1, `[0x00]`); cflib sends it first.
     LinkServiceSource,
     /// Link-service echo (port 15 channel 0): the drone sends the payload back
@@ -88,6 +109,8 @@ const LOC_EMERGENCY_STOP: u8 = 3;
 const LOC_EMERGENCY_STOP_WATCHDOG: u8 = 4;
 const LOC_EXT_POSE: u8 = 8;
 const LOC_EXT_POSE_PACKED: u8 = 9;
+const PLATFORM_ARM: u8 = 0x01;
+const PLATFORM_RECOVER_CRASH: u8 = 0x02;
 const TOC_GET_ITEM: u8 = 2;
 const TOC_INFO: u8 = 3;
 
@@ -114,6 +137,20 @@ impl Uplink {
             Uplink::HighLevel(hl) => encode_high_level(hl, out),
             Uplink::Supervisor(cmd) => encode_supervisor(cmd, out),
             Uplink::GetProtocolVersion => out.extend_from_slice(&[header(port::PLATFORM, 1), 0x00]),
+            Uplink::GetFirmwareVersion => out.extend_from_slice(&[header(port::PLATFORM, 1), 0x01]),
+            Uplink::PlatformArm { arm } => {
+                out.extend_from_slice(&[header(port::PLATFORM, 0), PLATFORM_ARM, u8::from(*arm)])
+            }
+            Uplink::PlatformRecoverCrash => {
+                out.extend_from_slice(&[header(port::PLATFORM, 0), PLATFORM_RECOVER_CRASH])
+            }
+            Uplink::LegacyEmergencyStop => {
+                out.extend_from_slice(&[header(port::LOCALIZATION, CH_LOC_GENERIC), LOC_EMERGENCY_STOP])
+            }
+            Uplink::LegacyEmergencyStopWatchdog => out.extend_from_slice(&[
+                header(port::LOCALIZATION, CH_LOC_GENERIC),
+                LOC_EMERGENCY_STOP_WATCHDOG,
+            ]),
             Uplink::LinkServiceSource => out.extend_from_slice(&[header(port::LINK, 1), 0x00]),
             Uplink::Echo(data) => {
                 out.push(header(port::LINK, 0));
@@ -167,9 +204,11 @@ impl Uplink {
                 (0x0C, "supervisor state query"),
                 Uplink::Supervisor(SupervisorCommand::GetStateBitfield),
             ),
-            (port::PLATFORM, 1) => {
-                request(at, bytes, (0x00, "protocol-version request"), Uplink::GetProtocolVersion)
-            }
+            (port::PLATFORM, 0) => decode_platform_command(at, bytes),
+            (port::PLATFORM, 1) => match Reader::new(bytes, "packet").u8(1)? {
+                0x01 => request(at, bytes, (0x01, "firmware-version request"), Uplink::GetFirmwareVersion),
+                _ => request(at, bytes, (0x00, "protocol-version request"), Uplink::GetProtocolVersion),
+            },
             (port::LINK, 1) => {
                 request(at, bytes, (0x00, "link-service source request"), Uplink::LinkServiceSource)
             }
@@ -305,8 +344,26 @@ fn decode_commander_meta(at: (u8, u8), bytes: &[u8]) -> Result<Uplink, DecodeErr
     }
 }
 
+/// Port 13 channel 0, the platform commands: legacy arming and crash recovery (the
+/// continuous-wave radio test is not decoded: nothing here sends it).
+fn decode_platform_command(at: (u8, u8), bytes: &[u8]) -> Result<Uplink, DecodeError> {
+    let r = Reader::new(bytes, "platform command");
+    match r.u8(1)? {
+        PLATFORM_ARM => {
+            r.exact(3)?;
+            Ok(Uplink::PlatformArm { arm: r.u8(2)? != 0 })
+        }
+        PLATFORM_RECOVER_CRASH => {
+            r.exact(2)?;
+            Ok(Uplink::PlatformRecoverCrash)
+        }
+        k => Err(unknown_kind(at, k)),
+    }
+}
+
 /// Port 6 channel 1, the generic localization channel: poses, and the legacy emergency
-/// stops, which decode to the supervisor's commands of the same meaning.
+/// stops, kept apart from the supervisor port's so that a model of a release can tell
+/// which port a stop came by.
 fn decode_localization_generic(at: (u8, u8), bytes: &[u8]) -> Result<Uplink, DecodeError> {
     match Reader::new(bytes, "packet").u8(1)? {
         LOC_EXT_POSE => {
@@ -317,11 +374,11 @@ fn decode_localization_generic(at: (u8, u8), bytes: &[u8]) -> Result<Uplink, Dec
         LOC_EXT_POSE_PACKED => decode_packed_poses(bytes),
         LOC_EMERGENCY_STOP => {
             Reader::new(bytes, "legacy emergency stop").exact(2)?;
-            Ok(Uplink::Supervisor(SupervisorCommand::EmergencyStop))
+            Ok(Uplink::LegacyEmergencyStop)
         }
         LOC_EMERGENCY_STOP_WATCHDOG => {
             Reader::new(bytes, "legacy emergency-stop watchdog").exact(2)?;
-            Ok(Uplink::Supervisor(SupervisorCommand::EmergencyStopWatchdog))
+            Ok(Uplink::LegacyEmergencyStopWatchdog)
         }
         k => Err(unknown_kind(at, k)),
     }
@@ -400,177 +457,4 @@ fn encode_high_level(hl: &HighLevel, out: &mut Vec<u8>) {
             put_f32s(out, &[yaw_rad, duration_s]);
         }
     }
-}
-
-fn decode_setpoint(bytes: &[u8]) -> Result<CrtpSetpoint, DecodeError> {
-    let r = Reader::new(bytes, "setpoint");
-    let kind = r.u8(1)?;
-    let four = || -> Result<[f32; 4], DecodeError> {
-        let r = Reader::new(bytes, "setpoint of four floats");
-        r.exact(18)?;
-        r.f32s(2)
-    };
-    Ok(match kind {
-        0 => {
-            Reader::new(bytes, "stop setpoint").exact(2)?;
-            CrtpSetpoint::Stop
-        }
-        7 => {
-            let [x, y, z, yaw_deg] = four()?;
-            CrtpSetpoint::Position { position_m: [x, y, z], yaw_deg }
-        }
-        8 => {
-            let [vx, vy, vz, yaw_rate_deg_s] = four()?;
-            CrtpSetpoint::VelocityWorld { velocity_mps: [vx, vy, vz], yaw_rate_deg_s }
-        }
-        10 => {
-            let [vx_body_mps, vy_body_mps, yaw_rate_deg_s, z_distance_m] = four()?;
-            CrtpSetpoint::Hover { vx_body_mps, vy_body_mps, yaw_rate_deg_s, z_distance_m }
-        }
-        k => {
-            return Err(DecodeError::UnknownKind {
-                port: port::COMMANDER_GENERIC,
-                channel: CH_SETPOINT,
-                kind: k,
-                offset: 1,
-            });
-        }
-    })
-}
-
-fn decode_high_level(bytes: &[u8]) -> Result<HighLevel, DecodeError> {
-    let r = Reader::new(bytes, "high-level command");
-    let id = r.u8(1)?;
-    Ok(match id {
-        0 | 3 => {
-            let r = Reader::new(bytes, "high-level group-mask or stop command");
-            r.exact(3)?;
-            let group_mask = r.u8(2)?;
-            if id == 0 { HighLevel::SetGroupMask { group_mask } } else { HighLevel::Stop { group_mask } }
-        }
-        7 | 8 => {
-            let r = Reader::new(bytes, "high-level takeoff or land");
-            r.exact(16)?;
-            let group_mask = r.u8(2)?;
-            let height_m = r.f32(3)?;
-            let yaw_rad = r.f32(7)?;
-            let use_current_yaw = r.bool(11)?;
-            let duration_s = r.f32(12)?;
-            if id == 7 {
-                HighLevel::Takeoff { group_mask, height_m, yaw_rad, use_current_yaw, duration_s }
-            } else {
-                HighLevel::Land { group_mask, height_m, yaw_rad, use_current_yaw, duration_s }
-            }
-        }
-        12 => {
-            let r = Reader::new(bytes, "high-level go-to");
-            r.exact(25)?;
-            HighLevel::GoTo {
-                group_mask: r.u8(2)?,
-                relative: r.bool(3)?,
-                linear: r.bool(4)?,
-                position_m: r.f32s(5)?,
-                yaw_rad: r.f32(17)?,
-                duration_s: r.f32(21)?,
-            }
-        }
-        k => {
-            let (p, ch) = super::split_header(bytes[0]);
-            return Err(DecodeError::UnknownKind { port: p, channel: ch, kind: k, offset: 1 });
-        }
-    })
-}
-
-/// Metres from the packed broadcasts' millimetres.
-fn mm_at(r: &Reader<'_>, offset: usize) -> Result<[f32; 3], DecodeError> {
-    let mut out = [0.0; 3];
-    for (i, slot) in out.iter_mut().enumerate() {
-        *slot = f32::from(r.i16(offset + 2 * i)?) / 1000.0;
-    }
-    Ok(out)
-}
-
-fn decode_packed_positions(bytes: &[u8]) -> Result<Uplink, DecodeError> {
-    let what = "packed external positions";
-    let r = Reader::new(bytes, what);
-    let body = bytes.len() - 1;
-    if body == 0 || !body.is_multiple_of(7) || body / 7 > 4 {
-        let expected = (body / 7).clamp(1, 4) * 7 + 1;
-        return Err(DecodeError::Length { what, expected, got: bytes.len() });
-    }
-    let mut items = heapless::Vec::new();
-    for i in 0..body / 7 {
-        let at = 1 + 7 * i;
-        let item = PackedPosition { id: r.u8(at)?, position_m: mm_at(&r, at + 1)? };
-        // At most four items: checked above.
-        let _ = items.push(item);
-    }
-    Ok(Uplink::PackedPositions(items))
-}
-
-fn decode_packed_poses(bytes: &[u8]) -> Result<Uplink, DecodeError> {
-    let what = "packed external poses";
-    let r = Reader::new(bytes, what);
-    let body = bytes.len() - 2;
-    if body == 0 || !body.is_multiple_of(11) || body / 11 > 2 {
-        let expected = (body / 11).clamp(1, 2) * 11 + 2;
-        return Err(DecodeError::Length { what, expected, got: bytes.len() });
-    }
-    let mut items = heapless::Vec::new();
-    for i in 0..body / 11 {
-        let at = 2 + 11 * i;
-        let item = PackedPose {
-            id: r.u8(at)?,
-            position_m: mm_at(&r, at + 1)?,
-            quat_xyzw: quat::decompress(r.u32(at + 7)?),
-        };
-        // At most two items: checked above.
-        let _ = items.push(item);
-    }
-    Ok(Uplink::PackedPoses(items))
-}
-
-fn decode_log_control(bytes: &[u8]) -> Result<LogControl, DecodeError> {
-    let r = Reader::new(bytes, "log control");
-    let cmd = r.u8(1)?;
-    let block = |what| {
-        let r = Reader::new(bytes, what);
-        r.exact(3)?;
-        r.u8(2)
-    };
-    Ok(match cmd {
-        0x02 => LogControl::DeleteBlock { block: block("log delete-block")? },
-        0x04 => LogControl::StopBlock { block: block("log stop-block")? },
-        0x03 => {
-            let r = Reader::new(bytes, "log start-block");
-            r.exact(4)?;
-            LogControl::StartBlock { block: r.u8(2)?, period_10ms: r.u8(3)? }
-        }
-        0x05 => {
-            Reader::new(bytes, "log reset").exact(2)?;
-            LogControl::Reset
-        }
-        0x06 | 0x07 => {
-            let what = if cmd == 0x06 { "log create-block" } else { "log append-block" };
-            let r = Reader::new(bytes, what);
-            r.at_least(3)?;
-            let body = bytes.len() - 3;
-            if !body.is_multiple_of(3) {
-                return Err(DecodeError::Length { what, expected: 3 + body / 3 * 3, got: bytes.len() });
-            }
-            let mut variables = heapless::Vec::new();
-            for i in 0..body / 3 {
-                let at = 3 + 3 * i;
-                // At most nine variables fit in 31 bytes.
-                let _ = variables.push(LogVariable { log_type: r.u8(at)?, id: r.u16(at + 1)? });
-            }
-            let block = r.u8(2)?;
-            if cmd == 0x06 {
-                LogControl::CreateBlock { block, variables }
-            } else {
-                LogControl::AppendBlock { block, variables }
-            }
-        }
-        k => return Err(DecodeError::UnknownKind { port: port::LOG, channel: 1, kind: k, offset: 1 }),
-    })
 }

@@ -3,13 +3,15 @@
 //! and `rpf sim --serve` serve drones this way, one port each.
 //!
 //! [`open`] gives a crazyflie-link `Connection`, so crazyflie-lib (and so
-//! [`crate::DroneLink`]) drives a UDP drone exactly as a radio one. The timers and counters
-//! are the sans-IO [`UdpLinkState`]; this module is its thin tokio adapter (a driver behind a
-//! [`ChannelConnection`]): one task per
-//! link owns a connected socket (so the OS reports a closed peer port), sends what
-//! crazyflie-lib queues, delivers what arrives, and marks the link disconnected when the
-//! state says it is lost.
+//! [`crate::DroneLink`]) drives a UDP drone exactly as a radio one. What a radio link does
+//! below crazyflie-lib (acks, retries, the link timeout) is the sans-IO [`UdpLinkState`],
+//! over what the firmware answers ([`requests`]); this module is its thin tokio adapter (a
+//! driver behind a [`ChannelConnection`]): one task per link owns a connected socket (so
+//! the OS reports a closed peer port), sends what crazyflie-lib queues and what the state
+//! adds, delivers what the state lets through, marks the link disconnected when the state
+//! says it is lost, and sends CrazySim's disconnect byte when it ends.
 
+mod requests;
 mod state;
 
 use std::io;
@@ -21,14 +23,13 @@ use crazyflie_lib::crazyflie_link::{self, ConnectionStatus, ConnectionTrait, Pac
 use tokio::net::UdpSocket;
 use tokio::time::Instant;
 
-pub use state::{Due, KEEPALIVE, LINK_TIMEOUT, UdpLinkState, UdpStatistics};
+pub use state::{
+    CRAZYSIM_CONNECT, CRAZYSIM_DISCONNECT, Datagram, KEEPALIVE, KEEPALIVE_MARKER, LINK_TIMEOUT, MAX_DATAGRAM,
+    MAX_RETRANSMISSIONS, PROBE_PERIOD, RETRANSMIT_AFTER, RETRANSMIT_SPACING, UdpCounters, UdpLinkState,
+    UdpStatistics,
+};
 
 use crate::channel::{ChannelConnection, DriverEnds, channels};
-use crate::codec::is_null;
-
-/// The largest datagram that is a CRTP packet: a header and 30 bytes of payload, with one
-/// byte to spare for peers that pad to the 32-byte radio payload.
-pub const MAX_DATAGRAM: usize = 32;
 
 /// Why a UDP link could not be opened.
 #[derive(Debug, thiserror::Error)]
@@ -44,8 +45,8 @@ pub enum UdpError {
     },
     /// Nothing answered the probe in time.
     #[error(
-        "udp://{addr}: no answer to the connection probe within {after:?}{refused} \
-         (is `rpf sim --serve` or CrazySim serving this drone on that port?)"
+        "udp://{addr}: no answer to the connection probe (link-service source request) within \
+         {after:?}{refused} (is `rpf sim --serve` or CrazySim serving this drone on that port?)"
     )]
     NoAnswer {
         /// The drone's address.
@@ -57,9 +58,9 @@ pub enum UdpError {
     },
 }
 
-/// Opens a UDP link to `addr` and waits, up to `timeout`, for the peer to answer its probe
-/// (a null packet, repeated every [`KEEPALIVE`]), as cflib's driver waits before it
-/// connects.
+/// Opens a UDP link to `addr` and waits, up to `timeout`, for the peer to send anything:
+/// the answer to the probe (repeated every [`PROBE_PERIOD`]) or whatever a drone that is
+/// already logging sends.
 pub async fn open(addr: SocketAddr, timeout: Duration) -> Result<crazyflie_link::Connection, UdpError> {
     let local: SocketAddr = match addr {
         SocketAddr::V4(_) => (Ipv4Addr::UNSPECIFIED, 0).into(),
@@ -81,7 +82,7 @@ pub async fn open(addr: SocketAddr, timeout: Duration) -> Result<crazyflie_link:
             uplink_rate: s.uplink_rate,
             downlink_rate: s.downlink_rate,
             radio_send_rate: s.send_rate,
-            avg_retries: 0.0,
+            avg_retries: s.avg_retries,
             power_detector_rate: 0.0,
             rssi: None,
         }
@@ -110,6 +111,14 @@ struct Driver {
     ends: DriverEnds,
 }
 
+impl Drop for Driver {
+    /// However the link ends (closed, dropped, lost, its task aborted), tell CrazySim's
+    /// plugin the client has gone; a lone byte on a UDP socket does not block.
+    fn drop(&mut self) {
+        let _ = self.socket.try_send(&[CRAZYSIM_DISCONNECT]);
+    }
+}
+
 impl Driver {
     fn state(&self) -> std::sync::MutexGuard<'_, UdpLinkState> {
         lock(&self.state)
@@ -120,54 +129,53 @@ impl Driver {
     }
 
     async fn send(&self, bytes: &[u8]) {
-        let null = matches!(bytes, [only] if is_null(*only));
         match self.socket.send(bytes).await {
             Ok(_) => {}
+            // Kept to explain a loss: the peer's silence decides it.
             Err(e) if e.kind() == io::ErrorKind::ConnectionRefused => self.state().on_refused(refusal(&e)),
             Err(e) => tracing::debug!(error = %e, "UDP link: send failed"),
         }
-        // Counted as sent even when the OS refused it: the peer's silence decides the loss.
-        let now = self.now();
-        self.state().on_sent(now, null);
+    }
+
+    /// Sends what the state has queued of its own.
+    async fn flush(&self) {
+        loop {
+            let next = {
+                let now = self.now();
+                self.state().poll_transmit(now)
+            };
+            match next {
+                Some(datagram) => self.send(&datagram).await,
+                None => break,
+            }
+        }
     }
 
     async fn run(mut self) {
         let mut buf = [0u8; 2048];
-        let mut malformed: u64 = 0;
         let reason = loop {
-            let due = self.state().poll_timeout();
+            self.flush().await;
+            let due = {
+                let state = self.state();
+                if let Some(reason) = state.lost() {
+                    break reason.to_owned();
+                }
+                state.poll_timeout()
+            };
             tokio::select! {
                 packet = self.ends.up.recv() => match packet {
-                    Some(bytes) => self.send(&bytes).await,
+                    Some(bytes) => {
+                        let now = self.now();
+                        self.state().handle_outgoing(now, &bytes);
+                        self.send(&bytes).await;
+                    }
                     None => break "closed by the host".to_owned(),
                 },
                 received = self.socket.recv(&mut buf) => match received {
                     Ok(len) => {
-                        let now = self.now();
-                        let first = {
-                            let mut state = self.state();
-                            let first = !state.answered();
-                            state.on_received(now);
-                            first
-                        };
-                        if first {
-                            self.ends.status.send_replace(ConnectionStatus::Connected);
-                        }
                         let datagram = buf.get(..len).unwrap_or(&[]);
-                        match datagram {
-                            [] => {}
-                            [header, ..] if is_null(*header) => {}
-                            d if d.len() > MAX_DATAGRAM => {
-                                malformed = malformed.saturating_add(1);
-                                if malformed.is_power_of_two() {
-                                    tracing::warn!(len, malformed, "UDP link: dropped datagrams too long for a CRTP packet");
-                                }
-                            }
-                            d => {
-                                if self.ends.down.send(Packet::from(d.to_vec())).is_err() {
-                                    break "closed by the host".to_owned();
-                                }
-                            }
+                        if self.receive(datagram).is_err() {
+                            break "closed by the host".to_owned();
                         }
                     }
                     Err(e) if e.kind() == io::ErrorKind::ConnectionRefused => self.state().on_refused(refusal(&e)),
@@ -175,16 +183,41 @@ impl Driver {
                 },
                 () = sleep_until(due.map(|d| self.epoch + d)) => {
                     let now = self.now();
-                    let due = self.state().handle_timeout(now);
-                    match due {
-                        Due::Nothing => {}
-                        Due::Null => self.send(&[0xFF]).await,
-                        Due::Lost(reason) => break reason,
-                    }
+                    self.state().handle_timeout(now);
                 }
             }
         };
         self.ends.status.send_replace(ConnectionStatus::Disconnected(reason));
+    }
+
+    /// Hands a datagram to the state and delivers what it lets through; `Err` once
+    /// crazyflie-lib is gone.
+    fn receive(&self, datagram: &[u8]) -> Result<(), ()> {
+        let now = self.now();
+        let (first, delivered, too_long) = {
+            let mut state = self.state();
+            let first = !state.answered();
+            let before = state.counters().too_long;
+            let delivered = state.handle_datagram(now, datagram);
+            let too_long = state.counters().too_long;
+            (first, delivered, (too_long > before).then_some(too_long))
+        };
+        if first {
+            self.ends.status.send_replace(ConnectionStatus::Connected);
+        }
+        if let Some(count) = too_long
+            && count.is_power_of_two()
+        {
+            tracing::warn!(
+                len = datagram.len(),
+                count,
+                "UDP link: dropped datagrams too long for a CRTP packet"
+            );
+        }
+        match delivered {
+            Some(packet) => self.ends.down.send(Packet::from(packet.to_vec())).map_err(|_| ()),
+            None => Ok(()),
+        }
     }
 }
 

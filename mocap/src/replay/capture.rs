@@ -32,7 +32,9 @@ impl Recording {
 
     /// Like [`Self::from_capture`], for a server configured with other ports.
     pub fn from_capture_with_ports(path: &Path, up_axis: UpAxis, ports: &[u16]) -> Result<Self, Error> {
-        let bytes = std::fs::read(path).map_err(|source| Error::File { path: path.to_path_buf(), source })?;
+        // A capture is held whole: only its being a regular file bounds it (not /dev/zero).
+        let bytes = rpf_files::read(path, u64::MAX, "a capture")
+            .map_err(|source| Error::File { path: path.to_path_buf(), source })?;
         let mut decoder = Redecoder::new(path, up_axis)?;
         let mut feed = |t: Duration, link: DataLink, data: &[u8]| {
             let Some((from, payload)) = udp_payload(link, data, ports) else { return };

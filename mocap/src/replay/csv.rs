@@ -35,11 +35,9 @@ impl Recording {
             line: usize::try_from(line).unwrap_or(usize::MAX),
             reason,
         };
-        let mut reader = csv::ReaderBuilder::new()
-            .has_headers(false)
-            .flexible(true)
-            .from_path(path)
-            .map_err(|e| bad(0, e.to_string()))?;
+        // Streamed row by row; a FIFO or a device is refused before it is opened.
+        let (file, _) = rpf_files::open_regular(path).map_err(|e| bad(0, e.to_string()))?;
+        let mut reader = csv::ReaderBuilder::new().has_headers(false).flexible(true).from_reader(file);
         let mut rows: Vec<(u64, csv::StringRecord)> = Vec::new();
         let mut frame_row = None;
         for record in reader.records() {

@@ -50,10 +50,15 @@ impl std::fmt::Debug for LoadedPolicy {
     }
 }
 
+/// The largest policy file read: the shipped policies are some kilobytes, and a network
+/// a hundred times wider still fits.
+pub const POLICY_MAX_BYTES: u64 = 256 * rpf_files::MIB;
+
 /// Loads `path`, checks its interface and weights, and cross-checks tract against the
 /// fast forward on [`CROSS_CHECK_SAMPLES`] observations.
 pub fn load_policy(path: &Path) -> Result<LoadedPolicy, PolicyError> {
-    let bytes = std::fs::read(path).map_err(|source| PolicyError::Io { path: path.to_owned(), source })?;
+    let bytes = rpf_files::read(path, POLICY_MAX_BYTES, "a policy file")
+        .map_err(|source| PolicyError::Io { path: path.to_owned(), source })?;
     load_policy_bytes(path, &bytes)
 }
 

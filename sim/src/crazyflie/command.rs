@@ -7,8 +7,13 @@ use nalgebra::Vector3;
 pub enum Command {
     /// Arm or disarm (supervisor).
     Arm(bool),
-    /// Emergency stop: motors off, locked.
+    /// Emergency stop by packet (supervisor port 9 `[0x03]` or localization port 6 type 3):
+    /// motors off, locked until reboot.
     EmergencyStop,
+    /// Param `stabilizer.stop` written: nonzero is an emergency stop as long as it stays so.
+    StopParam(bool),
+    /// Crash recovery request (supervisor `[0x02]` or platform `[0x02]`).
+    RecoverCrash,
     /// Emergency-stop watchdog keepalive.
     EmergencyStopKeepalive,
     /// Streamed absolute position and yaw.
@@ -69,7 +74,7 @@ pub enum Command {
         /// Constant-speed profile.
         linear: bool,
     },
-    /// High-level stop: motors off.
+    /// High-level stop: the planner idles, motors off.
     HighLevelStop,
     /// External position (mocap).
     ExternalPosition(Vector3<f64>),
@@ -84,6 +89,8 @@ impl Command {
         let yaw_ok = |yaw: Option<f64>| yaw.is_none_or(f64::is_finite);
         match *self {
             Command::Arm(_)
+            | Command::StopParam(_)
+            | Command::RecoverCrash
             | Command::EmergencyStop
             | Command::EmergencyStopKeepalive
             | Command::StopSetpoint

@@ -4,6 +4,16 @@
 //! Sans-IO: `handle_packet(now, bytes)` and `handle_timeout(now)` feed it, `poll_transmit`
 //! returns the packets it sends and `poll_timeout` its next deadline (the next log sample).
 //! The transports (in-memory loopback, UDP) only move bytes and keep time.
+//!
+//! The ports follow the drone's release ([`super::release`]): the supervisor port (9) only
+//! from protocol 12, the platform port's arming and crash recovery (13 channel 0,
+//! `platformservice.c`) and the localization port's emergency stop (6 channel 1 types 3 and
+//! 4, `crtp_localization_service.c`) in every release, the version channel answering the
+//! protocol version and the release tag (`versionCommandProcess`). A null packet (`0xFF`) is
+//! never answered: port 15 channel 3 has no handler in the firmware. The log subsystem is
+//! [`logging`].
+
+mod logging;
 
 use std::collections::{BTreeMap, VecDeque};
 use std::time::Duration;
@@ -12,14 +22,14 @@ use super::{Command, SimCrazyflie};
 use nalgebra::Vector3;
 
 use super::toc::{
-    LOG_TOC, LogSource, PARAM_TOC, log_value_bytes, param_size, param_type, param_value, param_value_bytes,
-    toc_id,
+    LogSource, PARAM_TOC, log_toc, param_size, param_type, param_value, param_value_bytes, toc_id,
 };
 use rpf_link::codec::{
-    CrtpSetpoint, Downlink, HighLevel, LogControl, LogVariable, SupervisorCommand, TocItemName, Uplink, port,
+    CrtpSetpoint, Downlink, HighLevel, LogVariable, SupervisorCommand, TocItemName, Uplink, port,
 };
 
-/// CRTP protocol version reported (firmware 2a18fc2).
+/// CRTP protocol version of the default release (2026.08); each drone reports its own
+/// release's ([`super::FirmwareRelease::protocol_version`]).
 pub const PROTOCOL_VERSION: u8 = 12;
 /// Log blocks the firmware holds at most (`LOG_MAX_BLOCKS`).
 pub const MAX_LOG_BLOCKS: usize = 16;
@@ -53,6 +63,9 @@ pub struct FirmwareCounters {
     pub rejected: u64,
     /// Packets the codec refused (logged at debug level).
     pub undecodable: u64,
+    /// Packets to a port this release does not serve (the supervisor port before protocol
+    /// 12), dropped unanswered as the firmware's CRTP router drops them.
+    pub unserved: u64,
     /// Downlink packets dropped because the outbox was full.
     pub outbox_overflow: u64,
 }
@@ -61,6 +74,8 @@ pub struct FirmwareCounters {
 pub struct SimFirmware {
     drone: SimCrazyflie,
     radio_id: u8,
+    /// The log TOC of the drone's release.
+    log_toc: Vec<(&'static str, u8, LogSource)>,
     params: Vec<f64>,
     blocks: BTreeMap<u8, LogBlock>,
     log_memory_full: bool,
@@ -72,9 +87,11 @@ impl SimFirmware {
     /// Wraps `drone`; `radio_id` is the last byte of its radio address, the id it picks
     /// out of packed external-pose broadcasts.
     pub fn new(drone: SimCrazyflie, radio_id: u8) -> Self {
+        let log_toc = log_toc(drone.config().release);
         Self {
             drone,
             radio_id,
+            log_toc,
             params: PARAM_TOC.iter().map(|e| e.2).collect(),
             blocks: BTreeMap::new(),
             log_memory_full: false,
@@ -203,12 +220,39 @@ impl SimFirmware {
                 }
             }
             Uplink::HighLevel(command) => self.high_level(now, command),
+            Uplink::Supervisor(_) if !self.drone.config().release.has_supervisor_port() => {
+                self.counters.unserved += 1;
+                tracing::debug!(?packet, "simulated Crazyflie: no supervisor port before protocol 12");
+            }
             Uplink::Supervisor(command) => self.supervisor(now, command),
-            Uplink::GetProtocolVersion => self.send(Downlink::ProtocolVersion(PROTOCOL_VERSION)),
+            Uplink::LegacyEmergencyStop => {
+                self.drone.handle(now, Command::EmergencyStop);
+            }
+            Uplink::LegacyEmergencyStopWatchdog => {
+                self.drone.handle(now, Command::EmergencyStopKeepalive);
+            }
+            Uplink::PlatformArm { arm } => {
+                // `platformCommandProcess` writes the answer over the request: `[0x01,
+                // success]` (its size is 2, so the armed flag it also writes is cut off).
+                let success = self.drone.handle(now, Command::Arm(arm));
+                self.send(Downlink::PlatformEcho(platform_answer(0x01, success)));
+            }
+            Uplink::PlatformRecoverCrash => {
+                let success = self.drone.handle(now, Command::RecoverCrash);
+                self.send(Downlink::PlatformEcho(platform_answer(0x02, success)));
+            }
+            Uplink::GetProtocolVersion => {
+                self.send(Downlink::ProtocolVersion(self.drone.config().release.protocol_version()))
+            }
+            Uplink::GetFirmwareVersion => {
+                let tag = self.drone.config().release.tag();
+                self.send(Downlink::FirmwareVersion(tag.try_into().unwrap_or_default()))
+            }
             Uplink::LinkServiceSource => {
                 self.send(Downlink::LinkServiceSource("Bitcraze Crazyflie".try_into().unwrap_or_default()))
             }
             Uplink::Echo(data) => self.send(Downlink::Echo(data)),
+            // No handler for port 15 channel 3 in the firmware: never answered.
             Uplink::Null(_) => {}
             Uplink::TocInfo { port: p } => self.toc_info(p),
             Uplink::TocItem { port: p, id } => self.toc_item(p, id),
@@ -250,8 +294,8 @@ impl SimFirmware {
     /// Size and CRC of the log or param TOC; only the log's answer carries the block limits.
     fn toc_info(&mut self, p: u8) {
         let (count, id, log_limits) = if p == port::LOG {
-            let id = toc_id(LOG_TOC.iter().map(|e| (e.0, e.1)));
-            (LOG_TOC.len(), id, Some((MAX_LOG_BLOCKS as u8, MAX_LOG_VARIABLES as u8)))
+            let id = toc_id(self.log_toc.iter().map(|e| (e.0, e.1)));
+            (self.log_toc.len(), id, Some((MAX_LOG_BLOCKS as u8, MAX_LOG_VARIABLES as u8)))
         } else {
             (PARAM_TOC.len(), toc_id(PARAM_TOC.iter().map(|e| (e.0, e.1))), None)
         };
@@ -260,7 +304,7 @@ impl SimFirmware {
 
     fn toc_item(&mut self, p: u8, id: u16) {
         let entry = if p == port::LOG {
-            LOG_TOC.get(usize::from(id)).map(|e| (e.0, e.1))
+            self.log_toc.get(usize::from(id)).map(|e| (e.0, e.1))
         } else {
             PARAM_TOC.get(usize::from(id)).map(|e| (e.0, e.1))
         };
@@ -331,9 +375,10 @@ impl SimFirmware {
             // Answered like every high-level command, with EINVAL: nothing was planned.
             return self.send(Downlink::HighLevelAck { command: id, ret: EINVAL });
         }
-        let accepted = command.is_none_or(|c| self.drone.handle(now, c));
-        // The firmware answers every high-level command; ENOEXEC (8) when refused.
-        self.send(Downlink::HighLevelAck { command: id, ret: if accepted { 0 } else { 8 } });
+        // The firmware answers every high-level command with its return code (0 when not
+        // addressed: `isInGroup` false leaves the result 0).
+        let ret = command.map_or(0, |c| self.drone.high_level_command(now, c));
+        self.send(Downlink::HighLevelAck { command: id, ret });
     }
 
     fn supervisor(&mut self, now: Duration, command: SupervisorCommand) {
@@ -344,8 +389,9 @@ impl SimFirmware {
                 self.send(Downlink::ArmAck { success, armed });
             }
             SupervisorCommand::RecoverCrash => {
-                // The simulator never crashes: recovery always reports not crashed.
-                self.send(Downlink::RecoverAck { success: true, recovered: true });
+                let success = self.drone.handle(now, Command::RecoverCrash);
+                let recovered = self.drone.supervisor_bits() & 0x0080 == 0;
+                self.send(Downlink::RecoverAck { success, recovered });
             }
             SupervisorCommand::EmergencyStop => {
                 self.drone.handle(now, Command::EmergencyStop);
@@ -377,131 +423,14 @@ impl SimFirmware {
                 return;
             }
             self.params[i] = v;
-            if name == "stabilizer.stop" && v != 0.0 {
-                self.drone.handle(now, Command::EmergencyStop);
+            if name == "stabilizer.stop" {
+                self.drone.handle(now, Command::StopParam(v != 0.0));
             }
             if name == "kalman.resetEstimation" && v != 0.0 {
                 self.drone.reset_estimator(now);
             }
         }
         self.send(Downlink::ParamWritten { id, value: param_value_bytes(ty, self.params[i]) });
-    }
-
-    fn log_control(&mut self, now: Duration, control: LogControl) {
-        let (command, block, error) = match control {
-            LogControl::Reset => {
-                self.blocks.clear();
-                (0x05, 0, 0)
-            }
-            LogControl::CreateBlock { block, variables } => {
-                let error = if self.blocks.contains_key(&block) {
-                    EEXIST
-                } else if self.log_memory_full || self.blocks.len() >= MAX_LOG_BLOCKS {
-                    ENOMEM
-                } else {
-                    self.blocks.insert(
-                        block,
-                        LogBlock { variables: Vec::new(), period: Duration::ZERO, next_due: None },
-                    );
-                    self.append(block, &variables)
-                };
-                (0x06, block, error)
-            }
-            LogControl::AppendBlock { block, variables } => (0x07, block, self.append(block, &variables)),
-            LogControl::DeleteBlock { block } => {
-                (0x02, block, if self.blocks.remove(&block).is_some() { 0 } else { ENOENT })
-            }
-            LogControl::StartBlock { block, period_10ms } => {
-                let error = match self.blocks.get_mut(&block) {
-                    None => ENOENT,
-                    Some(_) if period_10ms == 0 => EINVAL,
-                    Some(b) => {
-                        b.period = Duration::from_millis(10 * u64::from(period_10ms));
-                        b.next_due = Some(now);
-                        0
-                    }
-                };
-                (0x03, block, error)
-            }
-            LogControl::StopBlock { block } => {
-                let error = match self.blocks.get_mut(&block) {
-                    None => ENOENT,
-                    Some(b) => {
-                        b.next_due = None;
-                        0
-                    }
-                };
-                (0x04, block, error)
-            }
-            other => return ignore(&other),
-        };
-        self.send(Downlink::LogControlAck { command, block, error });
-    }
-
-    fn append(&mut self, block: u8, variables: &[LogVariable]) -> u8 {
-        let total: usize = self.blocks.values().map(|b| b.variables.len()).sum();
-        let Some(b) = self.blocks.get_mut(&block) else { return ENOENT };
-        if total + variables.len() > MAX_LOG_VARIABLES {
-            return ENOMEM;
-        }
-        let mut bytes: usize = b.variables.iter().map(|v| log_size(v.log_type)).sum();
-        for v in variables {
-            match LOG_TOC.get(usize::from(v.id)) {
-                None => return ENOENT,
-                Some(&(_, ty, _)) if v.log_type & 0x0F != ty => return EINVAL,
-                Some(_) => {}
-            }
-            bytes += log_size(v.log_type);
-            if bytes > LOG_DATA_BYTES || log_value_bytes(fetch_type(v.log_type), 0.0).is_none() {
-                return E2BIG;
-            }
-        }
-        b.variables.extend_from_slice(variables);
-        0
-    }
-
-    fn emit_log_sample(&mut self, id: u8, at: Duration) {
-        let Some(block) = self.blocks.get_mut(&id) else { return };
-        block.next_due = Some(at.saturating_add(block.period));
-        let mut values = heapless::Vec::<u8, 26>::new();
-        for v in &block.variables {
-            let source = LOG_TOC[usize::from(v.id)].2;
-            let value = log_source_value(&self.drone, source);
-            if let Some(bytes) = log_value_bytes(fetch_type(v.log_type), value) {
-                // `append` kept the block within 26 bytes.
-                let _ = values.extend_from_slice(&bytes);
-            }
-        }
-        let timestamp_ms = (at.as_millis() & 0x00FF_FFFF) as u32;
-        self.send(Downlink::LogData { block: id, timestamp_ms, values });
-    }
-}
-
-/// The type a log variable is sent as: the requested fetch type (high nibble) or its own.
-fn fetch_type(log_type: u8) -> u8 {
-    match log_type >> 4 {
-        0 => log_type & 0x0F,
-        fetch => fetch,
-    }
-}
-
-fn log_size(log_type: u8) -> usize {
-    match fetch_type(log_type) {
-        1 | 4 => 1,
-        2 | 5 | 8 => 2,
-        _ => 4,
-    }
-}
-
-fn log_source_value(drone: &SimCrazyflie, source: LogSource) -> f64 {
-    match source {
-        LogSource::BatteryVoltage => drone.battery_voltage(),
-        LogSource::PowerState => f64::from(drone.power_state() as i8),
-        LogSource::SupervisorInfo => f64::from(drone.supervisor_bits()),
-        LogSource::Estimate(axis) => drone.estimate()[axis.min(2)],
-        LogSource::EstimateYawDeg => drone.yaw().to_degrees(),
-        LogSource::EstimateMm(axis) => (drone.estimate()[axis.min(2)] * 1000.0).round(),
-        LogSource::PositionVariance(axis) => drone.position_variance_m2()[axis.min(2)],
     }
 }
 
@@ -523,6 +452,12 @@ fn high_level_values_ok(command: &Command) -> bool {
     command.is_finite() && duration_s >= 0.0
 }
 
+/// A platform command's answer: the command byte, then the success flag written over the
+/// request (`platformCommandProcess`, size 2).
+fn platform_answer(command: u8, success: bool) -> heapless::Vec<u8, { rpf_link::codec::MAX_PAYLOAD }> {
+    heapless::Vec::from_slice(&[command, u8::from(success)]).unwrap_or_default()
+}
+
 fn finite<const N: usize>(values: &[f32; N]) -> bool {
     values.iter().all(|v| v.is_finite())
 }
@@ -538,5 +473,7 @@ fn vector(v: [f32; 3]) -> Vector3<f64> {
     Vector3::new(v[0].into(), v[1].into(), v[2].into())
 }
 
+#[cfg(test)]
+mod release_tests;
 #[cfg(test)]
 mod tests;

@@ -1,5 +1,6 @@
-//! A simulated Crazyflie 2.1: the firmware's commander, supervisor and high-level commander
-//! as a state machine over typed commands, driving a body with a credible flight response.
+//! A simulated Crazyflie: the stock firmware's supervisor, commander and high-level
+//! commander as state machines over typed commands, driving a body with a credible flight
+//! response.
 //!
 //! Sans-IO and deterministic: every input carries `now` (time since boot, virtual), and
 //! [`SimCrazyflie::advance`] integrates the body up to a given time in fixed 2 ms steps.
@@ -7,35 +8,38 @@
 //! CRTP interface (rpf-link's codec; handshake, log and param tables of contents in [`toc`]),
 //! which the transports ([`crate::loopback`], [`crate::udp`]) feed with bytes.
 //!
-//! What it models (firmware references in `docs/link.md`):
-//! - States [`FlightState`]: idle (disarmed), armed, taking off, flying, landing, locked.
-//!   With [`CrazyflieConfig::requires_arming`] false (the Crazyflie 2.1 default build) the
-//!   drone boots armed.
-//! - Commander priorities: a streamed setpoint overrides and disables the high-level
-//!   commander until notify-setpoints-stop; high-level commands are ignored meanwhile.
-//! - The setpoint watchdog, while airborne on streamed setpoints: after 500 ms without a
-//!   setpoint it levels out (attitude level, height held); after 2 s it cuts the motors and
-//!   locks until [`SimCrazyflie::reboot`]. Notify-setpoints-stop alone does not stop the
-//!   watchdog (the old setpoint stays active), a following high-level command does.
-//! - Emergency stop (and the emergency-stop watchdog, armed by its first keepalive and
-//!   tripping after 1 s without one): motors off, locked.
-//! - The high-level commander's take-off, land, go-to and stop ([`plan`]).
+//! What it models, each part from the firmware's source (docs/simulators.md, "The firmware
+//! model"):
+//! - [`supervisor`]: the supervisor's state machine at 25 Hz, arming (auto-arming or
+//!   arming-required builds), is-flying with its 2 s thrust hysteresis, the commander
+//!   watchdog (level out after 500 ms, free fall into `Locked` after 2 s in flight), the
+//!   emergency stop and its watchdog, crash, pre-flight and landing timeouts, and
+//!   `supervisor.info` as `updateLogData` computes it.
+//! - The commander's setpoint priorities (`commander.c`, `commanderSetSetpoint`): a
+//!   streamed setpoint outranks the high-level commander and disables it; notify-setpoint-
+//!   stop relaxes the priority, and the high-level commander's next setpoint takes over.
+//!   Low-level setpoints are refused while the supervisor does not let the motors run.
+//! - [`high_level`]: the planner's state (idle, flying, landing, disabled) and its take-off,
+//!   land, go-to and stop ([`plan`]); a finished landing idles the planner, which stops the
+//!   motors wherever the drone is.
+//! - [`release`]: which release the drone runs ([`FirmwareRelease`]), which decides its
+//!   protocol version, ports, log groups and a few supervisor rules.
 //! - External poses pull the state estimate towards the measurement; the controller acts
-//!   on the estimate ([`dynamics`] for the response, its time constant and limits).
-//!   `kalman.resetEstimation` puts the estimate on the origin with the filter's initial
-//!   variances, which the poses then settle ([`estimator`], faults included). With
-//!   [`CrazyflieConfig::onboard_positioning`] a simulated deck (Lighthouse, Loco) gives the
-//!   filter the body's own position at 100 Hz instead, as CrazySim's firmware has it.
-//! - The supervisor's arming verdict, with the faults a station must refuse to fly: a
-//!   tumbled drone, one locked since an earlier emergency stop ([`SupervisorFault`]).
-//! - A discharging battery ([`battery`]).
+//!   on the estimate ([`dynamics`], [`estimator`]). With
+//!   [`CrazyflieConfig::onboard_positioning`] a simulated deck gives the filter the body's
+//!   own position at 100 Hz instead, as CrazySim's firmware has it.
+//! - Faults a station must handle ([`SupervisorFault`]) and a discharging battery
+//!   ([`battery`]).
 
 pub mod battery;
 mod command;
 pub mod dynamics;
 pub mod estimator;
 pub mod firmware;
+pub mod high_level;
 pub mod plan;
+pub mod release;
+pub mod supervisor;
 pub mod toc;
 
 use std::time::Duration;
@@ -46,7 +50,10 @@ use battery::{Battery, BatteryConfig, PowerState};
 pub use command::Command;
 use dynamics::{Body, Drive};
 use estimator::{Estimator, EstimatorFault};
-use plan::Plan;
+use high_level::{From, HighLevel, Output, PlannerState, ret};
+pub use release::{Arming, FirmwareBuild, FirmwareRelease, UnknownFirmware};
+pub use supervisor::SupervisorState;
+use supervisor::{FreeFallCause, Inputs, Supervisor};
 
 /// Setpoint age after which the firmware levels out (`COMMANDER_WDT_TIMEOUT_STABILIZE`).
 pub const LEVEL_OUT_AFTER: Duration = Duration::from_millis(500);
@@ -59,43 +66,50 @@ pub const EMERGENCY_STOP_WATCHDOG: Duration = Duration::from_millis(1000);
 /// Kalman filter trusts mocap strongly (`locSrv.extPosStdDev` 0.01 m); one half per
 /// measurement converges within a few frames at 100 Hz without modelling the filter.
 pub const EXTERNAL_POSE_GAIN: f64 = 0.5;
-/// Height under which a finished landing counts as touched down, m.
-const TOUCHDOWN_HEIGHT: f64 = 0.05;
 
-/// The drone's flight state, as the supervisor reports it.
+/// The drone's flight, coarsely: what the body and motors do. The supervisor's own state
+/// is [`SimCrazyflie::supervisor_state`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FlightState {
     /// Disarmed: motors cannot spin.
     Idle,
-    /// Armed on the ground (or falling with the motors off).
+    /// Armed, motors off (on the ground, or falling).
     Armed,
     /// Running a high-level take-off.
     TakingOff,
-    /// Airborne under high-level or streamed control.
+    /// Motors running under high-level or streamed control.
     Flying,
     /// Running a high-level landing.
     Landing,
-    /// Motors off until reboot (emergency stop or setpoint watchdog).
+    /// Motors off until reboot (emergency stop, setpoint watchdog, or on old releases a
+    /// disarm in flight).
     Locked,
+    /// Crashed (tumbled in flight): motors off until a crash-recovery request.
+    Crashed,
 }
 
 /// Why a drone locked itself.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum LockReason {
-    /// An emergency stop was received.
+    /// An emergency stop was received (packet or param).
     EmergencyStop,
     /// The emergency-stop watchdog missed its keepalive.
     EmergencyStopWatchdog,
     /// Streamed setpoints stopped for 2 s in flight.
     SetpointTimeout,
+    /// Tumbled while levelling out, or disarmed in flight on a release before 2025.02.
+    FreeFall,
 }
 
-/// Settings of one simulated drone; the default is a stock Crazyflie 2.1 on a full cell.
+/// Settings of one simulated drone; the default is a stock Crazyflie 2.1 on firmware
+/// 2026.08, on a full cell.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct CrazyflieConfig {
     /// Whether the drone must be armed before flying (Kconfig `MOTORS_REQUIRE_ARMING`;
     /// `false` on a stock Crazyflie 2.1, which then arms itself).
     pub requires_arming: bool,
+    /// The firmware release it runs.
+    pub release: FirmwareRelease,
     /// Battery settings.
     pub battery: BatteryConfig,
     /// A fault of the position estimator.
@@ -109,29 +123,60 @@ pub struct CrazyflieConfig {
     pub onboard_positioning: bool,
 }
 
+impl CrazyflieConfig {
+    /// The default drone running `build`.
+    pub fn with_firmware(build: FirmwareBuild) -> Self {
+        Self { requires_arming: build.arming == Arming::Required, release: build.release, ..Self::default() }
+    }
+
+    /// The build this drone runs.
+    pub fn firmware(&self) -> FirmwareBuild {
+        let build = FirmwareBuild::new(self.release);
+        if self.requires_arming { build.arming_required() } else { build }
+    }
+}
+
 /// Integration steps between two fixes of the on-board positioning system: 5 × 2 ms, a
 /// 100 Hz fix, about the rate a Lighthouse deck's sweeps give the filter.
 pub const ONBOARD_FIX_STEPS: u32 = 5;
 
-/// A state in which the supervisor will not let the drone fly.
+/// A drone the station must handle with care.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SupervisorFault {
-    /// Upside down or on its side: `supervisor.info` says tumbled, arming and take-off are
-    /// refused.
+    /// Upside down or on its side: the tumble condition holds, so the pre-flight checks
+    /// never pass (`supervisor.info` 0x20), arming and flying are refused.
     Tumbled,
     /// Locked by an emergency stop before this boot's station connected, until rebooted.
     Locked,
+    /// Crashed before the station connected (state `Crashed`, 0x80): flies again only after
+    /// a crash-recovery request.
+    Crashed,
+    /// Its emergency stop does nothing: packets (port 9, port 6), the param
+    /// `stabilizer.stop` and the emergency-stop watchdog are all ignored, the motors keep
+    /// running (the station's unconfirmed-stop path).
+    IgnoresEmergencyStop,
+    /// Its emergency-stop packets (port 9 and port 6) are lost, the param
+    /// `stabilizer.stop` still stops it (the station's retry by the other means).
+    IgnoresEmergencyStopPackets,
 }
 
-/// Who feeds the position controller.
+/// `COMMANDER_PRIORITY_*`: who may replace the commander's setpoint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum Priority {
+    /// `COMMANDER_PRIORITY_DISABLE`: after notify-setpoint-stop, anyone may.
+    Disable,
+    /// `COMMANDER_PRIORITY_HIGHLEVEL`.
+    HighLevel,
+    /// `COMMANDER_PRIORITY_CRTP`: streamed setpoints.
+    Crtp,
+}
+
+/// The commander's active setpoint (`commanderSetSetpoint`, `commanderGetSetpoint`).
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum Control {
-    /// Nobody: motors off.
-    None,
-    /// The high-level commander, holding the end of its last plan once it finishes.
-    HighLevel(Plan),
-    /// A streamed setpoint received at the given time (seconds since boot).
-    Streamed { drive: Drive, received_s: f64, level_out_z: Option<f64> },
+struct Setpoint {
+    drive: Drive,
+    stamp_s: f64,
+    priority: Priority,
 }
 
 /// One simulated Crazyflie.
@@ -141,13 +186,11 @@ pub struct SimCrazyflie {
     body: Body,
     estimator: Estimator,
     battery: Battery,
-    state: FlightState,
-    control: Control,
-    /// Streamed setpoints disabled the high-level commander (until notify-stop).
-    high_level_disabled: bool,
-    /// Time of the last emergency-stop keepalive once the watchdog is running.
-    keepalive_s: Option<f64>,
-    lock_reason: Option<LockReason>,
+    supervisor: Supervisor,
+    high_level: HighLevel,
+    setpoint: Setpoint,
+    /// Height the level-out holds when the setpoint has no absolute height.
+    level_out_z: Option<f64>,
     /// Integrated up to here, s since boot.
     time_s: f64,
     boot_position: Vector3<f64>,
@@ -159,34 +202,41 @@ impl SimCrazyflie {
     /// A drone at rest on the floor below `position`, booted at time 0.
     pub fn new(config: CrazyflieConfig, position: Vector3<f64>) -> Self {
         let boot_position = Vector3::new(position.x, position.y, position.z.max(0.0));
+        let arming = if config.requires_arming { Arming::Required } else { Arming::Auto };
         let mut cf = Self {
             config,
             body: Body::at_rest(boot_position, 0.0),
             estimator: Estimator::new(config.estimator),
             battery: Battery::new(config.battery),
-            state: FlightState::Idle,
-            control: Control::None,
-            high_level_disabled: false,
-            keepalive_s: None,
-            lock_reason: None,
+            supervisor: Supervisor::new(config.release.supervisor_rules(), arming),
+            high_level: HighLevel::default(),
+            setpoint: Setpoint { drive: Drive::MotorsOff, stamp_s: 0.0, priority: Priority::Disable },
+            level_out_z: None,
             time_s: 0.0,
             boot_position,
             steps_since_fix: 0,
         };
         cf.boot();
+        match config.supervisor {
+            Some(SupervisorFault::Locked) => cf.supervisor.force(SupervisorState::Locked),
+            Some(SupervisorFault::Crashed) => cf.supervisor.force(SupervisorState::Crashed),
+            _ => {}
+        }
         cf
     }
 
+    /// The firmware's boot: a fresh supervisor, commander and planner, the supervisor run
+    /// until it settles (an auto-arming build is armed by the time a client connects).
     fn boot(&mut self) {
-        self.state = if self.config.requires_arming { FlightState::Idle } else { FlightState::Armed };
-        self.control = Control::None;
-        self.high_level_disabled = false;
-        self.keepalive_s = None;
-        self.lock_reason = None;
+        let arming = if self.config.requires_arming { Arming::Required } else { Arming::Auto };
+        self.supervisor = Supervisor::new(self.config.release.supervisor_rules(), arming);
+        self.high_level = HighLevel::default();
+        self.setpoint =
+            Setpoint { drive: Drive::MotorsOff, stamp_s: self.time_s, priority: Priority::Disable };
+        self.level_out_z = None;
         self.estimator = Estimator::new(self.config.estimator);
-        if self.config.supervisor == Some(SupervisorFault::Locked) {
-            self.lock(LockReason::EmergencyStop);
-        }
+        let inputs = Inputs { thrust_over_idle: false, tumbled: self.tumbled(), setpoint_age_s: 0.0 };
+        self.supervisor.settle_at_boot(inputs);
     }
 
     /// `kalman.resetEstimation`: the estimate restarts on the origin with the filter's
@@ -200,7 +250,8 @@ impl SimCrazyflie {
         self.config.supervisor == Some(SupervisorFault::Tumbled)
     }
 
-    /// Reboots the drone where it lies: clears a lock, keeps the battery and the body.
+    /// Reboots the drone where it lies: clears a lock or a crash, keeps the battery and the
+    /// body.
     pub fn reboot(&mut self, now: Duration) {
         self.advance(now);
         self.boot();
@@ -208,31 +259,44 @@ impl SimCrazyflie {
 
     /// Acts on `command` received at `now` (integrating the body up to `now` first).
     /// Returns whether the firmware accepted it (an arming request's answer, a high-level
-    /// command's return code). A command carrying a NaN or an infinity
+    /// command's return code of 0). A command carrying a NaN or an infinity
     /// ([`Command::is_finite`]) is refused and changes nothing.
     pub fn handle(&mut self, now: Duration, command: Command) -> bool {
+        match command {
+            Command::Takeoff { .. }
+            | Command::Land { .. }
+            | Command::GoTo { .. }
+            | Command::HighLevelStop => self.high_level_command(now, command) == ret::OK,
+            _ => self.low_level(now, command),
+        }
+    }
+
+    fn low_level(&mut self, now: Duration, command: Command) -> bool {
         self.advance(now);
         if !command.is_finite() {
             tracing::debug!(?command, "simulated Crazyflie refuses a non-finite command");
             return false;
         }
         let now_s = self.time_s;
-        if self.state == FlightState::Locked {
-            // A locked drone ignores everything until it reboots; its estimator runs on.
-            if let Command::ExternalPosition(measured) = command {
-                self.estimator.measure(self.body.position, measured);
-                return true;
-            }
-            return false;
-        }
+        let deaf = self.config.supervisor == Some(SupervisorFault::IgnoresEmergencyStop);
+        let deaf_packets =
+            deaf || self.config.supervisor == Some(SupervisorFault::IgnoresEmergencyStopPackets);
         match command {
-            Command::Arm(arm) => self.arm(arm),
+            Command::Arm(arm) => self.supervisor.request_arming(arm),
+            Command::RecoverCrash => self.supervisor.request_crash_recovery(self.tumbled()),
+            Command::EmergencyStop if deaf_packets => true,
             Command::EmergencyStop => {
-                self.lock(LockReason::EmergencyStop);
+                self.supervisor.emergency_stop();
                 true
             }
+            Command::StopParam(_) if deaf => true,
+            Command::StopParam(stop) => {
+                self.supervisor.set_stop_param(stop);
+                true
+            }
+            Command::EmergencyStopKeepalive if deaf => true,
             Command::EmergencyStopKeepalive => {
-                self.keepalive_s = Some(now_s);
+                self.supervisor.keepalive(now_s);
                 true
             }
             Command::ExternalPosition(measured) => {
@@ -240,128 +304,107 @@ impl SimCrazyflie {
                 true
             }
             Command::NotifySetpointsStop => {
-                self.high_level_disabled = false;
+                // `commanderRelaxPriority`: the high-level commander may take over.
+                self.setpoint.priority = Priority::Disable;
+                self.feed_high_level();
                 true
             }
             Command::Position { position, yaw } => {
-                self.stream(Drive::Position { position, velocity: Vector3::zeros(), yaw }, now_s)
+                self.stream(Drive::Position { position, velocity: Vector3::zeros(), yaw })
             }
             Command::Velocity { velocity, yaw_rate } => {
-                self.stream(Drive::Velocity { velocity, hold_z: None, yaw_rate }, now_s)
+                self.stream(Drive::Velocity { velocity, hold_z: None, yaw_rate })
             }
             Command::Hover { velocity_body: [vx, vy], yaw_rate, height } => {
                 let (s, c) = self.body.yaw.sin_cos();
                 let velocity = Vector3::new(c * vx - s * vy, s * vx + c * vy, 0.0);
-                self.stream(Drive::Velocity { velocity, hold_z: Some(height), yaw_rate }, now_s)
+                self.stream(Drive::Velocity { velocity, hold_z: Some(height), yaw_rate })
             }
-            Command::StopSetpoint => self.stream(Drive::MotorsOff, now_s),
+            Command::StopSetpoint => self.stream(Drive::MotorsOff),
+            Command::Takeoff { .. }
+            | Command::Land { .. }
+            | Command::GoTo { .. }
+            | Command::HighLevelStop => false,
+        }
+    }
+
+    /// A high-level command: its return code as the firmware answers it (0 planned, 1
+    /// refused by the planner, `EBUSY` while the supervisor blocks the high-level
+    /// commander, `EINVAL` for a non-finite value or a negative duration).
+    pub fn high_level_command(&mut self, now: Duration, command: Command) -> u8 {
+        const EINVAL: u8 = 22;
+        self.advance(now);
+        let duration_s = match command {
+            Command::Takeoff { duration_s, .. }
+            | Command::Land { duration_s, .. }
+            | Command::GoTo { duration_s, .. } => duration_s,
+            _ => 0.0,
+        };
+        if !command.is_finite() || duration_s < 0.0 {
+            tracing::debug!(?command, "simulated Crazyflie refuses a high-level command");
+            return EINVAL;
+        }
+        if !self.supervisor.motors_allowed() {
+            return ret::EBUSY;
+        }
+        let now_s = self.time_s;
+        let state = From { position: self.estimate(), yaw: self.body.yaw };
+        let from = self.high_level.start(now_s, state);
+        let code = match command {
             Command::Takeoff { height, yaw, duration_s } => {
-                if self.state != FlightState::Armed || !self.body.on_floor() || self.tumbled() {
-                    return false;
-                }
-                let from = self.reference_position();
-                let to = Vector3::new(from.x, from.y, height);
-                self.start_plan(to, yaw.unwrap_or(self.body.yaw), duration_s, false, FlightState::TakingOff)
+                self.high_level.takeoff(now_s, from, height, yaw.unwrap_or(from.yaw), duration_s)
             }
             Command::Land { height, yaw, duration_s } => {
-                if !self.is_flying() {
-                    return false;
-                }
-                let from = self.reference_position();
-                let to = Vector3::new(from.x, from.y, height);
-                self.start_plan(to, yaw.unwrap_or(self.body.yaw), duration_s, false, FlightState::Landing)
+                self.high_level.land(now_s, from, height, yaw.unwrap_or(from.yaw), duration_s)
             }
             Command::GoTo { position, yaw, duration_s, relative, linear } => {
-                if !self.is_flying() {
-                    return false;
+                let (to, to_yaw) =
+                    if relative { (from.position + position, from.yaw + yaw) } else { (position, yaw) };
+                // Finite inputs can still add up to a target beyond f64 (relative go-tos).
+                if !to.iter().all(|c| c.is_finite()) || !to_yaw.is_finite() {
+                    return EINVAL;
                 }
-                let (to, to_yaw) = if relative {
-                    (self.reference_position() + position, self.body.yaw + yaw)
-                } else {
-                    (position, yaw)
-                };
-                self.start_plan(to, to_yaw, duration_s, linear, FlightState::Flying)
+                self.high_level.go_to(now_s, from, to, to_yaw, duration_s, linear)
             }
             Command::HighLevelStop => {
-                if self.high_level_disabled {
-                    return false;
-                }
-                self.control = Control::None;
-                if self.is_flying() {
-                    self.state = FlightState::Armed;
-                }
-                true
+                self.high_level.stop();
+                ret::OK
             }
-        }
-    }
-
-    fn arm(&mut self, arm: bool) -> bool {
-        match (arm, self.state) {
-            (true, _) if self.tumbled() => false,
-            (true, FlightState::Idle) => {
-                self.state = FlightState::Armed;
-                true
-            }
-            (true, _) => true,
-            (false, FlightState::Idle | FlightState::Armed) => {
-                self.state = if self.config.requires_arming { FlightState::Idle } else { FlightState::Armed };
-                self.control = Control::None;
-                true
-            }
-            // The firmware refuses to disarm in flight.
-            (false, _) => false,
-        }
-    }
-
-    fn stream(&mut self, drive: Drive, now_s: f64) -> bool {
-        if self.state == FlightState::Idle {
-            return false;
-        }
-        self.high_level_disabled = true;
-        self.control = Control::Streamed { drive, received_s: now_s, level_out_z: None };
-        self.state = match drive {
-            Drive::MotorsOff => FlightState::Armed,
-            _ => FlightState::Flying,
+            _ => return EINVAL,
         };
-        true
+        self.feed_high_level();
+        code
     }
 
-    fn start_plan(
-        &mut self,
-        to: Vector3<f64>,
-        to_yaw: f64,
-        duration_s: f64,
-        linear: bool,
-        state: FlightState,
-    ) -> bool {
-        // Finite inputs can still add up to a target beyond f64 (relative go-tos): refused.
-        if self.high_level_disabled || !to.iter().all(|c| c.is_finite()) || !to_yaw.is_finite() {
+    /// A streamed setpoint (`COMMANDER_PRIORITY_CRTP`): refused while the supervisor does
+    /// not let the motors run (`crtpCommanderBlock`); otherwise it takes over and disables
+    /// the high-level commander (`commanderSetSetpoint`).
+    fn stream(&mut self, drive: Drive) -> bool {
+        if !self.supervisor.motors_allowed() {
             return false;
         }
-        let plan =
-            Plan::new(self.reference_position(), self.body.yaw, to, to_yaw, self.time_s, duration_s, linear);
-        self.control = Control::HighLevel(plan);
-        self.state = state;
+        self.setpoint = Setpoint { drive, stamp_s: self.time_s, priority: Priority::Crtp };
+        self.level_out_z = None;
+        self.high_level.disable();
         true
     }
 
-    /// Where a new plan starts: the running plan's reference, so plans join smoothly, or
-    /// the estimate when streamed setpoints had taken over (the firmware's planner then
-    /// starts from the state).
-    fn reference_position(&self) -> Vector3<f64> {
-        match self.control {
-            Control::HighLevel(plan) => plan.at(self.time_s).position,
-            _ => self.estimate(),
+    /// The high-level commander's setpoint of this instant, as the stabilizer loop hands it
+    /// to the commander at `COMMANDER_PRIORITY_HIGHLEVEL` (a streamed setpoint outranks it).
+    fn feed_high_level(&mut self) {
+        let drive = match self.high_level.output(self.time_s) {
+            Output::Nothing => return,
+            Output::Null => Drive::MotorsOff,
+            Output::Reference(r) => {
+                Drive::Position { position: r.position, velocity: r.velocity, yaw: r.yaw }
+            }
+        };
+        if self.setpoint.priority <= Priority::HighLevel {
+            self.setpoint = Setpoint { drive, stamp_s: self.time_s, priority: Priority::HighLevel };
         }
     }
 
-    fn lock(&mut self, reason: LockReason) {
-        self.state = FlightState::Locked;
-        self.control = Control::None;
-        self.lock_reason = Some(reason);
-    }
-
-    /// Integrates the body and runs the watchdogs up to `now`; earlier times are ignored.
+    /// Integrates the body and runs the supervisor up to `now`; earlier times are ignored.
     pub fn advance(&mut self, now: Duration) {
         let end = now.as_secs_f64();
         while self.time_s + dynamics::STEP <= end + 1e-9 {
@@ -371,39 +414,14 @@ impl SimCrazyflie {
     }
 
     fn tick(&mut self) {
-        let now_s = self.time_s;
-        if let Some(last) = self.keepalive_s
-            && self.state != FlightState::Locked
-            && now_s - last > EMERGENCY_STOP_WATCHDOG.as_secs_f64()
-        {
-            self.lock(LockReason::EmergencyStopWatchdog);
-        }
-        let flying = self.is_flying();
-        let height = self.estimate().z;
-        if let Control::Streamed { received_s, ref mut level_out_z, drive } = self.control
-            && flying
-            && !matches!(drive, Drive::MotorsOff)
-        {
-            let age = now_s - received_s;
-            if age > SHUTDOWN_AFTER.as_secs_f64() {
-                self.lock(LockReason::SetpointTimeout);
-            } else if age > LEVEL_OUT_AFTER.as_secs_f64() && level_out_z.is_none() {
-                *level_out_z = Some(height);
-            }
-        }
-        let drive = match self.control {
-            Control::None => Drive::MotorsOff,
-            Control::Streamed { level_out_z: Some(hold_z), .. } => Drive::LevelOut { hold_z },
-            Control::Streamed { drive, .. } => drive,
-            Control::HighLevel(plan) => {
-                let r = plan.at(now_s);
-                if plan.finished(now_s) {
-                    self.finish_plan(&plan);
-                }
-                Drive::Position { position: r.position, velocity: r.velocity, yaw: r.yaw }
-            }
+        self.feed_high_level();
+        let inputs = Inputs {
+            thrust_over_idle: self.motors_running(),
+            tumbled: self.tumbled(),
+            setpoint_age_s: self.time_s - self.setpoint.stamp_s,
         };
-        let drive = if self.motors_on() { drive } else { Drive::MotorsOff };
+        self.supervisor.update(self.time_s, inputs);
+        let drive = self.drive();
         self.body.step(&drive, self.estimator.offset());
         self.estimator.predict(dynamics::STEP);
         if self.config.onboard_positioning {
@@ -413,43 +431,87 @@ impl SimCrazyflie {
                 self.estimator.measure(self.body.position, self.body.position);
             }
         }
-        self.battery.drain(dynamics::STEP, self.motors_on() && !matches!(drive, Drive::MotorsOff));
+        self.battery.drain(dynamics::STEP, !matches!(drive, Drive::MotorsOff));
     }
 
-    fn finish_plan(&mut self, plan: &Plan) {
-        match self.state {
-            FlightState::TakingOff => self.state = FlightState::Flying,
-            FlightState::Landing if plan.target().z <= TOUCHDOWN_HEIGHT => {
-                // Touched down: the firmware would idle the motors once landed.
-                self.state = FlightState::Armed;
-                self.control = Control::None;
+    /// `supervisorOverrideSetpoint`: the setpoint flown in this state.
+    fn drive(&mut self) -> Drive {
+        match self.supervisor.state() {
+            SupervisorState::ReadyToFly | SupervisorState::Flying | SupervisorState::Landed => {
+                self.level_out_z = None;
+                self.setpoint.drive
             }
-            _ => {}
+            SupervisorState::WarningLevelOut => {
+                // Level attitude, "keep Z as it is": the setpoint's height, or the height
+                // the level-out began at when the setpoint has none.
+                let height = self.estimate().z;
+                let hold_z = match self.setpoint.drive {
+                    Drive::MotorsOff => return Drive::MotorsOff,
+                    Drive::Position { position, .. } => position.z,
+                    Drive::Velocity { hold_z: Some(z), .. } | Drive::LevelOut { hold_z: z } => z,
+                    Drive::Velocity { hold_z: None, .. } => *self.level_out_z.get_or_insert(height),
+                };
+                Drive::LevelOut { hold_z }
+            }
+            _ => Drive::MotorsOff,
         }
     }
 
-    fn motors_on(&self) -> bool {
-        !matches!(self.state, FlightState::Idle | FlightState::Locked)
-            && !matches!(self.control, Control::None)
+    /// Whether a motor runs above idle: the motors are allowed and the setpoint is not the
+    /// null one.
+    fn motors_running(&self) -> bool {
+        let allowed = self.supervisor.motors_allowed();
+        allowed && !matches!(self.setpoint.drive, Drive::MotorsOff)
     }
 
-    fn is_flying(&self) -> bool {
-        matches!(self.state, FlightState::TakingOff | FlightState::Flying | FlightState::Landing)
-    }
-
-    /// The flight state.
+    /// The flight, coarsely ([`FlightState`]).
     pub fn state(&self) -> FlightState {
-        self.state
+        match self.supervisor.state() {
+            SupervisorState::ExceptFreeFall | SupervisorState::Locked => return FlightState::Locked,
+            SupervisorState::Crashed => return FlightState::Crashed,
+            _ => {}
+        }
+        if !self.supervisor.is_armed() {
+            return FlightState::Idle;
+        }
+        let high_level_flies = self.setpoint.priority <= Priority::HighLevel;
+        if high_level_flies && self.high_level.is_taking_off(self.time_s) {
+            FlightState::TakingOff
+        } else if high_level_flies && self.high_level.state() == PlannerState::Landing {
+            FlightState::Landing
+        } else if self.motors_running() {
+            FlightState::Flying
+        } else {
+            FlightState::Armed
+        }
+    }
+
+    /// The supervisor's state.
+    pub fn supervisor_state(&self) -> SupervisorState {
+        self.supervisor.state()
+    }
+
+    /// The high-level commander's planner state.
+    pub fn planner_state(&self) -> PlannerState {
+        self.high_level.state()
     }
 
     /// Why the drone locked, while locked.
     pub fn lock_reason(&self) -> Option<LockReason> {
-        self.lock_reason
+        if self.state() != FlightState::Locked {
+            return None;
+        }
+        Some(match self.supervisor.free_fall_cause()? {
+            FreeFallCause::EmergencyStop => LockReason::EmergencyStop,
+            FreeFallCause::EmergencyStopWatchdog => LockReason::EmergencyStopWatchdog,
+            FreeFallCause::SetpointTimeout => LockReason::SetpointTimeout,
+            FreeFallCause::Tumbled | FreeFallCause::Disarmed => LockReason::FreeFall,
+        })
     }
 
     /// Whether the setpoint watchdog has levelled the drone out.
     pub fn is_leveling_out(&self) -> bool {
-        matches!(self.control, Control::Streamed { level_out_z: Some(_), .. })
+        self.supervisor.state() == SupervisorState::WarningLevelOut
     }
 
     /// A gust (or a hand) moves the drone by `displacement` at `now`, instantly. Its state
@@ -508,27 +570,17 @@ impl SimCrazyflie {
         self.battery.state()
     }
 
-    /// The supervisor's state bitfield (bit meanings as in rpf-link's
-    /// `codec::supervisor_bits`).
+    /// The settings it was built with.
+    pub fn config(&self) -> &CrazyflieConfig {
+        &self.config
+    }
+
+    /// `supervisor.info` as the release computes it (`updateLogData`): the high-level
+    /// commander's bits only on releases that have them.
     pub fn supervisor_bits(&self) -> u16 {
-        let locked = self.state == FlightState::Locked;
-        let armed = !matches!(self.state, FlightState::Idle | FlightState::Locked);
-        let high_level = matches!(self.control, Control::HighLevel(_));
-        let finished = matches!(self.control, Control::HighLevel(p) if p.finished(self.time_s));
-        let tumbled = self.tumbled();
-        let bits = [
-            (!locked && !tumbled, 0),
-            (armed, 1),
-            (!self.config.requires_arming, 2),
-            (armed, 3),
-            (self.is_flying(), 4),
-            (tumbled, 5),
-            (locked, 6),
-            (high_level, 8),
-            (finished, 9),
-            (self.high_level_disabled, 10),
-        ];
-        bits.iter().filter(|(on, _)| *on).fold(0, |acc, (_, bit)| acc | (1 << bit))
+        let high_level =
+            if self.config.release.has_high_level_info() { self.high_level.info(self.time_s) } else { 0 };
+        self.supervisor.info(high_level)
     }
 }
 

@@ -16,13 +16,16 @@ fn armed_drone() -> SimCrazyflie {
     assert_eq!(cf.state(), FlightState::Idle);
     assert!(cf.handle(ms(0), Command::Arm(true)));
     assert_eq!(cf.state(), FlightState::Armed);
+    // The supervisor moves to ReadyToFly at its next update (25 Hz).
+    cf.advance(ms(100));
+    assert_eq!(cf.supervisor_state(), SupervisorState::ReadyToFly);
     cf
 }
 
 /// Takes off to 1 m over 2 s and returns at t = 3 s, hovering.
 fn hovering_drone() -> SimCrazyflie {
     let mut cf = armed_drone();
-    assert!(cf.handle(ms(0), Command::Takeoff { height: 1.0, yaw: None, duration_s: 2.0 }));
+    assert!(cf.handle(ms(100), Command::Takeoff { height: 1.0, yaw: None, duration_s: 2.0 }));
     assert_eq!(cf.state(), FlightState::TakingOff);
     cf.advance(ms(3000));
     assert_eq!(cf.state(), FlightState::Flying);
@@ -48,7 +51,8 @@ fn a_disarmed_drone_ignores_flight_commands() {
 fn a_stock_crazyflie_2_1_boots_armed() {
     let cf = SimCrazyflie::new(CrazyflieConfig::default(), v(1.0, 2.0, 0.0));
     assert_eq!(cf.state(), FlightState::Armed);
-    assert_ne!(cf.supervisor_bits() & (1 << 2), 0, "auto-armed");
+    assert_eq!(cf.supervisor_state(), SupervisorState::ReadyToFly);
+    assert_eq!(cf.supervisor_bits(), 0x000E, "armed, auto-arming, can fly; not 'can be armed'");
 }
 
 #[test]
@@ -92,9 +96,16 @@ fn streamed_setpoints_disable_the_high_level_commander_until_notify_stop() {
         t += 100;
     }
     assert_ne!(cf.supervisor_bits() & (1 << 10), 0, "high level disabled");
-    assert!(!cf.handle(ms(t), Command::Land { height: 0.0, yaw: None, duration_s: 2.0 }), "ignored");
-    assert!(cf.handle(ms(t), Command::NotifySetpointsStop));
+    // The planner takes the landing, but the stream outranks it: nothing lands until
+    // notify-setpoint-stop relaxes the priority.
     assert!(cf.handle(ms(t), Command::Land { height: 0.0, yaw: None, duration_s: 2.0 }));
+    cf.advance(ms(t + 300));
+    assert!(cf.position().z > 0.99, "still on the streamed setpoint: {:?}", cf.position());
+    t += 300;
+    assert!(cf.handle(ms(t), Command::NotifySetpointsStop));
+    assert_eq!(cf.state(), FlightState::Landing, "the landing takes over");
+    let again = Command::Land { height: 0.0, yaw: None, duration_s: 2.0 };
+    assert_eq!(cf.high_level_command(ms(t), again), 1, "plan_land refuses while landing");
     cf.advance(ms(t + 3000));
     assert_eq!(cf.state(), FlightState::Armed);
     assert!(close(cf.position(), v(1.45, 0.0, 0.0), 0.03), "{:?}", cf.position());
@@ -107,7 +118,8 @@ fn after_500_ms_without_a_setpoint_it_levels_out_and_holds_height() {
     cf.advance(ms(3500));
     assert!(!cf.is_leveling_out(), "exactly 500 ms is still fresh");
     let z = cf.position().z;
-    cf.advance(ms(3510));
+    // The supervisor sees the age at its next update (25 Hz).
+    cf.advance(ms(3550));
     assert!(cf.is_leveling_out());
     let speed = cf.velocity().x;
     cf.advance(ms(4500));
@@ -116,6 +128,7 @@ fn after_500_ms_without_a_setpoint_it_levels_out_and_holds_height() {
     assert!(cf.velocity().x < speed, "no tilt: the drone coasts and slows");
     // A fresh setpoint takes over again.
     cf.handle(ms(4500), Command::Position { position: v(1.0, 0.0, 1.0), yaw: 0.0 });
+    cf.advance(ms(4550));
     assert!(!cf.is_leveling_out());
 }
 
@@ -125,12 +138,14 @@ fn after_2_s_without_a_setpoint_the_motors_cut_and_it_locks_until_reboot() {
     cf.handle(ms(3000), Command::Position { position: v(0.0, 0.0, 1.0), yaw: 0.0 });
     cf.advance(ms(4990));
     assert_eq!(cf.state(), FlightState::Flying);
-    cf.advance(ms(5010));
+    cf.advance(ms(5100));
     assert_eq!(cf.state(), FlightState::Locked);
     assert_eq!(cf.lock_reason(), Some(LockReason::SetpointTimeout));
     cf.advance(ms(6000));
     assert_eq!(cf.position().z, 0.0, "fell");
-    assert!(!cf.handle(ms(6000), Command::NotifySetpointsStop), "notify-stop does not unlock");
+    cf.handle(ms(6000), Command::NotifySetpointsStop);
+    cf.advance(ms(6100));
+    assert_eq!(cf.state(), FlightState::Locked, "notify-stop does not unlock");
     assert!(!cf.handle(ms(6000), Command::Takeoff { height: 1.0, yaw: None, duration_s: 2.0 }));
     assert_ne!(cf.supervisor_bits() & (1 << 6), 0, "locked bit");
     cf.reboot(ms(7000));
@@ -293,4 +308,143 @@ fn onboard_positioning_settles_the_filter_without_external_poses() {
     cf.reset_estimator(ms(0));
     cf.advance(ms(500));
     assert!(cf.position_variance_m2().iter().all(|p| *p > 1e-3));
+}
+
+/// An auto-arming drone at 2026.08 through take-off, go-to and landing: `supervisor.info`
+/// step by step as `updateLogData` computes it.
+#[test]
+fn supervisor_info_through_a_high_level_flight() {
+    let mut cf = SimCrazyflie::new(CrazyflieConfig::default(), v(0.0, 0.0, 0.0));
+    assert_eq!(cf.supervisor_bits(), 0x000E);
+    assert!(cf.handle(ms(0), Command::Takeoff { height: 0.5, yaw: None, duration_s: 1.0 }));
+    cf.advance(ms(500));
+    assert_eq!(cf.supervisor_bits(), 0x011E, "flying, high-level active");
+    cf.advance(ms(1500));
+    assert_eq!(cf.supervisor_bits(), 0x031E, "hovering: trajectory finished");
+    cf.handle(
+        ms(1500),
+        Command::GoTo {
+            position: v(0.5, 0.0, 0.5),
+            yaw: 0.0,
+            duration_s: 1.0,
+            relative: false,
+            linear: false,
+        },
+    );
+    cf.advance(ms(2000));
+    assert_eq!(cf.supervisor_bits(), 0x011E);
+    cf.handle(ms(3000), Command::Land { height: 0.0, yaw: None, duration_s: 1.0 });
+    cf.advance(ms(3500));
+    assert_eq!(cf.supervisor_bits(), 0x011E, "landing counts as active");
+    cf.advance(ms(4100));
+    // Down: the planner idles and stops the motors; the flying bit lasts 2 s more.
+    assert!(cf.position().z < 0.01, "{:?}", cf.position());
+    assert_eq!((cf.state(), cf.planner_state()), (FlightState::Armed, high_level::PlannerState::Idle));
+    assert_eq!(cf.supervisor_bits(), 0x021E);
+    cf.advance(ms(5900));
+    assert_eq!(cf.supervisor_bits() & 0x0010, 0x0010, "is-flying hysteresis: 2 s after the thrust");
+    cf.advance(ms(6200));
+    assert_eq!((cf.supervisor_state(), cf.supervisor_bits()), (SupervisorState::Landed, 0x020E));
+    cf.advance(ms(9500));
+    assert_eq!((cf.supervisor_state(), cf.supervisor_bits()), (SupervisorState::ReadyToFly, 0x020E));
+    // And it takes off again from there.
+    assert!(cf.handle(ms(9500), Command::Takeoff { height: 0.5, yaw: None, duration_s: 1.0 }));
+}
+
+#[test]
+fn releases_before_2025_09_have_no_high_level_bits() {
+    let config = CrazyflieConfig { release: FirmwareRelease::R2025_02, ..Default::default() };
+    let mut cf = SimCrazyflie::new(config, v(0.0, 0.0, 0.0));
+    cf.handle(ms(0), Command::Takeoff { height: 0.5, yaw: None, duration_s: 1.0 });
+    cf.advance(ms(2000));
+    assert_eq!(cf.supervisor_bits(), 0x001E);
+}
+
+#[test]
+fn an_arming_required_build_flies_once_armed() {
+    let config = CrazyflieConfig::with_firmware("2026.08-brushless".parse().unwrap());
+    let mut cf = SimCrazyflie::new(config, v(0.0, 0.0, 0.0));
+    assert_eq!(cf.supervisor_bits(), 0x0001, "can be armed, nothing else");
+    assert_eq!(
+        cf.high_level_command(ms(0), Command::Takeoff { height: 0.5, yaw: None, duration_s: 1.0 }),
+        16
+    );
+    assert!(cf.handle(ms(0), Command::Arm(true)));
+    cf.advance(ms(100));
+    assert_eq!(cf.supervisor_bits(), 0x000A);
+    assert!(cf.handle(ms(100), Command::Takeoff { height: 0.5, yaw: None, duration_s: 1.0 }));
+    cf.advance(ms(2000));
+    assert!((cf.position().z - 0.5).abs() < 0.01);
+}
+
+#[test]
+fn a_disarm_in_flight_stops_the_motors_where_the_drone_is() {
+    for (release, after) in [
+        (FirmwareRelease::R2026_08, SupervisorState::PreFlChecksPassed),
+        (FirmwareRelease::R2024_10, SupervisorState::Locked),
+    ] {
+        let config = CrazyflieConfig { release, requires_arming: true, ..Default::default() };
+        let mut cf = SimCrazyflie::new(config, v(0.0, 0.0, 0.0));
+        cf.handle(ms(0), Command::Arm(true));
+        cf.advance(ms(100));
+        cf.handle(ms(100), Command::Takeoff { height: 1.0, yaw: None, duration_s: 1.0 });
+        cf.advance(ms(2000));
+        assert!(cf.handle(ms(2000), Command::Arm(false)), "a disarm is always taken");
+        cf.advance(ms(3000));
+        assert_eq!((cf.supervisor_state(), cf.position().z), (after, 0.0), "{release}: fell");
+    }
+}
+
+#[test]
+fn a_drone_that_ignores_its_emergency_stop_keeps_flying() {
+    let deaf =
+        CrazyflieConfig { supervisor: Some(SupervisorFault::IgnoresEmergencyStop), ..Default::default() };
+    let packets = CrazyflieConfig {
+        supervisor: Some(SupervisorFault::IgnoresEmergencyStopPackets),
+        ..Default::default()
+    };
+    for config in [deaf, packets] {
+        let mut cf = SimCrazyflie::new(config, v(0.0, 0.0, 0.0));
+        cf.handle(ms(0), Command::Takeoff { height: 0.5, yaw: None, duration_s: 1.0 });
+        cf.advance(ms(1500));
+        cf.handle(ms(1500), Command::EmergencyStop);
+        cf.advance(ms(2500));
+        assert_eq!(cf.state(), FlightState::Flying, "{config:?}");
+        assert_eq!(cf.supervisor_bits() & 0x0040, 0);
+        cf.handle(ms(2500), Command::StopParam(true));
+        cf.advance(ms(3000));
+        let stopped = cf.state() == FlightState::Locked;
+        assert_eq!(stopped, config == packets, "the param stops only the packet-deaf one");
+    }
+}
+
+#[test]
+fn a_crashed_drone_flies_again_after_a_recovery_request() {
+    let config = CrazyflieConfig { supervisor: Some(SupervisorFault::Crashed), ..Default::default() };
+    let mut cf = SimCrazyflie::new(config, v(0.0, 0.0, 0.0));
+    assert_eq!((cf.state(), cf.supervisor_bits()), (FlightState::Crashed, 0x0084));
+    assert!(!cf.handle(ms(0), Command::Takeoff { height: 0.5, yaw: None, duration_s: 1.0 }));
+    assert!(cf.handle(ms(0), Command::RecoverCrash));
+    cf.advance(ms(200));
+    assert_eq!(cf.supervisor_bits(), 0x000E);
+    assert!(cf.handle(ms(200), Command::Takeoff { height: 0.5, yaw: None, duration_s: 1.0 }));
+}
+
+#[test]
+fn a_stop_setpoint_in_flight_ends_locked_unless_setpoints_go_on() {
+    // cflib's "send zero setpoints until landed" (crazyflie-lib-python PR #529): a single
+    // stop setpoint in flight lets the setpoint age while the supervisor still counts the
+    // drone as flying, and the watchdog locks it.
+    let mut cf = hovering_drone();
+    cf.handle(ms(3000), Command::Position { position: v(0.0, 0.0, 1.0), yaw: 0.0 });
+    cf.handle(ms(3100), Command::StopSetpoint);
+    cf.advance(ms(6000));
+    assert_eq!(cf.state(), FlightState::Locked);
+    let mut cf = hovering_drone();
+    cf.handle(ms(3000), Command::Position { position: v(0.0, 0.0, 1.0), yaw: 0.0 });
+    for t in (3100..6000).step_by(100) {
+        cf.handle(ms(t), Command::StopSetpoint);
+    }
+    cf.advance(ms(6000));
+    assert_eq!(cf.supervisor_state(), SupervisorState::Landed);
 }

@@ -68,6 +68,12 @@ pub const LOG_TOC: &[(&str, u8, LogSource)] = &[
     ("kalman.varPZ", log_type::F32, LogSource::PositionVariance(2)),
 ];
 
+/// The log TOC of `release`: [`LOG_TOC`] less the groups the release has no driver for
+/// (the `pm` group on CrazySim's SITL build, firmware.md).
+pub fn log_toc(release: super::FirmwareRelease) -> Vec<(&'static str, u8, LogSource)> {
+    LOG_TOC.iter().copied().filter(|(name, ..)| release.has_pm_log() || !name.starts_with("pm.")).collect()
+}
+
 /// The param TOC: name, type byte, default value, in TOC-index order.
 pub const PARAM_TOC: &[(&str, u8, f64)] = &[
     ("stabilizer.estimator", param_type::U8, 2.0),
@@ -158,6 +164,15 @@ mod tests {
         }
         assert_eq!(log_value_bytes(log_type::I8, -3.0).as_deref(), Some(&[0xFD][..]));
         assert_eq!(log_value_bytes(8, 1.0), None);
+    }
+
+    #[test]
+    fn the_sitl_build_has_no_pm_group() {
+        use super::super::FirmwareRelease;
+        let sitl = log_toc(FirmwareRelease::CrazySimSitl);
+        assert!(sitl.iter().all(|(name, ..)| !name.starts_with("pm.")));
+        assert!(sitl.iter().any(|(name, ..)| *name == "supervisor.info"));
+        assert_eq!(log_toc(FirmwareRelease::R2023_11).len(), LOG_TOC.len());
     }
 
     #[test]

@@ -68,6 +68,12 @@ pub enum SpecProblem {
     /// A loss probability outside `[0, 1]`.
     #[error("a probability is between 0 and 1")]
     Probability,
+    /// A link pause that lasts no time at all.
+    #[error("a pause lasts more than 0 s")]
+    EmptyPause,
+    /// A firmware build nobody knows.
+    #[error("{0}")]
+    Firmware(crate::crazyflie::UnknownFirmware),
 }
 
 /// The fault flags of one `rpf sim` run, as given: each list holds one spec per use of its
@@ -98,6 +104,16 @@ pub struct FaultSpecs<'a> {
     pub tumbled: &'a [String],
     /// `--locked DRONE`.
     pub locked: &'a [String],
+    /// `--link-pause [DRONE:]T:S`.
+    pub link_pause: &'a [String],
+    /// `--firmware [DRONE:]BUILD`.
+    pub firmware: &'a [String],
+    /// `--crashed DRONE`.
+    pub crashed: &'a [String],
+    /// `--ignores-estop DRONE`.
+    pub ignores_estop: &'a [String],
+    /// `--ignores-estop-packets DRONE`.
+    pub ignores_estop_packets: &'a [String],
 }
 
 impl FaultSpecs<'_> {
@@ -122,6 +138,11 @@ impl FaultSpecs<'_> {
         faults.no_poses = self.no_poses.to_vec();
         faults.tumbled = self.tumbled.to_vec();
         faults.locked = self.locked.to_vec();
+        faults.link_pauses = self.link_pause.iter().map(|s| link_pause(s)).collect::<Result<_, _>>()?;
+        faults.firmware = self.firmware.iter().map(|s| firmware(s)).collect::<Result<_, _>>()?;
+        faults.crashed = self.crashed.to_vec();
+        faults.ignores_estop = self.ignores_estop.to_vec();
+        faults.ignores_estop_packets = self.ignores_estop_packets.to_vec();
         Ok(faults)
     }
 }
@@ -142,6 +163,11 @@ impl Faults {
             .chain(self.battery_charge.iter().map(|(d, _)| ("--battery-charge", d.as_str())))
             .chain(self.tumbled.iter().map(|d| ("--tumbled", d.as_str())))
             .chain(self.locked.iter().map(|d| ("--locked", d.as_str())))
+            .chain(self.link_pauses.iter().filter_map(|(d, ..)| Some(("--link-pause", d.as_deref()?))))
+            .chain(self.firmware.iter().filter_map(|(d, _)| Some(("--firmware", d.as_deref()?))))
+            .chain(self.crashed.iter().map(|d| ("--crashed", d.as_str())))
+            .chain(self.ignores_estop.iter().map(|d| ("--ignores-estop", d.as_str())))
+            .chain(self.ignores_estop_packets.iter().map(|d| ("--ignores-estop-packets", d.as_str())))
     }
 }
 
@@ -180,6 +206,45 @@ pub fn gust(spec: &str) -> Result<(String, f64, [f64; 2]), FaultSpecError> {
     };
     let t = seconds(FLAG, spec, t)?;
     Ok((drone.to_owned(), t, metres_xy(FLAG, spec, d, FORM)?))
+}
+
+/// `--link-pause [DRONE:]T:S`: from T, for S seconds, the drone's link (every drone's,
+/// without DRONE) carries nothing either way, as a radio channel jammed or a network that
+/// stalls; the firmware flies on.
+pub fn link_pause(spec: &str) -> Result<(Option<String>, f64, f64), FaultSpecError> {
+    const FLAG: &str = "--link-pause";
+    const FORM: &str = "[DRONE:]T:S, e.g. 7:1.0 (every drone) or cf2:7:1.0";
+    let parts: Vec<&str> = spec.split(':').collect();
+    let (drone, t, s) = match parts[..] {
+        [t, s] => (None, t, s),
+        [drone, t, s] if !drone.is_empty() => (Some(drone.to_owned()), t, s),
+        _ => return Err(error(FLAG, spec, SpecProblem::Form(FORM))),
+    };
+    let (t, s) = (seconds(FLAG, spec, t)?, seconds(FLAG, spec, s)?);
+    if s <= 0.0 {
+        return Err(error(FLAG, spec, SpecProblem::EmptyPause));
+    }
+    Ok((drone, t, s))
+}
+
+/// `--firmware [DRONE:]BUILD`: the drone (every drone, without DRONE) runs `BUILD`, a
+/// release name such as `2025.02`, `-brushless` for an arming-required build, or
+/// `crazysim` ([`crate::crazyflie::FirmwareBuild`]).
+pub fn firmware(spec: &str) -> Result<(Option<String>, crate::crazyflie::FirmwareBuild), FaultSpecError> {
+    const FLAG: &str = "--firmware";
+    let (drone, build) = match spec.split_once(':') {
+        Some((drone, build)) if !drone.is_empty() => (Some(drone.to_owned()), build),
+        Some(_) => {
+            return Err(error(
+                FLAG,
+                spec,
+                SpecProblem::Form("[DRONE:]BUILD, e.g. 2025.02 or cf2:2026.08-brushless"),
+            ));
+        }
+        None => (None, spec),
+    };
+    let build = build.parse().map_err(|e| error(FLAG, spec, SpecProblem::Firmware(e)))?;
+    Ok((drone, build))
 }
 
 /// `--estimate-bias DRONE:DX,DY`: the drone's filter converges (DX, DY) metres off.
@@ -349,6 +414,39 @@ mod tests {
         let occlude = ["cf1:1-2".to_string(), "cf1:2-1".to_string()];
         let e = FaultSpecs { occlude: &occlude, ..FaultSpecs::default() }.faults().unwrap_err();
         assert_eq!((e.flag, e.spec.as_str(), e.problem), ("--occlude", "cf1:2-1", SpecProblem::Order));
+    }
+
+    #[test]
+    fn a_firmware_names_one_drone_or_every_one() {
+        use crate::crazyflie::{FirmwareBuild, FirmwareRelease};
+        let old = FirmwareBuild::new(FirmwareRelease::R2025_02);
+        assert_eq!(firmware("2025.02"), Ok((None, old)));
+        assert_eq!(firmware("cf2:2025.02-brushless"), Ok((Some("cf2".to_string()), old.arming_required())));
+        let bad = message(firmware("cf2:2024.1"));
+        assert!(
+            bad.starts_with("--firmware cf2:2024.1: unknown firmware \"2024.1\": the known ones are 2023.11"),
+            "{bad}"
+        );
+        let builds = ["cf3:crazysim".to_string(), "2026.04".to_string()];
+        let named = ["cf1".to_string()];
+        let specs = FaultSpecs { firmware: &builds, crashed: &named, ..FaultSpecs::default() };
+        let f = specs.faults().unwrap();
+        assert_eq!(f.drones_named().collect::<Vec<_>>(), [("--firmware", "cf3"), ("--crashed", "cf1")]);
+    }
+
+    #[test]
+    fn a_link_pause_names_one_drone_or_every_one() {
+        assert_eq!(link_pause("7:1.5"), Ok((None, 7.0, 1.5)));
+        assert_eq!(link_pause("cf2:7:0.3"), Ok((Some("cf2".to_string()), 7.0, 0.3)));
+        let form = "expected [DRONE:]T:S, e.g. 7:1.0 (every drone) or cf2:7:1.0";
+        assert_eq!(message(link_pause("7")), format!("--link-pause 7: {form}"));
+        assert_eq!(message(link_pause(":7:1")), format!("--link-pause :7:1: {form}"));
+        assert_eq!(message(link_pause("cf1:7:1:2")), format!("--link-pause cf1:7:1:2: {form}"));
+        assert_eq!(message(link_pause("cf1:7:0")), "--link-pause cf1:7:0: a pause lasts more than 0 s");
+        assert!(message(link_pause("7:1e300")).contains("must lie in [0, 86400]"));
+        let pauses = ["cf3:1:1".to_string(), "2:1".to_string()];
+        let f = FaultSpecs { link_pause: &pauses, ..FaultSpecs::default() }.faults().unwrap();
+        assert_eq!(f.drones_named().collect::<Vec<_>>(), [("--link-pause", "cf3")], "every drone names none");
     }
 
     #[test]

@@ -5,8 +5,8 @@
 //!
 //! Faults a dry run can inject ([`Faults`]), each one a failsafe's trigger
 //! (docs/failsafes.md): mocap frame loss, radio packet loss, a drone hidden from the
-//! cameras for a while, a drone's radio link cut, a gust that shoves a drone, a battery
-//! that runs down fast, and a drone whose telemetry cannot start.
+//! cameras for a while, a drone's radio link cut or paused, a gust that shoves a drone, a
+//! battery that runs down fast, and a drone whose telemetry cannot start.
 //!
 //! - [`clock`]: [`DryRunClock`], the one clock the whole world and the station read.
 //! - [`world`]: [`start`] builds and runs the [`World`] from a [`WorldSpec`] (what the fleet
@@ -56,6 +56,21 @@ pub struct Faults {
     pub tumbled: Vec<String>,
     /// Drones that boot locked, as after an emergency stop (the supervisor gate).
     pub locked: Vec<String>,
+    /// (drone, or every drone, at, seconds): the link carries nothing either way for that
+    /// long, then resumes (the station's link-silence recovery). The radio's client keeps
+    /// what it had to send and sends it after, as crazyflie-link resends until acked; what
+    /// the firmware sent meanwhile is lost.
+    pub link_pauses: Vec<(Option<String>, f64, f64)>,
+    /// (drone, or every drone, build): the firmware the drone runs (`--firmware`; later
+    /// entries win). Without one, a Crazyflie 2.1 on 2026.08.
+    pub firmware: Vec<(Option<String>, crate::crazyflie::FirmwareBuild)>,
+    /// Drones that boot crashed, needing a crash-recovery request (the supervisor gate).
+    pub crashed: Vec<String>,
+    /// Drones whose emergency stop does nothing, by any means (the unconfirmed-stop path).
+    pub ignores_estop: Vec<String>,
+    /// Drones whose emergency-stop packets are lost; the param `stabilizer.stop` still
+    /// stops them (the stop's retry by the other means).
+    pub ignores_estop_packets: Vec<String>,
 }
 
 /// The fastest dry run, whatever the fleet file. Tokio's timer and the scheduler work in

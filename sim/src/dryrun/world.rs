@@ -12,7 +12,7 @@ use rpf_mocap::natnet::Version;
 use super::{DryRunClock, Faults};
 use crate::crazyflie::estimator::EstimatorFault;
 use crate::crazyflie::firmware::SimFirmware;
-use crate::crazyflie::{CrazyflieConfig, SimCrazyflie, SupervisorFault};
+use crate::crazyflie::{CrazyflieConfig, LockReason, SimCrazyflie, SupervisorFault};
 use crate::loopback::connection::{LoopbackDrone, LoopbackRadio};
 use crate::loopback::radio::RadioConfig;
 use crate::motive::{FnScene, MotiveConfig, Occlusion, SceneBody, SimMotive};
@@ -53,8 +53,8 @@ pub enum WorldError {
     /// A fault names a drone the world does not simulate.
     #[error("{flag}: no enabled drone named {name:?} in the fleet")]
     UnknownDrone {
-        /// The fault's flag (`--occlude`, `--kill-link`, `--gust`, `--battery-life`,
-        /// `--no-telemetry`).
+        /// The fault's flag (`--occlude`, `--kill-link`, `--link-pause`, `--gust`,
+        /// `--battery-life`, `--no-telemetry`).
         flag: &'static str,
         /// The name it gave.
         name: String,
@@ -83,6 +83,16 @@ pub struct World {
     /// The simulated radios, in the spec's order.
     pub radios: Vec<LoopbackRadio>,
     faults: Vec<tokio::task::JoinHandle<()>>,
+}
+
+impl World {
+    /// The drones (fleet order index) whose simulated firmware is locked now, and why: the
+    /// world's own account of which drones had their motors cut (after the setpoint
+    /// watchdog, an emergency stop, or its keepalive), whatever the station believes.
+    pub fn locked(&self) -> Vec<(usize, LockReason)> {
+        let reason = |d: &LoopbackDrone| d.with(|f| f.drone().lock_reason());
+        self.drones.iter().enumerate().filter_map(|(i, d)| Some((i, reason(d.as_ref()?)?))).collect()
+    }
 }
 
 impl Drop for World {
@@ -141,8 +151,12 @@ pub async fn start(
             radio: d.radio,
             radios: radios.len(),
         })?;
-        let mut config =
-            CrazyflieConfig { onboard_positioning: spec.onboard_positioning, ..CrazyflieConfig::default() };
+        let build = faults.firmware.iter().rev().find(|(n, _)| n.as_ref().is_none_or(|n| *n == d.name));
+        let build = build.map(|(_, b)| *b).unwrap_or_default();
+        let mut config = CrazyflieConfig {
+            onboard_positioning: spec.onboard_positioning,
+            ..CrazyflieConfig::with_firmware(build)
+        };
         if let Some((_, s)) = faults.battery_life.iter().find(|(n, _)| *n == d.name) {
             config.battery.flight_s = *s;
         }
@@ -160,6 +174,15 @@ pub async fn start(
         }
         if faults.locked.contains(&d.name) {
             config.supervisor = Some(SupervisorFault::Locked);
+        }
+        if faults.crashed.contains(&d.name) {
+            config.supervisor = Some(SupervisorFault::Crashed);
+        }
+        if faults.ignores_estop.contains(&d.name) {
+            config.supervisor = Some(SupervisorFault::IgnoresEmergencyStop);
+        }
+        if faults.ignores_estop_packets.contains(&d.name) {
+            config.supervisor = Some(SupervisorFault::IgnoresEmergencyStopPackets);
         }
         let at = Vector3::new(d.start[0], d.start[1], 0.0);
         let mut firmware = SimFirmware::new(SimCrazyflie::new(config, at), d.radio_id);
@@ -181,6 +204,20 @@ pub async fn start(
         tasks.push(tokio::spawn(async move {
             clock.sleep_until(started, at, speed).await;
             drone.power_off();
+        }));
+    }
+    for (name, at, seconds) in &faults.link_pauses {
+        let paused: Vec<LoopbackDrone> = match name {
+            Some(name) => drones[drone_index(spec, name, "--link-pause")?].iter().cloned().collect(),
+            None => drones.iter().flatten().cloned().collect(),
+        };
+        let (at, clock) = (*at, clock.clone());
+        let pause = Duration::try_from_secs_f64(*seconds).unwrap_or(Duration::MAX);
+        tasks.push(tokio::spawn(async move {
+            clock.sleep_until(started, at, speed).await;
+            for drone in &paused {
+                drone.stall(pause);
+            }
         }));
     }
     for (name, at, [dx, dy]) in &faults.gusts {
@@ -205,6 +242,10 @@ pub async fn start(
     let named = named.chain(faults.estimate_bias.iter().map(|(n, _)| (n, "--estimate-bias")));
     let named = named.chain(faults.battery_charge.iter().map(|(n, _)| (n, "--battery-charge")));
     let named = named.chain(faults.tumbled.iter().map(|n| (n, "--tumbled")));
+    let named = named.chain(faults.crashed.iter().map(|n| (n, "--crashed")));
+    let named = named.chain(faults.ignores_estop.iter().map(|n| (n, "--ignores-estop")));
+    let named = named.chain(faults.ignores_estop_packets.iter().map(|n| (n, "--ignores-estop-packets")));
+    let named = named.chain(faults.firmware.iter().filter_map(|(n, _)| Some((n.as_ref()?, "--firmware"))));
     for (name, flag) in named.chain(faults.locked.iter().map(|n| (n, "--locked"))) {
         drone_index(spec, name, flag)?;
     }

@@ -118,7 +118,15 @@ impl LoopbackRadio {
         let boot = self.clock.raw();
         let (ends, connection_ends) = channels(ConnectionStatus::Connected);
         let (power_tx, power_rx) = watch::channel(true);
-        let driver = Driver { radio: self.clone(), firmware: firmware.clone(), boot, ends, power: power_rx };
+        let (stall_tx, stall_rx) = watch::channel(None);
+        let driver = Driver {
+            radio: self.clone(),
+            firmware: firmware.clone(),
+            boot,
+            ends,
+            power: power_rx,
+            stall: stall_rx,
+        };
         let task = tokio::spawn(driver.run());
         let radio = self.clone();
         let statistics = Box::new(move || {
@@ -134,7 +142,13 @@ impl LoopbackRadio {
             }
         });
         let connection = ChannelConnection::new(connection_ends, task, statistics);
-        let drone = LoopbackDrone { firmware, power: Arc::new(power_tx), boot, clock: self.clock.clone() };
+        let drone = LoopbackDrone {
+            firmware,
+            power: Arc::new(power_tx),
+            stall: Arc::new(stall_tx),
+            boot,
+            clock: self.clock.clone(),
+        };
         (crazyflie_link::Connection::new(Box::new(connection)), drone)
     }
 }
@@ -144,6 +158,8 @@ impl LoopbackRadio {
 pub struct LoopbackDrone {
     firmware: Arc<Mutex<SimFirmware>>,
     power: Arc<watch::Sender<bool>>,
+    /// Until when (simulated time since boot) the link carries nothing.
+    stall: Arc<watch::Sender<Option<Duration>>>,
     boot: Duration,
     clock: Clock,
 }
@@ -162,6 +178,18 @@ impl LoopbackDrone {
     pub fn power_off(&self) {
         let _ = self.power.send(false);
     }
+
+    /// Stalls the link for `duration` of simulated time from now (a jammed channel): no
+    /// packet gets through either way, while the firmware flies on. What the host sends
+    /// meanwhile waits and goes out, in order, when the stall ends, as crazyflie-link
+    /// resends a packet until it is acknowledged and queues the rest behind it; what the
+    /// firmware sends meanwhile is lost (its transmit queue overflows). The connection
+    /// itself stays up: the station opens its radio links with crazyflie-link's `timeout`
+    /// above its recovery window (docs/failsafes.md, "Link silent in flight").
+    pub fn stall(&self, duration: Duration) {
+        let until = self.clock.since(self.boot).saturating_add(duration);
+        let _ = self.stall.send(Some(until));
+    }
 }
 
 struct Driver {
@@ -170,6 +198,7 @@ struct Driver {
     boot: Duration,
     ends: DriverEnds,
     power: watch::Receiver<bool>,
+    stall: watch::Receiver<Option<Duration>>,
 }
 
 impl Driver {
@@ -177,6 +206,9 @@ impl Driver {
         let mut uplink: std::collections::VecDeque<(Duration, Vec<u8>)> = Default::default();
         let mut downlink: std::collections::VecDeque<(Duration, Vec<u8>)> = Default::default();
         let mut power_switch = true;
+        let mut stall_switch = true;
+        // What the host sent during a stall, sent when it ends.
+        let mut held: std::collections::VecDeque<Vec<u8>> = Default::default();
         let reason = loop {
             if !*self.power.borrow() {
                 let off = self.radio.clock.since(self.boot);
@@ -190,6 +222,19 @@ impl Driver {
             }
             let now = self.radio.clock.since(self.boot);
             let radio_now = self.radio.now();
+            let stalled_until = (*self.stall.borrow()).filter(|until| now < *until);
+            if stalled_until.is_none() {
+                // After a stall, crazyflie-link sends what waited in order, one packet each
+                // time the radio is free (it drops none), sharing the radio with the other
+                // drones' links.
+                while !held.is_empty() && self.radio.model().free_at() <= radio_now {
+                    if let Some(bytes) = held.pop_front()
+                        && let Some(at) = self.radio.model().transmit(radio_now, Direction::Up)
+                    {
+                        uplink.push_back((at, bytes));
+                    }
+                }
+            }
             // Deliver what has arrived, run the firmware, book its answers.
             {
                 let mut fw = self.firmware.lock().unwrap_or_else(|p| p.into_inner());
@@ -200,6 +245,9 @@ impl Driver {
                 }
                 fw.handle_timeout(now);
                 while let Some(bytes) = fw.poll_transmit() {
+                    if stalled_until.is_some() {
+                        continue;
+                    }
                     if let Some(at) = self.radio.model().transmit(radio_now, Direction::Down) {
                         downlink.push_back((at, bytes));
                     }
@@ -207,6 +255,7 @@ impl Driver {
             }
             while downlink.front().is_some_and(|(at, _)| *at <= radio_now) {
                 if let Some((_, bytes)) = downlink.pop_front()
+                    && stalled_until.is_none()
                     && !bytes.is_empty()
                     && self.ends.down.send(Packet::from(bytes)).is_err()
                 {
@@ -218,12 +267,17 @@ impl Driver {
                 uplink.front().map(|(at, _)| self.radio.clock.instant(Duration::ZERO, *at)),
                 downlink.front().map(|(at, _)| self.radio.clock.instant(Duration::ZERO, *at)),
                 firmware_due.map(|at| self.radio.clock.instant(self.boot, at)),
+                stalled_until.map(|at| self.radio.clock.instant(self.boot, at)),
+                (!held.is_empty() && stalled_until.is_none())
+                    .then(|| self.radio.clock.instant(Duration::ZERO, self.radio.model().free_at())),
             ]
             .into_iter()
             .flatten()
             .min();
             tokio::select! {
                 packet = self.ends.up.recv() => match packet {
+                    // During a stall, and after it until what waited has gone, behind the rest.
+                    Some(bytes) if stalled_until.is_some() || !held.is_empty() => held.push_back(bytes),
                     Some(bytes) => {
                         let radio_now = self.radio.now();
                         if let Some(at) = self.radio.model().transmit(radio_now, Direction::Up) {
@@ -236,6 +290,7 @@ impl Driver {
                 // With every `LoopbackDrone` handle dropped nobody can cut the power; stop
                 // watching, or the closed channel would wake this loop forever.
                 changed = self.power.changed(), if power_switch => power_switch = changed.is_ok(),
+                changed = self.stall.changed(), if stall_switch => stall_switch = changed.is_ok(),
             }
         };
         self.finish(reason);

@@ -131,6 +131,11 @@ impl RadioModel {
         &self.config
     }
 
+    /// When the radio is next free: a packet offered then waits for no other.
+    pub fn free_at(&self) -> Duration {
+        self.free_at
+    }
+
     /// Books airtime for one packet offered at `now`; returns when it arrives, or `None`
     /// if it is dropped.
     pub fn transmit(&mut self, now: Duration, direction: Direction) -> Option<Duration> {

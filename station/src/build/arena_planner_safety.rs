@@ -307,6 +307,9 @@ const CONNECT_MAX: Max = Max(300.0, "reading a fresh parameter table takes secon
 const TAKEOFF_MAX: Max = Max(60.0, "a climb to the highest ceiling takes under a minute");
 /// The range of `land_timeout_s`, s.
 const LAND_TIMEOUT_S: (f64, f64) = (2.0, 120.0);
+/// The range of `stall_after_s`, s: longer than a separation hold lasts before it lands
+/// (2 s) and a detour around an obstacle takes; shorter than a battery lasts.
+const STALL_AFTER_S: (f64, f64) = (5.0, 600.0);
 
 pub(super) fn safety(
     raw: &RawFleet,
@@ -365,6 +368,15 @@ pub(super) fn safety(
             LAND_TIMEOUT_S,
             "seconds",
             "the shortest landing, 1 s, and its second of grace; longer than a descent from the highest ceiling",
+        ),
+        stall_after_s: within(
+            out,
+            "stall_after_s",
+            num(&s.stall_after_s, d::STALL_AFTER_S, &table),
+            d::STALL_AFTER_S,
+            STALL_AFTER_S,
+            "seconds",
+            "longer than a separation hold or a detour, shorter than a battery lasts",
         ),
     }
 }

@@ -7,6 +7,7 @@ mod arena_planner_safety;
 mod drone;
 mod hardware;
 mod legs;
+mod live;
 
 use std::ops::Range;
 
@@ -260,7 +261,8 @@ pub(crate) fn build(raw: &RawFleet, out: &mut Vec<Diagnostic>) -> Option<(Fleet,
     let radios = raw.radios.iter().map(|r| hardware::radio(r, &mocap, &mut spans, out)).collect::<Vec<_>>();
     let drones =
         raw.drones.iter().map(|dr| drone::drone(raw, dr, &arena, &radios, &mut spans, out)).collect();
-    Some((Fleet { mocap, radios, arena, planner, safety, drones }, spans))
+    let live = live::access(raw, out);
+    Some((Fleet { mocap, radios, arena, planner, safety, live, drones }, spans))
 }
 
 #[cfg(test)]

@@ -149,6 +149,8 @@ fn every_number_is_bounded_above() {
         (safety("takeoff_timeout_s = 1e300"), 39, "`takeoff_timeout_s` must be at most 60 seconds"),
         (safety("land_timeout_s = 1e300"), 39, "`land_timeout_s` must lie in [2, 120] seconds"),
         (safety("land_timeout_s = 1"), 39, "`land_timeout_s` must lie in [2, 120] seconds"),
+        (safety("stall_after_s = 1"), 39, "`stall_after_s` must lie in [5, 600] seconds"),
+        (safety("stall_after_s = 1e300"), 39, "`stall_after_s` must lie in [5, 600] seconds"),
         (safety("min_separation = 50"), 39, "must be at most 10 m"),
         (drone("takeoff_height = 1e25"), 23, "`takeoff_height` must lie in [0.2, 20] metres"),
         (drone("takeoff_height = 0.05"), 23, "`takeoff_height` must lie in [0.2, 20] metres"),
@@ -217,7 +219,8 @@ fn every_number_is_bounded_above() {
         safety(
             "pose_stale_s = 1\npose_lost_s = 5\nlink_lost_s = 2\nland_timeout_s = 120\ntakeoff_timeout_s = 60",
         ),
-        format!("{BASE}[defaults]\ntakeoff_height = 0.2\n[safety]\nland_timeout_s = 2\n"),
+        // The least landing time a flight can have: a 0.2 m descent and the firmware's 3 s to report it.
+        format!("{BASE}[defaults]\ntakeoff_height = 0.2\n[safety]\nland_timeout_s = 3.7\n"),
         drone("log_rate_hz = 0.4\nstatus_rate_hz = 100\ntakeoff_height = 0.2\nstart_tolerance = 1"),
     ];
     for text in edges {

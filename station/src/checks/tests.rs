@@ -43,10 +43,10 @@ fn takeoffs_and_landings_fit_their_timeouts() {
     assert_eq!(errors(&high("")), []);
     let (l, m) = one_error(&high("takeoff_timeout_s = 3"));
     assert!(l == 40 && m.contains("needs 3.8 s to climb to 1.5 m at 0.4 m/s"), "{l} {m}");
-    // 1.5 m at 0.3 m/s is 5 s, and a second to settle.
-    let (l, m) = one_error(&high("land_timeout_s = 5.5"));
+    // 1.5 m at 0.3 m/s is 5 s, and 3 s for the firmware to report it down.
+    let (l, m) = one_error(&high("land_timeout_s = 7.5"));
     assert!(l == 40 && m.contains("needs 5.0 s to land from 1.5 m"), "{l} {m}");
-    assert_eq!(errors(&high("land_timeout_s = 6")), []);
+    assert_eq!(errors(&high("land_timeout_s = 8")), []);
     // With the timeout left at its default, the report points at the height.
     let text = edit("name = \"cf2\"", "name = \"cf2\"\ntakeoff_height = 1.8").replacen(
         "ceiling = 2.0",
@@ -187,4 +187,30 @@ fn an_overloaded_radio_says_what_to_change() {
     );
     let help = e.help.as_deref().unwrap_or("");
     assert!(help.contains("move 1 drones") && help.contains("pose_broadcast = true"), "{help}");
+}
+
+#[test]
+fn a_goal_on_another_drones_pad_is_a_warning_at_the_goal() {
+    // cf3 flies to 0.05 m from cf1's start: fine while cf1 takes off, blocked if it does not.
+    let text = BASE.replacen("goal = [0.0, 1.5]", "goal = [-1.0, -0.95]", 1);
+    let c = check_str(&text, "t.toml");
+    assert!(c.fleet.is_some(), "a warning, not an error: {}", c.diagnostics);
+    let w: Vec<_> = c.diagnostics.items.iter().filter(|d| d.severity == crate::Severity::Warning).collect();
+    assert_eq!(w.len(), 1, "{}", c.diagnostics);
+    assert!(
+        w[0].message.starts_with(
+            "drone \"cf3\"'s goal is 0.050 m from drone \"cf1\"'s start, within min_separation 0.2 m"
+        ),
+        "{}",
+        w[0].message
+    );
+    assert!(w[0].help.as_deref().is_some_and(|h| h.contains("stall_after_s = 20 s")), "{:?}", w[0].help);
+    let line = text.lines().position(|l| l == "goal = [-1.0, -0.95]").unwrap() + 1;
+    assert_eq!(c.diagnostics.position(w[0]).line, line);
+    assert!(c.diagnostics.to_string().contains(&format!("t.toml:{line}:8")), "{}", c.diagnostics);
+    // A drone flying back to its own start is no warning; nor is a goal 0.25 m off the pad.
+    let home = BASE.replacen("goal = [0.0, 1.5]", "goals = [[0.0, 1.5], [0.0, -1.5]]", 1);
+    assert!(check_str(&home, "t.toml").diagnostics.items.is_empty());
+    let clear = BASE.replacen("goal = [0.0, 1.5]", "goal = [-1.0, -0.75]", 1);
+    assert!(check_str(&clear, "t.toml").diagnostics.items.is_empty());
 }

@@ -30,6 +30,29 @@ pub enum LinkReport {
     /// (`[mocap] source = "onboard"`): the pose the flight plans on, in place of Motive's.
     /// Ignored when Motive positions the fleet.
     Pose(OnboardPose),
+    /// What the drone said of an emergency stop (rpf-link's confirmation, from its
+    /// `supervisor.info`): the operator is told this, not that a packet was sent.
+    Stop(StopReport),
+}
+
+/// A drone's word on an emergency stop.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum StopReport {
+    /// It reports its motors stopped.
+    Confirmed {
+        /// The means sent last before its report ("the supervisor port", …).
+        means: &'static str,
+        /// Seconds from the first request to its report.
+        after_s: f64,
+        /// It reports itself locked (only a reboot flies it again).
+        locked: bool,
+    },
+    /// It still reports its motors allowed to run after every means its release has; the
+    /// link keeps sending the stop.
+    Unconfirmed {
+        /// Its last `supervisor.info`.
+        supervisor_bits: u16,
+    },
 }
 
 /// A pose the drone estimated itself: Z-up metres and yaw.

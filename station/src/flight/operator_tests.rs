@@ -267,7 +267,14 @@ fn an_emergency_stop_stops_every_connected_drone_once() {
     );
     let stops: Vec<_> = std::iter::from_fn(|| f.flight.poll_command()).collect();
     assert_eq!(stops, (0..3).map(|i| (i, LinkCommand::EmergencyStop)).collect::<Vec<_>>());
-    assert!(f.flight.finished() && f.flight.emergency() && f.flight.actions().is_empty());
+    assert!(f.flight.emergency() && f.flight.actions().is_empty());
+    assert!(!f.flight.finished(), "not over before the drones said what became of the stop");
+    for drone in 0..3 {
+        let report =
+            crate::StopReport::Confirmed { means: "the supervisor port", after_s: 0.1, locked: true };
+        f.flight.handle_link(f.now, drone, crate::LinkReport::Stop(report));
+    }
+    assert!(f.flight.finished());
     assert_eq!(refused(&mut f, OperatorCommand::EmergencyStop), "an emergency stop was already sent");
     let over = "an emergency stop was sent: the flight is over";
     assert_eq!(refused(&mut f, OperatorCommand::LandAll), over);

@@ -155,7 +155,12 @@ impl Ideal {
                     battery_v: self.battery[i],
                     estimate,
                     position_variance_m2: [if settling { 1.0 } else { 1e-5 }; 3],
-                    supervisor: SupervisorState::READY,
+                    // Auto-armed (0x000E on the pad); flying while off the floor, as the
+                    // firmware's flying bit says (its 2 s hysteresis left out here).
+                    supervisor: SupervisorState {
+                        flying: at.z > crate::mission::LANDED_HEIGHT,
+                        ..SupervisorState::READY
+                    },
                 };
                 self.flight.handle_link(now, i, LinkReport::Status(status));
                 if self.onboard && !self.hidden[i] {
@@ -211,19 +216,8 @@ fn the_fleet_takes_off_together_flies_to_its_goals_and_lands() {
         use Phase::*;
         assert_eq!(
             phases,
-            [
-                Configuring,
-                AwaitingPose,
-                Checking,
-                Arming,
-                Ready,
-                TakingOff,
-                Flying,
-                Holding,
-                Landing,
-                Disarming,
-                Done
-            ]
+            [Configuring, AwaitingPose, Checking, TakingOff, Flying, Holding, Landing, Done],
+            "auto-armed (0x000E): never sent an arming request, nor a disarm after landing"
         );
         // The gates' figures are reported as the drone is armed.
         let passed = events.iter().find_map(|e| match e {
@@ -232,13 +226,14 @@ fn the_fleet_takes_off_together_flies_to_its_goals_and_lands() {
         });
         assert!(passed.is_some_and(|p| p.battery_v == 4.1 && p.estimate_off < 1e-9), "{passed:?}");
     }
-    // The last command to each drone disarms it, after a land (the link's session sends the
-    // notify-setpoint-stop before it).
+    // The last command to each drone is its landing (the link's session sends the
+    // notify-setpoint-stop before it); none is armed or disarmed.
     for i in 0..3 {
         let mine: Vec<_> = f.sent.iter().filter(|(d, _)| *d == i).map(|(_, c)| *c).collect();
-        let n = mine.len();
-        assert!(matches!(mine[n - 2], LinkCommand::Mission(MissionCommand::Land { .. })), "{mine:?}");
-        assert_eq!(mine[n - 1], LinkCommand::Mission(MissionCommand::Disarm));
+        assert!(matches!(mine.last(), Some(LinkCommand::Mission(MissionCommand::Land { .. }))), "{mine:?}");
+        let armed =
+            |c: &LinkCommand| matches!(c, LinkCommand::Mission(MissionCommand::Arm | MissionCommand::Disarm));
+        assert!(!mine.iter().any(armed), "{mine:?}");
     }
 }
 
@@ -274,8 +269,30 @@ fn a_stop_lands_everyone_and_a_second_one_stops_the_motors() {
     f.flight.emergency_stop(f.now);
     let stops: Vec<_> = std::iter::from_fn(|| f.flight.poll_command()).collect();
     assert_eq!(stops, (0..3).map(|i| (i, LinkCommand::EmergencyStop)).collect::<Vec<_>>());
-    assert!(f.flight.finished() && f.flight.emergency());
+    assert!(f.flight.emergency() && !f.flight.finished(), "it waits for the drones' word");
     assert!(f.flight.actions().is_empty(), "nothing streams after an emergency stop");
+    // cf1 confirms, cf2 reports it unconfirmed, cf3 says nothing: each is told as it is.
+    let confirmed = StopReport::Confirmed { means: "the supervisor port", after_s: 0.1, locked: true };
+    let unconfirmed = StopReport::Unconfirmed { supervisor_bits: 0x001E };
+    f.flight.handle_link(f.now + 0.1, 0, LinkReport::Stop(confirmed));
+    f.flight.handle_link(f.now + 0.9, 1, LinkReport::Stop(unconfirmed));
+    f.flight.tick(f.now + 1.0);
+    assert!(!f.flight.finished());
+    f.flight.tick(f.now + crate::flight::STOP_WORD_WAIT_S);
+    assert!(f.flight.finished());
+    let words: Vec<_> = f
+        .events()
+        .into_iter()
+        .filter(|e| matches!(e, FlightEvent::StopWord { .. } | FlightEvent::StopUnanswered { .. }))
+        .collect();
+    assert_eq!(
+        words,
+        [
+            FlightEvent::StopWord { drone: 0, report: confirmed },
+            FlightEvent::StopWord { drone: 1, report: unconfirmed },
+            FlightEvent::StopUnanswered { drone: 2 },
+        ]
+    );
 }
 
 #[test]

@@ -1,6 +1,7 @@
 use super::*;
 use crate::pose_store::Vec3;
 use crate::preflight::DroneStatus;
+use std::time::Duration;
 
 fn mission() -> (Mission, crate::Fleet) {
     let fleet = crate::check_str(crate::testkit::BASE, "t.toml").fleet.unwrap();
@@ -66,7 +67,10 @@ fn the_gates_hold_a_drone_on_its_start_until_they_pass_or_refuse() {
         crate::preflight::SupervisorState { tumbled: true, ..crate::preflight::SupervisorState::READY };
     m.handle_status(1.7, &DroneStatus { supervisor: tumbled, ..healthy(start.position) });
     m.handle_pose(1.7, Some(&pose(1.7, -1.0, -1.0, 0.03)), Freshness::Fresh);
-    assert_eq!(m.phase().to_string(), "refused: supervisor: tumbled");
+    assert_eq!(
+        m.phase().to_string(),
+        "refused: supervisor: tumbled (supervisor.info 0x0020; put it upright)"
+    );
     assert!(drain(&mut m).is_empty());
 }
 
@@ -81,10 +85,76 @@ fn to_ready(m: &mut Mission) {
         m.handle_status(0.1 * f64::from(k), &healthy(Vec3::new(-1.04, -0.98, 0.03)));
     }
     m.handle_pose(1.1, Some(&pose(1.1, -1.05, -0.97, 0.03)), Freshness::Fresh);
-    assert_eq!(drain(m), [MissionCommand::Arm]);
-    assert!(m.preflight_passed().is_some_and(|p| p.estimate_off < 0.02));
-    m.handle_input(1.2, MissionInput::Armed);
+    // Auto-armed (the stock Crazyflie 2.1, 0x000E): no arming request.
+    assert_eq!(drain(m), []);
+    assert!(m.preflight_passed().is_some_and(|p| p.estimate_off < 0.02 && !p.needs_arming));
     assert_eq!(m.phase(), Phase::Ready);
+}
+
+/// A sample of a drone in the air, or landing, at `z`.
+fn flying(z: f64) -> DroneStatus {
+    let supervisor = crate::preflight::SupervisorState {
+        flying: true,
+        high_level_active: true,
+        ..crate::preflight::SupervisorState::READY
+    };
+    DroneStatus { supervisor, ..healthy(Vec3::new(1.0, 1.0, z)) }
+}
+
+/// A drone whose build requires arming (0x0001) is armed, and is ready only once it
+/// reports itself armed; after landing it is disarmed, and only once the firmware says
+/// it is down.
+#[test]
+fn an_arming_required_drone_is_armed_by_its_report_and_disarmed_only_when_down() {
+    use crate::preflight::SupervisorState;
+    let (mut m, f) = mission();
+    assert_eq!(drain(&mut m), [MissionCommand::Connect]);
+    m.handle_input(0.05, MissionInput::Connected);
+    m.handle_input(0.1, MissionInput::Configured);
+    drain(&mut m);
+    let waiting =
+        DroneStatus { supervisor: SupervisorState::AWAITING_ARMING, ..healthy(Vec3::new(-1.0, -1.0, 0.03)) };
+    for k in 1..=11 {
+        m.handle_status(0.1 * f64::from(k), &waiting);
+    }
+    m.handle_pose(1.1, Some(&pose(1.1, -1.0, -1.0, 0.03)), Freshness::Fresh);
+    assert_eq!(drain(&mut m), [MissionCommand::Arm]);
+    // The request's sending is not the drone's word.
+    m.handle_input(1.15, MissionInput::Armed);
+    assert_eq!(m.phase(), Phase::Arming);
+    m.handle_status(1.2, &waiting);
+    assert_eq!(m.phase(), Phase::Arming);
+    let armed = SupervisorState {
+        can_be_armed: false,
+        armed: true,
+        can_fly: true,
+        ..SupervisorState::AWAITING_ARMING
+    };
+    m.handle_status(1.3, &DroneStatus { supervisor: armed, ..waiting });
+    assert_eq!(m.phase(), Phase::Ready);
+    m.take_off(2.0);
+    m.handle_pose(4.4, Some(&pose(4.4, -1.0, -1.0, 0.95)), Freshness::Fresh);
+    m.land(12.0, 1.0);
+    drain(&mut m);
+    // Low, but the firmware still says flying (its thrust not idle for 2 s yet): no disarm.
+    m.handle_pose(15.0, Some(&pose(15.0, 1.0, 1.0, 0.04)), Freshness::Fresh);
+    m.handle_status(15.0, &flying(0.04));
+    assert_eq!((m.phase(), drain(&mut m)), (Phase::Landing, vec![]));
+    let down = DroneStatus { supervisor: armed, ..healthy(Vec3::new(1.0, 1.0, 0.02)) };
+    m.handle_status(17.2, &down);
+    assert_eq!(drain(&mut m), [MissionCommand::Disarm]);
+    // An arming request the drone never takes refuses it at the timeout, naming it.
+    let (mut m, _) = mission();
+    drain(&mut m);
+    m.handle_input(0.05, MissionInput::Connected);
+    m.handle_input(0.1, MissionInput::Configured);
+    for k in 1..=11 {
+        m.handle_status(0.1 * f64::from(k), &waiting);
+    }
+    m.handle_pose(1.1, Some(&pose(1.1, -1.0, -1.0, 0.03)), Freshness::Fresh);
+    m.handle_input(1.15, MissionInput::Armed);
+    m.handle_timeout(1.2 + f.safety.connect_timeout_s, Freshness::Fresh, Some(0.03));
+    assert_eq!(m.phase(), Phase::Refused(Refusal::Supervisor(crate::preflight::SupervisorRefusal::NotArmed)));
 }
 
 #[test]
@@ -103,9 +173,13 @@ fn the_whole_mission_in_order() {
     assert_eq!(drain(&mut m), [MissionCommand::Land { duration: secs(1.0 / LAND_SPEED) }]);
     m.handle_pose(14.0, Some(&pose(14.0, 1.0, 1.0, 0.4)), Freshness::Fresh);
     assert_eq!(m.phase(), Phase::Landing);
+    // Below 0.1 m is not down while the firmware says flying.
     m.handle_pose(15.0, Some(&pose(15.0, 1.0, 1.0, 0.04)), Freshness::Fresh);
-    assert_eq!(drain(&mut m), [MissionCommand::Disarm]);
-    m.handle_input(15.2, MissionInput::Disarmed);
+    m.handle_status(15.0, &flying(0.04));
+    assert_eq!(m.phase(), Phase::Landing);
+    // Down by its word: auto-armed, so it is not disarmed (it re-arms itself anyway).
+    m.handle_status(17.3, &healthy(Vec3::new(1.0, 1.0, 0.02)));
+    assert_eq!(drain(&mut m), []);
     assert_eq!(m.phase(), Phase::Done);
     assert!(m.finished() && !m.airborne());
 }
@@ -143,10 +217,46 @@ fn a_takeoff_that_never_reaches_its_height_lands() {
     assert_eq!(drain(&mut m), [MissionCommand::Land { duration: secs(1.0) }]);
 }
 
+/// Without the gates or telemetry (a replay), armed on its start and ready.
+fn to_ready_without_telemetry(m: &mut Mission) {
+    m.skip_preflight();
+    drain(m);
+    m.handle_input(0.05, MissionInput::Connected);
+    m.handle_input(0.1, MissionInput::Configured);
+    m.handle_pose(1.1, Some(&pose(1.1, -1.0, -1.0, 0.03)), Freshness::Fresh);
+    m.handle_input(1.2, MissionInput::Armed);
+    drain(m);
+    assert_eq!(m.phase(), Phase::Ready);
+}
+
+/// With telemetry, a landing ends only when the firmware says the drone is down: a drone
+/// that never says so times out at `land_timeout_s` and is never disarmed.
+#[test]
+fn a_landing_the_firmware_never_reports_down_times_out_without_a_disarm() {
+    let (mut m, f) = mission();
+    to_ready(&mut m);
+    m.take_off(2.0);
+    m.handle_pose(4.0, Some(&pose(4.0, -1.0, -1.0, 1.0)), Freshness::Fresh);
+    m.land(5.0, 1.0);
+    drain(&mut m);
+    assert_eq!(m.poll_timeout(), Some(5.0 + f.safety.land_timeout_s));
+    m.handle_pose(6.0, Some(&pose(6.0, -1.0, -1.0, 0.02)), Freshness::Fresh);
+    m.handle_status(6.0, &flying(0.02));
+    m.handle_timeout(5.0 + f.safety.land_timeout_s, Freshness::Lost, None);
+    assert_eq!((m.phase(), drain(&mut m)), (Phase::LandTimeout, vec![]));
+    // Down by the firmware's flags but the estimate still high: not taken as landed.
+    let (mut m, _) = mission();
+    to_ready(&mut m);
+    m.take_off(2.0);
+    m.land(5.0, 1.0);
+    m.handle_status(9.0, &healthy(Vec3::new(1.0, 1.0, 0.6)));
+    assert_eq!(m.phase(), Phase::Landing);
+}
+
 #[test]
 fn a_landing_without_poses_ends_by_its_duration_and_with_poses_times_out() {
     let (mut m, f) = mission();
-    to_ready(&mut m);
+    to_ready_without_telemetry(&mut m);
     m.take_off(2.0);
     m.handle_pose(4.0, Some(&pose(4.0, -1.0, -1.0, 1.0)), Freshness::Fresh);
     m.land(5.0, 1.0);
@@ -156,7 +266,7 @@ fn a_landing_without_poses_ends_by_its_duration_and_with_poses_times_out() {
     m.handle_timeout(lands_by, Freshness::Lost, Some(1.0));
     assert_eq!(drain(&mut m), [MissionCommand::Disarm]);
     let (mut m, _) = mission();
-    to_ready(&mut m);
+    to_ready_without_telemetry(&mut m);
     m.take_off(2.0);
     m.handle_pose(4.0, Some(&pose(4.0, -1.0, -1.0, 1.0)), Freshness::Fresh);
     m.land(5.0, 1.0);
@@ -226,10 +336,19 @@ fn a_huge_height_lands_within_the_timeout() {
             _ => None,
         });
         let limit = f.safety.land_timeout_s;
-        assert!(land.is_some_and(|d| d.as_secs_f64() + LAND_GRACE_S <= limit), "{height}: {land:?}");
+        assert!(land.is_some_and(|d| d.as_secs_f64() + LAND_CONFIRM_S <= limit), "{height}: {land:?}");
         assert!(m.poll_timeout().is_some_and(|t| t <= 5.0 + limit), "{height}");
-        // Without poses it counts as landed by its deadline; with them it times out.
+        // The firmware reports it down in time: landed.
+        m.handle_status(5.0 + limit - 0.5, &healthy(Vec3::new(1.0, 1.0, 0.02)));
+        assert_eq!(m.phase(), Phase::Done, "{height}");
+        // Without telemetry or poses it counts as landed by its deadline.
+        let (mut m, _) = mission();
+        to_ready_without_telemetry(&mut m);
+        m.take_off(2.0);
+        drain(&mut m);
+        m.land(5.0, height);
         let deadline = m.poll_timeout().unwrap_or(f64::INFINITY);
+        assert!(deadline <= 5.0 + limit, "{height}");
         m.handle_timeout(deadline, Freshness::Lost, None);
         assert_eq!(m.phase(), Phase::Disarming, "{height}");
     }

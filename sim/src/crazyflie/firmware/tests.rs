@@ -1,8 +1,9 @@
 //! The simulated firmware's CRTP behaviour, packet in and packets out, in virtual time.
 
 use super::*;
+use crate::crazyflie::toc::LOG_TOC;
 use crate::crazyflie::{CrazyflieConfig, FlightState};
-use rpf_link::codec::{PackedPosition, supervisor_bits};
+use rpf_link::codec::{LogControl, PackedPosition, supervisor_bits};
 
 fn firmware() -> SimFirmware {
     SimFirmware::new(SimCrazyflie::new(CrazyflieConfig::default(), Vector3::zeros()), 0x01)
@@ -102,6 +103,7 @@ fn params_read_write_and_side_effects() {
     let [Downlink::ParamWritten { ref value, .. }] = send(&mut fw, 0, read_only)[..] else { panic!() };
     assert_eq!(value[..], [0], "read-only param unchanged");
     send(&mut fw, 0, Uplink::ParamWrite { id: 2, value: heapless::Vec::from_slice(&[1]).unwrap() });
+    fw.handle_timeout(Duration::from_millis(100));
     assert_eq!(fw.drone().state(), FlightState::Locked, "stabilizer.stop is an emergency stop");
 }
 

@@ -257,6 +257,9 @@ pub(crate) fn v2(a: [f64; 2]) -> Vec2 {
     Vec2::new(a[0], a[1])
 }
 
+/// The largest scenario file read (one of a thousand robots is some 100 KiB).
+pub const SCENARIO_MAX_BYTES: u64 = 16 * rpf_files::MIB;
+
 impl Scenario {
     /// A built-in scenario by name, or else a TOML file at that path.
     pub fn load(name_or_path: &str) -> Result<Self, ScenarioError> {
@@ -264,7 +267,7 @@ impl Scenario {
             return Scenario::from_toml(text, name_or_path);
         }
         let path = PathBuf::from(name_or_path);
-        let text = std::fs::read_to_string(&path)
+        let text = rpf_files::read_to_string(&path, SCENARIO_MAX_BYTES, "a scenario file")
             .map_err(|source| ScenarioError::NotFound { name: name_or_path.to_owned(), source })?;
         Scenario::from_toml(&text, &path.display().to_string())
     }
@@ -289,7 +292,7 @@ impl Scenario {
 
     /// Reads a scenario file.
     pub fn from_path(path: &Path) -> Result<Self, ScenarioError> {
-        let text = std::fs::read_to_string(path)
+        let text = rpf_files::read_to_string(path, SCENARIO_MAX_BYTES, "a scenario file")
             .map_err(|source| ScenarioError::NotFound { name: path.display().to_string(), source })?;
         Scenario::from_toml(&text, &path.display().to_string())
     }
