@@ -415,15 +415,15 @@ mod silence_tests;
 mod tests {
     use super::*;
 
-    fn ms(t: u64) -> Duration {
+    pub(super) fn ms(t: u64) -> Duration {
         Duration::from_millis(t)
     }
 
-    fn drain(s: &mut Session) -> Vec<SessionAction> {
+    pub(super) fn drain(s: &mut Session) -> Vec<SessionAction> {
         std::iter::from_fn(|| s.poll_action()).collect()
     }
 
-    fn sample(battery_v: f32, bits: u16) -> Telemetry {
+    pub(super) fn sample(battery_v: f32, bits: u16) -> Telemetry {
         Telemetry {
             timestamp_ms: 0,
             battery_v,

@@ -1,26 +1,8 @@
 //! A silent link, in virtual time: when the firmware can no longer be caught, and the
 //! landing sent again when the drone is heard (docs/failsafes.md, "Link silent in flight").
 
+use super::tests::{drain, ms, sample};
 use super::*;
-
-fn ms(t: u64) -> Duration {
-    Duration::from_millis(t)
-}
-
-fn drain(s: &mut Session) -> Vec<SessionAction> {
-    std::iter::from_fn(|| s.poll_action()).collect()
-}
-
-fn sample(battery_v: f32, bits: u16) -> Telemetry {
-    Telemetry {
-        timestamp_ms: 0,
-        battery_v,
-        power_state: 0,
-        supervisor_bits: bits,
-        estimate_m: [0.0; 3],
-        position_variance_m2: [0.0; 3],
-    }
-}
 
 const FLYING: u16 = supervisor_bits::IS_FLYING;
 const LOCKED: u16 = supervisor_bits::IS_LOCKED;
