@@ -121,8 +121,12 @@ fn an_emergency_stop_is_confirmed_by_the_drone() {
     assert_eq!(status.code(), Some(1), "{log}");
     assert!(log.contains("emergency stop (SIGINT): sent; each drone's own report follows"), "{log}");
     for d in 1..=6 {
-        let confirmed = format!("cf{d}: motors off, as it reports (locked");
+        // Its word: can-fly clear (free fall) or locked, whichever sample comes first.
+        let confirmed = format!("cf{d}: motors off, as it reports");
         assert!(log.contains(&confirmed), "{confirmed}\n{log}");
+        // The simulated world's own account agrees.
+        let world = format!("dry run: cf{d}'s simulated firmware is locked: an emergency stop");
+        assert!(log.contains(&world), "{world}\n{log}");
     }
     assert!(!log.contains("NOT confirmed"), "{log}");
 }
