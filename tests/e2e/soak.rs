@@ -32,6 +32,12 @@ fn half_an_hour_of_faults_loses_no_record_keeps_memory_flat_and_touches_nobody()
     let fleet = super::default_fleet_with_legs(dir.path(), "patrol.toml", |goal, start| {
         format!("goals = [{goal}, {start}]\nhold_s = 1.0\nrepeat = 100\n")
     });
+    // The progress watch at its longest (`stall_after_s`, 600 s): the default room can shut
+    // a drone in behind an arrived one for minutes (docs/soak.md), which the watch's 20 s
+    // default would end by landing it; the soak is about half an hour of flight, so it lets
+    // such a stall clear, as before the watch.
+    let text = std::fs::read_to_string(&fleet).unwrap();
+    std::fs::write(&fleet, text.replacen("[safety]\n", "[safety]\nstall_after_s = 600\n", 1)).unwrap();
     let summary_path = dir.path().join("summary.json");
     let recording = dir.path().join("soak.mcap");
     let limit = SOAK_S.to_string();
