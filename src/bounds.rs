@@ -39,6 +39,18 @@ pub const fn probability() -> F64In {
     f64_in(0.0, 1.0)
 }
 
+/// The slowest and fastest `--speed` of a run in simulated time, × wall time.
+pub const SPEEDS: F64In = f64_in(0.01, 1000.0);
+
+/// `--speed`: `max` (as fast as the machine goes), or simulated seconds per wall second in
+/// [`SPEEDS`].
+pub fn pace(text: &str) -> Result<rpf::runtime::Pace, String> {
+    if text.trim().eq_ignore_ascii_case("max") {
+        return Ok(rpf::runtime::Pace::Max);
+    }
+    SPEEDS.check(text).map(rpf::runtime::Pace::Times).map_err(|e| format!("{e}, or max"))
+}
+
 impl F64In {
     /// `text` as a number in range, or why not.
     pub fn check(&self, text: &str) -> Result<f64, String> {

@@ -3,7 +3,7 @@
 //! station's NatNet client of its simulated Motive.
 //!
 //! The world itself (the simulated Motive, the loopback radios and Crazyflies, the clock
-//! they share, the faults and the speed limits) is rpf-sim's; its items are re-exported here.
+//! they share, the faults) is rpf-sim's; its items are re-exported here.
 
 use std::net::Ipv4Addr;
 
@@ -11,23 +11,10 @@ use anyhow::Context as _;
 use rpf_link::client::{DroneLink, Timeouts};
 use rpf_mocap::{ClientConfig, LiveClient, Mode};
 use rpf_sim::dryrun::{DroneSpec, WorldSpec};
-pub use rpf_sim::dryrun::{DryRunClock, Faults, MAX_CLOCK_STEP_S, MAX_SPEED, REAL_TIME_SLACK_S, World};
+pub use rpf_sim::dryrun::{DryRunClock, Faults, World};
 use rpf_station::Fleet;
 
 use rpf_runtime::drone::Connector;
-
-/// The fastest `--speed` that flies `fleet` as in real time: its `pose_stale_s` of
-/// simulated time must stay above a few of the machine's timer ticks
-/// ([`rpf_sim::dryrun::max_speed`]).
-pub fn max_speed(fleet: &Fleet) -> f64 {
-    rpf_sim::dryrun::max_speed(fleet.safety.pose_stale_s)
-}
-
-/// Why `speed` cannot fly `fleet` as in real time, if it cannot: the sentence names the
-/// limit and its reason ([`rpf_sim::dryrun::check_speed`]).
-pub fn check_speed(fleet: &Fleet, speed: f64) -> Result<(), String> {
-    rpf_sim::dryrun::check_speed(fleet.safety.pose_stale_s, speed)
-}
 
 /// A drone's body in the simulated Motive: its rigid body id and name from the fleet file
 /// (the runtime's, which names the recording's bodies the same way).
@@ -64,17 +51,14 @@ pub fn world_spec(fleet: &Fleet) -> WorldSpec {
 /// world, a connector per drone for the station, and a NatNet client of the simulated
 /// Motive, its handshake started.
 ///
-/// With `speed` above 1 the world runs that many times faster than real time: the drones'
-/// firmware, their radios' airtime, the simulated Motive's frames and the faults' times
-/// (the station's clock must be sped up to match: [`rpf_runtime::Options::speed`]), so the
-/// flight is the real-time one, only sooner over ([`max_speed`] bounds it).
+/// Everything reads `clock`, which the station must read too ([`rpf_runtime::Options::clock`]):
+/// on simulated time the flight is the same at any pace.
 pub async fn start(
     fleet: &Fleet,
     faults: &Faults,
-    speed: f64,
     clock: &DryRunClock,
 ) -> anyhow::Result<(World, Vec<Option<Connector>>, LiveClient)> {
-    let (world, links) = rpf_sim::dryrun::start(&world_spec(fleet), faults, speed, clock).await?;
+    let (world, links) = rpf_sim::dryrun::start(&world_spec(fleet), faults, clock).await?;
     let connectors = links
         .into_iter()
         .zip(&fleet.drones)

@@ -8,9 +8,12 @@
 
 mod bounds;
 mod check;
+mod doctor;
 mod eval;
+mod export;
 mod fly;
 mod init;
+mod layout;
 mod mocap;
 mod replay;
 mod sim;
@@ -53,6 +56,12 @@ enum Command {
     Sim(sim::SimArgs),
     /// Drive the station from recorded poses (MCAP, pcapng, Motive CSV).
     Replay(replay::ReplayArgs),
+    /// Check a lab before its first flight: radios, drones and firmware, Motive and bodies.
+    Doctor(doctor::DoctorArgs),
+    /// Write the Foxglove layout of the live view for the fleet's drones.
+    Layout(layout::LayoutArgs),
+    /// Export a flight recording as CSV: per-drone poses, setpoints and events.
+    Export(export::ExportArgs),
 }
 
 /// A failure the user can fix by changing the input; exits with code 2.
@@ -118,5 +127,8 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Fly(args) => fly::run(&args),
         Command::Sim(args) => sim::run(&args),
         Command::Replay(args) => replay::run(&args),
+        Command::Doctor(args) => doctor::run(&args),
+        Command::Layout(args) => layout::run(&args),
+        Command::Export(args) => export::run(&args),
     }
 }

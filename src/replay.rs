@@ -35,9 +35,12 @@ pub struct ReplayArgs {
     /// The fleet file (default: the one stored in an rpf recording, else fleet.toml).
     #[arg(long, value_name = "FILE")]
     fleet: Option<PathBuf>,
-    /// Playback speed (1 = as recorded), from 0.01 to 20.
-    #[arg(long, default_value_t = 1.0, value_parser = bounds::f64_in(0.01, 20.0))]
-    speed: f64,
+    /// Playback speed (1 = as recorded), from 0.01 to 1000, or `max`: as fast as the machine
+    /// goes. With simulated drones (`--radio sim`) the replay runs in simulated time, so every
+    /// speed replays the same flight; real drones (`--radio real`) are on the wall clock, at
+    /// most 20×.
+    #[arg(long, value_name = "X|max", default_value = "1", value_parser = bounds::pace)]
+    speed: rpf::runtime::Pace,
     /// Where the setpoints go.
     #[arg(long, value_enum, default_value_t = RadioKind::Sim)]
     radio: RadioKind,
@@ -51,8 +54,12 @@ pub struct ReplayArgs {
 
 /// Runs `rpf replay`.
 pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
-    if !(args.speed.is_finite() && args.speed > 0.0) {
-        return Err(UsageError(format!("--speed {}: must be a positive number", args.speed)).into());
+    if args.radio == RadioKind::Real && !matches!(args.speed, rpf::runtime::Pace::Times(x) if x <= 20.0) {
+        return Err(UsageError(format!(
+            "--speed {}: real drones replay on the wall clock, at most 20x (simulated ones, --radio sim, at any speed)",
+            args.speed
+        ))
+        .into());
     }
     let path = &args.recording;
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
@@ -95,7 +102,10 @@ fn replay(
         errln!("note: {note}");
     }
     let path = &args.recording;
-    if fleet.mocap.onboard() {
+    // A recording with the drones' link reports holds every input the flight took, the
+    // on-board poses of a fleet that positions itself among them.
+    let reports = record.as_ref().map_or_else(Vec::new, |r| r.reports.clone());
+    if fleet.mocap.onboard() && reports.is_empty() {
         return Err(UsageError(format!(
             "{}: the fleet positions itself ([mocap] source = \"onboard\"), and rpf replay plays Motive's \
              recorded datagrams, which such a flight has none of; its pose samples are on /mocap/poses \
@@ -121,10 +131,14 @@ fn replay(
     if let Some(why) = recording.truncated() {
         errln!("warning: {} is cut short ({why}); replaying what it holds", path.display());
     }
-    if recording.is_empty() {
+    if recording.is_empty() && reports.is_empty() {
         return Err(UsageError(format!("{}: no mocap frames to replay", path.display())).into());
     }
-    let options = args.run.options("replay", fleet.clone(), fleet_path, args.radio == RadioKind::Real)?;
+    let mut options = args.run.options("replay", fleet.clone(), fleet_path, args.radio == RadioKind::Real)?;
+    // The recorded flight's time limit lands the replay at the same tick (--time-limit wins).
+    if options.time_limit.is_none() {
+        options.time_limit = record.as_ref().and_then(|r| r.time_limit_s);
+    }
     let planning = station_run::planning(&fleet)?;
     let (origin, ticks, recorded_speed) = match &record {
         Some(r) => (r.clock_origin, r.ticks.clone(), r.clock_speed.unwrap_or(1.0)),
@@ -147,9 +161,31 @@ fn replay(
     // A steered flight's commands, given to the replay at the times the flight took them.
     let commands =
         record.as_ref().map_or_else(Vec::new, |r| r.commands.iter().map(|c| (c.t, c.command)).collect());
-    let poses = Poses::Replay { frames, origin, ticks, speed: args.speed, recorded_speed, commands };
-    let outcome = fly(args.radio, &fleet, options, planning, poses)?;
+    // Simulated drones replay in simulated time, at the pace asked for; real ones at the
+    // speed asked for on the wall clock.
+    let speed = match (args.radio, args.speed) {
+        (RadioKind::Real, rpf::runtime::Pace::Times(x)) => x,
+        _ => 1.0,
+    };
+    if record.is_some() && reports.is_empty() {
+        errln!(
+            "note: {} holds no link reports (made before rpf recorded them): the replay takes its own \
+             drones' reports and skips the pre-flight gates",
+            path.display()
+        );
+    }
+    let poses = Poses::Replay { frames, origin, ticks, speed, recorded_speed, commands, reports };
+    let outcome = fly(args.radio, args.speed, &fleet, options, planning, poses)?;
     let mut code = args.run.report(&outcome)?;
+    if let Some(record) = record.as_ref().filter(|r| !r.reports.is_empty()) {
+        // A recording of every input: the replay must decide what the flight decided.
+        let events = rpf::recording::compare_events(&record.events, &outcome.events, 1e-6);
+        outln!("events: {events}");
+        if args.max_difference.is_some() && !events.same() {
+            errln!("error: the replay's events differ from the recording's");
+            code = ExitCode::FAILURE;
+        }
+    }
     if let Some(record) = record.filter(|r| !r.setpoints.is_empty()) {
         let replayed = outcome.replayed_setpoints(&fleet);
         let tolerance = 0.5 / fleet.planner.rate_hz;
@@ -169,21 +205,28 @@ fn replay(
 /// kept disarmed.
 fn fly(
     radio: RadioKind,
+    pace: rpf::runtime::Pace,
     fleet: &rpf_station::Fleet,
-    options: rpf::runtime::Options,
+    mut options: rpf::runtime::Options,
     planning: rpf_station::Planning,
     poses: Poses,
 ) -> anyhow::Result<rpf::runtime::Outcome> {
-    let runtime = station_run::runtime()?;
+    let runtime = match radio {
+        RadioKind::Sim => station_run::simulated_runtime()?,
+        RadioKind::Real => station_run::runtime()?,
+    };
     runtime.block_on(async {
         let signals = station_run::signals();
         match radio {
             RadioKind::Sim => {
                 // Simulated drones take the setpoints; Motive is the recording, so the
-                // world's own simulated Motive is not used.
+                // world's own simulated Motive is not used. Everything runs on simulated
+                // time, the replay's timeline included.
                 let faults = rpf::dryrun::Faults::default();
-                let clock = rpf::dryrun::DryRunClock::system();
-                let (world, connectors, _client) = rpf::dryrun::start(fleet, &faults, 1.0, &clock).await?;
+                let clock = rpf::dryrun::DryRunClock::simulated();
+                options.clock = clock.mocap();
+                options.simulated = Some(pace);
+                let (world, connectors, _client) = rpf::dryrun::start(fleet, &faults, &clock).await?;
                 let outcome = rpf::runtime::run(options, planning, poses, connectors, vec![], signals).await;
                 drop(world);
                 Ok::<_, anyhow::Error>(outcome?)

@@ -47,11 +47,11 @@ pub struct SimArgs {
     /// With --serve: stop after this many seconds (default: at Ctrl-C); at most a day.
     #[arg(long, value_name = "S", value_parser = bounds::seconds())]
     duration: Option<f64>,
-    /// Run the simulated drones, their radios, Motive and the station's clock this many times
-    /// faster than real time: the same flight, sooner over (1 = real time). At most 20, and
-    /// at most pose_stale_s / 5 ms: the machine's own delays do not shrink with the speed.
-    #[arg(long, value_name = "X", default_value_t = 1.0)]
-    speed: f64,
+    /// Simulated seconds per wall second (0.01 to 1000), or `max`: as fast as the machine
+    /// goes. The dry run runs in simulated time, so every speed flies the same flight, event
+    /// for event (1 = real time, for watching it live).
+    #[arg(long, value_name = "X|max", default_value = "1", value_parser = bounds::pace)]
+    speed: rpf::runtime::Pace,
     /// Probability that a mocap frame is lost.
     #[arg(long, value_name = "P", default_value_t = 0.0, value_parser = bounds::probability())]
     mocap_loss: f64,
@@ -168,18 +168,17 @@ pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
     }
     if !args.serve {
         let faults = args.faults(&fleet)?;
-        rpf::dryrun::check_speed(&fleet, args.speed).map_err(UsageError)?;
         let mut options = args.run.options("sim", fleet.clone(), &args.file, false)?;
-        options.speed = args.speed;
         options.panic_tasks = args.panic_tasks(&fleet)?;
         options.stalls = args.stall_loop.clone();
-        // One clock for the whole world and the station: a stall of the machine stops it.
-        let clock = rpf::dryrun::DryRunClock::new(args.speed);
-        options.clock = clock.mocap();
+        options.simulated = Some(args.speed);
         let planning = station_run::planning(&fleet)?;
-        let runtime = station_run::runtime()?;
+        let runtime = station_run::simulated_runtime()?;
         let outcome = runtime.block_on(async {
-            let (world, connectors, client) = rpf::dryrun::start(&fleet, &faults, args.speed, &clock).await?;
+            // One clock for the whole world and the station: simulated time.
+            let clock = rpf::dryrun::DryRunClock::simulated();
+            options.clock = clock.mocap();
+            let (world, connectors, client) = rpf::dryrun::start(&fleet, &faults, &clock).await?;
             let signals = station_run::signals();
             let outcome = rpf::runtime::run(
                 options,

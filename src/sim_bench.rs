@@ -48,6 +48,7 @@ pub fn run(fleet: &Fleet, sizes: &[usize], seconds: f64) -> anyhow::Result<ExitC
             latency: Some(Arc::clone(&probe)),
             speed: 1.0,
             clock: rpf_mocap::Clock::system(),
+            simulated: None,
             panic_tasks: Vec::new(),
             // A benchmark of the station's latency: nothing beside it.
             live: None,
@@ -58,7 +59,7 @@ pub fn run(fleet: &Fleet, sizes: &[usize], seconds: f64) -> anyhow::Result<ExitC
             let (world, connectors, client) = {
                 // The system clock: the latency probe compares receive times with it.
                 let clock = rpf::dryrun::DryRunClock::system();
-                rpf::dryrun::start(&fleet, &faults, 1.0, &clock).await?
+                rpf::dryrun::start(&fleet, &faults, &clock).await?
             };
             let (_keep, signals) = tokio::sync::mpsc::unbounded_channel();
             let outcome = rpf::runtime::run(

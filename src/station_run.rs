@@ -87,6 +87,7 @@ impl RunArgs {
             latency: None,
             speed: 1.0,
             clock: rpf_mocap::Clock::system(),
+            simulated: None,
             panic_tasks: Vec::new(),
             stalls: Vec::new(),
             live: (!self.no_live)
@@ -206,6 +207,18 @@ pub fn load_fleet(path: &Path) -> anyhow::Result<Fleet> {
 /// The planner the fleet configures (the policy is loaded here).
 pub fn planning(fleet: &Fleet) -> anyhow::Result<rpf_station::Planning> {
     rpf_station::Planning::new(fleet).map_err(|e| UsageError(format!("[planner]: {e}")).into())
+}
+
+/// The runtime of a dry run: one thread, on tokio's paused clock, which is the dry run's
+/// simulated time (`rpf_sim::dryrun::DryRunClock::simulated`): it moves only when every task
+/// waits on a timer, so the flight is the same however busy the machine is, and one thread
+/// runs the tasks in the same order every time.
+pub fn simulated_runtime() -> anyhow::Result<tokio::runtime::Runtime> {
+    tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .start_paused(true)
+        .build()
+        .context("tokio runtime")
 }
 
 /// A multi-threaded runtime for the station (the recorder and the links run beside it).

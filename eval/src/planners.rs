@@ -142,12 +142,20 @@ impl Planners {
             format!(
                 "rpf: {path}, {gains}; goal relief within {} m, detour of {:.0}° after {} s without {} m of \
                  progress, rules for passages under {} m (keeping right on meeting a robot; in single file \
-                 giving way, both walls repelling), safety layer (margins {} m / {} m, γ = {})",
+                 giving way, both walls repelling), guidance {} (ways {} m clear beyond the obstacle margin), \
+                 one direction at a time through passages up to {} m wider than single file, queued by \
+                 arrival at the mouth {}, inner goals first where goals are packed {}, safety layer \
+                 (margins {} m / {} m, γ = {})",
                 o.goal_relief_m,
                 o.detour_rad.to_degrees(),
                 o.stall_s,
                 o.progress_m,
                 o.passage_m,
+                if o.guidance { "on" } else { "off" },
+                o.guidance_clearance_m,
+                o.one_way_m,
+                if o.traffic { "(on)" } else { "(off)" },
+                if o.arrival_order { "(on)" } else { "(off)" },
                 o.shield.robot_margin_m,
                 o.shield.obstacle_margin_m,
                 o.shield.closing_rate

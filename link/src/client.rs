@@ -6,7 +6,6 @@ use std::time::Duration;
 
 use crazyflie_lib::crazyflie_link::{self, LinkContext};
 use crazyflie_lib::{Crazyflie, TocCache, Value};
-use futures::FutureExt;
 use nalgebra::{UnitQuaternion, Vector3};
 
 use crate::codec::{CrtpSetpoint, Uplink};
@@ -18,6 +17,7 @@ pub use crate::telemetry::{
 pub use logs::{PoseStream, TelemetryStream};
 
 mod logs;
+pub mod usb;
 
 /// Bounds on the awaits of a [`DroneLink`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -62,12 +62,23 @@ pub enum ConnectError {
     },
     /// USB could not be used at all (libusb failed to start: no USB bus, no permission);
     /// crazyflie-link panics on this, and the panic is turned into this error.
-    #[error("{uri}: USB unavailable, so no Crazyradio can be found (looked for USB 1915:7777): {reason}")]
+    #[error(
+        "{uri}: USB unavailable, so no Crazyradio can be found (looked for USB 1915:7777): {reason}; {hint}",
+        hint = usb::USB_HINT
+    )]
     Usb {
         /// The drone.
         uri: String,
         /// What libusb or crazyradio reported.
         reason: String,
+    },
+    /// A Crazyradio is plugged in but this user may not open it (no udev rule).
+    #[error("{uri}: the Crazyradio (USB 1915:7777, radio index {radio}) is there but may not be opened: {hint}", hint = usb::UDEV_HINT)]
+    Denied {
+        /// The drone.
+        uri: String,
+        /// The radio index the URI named.
+        radio: String,
     },
     /// The drone's firmware speaks a CRTP protocol rpf does not fly: it is refused before
     /// anything else is sent, naming its release and the release needed.
@@ -219,13 +230,13 @@ impl DroneLink {
         timeouts: Timeouts,
     ) -> Result<Self, ConnectError> {
         // rusb panics when libusb cannot start (no USB bus, e.g. in a container), and
-        // crazyradio unwraps the dead radio thread's channel: catch that at this edge.
-        let open = std::panic::AssertUnwindSafe(context.open_link(uri)).catch_unwind();
+        // crazyradio unwraps the dead radio thread's channel: checked first and kept quiet
+        // at this edge (`usb`).
+        let open = usb::quietly(context.open_link(uri));
         let opened = tokio::time::timeout(timeouts.connect, open)
             .await
             .map_err(|_| ConnectError::Timeout { uri: uri.to_owned(), after: timeouts.connect })?;
-        let opened =
-            opened.map_err(|panic| ConnectError::Usb { uri: uri.to_owned(), reason: panic_text(&panic) })?;
+        let opened = opened.map_err(|reason| ConnectError::Usb { uri: uri.to_owned(), reason })?;
         let link = opened.map_err(|e| link_open_error(uri, e))?;
         Self::connect_from_link(link, uri, toc_cache, timeouts).await
     }
@@ -434,11 +445,14 @@ fn panic_text(panic: &(dyn std::any::Any + Send)) -> String {
 
 fn link_open_error(uri: &str, error: crazyflie_link::Error) -> ConnectError {
     use crazyflie_link::crazyradio;
+    let radio = || uri.strip_prefix("radio://").and_then(|r| r.split('/').next()).unwrap_or("?").to_owned();
     match error {
-        crazyflie_link::Error::CrazyradioError(crazyradio::Error::NotFound) => ConnectError::NoRadio {
-            uri: uri.to_owned(),
-            radio: uri.strip_prefix("radio://").and_then(|r| r.split('/').next()).unwrap_or("?").to_owned(),
-        },
+        crazyflie_link::Error::CrazyradioError(crazyradio::Error::NotFound) => {
+            ConnectError::NoRadio { uri: uri.to_owned(), radio: radio() }
+        }
+        crazyflie_link::Error::CrazyradioError(crazyradio::Error::UsbError(rusb::Error::Access)) => {
+            ConnectError::Denied { uri: uri.to_owned(), radio: radio() }
+        }
         other => ConnectError::Link { uri: uri.to_owned(), source: crazyflie_lib::Error::LinkError(other) },
     }
 }
@@ -456,5 +470,14 @@ mod tests {
         let message = error.to_string();
         assert!(message.contains("no Crazyradio found"), "{message}");
         assert!(message.contains("1915:7777") && message.contains("radio index 0"), "{message}");
+        let error = link_open_error(
+            "radio://1/80/2M/E7E7E7E701",
+            crazyflie_link::Error::CrazyradioError(crazyflie_link::crazyradio::Error::UsbError(
+                rusb::Error::Access,
+            )),
+        );
+        let message = error.to_string();
+        assert!(message.contains("radio index 1) is there but may not be opened"), "{message}");
+        assert!(message.contains("99-bitcraze.rules") && !message.contains('\n'), "{message}");
     }
 }

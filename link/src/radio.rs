@@ -8,8 +8,6 @@ use crazyflie_lib::TocCache;
 use crazyflie_lib::crazyflie_link::LinkContext;
 use crazyflie_lib::crazyflie_link::crazyradio::{self, Channel, SharedCrazyradio};
 
-use futures::FutureExt;
-
 use crate::codec::{PackedPose, Uplink};
 
 /// The nRF's broadcast pipe address (pipe 1, `0xFFE7E7E7E7`); never acknowledged, and
@@ -50,8 +48,12 @@ impl TocCache for FileTocCache {
 
     fn store_toc(&self, key: &[u8], toc: &str) {
         let path = self.path(key);
-        // Write then rename, so a crash never leaves half a TOC to be trusted next time.
-        let tmp = path.with_extension("json.tmp");
+        // Write then rename, so a crash never leaves half a TOC to be trusted next time; the
+        // temporary name is this store's own, since drones of one fleet share their TOC and
+        // connect at once (one's rename would otherwise take the other's file away).
+        static STORES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        let n = STORES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let tmp = path.with_extension(format!("json.{}-{n}.tmp", std::process::id()));
         if let Err(error) = std::fs::write(&tmp, toc).and_then(|()| std::fs::rename(&tmp, &path)) {
             tracing::warn!(%error, path = %path.display(), "could not cache a TOC");
         }
@@ -71,10 +73,15 @@ pub enum BroadcastError {
         source: crazyflie_lib::crazyflie_link::Error,
     },
     /// libusb could not start (no USB bus, no permission).
-    #[error("radio {radio}: USB unavailable, so no Crazyradio can be found (looked for USB 1915:7777)")]
+    #[error(
+        "radio {radio}: USB unavailable, so no Crazyradio can be found (looked for USB 1915:7777): {reason}; {hint}",
+        hint = crate::client::usb::USB_HINT
+    )]
     Usb {
         /// Radio index.
         radio: usize,
+        /// What libusb reported, or the USB layer's panic.
+        reason: String,
     },
     /// The channel is outside 0..=125.
     #[error("radio channel {channel} is outside 0..=125")]
@@ -107,10 +114,9 @@ impl PoseBroadcaster {
         let channel =
             Channel::from_number(channel).map_err(|_| BroadcastError::Channel { channel: channel_number })?;
         // As in `DroneLink::connect_uri`: crazyflie-link panics when libusb cannot start.
-        let radio = std::panic::AssertUnwindSafe(context.get_radio(radio_index))
-            .catch_unwind()
+        let radio = crate::client::usb::quietly(context.get_radio(radio_index))
             .await
-            .map_err(|_| BroadcastError::Usb { radio: radio_index })?
+            .map_err(|reason| BroadcastError::Usb { radio: radio_index, reason })?
             .map_err(|source| BroadcastError::NoRadio { radio: radio_index, source })?;
         Ok(Self { radio, radio_index, channel, packet: Vec::with_capacity(crate::codec::MAX_PACKET) })
     }
@@ -143,8 +149,7 @@ pub fn encode_pose_pair(pair: &[PackedPose], out: &mut Vec<u8>) {
 ///
 /// `Err(Usb)` when libusb cannot start, which crazyflie-link reports by panicking.
 pub async fn scan(context: &LinkContext, address: [u8; 5]) -> Result<Vec<String>, ScanError> {
-    std::panic::AssertUnwindSafe(context.scan(address))
-        .catch_unwind()
+    crate::client::usb::quietly(context.scan(address))
         .await
         .map_err(|_| ScanError::Usb)?
         .map_err(ScanError::Link)

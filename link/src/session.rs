@@ -396,8 +396,15 @@ impl Session {
 
     /// When `handle_timeout` next has work.
     pub fn poll_timeout(&self) -> Option<Duration> {
-        let lost_at =
-            if self.lost { None } else { self.last_heard.map(|t| t.saturating_add(self.config.lost_after)) };
+        // Just past the silence `handle_timeout` judges lost (more than `lost_after`): a
+        // deadline at the window's end itself would be due and change nothing, and a task
+        // woken for it would wake again at once (for ever, on a dry run's paused clock).
+        let lost_at = if self.lost {
+            None
+        } else {
+            self.last_heard
+                .map(|t| t.saturating_add(self.config.lost_after).saturating_add(Duration::from_millis(1)))
+        };
         // Just past the window: `handle_timeout` raises it once `now` exceeds it.
         let unreachable_at = if self.unreachable {
             None

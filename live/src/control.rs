@@ -2,8 +2,8 @@
 //! station loop, which validates each against the flight and answers it.
 //!
 //! Two ways in, both JSON (`docs/live.md`):
-//! - services (`goal`, `land`, `land_all`, `emergency_stop`, `hold_all`, `resume_all`),
-//!   answered with the outcome, a refusal as the call's error;
+//! - services (`goal`, `goals`, `land`, `takeoff`, `land_all`, `emergency_stop`,
+//!   `hold_all`, `resume_all`), answered with the outcome, a refusal as the call's error;
 //! - messages a client publishes on `/goal` (`{"drone": "cf1", "x": 1.0, "y": -0.5}`) or on
 //!   `/goal/<drone>`, which is what Foxglove's 3D panel publishes a clicked point or pose to
 //!   (`geometry_msgs` `PointStamped` or `PoseStamped` in JSON); answered with a status
@@ -28,16 +28,16 @@ pub const GOAL_TOPIC: &str = "/goal";
 #[derive(Clone, Debug, PartialEq)]
 pub enum Request {
     /// Fly `drone` to (`x`, `y`), m, and land there.
-    Goal {
-        /// The drone's name in the fleet file.
-        drone: String,
-        /// m.
-        x: f64,
-        /// m.
-        y: f64,
-    },
+    Goal(GoalRequest),
+    /// Goals for several drones, checked together and taken or refused as one.
+    Goals(Vec<GoalRequest>),
     /// Land one drone.
     Land {
+        /// The drone's name.
+        drone: String,
+    },
+    /// Take a landed drone off again.
+    TakeOff {
         /// The drone's name.
         drone: String,
     },
@@ -45,10 +45,28 @@ pub enum Request {
     LandAll,
     /// Motors off on every drone (as a second Ctrl-C).
     EmergencyStop,
+    /// Motors off on one drone; the others fly on.
+    StopDrone {
+        /// The drone's name.
+        drone: String,
+    },
     /// Every flying drone holds where it is.
     HoldAll,
     /// The held drones fly on.
     ResumeAll,
+}
+
+/// One goal: a drone, where it goes and (optionally) the height it flies the leg at.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GoalRequest {
+    /// The drone's name in the fleet file.
+    pub drone: String,
+    /// m.
+    pub x: f64,
+    /// m.
+    pub y: f64,
+    /// The leg's height, m; `None` keeps the height it flies at.
+    pub z: Option<f64>,
 }
 
 /// A request with its client and the way back to it.
@@ -69,14 +87,25 @@ enum Reply {
 impl LiveRequest {
     /// Answers the client: `Ok` with what was done, `Err` with why nothing was.
     pub fn answer(self, outcome: Result<String, String>) {
-        answer(self.reply, outcome);
+        answer(self.reply, outcome, None);
+    }
+
+    /// [`LiveRequest::answer`], a service's answer saying the station time `t` (s) the
+    /// flight took the command at: a client then knows which `/station/drones` rows were
+    /// published after it (`t` greater), as the two may reach it out of order.
+    pub fn answer_at(self, t: f64, outcome: Result<String, String>) {
+        answer(self.reply, outcome, Some(t));
     }
 }
 
-fn answer(reply: Reply, outcome: Result<String, String>) {
+fn answer(reply: Reply, outcome: Result<String, String>, t: Option<f64>) {
     match (reply, outcome) {
         (Reply::Service(r), Ok(text)) => {
-            r.respond_ok(serde_json::json!({ "accepted": true, "message": text }).to_string());
+            let mut answer = serde_json::json!({ "accepted": true, "message": text });
+            if let Some(t) = t.filter(|t| t.is_finite()) {
+                answer["t"] = serde_json::json!(t);
+            }
+            r.respond_ok(answer.to_string());
         }
         (Reply::Service(r), Err(why)) => r.respond_err(why),
         (Reply::Status(c), Ok(text)) => c.send_status(Status::info(text)),
@@ -110,10 +139,10 @@ impl Gate {
 
     fn submit(&self, client: String, parsed: Result<Request, String>, reply: Reply) {
         match self.admit(parsed) {
-            Err(why) => answer(reply, Err(why)),
+            Err(why) => answer(reply, Err(why), None),
             Ok(request) => {
                 if let Err(mpsc::error::SendError(r)) = self.tx.send(LiveRequest { request, client, reply }) {
-                    answer(r.reply, Err("the flight is over".to_owned()));
+                    answer(r.reply, Err("the flight is over".to_owned()), None);
                 }
             }
         }
@@ -167,7 +196,34 @@ pub fn parse_goal(drone_in_topic: Option<&str>, payload: &[u8]) -> Result<Reques
         Some((x, y))
     });
     let (x, y) = xy.ok_or("a goal has numbers \"x\" and \"y\" (m)")?;
-    Ok(Request::Goal { drone, x, y })
+    // Only a goal of rpf's own shape gives a height: a clicked point's z is the floor's.
+    let z = match value.get("z") {
+        None | Some(Value::Null) => None,
+        Some(z) => Some(z.as_f64().ok_or("a goal's \"z\" is a number (m)")?),
+    };
+    Ok(Request::Goal(GoalRequest { drone, x, y, z }))
+}
+
+/// A batch of goals: `{"goals": [{"drone", "x", "y", "z"?}, …]}`.
+fn parse_goals(payload: &[u8]) -> Result<Request, String> {
+    let value: Value =
+        serde_json::from_slice(payload).map_err(|e| format!("goals: the request is not JSON: {e}"))?;
+    let Some(Value::Array(items)) = value.get("goals") else {
+        return Err("goals takes {\"goals\": [{\"drone\": name, \"x\": m, \"y\": m}, …]}".to_owned());
+    };
+    if items.is_empty() {
+        return Err("goals: the list is empty".to_owned());
+    }
+    let mut goals = Vec::with_capacity(items.len());
+    for (k, item) in items.iter().enumerate() {
+        let bytes = serde_json::to_vec(item).map_err(|e| e.to_string())?;
+        match parse_goal(None, &bytes) {
+            Ok(Request::Goal(g)) => goals.push(g),
+            Ok(_) => return Err(format!("goals: goal {} is not a goal", k + 1)),
+            Err(why) => return Err(format!("goals: goal {}: {why}", k + 1)),
+        }
+    }
+    Ok(Request::Goals(goals))
 }
 
 #[derive(Deserialize)]
@@ -191,11 +247,18 @@ pub fn parse_call(service: &str, payload: &[u8]) -> Result<Request, String> {
     };
     match service {
         "goal" => parse_goal(None, payload),
+        "goals" => parse_goals(payload),
         "land" => serde_json::from_slice::<DroneArg>(payload)
             .map(|a| Request::Land { drone: a.drone })
             .map_err(|e| format!("land takes {{\"drone\": name}}: {e}")),
+        "takeoff" => serde_json::from_slice::<DroneArg>(payload)
+            .map(|a| Request::TakeOff { drone: a.drone })
+            .map_err(|e| format!("takeoff takes {{\"drone\": name}}: {e}")),
         "land_all" => no_args().map(|()| Request::LandAll),
-        "emergency_stop" => no_args().map(|()| Request::EmergencyStop),
+        "emergency_stop" if no_args().is_ok() => Ok(Request::EmergencyStop),
+        "emergency_stop" => serde_json::from_slice::<DroneArg>(payload)
+            .map(|a| Request::StopDrone { drone: a.drone })
+            .map_err(|e| format!("emergency_stop takes {{}} (every drone) or {{\"drone\": name}}: {e}")),
         "hold_all" => no_args().map(|()| Request::HoldAll),
         "resume_all" => no_args().map(|()| Request::ResumeAll),
         other => Err(format!("no service {other}")),
@@ -203,19 +266,23 @@ pub fn parse_call(service: &str, payload: &[u8]) -> Result<Request, String> {
 }
 
 /// The services' names, each with its request schema (JSON Schema).
-pub const SERVICES: [(&str, &str); 6] = [
+pub const SERVICES: [(&str, &str); 8] = [
     ("goal", GOAL_SCHEMA),
+    ("goals", GOALS_SCHEMA),
     ("land", LAND_SCHEMA),
+    ("takeoff", LAND_SCHEMA),
     ("land_all", EMPTY_SCHEMA),
-    ("emergency_stop", EMPTY_SCHEMA),
+    ("emergency_stop", STOP_SCHEMA),
     ("hold_all", EMPTY_SCHEMA),
     ("resume_all", EMPTY_SCHEMA),
 ];
 
-const GOAL_SCHEMA: &str = r#"{"title":"rpf.live.Goal","type":"object","required":["drone","x","y"],"properties":{"drone":{"type":"string"},"x":{"type":"number","description":"m"},"y":{"type":"number","description":"m"}}}"#;
+const GOAL_SCHEMA: &str = r#"{"title":"rpf.live.Goal","type":"object","required":["drone","x","y"],"properties":{"drone":{"type":"string"},"x":{"type":"number","description":"m"},"y":{"type":"number","description":"m"},"z":{"type":"number","description":"the leg's height, m (optional)"}}}"#;
+const GOALS_SCHEMA: &str = r#"{"title":"rpf.live.Goals","type":"object","required":["goals"],"properties":{"goals":{"type":"array","items":{"title":"rpf.live.Goal","type":"object","required":["drone","x","y"],"properties":{"drone":{"type":"string"},"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}}}}}"#;
+const STOP_SCHEMA: &str = r#"{"title":"rpf.live.Stop","type":"object","properties":{"drone":{"type":"string","description":"one drone; none: every drone"}}}"#;
 const LAND_SCHEMA: &str = r#"{"title":"rpf.live.Land","type":"object","required":["drone"],"properties":{"drone":{"type":"string"}}}"#;
 const EMPTY_SCHEMA: &str = r#"{"title":"rpf.live.Empty","type":"object","properties":{}}"#;
-const ANSWER_SCHEMA: &str = r#"{"title":"rpf.live.Answer","type":"object","properties":{"accepted":{"type":"boolean"},"message":{"type":"string"}}}"#;
+const ANSWER_SCHEMA: &str = r#"{"title":"rpf.live.Answer","type":"object","properties":{"accepted":{"type":"boolean"},"message":{"type":"string"},"t":{"type":"number","description":"station time the flight took it, s"}}}"#;
 
 struct ServiceHandler {
     gate: Gate,
@@ -260,12 +327,15 @@ mod tests {
 
     #[test]
     fn goals_read_from_every_shape_a_client_sends() {
-        let goal = |d: &str, x, y| Request::Goal { drone: d.into(), x, y };
+        let goal = |d: &str, x, y| Request::Goal(GoalRequest { drone: d.into(), x, y, z: None });
         assert_eq!(parse_goal(None, br#"{"drone":"cf1","x":1.5,"y":-0.5}"#), Ok(goal("cf1", 1.5, -0.5)));
         let point = br#"{"header":{"frame_id":"world"},"point":{"x":0.25,"y":2,"z":0}}"#;
         assert_eq!(parse_goal(Some("cf2"), point), Ok(goal("cf2", 0.25, 2.0)));
         let pose = br#"{"pose":{"position":{"x":-1,"y":0.5,"z":1},"orientation":{"w":1}}}"#;
         assert_eq!(parse_goal(Some("cf3"), pose), Ok(goal("cf3", -1.0, 0.5)));
+        // A clicked point's z is the floor's, never a height; rpf's own shape may give one.
+        let with_z = parse_goal(None, br#"{"drone":"cf1","x":1,"y":0,"z":1.4}"#).unwrap();
+        assert_eq!(with_z, Request::Goal(GoalRequest { drone: "cf1".into(), x: 1.0, y: 0.0, z: Some(1.4) }));
         assert_eq!(goal_topic("/goal"), Some(None));
         assert_eq!(goal_topic("/goal/cf4"), Some(Some("cf4")));
         assert_eq!(goal_topic("/goal/"), None);
@@ -306,5 +376,30 @@ mod tests {
         assert_eq!(parse_call("land_all", b""), Ok(Request::LandAll));
         assert_eq!(parse_call("resume_all", b"{}"), Ok(Request::ResumeAll));
         assert_eq!(parse_call("land", br#"{"drone":"cf2"}"#), Ok(Request::Land { drone: "cf2".into() }));
+        assert_eq!(
+            parse_call("takeoff", br#"{"drone":"cf2"}"#),
+            Ok(Request::TakeOff { drone: "cf2".into() })
+        );
+        assert_eq!(parse_call("emergency_stop", b"{}"), Ok(Request::EmergencyStop));
+        assert_eq!(
+            parse_call("emergency_stop", br#"{"drone":"cf3"}"#),
+            Ok(Request::StopDrone { drone: "cf3".into() })
+        );
+        assert!(parse_call("emergency_stop", br#"{"now":1}"#).unwrap_err().contains("emergency_stop takes"));
+        assert!(
+            parse_goal(None, br#"{"drone":"cf1","x":1,"y":2,"z":"high"}"#).unwrap_err().contains("\"z\"")
+        );
+    }
+
+    #[test]
+    fn a_batch_of_goals_reads_every_goal_or_says_which_is_wrong() {
+        let swap = br#"{"goals":[{"drone":"cf1","x":1,"y":0},{"drone":"cf2","x":-1,"y":0,"z":1.2}]}"#;
+        let Ok(Request::Goals(goals)) = parse_call("goals", swap) else { panic!("not read") };
+        assert_eq!(goals.len(), 2);
+        assert_eq!((goals[1].drone.as_str(), goals[1].x, goals[1].z), ("cf2", -1.0, Some(1.2)));
+        let bad = parse_call("goals", br#"{"goals":[{"drone":"cf1","x":1,"y":0},{"x":1,"y":0}]}"#);
+        assert!(bad.unwrap_err().contains("goal 2: a goal names its \"drone\""));
+        assert!(parse_call("goals", br#"{"goals":[]}"#).unwrap_err().contains("empty"));
+        assert!(parse_call("goals", br#"[1]"#).unwrap_err().contains("goals takes"));
     }
 }

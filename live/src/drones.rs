@@ -11,10 +11,12 @@ pub(crate) const SCHEMA: &str = r#"{"title":"rpf.live.Drones","type":"object","p
 "t":{"type":"number","description":"station time, s"},
 "drones":{"type":"array","items":{"type":"object","properties":{
 "name":{"type":"string"},
-"phase":{"type":"string","description":"the mission's phase, as the status table says it"},
+"phase":{"type":"string","description":"the mission's phase, as the status table says it (held: the operator's hold keeps it)"},
+"held":{"type":"boolean","description":"the operator's hold keeps it where it is"},
+"mission_phase":{"type":"string","description":"the mission's own phase, held or not (holding: arrived at its goal)"},
 "leg":{"type":"integer","description":"the leg flown now, from 1"},
 "legs":{"type":"integer","description":"how many legs in all"},
-"goal":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"}},"description":"m"},
+"goal":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}},"description":"m; z the height it flies the leg at"},
 "position":{"type":["object","null"],"properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}},"description":"latest pose, m"},
 "setpoint":{"type":["object","null"],"properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}},"description":"streamed this tick, m"},
 "eta":{"type":["number","null"],"description":"η, the repulsive gain the policy set"},
@@ -24,9 +26,10 @@ pub(crate) const SCHEMA: &str = r#"{"title":"rpf.live.Drones","type":"object","p
 "pose_age_s":{"type":["number","null"],"description":"age of the latest pose, s"}}}}}}"#;
 
 #[derive(Serialize)]
-struct Xy {
+struct Goal {
     x: f64,
     y: f64,
+    z: f64,
 }
 
 #[derive(Serialize)]
@@ -40,9 +43,11 @@ struct Xyz {
 struct Row<'a> {
     name: &'a str,
     phase: String,
+    held: bool,
+    mission_phase: String,
     leg: usize,
     legs: usize,
-    goal: Xy,
+    goal: Goal,
     position: Option<Xyz>,
     setpoint: Option<Xyz>,
     eta: Option<f64>,
@@ -85,10 +90,12 @@ impl Table {
                 let gains = flight.gains().get(i).copied().flatten();
                 Some(Row {
                     name,
-                    phase: m.phase().to_string(),
+                    phase: flight.state_words(i),
+                    held: flight.held_drone(i),
+                    mission_phase: m.phase().to_string(),
                     leg: m.leg() + 1,
                     legs: m.leg_count(),
-                    goal: Xy { x: goal.x, y: goal.y },
+                    goal: Goal { x: goal.x, y: goal.y, z: m.height() },
                     position: flight.poses().latest(i).map(|p| xyz(p.position)),
                     setpoint: flight.actions().get(i).and_then(|a| a.setpoint()).map(|s| xyz(s.position)),
                     eta: gains.map(|g| g.0),

@@ -37,7 +37,7 @@ use rpf_station::{Fleet, Flight, LiveAccess};
 use tokio::net::TcpListener;
 use tokio::sync::mpsc;
 
-pub use control::{LiveRequest, Request};
+pub use control::{GoalRequest, LiveRequest, Request};
 pub use sink::Published;
 
 /// Topic of the scene (`foxglove.SceneUpdate`, protobuf).
@@ -217,7 +217,7 @@ impl Live {
     /// Hands every message the view logs, but those the recording writes itself
     /// (`/mocap/tf`), to `record`: the recorder's way into the same logging calls.
     pub fn record_into(&mut self, record: impl Fn(Published) + Send + Sync + 'static) {
-        let sink = Arc::new(sink::RecordSink::new(record, &[TRANSFORMS_TOPIC]));
+        let sink = Arc::new(sink::RecordSink::new(record, &[TRANSFORMS_TOPIC], scene::RECORDED_EVERY));
         let id = foxglove::Sink::id(&*sink);
         if let Some(old) = self.recording.replace(id) {
             self.context.remove_sink(old);

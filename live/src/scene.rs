@@ -1,4 +1,5 @@
-//! `/scene`: the arena and the fleet as `foxglove.SceneUpdate`s, one per planner tick.
+//! `/scene`: the arena and the fleet as `foxglove.SceneUpdate`s, one per planner tick in the
+//! live view, [`RECORDED_HZ`] in a recording.
 //!
 //! Every update holds every entity (the arena's and each drone's), each replacing the one of
 //! the same id: a client that subscribes mid-flight sees the whole scene at its first
@@ -16,6 +17,14 @@ use rpf_station::{Fleet, Flight, Phase};
 
 use crate::WORLD_FRAME;
 
+/// The recording's rate of `/scene`, Hz: the live view sends it every tick, a recording
+/// keeps two a second (each whole, so a seek still draws everything; the bodies move at the
+/// mocap rate on `/mocap/tf`). At the tick rate the scene was a third of a six-drone flight's
+/// recording (docs/recording.md, "Size").
+pub(crate) const RECORDED_HZ: u64 = 2;
+/// [`RECORDED_HZ`] as the recording sink's minimum interval per topic, ns.
+pub(crate) const RECORDED_EVERY: &[(&str, u64)] = &[(crate::SCENE_TOPIC, 1_000_000_000 / RECORDED_HZ)];
+
 /// How much of each drone's path the scene draws, s.
 pub(crate) const PATH_S: f64 = 5.0;
 /// The drone's body, drawn as a sphere of this diameter, m.
@@ -25,7 +34,6 @@ pub(crate) struct SceneBuilder {
     arena: SceneEntity,
     names: Vec<String>,
     enabled: Vec<bool>,
-    heights: Vec<f64>,
     radius: f64,
     paths: Vec<VecDeque<Point3>>,
     path_len: usize,
@@ -39,7 +47,6 @@ impl SceneBuilder {
             arena: arena(fleet),
             names: fleet.drones.iter().map(|d| d.name.clone()).collect(),
             enabled: fleet.drones.iter().map(|d| d.enabled).collect(),
-            heights: fleet.drones.iter().map(|d| d.takeoff_height).collect(),
             radius: fleet.planner.params.safety_radius,
             paths: fleet.drones.iter().map(|_| VecDeque::with_capacity(path_len)).collect(),
             path_len,
@@ -77,7 +84,7 @@ impl SceneBuilder {
         let Some(mission) = flight.missions().get(i) else { return e };
         let phase = mission.phase();
         let colour = phase_colour(phase);
-        let height = self.heights.get(i).copied().unwrap_or(1.0);
+        let height = mission.height();
         let here = flight.poses().latest(i).map(|p| p.position);
         if let Some(p) = here {
             e.spheres.push(SpherePrimitive {
@@ -103,7 +110,7 @@ impl SceneBuilder {
                 font_size: 14.0,
                 scale_invariant: true,
                 color: Some(WHITE),
-                text: format!("{name} · {phase}{leg}"),
+                text: format!("{name} · {}{leg}", flight.state_words(i)),
             });
         }
         // The goal, then the legs after it.

@@ -27,11 +27,34 @@ pub(crate) struct RecordSink<F> {
     id: SinkId,
     record: F,
     skip: &'static [&'static str],
+    /// Topics recorded at most once per so many nanoseconds of log time (`/scene`: each
+    /// update is whole, so a thinned recording still draws the whole scene at every one).
+    thin: &'static [(&'static str, u64)],
+    /// Each thinned topic's last recorded log time.
+    last: std::sync::Mutex<Vec<Option<u64>>>,
 }
 
 impl<F: Fn(Published) + Send + Sync> RecordSink<F> {
-    pub(crate) fn new(record: F, skip: &'static [&'static str]) -> Self {
-        RecordSink { id: SinkId::next(), record, skip }
+    pub(crate) fn new(
+        record: F,
+        skip: &'static [&'static str],
+        thin: &'static [(&'static str, u64)],
+    ) -> Self {
+        let last = std::sync::Mutex::new(vec![None; thin.len()]);
+        RecordSink { id: SinkId::next(), record, skip, thin, last }
+    }
+
+    /// Whether a message on `topic` logged at `log_time` (ns) is recorded.
+    fn due(&self, topic: &str, log_time: u64) -> bool {
+        let Some(k) = self.thin.iter().position(|(t, _)| *t == topic) else { return true };
+        let Ok(mut last) = self.last.lock() else { return true };
+        let every = self.thin[k].1;
+        // A clock that steps back (a replay's timeline restarting) records again at once.
+        let due = last[k].is_none_or(|l| log_time < l || log_time - l >= every);
+        if due {
+            last[k] = Some(log_time);
+        }
+        due
     }
 }
 
@@ -40,8 +63,8 @@ impl<F: Fn(Published) + Send + Sync> Sink for RecordSink<F> {
         self.id
     }
 
-    fn log(&self, channel: &RawChannel, msg: &[u8], _metadata: &Metadata) -> Result<(), FoxgloveError> {
-        if self.skip.contains(&channel.topic()) {
+    fn log(&self, channel: &RawChannel, msg: &[u8], metadata: &Metadata) -> Result<(), FoxgloveError> {
+        if self.skip.contains(&channel.topic()) || !self.due(channel.topic(), metadata.log_time) {
             return Ok(());
         }
         let schema = channel.schema().map(|s| (s.name.clone(), s.encoding.clone(), s.data.to_vec()));
@@ -52,5 +75,20 @@ impl<F: Fn(Published) + Send + Sync> Sink for RecordSink<F> {
             data: msg.to_vec(),
         });
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_thinned_topic_is_recorded_once_per_period_and_others_always() {
+        let sink = RecordSink::new(|_| {}, &[], &[("/scene", 500)]);
+        let kept: Vec<u64> = (0..20).map(|k| k * 100).filter(|&t| sink.due("/scene", t)).collect();
+        assert_eq!(kept, [0, 500, 1000, 1500]);
+        assert!((0..5).all(|t| sink.due("/station/drones", t)));
+        // A timeline that starts again records at once.
+        assert!(sink.due("/scene", 10));
     }
 }

@@ -277,7 +277,10 @@ impl LiveClient {
                 None => std::future::pending().await,
             }
         };
+        // Biased (datagrams before timers, command before data): at one instant, the same
+        // order every run, so a dry run in simulated time is deterministic.
         let got = tokio::select! {
+            biased;
             got = self.command.recv_from(&mut self.buf) => got.map(|(n, f)| (f, n, false)),
             got = data => got.map(|(n, f)| (f, n, true)),
             () = sleep => { self.session.handle_timeout(clock.now()); return None }

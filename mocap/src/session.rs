@@ -278,9 +278,11 @@ impl Session {
     /// - from another IP address than the server's: dropped ([`Counters::foreign`]);
     /// - SERVERINFO, MODELDEF and every other response only from the server's command
     ///   address (IP and port) on the command socket, frames only on the data path (the
-    ///   data socket in multicast, the command socket in unicast; and from
-    ///   [`SessionConfig::frame_port`] if set): anything else from the server's address is
-    ///   dropped ([`Counters::untrusted`]);
+    ///   data socket in multicast, the command socket in unicast) and from the server's
+    ///   data source (`is_its_data_source`: [`SessionConfig::frame_port`] if set, else the
+    ///   data port SERVERINFO announced or the command port): anything else from the
+    ///   server's address is dropped ([`Counters::untrusted`]), a second Motive on the same
+    ///   host and group among it;
     /// - each frame number is passed on once: duplicates and older frames are dropped
     ///   ([`Counters::duplicates`], [`Counters::older`]) unless the numbering restarted
     ///   (a new SERVERINFO, [`SessionConfig::resync_after`] without a frame passed on, or a
@@ -340,11 +342,30 @@ impl Session {
                 Mode::Multicast => Inbound::Data,
                 Mode::Unicast => Inbound::Command,
             };
-            via.is_none_or(|v| v == data_path) && self.config.frame_port.is_none_or(|p| p == from.port())
+            via.is_none_or(|v| v == data_path) && self.is_its_data_source(from)
         } else {
             via.is_none_or(|v| v == Inbound::Command) && from == server
         };
         (!trusted).then_some(DropReason::Untrusted)
+    }
+
+    /// Whether a frame from `from` (the server's IP) comes from this server's stream:
+    /// [`SessionConfig::frame_port`] if set; else, once SERVERINFO told it, the data port
+    /// the server announced (Motive streams from it: 1511 → 1511 in a capture of Motive
+    /// 2.1) or its command port (a server that streams from its command socket, as rpf's
+    /// simulated Motive does). Another Motive on the same host and multicast group (two
+    /// simulated ones) streams from its own command port and is dropped as untrusted.
+    /// Before SERVERINFO no frame is decoded anyway ([`DropReason::Early`]).
+    fn is_its_data_source(&self, from: SocketAddr) -> bool {
+        if let Some(port) = self.config.frame_port {
+            return port == from.port();
+        }
+        match &self.info {
+            Some(info) => {
+                from.port() == info.connection.data_port || from.port() == self.config.server.port()
+            }
+            None => true,
+        }
     }
 
     /// Whether frame `number`, received at `now`, is passed on (see

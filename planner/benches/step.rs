@@ -5,9 +5,12 @@
 //! * `drone_step_product`, `…_crowded`, `…_passage`, `…_single_file`: the product planner,
 //!   eight neighbours 0.8–5 m away, eight 0.26–0.4 m away, and nose to nose with one in a
 //!   narrow corridor and in a single-file one.
+//! * `drone_step_product_unguided`: `drone_step_product` without guidance.
 //! * `drone_step_tract`: the same step with the policy run by tract instead.
 //! * `policy_forward/{fast,tract}`: the network alone on the same observation.
 //! * `fleet_tick/rpf/N`: `FleetTick::tick` for N robots at one robot per 10 m².
+//! * `guidance_way/20`: one leg's way (`Search::find`) across a 20 m room among 20 boxes
+//!   and cylinders, the goal out of sight.
 
 use std::hint::black_box;
 use std::sync::Arc;
@@ -17,6 +20,7 @@ use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_m
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rpf_planner::apf::Forces;
+use rpf_planner::guidance::Search;
 use rpf_planner::method::Info;
 use rpf_planner::method::Method;
 use rpf_planner::policy::TractPolicy;
@@ -114,6 +118,14 @@ fn drone(c: &mut Criterion) {
     product.reserve(1);
     c.bench_function("drone_step_product", |bench| {
         bench.iter(|| plan(&mut product, &d.params, black_box(&s)))
+    });
+    // The same without guidance, for the cost of following a way (the cylinder ahead hides
+    // the goal, so the guided drone flies to a waypoint), measured in the same run.
+    let unguided = RpfOptions { guidance: false, ..RpfOptions::default() };
+    let mut product_unguided = Rpf::new(sampled.clone(), unguided).expect("default options");
+    product_unguided.reserve(1);
+    c.bench_function("drone_step_product_unguided", |bench| {
+        bench.iter(|| plan(&mut product_unguided, &d.params, black_box(&s)))
     });
     // The same in a crowd: eight neighbours 0.26–0.4 m away, every one a live constraint.
     let crowd: Vec<RobotState> = (0..8)
@@ -215,6 +227,37 @@ fn fleet(c: &mut Criterion) {
     g.finish();
 }
 
+/// Twenty obstacles, boxes and cylinders alternating on a jittered 5 × 4 grid in a 20 m
+/// room, and a leg from one corner to the other with a wall in front of the goal.
+fn guidance(c: &mut Criterion) {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let mut items: Vec<Obstacle> = (0..19)
+        .map(|k| {
+            let center = Vec2::new(
+                -8.0 + 4.0 * (k % 5) as f64 + rng.random_range(-0.5..0.5),
+                -6.0 + 4.0 * (k / 5) as f64 + rng.random_range(-0.5..0.5),
+            );
+            if k % 2 == 0 {
+                Obstacle::Circle { center, radius: rng.random_range(0.3..0.8) }
+            } else {
+                let half_extents = Vec2::new(rng.random_range(0.3..1.2), rng.random_range(0.1..0.6));
+                Obstacle::Rect { center, half_extents, yaw: rng.random_range(0.0..3.0) }
+            }
+        })
+        .collect();
+    items.push(Obstacle::Rect { center: Vec2::new(8.0, 7.5), half_extents: Vec2::new(0.1, 2.5), yaw: 0.0 });
+    items.push(Obstacle::Border { min: Vec2::repeat(-10.0), max: Vec2::repeat(10.0) });
+    let obstacles = Obstacles::new(items);
+    let (start, goal) = (Vec2::new(-9.5, -9.5), Vec2::new(9.5, 9.0));
+    let mut search = Search::default();
+    let mut way = heapless::Vec::new();
+    assert!(search.find(&obstacles, start, goal, 0.18, &mut way), "a way exists");
+    eprintln!("guidance_way/20: {} waypoints", way.len());
+    c.bench_function("guidance_way/20", |bench| {
+        bench.iter(|| search.find(&obstacles, black_box(start), goal, 0.18, &mut way))
+    });
+}
+
 fn config() -> Criterion {
     Criterion::default()
         .sample_size(30)
@@ -225,6 +268,6 @@ fn config() -> Criterion {
 criterion_group! {
     name = benches;
     config = config();
-    targets = drone, fleet
+    targets = drone, fleet, guidance
 }
 criterion_main!(benches);

@@ -35,6 +35,7 @@ pub mod apf;
 mod error;
 pub mod fleet;
 pub mod geometry;
+pub mod guidance;
 pub mod method;
 pub mod observation;
 mod params;

@@ -160,3 +160,26 @@ fn a_single_rpf_drone_step_allocates_nothing() {
     assert!(c.info.gains.is_some() && !c.info.arrived);
     assert!((c.velocity.norm() - params.speed).abs() < 1e-12);
 }
+
+/// Every leg searches a way (a new goal each time, always behind the central cylinder, so
+/// the search runs in full): searches made after the first allocate nothing either.
+#[test]
+fn guidance_searches_allocate_nothing() {
+    let Scene { params, obstacles, robots, .. } = scene();
+    let paper = RpfPaper::new(policy(PolicyKind::Gains)).unwrap();
+    let mut rpf = Rpf::new(paper, RpfOptions::default().with_step(DT)).unwrap();
+    rpf.reserve(1);
+    let me = robots[0];
+    let goal = |k: usize| -me.position + Vec2::new(0.0, 0.01 * k as f64);
+    let situation = |k: usize| Situation { robot: 0, me, goal: goal(k), obstacles: &obstacles, others: &[] };
+    plan(&mut rpf, &params, &situation(0));
+    let (allocations, searches) = allocations_in(|| {
+        for k in 1..200 {
+            plan(&mut rpf, &params, &situation(k));
+        }
+        rpf.guidance().searches(0)
+    });
+    assert_eq!(searches, 200, "one search per leg");
+    assert!(rpf.guidance().way(0).len() >= 2, "the goal is behind the cylinder: {:?}", rpf.guidance().way(0));
+    assert_eq!(allocations, 0);
+}

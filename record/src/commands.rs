@@ -13,10 +13,12 @@ pub const COMMANDS_TOPIC: &str = "/station/commands";
 
 pub(crate) const COMMAND_SCHEMA: &str = r#"{"title":"rpf.station.Command","type":"object","properties":{
 "t":{"type":"number","description":"station time the flight took it, s"},
-"command":{"type":"string","enum":["goal","land","land_all","emergency_stop","hold_all","resume_all"]},
-"drone":{"type":["integer","null"],"description":"index in the fleet file (goal, land)"},
+"command":{"type":"string","enum":["goal","batch_goal","land","take_off","stop_drone","land_all","emergency_stop","hold_all","resume_all"]},
+"drone":{"type":["integer","null"],"description":"index in the fleet file (goal, batch_goal, land, take_off, stop_drone)"},
 "name":{"type":["string","null"],"description":"drone name (goal, land)"},
 "x":{"type":["number","null"],"description":"goal, m"},"y":{"type":["number","null"],"description":"goal, m"},
+"z":{"type":["number","null"],"description":"the goal's leg height, m (none: the height flown)"},
+"part":{"type":["integer","null"],"description":"batch_goal: this part, from 0"},"parts":{"type":["integer","null"],"description":"batch_goal: how many"},
 "client":{"type":"string","description":"who sent it"}}}"#;
 
 /// A command as the recording holds it.
@@ -34,7 +36,10 @@ pub struct RecordedCommand {
 #[serde(rename_all = "snake_case")]
 enum Kind {
     Goal,
+    BatchGoal,
     Land,
+    TakeOff,
+    StopDrone,
     LandAll,
     EmergencyStop,
     HoldAll,
@@ -49,14 +54,30 @@ pub(crate) struct CommandJson {
     name: Option<String>,
     x: Option<f64>,
     y: Option<f64>,
+    #[serde(default)]
+    z: Option<f64>,
+    #[serde(default)]
+    part: Option<usize>,
+    #[serde(default)]
+    parts: Option<usize>,
     client: String,
 }
 
 impl CommandJson {
     pub(crate) fn new(t: f64, command: &OperatorCommand, names: &[String], client: &str) -> Self {
+        let (mut z, mut batch) = (None, None);
         let (kind, drone, goal) = match *command {
-            OperatorCommand::Goal { drone, goal } => (Kind::Goal, Some(drone), Some(goal)),
+            OperatorCommand::Goal { drone, goal, z: height } => {
+                z = height;
+                (Kind::Goal, Some(drone), Some(goal))
+            }
+            OperatorCommand::BatchGoal { drone, goal, z: height, part, parts } => {
+                (z, batch) = (height, Some((part, parts)));
+                (Kind::BatchGoal, Some(drone), Some(goal))
+            }
             OperatorCommand::Land { drone } => (Kind::Land, Some(drone), None),
+            OperatorCommand::TakeOff { drone } => (Kind::TakeOff, Some(drone), None),
+            OperatorCommand::StopDrone { drone } => (Kind::StopDrone, Some(drone), None),
             OperatorCommand::LandAll => (Kind::LandAll, None, None),
             OperatorCommand::EmergencyStop => (Kind::EmergencyStop, None, None),
             OperatorCommand::HoldAll => (Kind::HoldAll, None, None),
@@ -69,6 +90,9 @@ impl CommandJson {
             name: drone.and_then(|d| names.get(d).cloned()),
             x: goal.map(|g| g.x),
             y: goal.map(|g| g.y),
+            z,
+            part: batch.map(|b| b.0),
+            parts: batch.map(|b| b.1),
             client: client.to_owned(),
         }
     }
@@ -85,19 +109,31 @@ impl CommandJson {
             ));
         }
         let drone = || self.drone.ok_or(("drone", f64::NAN, "a drone index".to_owned()));
+        let finite = |field, v: Option<f64>| {
+            v.filter(|v| v.is_finite()).ok_or((field, v.unwrap_or(f64::NAN), "a finite goal, m".to_owned()))
+        };
+        let z = match self.z {
+            Some(z) => Some(finite("z", Some(z))?),
+            None => None,
+        };
         let command = match self.command {
             Kind::Goal => {
-                let finite = |field, v: Option<f64>| {
-                    v.filter(|v| v.is_finite()).ok_or((
-                        field,
-                        v.unwrap_or(f64::NAN),
-                        "a finite goal, m".to_owned(),
-                    ))
-                };
                 let goal = Vec2::new(finite("x", self.x)?, finite("y", self.y)?);
-                OperatorCommand::Goal { drone: drone()?, goal }
+                OperatorCommand::Goal { drone: drone()?, goal, z }
+            }
+            Kind::BatchGoal => {
+                let goal = Vec2::new(finite("x", self.x)?, finite("y", self.y)?);
+                let parts = self.parts.ok_or(("parts", f64::NAN, "the batch's size".to_owned()))?;
+                let part = self.part.filter(|p| *p < parts).ok_or((
+                    "part",
+                    f64::NAN,
+                    format!("a part of the batch, below {parts}"),
+                ))?;
+                OperatorCommand::BatchGoal { drone: drone()?, goal, z, part, parts }
             }
             Kind::Land => OperatorCommand::Land { drone: drone()? },
+            Kind::TakeOff => OperatorCommand::TakeOff { drone: drone()? },
+            Kind::StopDrone => OperatorCommand::StopDrone { drone: drone()? },
             Kind::LandAll => OperatorCommand::LandAll,
             Kind::EmergencyStop => OperatorCommand::EmergencyStop,
             Kind::HoldAll => OperatorCommand::HoldAll,
@@ -119,8 +155,19 @@ mod tests {
     fn every_command_reads_back_as_written() {
         let names = ["cf1".to_owned(), "cf2".to_owned()];
         let commands = [
-            OperatorCommand::Goal { drone: 1, goal: Vec2::new(0.25, -1.5) },
+            OperatorCommand::Goal { drone: 1, goal: Vec2::new(0.25, -1.5), z: None },
+            OperatorCommand::Goal { drone: 1, goal: Vec2::new(0.25, -1.5), z: Some(1.25) },
+            OperatorCommand::BatchGoal { drone: 0, goal: Vec2::new(1.0, 0.0), z: None, part: 0, parts: 2 },
+            OperatorCommand::BatchGoal {
+                drone: 1,
+                goal: Vec2::new(-1.0, 0.0),
+                z: Some(0.8),
+                part: 1,
+                parts: 2,
+            },
             OperatorCommand::Land { drone: 0 },
+            OperatorCommand::TakeOff { drone: 0 },
+            OperatorCommand::StopDrone { drone: 1 },
             OperatorCommand::LandAll,
             OperatorCommand::EmergencyStop,
             OperatorCommand::HoldAll,

@@ -11,9 +11,9 @@
 //!   builds and tests; in release it wraps and the chunk swallows the rest of the file);
 //! - a record length within 9 of `u64::MAX`: `9 + len` overflows the same way.
 //!
-//! [`find_unsafe_mcap_record`] walks the records (top level and inside uncompressed chunks,
-//! the only chunks a reader without compression features opens) without allocating and
-//! says where the first such record starts, so callers refuse the file with that byte
+//! [`find_unsafe_mcap_record`] walks the records (top level, inside uncompressed chunks
+//! without allocating, and inside zstd chunks decompressed as the reader will) and says
+//! where the first such record starts, so callers refuse the file with that byte
 //! offset instead of handing it to the crate. docs/recording.md ("Upstream bugs") has the
 //! reproduction.
 
@@ -117,17 +117,52 @@ fn short_attachment(body: &[u8]) -> Option<String> {
     })
 }
 
-/// The records of an uncompressed chunk body (`len` bytes declared, `body` the ones
-/// present), scanned; a compressed or malformed chunk header is the reader's own error.
+/// The most a compressed chunk may declare it holds, uncompressed: rpf's chunks hold a
+/// second of a flight (megabytes for a thousand drones); a larger one is refused rather
+/// than inflated.
+const MAX_UNCOMPRESSED: u64 = 256 * 1024 * 1024;
+
+/// The records of a chunk body (`len` bytes declared, `body` the ones present), scanned:
+/// an uncompressed chunk's in place, a zstd chunk's (rpf's recordings since issue 33)
+/// decompressed up to its declared size, as the reader will. Another compression, or a
+/// malformed chunk header, is the reader's own error.
 fn chunk_records(body: &[u8], len: usize) -> Option<(usize, String)> {
     let compression_len = u32::from_le_bytes(body.get(28..32)?.try_into().ok()?) as usize;
     if compression_len != 0 {
-        return None;
+        return zstd_chunk_records(body, compression_len);
     }
     let compressed_size = u64::from_le_bytes(body.get(32..40)?.try_into().ok()?);
     let compressed_size = usize::try_from(compressed_size).ok().filter(|&c| c <= len.saturating_sub(40))?;
     let records = &body[40..];
     scan(records, compressed_size, false).map(|(at, reason)| (40 + at, reason))
+}
+
+fn zstd_chunk_records(body: &[u8], compression_len: usize) -> Option<(usize, String)> {
+    use std::io::Read as _;
+    let name_end = 32usize.checked_add(compression_len)?;
+    if body.get(32..name_end)? != b"zstd" {
+        return None;
+    }
+    let uncompressed = u64::from_le_bytes(body.get(16..24)?.try_into().ok()?);
+    if uncompressed > MAX_UNCOMPRESSED {
+        return Some((
+            16,
+            format!("a chunk declaring {uncompressed} bytes uncompressed, more than rpf reads"),
+        ));
+    }
+    let size = u64::from_le_bytes(body.get(name_end..name_end + 8)?.try_into().ok()?);
+    let start = name_end + 8;
+    let end = usize::try_from(size).ok().and_then(|s| start.checked_add(s))?.min(body.len());
+    let mut records = Vec::new();
+    let decoder = zstd::stream::read::Decoder::new(body.get(start..end)?).ok()?;
+    // A stream that does not decode is the reader's error to report; what did decode is
+    // scanned against the size the chunk declares.
+    let _ = decoder.take(uncompressed).read_to_end(&mut records);
+    if (records.len() as u64) < uncompressed {
+        return None;
+    }
+    scan(&records, records.len(), false)
+        .map(|(at, reason)| (start, format!("at byte {at} of its decompressed records: {reason}")))
 }
 
 #[cfg(test)]
@@ -176,6 +211,29 @@ mod tests {
         assert!(bad.reason.contains("in a chunk with 10 left"), "{bad}");
         chunk[32..40].copy_from_slice(&(inner.len() as u64).to_le_bytes());
         assert_eq!(find_unsafe_mcap_record(&file(&[record(OP_CHUNK, &chunk)])), None);
+    }
+
+    #[test]
+    fn finds_a_record_longer_than_its_zstd_chunk() {
+        let zstd_chunk = |records: &[u8], declared: u64| {
+            let packed = zstd::encode_all(records, 0).unwrap();
+            let mut chunk = vec![0u8; 16];
+            chunk.extend_from_slice(&declared.to_le_bytes());
+            chunk.extend_from_slice(&0u32.to_le_bytes());
+            chunk.extend_from_slice(&4u32.to_le_bytes());
+            chunk.extend_from_slice(b"zstd");
+            chunk.extend_from_slice(&(packed.len() as u64).to_le_bytes());
+            chunk.extend_from_slice(&packed);
+            file(&[record(OP_CHUNK, &chunk)])
+        };
+        let inner = record(0x05, &[0; 20]);
+        assert_eq!(find_unsafe_mcap_record(&zstd_chunk(&inner, inner.len() as u64)), None);
+        let mut cut = inner.clone();
+        cut.truncate(15);
+        let bad = find_unsafe_mcap_record(&zstd_chunk(&cut, cut.len() as u64)).unwrap();
+        assert!(bad.reason.contains("decompressed records") && bad.reason.contains("with 15 left"), "{bad}");
+        let bomb = find_unsafe_mcap_record(&zstd_chunk(&inner, u64::MAX)).unwrap();
+        assert!(bomb.reason.contains("more than rpf reads"), "{bomb}");
     }
 
     #[test]

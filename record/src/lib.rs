@@ -24,11 +24,13 @@
 
 mod commands;
 mod compare;
+mod compare_events;
 mod guard;
 mod live;
 mod mocap_reader;
 mod mocap_writer;
 mod read;
+mod reports;
 #[cfg(test)]
 mod tests;
 
@@ -46,6 +48,7 @@ use rpf_station::HoldReason;
 
 pub use commands::{COMMANDS_TOPIC, RecordedCommand};
 pub use compare::{SetpointComparison, compare_setpoints};
+pub use compare_events::{EventComparison, compare_events};
 pub use guard::{UnsafeMcapRecord, find_unsafe_mcap_record};
 pub use live::{LiveRecordError, record_live};
 pub use mocap_reader::read_mocap;
@@ -53,7 +56,8 @@ pub use mocap_writer::{
     DATAGRAM_TOPIC, NATNET_ENCODING, POSES_TOPIC, Recorder, TRANSFORMS_SCHEMA, TRANSFORMS_TOPIC, WORLD_FRAME,
     WriteError,
 };
-pub use read::{FlightRecord, RecordedEvent, RecordedGains, RecordedPhase, RecordedSetpoint};
+pub use read::{FlightRecord, RecordedEvent, RecordedGains, RecordedPhase, RecordedSetpoint, RecordedTick};
+pub use reports::{REPORTS_TOPIC, RecordedReport};
 
 /// Topic of the setpoints streamed to the drones (JSON, schema `rpf.station.Setpoint`).
 pub const SETPOINTS_TOPIC: &str = "/station/setpoints";
@@ -81,6 +85,8 @@ pub const CLOCK_ORIGIN_KEY: &str = "clock_origin_ns";
 /// Metadata key: how many station seconds passed per second of the recording machine's
 /// clock (`rpf sim --speed`; 1 for a real flight), decimal.
 pub const CLOCK_SPEED_KEY: &str = "clock_speed";
+/// Metadata key: the flight's `--time-limit`, s, when it had one (a replay lands at it too).
+pub const TIME_LIMIT_KEY: &str = "time_limit_s";
 
 const SETPOINT_SCHEMA: &str = r#"{"title":"rpf.station.Setpoint","type":"object","properties":{
 "t":{"type":"number","description":"station time, s"},
@@ -98,7 +104,8 @@ const GAINS_SCHEMA: &str = r#"{"title":"rpf.station.Gains","type":"object","prop
 "lambda":{"type":"number","description":"attractive gain"}}}"#;
 
 const TICK_SCHEMA: &str = r#"{"title":"rpf.station.Tick","type":"object","properties":{
-"t":{"type":"number","description":"station time of the tick, s"}}}"#;
+"t":{"type":"number","description":"station time of the tick, s"},
+"frames":{"type":"integer","description":"mocap frames the flight handled before this tick"}}}"#;
 
 const PHASE_SCHEMA: &str = r#"{"title":"rpf.station.Phase","type":"object","properties":{
 "t":{"type":"number","description":"station time, s"},
@@ -244,6 +251,7 @@ pub struct FlightRecorder {
     phases: u16,
     events: u16,
     commands: u16,
+    reports: u16,
     /// One channel per drone, created when its first packet is recorded.
     crtp: HashMap<String, u16>,
     /// The live view's channels (`/scene`, …), created when their first message is.
@@ -310,6 +318,7 @@ impl FlightRecorder {
         fleet_origin: &str,
         clock_origin: Duration,
         clock_speed: f64,
+        time_limit_s: Option<f64>,
         mocap_metadata: &BTreeMap<String, String>,
     ) -> Result<Self, RecordError> {
         let err = |what: &str| {
@@ -317,12 +326,17 @@ impl FlightRecorder {
             move |source| RecordError::Write { path: path.to_owned(), what, source }
         };
         let mut recorder = Recorder::create(path, mocap_metadata).map_err(err("create"))?;
-        let metadata = BTreeMap::from([
+        // The decoded views at 30 Hz; the datagrams keep every frame (docs/recording.md, "Size").
+        recorder.set_view_interval(Some(mocap_writer::FLIGHT_VIEW_INTERVAL));
+        let mut metadata = BTreeMap::from([
             (FLEET_TEXT_KEY.to_owned(), fleet_text.to_owned()),
             (FLEET_ORIGIN_KEY.to_owned(), fleet_origin.to_owned()),
             (CLOCK_ORIGIN_KEY.to_owned(), clock_origin.as_nanos().to_string()),
             (CLOCK_SPEED_KEY.to_owned(), clock_speed.to_string()),
         ]);
+        if let Some(limit) = time_limit_s {
+            metadata.insert(TIME_LIMIT_KEY.to_owned(), limit.to_string());
+        }
         recorder.write_metadata(METADATA_NAME, &metadata).map_err(err("metadata"))?;
         let mut json = |topic: &str, schema: &str, data: &str| {
             recorder
@@ -335,6 +349,7 @@ impl FlightRecorder {
         let phases = json(PHASES_TOPIC, "rpf.station.Phase", PHASE_SCHEMA)?;
         let events = json(EVENTS_TOPIC, "rpf.station.Event", EVENT_SCHEMA)?;
         let commands = json(COMMANDS_TOPIC, "rpf.station.Command", commands::COMMAND_SCHEMA)?;
+        let reports = json(REPORTS_TOPIC, "rpf.station.Report", reports::REPORT_SCHEMA)?;
         Ok(Self {
             path: path.to_owned(),
             recorder,
@@ -344,9 +359,25 @@ impl FlightRecorder {
             phases,
             events,
             commands,
+            reports,
             crtp: HashMap::new(),
             published: HashMap::new(),
         })
+    }
+
+    /// Records a drone's link report that the flight took at station time `t`, after
+    /// `frames` mocap frames and `ticks` planner ticks (its place among them, for the replay).
+    pub fn record_report(
+        &mut self,
+        log_time: Duration,
+        at: (f64, u64, u64),
+        drone: usize,
+        name: &str,
+        report: &rpf_station::LinkReport,
+    ) -> Result<(), RecordError> {
+        let (t, frames, ticks) = at;
+        let json = reports::ReportJson::new(t, frames, ticks, drone, name, report);
+        self.write_json(self.reports, log_time, "report", &json)
     }
 
     /// How much log time may sit in an open chunk (default 1 s): what a crash can lose.
@@ -425,13 +456,15 @@ impl FlightRecorder {
         self.recorder.write(channel, log_time, packet).map_err(self.error(format!("CRTP packet for {name}")))
     }
 
-    /// Records that a planner tick ran at station time `t`.
-    pub fn record_tick(&mut self, log_time: Duration, t: f64) -> Result<(), RecordError> {
+    /// Records that a planner tick ran at station time `t`, after the flight had handled
+    /// `frames` mocap frames (the order a replay must keep where the two share an instant).
+    pub fn record_tick(&mut self, log_time: Duration, t: f64, frames: u64) -> Result<(), RecordError> {
         #[derive(Serialize)]
         struct TickOut {
             t: f64,
+            frames: u64,
         }
-        self.write_json(self.ticks, log_time, "tick", &TickOut { t })
+        self.write_json(self.ticks, log_time, "tick", &TickOut { t, frames })
     }
 
     /// Records the gains (η, λ) the planner used for drone `drone` at station time `t`.

@@ -47,6 +47,9 @@ pub const DATAGRAM_TOPIC: &str = "/natnet/datagram";
 pub const POSES_TOPIC: &str = "/mocap/poses";
 /// Topic of the poses as Foxglove transforms (JSON, schema `foxglove.FrameTransforms`).
 pub const TRANSFORMS_TOPIC: &str = "/mocap/tf";
+/// How often a flight recording keeps the decoded views of the frames (30 Hz: smooth in
+/// Foxglove's 3D panel and plots); see [`Recorder::set_view_interval`].
+pub const FLIGHT_VIEW_INTERVAL: Duration = Duration::from_nanos(1_000_000_000 / 30);
 /// MCAP message encoding of [`DATAGRAM_TOPIC`]: one whole UDP payload per message.
 pub const NATNET_ENCODING: &str = "natnet";
 /// Parent frame of the transforms on [`TRANSFORMS_TOPIC`].
@@ -83,6 +86,11 @@ pub struct Recorder<W: Write + Seek> {
     sequence: u32,
     flush_interval: Duration,
     last_flush: Option<Duration>,
+    /// With raw datagrams recorded, the decoded views are kept at most once per this
+    /// interval of receive time (see [`Self::set_view_interval`]); `None`: every frame.
+    view_every: Option<Duration>,
+    last_view: Option<Duration>,
+    datagrams_recorded: u64,
 }
 
 fn mcap_error(what: impl Into<String>) -> impl FnOnce(mcap::McapError) -> WriteError {
@@ -102,10 +110,17 @@ impl Recorder<BufWriter<File>> {
 impl<W: Write + Seek> Recorder<W> {
     /// Starts a recording on `w` with the three mocap channels.
     pub fn new(w: W, metadata: &BTreeMap<String, String>) -> Result<Self, WriteError> {
-        // Uncompressed chunks: readable by every MCAP reader without a codec, and the build
-        // needs no C compiler for zstd/lz4. Compression can be switched on later. The library
-        // field stays "rpf-mocap", where this writer began: the file format is unchanged.
-        let options = mcap::WriteOptions::new().compression(None).profile("").library("rpf-mocap");
+        // zstd chunks: a flight's JSON, protobuf and datagrams shrink about tenfold (a
+        // six-drone minute from ~30 MB to ~3, docs/recording.md "Size"), and every MCAP
+        // reader (Foxglove, the mcap CLI and libraries) reads zstd. The library field stays
+        // "rpf-mocap", where this writer began.
+        let options = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            // Compressed on the recorder's own thread: no pool of threads competing with the
+            // station for the machine's cores.
+            .compression_threads(0)
+            .profile("")
+            .library("rpf-mocap");
         let mut writer = options.create(w).map_err(mcap_error("create"))?;
         let datagrams = writer
             .add_channel(0, DATAGRAM_TOPIC, NATNET_ENCODING, metadata)
@@ -130,7 +145,19 @@ impl<W: Write + Seek> Recorder<W> {
             sequence: 0,
             flush_interval: Duration::from_secs(1),
             last_flush: None,
+            view_every: None,
+            last_view: None,
+            datagrams_recorded: 0,
         })
+    }
+
+    /// Keeps the decoded views of the frames (`/mocap/poses`, `/mocap/tf`) at most once per
+    /// `interval` of receive time, once raw datagrams are recorded: those hold every frame
+    /// (replay and `rpf export` decode them again), and the views, for Foxglove, were two
+    /// thirds of a flight's recording at Motive's full rate (docs/recording.md, "Size"). A
+    /// recording without datagrams (drones positioned on board) keeps every frame.
+    pub fn set_view_interval(&mut self, interval: Option<Duration>) {
+        self.view_every = interval;
     }
 
     /// How much log time may sit in an open chunk (default 1 s).
@@ -195,11 +222,21 @@ impl<W: Write + Seek> Recorder<W> {
 
     /// Records a raw NatNet datagram received at `received`.
     pub fn record_datagram(&mut self, received: Duration, datagram: &[u8]) -> Result<(), WriteError> {
+        self.datagrams_recorded += 1;
         self.write(self.datagrams, received, datagram)
     }
 
-    /// Records a decoded frame on the pose and transform channels.
+    /// Records a decoded frame on the pose and transform channels (thinned as
+    /// [`Self::set_view_interval`] says).
     pub fn record_frame(&mut self, frame: &PoseFrame) -> Result<(), WriteError> {
+        if let Some(every) = self.view_every.filter(|_| self.datagrams_recorded > 0) {
+            let t = frame.received;
+            // A receive clock that steps back (another timeline) keeps the frame at once.
+            if self.last_view.is_some_and(|last| t >= last && t - last < every) {
+                return Ok(());
+            }
+            self.last_view = Some(t);
+        }
         let json = frame.to_json().to_string();
         self.write(self.poses, frame.received, json.as_bytes())?;
         let tf = frame.transforms_json(WORLD_FRAME).to_string();

@@ -47,6 +47,17 @@ impl RecordedSetpoint {
     }
 }
 
+/// A planner tick read from [`TICKS_TOPIC`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RecordedTick {
+    /// Station time, s.
+    pub t: f64,
+    /// How many mocap frames the flight had handled before this tick; `None` in recordings
+    /// made before rpf recorded it. In simulated time a frame and a tick often fall on the
+    /// same instant, and only this says which came first.
+    pub frames_before: Option<u64>,
+}
+
 /// A phase change read from [`PHASES_TOPIC`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct RecordedPhase {
@@ -101,18 +112,23 @@ pub struct FlightRecord {
     pub clock_origin: Option<Duration>,
     /// Station seconds per second of the recording machine's clock (`rpf sim --speed`).
     pub clock_speed: Option<f64>,
+    /// The flight's `--time-limit`, s, if it had one.
+    pub time_limit_s: Option<f64>,
     /// The setpoints streamed.
     pub setpoints: Vec<RecordedSetpoint>,
     /// The planner's gains.
     pub gains: Vec<RecordedGains>,
     /// The station times of the planner ticks, in order.
-    pub ticks: Vec<f64>,
+    pub ticks: Vec<RecordedTick>,
     /// The phase changes.
     pub phases: Vec<RecordedPhase>,
     /// The events.
     pub events: Vec<RecordedEvent>,
     /// The operator's accepted commands, in order.
     pub commands: Vec<crate::RecordedCommand>,
+    /// The drones' link reports the flight took, in the order it took them (none in
+    /// recordings made before rpf recorded them: a replay then skips the pre-flight gates).
+    pub reports: Vec<crate::RecordedReport>,
     /// CRTP packets sent, per drone name.
     pub crtp_packets: BTreeMap<String, usize>,
     /// Where and why reading stopped early, for a file cut off mid-write (a crash, a kill, a
@@ -193,6 +209,7 @@ enum Content {
     Phases,
     Events,
     Commands,
+    Reports,
     Crtp(String),
     Other,
 }
@@ -248,6 +265,7 @@ impl FlightRecord {
                         PHASES_TOPIC => Content::Phases,
                         EVENTS_TOPIC => Content::Events,
                         crate::COMMANDS_TOPIC => Content::Commands,
+                        crate::REPORTS_TOPIC => Content::Reports,
                         topic => match topic.strip_prefix(CRTP_TOPIC_PREFIX) {
                             Some(name) => {
                                 Content::Crtp(c.metadata.get("drone").map_or(name, |d| d).to_owned())
@@ -304,6 +322,16 @@ impl FlightRecord {
             })?;
             self.clock_speed = Some(speed);
         }
+        if let Some(value) = m.get(crate::TIME_LIMIT_KEY) {
+            let limit = value.parse::<f64>().ok().filter(|s| *s > 0.0 && *s <= MAX_SECONDS);
+            let limit = limit.ok_or_else(|| RecordError::Metadata {
+                path: path.to_owned(),
+                key: crate::TIME_LIMIT_KEY,
+                value: value.clone(),
+                expected: "seconds, above 0 and at most a day",
+            })?;
+            self.time_limit_s = Some(limit);
+        }
         Ok(())
     }
 
@@ -341,10 +369,12 @@ impl FlightRecord {
                 #[derive(Deserialize)]
                 struct TickIn {
                     t: f64,
+                    #[serde(default)]
+                    frames: Option<u64>,
                 }
-                let TickIn { t } = parse(data, channel, path)?;
+                let TickIn { t, frames } = parse(data, channel, path)?;
                 // A replay waits for each tick: it must be a station time, in order.
-                let after = self.ticks.last().copied().unwrap_or(0.0);
+                let after = self.ticks.last().map_or(0.0, |k| k.t);
                 if !(after..=MAX_SECONDS).contains(&t) {
                     return Err(RecordError::Value {
                         path: path.to_owned(),
@@ -357,7 +387,7 @@ impl FlightRecord {
                         ),
                     });
                 }
-                self.ticks.push(t);
+                self.ticks.push(RecordedTick { t, frames_before: frames });
             }
             Content::Phases => {
                 let PhaseIn { t, drone, name, phase } = parse(data, channel, path)?;
@@ -379,6 +409,19 @@ impl FlightRecord {
                     expected,
                 })?;
                 self.commands.push(command);
+            }
+            Content::Reports => {
+                let r: crate::reports::ReportJson = parse(data, channel, path)?;
+                // The drone's index is checked against the fleet by the replay.
+                let report = r.report(usize::MAX).map_err(|field| RecordError::Value {
+                    path: path.to_owned(),
+                    topic: channel.topic.clone(),
+                    index: channel.messages,
+                    field,
+                    value: f64::NAN,
+                    expected: "a value of its kind in range (docs/recording.md)".to_owned(),
+                })?;
+                self.reports.push(report);
             }
             Content::Crtp(name) => *self.crtp_packets.entry(name.clone()).or_default() += 1,
             Content::Other => {}

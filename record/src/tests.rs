@@ -65,13 +65,15 @@ fn fly(path: &Path, ticks: usize, flush: Duration) -> (FlightRecord, Vec<PoseFra
     let mocap_metadata = BTreeMap::from([("mode".to_owned(), "unicast".to_owned())]);
     let fleet = FLEET;
     let mut rec =
-        FlightRecorder::create(path, fleet, "lab/fleet.toml", ORIGIN, 1.0, &mocap_metadata).unwrap();
+        FlightRecorder::create(path, fleet, "lab/fleet.toml", ORIGIN, 1.0, Some(60.0), &mocap_metadata)
+            .unwrap();
     rec.set_flush_interval(flush);
     let mut expected = FlightRecord {
         fleet_text: Some(fleet.to_owned()),
         fleet_origin: Some("lab/fleet.toml".to_owned()),
         clock_origin: Some(ORIGIN),
         clock_speed: Some(1.0),
+        time_limit_s: Some(60.0),
         ..FlightRecord::default()
     };
     let event = |rec: &mut FlightRecorder, t: f64, kind: &str, drone: Option<&str>, text: &str| {
@@ -91,8 +93,8 @@ fn fly(path: &Path, ticks: usize, flush: Duration) -> (FlightRecord, Vec<PoseFra
         while let Some(f) = unrecorded.next_if(|f| f.received <= log) {
             rec.record_frame(f).unwrap();
         }
-        rec.record_tick(log, t).unwrap();
-        expected.ticks.push(t);
+        rec.record_tick(log, t, k as u64 * 12).unwrap();
+        expected.ticks.push(RecordedTick { t, frames_before: Some(k as u64 * 12) });
         for (i, name) in NAMES.into_iter().enumerate() {
             let s = Setpoint { position: Vec3::new(t, i as f64, 1.0 + 0.01 * k as f64), yaw: 0.1 * i as f64 };
             let action = match (k + i) % 5 {
@@ -129,12 +131,31 @@ fn fly(path: &Path, ticks: usize, flush: Duration) -> (FlightRecord, Vec<PoseFra
     let names: Vec<String> = NAMES.map(str::to_owned).to_vec();
     let log = ORIGIN + Duration::from_secs_f64(t);
     let commands = [
-        (t, rpf_station::OperatorCommand::Goal { drone: 1, goal: rpf_planner::Vec2::new(0.5, -0.25) }),
+        (
+            t,
+            rpf_station::OperatorCommand::Goal {
+                drone: 1,
+                goal: rpf_planner::Vec2::new(0.5, -0.25),
+                z: None,
+            },
+        ),
         (t + 0.05, rpf_station::OperatorCommand::LandAll),
     ];
     for (t, command) in commands {
         rec.record_command(log, t, &command, &names, "client 1 on 127.0.0.1:8765").unwrap();
         expected.commands.push(RecordedCommand { t, command, client: "client 1 on 127.0.0.1:8765".into() });
+    }
+    // The drones' link reports, each at its place among the frames and ticks.
+    let reports = [
+        (1, rpf_station::LinkReport::Input(rpf_station::MissionInput::Connected)),
+        (2, rpf_station::LinkReport::Quality(0.5)),
+        (0, rpf_station::LinkReport::Pose(rpf_station::OnboardPose { position: [0.5, 0.25, 1.0], yaw: 0.5 })),
+    ];
+    for (k, (drone, report)) in reports.into_iter().enumerate() {
+        let at = (t, 200, ticks as u64 + k as u64);
+        rec.record_report(log, at, drone, NAMES[drone], &report).unwrap();
+        let (t, frames_before, ticks_before) = at;
+        expected.reports.push(RecordedReport { t, frames_before, ticks_before, drone, report });
     }
     let schema = ("foxglove.SceneUpdate", "protobuf", &b"descriptor"[..]);
     rec.record_published(log, "/scene", "protobuf", Some(schema), &[0x12, 0x00]).unwrap();
@@ -151,7 +172,8 @@ fn a_flight_reads_back_and_its_poses_still_replay() {
     let got = FlightRecord::read(&path).unwrap();
     assert_eq!(got, expected);
     assert_eq!(got.setpoints.len(), 20 * 3 - 8, "Land and Idle record no setpoint");
-    assert_eq!(got.ticks, (0..20).map(|k| k as f64 * 0.1).collect::<Vec<_>>());
+    let times: Vec<f64> = got.ticks.iter().map(|k| k.t).collect();
+    assert_eq!(times, (0..20).map(|k| k as f64 * 0.1).collect::<Vec<_>>());
     assert_eq!(got.setpoints.iter().filter(|s| s.hold).count(), 12);
     assert_eq!(got.crtp_packets, BTreeMap::from(NAMES.map(|n| (n.to_owned(), 20))));
 
@@ -172,6 +194,7 @@ fn a_flight_reads_back_and_its_poses_still_replay() {
         "/station/events",
         "/station/gains",
         "/station/phases",
+        "/station/reports",
         "/station/setpoints",
         "/station/ticks",
     ];
@@ -326,7 +349,9 @@ fn regression_16_a_tick_at_1e300_or_a_short_attachment_is_an_error_not_a_wait_or
         rec.finish().unwrap();
     };
     write(&["0.1", "0.2", "86400"]);
-    assert_eq!(FlightRecord::read(&path).unwrap().ticks, [0.1, 0.2, 86_400.0]);
+    // A recording made before ticks counted their frames reads without the count.
+    let old = |t| RecordedTick { t, frames_before: None };
+    assert_eq!(FlightRecord::read(&path).unwrap().ticks, [old(0.1), old(0.2), old(86_400.0)]);
     // The replay slept until t = 1e300 (bounded at a day); now the file is refused.
     for (ticks, bad) in [(&["0.1", "1e300"], "1e300"), (&["0.1", "-1"], "-1.0"), (&["0.2", "0.1"], "0.1")] {
         write(ticks);

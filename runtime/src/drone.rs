@@ -206,12 +206,12 @@ impl Task {
 
     /// The session's clock: time since `start` on the station's clock (sped up with it).
     fn clock(&self, start: Instant) -> Duration {
-        start.elapsed().mul_f64(self.config.speed)
+        session_time(start, self.config.speed)
     }
 
     /// The tokio instant at which the session's clock reads `at`.
     fn instant(&self, start: Instant, at: Duration) -> Instant {
-        start + at.div_f64(self.config.speed)
+        if self.config.speed == 1.0 { start + at } else { start + at.div_f64(self.config.speed) }
     }
 
     /// Tells the operator, naming the drone: the station shows and records it.
@@ -244,7 +244,8 @@ impl Task {
                 return;
             }
         };
-        tracing::info!("{}: connected: {}", self.config.name, link.firmware());
+        // Told through the station (quiet hides it; the recording keeps the release).
+        self.note(false, format!("connected: {}", link.firmware()));
         let start = Instant::now();
         let config =
             SessionConfig { keepalive: None, lost_after: self.config.link_lost, ..SessionConfig::default() };
@@ -330,7 +331,7 @@ impl Task {
     ) -> End {
         let mut inject_panic = self.inject_panic.take();
         let speed = self.config.speed;
-        let now = move || start.elapsed().mul_f64(speed);
+        let now = move || session_time(start, speed);
         // What the session queued while no link was open (the landing after a reconnect)
         // goes first, then the commands that waited for a link.
         self.send_logged(link, session).await;
@@ -343,6 +344,13 @@ impl Task {
         // by then, delay the landing that catches a drone after a stall.
         let mut heard = now();
         let overdue = self.config.telemetry * 3;
+        // A log stream the library closed (the link is going down) answers at once, every
+        // time: polled on, it would spin this task, and freeze a dry run's simulated clock
+        // at that instant. It is not polled again on this link (a new link starts anew).
+        let (mut telemetry_open, mut poses_open) = (true, poses.is_some());
+        fn closed<T>(r: &Result<T, LinkError>) -> bool {
+            matches!(r, Err(LinkError::Lib { .. }))
+        }
         loop {
             let wake = session.poll_timeout().map(|d| self.instant(start, d));
             tokio::select! {
@@ -367,7 +375,8 @@ impl Task {
                         self.forward_pose(link, pose).await;
                     }
                 },
-                sample = telemetry.next() => {
+                sample = telemetry.next(), if telemetry_open => {
+                    telemetry_open = !closed(&sample);
                     if self.on_sample(link, session, now(), sample).await {
                         heard = now();
                     }
@@ -378,7 +387,7 @@ impl Task {
                         }
                     }
                 },
-                Some(pose) = async { Some(poses?.next().await) }, if poses.is_some() => match pose {
+                Some(pose) = async { Some(poses?.next().await) }, if poses_open => match pose {
                     Ok(p) => {
                         heard = now();
                         session.heard(now());
@@ -389,7 +398,7 @@ impl Task {
                     // A malformed or missing sample is no pose: the stored one ages into the
                     // stale and lost failsafes.
                     Err(e @ LinkError::Malformed { .. }) => tracing::warn!("{e}"),
-                    Err(_) => {}
+                    Err(e) => poses_open = !closed::<()>(&Err(e)),
                 },
                 () = sleep_until(wake) => {
                     session.handle_timeout(now());
@@ -537,6 +546,14 @@ impl Task {
         }
         Ok(())
     }
+}
+
+/// Time since `start`, `speed` times as fast. Exact at 1 (a float round trip can come out a
+/// nanosecond short): on a dry run's simulated clock, a timer that woke at its deadline must
+/// find the session's clock at it, or the session's timer is never due and the task spins at
+/// that instant, which a paused clock never leaves.
+fn session_time(start: Instant, speed: f64) -> Duration {
+    if speed == 1.0 { start.elapsed() } else { start.elapsed().mul_f64(speed) }
 }
 
 async fn sleep_until(at: Option<Instant>) {

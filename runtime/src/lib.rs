@@ -19,9 +19,12 @@
 mod broadcast;
 pub mod drone;
 mod error;
+mod finish;
+mod link_reports;
 mod live;
 mod options;
 mod outcome;
+mod pacing;
 mod replay_ticks;
 mod spawn;
 mod stops;
@@ -39,7 +42,7 @@ use rpf_link::codec::CrtpSetpoint;
 use rpf_link::radio::PoseBroadcaster;
 use rpf_mocap::PoseFrame;
 use rpf_station::summary::FlightLog;
-use rpf_station::{Action, BodySample, Fleet, Flight, FlightEvent, LinkReport, Planning};
+use rpf_station::{Action, BodySample, Fleet, Flight, FlightEvent, Planning};
 use tokio::sync::mpsc;
 
 use drone::{Connector, DroneHandle};
@@ -51,6 +54,7 @@ pub use live::LiveSetup;
 pub use options::{Options, Poses, Signal, StopSignal};
 pub use outcome::{Outcome, StationHealth};
 pub use output::StatusMode;
+pub use pacing::Pace;
 pub use replay_ticks::{ReplayTicks, SpanError, TICKS_AFTER_LAST_FRAME_S, replay_ticks};
 
 /// The up axis `[mocap]` says Motive streams, in rpf-mocap's terms.
@@ -125,6 +129,8 @@ struct Station {
     /// Station seconds per real second.
     speed: f64,
     setpoints: Vec<(f64, usize, Action)>,
+    /// A replay's events, kept like its setpoints for the comparison.
+    events: Vec<rpf_record::RecordedEvent>,
     keep_setpoints: bool,
     positions: Vec<Option<rpf_station::Vec3>>,
     phases: Vec<rpf_station::Phase>,
@@ -139,6 +145,15 @@ struct Station {
     /// Who sent the command being taken, named in its event.
     client: Option<String>,
     clock: rpf_mocap::Clock,
+    /// A dry run's pacing of simulated time against the wall clock; `None` on real time.
+    pacer: Option<pacing::Pacer>,
+    /// Mocap frames handled so far: each recorded tick says how many came before it.
+    frames: u64,
+    /// Planner ticks run so far: each recorded link report says how many came before it.
+    ticks_run: u64,
+    /// A replay that plays the recording's link reports: the replay's own drones' reports
+    /// are told, not taken (the flight hears what the recorded flight heard).
+    plays_reports: bool,
 }
 
 /// Runs the station until every mission has finished (or an emergency stop).
@@ -158,8 +173,10 @@ pub async fn run(
     let period = 1.0 / fleet.planner.rate_hz;
     // A replay's timeline is its recording; a flight's, the clock and Motive if it has one.
     let timeline = match poses {
-        Poses::Replay { frames, origin, ticks, speed, recorded_speed, commands } => {
-            Ok(Recorded::new(frames, origin, recorded_speed, ticks, period, speed).with_commands(commands))
+        Poses::Replay { frames, origin, ticks, speed, recorded_speed, commands, reports } => {
+            let recorded =
+                Recorded::with_reports(frames, origin, recorded_speed, ticks, reports, period, speed);
+            Ok(recorded.with_commands(commands))
         }
         Poses::Live(client) => Err(Some(*client)),
         Poses::Onboard => Err(None),
@@ -175,9 +192,9 @@ pub async fn run(
             &options.fleet_text,
             &options.fleet_origin,
             names,
-            origin,
-            options.speed,
-            options.clock.clone(),
+            &record::StationClock { origin, speed: options.speed, clock: options.clock.clone() },
+            options.time_limit,
+            if options.simulated.is_some() { record::WhenFull::Wait } else { record::WhenFull::Drop },
         );
         started
             .map_err(|e| {
@@ -234,8 +251,10 @@ impl Station {
         // recorded flight, and here would compare a drone with poses of the past
         // (Mission::skip_preflight).
         let keep_setpoints = recorded.is_some();
+        // A replay of a recording with the drones' reports runs the gates again on them.
+        let plays_reports = recorded.is_some_and(Recorded::plays_reports);
         let flight = Flight::new(fleet, planning, start_t);
-        let flight = if keep_setpoints { flight.without_preflight() } else { flight };
+        let flight = if keep_setpoints && !plays_reports { flight.without_preflight() } else { flight };
         let n = fleet.drones.len();
         Station {
             flight,
@@ -258,6 +277,7 @@ impl Station {
             period: 1.0 / fleet.planner.rate_hz,
             speed: options.speed,
             setpoints: Vec::new(),
+            events: Vec::new(),
             keep_setpoints,
             positions: vec![None; n],
             phases: vec![rpf_station::Phase::Connecting; n],
@@ -268,6 +288,10 @@ impl Station {
             live: None,
             client: None,
             clock: options.clock.clone(),
+            pacer: options.simulated.map(pacing::Pacer::new),
+            frames: 0,
+            ticks_run: 0,
+            plays_reports,
         }
     }
 
@@ -299,6 +323,9 @@ impl Station {
                     request = live::next(&mut self.live) => Input::Request(request),
                 }
             };
+            if let (Some(pacer), Input::Beat(Beat::Frame(t, _) | Beat::Tick(t))) = (&mut self.pacer, &input) {
+                pacer.hold(*t);
+            }
             match input {
                 Input::Beat(Beat::Frame(t, frame)) => self.on_frame(t, frame),
                 Input::Beat(Beat::Tick(t)) => self.on_tick(t).await,
@@ -311,6 +338,7 @@ impl Station {
                     );
                     self.flight.stop(t);
                 }
+                Input::Beat(Beat::Report(t, drone, report)) => self.take_report(t, drone, report),
                 Input::Beat(Beat::Command(t, command)) => {
                     // A refusal was logged; a replay goes on as the recorded flight did.
                     let _ = self.on_command(t, command, None);
@@ -353,7 +381,7 @@ impl Station {
                 _ => ("fleet", None),
             };
             // The summary's leg is the new goal's (FlightLog::redirected).
-            if let FlightEvent::Command(rpf_station::OperatorCommand::Goal { drone, goal }) = event
+            if let FlightEvent::Command(rpf_station::OperatorCommand::Goal { drone, goal, .. }) = event
                 && let Some(m) = self.flight.missions().get(drone)
             {
                 self.log.redirected(drone, m.leg(), goal);
@@ -365,14 +393,22 @@ impl Station {
             if let Some(r) = &self.records {
                 r.send(Record::Event { t, kind, drone, text: text.clone() });
             }
-            let warn = matches!(
-                event,
-                FlightEvent::Safety(_)
-                    | FlightEvent::EmergencyStop
-                    | FlightEvent::StopTimeout
-                    | FlightEvent::StopUnanswered { .. }
-                    | FlightEvent::StopWord { report: rpf_station::StopReport::Unconfirmed { .. }, .. }
-            );
+            if self.keep_setpoints {
+                let drone = drone.and_then(|d| self.names.get(d).cloned());
+                self.events.push(rpf_record::RecordedEvent {
+                    t,
+                    kind: kind.to_owned(),
+                    drone,
+                    text: text.clone(),
+                });
+            }
+            self.log.note(&event);
+            // Whoever stops the fleet (Ctrl-C, land_all, the time limit, a stalled loop)
+            // has told why already: one line per stop.
+            if event == FlightEvent::Stop {
+                continue;
+            }
+            let warn = output::warning(&event);
             self.tell(t, if warn { rpf_live::LogLevel::Warning } else { rpf_live::LogLevel::Info }, &text);
         }
     }
@@ -386,6 +422,7 @@ impl Station {
     }
 
     fn on_frame(&mut self, t: f64, frame: PoseFrame) {
+        self.frames += 1;
         let received = frame.received;
         let drones = &self.drones;
         let radios = &mut self.radios;
@@ -430,8 +467,9 @@ impl Station {
         self.inject_panics(t);
         self.flight.tick(t);
         if let Some(r) = &self.records {
-            r.send(Record::Tick { t });
+            r.send(Record::Tick { t, frames: self.frames });
         }
+        self.ticks_run += 1;
         for (i, action) in self.flight.actions().iter().enumerate() {
             if let (Some(s), Some(Some(d))) = (action.setpoint(), self.drones.get(i)) {
                 let (position_m, yaw_deg) = rpf_station::hops::crtp_setpoint(s);
@@ -463,48 +501,6 @@ impl Station {
         }
     }
 
-    /// A drone task's report. A panicked task is that drone's fault: reported (log, live
-    /// status, recording), then handled as a lost link (docs/failsafes.md).
-    fn on_report(&mut self, t: f64, drone: usize, report: drone::Report) {
-        match report {
-            drone::Report::Link(report) => {
-                if let LinkReport::Pose(pose) = report {
-                    self.record_onboard_pose(drone, pose);
-                }
-                self.flight.handle_link(t, drone, report);
-            }
-            drone::Report::Note { warning, text } => {
-                if let Some(r) = &self.records {
-                    r.send(Record::Event { t, kind: "link", drone: Some(drone), text: text.clone() });
-                }
-                let level = if warning { rpf_live::LogLevel::Warning } else { rpf_live::LogLevel::Info };
-                self.tell(t, level, &text);
-            }
-            drone::Report::Panicked(message) => {
-                let name = self.names.get(drone).map_or("?", String::as_str);
-                let text = format!("{name}: drone task panicked ({message}): handled as a lost link");
-                if let Some(r) = &self.records {
-                    r.send(Record::Event { t, kind: "link", drone: Some(drone), text: text.clone() });
-                }
-                self.tell(t, rpf_live::LogLevel::Warning, &text);
-                let lost = LinkReport::Input(rpf_station::MissionInput::LinkLost);
-                self.flight.handle_link(t, drone, lost);
-            }
-        }
-    }
-
-    /// Records a drone's own pose sample as a one-body frame, so that a recording of a
-    /// fleet positioned on board holds its positions where Foxglove and `rpf mocap` look.
-    fn record_onboard_pose(&mut self, drone: usize, pose: rpf_station::OnboardPose) {
-        let (Some(records), Some((clock, count)), Some((id, name))) =
-            (&self.records, &mut self.onboard, self.bodies.get(drone))
-        else {
-            return;
-        };
-        *count = count.wrapping_add(1);
-        records.send(Record::Frame(record::onboard_frame(*count, clock.now(), (*id, name), pose)));
-    }
-
     /// Fires the injected panics that are due (`rpf sim --panic-task`).
     fn inject_panics(&mut self, t: f64) {
         let drones = &mut self.drones;
@@ -519,78 +515,5 @@ impl Station {
             }
             false
         });
-    }
-
-    async fn finish(mut self, fleet: &Fleet) -> Result<Outcome, RuntimeError> {
-        let recorder = self.recorder.take();
-        self.pump();
-        // The view's last messages are recorded before the recorder closes.
-        self.live = None;
-        // Closing the command channels ends the drone tasks once they have sent what is
-        // queued (an emergency stop included); a link that hangs is not waited for long.
-        self.drones.clear();
-        self.radios.clear();
-        for join in self.joins.drain(..) {
-            let _ = tokio::time::timeout(Duration::from_secs(3), join).await;
-        }
-        self.records = None;
-        for (i, m) in self.flight.missions().iter().enumerate() {
-            self.phases[i] = m.phase();
-        }
-        let recorded = recorder.as_ref().map(RecorderThread::counts);
-        let records_dropped = recorder.as_ref().map_or(0, RecorderThread::dropped);
-        // A recording that failed is the summary's news, never the reason it is lost.
-        let (recording, recording_error) = match recorder {
-            Some(r) => {
-                // A thread of its own, not spawn_blocking: dropping the runtime would wait
-                // for a blocking task for ever, and a disk that hangs must not hang rpf.
-                let (tx, finished) = tokio::sync::oneshot::channel();
-                let waiter = std::thread::Builder::new().name("recorder-finish".into());
-                let _ = waiter.spawn(move || tx.send(r.finish()));
-                match tokio::time::timeout(RECORDER_FINISH, finished).await {
-                    Ok(Ok(Ok(path))) => (Some(path), None),
-                    Ok(Ok(Err(e))) => (None, Some(error::with_sources(&e))),
-                    Ok(Err(_)) => (None, Some(RuntimeError::RecorderPanicked.to_string())),
-                    Err(_) => {
-                        (None, Some(format!("the disk did not take the rest within {RECORDER_FINISH:?}")))
-                    }
-                }
-            }
-            None => (None, self.record_error.take()),
-        };
-        if let Some(e) = &recording_error {
-            crate::errln!("error: the recording failed: {e}");
-        }
-        let mut summary = self.log.summary(&self.phases);
-        summary.recording = recording.as_ref().map(|p| p.display().to_string());
-        summary.recorded = recorded;
-        let svg = match self.log.trajectories_svg(fleet) {
-            Ok(svg) => Some(svg),
-            Err(e) => {
-                tracing::warn!("trajectory plot: {e}");
-                None
-            }
-        };
-        self.output.finish();
-        let health = StationHealth {
-            late_ticks: self.ticks.late,
-            longest_tick_gap_s: self.ticks.longest_gap_s,
-            output_dropped_lines: terminal::dropped(),
-            records_dropped,
-            recording_error,
-        };
-        Ok(Outcome {
-            summary,
-            svg,
-            recording,
-            health,
-            signal: self.stopped_by,
-            stopped: self.stops > 0,
-            emergency: self.flight.emergency(),
-            on_the_ground: self.flight.missions().iter().zip(&fleet.drones).all(|(m, d)| {
-                !d.enabled || matches!(m.phase(), rpf_station::Phase::Done | rpf_station::Phase::Refused(_))
-            }),
-            setpoints: self.setpoints,
-        })
     }
 }

@@ -6,7 +6,7 @@
 
 use std::net::SocketAddr;
 
-use rpf_live::{Live, LiveRequest, Request};
+use rpf_live::{GoalRequest, Live, LiveRequest, Request};
 use rpf_station::{Fleet, OperatorCommand};
 use tokio::sync::mpsc;
 
@@ -105,39 +105,69 @@ pub(crate) async fn next(live: &mut Option<LiveLink>) -> LiveRequest {
     }
 }
 
-/// The flight's command for a request, its drone named as in the fleet file.
-pub(crate) fn command(request: &Request, names: &[String]) -> Result<OperatorCommand, String> {
+/// The flight's commands for a request, its drones named as in the fleet file: one, or a
+/// batch's parts in order.
+pub(crate) fn commands(request: &Request, names: &[String]) -> Result<Vec<OperatorCommand>, String> {
     let drone = |name: &str| {
         names
             .iter()
             .position(|n| n == name)
             .ok_or_else(|| format!("no drone named \"{name}\" in the fleet (it has {})", names.join(", ")))
     };
-    Ok(match request {
-        Request::Goal { drone: name, x, y } => {
-            OperatorCommand::Goal { drone: drone(name)?, goal: rpf_planner::Vec2::new(*x, *y) }
+    let xy = |g: &GoalRequest| rpf_planner::Vec2::new(g.x, g.y);
+    Ok(vec![match request {
+        Request::Goal(g) => OperatorCommand::Goal { drone: drone(&g.drone)?, goal: xy(g), z: g.z },
+        Request::Goals(goals) => {
+            let parts = goals.len();
+            return goals
+                .iter()
+                .enumerate()
+                .map(|(part, g)| {
+                    Ok(OperatorCommand::BatchGoal {
+                        drone: drone(&g.drone)?,
+                        goal: xy(g),
+                        z: g.z,
+                        part,
+                        parts,
+                    })
+                })
+                .collect();
         }
         Request::Land { drone: name } => OperatorCommand::Land { drone: drone(name)? },
+        Request::TakeOff { drone: name } => OperatorCommand::TakeOff { drone: drone(name)? },
+        Request::StopDrone { drone: name } => OperatorCommand::StopDrone { drone: drone(name)? },
         Request::LandAll => OperatorCommand::LandAll,
         Request::EmergencyStop => OperatorCommand::EmergencyStop,
         Request::HoldAll => OperatorCommand::HoldAll,
         Request::ResumeAll => OperatorCommand::ResumeAll,
-    })
+    }])
 }
 
 impl Station {
     /// A live client's request: the flight takes it or refuses it, and the client is told.
     pub(crate) fn on_request(&mut self, t: f64, request: rpf_live::LiveRequest) {
-        let outcome = command(&request.request, &self.names)
-            .and_then(|command| self.on_command(t, command, Some(&request.client)));
+        let client = request.client.clone();
+        let outcome = commands(&request.request, &self.names).and_then(|commands| {
+            let Some((last, staged)) = commands.split_last() else {
+                return Err("nothing was asked".to_owned());
+            };
+            // A batch's parts before the last are only staged: nothing is recorded or
+            // changed unless the last carries the whole batch out.
+            for part in staged {
+                self.flight.command(t, *part).map_err(|e| e.to_string())?;
+            }
+            self.take(t, *last, staged, Some(&client))
+        });
         if let Err(why) = &outcome {
-            let text = format!("refused from {}: {why}", request.client);
+            let text = format!("refused from {client}: {why}");
             if let Some(r) = &self.records {
-                r.send(Record::Event { t, kind: "operator", drone: None, text: text.clone() });
+                // Its own kind: the command it refused is not recorded (nothing changed),
+                // so a replay has nothing to refuse and compares the flight's decisions only.
+                r.send(Record::Event { t, kind: "refused", drone: None, text: text.clone() });
             }
             self.tell(t, rpf_live::LogLevel::Warning, &text);
         }
-        request.answer(outcome);
+        request.answer_at(t, outcome);
     }
 
     /// An operator's command, from a live client or (`client` `None`) a recording: taken,
@@ -149,7 +179,20 @@ impl Station {
         command: rpf_station::OperatorCommand,
         client: Option<&str>,
     ) -> Result<String, String> {
-        use rpf_station::OperatorCommand::{EmergencyStop, LandAll};
+        self.take(t, command, &[], client)
+    }
+
+    /// [`Station::on_command`], after the batch parts `staged` the flight took: they are
+    /// recorded before it, once it is taken, so a replay stages and carries out the batch
+    /// as the flight did.
+    fn take(
+        &mut self,
+        t: f64,
+        command: rpf_station::OperatorCommand,
+        staged: &[rpf_station::OperatorCommand],
+        client: Option<&str>,
+    ) -> Result<String, String> {
+        use rpf_station::OperatorCommand::{BatchGoal, EmergencyStop, Goal, LandAll};
         if let Err(refused) = self.flight.command(t, command) {
             if client.is_none() {
                 let text = format!("recorded command refused in the replay: {refused}");
@@ -163,11 +206,23 @@ impl Station {
         // A replay's own recording keeps the commands too: it replays like the flight.
         if let Some(r) = &self.records {
             let client = client.unwrap_or("the recording replayed");
-            r.send(Record::Command { t, command, client: client.to_owned() });
+            for command in staged.iter().chain([&command]) {
+                r.send(Record::Command { t, command: *command, client: client.to_owned() });
+            }
         }
         self.client = client.map(str::to_owned);
         self.pump();
         self.client = None;
-        Ok(output::describe(&FlightEvent::Command(command), &self.names))
+        let answers: Vec<String> = staged
+            .iter()
+            .chain([&command])
+            .map(|c| match *c {
+                // A batch's answer names each goal, as the flight's events do.
+                BatchGoal { drone, goal, z, .. } => Goal { drone, goal, z },
+                c => c,
+            })
+            .map(|c| output::describe(&FlightEvent::Command(c), &self.names))
+            .collect();
+        Ok(answers.join("; "))
     }
 }

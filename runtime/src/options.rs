@@ -73,13 +73,17 @@ pub struct Options {
     pub time_limit: Option<f64>,
     /// Note every external pose's datagram-to-CRTP latency here (`rpf sim --bench`).
     pub latency: Option<drone::LatencyProbe>,
-    /// Station seconds per real second: 1 except in a sped-up dry run (`rpf sim --speed`),
-    /// whose simulated drones and Motive run as fast.
+    /// Station seconds per second of [`Self::clock`]: 1 (recordings made by sped-up dry runs
+    /// before simulated time have another, which their replays read).
     pub speed: f64,
     /// The clock the station reads (and the NatNet client of [`Poses::Live`] must stamp its
-    /// datagrams with): the system's, or a dry run's world clock
-    /// ([`sim::DryRunClock::mocap`]), which stands still while the machine stalls.
+    /// datagrams with): the system's, or a dry run's simulated time
+    /// (`rpf_sim::dryrun::DryRunClock::mocap`).
     pub clock: rpf_mocap::Clock,
+    /// `Some` when [`Self::clock`] is simulated time (a dry run on tokio's paused clock): how
+    /// fast to pace it against the wall clock. Then the recorder waits for the disk instead
+    /// of dropping, since waiting costs the simulated flight no time (docs/station.md).
+    pub simulated: Option<crate::Pace>,
     /// Injected faults: (drone, station time) at which that drone's task panics
     /// (`rpf sim --panic-task`); empty outside tests of the supervisor.
     pub panic_tasks: Vec<(usize, f64)>,
@@ -104,14 +108,18 @@ pub enum Poses {
         /// The station's clock origin in the recording (UNIX epoch), if it holds one;
         /// otherwise the first frame's receive time is station time 0.
         origin: Option<Duration>,
-        /// The recorded tick times, if the recording holds them (a station recording);
+        /// The recorded ticks, if the recording holds them (a station recording);
         /// otherwise the replay ticks every `1/rate_hz` from the first frame.
-        ticks: Vec<f64>,
+        ticks: Vec<rpf_record::RecordedTick>,
         /// Playback speed (1 = as recorded).
         speed: f64,
         /// Station seconds per second of the recording's clock (a sped-up dry run's).
         recorded_speed: f64,
         /// The operator's commands the recorded flight took, at their station times.
         commands: Vec<(f64, rpf_station::OperatorCommand)>,
+        /// The drones' link reports the recorded flight took, in order (empty for a
+        /// recording without them: the replay's own drones' reports are taken then, and the
+        /// pre-flight gates skipped).
+        reports: Vec<rpf_record::RecordedReport>,
     },
 }

@@ -29,6 +29,8 @@ pub struct Outcome {
     pub on_the_ground: bool,
     /// The setpoints the ticks decided: (station time, drone, action); kept by replays only.
     pub setpoints: Vec<(f64, usize, Action)>,
+    /// The events the flight decided, as a recording holds them; kept by replays only.
+    pub events: Vec<rpf_record::RecordedEvent>,
 }
 
 impl Outcome {

@@ -104,8 +104,32 @@ pub fn rows<'a>(t: f64, flight: &Flight, names: &[&'a str]) -> Vec<StatusRow<'a>
             pose_age_s: flight.poses().age(i, t),
             gains: flight.gains()[i],
             leg: Some((m.leg(), m.leg_count())),
+            held: flight.held_drone(i),
+            enabled: flight.enabled(i),
         })
         .collect()
+}
+
+/// Whether the operator is warned of `event` (shown even with `-q`, WARNING on
+/// `/station/log`): the failsafes, a drone refused or lost, emergency stops and the
+/// drones' word on them. A refused command is warned of where it is refused.
+pub fn warning(event: &FlightEvent) -> bool {
+    use rpf_station::{Phase, Refusal, StopReport};
+    match event {
+        FlightEvent::Phase { phase: Phase::Refused(Refusal::Cancelled), .. } => false,
+        FlightEvent::Phase { phase, .. } => {
+            matches!(phase, Phase::Refused(_) | Phase::LinkLost | Phase::LandTimeout | Phase::Stopped)
+        }
+        FlightEvent::Safety(_)
+        | FlightEvent::SeparationLand { .. }
+        | FlightEvent::PosesRejected(_)
+        | FlightEvent::EmergencyStop
+        | FlightEvent::StopTimeout
+        | FlightEvent::StopUnanswered { .. }
+        | FlightEvent::StopWord { report: StopReport::Unconfirmed { .. }, .. }
+        | FlightEvent::Command(OperatorCommand::StopDrone { .. }) => true,
+        _ => false,
+    }
 }
 
 /// A flight event as the operator reads it.
@@ -160,10 +184,24 @@ pub fn describe(event: &FlightEvent, names: &[String]) -> String {
         ),
         FlightEvent::StopTimeout => "drones still airborne after land_timeout_s: emergency stop".to_owned(),
         FlightEvent::Command(c) => match c {
-            OperatorCommand::Goal { drone, goal } => {
-                format!("operator: {} → goal [{:.2}, {:.2}]", name(*drone), goal.x, goal.y)
-            }
+            OperatorCommand::Goal { drone, goal, z } => match z {
+                Some(z) => {
+                    format!("operator: {} → goal [{:.2}, {:.2}] at z {z:.2} m", name(*drone), goal.x, goal.y)
+                }
+                None => format!("operator: {} → goal [{:.2}, {:.2}]", name(*drone), goal.x, goal.y),
+            },
+            OperatorCommand::BatchGoal { drone, goal, part, parts, .. } => format!(
+                "operator: {} → goal [{:.2}, {:.2}] (part {} of a batch of {parts})",
+                name(*drone),
+                goal.x,
+                goal.y,
+                part + 1
+            ),
             OperatorCommand::Land { drone } => format!("operator: land {}", name(*drone)),
+            OperatorCommand::TakeOff { drone } => format!("operator: take off {}", name(*drone)),
+            OperatorCommand::StopDrone { drone } => {
+                format!("operator: emergency stop of {} (its motors off; the others fly on)", name(*drone))
+            }
             OperatorCommand::LandAll => "operator: land all".to_owned(),
             OperatorCommand::EmergencyStop => "operator: emergency stop".to_owned(),
             OperatorCommand::HoldAll => "operator: hold all".to_owned(),

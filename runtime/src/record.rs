@@ -86,10 +86,25 @@ pub enum Record {
         /// The message.
         text: String,
     },
+    /// The flight took a drone's link report (a replay gives it the same, in the same place).
+    Report {
+        /// Station time, s.
+        t: f64,
+        /// Mocap frames the flight had handled before it.
+        frames: u64,
+        /// Planner ticks the flight had run before it.
+        ticks: u64,
+        /// The drone, by index.
+        drone: usize,
+        /// The report.
+        report: rpf_station::LinkReport,
+    },
     /// A planner tick ran at this station time (a replay ticks at the same instants).
     Tick {
         /// Station time, s.
         t: f64,
+        /// Mocap frames the flight had handled before it.
+        frames: u64,
     },
     /// The flight took an operator's command (a replay gives it the same, at the same time).
     Command {
@@ -107,12 +122,39 @@ pub enum Record {
 /// Records the queue to the recorder thread holds; more are dropped and counted.
 pub const RECORD_QUEUE: usize = 32 * 1024;
 
-/// The station's end of the recorder; cheap to clone. Sending never blocks.
+/// The station's clock as the recording keeps it: its origin (UNIX epoch), its speed
+/// (station seconds per second of it) and the clock that stamps the records.
+#[derive(Clone, Debug)]
+pub struct StationClock {
+    /// Station time 0, on `clock`.
+    pub origin: Duration,
+    /// Station seconds per second of `clock`.
+    pub speed: f64,
+    /// The clock.
+    pub clock: rpf_mocap::Clock,
+}
+
+/// What the station's end does when the recorder's queue is full.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WhenFull {
+    /// Drop the record and count it: on real time, the loop never waits for a disk.
+    Drop,
+    /// Wait until the recorder took one: on a dry run's simulated time, where waiting
+    /// costs the flight no time (nothing moves meanwhile) and a recording loses nothing.
+    Wait,
+}
+
+/// How long a waiting sender sleeps before it tries a full queue again.
+const FULL_RETRY: Duration = Duration::from_micros(200);
+
+/// The station's end of the recorder; cheap to clone. Sending never blocks, except on a
+/// dry run's simulated time ([`WhenFull::Wait`]).
 #[derive(Clone, Debug)]
 pub struct RecordTx {
     tx: mpsc::Sender<(Duration, Record)>,
     clock: rpf_mocap::Clock,
     sent: Arc<Sent>,
+    when_full: WhenFull,
 }
 
 /// What the station handed over, by kind, counted as it is queued; what was dropped; and
@@ -139,7 +181,14 @@ impl RecordTx {
             Record::Datagram { .. } => Some(&self.sent.datagrams),
             _ => None,
         };
-        match self.tx.try_send((self.clock.now(), record)) {
+        let mut queued = self.tx.try_send((self.clock.now(), record));
+        while self.when_full == WhenFull::Wait
+            && let Err(mpsc::error::TrySendError::Full(record)) = queued
+        {
+            std::thread::sleep(FULL_RETRY);
+            queued = self.tx.try_send(record);
+        }
+        match queued {
             Ok(()) => {
                 if let Some(c) = counter {
                     c.fetch_add(1, Ordering::Relaxed);
@@ -204,19 +253,27 @@ impl RecorderThread {
         fleet_text: &str,
         fleet_origin: &str,
         names: Vec<String>,
-        clock_origin: Duration,
-        clock_speed: f64,
-        clock: rpf_mocap::Clock,
+        clock: &StationClock,
+        time_limit_s: Option<f64>,
+        when_full: WhenFull,
     ) -> Result<Self, RuntimeError> {
+        let StationClock { origin: clock_origin, speed: clock_speed, clock } = clock.clone();
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir)
                 .map_err(|source| RuntimeError::CreateDir { path: dir.to_path_buf(), source })?;
         }
         let mut metadata = BTreeMap::new();
         metadata.insert("rpf_version".to_owned(), env!("CARGO_PKG_VERSION").to_owned());
-        let recorder =
-            FlightRecorder::create(path, fleet_text, fleet_origin, clock_origin, clock_speed, &metadata)?;
-        Self::on(Box::new(recorder), path, names, clock)
+        let recorder = FlightRecorder::create(
+            path,
+            fleet_text,
+            fleet_origin,
+            clock_origin,
+            clock_speed,
+            time_limit_s,
+            &metadata,
+        )?;
+        Self::on(Box::new(recorder), path, names, clock, when_full)
     }
 
     /// Starts the thread writing to `sink`, the recording at `path`.
@@ -225,6 +282,7 @@ impl RecorderThread {
         path: &Path,
         names: Vec<String>,
         clock: rpf_mocap::Clock,
+        when_full: WhenFull,
     ) -> Result<Self, RuntimeError> {
         let (tx, mut rx) = mpsc::channel::<(Duration, Record)>(RECORD_QUEUE);
         let (warn, warnings) = std::sync::mpsc::channel();
@@ -262,7 +320,7 @@ impl RecorderThread {
                 }
             })
             .map_err(RuntimeError::RecorderThread)?;
-        Ok(Self { tx: RecordTx { tx, clock, sent }, warnings, thread })
+        Ok(Self { tx: RecordTx { tx, clock, sent, when_full }, warnings, thread })
     }
 
     /// The next warning for the operator (a failed write, a full queue), if any.
@@ -316,7 +374,10 @@ fn write(
             r.record_phase(log, t, drone, name(drone), &phase.to_string())?
         }
         Record::Event { t, kind, drone, text } => r.record_event(log, t, kind, drone.map(name), &text)?,
-        Record::Tick { t } => r.record_tick(log, t)?,
+        Record::Tick { t, frames } => r.record_tick(log, t, frames)?,
+        Record::Report { t, frames, ticks, drone, report } => {
+            r.record_report(log, (t, frames, ticks), drone, name(drone), &report)?
+        }
         Record::Command { t, command, client } => r.record_command(log, t, &command, names, &client)?,
         Record::Published(p) => {
             let schema = p.schema.as_ref().map(|(n, e, d)| (n.as_str(), e.as_str(), d.as_slice()));
@@ -384,9 +445,13 @@ mod tests {
     }
 
     fn start(disk: Disk) -> RecorderThread {
+        start_with(disk, WhenFull::Drop)
+    }
+
+    fn start_with(disk: Disk, when_full: WhenFull) -> RecorderThread {
         let names = vec!["cf1".to_owned()];
-        RecorderThread::on(Box::new(disk), Path::new("flight.mcap"), names, rpf_mocap::Clock::system())
-            .unwrap()
+        let clock = rpf_mocap::Clock::system();
+        RecorderThread::on(Box::new(disk), Path::new("flight.mcap"), names, clock, when_full).unwrap()
     }
 
     fn wait_warning(r: &RecorderThread) -> String {
@@ -404,13 +469,13 @@ mod tests {
         let r = start(Disk { ok: 3, gate: None });
         let tx = r.sender();
         for i in 0..10 {
-            tx.send(Record::Tick { t: f64::from(i) });
+            tx.send(Record::Tick { t: f64::from(i), frames: 0 });
         }
         let warning = wait_warning(&r);
         assert!(warning.contains("recording failed") && warning.contains("No space left"), "{warning}");
         // Told once, and sending goes on without blocking or dropping.
         for i in 0..1000 {
-            tx.send(Record::Tick { t: f64::from(i) });
+            tx.send(Record::Tick { t: f64::from(i), frames: 0 });
         }
         drop(tx);
         assert_eq!(r.dropped(), 0);
@@ -427,13 +492,37 @@ mod tests {
         let tx = r.sender();
         let extra = 100;
         for i in 0..RECORD_QUEUE + extra {
-            tx.send(Record::Tick { t: i as f64 });
+            tx.send(Record::Tick { t: i as f64, frames: 0 });
         }
         // The thread holds one record at most beyond the queue.
         assert!((extra - 1..=extra).contains(&(r.dropped() as usize)), "{}", r.dropped());
         assert!(wait_warning(&r).contains("not keeping up"));
         drop(tx);
         drop(open);
+        assert!(r.finish().is_ok());
+    }
+
+    #[test]
+    fn on_simulated_time_a_full_queue_waits_for_the_disk_and_loses_nothing() {
+        let (open, gate) = std::sync::mpsc::channel();
+        let r = start_with(Disk { ok: usize::MAX, gate: Some(gate) }, WhenFull::Wait);
+        let tx = r.sender();
+        let total = RECORD_QUEUE + 100;
+        let sender = std::thread::spawn(move || {
+            for i in 0..total {
+                tx.send(Record::Tick { t: i as f64, frames: 0 });
+            }
+        });
+        // The disk takes one record per opening of the gate, a queue's worth and more.
+        for _ in 0..total {
+            if open.send(()).is_err() {
+                break;
+            }
+        }
+        sender.join().unwrap();
+        drop(open);
+        assert_eq!(r.dropped(), 0);
+        assert_eq!(r.counts().ticks, total as u64);
         assert!(r.finish().is_ok());
     }
 }

@@ -4,6 +4,7 @@ use std::collections::VecDeque;
 use std::time::Duration;
 
 use rpf_mocap::PoseFrame;
+use rpf_record::RecordedTick;
 use rpf_station::duration::MAX_SECONDS;
 
 /// How long after a recording's last mocap frame, beyond `land_timeout_s`, its recorded
@@ -24,8 +25,8 @@ pub struct SpanError {
 /// The recorded ticks a replay follows.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReplayTicks {
-    /// The ticks kept, station times in s.
-    pub ticks: Vec<f64>,
+    /// The ticks kept.
+    pub ticks: Vec<RecordedTick>,
     /// How many were dropped, being later than `limit_s`.
     pub dropped: usize,
     /// The last tick time followed, s.
@@ -41,7 +42,7 @@ pub struct ReplayTicks {
 pub fn replay_ticks(
     frames: &VecDeque<PoseFrame>,
     origin: Option<Duration>,
-    mut ticks: Vec<f64>,
+    mut ticks: Vec<RecordedTick>,
     recorded_speed: f64,
     land_timeout_s: f64,
 ) -> Result<ReplayTicks, SpanError> {
@@ -57,7 +58,7 @@ pub fn replay_ticks(
     let last_frame_s = last.saturating_sub(origin).as_secs_f64() * recorded_speed;
     let limit_s = last_frame_s + land_timeout_s.max(0.0) + TICKS_AFTER_LAST_FRAME_S;
     let before = ticks.len();
-    ticks.retain(|&t| t <= limit_s);
+    ticks.retain(|k| k.t <= limit_s);
     Ok(ReplayTicks { dropped: before - ticks.len(), ticks, limit_s, last_frame_s })
 }
 
@@ -83,12 +84,13 @@ mod tests {
         let origin = Some(Duration::from_secs(100));
         // Frames from 100 to 120 s: station time 0 to 20 s; with land_timeout_s 10, ticks up
         // to 90 s are kept.
+        let ticks = |ts: &[f64]| ts.iter().map(|&t| RecordedTick { t, frames_before: None }).collect();
         let kept =
-            replay_ticks(&frames(&[100, 110, 120]), origin, vec![0.1, 20.0, 89.0, 91.0, 8e4], 1.0, 10.0);
+            replay_ticks(&frames(&[100, 110, 120]), origin, ticks(&[0.1, 20.0, 89.0, 91.0, 8e4]), 1.0, 10.0);
         let kept = kept.unwrap();
         assert_eq!(
             (kept.ticks, kept.dropped, kept.limit_s, kept.last_frame_s),
-            (vec![0.1, 20.0, 89.0], 2, 90.0, 20.0)
+            (ticks(&[0.1, 20.0, 89.0]), 2, 90.0, 20.0)
         );
         let err = replay_ticks(&frames(&[100, 100 + 86_401]), origin, vec![], 1.0, 10.0).unwrap_err();
         assert_eq!(

@@ -17,6 +17,8 @@ use rpf_mocap::{Event, LiveClient, PoseFrame};
 use rpf_station::duration::{MAX_SECONDS, bounded};
 use tokio::time::{Instant, Interval, MissedTickBehavior, Sleep};
 
+use rpf_record::{RecordedReport, RecordedTick};
+
 use super::record::{Record, RecordTx};
 
 /// What a timeline says happens next.
@@ -31,6 +33,8 @@ pub(crate) enum Beat {
     End(f64),
     /// An operator's command the recorded flight took at this station time.
     Command(f64, rpf_station::OperatorCommand),
+    /// A drone's link report the recorded flight took at this station time.
+    Report(f64, usize, rpf_station::LinkReport),
     /// Nothing for the flight (a NatNet message that is not a frame, a warning logged).
     Idle,
 }
@@ -190,7 +194,14 @@ pub(crate) struct Recorded {
     /// Station time of a recorded receive time: `(received − origin) · recorded_speed`.
     origin: Duration,
     recorded_speed: f64,
-    ticks: std::iter::Peekable<std::vec::IntoIter<f64>>,
+    ticks: std::iter::Peekable<std::vec::IntoIter<RecordedTick>>,
+    /// Frames played so far, which a recorded tick's `frames_before` is counted against.
+    played: u64,
+    /// Ticks played so far.
+    ticks_played: u64,
+    /// The drones' recorded link reports, each given once the frames and ticks it came
+    /// after have played.
+    reports: VecDeque<RecordedReport>,
     period: f64,
     grid: f64,
     start_t: f64,
@@ -205,23 +216,51 @@ impl Recorded {
     /// `ticks` are the recorded tick times (empty for a capture that holds none: the replay
     /// ticks every `period` from the first frame); `origin` is the recording's station
     /// clock origin, or else the first frame's receive time.
+    #[cfg(test)]
     pub(crate) fn new(
         frames: VecDeque<PoseFrame>,
         origin: Option<Duration>,
         recorded_speed: f64,
-        ticks: Vec<f64>,
+        ticks: Vec<RecordedTick>,
+        period: f64,
+        speed: f64,
+    ) -> Self {
+        Self::with_reports(frames, origin, recorded_speed, ticks, Vec::new(), period, speed)
+    }
+
+    /// As [`Self::new`], with the recorded flight's link reports, in the order it took them:
+    /// the replay gives each to the flight in the same place among the frames and ticks, and
+    /// starts where the recorded flight did (its first tick), not at the first frame, since
+    /// it has every input from there on.
+    pub(crate) fn with_reports(
+        frames: VecDeque<PoseFrame>,
+        origin: Option<Duration>,
+        recorded_speed: f64,
+        ticks: Vec<RecordedTick>,
+        reports: Vec<RecordedReport>,
         period: f64,
         speed: f64,
     ) -> Self {
         let origin = origin.or_else(|| frames.front().map(|f| f.received)).unwrap_or_default();
-        let start_t =
-            frames.front().map_or(0.0, |f| f.received.saturating_sub(origin).as_secs_f64() * recorded_speed);
-        let ticks: Vec<f64> = ticks.into_iter().filter(|&t| t >= start_t).collect();
+        let first_frame_t =
+            frames.front().map(|f| f.received.saturating_sub(origin).as_secs_f64() * recorded_speed);
+        let start_t = match (first_frame_t, reports.is_empty()) {
+            (Some(f), true) => f,
+            (None, true) => 0.0,
+            (f, false) => {
+                let firsts = [f, ticks.first().map(|k| k.t), reports.first().map(|r| r.t)];
+                firsts.into_iter().flatten().fold(f64::INFINITY, f64::min)
+            }
+        };
+        let ticks: Vec<RecordedTick> = ticks.into_iter().filter(|k| k.t >= start_t).collect();
         Self {
             frames,
             origin,
             recorded_speed,
             ticks: ticks.into_iter().peekable(),
+            played: 0,
+            ticks_played: 0,
+            reports: reports.into(),
             period,
             grid: start_t,
             start_t,
@@ -237,6 +276,11 @@ impl Recorded {
     pub(crate) fn with_commands(mut self, commands: Vec<(f64, rpf_station::OperatorCommand)>) -> Self {
         self.commands = commands.into();
         self
+    }
+
+    /// Whether the replay plays recorded link reports (a recording that holds them).
+    pub(crate) fn plays_reports(&self) -> bool {
+        !self.reports.is_empty()
     }
 
     /// The recording's station clock origin (UNIX epoch).
@@ -268,13 +312,28 @@ impl Timeline for Recorded {
             .frames
             .front()
             .map(|f| f.received.saturating_sub(self.origin).as_secs_f64() * self.recorded_speed);
-        let tick_t = self.ticks.peek().copied().unwrap_or(self.grid);
-        if frame_t.is_none() && !self.ended {
+        if let Some(&r) = self.reports.front()
+            && self.played >= r.frames_before
+            && self.ticks_played >= r.ticks_before
+        {
+            tokio::time::sleep_until(self.due(r.t)).await;
+            self.reports.pop_front();
+            return Beat::Report(r.t, r.drone, r.report);
+        }
+        let tick = self.ticks.peek().copied();
+        let tick_t = tick.map_or(self.grid, |k| k.t);
+        // The recording is over when its frames are, and the reports that came after them.
+        if frame_t.is_none() && self.reports.is_empty() && !self.ended {
             self.ended = true;
             return Beat::End(tick_t);
         }
+        // A frame at a tick's instant goes first unless the flight had handled fewer frames
+        // than that when it ticked (simulated time puts the two on one instant often).
+        let frame_first = |f: f64| {
+            f < tick_t || (f == tick_t && tick.and_then(|k| k.frames_before).is_none_or(|n| self.played < n))
+        };
         let (t, is_frame) = match frame_t {
-            Some(f) if f <= tick_t => (f, true),
+            Some(f) if frame_first(f) => (f, true),
             _ => (tick_t, false),
         };
         // The flight took it after every beat up to its time, before any later one.
@@ -289,13 +348,17 @@ impl Timeline for Recorded {
         tokio::time::sleep_until(self.due(t)).await;
         if is_frame {
             match self.frames.pop_front() {
-                Some(frame) => Beat::Frame(t, frame),
+                Some(frame) => {
+                    self.played += 1;
+                    Beat::Frame(t, frame)
+                }
                 None => Beat::Idle,
             }
         } else {
-            if self.ticks.peek() == Some(&t) {
+            if self.ticks.peek().is_some_and(|k| k.t == t) {
                 self.ticks.next();
             }
+            self.ticks_played += 1;
             self.grid = t + self.period;
             Beat::Tick(t)
         }
@@ -322,6 +385,59 @@ mod tests {
         frame_at(Duration::from_millis(received_ms))
     }
 
+    fn ticks(times: &[f64]) -> Vec<RecordedTick> {
+        times.iter().map(|&t| RecordedTick { t, frames_before: None }).collect()
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn a_frame_and_a_tick_on_one_instant_play_in_the_recorded_order() {
+        // Frames at 0, 100 and 200 ms; ticks at 100 ms (after one frame: before the frame
+        // of its instant) and 200 ms (after three: after it).
+        let frames = [1_000, 1_100, 1_200].map(frame).into();
+        let origin = Some(Duration::from_millis(1_000));
+        let recorded = vec![
+            RecordedTick { t: 0.1, frames_before: Some(1) },
+            RecordedTick { t: 0.2, frames_before: Some(3) },
+        ];
+        let mut timeline = Recorded::new(frames, origin, 1.0, recorded, 0.1, 1.0);
+        let got = beats(&mut timeline, 4).await;
+        assert_eq!(got, ["frame 0.00", "tick 0.10", "frame 0.10", "frame 0.20"]);
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn a_recorded_report_plays_after_the_frames_and_ticks_it_came_after() {
+        let frames = [1_000, 1_100, 1_200].map(frame).into();
+        let origin = Some(Duration::from_millis(1_000));
+        let recorded = vec![
+            RecordedTick { t: 0.1, frames_before: Some(1) },
+            RecordedTick { t: 0.2, frames_before: Some(3) },
+        ];
+        let report = |t, frames_before, ticks_before, drone| RecordedReport {
+            t,
+            frames_before,
+            ticks_before,
+            drone,
+            report: rpf_station::LinkReport::Quality(0.5),
+        };
+        // One after the first tick at 0.1 s (before the frame of that instant), one after
+        // the second frame, one after the last tick: past the frames, the recording goes on.
+        let reports = vec![report(0.1, 1, 1, 0), report(0.15, 2, 1, 1), report(0.2, 3, 2, 2)];
+        let mut timeline = Recorded::with_reports(frames, origin, 1.0, recorded, reports, 0.1, 1.0);
+        let got = beats(&mut timeline, 8).await;
+        let want = [
+            "frame 0.00",
+            "tick 0.10",
+            "report 0.10 0",
+            "frame 0.10",
+            "report 0.15 1",
+            "frame 0.20",
+            "tick 0.20",
+            "report 0.20 2",
+        ];
+        assert_eq!(got, want);
+        assert_eq!(beats(&mut timeline, 1).await, ["end 0.30"]);
+    }
+
     async fn beats(timeline: &mut Recorded, n: usize) -> Vec<String> {
         let mut out = Vec::new();
         for _ in 0..n {
@@ -330,6 +446,7 @@ mod tests {
                 Beat::Tick(t) => format!("tick {t:.2}"),
                 Beat::End(t) => format!("end {t:.2}"),
                 Beat::Command(t, _) => format!("command {t:.2}"),
+                Beat::Report(t, drone, _) => format!("report {t:.2} {drone}"),
                 Beat::Note(..) | Beat::Idle => "other".into(),
             });
         }
@@ -340,7 +457,7 @@ mod tests {
     async fn a_recording_plays_frames_before_the_tick_they_precede_then_ticks_on_the_grid() {
         let frames = [1_000, 1_050, 1_100].map(frame).into();
         let origin = Some(Duration::from_millis(1_000));
-        let mut timeline = Recorded::new(frames, origin, 1.0, vec![0.0, 0.1], 0.1, 1.0);
+        let mut timeline = Recorded::new(frames, origin, 1.0, ticks(&[0.0, 0.1]), 0.1, 1.0);
         let start = Instant::now();
         let got = beats(&mut timeline, 7).await;
         // The recording ends with its last frame: the flight is told before the next tick.
@@ -359,7 +476,7 @@ mod tests {
             (0.1, rpf_station::OperatorCommand::ResumeAll),
         ];
         let mut timeline =
-            Recorded::new(frames, origin, 1.0, vec![0.0, 0.1], 0.1, 1.0).with_commands(commands);
+            Recorded::new(frames, origin, 1.0, ticks(&[0.0, 0.1]), 0.1, 1.0).with_commands(commands);
         let got = beats(&mut timeline, 7).await;
         // The second, at a tick's own time, came after that tick (a due beat goes first).
         let want =
@@ -380,7 +497,7 @@ mod tests {
     #[tokio::test(start_paused = true)]
     async fn a_beat_dropped_while_it_waits_is_not_lost() {
         let frames = [frame(0), frame(500)].into();
-        let mut timeline = Recorded::new(frames, None, 1.0, vec![1.0], 0.1, 1.0);
+        let mut timeline = Recorded::new(frames, None, 1.0, ticks(&[1.0]), 0.1, 1.0);
         assert_eq!(beats(&mut timeline, 1).await, ["frame 0.00"]);
         let cut = tokio::time::timeout(Duration::from_millis(100), timeline.next()).await;
         assert!(cut.is_err(), "the second frame is due at 0.5 s");

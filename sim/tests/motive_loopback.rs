@@ -158,3 +158,36 @@ async fn datagrams_from_a_foreign_address_are_dropped() {
     .expect("the three foreign datagrams reached the client");
     assert_eq!(client.session().server_info().unwrap().application_name, "rpf simulated Motive");
 }
+
+#[tokio::test]
+async fn a_second_motive_on_the_same_host_and_group_is_ignored_and_counted() {
+    // Two simulated Motives multicasting to one group and data port, as two `rpf sim
+    // --serve` on one machine do: each client hears only the Motive it connected to.
+    let data_port = free_port();
+    let spawn = |bodies: Vec<SceneBody>| {
+        let mut config = MotiveConfig::new(Version::V4_1, 200.0, Mode::Multicast);
+        config.data_port = data_port;
+        SimMotive::spawn(config, FixedScene(bodies), SocketAddr::new(LOCALHOST, 0))
+    };
+    let ours = spawn(vec![SceneBody::at(1, "cf1", [0.5, -0.5, 1.0])]).await.unwrap();
+    let other = spawn(vec![SceneBody::at(1, "cf1", [-2.0, 2.0, 1.0])]).await.unwrap();
+    let mut config = ClientConfig::new(ours.command_addr(), Mode::Multicast);
+    config.local = LOCALHOST;
+    config.data_port = data_port;
+    let mut client = LiveClient::connect(config, Duration::from_secs(3)).await.unwrap();
+    let mut frames = Vec::new();
+    timeout(LIMIT, async {
+        while frames.len() < 100 {
+            frames.push(client.next_frame().await.unwrap());
+        }
+    })
+    .await
+    .expect("100 frames of our Motive");
+    for f in &frames {
+        assert_eq!(f.bodies[0].position, [0.5, -0.5, 1.0], "frame {} is the other Motive's", f.frame_number);
+    }
+    let counters = client.session().counters();
+    assert!(counters.untrusted >= 50, "the other Motive's frames are dropped and counted: {counters:?}");
+    assert_eq!(counters.duplicates + counters.older, 0, "{counters:?}");
+    drop(other);
+}

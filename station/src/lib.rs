@@ -137,6 +137,16 @@ pub enum FleetError {
         /// The operating system's reason.
         source: std::io::Error,
     },
+    /// There is no file at the path: most often a first run in a folder without a fleet.
+    #[error(
+        "{}: no such fleet file; `rpf init` writes the commented default one as ./fleet.toml \
+         (`rpf init DIR`: DIR/fleet.toml)",
+        path.display()
+    )]
+    Missing {
+        /// The fleet file.
+        path: std::path::PathBuf,
+    },
     /// The file has errors; the diagnostics say where and what to change.
     #[error("{0}")]
     Invalid(Diagnostics),
@@ -204,8 +214,13 @@ pub const FLEET_MAX_BYTES: u64 = 16 * rpf_files::MIB;
 /// The text of the fleet file at `path`: a regular file of at most [`FLEET_MAX_BYTES`]
 /// (`rpf check /dev/zero` is refused, not read until memory runs out).
 pub fn read_fleet_text(path: &Path) -> Result<String, FleetError> {
-    rpf_files::read_to_string(path, FLEET_MAX_BYTES, "a fleet file")
-        .map_err(|source| FleetError::Io { path: path.to_owned(), source })
+    rpf_files::read_to_string(path, FLEET_MAX_BYTES, "a fleet file").map_err(|source| {
+        if source.kind() == std::io::ErrorKind::NotFound {
+            FleetError::Missing { path: path.to_owned() }
+        } else {
+            FleetError::Io { path: path.to_owned(), source }
+        }
+    })
 }
 
 impl Fleet {
@@ -261,7 +276,8 @@ mod tests {
         std::fs::write(dir.path().join("p.onnx"), b"").unwrap();
         assert!(check_file(&path).unwrap().diagnostics.items.is_empty());
         let e = Fleet::load(&dir.path().join("absent.toml")).unwrap_err();
-        assert!(matches!(e, FleetError::Io { .. }) && e.to_string().contains("absent.toml"), "{e}");
+        assert!(matches!(e, FleetError::Missing { .. }), "{e}");
+        assert!(e.to_string().contains("absent.toml: no such fleet file; `rpf init` writes"), "{e}");
         let e = Fleet::from_toml(&text.replace("channel = 80", "channel = 81"), "lab.toml").unwrap_err();
         assert!(e.to_string().ends_with("lab.toml: 2 errors, 1 warning"), "{e}");
     }

@@ -22,12 +22,16 @@ pub use crate::refusal::Refusal;
 pub use commands::{MissionCommand, MissionInput};
 
 mod commands;
+mod operator;
 
 /// Climb rate of the high-level takeoff, m/s: gentle enough that the Kalman filter and the
 /// external poses keep up (Crazyswarm2's examples take off at about 0.5 m/s).
 pub const TAKEOFF_SPEED: f64 = 0.4;
 /// Descent rate of the high-level landing, m/s.
 pub const LAND_SPEED: f64 = 0.3;
+/// How fast the planner moves a drone's setpoint to a new leg's height (the operator's
+/// `z`), m/s: the take-off's climb rate, which the position controller follows closely.
+pub const LEG_CLIMB_SPEED: f64 = TAKEOFF_SPEED;
 /// The takeoff is complete within this distance of the takeoff height, m.
 pub const TAKEOFF_TOLERANCE: f64 = 0.1;
 /// A drone whose markers are below this height has landed, m (a Crazyflie's markers sit a
@@ -77,6 +81,9 @@ pub enum Phase {
     LinkLost,
     /// The landing did not finish within `land_timeout_s`.
     LandTimeout,
+    /// The operator's emergency stop for this drone alone: its motors were cut where it
+    /// was; it falls, and only a reboot flies it again.
+    Stopped,
 }
 
 /// One drone's mission.
@@ -103,6 +110,8 @@ pub struct Mission {
     /// The goal the operator sent ([`Mission::redirect`]): it replaces the current leg's
     /// goal, and is the mission's last.
     redirect: Option<Vec2>,
+    /// The height the operator gave that goal (`z`), m; the take-off height if none.
+    redirect_z: Option<f64>,
     /// The pose is the drone's own estimate ([`Mission::positioned_on_board`]): the start
     /// is checked once the filter has settled, not on the first pose.
     on_board: bool,
@@ -142,6 +151,7 @@ impl Mission {
             hold_s: drone.hold_s,
             arrived_at: now,
             redirect: None,
+            redirect_z: None,
             on_board: false,
             supervisor: None,
             armed_by_request: false,
@@ -183,7 +193,10 @@ impl Mission {
 
     /// Whether the mission has ended, well or not.
     pub fn finished(&self) -> bool {
-        matches!(self.phase, Phase::Done | Phase::Refused(_) | Phase::LinkLost | Phase::LandTimeout)
+        matches!(
+            self.phase,
+            Phase::Done | Phase::Refused(_) | Phase::LinkLost | Phase::LandTimeout | Phase::Stopped
+        )
     }
 
     fn enter(&mut self, phase: Phase, now: f64) {
@@ -417,38 +430,6 @@ impl Mission {
     /// Other goals must keep clear of it.
     pub fn final_goal(&self) -> Vec2 {
         self.redirect.unwrap_or_else(|| self.leg_goal(self.leg_count.saturating_sub(1)))
-    }
-
-    /// The operator sends the drone to `goal` to land there: it replaces the legs left, so
-    /// this becomes its last ([`Mission::last_leg`]). A drone flying a leg flies this one in
-    /// its stead (the leg keeps its number); one holding at a goal sets off on a new leg
-    /// (the next number), so that leg numbers, as the summary counts them, only grow. A
-    /// drone not yet in the air flies it after its take-off. Returns whether it was taken:
-    /// a landing or finished mission takes no goal.
-    pub fn redirect(&mut self, now: f64, goal: Vec2) -> bool {
-        match self.phase {
-            Phase::Holding => {
-                self.leg = self.leg.saturating_add(1);
-                self.enter(Phase::Flying, now);
-            }
-            Phase::Connecting
-            | Phase::Configuring
-            | Phase::AwaitingPose
-            | Phase::Checking
-            | Phase::Arming
-            | Phase::Ready
-            | Phase::TakingOff
-            | Phase::Flying => {}
-            Phase::Landing
-            | Phase::Disarming
-            | Phase::Done
-            | Phase::Refused(_)
-            | Phase::LinkLost
-            | Phase::LandTimeout => return false,
-        }
-        self.leg_count = self.leg.saturating_add(1);
-        self.redirect = Some(goal);
-        true
     }
 
     /// The goal of leg `leg` (0-based; a repeated list comes round again; the leg flown now

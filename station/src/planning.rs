@@ -85,7 +85,7 @@ use rpf_planner::{
 };
 
 use crate::fleet::{Fleet, Planner};
-use crate::mission::{LANDED_HEIGHT, Mission, Phase, TAKEOFF_TOLERANCE};
+use crate::mission::{LANDED_HEIGHT, LEG_CLIMB_SPEED, Mission, Phase, TAKEOFF_TOLERANCE};
 use crate::pose_store::{PoseStore, Vec3};
 use crate::safety::{DroneTick, HoldReason, LandReason, SafetyEvent, SafetyFilter, Verdict};
 
@@ -414,6 +414,15 @@ impl<M: Method> Planning<M> {
                 Role::Flying if self.paused => Role::Holding,
                 role => role,
             };
+            // A leg's height is flown at a bounded rate; a new take-off starts afresh (docs/live.md).
+            let (height, step) = (&mut self.heights[i], LEG_CLIMB_SPEED * self.tick_s);
+            match self.roles[i] {
+                Role::Flying => *height += (mission.height() - *height).clamp(-step, step),
+                Role::Ground | Role::TakingOff => {
+                    (*height, self.memory[i].last) = (mission.takeoff_height(), None)
+                }
+                Role::Holding | Role::Passenger => {}
+            }
             self.slot[i] = None;
             // A drone refused before take-off that Motive does not see (untracked, never
             // seen) still stands on its pad: the others plan around the pad.
@@ -560,12 +569,14 @@ impl<M: Method> Planning<M> {
         &self.gains
     }
 
-    /// The operator's hold (`HoldAll`, [`crate::Flight::command`]): while paused, every
-    /// flying drone is ticked as an arrived one, streaming its last setpoint (its position,
-    /// if it has streamed none) and not planned, so it hovers where it was and arrives
-    /// nowhere. Everything else goes on: takeoffs, landings, and every failsafe (geofence,
-    /// stale or lost poses, battery, separation), which judge the held setpoint as any other.
+    /// The operator's hold (`HoldAll`, [`crate::Flight::command`]): while paused, every flying
+    /// drone is ticked as an arrived one, unplanned, holding where it is when the hold begins
+    /// (not at its last setpoint, which leads it by `lookahead_s`). Everything else goes on:
+    /// takeoffs, landings and every failsafe, which judge the held setpoint as any other.
     pub fn set_paused(&mut self, paused: bool) {
+        for (m, role) in self.memory.iter_mut().zip(&self.roles) {
+            m.last = if paused && !self.paused && *role == Role::Flying { None } else { m.last };
+        }
         self.paused = paused;
     }
 

@@ -11,6 +11,8 @@ use toml::de::{DeTable, DeValue, ValueDeserializer};
 
 use crate::diagnostic::Diagnostic;
 
+mod hints;
+
 /// Optional value with its span.
 type Opt<T> = Option<Spanned<T>>;
 
@@ -259,8 +261,12 @@ pub(crate) fn parse(text: &str, out: &mut Vec<Diagnostic>) -> Option<RawFleet> {
         // the stray value); the first report of each line is the useful one.
         let mut last_line = 0;
         let lines = crate::diagnostic::LineIndex::new(text);
-        for e in &errors {
-            let d = from_toml_error(e, text.len()).help("fix the TOML syntax here (https://toml.io)");
+        let mut found: Vec<Diagnostic> = errors
+            .iter()
+            .map(|e| from_toml_error(e, text.len()).help("fix the TOML syntax here (https://toml.io)"))
+            .collect();
+        hints::single_brackets_for_lists(text, &mut found, out);
+        for d in found {
             let line = lines.line_col(text, d.span.start).line;
             if line != last_line {
                 out.push(d);
@@ -358,6 +364,9 @@ fn unknown_section(name: &str, span: std::ops::Range<usize>) -> Diagnostic {
 fn from_toml_error(e: &toml::de::Error, fallback: usize) -> Diagnostic {
     let span = e.span().unwrap_or(fallback..fallback);
     let message = e.message().trim_end().to_owned();
+    if let Some(near) = hints::did_you_mean(&message) {
+        return Diagnostic::error(span, message).help(near);
+    }
     let help = if message.starts_with("unknown field") {
         "remove the key or correct its spelling; docs/fleet.md lists every key"
     } else if message.starts_with("missing field") {
@@ -462,6 +471,44 @@ mod tests {
         assert!(e.iter().any(|(l, m)| *l == 21 && m == "`drone` must be a list of tables"), "{e:#?}");
         let e = errors(&BASE.replace("[[drone]]", "[[drones]]"));
         assert!(e.iter().any(|(l, m)| *l == 21 && m.contains("unknown section `drones`")), "{e:#?}");
+    }
+
+    #[test]
+    fn a_typo_of_a_key_or_value_suggests_the_near_one() {
+        let c = crate::check_str(&edit("name = \"cf2\"", "name = \"cf2\"\ntakeof_height = 0.5"), "t.toml");
+        let d = &c.diagnostics.items[0];
+        assert!(d.message.starts_with("unknown field `takeof_height`"), "{d:?}");
+        assert_eq!(d.help.as_deref(), Some("did you mean `takeoff_height`? (docs/fleet.md lists every key)"));
+        assert_eq!(c.diagnostics.position(d).line, 29);
+        let c = crate::check_str(&edit("server = ", "transmission = \"unicst\"\nserver = "), "t.toml");
+        assert_eq!(c.diagnostics.items[0].help.as_deref(), Some("did you mean `unicast`?"));
+        // A word near no key keeps the general help.
+        let c = crate::check_str(&edit("name = \"cf2\"", "name = \"cf2\"\ncolour = 1"), "t.toml");
+        assert!(c.diagnostics.items[0].help.as_deref().unwrap_or("").starts_with("remove the key"));
+    }
+
+    #[test]
+    fn single_brackets_for_several_drones_are_one_error_naming_the_fix() {
+        let text = BASE.replace("[[drone]]", "[drone]");
+        let e = errors(&text);
+        assert_eq!(e.len(), 1, "{e:#?}");
+        assert_eq!(
+            e[0],
+            (21, "`[drone]` is written 3 times: several drones each need a `[[drone]]` header".into())
+        );
+        let c = crate::check_str(&text, "t.toml");
+        let help = c.diagnostics.items[0].help.clone().unwrap_or_default();
+        assert!(help.contains("`[[drone]]` (two brackets) on lines 21, 27, 33"), "{help}");
+        // One written wrong among correct ones; radios too; another syntax error still shows.
+        let second = BASE.match_indices("[[drone]]").nth(1).map_or(0, |(i, _)| i);
+        let mixed = format!("{}[drone]{}", &BASE[..second], &BASE[second + 9..]);
+        let e = errors(&mixed);
+        assert_eq!(e, [(27, "`[drone]` is written where the other drones have `[[drone]]`".to_owned())]);
+        let radios = BASE.replace("[[radio]]", "[radio]").replace("ceiling = 2.0", "ceiling = = 2.0");
+        let e = errors(&radios);
+        assert_eq!(e.len(), 2, "{e:#?}");
+        assert!(e[0].0 == 4 && e[0].1.starts_with("`[radio]` is written 2 times"), "{e:#?}");
+        assert_eq!(e[1].0, 15);
     }
 
     #[test]

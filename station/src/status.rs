@@ -70,6 +70,11 @@ pub struct StatusRow<'a> {
     /// The leg it is on (0-based) and how many it flies, for a drone of several legs:
     /// its state reads "flying 2/3".
     pub leg: Option<(usize, usize)>,
+    /// The operator's hold keeps it where it is ([`crate::Flight::held_drone`]): its state
+    /// reads "held".
+    pub held: bool,
+    /// Enabled in the fleet file; a disabled drone's state reads "disabled".
+    pub enabled: bool,
 }
 
 impl<'a> StatusRow<'a> {
@@ -85,6 +90,8 @@ impl<'a> StatusRow<'a> {
             pose_age_s: None,
             gains: None,
             leg: None,
+            held: false,
+            enabled: true,
         }
     }
 }
@@ -115,8 +122,10 @@ fn cells(row: &StatusRow<'_>) -> [String; 11] {
     [
         row.name.to_owned(),
         match row.leg {
-            Some((k, n)) if n > 1 => format!("{} {}/{n}", row.phase, k + 1),
-            _ => row.phase.to_string(),
+            Some((k, n)) if n > 1 && row.enabled => {
+                format!("{} {}/{n}", state_words(row.phase, row.held, row.enabled), k + 1)
+            }
+            _ => state_words(row.phase, row.held, row.enabled),
         },
         coord(0),
         coord(1),
@@ -153,6 +162,17 @@ pub fn render_table(title: &str, rows: &[StatusRow<'_>], out: &mut String) {
             let _ = if right { write!(out, "{sep}{cell:>w$}") } else { write!(out, "{sep}{cell:<w$}") };
         }
         out.push('\n');
+    }
+}
+
+/// A drone's state as the table, the live view and a script read it: "disabled" for a
+/// drone the fleet file turns off (its mission never ran: not "refused: cancelled"),
+/// "held" while the operator's hold keeps a flying drone where it is, else its phase.
+pub fn state_words(phase: Phase, held: bool, enabled: bool) -> String {
+    match (enabled, held) {
+        (false, _) => "disabled".to_owned(),
+        (true, true) => "held".to_owned(),
+        (true, false) => phase.to_string(),
     }
 }
 
@@ -195,6 +215,7 @@ impl fmt::Display for Phase {
             Phase::Refused(r) => return write!(f, "refused: {r}"),
             Phase::LinkLost => "link lost",
             Phase::LandTimeout => "land timeout",
+            Phase::Stopped => "emergency stopped",
         })
     }
 }
@@ -346,6 +367,11 @@ mod tests {
         let leg = |leg| cells(&StatusRow { leg, ..StatusRow::new("cf1", Phase::Flying) })[1].clone();
         assert_eq!(leg(Some((1, 3))), "flying 2/3");
         assert_eq!(leg(Some((0, 1))), "flying");
+        // The operator's hold and a disabled drone read as such, not as their phase.
+        let held = StatusRow { held: true, leg: Some((1, 3)), ..StatusRow::new("cf1", Phase::Flying) };
+        assert_eq!(cells(&held)[1], "held 2/3");
+        let off = StatusRow { enabled: false, ..StatusRow::new("cf7", Phase::Refused(Refusal::Cancelled)) };
+        assert_eq!(cells(&off)[1], "disabled");
     }
 
     #[test]

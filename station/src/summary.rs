@@ -83,8 +83,11 @@ struct Track {
     legs: Vec<LegTrack>,
     /// The flying distance already given to a leg, m.
     attributed: f64,
-    /// The operator's goal ([`FlightLog::redirected`]) and the leg that flies it.
-    redirect: Option<(usize, Vec2)>,
+    /// The operator's goals ([`FlightLog::redirected`]), each with the leg that flies it
+    /// (a script's waypoints: one per leg; a later goal for the same leg replaces it).
+    redirect: Vec<(usize, Vec2)>,
+    /// Why it was landed before its goal, the first reason ([`FlightLog::note`]).
+    landed_because: Option<String>,
 }
 
 /// One leg of a drone's mission so far.
@@ -134,7 +137,8 @@ impl FlightLog {
                 leg_count: d.leg_count().max(1),
                 legs: Vec::with_capacity(d.legs.len().min(64)),
                 attributed: 0.0,
-                redirect: None,
+                redirect: Vec::new(),
+                landed_because: None,
             })
             .collect();
         FlightLog {
@@ -182,9 +186,33 @@ impl FlightLog {
     pub fn redirected(&mut self, drone: usize, leg: usize, goal: Vec2) {
         let Some(track) = self.tracks.get_mut(drone) else { return };
         track.leg_count = leg.saturating_add(1);
-        track.redirect = Some((leg, goal));
+        track.redirect.retain(|(l, _)| *l != leg);
+        track.redirect.push((leg, goal));
         // Its last goal is a new one: arriving at the file's no longer counts.
         track.arrived = false;
+    }
+
+    /// A flight event: the failsafes and the operator's commands that land a drone say
+    /// why it landed, for its outcome ("landed short of its goal: pose lost"). The first
+    /// reason counts; a take-off again forgets it.
+    pub fn note(&mut self, event: &crate::FlightEvent) {
+        use crate::{FlightEvent, OperatorCommand, SafetyEvent};
+        let (drone, why) = match *event {
+            FlightEvent::Safety(SafetyEvent::Land { drone, reason }) => (drone, Some(reason.to_string())),
+            FlightEvent::SeparationLand { drone } => (drone, Some("held for separation too long".to_owned())),
+            FlightEvent::Command(OperatorCommand::Land { drone }) => {
+                (drone, Some("the operator landed it".to_owned()))
+            }
+            FlightEvent::Command(OperatorCommand::TakeOff { drone }) => (drone, None),
+            _ => return,
+        };
+        let Some(track) = self.tracks.get_mut(drone) else { return };
+        match why {
+            Some(why) => {
+                track.landed_because.get_or_insert(why);
+            }
+            None => track.landed_because = None,
+        }
     }
 
     /// Distances between the drones in the air, and contact onsets.
@@ -230,7 +258,7 @@ impl FlightLog {
             .map(|(((t, name), &enabled), &phase)| DroneSummary {
                 name: name.clone(),
                 enabled,
-                outcome: outcome(enabled, phase, t.arrived),
+                outcome: outcome(enabled, phase, t.arrived, t.landed_because.as_deref()),
                 arrived: t.arrived,
                 landed: enabled && matches!(phase, Phase::Done | Phase::Disarming),
                 distance_m: t.distance,
@@ -296,10 +324,10 @@ impl Track {
             .iter()
             .enumerate()
             .map(|(k, l)| {
-                let g = match self.redirect {
-                    Some((leg, goal)) if leg == k => goal,
-                    _ => self.goals.get(k % self.goals.len().max(1)).copied().unwrap_or_else(Vec2::zeros),
-                };
+                let sent = self.redirect.iter().find(|(leg, _)| *leg == k).map(|(_, g)| *g);
+                let g = sent.unwrap_or_else(|| {
+                    self.goals.get(k % self.goals.len().max(1)).copied().unwrap_or_else(Vec2::zeros)
+                });
                 LegSummary { goal: [g.x, g.y], arrived_s: l.arrived_at, flying_distance_m: l.flying_distance }
             })
             .collect()
@@ -347,15 +375,19 @@ fn mean(values: &[f64]) -> Option<f64> {
 }
 
 /// How a drone's mission ended, in a few words.
-fn outcome(enabled: bool, phase: Phase, arrived: bool) -> String {
+fn outcome(enabled: bool, phase: Phase, arrived: bool, because: Option<&str>) -> String {
     if !enabled {
         return "disabled".to_owned();
     }
     match phase {
         Phase::Done | Phase::Disarming if arrived => "landed".to_owned(),
-        Phase::Done | Phase::Disarming => "landed short of its goal".to_owned(),
+        Phase::Done | Phase::Disarming => match because {
+            Some(why) => format!("landed short of its goal: {why}"),
+            None => "landed short of its goal".to_owned(),
+        },
         Phase::LinkLost => "link lost in flight".to_owned(),
         Phase::LandTimeout => "landing timed out".to_owned(),
+        Phase::Stopped => "emergency stopped by the operator".to_owned(),
         Phase::Refused(_) => phase.to_string(),
         Phase::TakingOff | Phase::Flying | Phase::Holding | Phase::Landing => format!("still {phase}"),
         Phase::Connecting

@@ -19,8 +19,13 @@ fn numbers_out_of_range_exit_2_naming_the_flag() {
         v
     };
     let cases: Vec<(Vec<&str>, &str)> = vec![
-        (vec!["replay", "none.mcap", "--speed", "1e-300"], "--speed <SPEED>': must lie in [0.01, 20]"),
-        (vec!["replay", "none.mcap", "--speed", "inf"], "must lie in [0.01, 20]"),
+        (
+            vec!["replay", "none.mcap", "--speed", "1e-300"],
+            "--speed <X|max>': must lie in [0.01, 1000], or max",
+        ),
+        (vec!["replay", "none.mcap", "--speed", "inf"], "must lie in [0.01, 1000], or max"),
+        (sim(&["--speed", "1001"]), "--speed <X|max>': must lie in [0.01, 1000], or max"),
+        (sim(&["--speed", "fast"]), "not a number; expected one in [0.01, 1000], or max"),
         (vec!["replay", "none.mcap", "--max-difference", "nan"], "must lie in [0, 1000]"),
         (
             sim(&["--kill-link", "cf1:1e300"]),

@@ -66,9 +66,14 @@ fn every_broken_fleet_fails_at_its_line() {
 #[test]
 fn a_missing_file_is_a_usage_error() {
     let dir = tempfile::tempdir().unwrap();
-    let o = rpf(dir.path(), &["check"]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("fleet.toml"), "{}", stderr(&o));
+    // Both the check and a first `rpf sim` in an empty folder point at `rpf init`.
+    for args in [&["check"][..], &["sim"]] {
+        let o = rpf(dir.path(), args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        let err = stderr(&o);
+        assert!(err.contains("fleet.toml: no such fleet file; `rpf init` writes"), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
 }
 
 /// Several mistakes in one file: each is reported at its line, with the count at the end.

@@ -48,8 +48,8 @@ fn ring_fleet(dir: &Path) -> std::path::PathBuf {
     path
 }
 
-/// Release mode (CI's `--ignored` step): 24 debug-built drones and their planner beside the
-/// other e2e tests starve the simulated Motive of CPU and the flight is another one.
+/// Release mode (CI's `--ignored` step), for its length in a debug build; in simulated
+/// time it is the same flight in either (about a second of wall time in release).
 #[test]
 #[ignore = "release mode: cargo test --release -- --ignored"]
 fn twenty_four_drones_swap_a_ring_without_contact_or_separation_hold() {
@@ -58,10 +58,19 @@ fn twenty_four_drones_swap_a_ring_without_contact_or_separation_hold() {
     let summary = dir.path().join("summary.json");
     let o = rpf(
         dir.path(),
-        &["sim", fleet.to_str().unwrap(), "--no-record", "--speed", "4", "--time-limit", "150"]
-            .into_iter()
-            .chain(["--summary", summary.to_str().unwrap()])
-            .collect::<Vec<_>>(),
+        &[
+            "sim",
+            fleet.to_str().unwrap(),
+            "--no-record",
+            "--no-live",
+            "--speed",
+            "max",
+            "--time-limit",
+            "150",
+        ]
+        .into_iter()
+        .chain(["--summary", summary.to_str().unwrap()])
+        .collect::<Vec<_>>(),
     );
     let log = stderr(&o);
     assert_eq!(o.status.code(), Some(0), "{log}");

@@ -243,8 +243,6 @@ fn fly_over_udp_positioned_on_board_flies_with_no_motive_at_all() {
         let mine = poses.iter().filter(|p| p["bodies"][0]["name"] == name).count();
         assert!(mine > 500, "{name}: {mine} pose samples recorded");
     }
-    // Replay cannot play it (it plays Motive's datagrams), and says so.
-    let replay = crate::rpf(dir.path(), &["replay", rec.to_str().unwrap()]);
-    assert_eq!(replay.status.code(), Some(2), "{}", stderr(&replay));
-    assert!(stderr(&replay).contains("positions itself"), "{}", stderr(&replay));
+    // Its replay plays the drones' recorded poses and reports: the same flight.
+    replay_reproduces(dir.path(), &rec);
 }

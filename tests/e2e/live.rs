@@ -34,21 +34,7 @@ impl Sim {
             .stderr(Stdio::null())
             .spawn()
             .expect("rpf sim starts");
-        let stdout = child.stdout.take().unwrap();
-        let (tx, lines) = std::sync::mpsc::channel();
-        std::thread::spawn(move || {
-            for line in BufReader::new(stdout).lines().map_while(Result::ok) {
-                if tx.send(line).is_err() {
-                    return;
-                }
-            }
-        });
-        let first =
-            lines.recv_timeout(Duration::from_secs(30)).expect("rpf sim prints the live view's address");
-        let addr = first
-            .strip_prefix("live view: ")
-            .unwrap_or_else(|| panic!("not the address: {first}"))
-            .to_owned();
+        let (lines, addr) = crate::live::stdout_lines_and_address(&mut child);
         Sim { child, lines, addr }
     }
 
@@ -153,7 +139,8 @@ fn a_client_sees_the_fleet_sends_a_drone_elsewhere_and_the_steered_flight_replay
             scenes += 1;
         }
     }
-    assert!(scenes > 50, "{scenes} scene updates recorded");
+    // Two a second in a recording (live/src/scene.rs, RECORDED_HZ), each whole.
+    assert!(scenes > 10, "{scenes} scene updates recorded");
     let o = crate::rpf(
         dir.path(),
         &["replay", recording.to_str().unwrap(), "--quiet", "--speed", "4", "--no-record", "--no-live"],
@@ -230,4 +217,24 @@ fn a_busy_port_is_a_warning_and_the_fleet_flies_without_the_view() {
     assert!(err.contains(&format!("warning: cannot serve the live view on {addr}")), "{err}");
     assert!(err.contains("flying without the live view"), "{err}");
     assert!(!String::from_utf8_lossy(&o.stdout).contains("live view: ws://"));
+}
+
+/// A running `rpf sim --live`'s standard output, line by line, and the live view's address
+/// from its first line.
+pub(crate) fn stdout_lines_and_address(
+    child: &mut std::process::Child,
+) -> (std::sync::mpsc::Receiver<String>, String) {
+    let stdout = child.stdout.take().unwrap();
+    let (tx, lines) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+            if tx.send(line).is_err() {
+                return;
+            }
+        }
+    });
+    let first = lines.recv_timeout(Duration::from_secs(30)).expect("rpf sim prints the live view's address");
+    let addr =
+        first.strip_prefix("live view: ").unwrap_or_else(|| panic!("not the address: {first}")).to_owned();
+    (lines, addr)
 }

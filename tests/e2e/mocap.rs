@@ -155,9 +155,10 @@ fn serve_the_bodies_of_a_fleet_file() {
     }
 }
 
-/// A Motive on loopback that streams every frame twice, from two sockets of its address (the
-/// same frame by two paths, or a duplicating switch), and once sends SERVERINFO from a data
-/// socket instead of its command port. Runs until `stop` is set (or 20 s).
+/// A Motive on loopback that streams every frame twice, from the two sockets a server's
+/// frames may come from (its command port and the data port it announces: the same frame by
+/// two paths), and once sends SERVERINFO from the data socket instead of its command port.
+/// Runs until `stop` is set (or 20 s).
 fn duplicating_motive(
     stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
 ) -> (u16, std::thread::JoinHandle<u64>) {
@@ -166,13 +167,15 @@ fn duplicating_motive(
     use std::net::UdpSocket;
     use std::sync::atomic::Ordering;
 
-    let config = MotiveConfig::new(Version::V4_1, 200.0, rpf_mocap::Mode::Unicast);
+    let data = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let mut config = MotiveConfig::new(Version::V4_1, 200.0, rpf_mocap::Mode::Unicast);
+    config.data_port = data.local_addr().unwrap().port();
     let scene = FixedScene(vec![SceneBody::at(1, "cf1", [0.5, -0.25, 1.0])]);
     let mut core = MotiveCore::new(config, Box::new(scene)).unwrap();
     let command = UdpSocket::bind("127.0.0.1:0").unwrap();
     command.set_read_timeout(Some(Duration::from_millis(1))).unwrap();
     let port = command.local_addr().unwrap().port();
-    let paths = [UdpSocket::bind("127.0.0.1:0").unwrap(), UdpSocket::bind("127.0.0.1:0").unwrap()];
+    let paths = [command.try_clone().unwrap(), data];
     let thread = std::thread::spawn(move || {
         let start = Instant::now();
         let mut next = Duration::ZERO;

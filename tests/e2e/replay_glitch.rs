@@ -138,11 +138,18 @@ fn regression_16_a_recorded_tick_at_1e300_s_is_refused_with_exit_2_not_waited_fo
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("ticks.mcap");
     let origin = Duration::from_secs(1_765_616_400);
-    let mut rec =
-        rpf::recording::FlightRecorder::create(&path, FLEET, "fleet.toml", origin, 1.0, &Default::default())
-            .unwrap();
+    let mut rec = rpf::recording::FlightRecorder::create(
+        &path,
+        FLEET,
+        "fleet.toml",
+        origin,
+        1.0,
+        None,
+        &Default::default(),
+    )
+    .unwrap();
     for (k, t) in [0.1, 0.2, 1e300].into_iter().enumerate() {
-        rec.record_tick(origin + Duration::from_millis(100 * (k as u64 + 1)), t).unwrap();
+        rec.record_tick(origin + Duration::from_millis(100 * (k as u64 + 1)), t, 0).unwrap();
     }
     rec.finish().unwrap();
     let started = Instant::now();

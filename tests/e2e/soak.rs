@@ -9,12 +9,10 @@ use serde_json::Value;
 
 /// Simulated flight time, s.
 const SOAK_S: f64 = 1800.0;
-/// Five times real time: half an hour in about six minutes. Faster runs depend on the
-/// machine: at 20× with other builds running every simulated drone fell at once (each
-/// firmware's setpoint watchdog cut its motors: the station's task was starved for the
-/// 100 ms of real time that are two simulated seconds there), and at 10× with a build
-/// beside it the run had contacts (docs/soak.md). A CI machine is not guaranteed quiet.
-const SPEED: &str = "5";
+/// As fast as the machine goes: the dry run runs in simulated time, so the flight is the
+/// same on a quiet machine or a loaded one, and nothing is gained by waiting for the wall
+/// clock (before simulated time it ran at 5×, alone on the machine: docs/soak.md).
+const SPEED: &str = "max";
 
 /// Resident memory of process `pid`, KiB (Linux's /proc; `None` elsewhere or once it ended).
 fn rss_kib(pid: u32) -> Option<u64> {
@@ -24,7 +22,7 @@ fn rss_kib(pid: u32) -> Option<u64> {
 }
 
 #[test]
-#[ignore = "release mode: cargo test --release -- --ignored (about 6 minutes of a 5x dry run)"]
+#[ignore = "release mode: cargo test --release -- --ignored (half an hour of simulated flight)"]
 fn half_an_hour_of_faults_loses_no_record_keeps_memory_flat_and_touches_nobody() {
     let dir = tempfile::tempdir().unwrap();
     // The default fleet patrolling its swap: each drone flies to its goal and back a

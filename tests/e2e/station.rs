@@ -148,18 +148,24 @@ fn sim_flies_the_default_fleet_and_replaying_its_recording_reproduces_its_setpoi
 /// Replays the recording `rec` (from `dir`) and requires every recorded setpoint back,
 /// tick for tick: none only recorded or only replayed, the largest difference 0.0000 m.
 pub(crate) fn replay_reproduces(dir: &Path, rec: &Path) {
-    let replay = dir.join("replay.json");
-    let o = Command::new(env!("CARGO_BIN_EXE_rpf"))
-        .current_dir(dir)
-        .args(["replay", rec.to_str().unwrap(), "--no-record", "--quiet", "--max-difference", "1e-6"])
-        .args(["--summary", replay.to_str().unwrap()])
-        .output()
-        .unwrap();
-    let out = String::from_utf8_lossy(&o.stdout);
-    assert!(o.status.success(), "{out}\n{}", stderr(&o));
-    let line = out.lines().find(|l| l.starts_with("setpoints:")).unwrap_or_else(|| panic!("{out}"));
-    assert!(line.contains("largest difference 0.0000 m"), "{line}");
-    assert!(line.contains("0 only recorded, 0 only replayed"), "{line}");
+    // In simulated time every speed replays the same flight: two of them.
+    for speed in ["max", "20"] {
+        let replay = dir.join("replay.json");
+        let o = Command::new(env!("CARGO_BIN_EXE_rpf"))
+            .current_dir(dir)
+            .args(["replay", rec.to_str().unwrap(), "--no-record", "--no-live", "--quiet", "--speed", speed])
+            .args(["--max-difference", "1e-6", "--summary", replay.to_str().unwrap()])
+            .output()
+            .unwrap();
+        let out = String::from_utf8_lossy(&o.stdout);
+        assert!(o.status.success(), "--speed {speed}: {out}\n{}", stderr(&o));
+        let line = out.lines().find(|l| l.starts_with("setpoints:")).unwrap_or_else(|| panic!("{out}"));
+        assert!(line.contains("largest difference 0.0000 m"), "--speed {speed}: {line}");
+        assert!(line.contains("0 only recorded, 0 only replayed"), "--speed {speed}: {line}");
+        // A recording of the drones' reports replays the flight's events too.
+        let events = out.lines().find(|l| l.starts_with("events:")).unwrap_or_else(|| panic!("{out}"));
+        assert!(events.contains("all the same"), "--speed {speed}: {events}");
+    }
 }
 
 #[test]
@@ -547,15 +553,14 @@ fn a_sped_up_dry_run_flies_and_replays_at_its_speed() {
     );
 }
 
-/// The fastest speed `rpf sim` accepts on the default fleet (`rpf::dryrun::max_speed`).
-const LARGEST_SPEED: &str = "20";
+/// The fastest a dry run goes: simulated time, as fast as the machine computes it.
+const LARGEST_SPEED: &str = "max";
 
 #[test]
-#[ignore = "needs a release build: a debug station cannot keep up with 20x (CI's release pass runs it)"]
 fn a_dry_run_at_the_largest_speed_is_the_real_time_flight_sooner_over() {
     let dir = tempfile::tempdir().unwrap();
     let run = sim(dir.path(), &["--no-record", "--quiet", "--speed", LARGEST_SPEED]);
-    let (status, log) = run.wait(Duration::from_secs(60));
+    let (status, log) = run.wait(Duration::from_secs(120));
     assert_eq!(status.code(), Some(0), "{log}");
     let s = summary(&dir.path().join("summary.json"));
     assert_eq!((s["arrived"].clone(), s["landed"].clone()), (6.into(), 6.into()), "{s:#}");
@@ -564,24 +569,6 @@ fn a_dry_run_at_the_largest_speed_is_the_real_time_flight_sooner_over() {
     // The real-time flight takes 15–20 s (README); a sped-up one is the same flight.
     let flown = s["duration_s"].as_f64().unwrap();
     assert!((10.0..40.0).contains(&flown), "{flown} s: {s:#}");
-}
-
-#[test]
-fn a_speed_beyond_the_limit_is_refused_with_its_reason() {
-    let dir = tempfile::tempdir().unwrap();
-    let o = crate::rpf(
-        dir.path(),
-        &["sim", repo("fleet.toml").to_str().unwrap(), "--no-record", "--speed", "21"],
-    );
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    let e = stderr(&o);
-    assert!(e.contains("--speed 21: at most 20") && e.contains("simulated time"), "{e}");
-    // A fleet whose poses go stale sooner has a lower limit, and is told why.
-    let fleet = edited_fleet(dir.path(), "pose_stale_s = 0.1 ", "pose_stale_s = 0.05 ");
-    let o = crate::rpf(dir.path(), &["sim", fleet.to_str().unwrap(), "--no-record", "--speed", "12"]);
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    let e = stderr(&o);
-    assert!(e.contains("at most 10") && e.contains("pose_stale_s"), "{e}");
 }
 
 #[test]

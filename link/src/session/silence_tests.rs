@@ -92,3 +92,29 @@ fn a_landing_lost_in_the_silence_is_sent_again_when_the_drone_is_heard_unless_it
     s.reconnected();
     assert!(drain(&mut s).is_empty());
 }
+
+#[test]
+fn every_deadline_the_session_gives_is_one_its_timeout_handling_moves_on() {
+    // Woken at each deadline it names, the session must act on it: a deadline that
+    // `handle_timeout` leaves where it was wakes its task again at once, which on a paused
+    // (simulated) clock is a task that never lets time pass.
+    let config = SessionConfig { lost_after: ms(500), keepalive: Some(ms(300)), ..SessionConfig::default() };
+    let mut s = Session::new(config, ms(0));
+    s.handle_telemetry(ms(1000), &sample(4.0, FLYING));
+    s.handle_command(ms(1050), DroneCommand::Setpoint(HOLD));
+    let mut woke = Vec::new();
+    while let Some(due) = s.poll_timeout() {
+        assert!(woke.len() < 100, "still waking at {woke:?}");
+        s.handle_timeout(due);
+        drain(&mut s);
+        while s.poll_event().is_some() {}
+        if s.poll_timeout() == Some(due) {
+            panic!("the deadline {due:?} did not move on after handle_timeout({due:?})");
+        }
+        woke.push(due);
+        if due > ms(5000) {
+            break;
+        }
+    }
+    assert!(s.silent(), "the silence was judged on the way: {woke:?}");
+}

@@ -13,16 +13,22 @@
 //! [`MethodBuilder`] builds any of them from its [`MethodName`], its [`Gains`] and its
 //! options: the station and `rpf eval` both build through it.
 
+mod arrival;
 mod build;
 mod fields;
 mod orca;
 mod passage;
+mod queue;
+mod rest;
 mod rpf;
+mod shielded;
+mod traffic;
 
 pub use build::{BuildError, Gains, MethodBuilder, UnknownGains};
 pub use fields::{Apf, KindMismatch, Ppo, RpfPaper, rpf_command, turn_command};
 pub use orca::{Orca, OrcaOptions};
-pub use rpf::{Rpf, RpfOptions, Shielded};
+pub use rpf::{Rpf, RpfOptions};
+pub use shielded::Shielded;
 
 use crate::geometry::Vec2;
 use crate::params::Params;

@@ -60,7 +60,7 @@ pub(super) struct Widths {
 
 impl Widths {
     /// Single file never exceeds a passage, so `passage_m = 0` switches single file off too.
-    fn single_file(&self) -> f64 {
+    pub(super) fn single_file(&self) -> f64 {
         self.single_file_m.min(self.passage_m)
     }
 }
@@ -129,7 +129,7 @@ pub(super) fn facing_wall(s: &Situation<'_>, nearest: Option<&Surface>, w: Width
 
 /// Whether a robot at `p` is in single file: its nearest surface and one facing it across
 /// `p` closer together than single-file width.
-fn in_single_file(obstacles: &Obstacles, p: &Vec2, w: Widths) -> bool {
+pub(super) fn in_single_file(obstacles: &Obstacles, p: &Vec2, w: Widths) -> bool {
     obstacles.nearest(p).is_some_and(|n| facing(obstacles, p, &n, w.single_file()).is_some())
 }
 
@@ -159,7 +159,12 @@ fn robot_ahead<'s>(params: &Params, s: &Situation<'s>, meeting_m: f64) -> Option
 
 /// The surface facing `near` across `p` that is nearest to it, if the two are closer
 /// together than `below_m`: the passage's width at `p`, and that surface.
-fn facing(obstacles: &Obstacles, p: &Vec2, near: &Surface, below_m: f64) -> Option<(f64, Surface)> {
+pub(super) fn facing(
+    obstacles: &Obstacles,
+    p: &Vec2,
+    near: &Surface,
+    below_m: f64,
+) -> Option<(f64, Surface)> {
     // Most ticks, in the open: nothing to look for.
     if near.distance >= below_m {
         return None;

@@ -1,7 +1,7 @@
 //! The product's planner (`rpf`): the paper's learned field, made safe and complete on
 //! fleets and layouts it never trained on.
 //!
-//! Five changes to [`RpfPaper`], each for a failure measured on fleets beyond the
+//! Changes to [`RpfPaper`], each for a failure measured on fleets beyond the
 //! paper's (docs/rpf.md, "The product planner"):
 //!
 //! 0. **Repulsion only, scaled.** The field keeps the repelling half of the inter-robot
@@ -27,15 +27,25 @@
 //!    right; where the two cannot pass side by side, one of them backs out instead, and
 //!    there both walls repel, so a robot flies the centre line instead of zigzagging.
 //! 4. **The shield** ([`Shield`]) under everything: no contact, whatever the policy's gains.
+//! 5. **Guidance** ([`crate::guidance`]): the field pulls towards the next waypoint of the
+//!    shortest way through the known map instead of straight at the goal, so a U open
+//!    towards the robot or an S between walls is no trap; where the goal is in sight,
+//!    nothing changes.
+//! 6. **Traffic** ([`super::queue`]): single file one direction at a time, in the order
+//!    robots reach the mouths. 7. **Arrival order** ([`super::arrival`]): inner goals first.
 
 use crate::apf::{Forces, attractive, inter_robot_repulsion, repulsive};
 use crate::geometry::Vec2;
+use crate::guidance::Guidance;
 use crate::params::Params;
 use crate::shield::{Shield, ShieldError, ShieldOptions};
 use crate::situation::Situation;
 use crate::wall::soft_wall_following;
 
+use super::arrival::{Arrivals, MAX_YIELD_S};
 use super::passage::{Passage, Widths, facing_wall, meeting};
+use super::queue::{Queue, Traffic};
+use super::rest::heading;
 use super::{Command, Info, Method, RpfPaper};
 
 /// The product planner's settings beyond the paper's.
@@ -62,6 +72,20 @@ pub struct RpfOptions {
     pub passage_m: f64,
     /// Gap beyond contact (2r) within which a robot ahead counts as met, m.
     pub meeting_m: f64,
+    /// Fly the way through the known map ([`crate::guidance`]) rather than straight at the
+    /// goal.
+    pub guidance: bool,
+    /// What a way keeps from every surface beyond r and the shield's obstacle margin, m.
+    pub guidance_clearance_m: f64,
+    /// One direction at a time through single file ([`super::queue`]): a reservation
+    /// queue at each passage's mouths, in the order robots reach them.
+    pub traffic: bool,
+    /// How much wider than single file a passage is still taken one direction at a time,
+    /// m: two robots could just pass there, but slowly and not always.
+    pub one_way_m: f64,
+    /// Inner goals first where goals are packed ([`super::arrival`]): a robot whose goal
+    /// lies on another's way to a goal close by waits short of it until that one is past.
+    pub arrival_order: bool,
 }
 
 impl Default for RpfOptions {
@@ -76,6 +100,11 @@ impl Default for RpfOptions {
             inter_robot_scale: 0.2,
             passage_m: 0.8,
             meeting_m: 0.15,
+            guidance: true,
+            guidance_clearance_m: 0.06,
+            traffic: true,
+            one_way_m: 0.05,
+            arrival_order: true,
         }
     }
 }
@@ -96,6 +125,13 @@ pub const WALL_NEAR_M: f64 = 1.0;
 /// round reaches it. Far from the goal a stall beside an obstacle is a queue at a door,
 /// where wide turns run robots along the wall, away from the gap.
 pub const WIDE_NEAR_GOAL_AFTER: u32 = 3;
+
+/// How much further than contact with the shield's margin a way must pass an arrived
+/// robot not to be in its way, m ([`super::arrival`]).
+const ARRIVAL_GAP_M: f64 = 0.06;
+
+/// Within this of its waiting spot a robot holds still, m.
+const SETTLED_M: f64 = 0.05;
 
 /// One robot's progress towards its goal.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -125,6 +161,10 @@ pub struct Rpf {
     stall_ticks: u32,
     detour_ticks: u32,
     progress: Vec<Progress>,
+    guidance: Guidance,
+    queue: Queue,
+    arrivals: Arrivals,
+    yield_ticks: u32,
 }
 
 /// Whole ticks in `s` seconds of `step_s` each, at least one and at most a day's worth.
@@ -150,6 +190,8 @@ impl Rpf {
         check("detour_rad", options.detour_rad, 0.0, std::f64::consts::PI, "in [0, π] rad")?;
         check("passage_m", options.passage_m, 0.0, 10.0, "in [0, 10] m")?;
         check("meeting_m", options.meeting_m, 0.0, 10.0, "in [0, 10] m")?;
+        check("guidance_clearance_m", options.guidance_clearance_m, 0.0, 10.0, "in [0, 10] m")?;
+        check("one_way_m", options.one_way_m, 0.0, 10.0, "in [0, 10] m")?;
         let shield = Shield::new(options.shield)?;
         let step = options.shield.step_s;
         Ok(Rpf {
@@ -159,6 +201,10 @@ impl Rpf {
             detour_ticks: ticks(options.detour_s, step),
             options,
             progress: Vec::new(),
+            guidance: Guidance::default(),
+            queue: Queue::default(),
+            arrivals: Arrivals::default(),
+            yield_ticks: ticks(MAX_YIELD_S, step),
         })
     }
 
@@ -170,6 +216,23 @@ impl Rpf {
     /// The paper's method underneath.
     pub fn paper(&self) -> &RpfPaper {
         &self.paper
+    }
+
+    /// Every robot's way through the known map (empty with guidance off).
+    pub fn guidance(&self) -> &Guidance {
+        &self.guidance
+    }
+
+    /// The point robot `robot` of `s` flies to this tick: its way's waypoint in sight, or
+    /// the goal with guidance off; and how far it still has to fly along its way.
+    fn guide(&mut self, params: &Params, s: &Situation<'_>, clearance_m: f64) -> (Vec2, f64) {
+        if !self.options.guidance {
+            return (s.goal, s.goal_distance());
+        }
+        let margin =
+            params.safety_radius + self.options.shield.obstacle_margin_m + self.options.guidance_clearance_m;
+        let target = self.guidance.target(s.robot, s.obstacles, s.me.position, s.goal, clearance_m, margin);
+        (target, self.guidance.remaining(s.robot, &s.me.position, &s.goal))
     }
 
     /// Updates robot `robot`'s progress; how far right it turns this tick, if it detours.
@@ -208,6 +271,49 @@ impl Rpf {
             None
         }
     }
+
+    /// What the queue at passages and the arrival order make of `planned` for the robot
+    /// of `s`: the centre line of a lane it is granted, or a hold (true: waiting, which is
+    /// not a stall) at its waiting spot or short of its goal.
+    fn queued(
+        &mut self,
+        params: &Params,
+        s: &Situation<'_>,
+        traffic: Traffic,
+        giving_way: bool,
+        planned: &mut Vec2,
+    ) -> bool {
+        // Every tick, so that the rule knows who is still flying.
+        let o = &self.options;
+        let block_m = 2.0 * params.safety_radius + o.shield.robot_margin_m + ARRIVAL_GAP_M;
+        let yielding = self.arrivals.yielding(s.robot, s.me.position, s.goal, block_m, self.yield_ticks);
+        let hold = match traffic {
+            // The robot flies to its spot and holds there until the lane is its way's.
+            Traffic::Wait { spot } => {
+                let to = spot - s.me.position;
+                Some(if to.norm() < SETTLED_M {
+                    Vec2::zeros()
+                } else {
+                    to * (params.speed / to.norm()).min(1.0)
+                })
+            }
+            // Giving way inside wins: the other has the lane.
+            Traffic::Enter { toward } if !giving_way => {
+                let to = toward - s.me.position;
+                if to.norm() > 1e-6 {
+                    *planned = to * (params.speed / to.norm());
+                }
+                None
+            }
+            Traffic::Enter { .. } => None,
+            Traffic::Go if !giving_way && o.arrival_order && yielding => Some(Vec2::zeros()),
+            Traffic::Go => None,
+        };
+        if let Some(v) = hold {
+            *planned = v;
+        }
+        hold.is_some()
+    }
 }
 
 impl Method for Rpf {
@@ -216,17 +322,34 @@ impl Method for Rpf {
         let (eta, lambda) = self.paper.gains(params, s, nearest.as_ref());
         // The paper's forces, with the inter-robot term's repelling half only (one pass over
         // the neighbours, not the paper's sum computed and replaced).
+        let clearance_m = nearest.as_ref().map_or(f64::INFINITY, |n| n.distance);
+        let (target, way_m) = self.guide(params, s, clearance_m);
+        // The rules for passages look ahead along the way, not across walls to the goal.
+        let guided = Situation { goal: target, ..*s };
         let mut forces = Forces {
-            attractive: attractive(&s.me.position, &s.goal),
+            attractive: attractive(&s.me.position, &target),
             repulsive: nearest
                 .as_ref()
                 .map_or_else(Vec2::zeros, |n| repulsive(n, eta, params.influence_range)),
             inter_robot: inter_robot_repulsion(&s.me.position, s.others, lambda, params.detection_range)
                 * self.options.inter_robot_scale,
         };
-        let goal_m = s.goal_distance();
+        // Progress and goal relief go by the way still to fly: behind a wall, a goal a
+        // metre away is still far.
+        let goal_m = way_m;
         let near_wall = nearest.as_ref().is_some_and(|n| n.distance < WALL_NEAR_M);
+        let failed = self.progress.get(s.robot).map_or(0, |p| p.failed);
         let mut turn = self.detour(s.robot, goal_m, near_wall);
+        if self.options.guidance
+            && self.progress[s.robot].failed != failed
+            && self.progress[s.robot].failed > 0
+        {
+            // Stalled: search the way again from here.
+            let margin = params.safety_radius
+                + self.options.shield.obstacle_margin_m
+                + self.options.guidance_clearance_m;
+            self.guidance.stalled(s.robot, s.obstacles, s.me.position, s.goal, margin);
+        }
         let o = &self.options;
         let r = params.safety_radius;
         let widths = Widths {
@@ -234,10 +357,10 @@ impl Method for Rpf {
             single_file_m: 2.0 * (r + o.shield.obstacle_margin_m) + 2.0 * r + o.shield.robot_margin_m,
             meeting_m: o.meeting_m,
         };
-        if let Some(wall) = facing_wall(s, nearest.as_ref(), widths) {
+        if let Some(wall) = facing_wall(&guided, nearest.as_ref(), widths) {
             forces.repulsive += repulsive(&wall, eta, params.influence_range);
         }
-        let rule = meeting(params, s, nearest.as_ref(), widths);
+        let rule = meeting(params, &guided, nearest.as_ref(), widths);
         match rule {
             Passage::Free => {}
             Passage::KeepRight => {
@@ -252,12 +375,23 @@ impl Method for Rpf {
             }
         }
         let giving_way = matches!(rule, Passage::GiveWay { .. });
+        let pull = target - s.me.position;
+        // Every tick, whatever the rules for meetings say, so that the queue knows where
+        // everyone is.
+        let traffic = if o.traffic && pull.norm() > 0.0 {
+            let one_way = Widths { single_file_m: widths.single_file_m + o.one_way_m, ..widths };
+            let keep_m = r + o.shield.obstacle_margin_m + o.guidance_clearance_m;
+            self.queue.decide(&guided, pull / pull.norm(), one_way, keep_m)
+        } else {
+            Traffic::Go
+        };
         if goal_m < self.options.goal_relief_m && !giving_way {
             let k = (goal_m / self.options.goal_relief_m).powi(2);
             forces.repulsive *= k;
             forces.inter_robot *= k;
         }
-        let steer = soft_wall_following(&forces, &s.me.direction(), params.wall_threshold);
+        let heading = heading(params, s, &target);
+        let steer = soft_wall_following(&forces, &heading, params.wall_threshold);
         let mut info = Info { gains: Some((eta, lambda)), area: Some(steer.area), ..Info::default() };
         let mut planned = Command::along(params, &s.me, &steer.force, info).velocity;
         if let Some(turn) = turn {
@@ -266,6 +400,13 @@ impl Method for Rpf {
             info.detour = true;
         }
         info.detour |= giving_way;
+        if self.queued(params, s, traffic, giving_way, &mut planned) {
+            if let Some(p) = self.progress.get_mut(s.robot) {
+                p.stalled = 0;
+                p.detour = 0;
+            }
+            info.detour = true;
+        }
         let velocity = self.shield.filter(params, s, planned);
         info.shielded = self.shield.acted();
         Command::flying(&s.me, velocity, info)
@@ -273,41 +414,12 @@ impl Method for Rpf {
 
     fn reserve(&mut self, robots: usize) {
         self.paper.reserve(robots);
+        self.guidance.reserve(robots);
+        self.queue.reserve(robots);
+        self.arrivals.reserve(robots);
         if self.progress.len() < robots {
             self.progress.resize(robots, Progress::NEW);
         }
-    }
-}
-
-/// Any method with the safety layer under it, for comparing methods with and without it.
-#[derive(Clone, Debug)]
-pub struct Shielded<M> {
-    inner: M,
-    shield: Shield,
-}
-
-impl<M: Method> Shielded<M> {
-    /// `inner`, filtered.
-    pub fn new(inner: M, options: ShieldOptions) -> Result<Self, ShieldError> {
-        Ok(Shielded { inner, shield: Shield::new(options)? })
-    }
-
-    /// The method under the filter, to steer it (tests script it).
-    pub fn inner_mut(&mut self) -> &mut M {
-        &mut self.inner
-    }
-}
-
-impl<M: Method> Method for Shielded<M> {
-    fn plan(&mut self, params: &Params, s: &Situation<'_>) -> Command {
-        let c = self.inner.plan(params, s);
-        let velocity = self.shield.filter(params, s, c.velocity);
-        let info = Info { shielded: self.shield.acted(), ..c.info };
-        Command::flying(&s.me, velocity, info)
-    }
-
-    fn reserve(&mut self, robots: usize) {
-        self.inner.reserve(robots);
     }
 }
 
@@ -435,7 +547,10 @@ mod tests {
             let (home, least) = fly(RpfOptions::default(), width);
             assert!(home, "{width} m: both reach their goals");
             assert!(least >= 0.2, "{width} m: no contact: {least}");
-            let (home, _) = fly(RpfOptions { passage_m: 0.0, ..RpfOptions::default() }, width);
+            // Guidance alone brings a pair through single file now and then; without it and
+            // the rules, never.
+            let (home, _) =
+                fly(RpfOptions { passage_m: 0.0, guidance: false, ..RpfOptions::default() }, width);
             assert!(!home, "{width} m: without the rules the pair deadlocks, so the test tests them");
         }
     }

@@ -125,14 +125,19 @@ impl Task {
             return None;
         }
         let until = session.reachable_until()?;
+        // The firmware may still be caught at `until` itself; tries and waits end just past
+        // it, or a wait that ends at `until` would find it not yet past and try again at once
+        // (for ever, on a dry run's paused clock).
+        let past = self.instant(start, until.saturating_add(Duration::from_millis(1)));
         loop {
             let now = self.clock(start);
             if now > until {
                 self.give_up(now, self.silence.since.unwrap_or_default());
                 return None;
             }
-            let attempt = tokio::time::timeout_at(self.instant(start, until), connect());
+            let attempt = tokio::time::timeout_at(past, connect());
             let opened = tokio::select! {
+                biased;
                 opened = attempt => opened,
                 command = self.commands.recv() => match command {
                     // Nothing can be sent; the session keeps what matters (a landing).
@@ -152,7 +157,7 @@ impl Task {
                 Ok(Err(e)) => {
                     tracing::debug!("{}: reconnecting: {e}", self.config.name);
                     let retry = Instant::now() + RETRY;
-                    tokio::time::sleep_until(retry.min(self.instant(start, until))).await;
+                    tokio::time::sleep_until(retry.min(past)).await;
                 }
                 Err(_) => {}
             }

@@ -116,14 +116,13 @@ fn drone_index(spec: &WorldSpec, name: &str, flag: &'static str) -> Result<usize
 /// crazyflie-link connection to it (`None` for disabled ones), for
 /// `Crazyflie::connect_from_link`. Call inside a tokio runtime.
 ///
-/// With `speed` above 1 the world runs that many times faster than real time: the drones'
-/// firmware, their radios' airtime, the simulated Motive's frames and the faults' times
-/// (whoever flies it must speed its own clock up to match), so the flight is the real-time
-/// one, only sooner over ([`super::max_speed`] bounds it). Every part reads `clock`.
+/// Every part reads `clock`: the drones' firmware, their radios' airtime, the simulated
+/// Motive's frames and the faults' times. On simulated time ([`DryRunClock::simulated`]) the
+/// world runs as fast as the machine computes it, and the station that flies it on the same
+/// clock sees the flight it would see in real time.
 pub async fn start(
     spec: &WorldSpec,
     faults: &Faults,
-    speed: f64,
     clock: &DryRunClock,
 ) -> Result<(World, Vec<Option<Connection>>), WorldError> {
     let started = clock.now();
@@ -134,7 +133,6 @@ pub async fn start(
                 seed: i as u64 + 1,
                 ..RadioConfig::default()
             })
-            .with_speed(speed)
             .with_clock(clock.radio())
         })
         .collect();
@@ -194,7 +192,7 @@ pub async fn start(
         drones.push(Some(drone));
     }
 
-    let motive = spawn_motive(spec, faults, speed, clock, &drones).await?;
+    let motive = spawn_motive(spec, faults, clock, &drones).await?;
 
     let mut tasks = Vec::new();
     for (name, at) in &faults.kill_links {
@@ -202,7 +200,7 @@ pub async fn start(
         let Some(drone) = drones[i].clone() else { continue };
         let (at, clock) = (*at, clock.clone());
         tasks.push(tokio::spawn(async move {
-            clock.sleep_until(started, at, speed).await;
+            clock.sleep_until(started, at).await;
             drone.power_off();
         }));
     }
@@ -214,7 +212,7 @@ pub async fn start(
         let (at, clock) = (*at, clock.clone());
         let pause = Duration::try_from_secs_f64(*seconds).unwrap_or(Duration::MAX);
         tasks.push(tokio::spawn(async move {
-            clock.sleep_until(started, at, speed).await;
+            clock.sleep_until(started, at).await;
             for drone in &paused {
                 drone.stall(pause);
             }
@@ -225,7 +223,7 @@ pub async fn start(
         let Some(drone) = drones[i].clone() else { continue };
         let (at, push, clock) = (*at, Vector3::new(*dx, *dy, 0.0), clock.clone());
         tasks.push(tokio::spawn(async move {
-            clock.sleep_until(started, at, speed).await;
+            clock.sleep_until(started, at).await;
             drone.with(|f| {
                 let now = f.drone().time();
                 f.drone_mut().push(now, push);
@@ -257,7 +255,6 @@ pub async fn start(
 async fn spawn_motive(
     spec: &WorldSpec,
     faults: &Faults,
-    speed: f64,
     clock: &DryRunClock,
     drones: &[Option<LoopbackDrone>],
 ) -> Result<SimMotive, WorldError> {
@@ -279,10 +276,8 @@ async fn spawn_motive(
             }
         }
     });
-    // Motive runs on the simulated clock: rate_hz frames per simulated second, as in the
-    // lab, whatever the speed (rate_hz × speed datagrams a real second on loopback).
+    // Motive runs on the world's clock: rate_hz frames per second of it, as in the lab.
     let mut config = MotiveConfig::new(Version::V4_1, spec.mocap_rate_hz, Mode::Unicast);
-    config.speed = speed;
     config.impairments.loss = faults.mocap_loss;
     config.impairments.seed = 7;
     let simulated = |s: f64| Duration::try_from_secs_f64(s.max(0.0)).unwrap_or(Duration::MAX);

@@ -66,7 +66,11 @@ impl Clock {
     fn instant(&self, start: Duration, at: Duration) -> Instant {
         const FAR: Duration = Duration::from_secs(86_400 * 365);
         let ahead = at.saturating_sub(self.since(start));
-        let real = Duration::try_from_secs_f64(ahead.as_secs_f64() / self.speed).unwrap_or(FAR);
+        let real = if self.speed == 1.0 {
+            ahead
+        } else {
+            Duration::try_from_secs_f64(ahead.as_secs_f64() / self.speed).unwrap_or(FAR)
+        };
         Instant::now().checked_add(real).unwrap_or_else(|| Instant::now() + FAR)
     }
 }
@@ -274,7 +278,9 @@ impl Driver {
             .into_iter()
             .flatten()
             .min();
+            // Biased: at one instant, the same order every run (a dry run is deterministic).
             tokio::select! {
+                biased;
                 packet = self.ends.up.recv() => match packet {
                     // During a stall, and after it until what waited has gone, behind the rest.
                     Some(bytes) if stalled_until.is_some() || !held.is_empty() => held.push_back(bytes),
@@ -301,8 +307,12 @@ impl Driver {
     }
 }
 
-/// Tokio's `elapsed` on a clock `speed` times faster (saturating: a clock cannot overflow).
+/// Tokio's `elapsed` on a clock `speed` times faster (saturating: a clock cannot overflow);
+/// exact at 1, where a float round trip could come out a nanosecond short of a deadline.
 fn faster(elapsed: Duration, speed: f64) -> Duration {
+    if speed == 1.0 {
+        return elapsed;
+    }
     Duration::try_from_secs_f64(elapsed.as_secs_f64() * speed).unwrap_or(Duration::MAX)
 }
 

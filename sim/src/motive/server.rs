@@ -20,9 +20,10 @@ pub struct SimMotive {
 
 impl SimMotive {
     /// Starts a server streaming `scene`, its command socket bound to `command` (port 0 for
-    /// a free one). Frames go from a second socket on the same IP; in multicast mode they
-    /// leave through the interface of `command`'s IP with multicast loopback on, so clients
-    /// on the same host (127.0.0.1 in tests) receive them.
+    /// a free one). Frames go from the command socket too (its port tells this server's
+    /// frames from another's on the same host); in multicast mode they leave through the
+    /// interface of `command`'s IP with multicast loopback on, so clients on the same host
+    /// (127.0.0.1 in tests) receive them.
     pub async fn spawn(config: MotiveConfig, scene: impl Scene, command: SocketAddr) -> Result<Self, Error> {
         Self::spawn_with_clock(config, scene, command, Clock::system()).await
     }
@@ -40,17 +41,17 @@ impl SimMotive {
         let cmd =
             UdpSocket::bind(command).await.map_err(|e| socket_error("bind command socket", command, e))?;
         let command_addr = cmd.local_addr().map_err(|e| socket_error("local address", command, e))?;
-        let data_bind = SocketAddr::new(command_addr.ip(), 0);
-        let data =
-            UdpSocket::bind(data_bind).await.map_err(|e| socket_error("bind data socket", data_bind, e))?;
+        // Frames go from the command socket: its port is this server's alone, so a client
+        // tells this server's frames from another simulated Motive's on the same host and
+        // multicast group (Motive itself streams from its data port, on its own host).
         if core.config().mode == Mode::Multicast
             && let IpAddr::V4(ip) = command_addr.ip()
         {
             let what = "set multicast interface and loopback";
-            data.set_multicast_loop_v4(true).map_err(|e| socket_error(what, data_bind, e))?;
-            socket2::SockRef::from(&data)
+            cmd.set_multicast_loop_v4(true).map_err(|e| socket_error(what, command_addr, e))?;
+            socket2::SockRef::from(&cmd)
                 .set_multicast_if_v4(&ip)
-                .map_err(|e| socket_error(what, data_bind, e))?;
+                .map_err(|e| socket_error(what, command_addr, e))?;
         }
         let counters = Arc::new(Mutex::new(MotiveCounters::default()));
         let shared = counters.clone();
@@ -63,7 +64,9 @@ impl SimMotive {
             let mut buf = vec![0u8; 65_536];
             loop {
                 let next_frame = core.poll_frame_timeout().map(|d| clock.instant(d));
+                // Biased: at one instant, the same order every run (a dry run is deterministic).
                 tokio::select! {
+                    biased;
                     () = tokio::time::sleep_until(clock.instant(next)) => {
                         let now = clock.now();
                         let mut burst = 0;
@@ -96,7 +99,7 @@ impl SimMotive {
                 }
                 while let Some((bytes, destinations)) = core.poll_frame(clock.now()) {
                     for to in destinations {
-                        if let Err(e) = data.send_to(&bytes, to).await {
+                        if let Err(e) = cmd.send_to(&bytes, to).await {
                             tracing::debug!("simulated Motive: frame to {to}: {e}");
                         }
                     }
@@ -141,6 +144,10 @@ impl ServerClock {
     /// Server time now.
     fn now(&self) -> Duration {
         let elapsed = self.clock.now().saturating_sub(self.start);
+        // Exact at 1: a float round trip could come out a nanosecond short of a deadline.
+        if self.speed == 1.0 {
+            return elapsed;
+        }
         Duration::try_from_secs_f64(elapsed.as_secs_f64() * self.speed).unwrap_or(Duration::MAX)
     }
 
@@ -149,7 +156,11 @@ impl ServerClock {
     /// stood still (a dry run's clock during a stall) moves the instant on.
     fn instant(&self, at: Duration) -> Instant {
         let ahead = at.saturating_sub(self.now());
-        let real = Duration::try_from_secs_f64(ahead.as_secs_f64() / self.speed).unwrap_or(FAR);
+        let real = if self.speed == 1.0 {
+            ahead
+        } else {
+            Duration::try_from_secs_f64(ahead.as_secs_f64() / self.speed).unwrap_or(FAR)
+        };
         Instant::now().checked_add(real).unwrap_or_else(|| Instant::now() + FAR)
     }
 }

@@ -30,7 +30,7 @@ fn run_to_end(f: &mut Ideal) -> Vec<FlightEvent> {
 }
 
 fn goal(drone: usize, x: f64, y: f64) -> OperatorCommand {
-    OperatorCommand::Goal { drone, goal: Vec2::new(x, y) }
+    OperatorCommand::Goal { drone, goal: Vec2::new(x, y), z: None }
 }
 
 /// What a refused command must leave as it was.
@@ -105,7 +105,7 @@ fn an_accepted_goal_is_flown_to_and_the_fleet_lands_there() {
     let mut f = flying(&lanes());
     f.step();
     let to = Vec2::new(-1.5, 0.2);
-    f.flight.command(f.now, OperatorCommand::Goal { drone: 0, goal: to }).unwrap();
+    f.flight.command(f.now, OperatorCommand::Goal { drone: 0, goal: to, z: None }).unwrap();
     assert_eq!(f.flight.poll_event(), Some((f.now, FlightEvent::Command(goal(0, -1.5, 0.2)))));
     let m = &f.flight.missions()[0];
     assert!(m.last_leg() && m.goal() == to && m.final_goal() == to && m.phase() == Phase::Flying);
@@ -192,7 +192,9 @@ fn a_hold_keeps_every_setpoint_and_a_resume_flies_on() {
         let now: Vec<Setpoint> = f.flight.actions().iter().map(|a| *a.setpoint().expect("streams")).collect();
         assert_eq!(now, held, "a held drone streams the same setpoint");
     }
-    assert_eq!(f.at, at, "and stays where it was");
+    // Where Motive saw it when the hold began (its f32 pose), not a setpoint ahead of it.
+    let moved = f.at.iter().zip(&at).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+    assert!(moved < 1e-6, "and stays where it was: moved {moved} m");
     assert_eq!(f.phases(), vec![Phase::Flying; 3], "nobody arrives while held");
     assert!(f.flight.gains().iter().all(Option::is_none), "nobody is planned");
     // A goal while held is taken, and flown once the hold ends.

@@ -253,3 +253,32 @@ fn a_drone_the_operator_redirects_arrives_at_the_operators_goal() {
     assert!(s.drones[0].legs[1].arrived_s.is_some_and(|t| close(t, 0.3)));
     log.redirected(9, 0, Vec2::zeros()); // not the fleet's: ignored
 }
+
+#[test]
+fn a_scripts_waypoints_are_each_legs_goal_and_a_failsafe_says_why_a_drone_landed_short() {
+    let fleet = fleet();
+    let mut log = FlightLog::new(&fleet);
+    let tick = |log: &mut FlightLog, t: f64, phase: Phase, x: f64, leg: usize| {
+        let positions = [Some(Vec3::new(x, -1.0, 1.0)), None, None];
+        log.observe(t, &positions, &[phase, Connecting, Connecting], &[leg, 0, 0]);
+    };
+    tick(&mut log, 0.0, Holding, -1.0, 0);
+    for (leg, x) in [(1, -0.5), (2, 0.0)] {
+        log.redirected(0, leg, Vec2::new(x, -1.0));
+        tick(&mut log, f64::from(leg as u8), Holding, x, leg);
+    }
+    let goals: Vec<[f64; 2]> =
+        log.summary(&[Holding, Connecting, Connecting]).drones[0].legs.iter().map(|l| l.goal).collect();
+    assert_eq!(goals, [[1.0, 1.0], [-0.5, -1.0], [0.0, -1.0]], "each waypoint its leg's goal");
+    // Sent on again, a failsafe lands it short of the goal: the outcome says why.
+    log.redirected(0, 3, Vec2::new(0.5, -1.0));
+    tick(&mut log, 3.0, Flying, 0.2, 3);
+    let land = crate::FlightEvent::Safety(crate::SafetyEvent::Land {
+        drone: 0,
+        reason: crate::LandReason::PoseLost,
+    });
+    log.note(&land);
+    log.note(&crate::FlightEvent::Command(crate::OperatorCommand::Land { drone: 0 })); // the first reason counts
+    let s = log.summary(&[Phase::Done, Connecting, Connecting]);
+    assert_eq!(s.drones[0].outcome, "landed short of its goal: pose lost");
+}

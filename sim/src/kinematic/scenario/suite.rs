@@ -31,7 +31,7 @@ pub struct Suite {
 
 /// The test families: every family, several sizes each, N up to 64, none trained or
 /// validated on.
-const GENERALISATION: [&str; 34] = [
+const GENERALISATION: [&str; 39] = [
     "circle-4-r1",
     "circle-16-r3",
     "circle-24-r8",
@@ -69,11 +69,18 @@ const GENERALISATION: [&str; 34] = [
     "grid-16-s1",
     "grid-36-s0.6",
     "line-8-s0.6",
+    // Rooms a field alone cannot find its way through, added with guidance (issue 35) and
+    // first run when it was final: other sizes than the validation's, drawn per seed.
+    "utrap-6-w2.2-d1.6",
+    "sbend-4-w0.8-l6",
+    "rooms-12-w0.7-o1.4",
+    "hall-4-w0.44-l4-o1.2",
+    "pack-16-s0.5-r4",
 ];
 
 /// Families held out of training and of the test, for choosing checkpoints and settings:
 /// the same generators at other parameters.
-const VALIDATION: [&str; 28] = [
+const VALIDATION: [&str; 42] = [
     "circle-12-r4.5",
     "circle-48-r12",
     // Dense rings, doors and funnels narrower than two robots, a bigger clutter and the
@@ -107,6 +114,24 @@ const VALIDATION: [&str; 28] = [
     "corridor-12-w0.6-l2",
     "corridor-2-w0.4-l2",
     "corridor-4-w0.4-l2",
+    // Traps, an S, doors and corridors off the straight line, packed goals: guidance and
+    // its settings were made on these (docs/rpf.md, "Guidance").
+    "utrap-4-w2-d1.2",
+    "utrap-3-w2.6-d2",
+    "sbend-4-w1-l5",
+    "sbend-2-w0.7-l7",
+    "rooms-12-w0.8-o1",
+    "hall-4-w0.46-l3-o1",
+    "pack-9-s0.5-r3",
+    "pack-16-s0.6-r4.5",
+    // Narrower and longer doors and corridors, more robots at them, tighter packing: the
+    // reservation queue and arrival order were made on these (docs/rpf.md, "Traffic").
+    "rooms-10-w0.75-o1.5",
+    "rooms-12-w0.65-o1.2",
+    "hall-4-w0.42-l4.5-o1",
+    "hall-6-w0.45-l3.5-o0.8",
+    "pack-12-s0.5-r3.5",
+    "pack-16-s0.45-r4",
 ];
 
 /// Every suite.

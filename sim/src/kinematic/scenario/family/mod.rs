@@ -21,6 +21,7 @@ use rpf_planner::{Params, Vec2};
 
 use super::{ArenaSpec, ObstacleSpec, ParamsSpec, RobotSpec, RobotsSpec, Scenario, ScenarioError};
 
+mod maps;
 mod passable;
 mod random;
 mod shapes;
@@ -40,7 +41,7 @@ pub const MIN_CLEARANCE: f64 = 0.2;
 pub const MAX_ROBOTS: usize = 128;
 
 /// The families and their names' grammar, with what each parameter means.
-pub const FAMILIES: [(&str, &str); 13] = [
+pub const FAMILIES: [(&str, &str); 18] = [
     ("circle", "circle-N-rR: N robots on a circle of radius R m at a seeded rotation swap to the antipode"),
     ("open", "open-N-wW: N robots, seeded random starts and goals in an empty walled W m square"),
     (
@@ -69,6 +70,26 @@ pub const FAMILIES: [(&str, &str); 13] = [
     ("labroom", "labroom-N: N robots, seeded random starts and goals in the default fleet's room"),
     ("grid", "grid-N-sS: N robots on a square grid S m apart change to the grid turned by 180 degrees"),
     ("line", "line-N-sS: N robots in a single-file line S m apart reverse their order along it"),
+    (
+        "utrap",
+        "utrap-N-wW-dD: N robots west of a U W m wide and D m deep, open towards them and turned per seed, fly to goals behind it",
+    ),
+    (
+        "sbend",
+        "sbend-N-wW-lL: N/2 robots each way along an S between two long walls with gaps W m wide, in a room L m long",
+    ),
+    (
+        "rooms",
+        "rooms-N-wW-oO: two groups of N/2 swap rooms through one door W m wide, O m off the middle to a side drawn per seed",
+    ),
+    (
+        "hall",
+        "hall-N-wW-lL-oO: two groups of N/2 swap rooms through a corridor W m wide and L m long, O m off the middle",
+    ),
+    (
+        "pack",
+        "pack-N-sS-rR: N robots on a ring of radius R m gather into a square grid S m apart, cells drawn per seed",
+    ),
 ];
 
 /// A family of scenarios, parsed from its name.
@@ -91,6 +112,10 @@ enum Kind {
     LabRoom { n: usize },
     Grid { n: usize, spacing: f64 },
     Line { n: usize, spacing: f64 },
+    UTrap { n: usize, width: f64, depth: f64 },
+    SBend { n: usize, width: f64, length: f64 },
+    Rooms { n: usize, width: f64, depth: f64, offset: f64 },
+    Pack { n: usize, spacing: f64, radius: f64 },
 }
 
 impl Family {
@@ -124,6 +149,11 @@ impl Family {
             "corridor" => &['w', 'l'],
             "parked" | "wallgoal" => &['g'],
             "grid" | "line" => &['s'],
+            "utrap" => &['w', 'd'],
+            "sbend" => &['w', 'l'],
+            "rooms" => &['w', 'o'],
+            "hall" => &['w', 'l', 'o'],
+            "pack" => &['s', 'r'],
             _ => &[],
         };
         let v = values(&rest, keys).map_err(usage)?;
@@ -162,6 +192,31 @@ impl Family {
                 "lab" => Kind::Lab { n },
                 "labroom" => Kind::LabRoom { n },
                 "grid" => Kind::Grid { n, spacing: range("s", v[0], MIN_SEPARATION, 5.0)? },
+                "utrap" => {
+                    Kind::UTrap { n, width: range("w", v[0], 1.0, 6.0)?, depth: range("d", v[1], 0.5, 6.0)? }
+                }
+                "sbend" => Kind::SBend {
+                    n,
+                    width: range("w", v[0], MIN_GAP, 2.0)?,
+                    length: range("l", v[1], 4.0, 20.0)?,
+                },
+                "rooms" => Kind::Rooms {
+                    n,
+                    width: range("w", v[0], MIN_GAP, 3.0)?,
+                    depth: 0.2,
+                    offset: range("o", v[1], 0.0, 5.0)?,
+                },
+                "hall" => Kind::Rooms {
+                    n,
+                    width: range("w", v[0], MIN_GAP, 3.0)?,
+                    depth: range("l", v[1], 0.2, 10.0)?,
+                    offset: range("o", v[2], 0.0, 5.0)?,
+                },
+                "pack" => Kind::Pack {
+                    n,
+                    spacing: range("s", v[0], MIN_SEPARATION, 5.0)?,
+                    radius: range("r", v[1], 1.0, 50.0)?,
+                },
                 _ => Kind::Line { n, spacing: range("s", v[0], MIN_SEPARATION, 5.0)? },
             })
         })()
@@ -204,6 +259,18 @@ impl Family {
             Kind::Lab { n } => fixed(Ok(shapes::lab(*n))),
             Kind::Grid { n, spacing } => fixed(Ok(shapes::grid(*n, *spacing))),
             Kind::Line { n, spacing } => fixed(Ok(shapes::line(*n, *spacing))),
+            Kind::UTrap { n, width, depth } => {
+                fixed(maps::u_trap(&mut self.rng(seed, 0), *n, *width, *depth))
+            }
+            Kind::SBend { n, width, length } => {
+                fixed(maps::s_bend(&mut self.rng(seed, 0), *n, *width, *length))
+            }
+            Kind::Rooms { n, width, depth, offset } => {
+                fixed(maps::rooms(&mut self.rng(seed, 0), *n, *width, *depth, *offset))
+            }
+            Kind::Pack { n, spacing, radius } => {
+                fixed(maps::pack(&mut self.rng(seed, 0), *n, *spacing, *radius))
+            }
         }
     }
 
@@ -234,7 +301,11 @@ impl Kind {
             | Kind::Lab { n }
             | Kind::LabRoom { n }
             | Kind::Grid { n, .. }
-            | Kind::Line { n, .. } => *n,
+            | Kind::Line { n, .. }
+            | Kind::UTrap { n, .. }
+            | Kind::SBend { n, .. }
+            | Kind::Rooms { n, .. }
+            | Kind::Pack { n, .. } => *n,
         }
     }
 
@@ -252,7 +323,10 @@ impl Kind {
         }
         let even = match &self {
             Kind::Cross { streams, .. } => Some(*streams),
-            Kind::Passage { one_way: false, .. } | Kind::Parked { .. } => Some(2),
+            Kind::Passage { one_way: false, .. }
+            | Kind::Parked { .. }
+            | Kind::SBend { .. }
+            | Kind::Rooms { .. } => Some(2),
             _ => None,
         };
         if let Some(k) = even

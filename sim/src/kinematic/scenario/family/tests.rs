@@ -262,3 +262,79 @@ fn grids_and_lines_permute_their_own_places() {
     let g = legs(&instance("grid-16-s1", 0));
     assert!(g.iter().all(|(a, b)| (a + b).norm() < 1e-9), "a full grid turns by 180°");
 }
+
+/// Whether the straight way from `a` to `b` runs through an obstacle (sampled every cm).
+fn blocked(s: &Scenario, a: Vec2, b: Vec2) -> bool {
+    let obstacles = s.obstacles();
+    let n = ((b - a).norm() / 0.01).ceil() as usize;
+    (0..=n).any(|k| {
+        let p = a + (b - a) * (k as f64 / n as f64);
+        obstacles
+            .items()
+            .iter()
+            .any(|o| !matches!(o, Obstacle::Border { .. }) && o.surface(&p).distance < 0.0)
+    })
+}
+
+#[test]
+fn the_map_families_lay_out_every_seed_a_suite_runs_and_change_with_it() {
+    for name in names()
+        .into_iter()
+        .filter(|n| ["utrap", "sbend", "rooms", "hall", "pack"].iter().any(|k| n.starts_with(k)))
+    {
+        let first = instance(name, 0);
+        for seed in 0..20 {
+            let s = instance(name, seed);
+            assert!(check(&s).is_ok(), "{name} {seed}");
+            if seed > 0 {
+                assert_ne!(legs(&s), legs(&first), "{name}: seed {seed} is seed 0's layout");
+            }
+        }
+    }
+}
+
+#[test]
+fn traps_s_bends_and_off_centre_doors_block_every_straight_way() {
+    for name in [
+        "utrap-6-w2.2-d1.6",
+        "utrap-4-w2-d1.2",
+        "sbend-4-w0.8-l6",
+        "rooms-12-w0.7-o1.4",
+        "hall-4-w0.44-l4-o1.2",
+    ] {
+        for seed in 0..5 {
+            let s = instance(name, seed);
+            for (i, (a, b)) in legs(&s).into_iter().enumerate() {
+                assert!(blocked(&s, a, b), "{name} {seed}: robot {i} flies straight to its goal");
+            }
+        }
+    }
+    // A U's goals lie behind its bottom: the straight way enters the mouth first.
+    let s = instance("utrap-4-w2-d1.2", 3);
+    assert!(s.obstacles.len() == 3 && s.arena.is_some());
+}
+
+#[test]
+fn a_pack_gathers_a_ring_into_a_grid_of_the_spacing_asked() {
+    let s = instance("pack-16-s0.5-r4", 7);
+    let legs = legs(&s);
+    assert_eq!(legs.len(), 16);
+    for (start, goal) in &legs {
+        assert!((start.norm() - 4.0).abs() < 0.02, "{start}");
+        // Cells at ±0.25 and ±0.75 m on both axes.
+        for c in [goal.x, goal.y] {
+            assert!([0.25, 0.75].iter().any(|v| (c.abs() - v).abs() < 1e-9), "{goal}");
+        }
+    }
+    let least = legs
+        .iter()
+        .enumerate()
+        .flat_map(|(i, a)| legs[..i].iter().map(move |b| (a.1 - b.1).norm()))
+        .fold(f64::INFINITY, f64::min);
+    assert!((least - 0.5).abs() < 1e-9, "{least}");
+    // Which robot takes which cell is drawn per seed.
+    assert_ne!(
+        super::legs(&instance("pack-16-s0.5-r4", 8)).iter().map(|l| l.1).collect::<Vec<_>>(),
+        legs.iter().map(|l| l.1).collect::<Vec<_>>()
+    );
+}
