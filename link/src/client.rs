@@ -156,6 +156,15 @@ pub enum LinkError {
     },
 }
 
+impl LinkError {
+    /// Whether the library says the link is gone (its channels closed): every later call on
+    /// it fails at once, so a caller stops asking rather than spin on the answer. A value the
+    /// library could not decode (also its error) is not this.
+    pub fn is_disconnected(&self) -> bool {
+        matches!(self, LinkError::Lib { source: crazyflie_lib::Error::Disconnected, .. })
+    }
+}
+
 /// A link statistics snapshot; `None` where the link type has no such measure (USB).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct LinkStatistics {

@@ -277,13 +277,14 @@ impl LiveClient {
                 None => std::future::pending().await,
             }
         };
-        // Biased (datagrams before timers, command before data): at one instant, the same
-        // order every run, so a dry run in simulated time is deterministic.
+        // Biased (a due timer first, so a stream of datagrams never starves the keepalive;
+        // then command before data): at one instant, the same order every run, so a dry run
+        // in simulated time is deterministic.
         let got = tokio::select! {
             biased;
+            () = sleep => { self.session.handle_timeout(clock.now()); return None }
             got = self.command.recv_from(&mut self.buf) => got.map(|(n, f)| (f, n, false)),
             got = data => got.map(|(n, f)| (f, n, true)),
-            () = sleep => { self.session.handle_timeout(clock.now()); return None }
         };
         got.map_err(|e| tracing::debug!("NatNet receive: {e}")).ok()
     }

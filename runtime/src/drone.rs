@@ -349,7 +349,7 @@ impl Task {
         // at that instant. It is not polled again on this link (a new link starts anew).
         let (mut telemetry_open, mut poses_open) = (true, poses.is_some());
         fn closed<T>(r: &Result<T, LinkError>) -> bool {
-            matches!(r, Err(LinkError::Lib { .. }))
+            r.as_ref().err().is_some_and(LinkError::is_disconnected)
         }
         loop {
             let wake = session.poll_timeout().map(|d| self.instant(start, d));

@@ -42,7 +42,7 @@ fn every_drone_landed(log: &str, s: &serde_json::Value) {
     for name in NAMES {
         assert_eq!(drone(s, name)["landed"], true, "{name}: {s:#}");
     }
-    assert_eq!(s["collisions"], 0, "{s:#}");
+    assert_eq!(s["collisions"], 0, "{s:#}\n{log}");
 }
 
 #[test]
@@ -149,7 +149,10 @@ fn serve_paused(dir: &std::path::Path, spec: &str, duration: &str) -> (Served, m
 /// when serving ends, says none of them locked.
 fn fly_over_udp_through(pause: &str) {
     let dir = tempfile::tempdir().unwrap();
-    let (mut served, lines) = serve_paused(dir.path(), &format!("8:{pause}"), "35");
+    // At 6 s of serving every drone flies, still apart: the default room's swap brings
+    // pairs within a few tenths of a metre of each other around 8 s, and a paused link
+    // leaves them uncommanded (levelled out, drifting), which no station can keep apart.
+    let (mut served, lines) = serve_paused(dir.path(), &format!("6:{pause}"), "35");
     let fleet = fleet_at(dir.path(), &served, &default_fleet());
     let run = fly(dir.path(), &fleet, &["--no-record"]);
     let (_, log) = run.wait(Duration::from_secs(60));
