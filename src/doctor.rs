@@ -9,6 +9,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
+use rpf::runtime::outln;
 use rpf_link::client::usb::{self, RadioPresent, UsbUnavailable};
 use rpf_link::client::{DroneLink, Timeouts};
 use rpf_link::radio::FileTocCache;
@@ -81,7 +82,7 @@ pub fn run(args: &DoctorArgs) -> anyhow::Result<ExitCode> {
     let mut failed = false;
     let mut say = |c: Check| {
         failed |= c.status == Status::Fail;
-        println!("{c}");
+        outln!("{c}");
     };
     let fleet = match rpf_station::check_file(&args.file) {
         Err(e) => {

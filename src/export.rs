@@ -11,6 +11,7 @@ use std::time::Duration;
 
 use anyhow::Context as _;
 use rpf::recording::{FlightRecord, RecordedEvent};
+use rpf::runtime::outln;
 use rpf_mocap::PoseFrame;
 use rpf_station::{Drone, Fleet, RigidBody};
 
@@ -42,7 +43,7 @@ pub struct Exported {
 /// Exports and says what was written.
 pub fn run(args: &ExportArgs) -> anyhow::Result<ExitCode> {
     let e = export(&args.recording, &args.csv)?;
-    println!(
+    outln!(
         "wrote {}: {} drones, {} poses, {} setpoints, {} events",
         args.csv.display(),
         e.drones,

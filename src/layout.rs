@@ -8,6 +8,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context as _;
+use rpf::runtime::{errln, outln};
 use rpf_station::Fleet;
 use serde_json::{Value, json};
 
@@ -27,10 +28,10 @@ pub fn run(args: &LayoutArgs) -> anyhow::Result<ExitCode> {
     let fleet = crate::station_run::load_fleet(&args.file)?;
     let text = layout_json(&fleet);
     match &args.out {
-        None => print!("{text}"),
+        None => outln!("{}", text.trim_end()),
         Some(path) => {
             std::fs::write(path, &text).with_context(|| format!("writing {}", path.display()))?;
-            eprintln!(
+            errln!(
                 "wrote {}: {} drones; in Foxglove, Layout → Import from file",
                 path.display(),
                 fleet.enabled().count()

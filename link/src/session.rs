@@ -402,20 +402,20 @@ impl Session {
         let lost_at = if self.lost {
             None
         } else {
-            self.last_heard
-                .map(|t| t.saturating_add(self.config.lost_after).saturating_add(Duration::from_millis(1)))
+            self.last_heard.map(|t| t.saturating_add(self.config.lost_after).saturating_add(JUST_PAST))
         };
         // Just past the window: `handle_timeout` raises it once `now` exceeds it.
-        let unreachable_at = if self.unreachable {
-            None
-        } else {
-            self.reachable_until().map(|t| t.saturating_add(Duration::from_millis(1)))
-        };
+        let unreachable_at =
+            if self.unreachable { None } else { self.reachable_until().map(|t| t.saturating_add(JUST_PAST)) };
         let stop_at = self.stop.as_ref().and_then(StopConfirmation::poll_timeout);
         [self.next_keepalive, lost_at, unreachable_at, stop_at].into_iter().flatten().min()
     }
 }
 
+/// How far past a window's end a deadline lies: windows here are closed (a drone silent for
+/// exactly `lost_after` is not lost yet), so a deadline at the end itself would be due and
+/// change nothing.
+pub const JUST_PAST: Duration = Duration::from_millis(1);
 #[cfg(test)]
 mod silence_tests;
 #[cfg(test)]

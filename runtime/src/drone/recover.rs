@@ -128,7 +128,7 @@ impl Task {
         // The firmware may still be caught at `until` itself; tries and waits end just past
         // it, or a wait that ends at `until` would find it not yet past and try again at once
         // (for ever, on a dry run's paused clock).
-        let past = self.instant(start, until.saturating_add(Duration::from_millis(1)));
+        let past = self.instant(start, until.saturating_add(rpf_link::session::JUST_PAST));
         loop {
             let now = self.clock(start);
             if now > until {
