@@ -13,10 +13,10 @@ use std::time::{Duration, Instant};
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use rpf_link::codec::Uplink;
 use rpf_mocap::natnet::Version;
-use rpf_mocap::{Event, Mode, Session, SessionConfig};
+use rpf_mocap::{Event, Mode, NatNetConfig, NatNetSession};
 use rpf_planner::Vec2;
 use rpf_sim::motive::{FixedScene, MotiveConfig, MotiveCore, SceneBody};
-use rpf_station::{BodySample, Fleet, Flight, Planning};
+use rpf_station::{BodySample, Fleet, Flight, FlightOutput, Planning};
 
 const FLEET: &str = r#"
 [mocap]
@@ -59,14 +59,14 @@ fn fleet(n: usize) -> Fleet {
 
 /// A NatNet 4.1 session that has seen Motive's SERVERINFO and MODELDEF, and the frames
 /// Motive sends for `n` bodies.
-fn motive(n: usize, frames: usize) -> (Session, SocketAddr, Vec<Vec<u8>>) {
+fn motive(n: usize, frames: usize) -> (NatNetSession, SocketAddr, Vec<Vec<u8>>) {
     let server: SocketAddr = "10.0.0.1:1510".parse().unwrap();
     let client: SocketAddr = "10.0.0.2:5000".parse().unwrap();
     let bodies =
         (0..n).map(|k| SceneBody::at(k as i32 + 1, format!("cf{k}"), [k as f32, 0.0, 1.0])).collect();
     let config = MotiveConfig::new(Version::V4_1, 120.0, Mode::Unicast);
     let mut motive = MotiveCore::new(config, Box::new(FixedScene(bodies))).expect("motive");
-    let mut session = Session::new(SessionConfig::new(server, Mode::Unicast));
+    let mut session = NatNetSession::new(NatNetConfig::new(server, Mode::Unicast));
     let t = Duration::ZERO;
     session.handle_timeout(t);
     for _ in 0..3 {
@@ -90,7 +90,7 @@ fn motive(n: usize, frames: usize) -> (Session, SocketAddr, Vec<Vec<u8>>) {
 
 /// Handles one datagram the way the station loop does; returns the CRTP bytes produced.
 fn forward(
-    session: &mut Session,
+    session: &mut NatNetSession,
     server: SocketAddr,
     flight: &mut Flight,
     t: f64,
@@ -109,7 +109,9 @@ fn forward(
                 orientation: b.orientation,
                 valid: b.valid,
             });
-            flight.handle_frame(t, bodies, |f| {
+            flight.handle_frame(t, bodies);
+            while let Some(output) = flight.poll_output() {
+                let FlightOutput::Forward(f) = output else { continue };
                 let q = f.orientation.cast::<f32>();
                 let q = q.quaternion();
                 let p = f.position.cast::<f32>();
@@ -118,7 +120,7 @@ fn forward(
                 out.clear();
                 packet.encode(out);
                 packets += 1;
-            });
+            }
         }
     }
     packets
@@ -128,7 +130,7 @@ fn latency(c: &mut Criterion) {
     let mut group = c.benchmark_group("datagram_to_crtp");
     for n in [10, 50] {
         let fleet = fleet(n);
-        let mut flight = Flight::new(&fleet, Planning::new(&fleet).expect("apf"), 0.0);
+        let mut flight = Flight::new(&fleet, Planning::new(&fleet, None).expect("apf"), 0.0);
         let (mut session, server, datagrams) = motive(n, 20_000);
         let mut out = Vec::with_capacity(64);
         let mut k = 0usize;

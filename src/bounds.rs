@@ -44,11 +44,11 @@ pub const SPEEDS: F64In = f64_in(0.01, 1000.0);
 
 /// `--speed`: `max` (as fast as the machine goes), or simulated seconds per wall second in
 /// [`SPEEDS`].
-pub fn pace(text: &str) -> Result<rpf::runtime::Pace, String> {
+pub fn pace(text: &str) -> Result<rpf::runtime::DryRunSpeed, String> {
     if text.trim().eq_ignore_ascii_case("max") {
-        return Ok(rpf::runtime::Pace::Max);
+        return Ok(rpf::runtime::DryRunSpeed::Max);
     }
-    SPEEDS.check(text).map(rpf::runtime::Pace::Times).map_err(|e| format!("{e}, or max"))
+    SPEEDS.check(text).map(rpf::runtime::DryRunSpeed::Times).map_err(|e| format!("{e}, or max"))
 }
 
 impl F64In {

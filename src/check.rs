@@ -5,8 +5,8 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use rpf_fleet::{Fleet, Gains, Severity, budget};
 use rpf_planner::MethodName;
-use rpf_station::{Fleet, Gains, Severity, budget};
 
 use crate::UsageError;
 
@@ -20,7 +20,7 @@ pub struct CheckArgs {
 
 /// Checks the fleet file and reports.
 pub fn run(args: &CheckArgs) -> anyhow::Result<ExitCode> {
-    let checked = rpf_station::check_file(&args.file).map_err(|e| UsageError(e.to_string()))?;
+    let checked = rpf_fleet::check_file(&args.file).map_err(|e| UsageError(e.to_string()))?;
     let d = &checked.diagnostics;
     let mut items: Vec<_> = d.items.iter().collect();
     items.sort_by_key(|i| (i.span.start, std::cmp::Reverse(i.severity)));

@@ -8,11 +8,11 @@
 use std::net::Ipv4Addr;
 
 use anyhow::Context as _;
+use rpf_fleet::Fleet;
 use rpf_link::client::{DroneLink, Timeouts};
 use rpf_mocap::{ClientConfig, LiveClient, Mode};
 use rpf_sim::dryrun::{DroneSpec, WorldSpec};
-pub use rpf_sim::dryrun::{DryRunClock, Faults, World};
-use rpf_station::Fleet;
+pub use rpf_sim::dryrun::{DryRunClock, DryRunWorld, Faults};
 
 use rpf_runtime::drone::Connector;
 
@@ -57,7 +57,7 @@ pub async fn start(
     fleet: &Fleet,
     faults: &Faults,
     clock: &DryRunClock,
-) -> anyhow::Result<(World, Vec<Option<Connector>>, LiveClient)> {
+) -> anyhow::Result<(DryRunWorld, Vec<Option<Connector>>, LiveClient)> {
     let (world, links) = rpf_sim::dryrun::start(&world_spec(fleet), faults, clock).await?;
     let connectors = links
         .into_iter()

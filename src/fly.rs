@@ -10,10 +10,10 @@ use anyhow::Context as _;
 use crazyflie_lib::crazyflie_link::LinkContext;
 use rpf::runtime::Poses;
 use rpf::runtime::drone::Connector;
+use rpf_fleet::{DroneUri, Fleet};
 use rpf_link::client::{DroneLink, Timeouts};
 use rpf_link::radio::{FileTocCache, PoseBroadcaster};
-use rpf_mocap::{ClientConfig, LiveClient};
-use rpf_station::{DroneUri, Fleet};
+use rpf_mocap::LiveClient;
 
 use crate::station_run::{self, RunArgs};
 
@@ -47,7 +47,7 @@ pub fn run(args: &FlyArgs) -> anyhow::Result<ExitCode> {
         };
         let connectors = radio_connectors(&fleet, &cache, &context);
         let broadcasters = broadcasters(&fleet, &context).await?;
-        let signals = station_run::signals();
+        let signals = rpf::runtime::stop_signals();
         Ok::<_, anyhow::Error>(
             rpf::runtime::run(options, planning, poses, connectors, broadcasters, signals).await?,
         )
@@ -58,13 +58,8 @@ pub fn run(args: &FlyArgs) -> anyhow::Result<ExitCode> {
 /// The NatNet client `[mocap]` describes, its handshake started (the station loop records
 /// it and warns when Motive does not answer).
 pub async fn connect_motive(fleet: &Fleet) -> anyhow::Result<LiveClient> {
-    let m = &fleet.mocap;
-    let server = std::net::SocketAddr::new(m.server, m.command_port);
-    let mut config = ClientConfig::new(server, rpf::runtime::mode(fleet));
-    config.local = m.local_interface;
-    config.data_port = m.data_port;
-    config.multicast_group = m.multicast_group;
-    config.session.up_axis = rpf::runtime::up_axis(fleet);
+    let config = rpf::runtime::natnet_client_config(fleet);
+    let server = config.session.server;
     LiveClient::open(config).await.with_context(|| {
         format!("opening the NatNet client for Motive at {server} (is local_interface this PC's address?)")
     })
@@ -126,7 +121,7 @@ pub fn radio_connectors(
                     // The silence the station waits for: link_lost_s, or three telemetry
                     // periods if longer (as the drone task counts it).
                     let silence_s = fleet.safety.link_lost_s.max(3.0 / d.log_rate_hz);
-                    let uri = with_link_timeout(&u.to_string(), silence_s);
+                    let uri = rpf_link::link_timeout::with_link_timeout(&u.to_string(), silence_s);
                     let context = Arc::clone(context);
                     Box::new(move || {
                         let (cache, context, uri) = (cache.clone(), Arc::clone(&context), uri.clone());
@@ -137,42 +132,4 @@ pub fn radio_connectors(
             Some(connect)
         })
         .collect()
-}
-
-/// `uri` with crazyflie-link's link `timeout` (ms without an ack before the link object
-/// gives up; 1000 by default) raised past the station's recovery window, unless the fleet
-/// file sets one: `silence_s` (the drone's `link_lost_s`), then the firmware's 2 s setpoint
-/// watchdog, and a second to spare. Within it a stalled radio keeps its link and its queued
-/// packets (the landing), which go out as soon as the drone answers, without a new
-/// handshake (docs/failsafes.md, "Link silent in flight").
-pub fn with_link_timeout(uri: &str, silence_s: f64) -> String {
-    if uri.contains("timeout=") {
-        return uri.to_owned();
-    }
-    // The fleet check bounds both terms; the clamp keeps a NaN from reaching the cast.
-    let silence_s = if silence_s.is_finite() { silence_s.clamp(0.0, 10.0) } else { 10.0 };
-    let window_s = silence_s + rpf_link::session::WATCHDOG_SHUTDOWN.as_secs_f64() + 1.0;
-    let ms = (window_s * 1000.0).ceil() as u64;
-    let sep = if uri.contains('?') { '&' } else { '?' };
-    format!("{uri}{sep}timeout={ms}")
-}
-
-#[cfg(test)]
-mod tests {
-    use super::with_link_timeout;
-
-    #[test]
-    fn radio_links_outlast_the_recovery_window_unless_the_fleet_file_says_otherwise() {
-        assert_eq!(
-            with_link_timeout("radio://0/80/2M/E7E7E7E701", 0.5),
-            "radio://0/80/2M/E7E7E7E701?timeout=3500"
-        );
-        assert_eq!(
-            with_link_timeout("radio://0/80/2M/E7E7E7E701?safelink=0", 1.5),
-            "radio://0/80/2M/E7E7E7E701?safelink=0&timeout=4500"
-        );
-        let own = "radio://0/80/2M/E7E7E7E701?timeout=800";
-        assert_eq!(with_link_timeout(own, 0.5), own);
-        assert!(with_link_timeout("radio://0/80", f64::NAN).ends_with("timeout=13000"));
-    }
 }

@@ -70,7 +70,7 @@ mod tests {
 
     #[test]
     fn the_written_fleet_checks_clean_and_flies_the_shipped_policy() {
-        let c = rpf_station::check_str(DEFAULT_FLEET, "fleet.toml");
+        let c = rpf_fleet::check_str(DEFAULT_FLEET, "fleet.toml");
         // The default fleet swaps places: each goal is another drone's pad, which `rpf
         // check` warns of (a refused drone blocks it); nothing else is reported.
         let others: Vec<_> =

@@ -11,7 +11,7 @@ use anyhow::Context;
 use rpf_mocap::natnet::Version;
 use rpf_mocap::{
     ClientConfig, DEFAULT_COMMAND_PORT, DEFAULT_DATA_PORT, DEFAULT_MULTICAST_GROUP, Event, LiveClient, Mode,
-    PoseFrame, UpAxis,
+    UpAxis,
 };
 use rpf_record::Recorder;
 use rpf_sim::motive::{FixedScene, Impairments, MotiveConfig, SceneBody, SimMotive, spec};
@@ -158,6 +158,14 @@ fn up_axis(name: &str) -> UpAxis {
     if name == "y" { UpAxis::Y } else { UpAxis::Z }
 }
 
+/// Why a simulated Motive did not start on `addr`: a setting it refuses is a usage error.
+pub fn motive_start_error(e: rpf_mocap::MocapError, addr: SocketAddr) -> anyhow::Error {
+    match e {
+        rpf_mocap::MocapError::Config(why) => UsageError(why).into(),
+        other => anyhow::Error::new(other).context(format!("starting the simulated Motive on {addr}")),
+    }
+}
+
 fn seconds(flag: &str, s: f64) -> Result<Duration, UsageError> {
     Duration::try_from_secs_f64(s)
         .map_err(|_| UsageError(format!("{flag} must be a non-negative number of seconds")))
@@ -194,68 +202,10 @@ impl ConnectArgs {
     }
 }
 
-fn describe_server(client: &LiveClient) -> String {
-    let Some(info) = client.session().server_info() else { return "server: (no SERVERINFO)".into() };
-    let c = &info.connection;
-    let transport = if c.multicast {
-        format!("multicast {}:{}", info.multicast_group(), c.data_port)
-    } else {
-        format!("unicast, data port {}", c.data_port)
-    };
-    format!(
-        "server: {} {}, NatNet {}, clock {} Hz, {transport}",
-        info.application_name, info.server_version, info.protocol_version, info.high_res_clock_frequency
-    )
-}
-
-fn describe_bodies(client: &LiveClient) -> String {
-    let mut names: Vec<_> = client.session().names().iter().map(|(id, n)| (*id, n.clone())).collect();
-    names.sort();
-    let list: Vec<String> = names.iter().map(|(id, n)| format!("{n} ({id})")).collect();
-    format!("bodies: {}", if list.is_empty() { "none".into() } else { list.join(", ") })
-}
-
-fn frame_line(f: &PoseFrame) -> String {
-    let latency = f.server_latency.map_or_else(|| "-".into(), |l| format!("{:.2} ms", l * 1e3));
-    let bodies: Vec<String> = f
-        .bodies
-        .iter()
-        .map(|b| {
-            let name = b.name.as_deref().map_or_else(|| format!("#{}", b.id), str::to_string);
-            if b.valid {
-                let [x, y, z] = b.position;
-                format!("{name} {x:.4} {y:.4} {z:.4}")
-            } else {
-                format!("{name} lost")
-            }
-        })
-        .collect();
-    format!("frame {} t {:.4} s latency {latency} | {}", f.frame_number, f.timestamp, bodies.join(" | "))
-}
-
-fn summary(client: &LiveClient) -> String {
-    let s = client.session().stats();
-    let c = client.session().counters();
-    let rate = s.receive_rate().map_or_else(|| "-".into(), |r| format!("{r:.1} Hz"));
-    let resyncs = if c.resyncs == 0 { String::new() } else { format!(", {} resyncs", c.resyncs) };
-    format!(
-        "{} frames, {} missing ({:.1} %), {rate}; {} duplicate and {} older frames dropped{resyncs}; \
-         {} foreign, {} off-path and {} undecodable datagrams dropped",
-        s.frames,
-        s.gap_frames,
-        100.0 * s.loss_ratio(),
-        c.duplicates,
-        c.older,
-        c.foreign,
-        c.untrusted,
-        c.decode_errors
-    )
-}
-
 async fn listen(args: &ListenArgs) -> anyhow::Result<ExitCode> {
     let mut client = args.connect.connect().await?;
     let say = |line: String| if args.json { eprintln!("{line}") } else { println!("{line}") };
-    say(describe_server(&client));
+    say(client.session().describe_server());
     let wait = seconds("--timeout", args.connect.timeout)?;
     let mut frames = 0;
     while args.count.is_none_or(|n| frames < n) {
@@ -264,15 +214,15 @@ async fn listen(args: &ListenArgs) -> anyhow::Result<ExitCode> {
             _ = tokio::signal::ctrl_c() => break,
         };
         match event {
-            Event::Models(_) => say(describe_bodies(&client)),
+            Event::Models(_) => say(client.session().describe_bodies()),
             Event::Frame(f) => {
                 frames += 1;
-                if args.json { println!("{}", f.to_json()) } else { println!("{}", frame_line(&f)) }
+                if args.json { println!("{}", f.to_json()) } else { println!("{f}") }
             }
             _ => {}
         }
     }
-    eprintln!("{}", summary(&client));
+    eprintln!("{}", client.session().describe_counts());
     Ok(ExitCode::SUCCESS)
 }
 
@@ -291,14 +241,14 @@ async fn record(args: &RecordArgs) -> anyhow::Result<ExitCode> {
         let _ = tokio::signal::ctrl_c().await;
     };
     let print = |event: &Event, client: &LiveClient| match event {
-        Event::Connected(_) => eprintln!("{}", describe_server(client)),
-        Event::Models(_) => eprintln!("{}", describe_bodies(client)),
+        Event::Connected(_) => eprintln!("{}", client.session().describe_server()),
+        Event::Models(_) => eprintln!("{}", client.session().describe_bodies()),
         _ => {}
     };
     let (_, failed) = rpf_record::record_live(&mut client, recorder, args.count, wait, stop, print)
         .await
         .with_context(|| format!("finishing {}", args.out.display()))?;
-    eprintln!("{}; wrote {}", summary(&client), args.out.display());
+    eprintln!("{}; wrote {}", client.session().describe_counts(), args.out.display());
     match failed {
         Some(rpf_record::LiveRecordError::Silent { wait }) => {
             Err(anyhow::anyhow!("no data from {} for {wait:?}", args.connect.server))
@@ -315,7 +265,7 @@ async fn serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
         bodies.push(spec::body(body, i as i32 + 1).map_err(|e| UsageError(e.to_string()))?);
     }
     if let Some(path) = &args.fleet {
-        let fleet = rpf_station::Fleet::load(path).map_err(|e| UsageError(e.to_string()))?;
+        let fleet = rpf_fleet::Fleet::load(path).map_err(|e| UsageError(e.to_string()))?;
         for (i, d) in fleet.enabled().enumerate() {
             let (id, name) = rpf::dryrun::body_of(i, d);
             bodies.push(SceneBody::at(id, name, [d.start.x as f32, d.start.y as f32, 0.0]));
@@ -341,10 +291,9 @@ async fn serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
         seed: args.seed,
     };
     let names: Vec<String> = bodies.iter().map(|b| format!("{} ({})", b.name, b.id)).collect();
-    let sim = SimMotive::spawn(config, FixedScene(bodies), args.bind).await.map_err(|e| match e {
-        rpf_mocap::Error::Config(why) => anyhow::Error::new(UsageError(why)),
-        other => anyhow::Error::new(other).context(format!("starting the simulated Motive on {}", args.bind)),
-    })?;
+    let sim = SimMotive::spawn(config, FixedScene(bodies), args.bind)
+        .await
+        .map_err(|e| motive_start_error(e, args.bind))?;
     let transport = match mode(&args.mode) {
         Mode::Multicast => format!("multicast to {}:{}", args.group, args.data_port),
         Mode::Unicast => "unicast".to_string(),

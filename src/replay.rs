@@ -9,9 +9,9 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context as _;
-use rpf::recording::{FlightRecord, compare_setpoints};
+use rpf::recording::{FlightRecord, RecordedReport, compare_setpoints};
 use rpf::runtime::Poses;
-use rpf_mocap::Recording;
+use rpf_fleet::Fleet;
 
 use rpf::runtime::{errln, outln};
 
@@ -40,7 +40,7 @@ pub struct ReplayArgs {
     /// speed replays the same flight; real drones (`--radio real`) are on the wall clock, at
     /// most 20×.
     #[arg(long, value_name = "X|max", default_value = "1", value_parser = bounds::pace)]
-    speed: rpf::runtime::Pace,
+    speed: rpf::runtime::DryRunSpeed,
     /// Where the setpoints go.
     #[arg(long, value_enum, default_value_t = RadioKind::Sim)]
     radio: RadioKind,
@@ -54,7 +54,9 @@ pub struct ReplayArgs {
 
 /// Runs `rpf replay`.
 pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
-    if args.radio == RadioKind::Real && !matches!(args.speed, rpf::runtime::Pace::Times(x) if x <= 20.0) {
+    if args.radio == RadioKind::Real
+        && !matches!(args.speed, rpf::runtime::DryRunSpeed::Times(x) if x <= 20.0)
+    {
         return Err(UsageError(format!(
             "--speed {}: real drones replay on the wall clock, at most 20x (simulated ones, --radio sim, at any speed)",
             args.speed
@@ -62,8 +64,7 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
         .into());
     }
     let path = &args.recording;
-    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
-    let record = if ext == "mcap" {
+    let record = if rpf::recording::is_mcap(path) {
         Some(FlightRecord::read(path).map_err(|e| UsageError(e.to_string()))?)
     } else {
         None
@@ -80,11 +81,11 @@ pub fn run(args: &ReplayArgs) -> anyhow::Result<ExitCode> {
             std::fs::write(&p, text).context("writing the recording's fleet file")?;
             errln!("fleet: the recording's copy of {origin}");
             let base = Path::new(&origin).parent().map(Path::to_path_buf).unwrap_or_default();
-            return replay(args, &p, Some(base), record, &ext);
+            return replay(args, &p, Some(base), record);
         }
         (None, None) => PathBuf::from("fleet.toml"),
     };
-    replay(args, &fleet_path, None, record, &ext)
+    replay(args, &fleet_path, None, record)
 }
 
 fn replay(
@@ -92,19 +93,37 @@ fn replay(
     fleet_path: &Path,
     policy_base: Option<PathBuf>,
     record: Option<FlightRecord>,
-    ext: &str,
 ) -> anyhow::Result<ExitCode> {
     let mut fleet = station_run::load_fleet(fleet_path)?;
     if let Some(base) = policy_base
         && let Some(note) =
-            rpf_station::stored_fleet::rebase_policy(&mut fleet.planner.policy, fleet_path, &base)
+            rpf_fleet::stored_fleet::rebase_policy(&mut fleet.planner.policy, fleet_path, &base)
     {
         errln!("note: {note}");
     }
+    let (recording, reports) = read(args, &fleet, record.as_ref())?;
+    let mut options = args.run.options("replay", fleet.clone(), fleet_path, args.radio == RadioKind::Real)?;
+    // The recorded flight's time limit lands the replay at the same tick (--time-limit wins).
+    if options.time_limit.is_none() {
+        options.time_limit = record.as_ref().and_then(|r| r.time_limit_s);
+    }
+    let planning = station_run::planning(&fleet)?;
+    let poses = poses(args, &fleet, record.as_ref(), recording, reports)?;
+    let outcome = fly(args.radio, args.speed, &fleet, options, planning, poses)?;
+    let code = args.run.report(&outcome)?;
+    Ok(compare(args, &fleet, record, &outcome).unwrap_or(code))
+}
+
+/// The recording's frames, and the drones' link reports a flight recording of rpf holds.
+fn read(
+    args: &ReplayArgs,
+    fleet: &Fleet,
+    record: Option<&FlightRecord>,
+) -> anyhow::Result<(rpf_mocap::Recording, Vec<RecordedReport>)> {
     let path = &args.recording;
     // A recording with the drones' link reports holds every input the flight took, the
     // on-board poses of a fleet that positions itself among them.
-    let reports = record.as_ref().map_or_else(Vec::new, |r| r.reports.clone());
+    let reports = record.map_or_else(Vec::new, |r| r.reports.clone());
     if fleet.mocap.onboard() && reports.is_empty() {
         return Err(UsageError(format!(
             "{}: the fleet positions itself ([mocap] source = \"onboard\"), and rpf replay plays Motive's \
@@ -114,33 +133,28 @@ fn replay(
         ))
         .into());
     }
-    let up = rpf::runtime::up_axis(&fleet);
-    let recording = match ext {
-        "mcap" => rpf::recording::read_mocap(path, up).map_err(|e| e.to_string()),
-        "pcap" | "pcapng" => Recording::from_capture(path, up).map_err(|e| e.to_string()),
-        "csv" => Recording::from_motive_csv(path, up).map_err(|e| e.to_string()),
-        _ => {
-            return Err(UsageError(format!(
-                "{}: not a recording rpf reads (.mcap, .pcap, .pcapng or .csv)",
-                path.display()
-            ))
-            .into());
-        }
-    }
-    .map_err(|e| UsageError(format!("{}: {e}", path.display())))?;
+    let recording = rpf::recording::read_poses(path, rpf::runtime::up_axis(fleet))
+        .map_err(|e| UsageError(e.to_string()))?;
     if let Some(why) = recording.truncated() {
         errln!("warning: {} is cut short ({why}); replaying what it holds", path.display());
     }
     if recording.is_empty() && reports.is_empty() {
         return Err(UsageError(format!("{}: no mocap frames to replay", path.display())).into());
     }
-    let mut options = args.run.options("replay", fleet.clone(), fleet_path, args.radio == RadioKind::Real)?;
-    // The recorded flight's time limit lands the replay at the same tick (--time-limit wins).
-    if options.time_limit.is_none() {
-        options.time_limit = record.as_ref().and_then(|r| r.time_limit_s);
-    }
-    let planning = station_run::planning(&fleet)?;
-    let (origin, ticks, recorded_speed) = match &record {
+    Ok((recording, reports))
+}
+
+/// What the replay plays: the recording's frames on its timeline, at its tick instants when
+/// it has them, with the flight's commands and link reports.
+fn poses(
+    args: &ReplayArgs,
+    fleet: &Fleet,
+    record: Option<&FlightRecord>,
+    recording: rpf_mocap::Recording,
+    reports: Vec<RecordedReport>,
+) -> anyhow::Result<Poses> {
+    let path = &args.recording;
+    let (origin, ticks, recorded_speed) = match record {
         Some(r) => (r.clock_origin, r.ticks.clone(), r.clock_speed.unwrap_or(1.0)),
         None => (None, Vec::new(), 1.0),
     };
@@ -159,12 +173,11 @@ fn replay(
     }
     let ticks = kept.ticks;
     // A steered flight's commands, given to the replay at the times the flight took them.
-    let commands =
-        record.as_ref().map_or_else(Vec::new, |r| r.commands.iter().map(|c| (c.t, c.command)).collect());
+    let commands = record.map_or_else(Vec::new, |r| r.commands.iter().map(|c| (c.t, c.command)).collect());
     // Simulated drones replay in simulated time, at the pace asked for; real ones at the
     // speed asked for on the wall clock.
     let speed = match (args.radio, args.speed) {
-        (RadioKind::Real, rpf::runtime::Pace::Times(x)) => x,
+        (RadioKind::Real, rpf::runtime::DryRunSpeed::Times(x)) => x,
         _ => 1.0,
     };
     if record.is_some() && reports.is_empty() {
@@ -174,20 +187,30 @@ fn replay(
             path.display()
         );
     }
-    let poses = Poses::Replay { frames, origin, ticks, speed, recorded_speed, commands, reports };
-    let outcome = fly(args.radio, args.speed, &fleet, options, planning, poses)?;
-    let mut code = args.run.report(&outcome)?;
+    Ok(Poses::Replay { frames, origin, ticks, speed, recorded_speed, commands, reports })
+}
+
+/// The replay against the recording: its events when the recording holds every input, its
+/// setpoints when it holds the flight's. Exit 1 (`Some`) when they differ and
+/// `--max-difference` asks for the same flight; `None` leaves the run's own exit code.
+fn compare(
+    args: &ReplayArgs,
+    fleet: &Fleet,
+    record: Option<FlightRecord>,
+    outcome: &rpf::runtime::Outcome,
+) -> Option<ExitCode> {
+    let mut failed = false;
     if let Some(record) = record.as_ref().filter(|r| !r.reports.is_empty()) {
         // A recording of every input: the replay must decide what the flight decided.
         let events = rpf::recording::compare_events(&record.events, &outcome.events, 1e-6);
         outln!("events: {events}");
         if args.max_difference.is_some() && !events.same() {
             errln!("error: the replay's events differ from the recording's");
-            code = ExitCode::FAILURE;
+            failed = true;
         }
     }
     if let Some(record) = record.filter(|r| !r.setpoints.is_empty()) {
-        let replayed = outcome.replayed_setpoints(&fleet);
+        let replayed = outcome.replayed_setpoints(fleet);
         let tolerance = 0.5 / fleet.planner.rate_hz;
         let comparison = compare_setpoints(&record.setpoints, &replayed, tolerance);
         outln!("setpoints: {comparison}");
@@ -195,18 +218,18 @@ fn replay(
             && (comparison.max_position_diff_m > max || comparison.compared == 0)
         {
             errln!("error: replayed setpoints differ by more than --max-difference {max} m");
-            code = ExitCode::FAILURE;
+            failed = true;
         }
     }
-    Ok(code)
+    failed.then_some(ExitCode::FAILURE)
 }
 
 /// Flies the replay: its setpoints go to simulated drones, or to the fleet's real ones
 /// kept disarmed.
 fn fly(
     radio: RadioKind,
-    pace: rpf::runtime::Pace,
-    fleet: &rpf_station::Fleet,
+    pace: rpf::runtime::DryRunSpeed,
+    fleet: &Fleet,
     mut options: rpf::runtime::Options,
     planning: rpf_station::Planning,
     poses: Poses,
@@ -216,7 +239,7 @@ fn fly(
         RadioKind::Real => station_run::runtime()?,
     };
     runtime.block_on(async {
-        let signals = station_run::signals();
+        let signals = rpf::runtime::stop_signals();
         match radio {
             RadioKind::Sim => {
                 // Simulated drones take the setpoints; Motive is the recording, so the

@@ -15,12 +15,12 @@ use std::time::Duration;
 use anyhow::Context as _;
 use rpf::dryrun::{Faults, body_of};
 use rpf::runtime::Poses;
+use rpf_fleet::Fleet;
 use rpf_mocap::natnet::Version;
 use rpf_sim::dryrun::fault_spec::{self, FaultSpecError, FaultSpecs};
 use rpf_sim::motive::{MotiveConfig, SimMotive};
-use rpf_sim::served::{self, ServedDrone};
+use rpf_sim::standalone_lab;
 use rpf_sim::udp::{self, DEFAULT_BASE_PORT};
-use rpf_station::Fleet;
 
 use rpf::runtime::outln;
 
@@ -51,7 +51,7 @@ pub struct SimArgs {
     /// goes. The dry run runs in simulated time, so every speed flies the same flight, event
     /// for event (1 = real time, for watching it live).
     #[arg(long, value_name = "X|max", default_value = "1", value_parser = bounds::pace)]
-    speed: rpf::runtime::Pace,
+    speed: rpf::runtime::DryRunSpeed,
     /// Probability that a mocap frame is lost.
     #[arg(long, value_name = "P", default_value_t = 0.0, value_parser = bounds::probability())]
     mocap_loss: f64,
@@ -82,7 +82,7 @@ pub struct SimArgs {
     panic_task: Vec<String>,
     /// Stall the station loop at T seconds for S seconds (repeatable), as a write that blocks
     /// would: tests the loop's tick watch (docs/failsafes.md, "The station loop stalls").
-    #[arg(long, value_name = "T:S", value_parser = stall)]
+    #[arg(long, value_name = "T:S", value_parser = fault_spec::stall_loop)]
     stall_loop: Vec<(f64, f64)>,
     /// The drone's simulated firmware has no log memory free, so its telemetry (battery,
     /// supervisor) cannot start: the station must refuse it before arming (repeatable).
@@ -179,7 +179,7 @@ pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
             let clock = rpf::dryrun::DryRunClock::simulated();
             options.clock = clock.mocap();
             let (world, connectors, client) = rpf::dryrun::start(&fleet, &faults, &clock).await?;
-            let signals = station_run::signals();
+            let signals = rpf::runtime::stop_signals();
             let outcome = rpf::runtime::run(
                 options,
                 planning,
@@ -255,19 +255,6 @@ impl SimArgs {
     }
 }
 
-/// `T:S`: a stall of S seconds at station time T, both within a day.
-fn stall(text: &str) -> Result<(f64, f64), String> {
-    let (t, s) = text.split_once(':').ok_or_else(|| format!("{text:?}: expected T:S (seconds)"))?;
-    let seconds = |v: &str| {
-        v.trim()
-            .parse::<f64>()
-            .ok()
-            .filter(|x| (0.0..=bounds::MAX_SECONDS).contains(x))
-            .ok_or_else(|| format!("{v:?} is not a number of seconds in [0, {}]", bounds::MAX_SECONDS))
-    };
-    Ok((seconds(t)?, seconds(s)?))
-}
-
 /// `--lose-first KINDS`.
 fn lose_first(text: &str) -> Result<rpf_sim::udp::loss::LoseFirst, String> {
     text.parse().map_err(|e: rpf_sim::udp::loss::UnknownRequestKind| e.to_string())
@@ -276,24 +263,10 @@ fn lose_first(text: &str) -> Result<rpf_sim::udp::loss::LoseFirst, String> {
 /// Says which simulated drones ended the run locked, and why: the simulated firmware's
 /// own account (its setpoint watchdog cut the motors in the air, an emergency stop),
 /// which a dry run can tell and a real flight only learns from the drone's telemetry.
-fn report_locks(world: &rpf::dryrun::World, fleet: &Fleet) {
+fn report_locks(world: &rpf::dryrun::DryRunWorld, fleet: &Fleet) {
     for (i, reason) in world.locked() {
         let name = fleet.drones.get(i).map_or("?", |d| d.name.as_str());
-        tracing::warn!("dry run: {name}'s simulated firmware is locked: {}", lock_text(reason));
-    }
-}
-
-/// Why a simulated firmware locked, for the operator.
-fn lock_text(reason: rpf_sim::crazyflie::LockReason) -> &'static str {
-    match reason {
-        rpf_sim::crazyflie::LockReason::SetpointTimeout => {
-            "its setpoint watchdog cut the motors (no setpoint for 2 s in flight)"
-        }
-        rpf_sim::crazyflie::LockReason::EmergencyStop => "an emergency stop",
-        rpf_sim::crazyflie::LockReason::EmergencyStopWatchdog => "its emergency-stop keepalive stopped",
-        rpf_sim::crazyflie::LockReason::FreeFall => {
-            "its supervisor let it free-fall (tumbled while levelling out, or disarmed in flight before 2025.02)"
-        }
+        tracing::warn!("dry run: {name}'s simulated firmware is locked: {}", reason.explanation());
     }
 }
 
@@ -302,13 +275,16 @@ fn usage(e: FaultSpecError) -> UsageError {
 }
 
 async fn serve(args: &SimArgs, fleet: &Fleet) -> anyhow::Result<ExitCode> {
-    let drones: Vec<&rpf_station::Drone> = fleet.enabled().collect();
+    let drones: Vec<&rpf_fleet::Drone> = fleet.enabled().collect();
     if drones.is_empty() {
         return Err(UsageError(format!("{}: no enabled [[drone]] to serve", args.file.display())).into());
     }
     // The firmware and supervisor faults apply to served drones as to the dry run's.
     let faults = args.faults(fleet)?;
-    let to_serve: Vec<ServedDrone> = drones.iter().map(|d| served_drone(d, &faults)).collect();
+    let to_serve: Vec<_> = drones
+        .iter()
+        .map(|d| faults.served_drone(&d.name, [d.start.x, d.start.y], d.uri.radio_id().unwrap_or(0)))
+        .collect();
     let config = udp::ServeConfig {
         answer_null_probes: !args.silent_nulls,
         crazysim_handshake: args.crazysim_handshake,
@@ -316,7 +292,7 @@ async fn serve(args: &SimArgs, fleet: &Fleet) -> anyhow::Result<ExitCode> {
         ..udp::ServeConfig::default()
     };
     let server = Arc::new(
-        served::serve_drones_with(&to_serve, args.base_port, config)
+        standalone_lab::serve_drones_with(&to_serve, args.base_port, config)
             .await
             .context("serving the drones over UDP")?,
     );
@@ -337,7 +313,8 @@ async fn serve(args: &SimArgs, fleet: &Fleet) -> anyhow::Result<ExitCode> {
             drone.start.y
         );
     }
-    let _pauses = pause_links(&server, &drones, &faults);
+    let names: Vec<&str> = drones.iter().map(|d| d.name.as_str()).collect();
+    let _pauses = faults.pause_served_links(&server, &names);
     match args.duration {
         Some(s) => {
             let d = Duration::try_from_secs_f64(s)
@@ -350,68 +327,10 @@ async fn serve(args: &SimArgs, fleet: &Fleet) -> anyhow::Result<ExitCode> {
     // The served firmware's own account of who had its motors cut, as the dry run gives it.
     for (n, drone) in drones.iter().enumerate() {
         if let Some(Some(reason)) = server.with_drone(n, |f| f.drone().lock_reason()) {
-            outln!("served: {}'s simulated firmware is locked: {}", drone.name, lock_text(reason));
+            outln!("served: {}'s simulated firmware is locked: {}", drone.name, reason.explanation());
         }
     }
     Ok(ExitCode::SUCCESS)
-}
-
-/// A fleet drone as `rpf sim --serve` serves it: its firmware (`--firmware`) and the
-/// supervisor fault a flag gives it, the last flag winning as in the dry run.
-fn served_drone(d: &rpf_station::Drone, faults: &Faults) -> ServedDrone {
-    use rpf_sim::crazyflie::SupervisorFault;
-    let mut served = ServedDrone::new([d.start.x, d.start.y], d.uri.radio_id().unwrap_or(0));
-    let named = |list: &[String]| list.contains(&d.name);
-    if let Some((_, build)) =
-        faults.firmware.iter().rev().find(|(n, _)| n.as_ref().is_none_or(|n| *n == d.name))
-    {
-        served.firmware = *build;
-    }
-    for (list, fault) in [
-        (&faults.tumbled, SupervisorFault::Tumbled),
-        (&faults.locked, SupervisorFault::Locked),
-        (&faults.crashed, SupervisorFault::Crashed),
-        (&faults.ignores_estop, SupervisorFault::IgnoresEmergencyStop),
-        (&faults.ignores_estop_packets, SupervisorFault::IgnoresEmergencyStopPackets),
-    ] {
-        if named(list) {
-            served.fault = Some(fault);
-        }
-    }
-    served
-}
-
-/// Schedules `--link-pause` on the served drones (times from now, the start of serving):
-/// each paused drone's datagrams are dropped both ways while its firmware flies on. The
-/// tasks end with the returned guard.
-fn pause_links(server: &Arc<udp::UdpServer>, drones: &[&rpf_station::Drone], faults: &Faults) -> AbortOnDrop {
-    let mut tasks = Vec::new();
-    for (name, at, seconds) in &faults.link_pauses {
-        let paused: Vec<usize> = match name {
-            Some(name) => drones.iter().position(|d| &d.name == name).into_iter().collect(),
-            None => (0..drones.len()).collect(),
-        };
-        let (server, at) = (Arc::clone(server), Duration::try_from_secs_f64(*at).unwrap_or(Duration::MAX));
-        let pause = Duration::try_from_secs_f64(*seconds).unwrap_or(Duration::MAX);
-        tasks.push(tokio::spawn(async move {
-            tokio::time::sleep(at).await;
-            for n in paused {
-                server.stall(n, pause);
-            }
-        }));
-    }
-    AbortOnDrop(tasks)
-}
-
-/// Tasks aborted when dropped.
-struct AbortOnDrop(Vec<tokio::task::JoinHandle<()>>);
-
-impl Drop for AbortOnDrop {
-    fn drop(&mut self) {
-        for t in &self.0 {
-            t.abort();
-        }
-    }
 }
 
 /// The simulated Motive streaming the served drones' bodies, on `args.motive`.
@@ -421,18 +340,15 @@ async fn serve_motive(
     server: &Arc<udp::UdpServer>,
     bodies: &[(i32, String)],
 ) -> anyhow::Result<SimMotive> {
-    let scene = served::scene(Arc::clone(server), bodies.to_vec());
+    let scene = standalone_lab::scene(Arc::clone(server), bodies.to_vec());
     let rate_hz = fleet.mocap.motive_rate_hz();
     let mut config = MotiveConfig::new(Version::V4_1, rate_hz, rpf::runtime::mode(fleet));
     config.data_port = fleet.mocap.data_port;
     config.multicast_group = fleet.mocap.multicast_group;
     config.up_axis = rpf::runtime::up_axis(fleet);
-    let motive = SimMotive::spawn(config, scene, args.motive).await.map_err(|e| match e {
-        rpf_mocap::Error::Config(why) => anyhow::Error::new(UsageError(why)),
-        other => {
-            anyhow::Error::new(other).context(format!("starting the simulated Motive on {}", args.motive))
-        }
-    })?;
+    let motive = SimMotive::spawn(config, scene, args.motive)
+        .await
+        .map_err(|e| crate::mocap::motive_start_error(e, args.motive))?;
     outln!("simulated Motive on {} (NatNet 4.1, {rate_hz} Hz)", motive.command_addr());
     Ok(motive)
 }

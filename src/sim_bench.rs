@@ -11,8 +11,8 @@ use std::process::ExitCode;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use rpf::runtime::{Options, Poses, StatusMode};
-use rpf_station::Fleet;
+use rpf::runtime::{Options, Poses};
+use rpf_fleet::Fleet;
 use rpf_station::bench_fleet::{self, BenchFleetError};
 use rpf_station::percentiles::Percentiles;
 
@@ -26,9 +26,6 @@ pub fn run(fleet: &Fleet, sizes: &[usize], seconds: f64) -> anyhow::Result<ExitC
     }
     let runtime = station_run::runtime()?;
     for &n in sizes {
-        if n == 0 {
-            return Err(UsageError("--bench-drones: a fleet needs at least one drone".into()).into());
-        }
         let fleet = bench_fleet::ring(fleet, n).map_err(|e| match e {
             BenchFleetError::NoDrone | BenchFleetError::NoRadio => {
                 anyhow::Error::new(UsageError(e.to_string()))
@@ -37,22 +34,12 @@ pub fn run(fleet: &Fleet, sizes: &[usize], seconds: f64) -> anyhow::Result<ExitC
         })?;
         let planning = station_run::planning(&fleet)?;
         let probe = Arc::new(Mutex::new(Vec::with_capacity(n * 1000)));
+        // A benchmark of the station's latency: nothing beside it (no recording, no live view).
         let options = Options {
-            fleet: fleet.clone(),
-            fleet_text: String::new(),
             fleet_origin: "bench".into(),
-            record: None,
-            status: StatusMode::Quiet,
-            bench: false,
             time_limit: Some(seconds),
             latency: Some(Arc::clone(&probe)),
-            speed: 1.0,
-            clock: rpf_mocap::Clock::system(),
-            simulated: None,
-            panic_tasks: Vec::new(),
-            // A benchmark of the station's latency: nothing beside it.
-            live: None,
-            stalls: Vec::new(),
+            ..Options::new(fleet.clone())
         };
         runtime.block_on(async {
             let faults = rpf::dryrun::Faults::default();

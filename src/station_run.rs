@@ -1,5 +1,5 @@
 //! What `rpf fly`, `rpf sim` and `rpf replay` share on the command line: the recording,
-//! the summary files, the time limit, the signals, and how a run's outcome becomes output
+//! the summary files, the time limit, and how a run's outcome becomes output
 //! and an exit code.
 //!
 //! Exit codes: 0 every enabled drone arrived and landed without a collision; 1 the flight
@@ -15,10 +15,9 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context as _;
-use rpf::runtime::{Options, Outcome, Signal, StatusMode, StopSignal};
+use rpf::runtime::{Options, Outcome, StatusMode, StopSignal};
 use rpf::runtime::{errln, outln};
-use rpf_station::Fleet;
-use tokio::sync::mpsc;
+use rpf_fleet::Fleet;
 
 use crate::UsageError;
 
@@ -60,14 +59,8 @@ pub struct RunArgs {
 impl RunArgs {
     /// The station's options for `fleet` read from `path`.
     pub fn options(&self, command: &str, fleet: Fleet, path: &Path, bench: bool) -> anyhow::Result<Options> {
-        let fleet_text = rpf_station::read_fleet_text(path)?;
-        if let Some(limit) = self.time_limit
-            && !(limit.is_finite() && limit > 0.0)
-        {
-            return Err(
-                UsageError(format!("--time-limit {limit}: must be a positive number of seconds")).into()
-            );
-        }
+        let fleet_text = rpf_fleet::read_fleet_text(path)?;
+        // --time-limit is in (0, a day] as clap reads it (crate::bounds).
         let record = if self.no_record {
             None
         } else {
@@ -77,21 +70,15 @@ impl RunArgs {
             }))
         };
         Ok(Options {
-            fleet,
             fleet_text,
             fleet_origin: path.display().to_string(),
             record,
             status: if self.quiet { StatusMode::Quiet } else { StatusMode::detect() },
             bench,
             time_limit: self.time_limit,
-            latency: None,
-            speed: 1.0,
-            clock: rpf_mocap::Clock::system(),
-            simulated: None,
-            panic_tasks: Vec::new(),
-            stalls: Vec::new(),
             live: (!self.no_live)
                 .then_some(rpf::runtime::LiveSetup { addr: self.live, remote_control: self.live_control }),
+            ..Options::new(fleet)
         })
     }
 
@@ -118,7 +105,7 @@ impl RunArgs {
             _ => None,
         };
         if let Some(path) = &self.summary {
-            let json = summary_json(outcome).map(|j| j + "\n");
+            let json = outcome.summary_json().context("summary as JSON").map(|j| j + "\n");
             written(path, "summary", json.and_then(|j| std::fs::write(path, j).map_err(Into::into)));
         }
         outln!("{}{}", outcome.summary, outcome.health);
@@ -132,18 +119,6 @@ impl RunArgs {
     }
 }
 
-/// The summary's JSON: the flight's figures, and the station's own as `station`.
-fn summary_json(outcome: &Outcome) -> anyhow::Result<String> {
-    #[derive(serde::Serialize)]
-    struct File<'a> {
-        #[serde(flatten)]
-        summary: &'a rpf_station::summary::Summary,
-        station: &'a rpf::runtime::StationHealth,
-    }
-    let file = File { summary: &outcome.summary, station: &outcome.health };
-    serde_json::to_string_pretty(&file).context("summary as JSON")
-}
-
 /// The documented exit code of a run (module docs).
 pub fn exit_code(outcome: &Outcome) -> ExitCode {
     if outcome.success() {
@@ -155,58 +130,18 @@ pub fn exit_code(outcome: &Outcome) -> ExitCode {
     }
 }
 
-/// Ctrl-C, SIGTERM, SIGHUP and SIGQUIT as [`Signal::Stop`]s, for as long as the run lasts:
-/// each lands the fleet before rpf exits (a second is the emergency stop), where their
-/// default would kill rpf with the drones in the air. Installed before anything connects.
-pub fn signals() -> mpsc::UnboundedReceiver<Signal> {
-    let (tx, rx) = mpsc::unbounded_channel();
-    #[cfg(unix)]
-    {
-        use tokio::signal::unix::{SignalKind, signal};
-        let kinds = [
-            (SignalKind::interrupt(), StopSignal::Interrupt),
-            (SignalKind::terminate(), StopSignal::Terminate),
-            (SignalKind::hangup(), StopSignal::Hangup),
-            (SignalKind::quit(), StopSignal::Quit),
-        ];
-        for (kind, stop) in kinds {
-            // Registered here, not in the task: a signal from now on is caught.
-            let mut stream = match signal(kind) {
-                Ok(s) => s,
-                Err(e) => {
-                    errln!("warning: cannot catch {stop}: {e}");
-                    continue;
-                }
-            };
-            let tx = tx.clone();
-            tokio::spawn(async move {
-                while stream.recv().await.is_some() {
-                    if tx.send(Signal::Stop(stop)).is_err() {
-                        return;
-                    }
-                }
-            });
-        }
-    }
-    #[cfg(not(unix))]
-    tokio::spawn(async move {
-        while tokio::signal::ctrl_c().await.is_ok() {
-            if tx.send(Signal::Stop(StopSignal::Interrupt)).is_err() {
-                return;
-            }
-        }
-    });
-    rx
-}
-
 /// The fleet at `path`, as a usage error when it does not check.
 pub fn load_fleet(path: &Path) -> anyhow::Result<Fleet> {
     Fleet::load(path).map_err(|e| UsageError(e.to_string()).into())
 }
 
-/// The planner the fleet configures (the policy is loaded here).
+/// The planner the fleet configures. Its policy is loaded here, where the fleet file was
+/// read, and cross-checked against tract (rpf-policy): the station's core only flies it.
 pub fn planning(fleet: &Fleet) -> anyhow::Result<rpf_station::Planning> {
-    rpf_station::Planning::new(fleet).map_err(|e| UsageError(format!("[planner]: {e}")).into())
+    let usage = |e: &dyn std::fmt::Display| UsageError(format!("[planner]: {e}"));
+    let policy =
+        rpf_policy::policy_for(fleet.planner.method, &fleet.planner.policy).map_err(|e| usage(&e))?;
+    rpf_station::Planning::new(fleet, policy).map_err(|e| usage(&e).into())
 }
 
 /// The runtime of a dry run: one thread, on tokio's paused clock, which is the dry run's

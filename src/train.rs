@@ -12,9 +12,9 @@ use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 #[cfg(feature = "train")]
 use rpf_train::recent::Recent;
-use rpf_train::{AfterArrival, Collision, CriticView, Progress, TrainMethod};
+use rpf_train::{AfterArrival, Collision, CriticView, ProgressTerm, TrainMethod};
 #[cfg(feature = "train")]
-use rpf_train::{ConfigError, Event, TrainConfig, log_file, train};
+use rpf_train::{ConfigError, TrainConfig, TrainEvent, log_file, train};
 
 use crate::UsageError;
 
@@ -42,7 +42,7 @@ pub struct TrainArgs {
     /// The dense goal reward: `paper` (1 − d_g/d_m every step) or `potential`
     /// (potential-based shaping of the same term; docs/training.md).
     #[arg(long, value_enum)]
-    progress: Option<Progress>,
+    progress: Option<ProgressTerm>,
     /// What a collision does: `terminal` (the robot leaves the episode) or `continue` (it
     /// flies on and is charged at every step of contact; docs/training.md).
     #[arg(long, value_enum, alias = "collisions")]
@@ -189,7 +189,7 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
     let mut recent = Recent::default();
     let mut io_error = None;
     let outcome = train(&config, &out, args.resume.as_deref(), &mut |e| match e {
-        Event::Episode(l) => {
+        TrainEvent::Episode(l) => {
             if bar.position() == 0 {
                 bar.set_position(l.episode as u64);
             }
@@ -205,10 +205,10 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<ExitCode> {
                 io_error.get_or_insert(err);
             }
         }
-        Event::Checkpoint { episodes, policy } => {
+        TrainEvent::Checkpoint { episodes, policy } => {
             bar.println(format!("checkpoint after {episodes} episodes: {}", policy.display()))
         }
-        Event::Validation(v) => {
+        TrainEvent::Validation(v) => {
             bar.println(format!(
                 "  validation: return {:.1}, {}/{} successes, {} collisions{}",
                 v.return_mean,

@@ -4,11 +4,12 @@
 
 use std::sync::Arc;
 
+use rpf_kinematic::run_episode;
+use rpf_kinematic::scenario::Source;
 use rpf_planner::{
     Command, Gains, Method, Params, PolicyKind, Rpf, RpfOptions, RpfPaper, Shipped, Situation,
 };
-use rpf_sim::run_episode;
-use rpf_sim::scenario::Source;
+use rpf_policy::Load;
 
 /// `rpf`, printing what each robot decides every `every` ticks.
 struct Logged {
@@ -28,9 +29,16 @@ impl Method for Logged {
         let c = self.rpf.plan(params, s);
         if self.tick.is_multiple_of(self.every) {
             let way: Vec<String> =
-                self.rpf.guidance().way(s.robot).iter().map(|p| format!("({:.2},{:.2})", p.x, p.y)).collect();
+                self.rpf.way(s.robot).iter().map(|p| format!("({:.2},{:.2})", p.x, p.y)).collect();
+            // Robots within 0.5 m, where a stall usually is.
+            let near: Vec<String> = s
+                .others
+                .iter()
+                .filter(|o| (o.position - s.me.position).norm() < 0.5)
+                .map(|o| format!("({:.3},{:.3})", o.position.x, o.position.y))
+                .collect();
             println!(
-                "{:6.1} s robot {:2} at ({:.2},{:.2}) v ({:.2},{:.2}) detour {} shielded {} way {}",
+                "{:6.1} s robot {:2} at ({:.3},{:.3}) v ({:.2},{:.2}) detour {} shielded {} way {} near {}",
                 self.tick as f64 * 0.1,
                 s.robot,
                 s.me.position.x,
@@ -39,7 +47,8 @@ impl Method for Logged {
                 c.velocity.y,
                 c.info.detour,
                 c.info.shielded,
-                way.join(" ")
+                way.join(" "),
+                near.join(" ")
             );
         }
         c
@@ -47,6 +56,10 @@ impl Method for Logged {
 
     fn reserve(&mut self, robots: usize) {
         self.rpf.reserve(robots);
+    }
+
+    fn way(&self, robot: usize) -> &[rpf_planner::Vec2] {
+        self.rpf.way(robot)
     }
 }
 

@@ -2,16 +2,17 @@
 
 use std::path::PathBuf;
 
-use rpf_planner::{BuildError, MethodName, PolicyError, PolicySource, SamplingError, ShieldError};
+use rpf_kinematic::ScenarioError;
+use rpf_planner::{BuildError, MethodName, PolicySource, SamplingError, ShieldError};
 use rpf_plot::PlotError;
-use rpf_sim::ScenarioError;
+use rpf_policy::PolicyError;
 
-/// Why an evaluation could not run. [`Error::is_usage`] sorts the errors a user fixes by
+/// Why an evaluation could not run. [`EvalError::is_usage`] sorts the errors a user fixes by
 /// changing what was asked for (bad settings, scenarios, policies) from those of the run
 /// itself (the output folder, a failing episode).
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
-pub enum Error {
+pub enum EvalError {
     /// `seeds` is 0.
     #[error("--seeds must be at least 1")]
     NoSeeds,
@@ -97,19 +98,19 @@ pub enum Error {
     },
 }
 
-impl Error {
+impl EvalError {
     /// Whether the error is in what was asked for (the command line's exit code 2), not in
     /// the run itself.
     pub fn is_usage(&self) -> bool {
         matches!(
             self,
-            Error::NoSeeds
-                | Error::TooManySeeds { .. }
-                | Error::Correlation { .. }
-                | Error::Scenario(_)
-                | Error::Policy(_)
-                | Error::NoNoise { .. }
-                | Error::NoMethod
+            EvalError::NoSeeds
+                | EvalError::TooManySeeds { .. }
+                | EvalError::Correlation { .. }
+                | EvalError::Scenario(_)
+                | EvalError::Policy(_)
+                | EvalError::NoNoise { .. }
+                | EvalError::NoMethod
         )
     }
 }

@@ -4,11 +4,12 @@
 use std::sync::Arc;
 
 use rpf_planner::{
-    Apf, FastPolicy, Gains, Method, MethodBuilder, MethodName, OrcaOptions, PolicyError, PolicyKind,
-    PolicySource, RpfOptions, SamplingError, ShieldOptions, Shielded, Shipped,
+    Apf, FastPolicy, Gains, Method, MethodBuilder, MethodName, OrcaOptions, PolicyKind, PolicySource,
+    RpfOptions, SamplingError, ShieldOptions, Shielded, Shipped,
 };
+use rpf_policy::{Load, PolicyError};
 
-use crate::{Error, Settings};
+use crate::{EvalError, Settings};
 
 /// The methods to run and the policies they need, loaded once before the first run.
 pub(crate) struct Planners {
@@ -24,7 +25,7 @@ pub(crate) struct Planners {
 impl Planners {
     /// The settings' methods (all five when none is named), sorted and without repeats,
     /// with their policies loaded and checked.
-    pub(crate) fn resolve(settings: &Settings) -> Result<Self, Error> {
+    pub(crate) fn resolve(settings: &Settings) -> Result<Self, EvalError> {
         let mut methods =
             if settings.methods.is_empty() { MethodName::ALL.to_vec() } else { settings.methods.clone() };
         methods.sort();
@@ -54,14 +55,14 @@ impl Planners {
                 let sampled = matches!(settings.gains, Gains::Sampled { .. });
                 if m != MethodName::Ppo && sampled && policy.log_std().is_none() {
                     // Refused here, before any run, rather than in the first one.
-                    return Err(Error::NoNoise { policy: source, source: SamplingError::NoNoise });
+                    return Err(EvalError::NoNoise { policy: source, source: SamplingError::NoNoise });
                 }
                 *slot = Some((source, policy));
             }
             planners.methods.push(m);
         }
         if planners.methods.is_empty() {
-            return Err(Error::NoMethod);
+            return Err(EvalError::NoMethod);
         }
         Ok(planners)
     }
@@ -69,7 +70,12 @@ impl Planners {
     /// The planner of one run: `seed` also seeds RPF's sampled gains, for a scenario that
     /// ticks every `tick_s`. Eval flies every method with its defaults (the kinematic
     /// world follows a command at once, so `rpf` keeps the shield's default margins).
-    pub(crate) fn build(&self, method: MethodName, seed: u64, tick_s: f64) -> Result<Box<dyn Method>, Error> {
+    pub(crate) fn build(
+        &self,
+        method: MethodName,
+        seed: u64,
+        tick_s: f64,
+    ) -> Result<Box<dyn Method>, EvalError> {
         let policy = match method {
             MethodName::Rpf | MethodName::RpfPaper => self.rpf.as_ref(),
             MethodName::Ppo => self.ppo.as_ref(),
@@ -79,11 +85,12 @@ impl Planners {
         builder.gains(self.gains.with_seed(seed));
         let planner: Box<dyn Method> = builder
             .build(policy.map(|(_, p)| p.clone()))
-            .map_err(|source| Error::Build { method, seed, source })?;
+            .map_err(|source| EvalError::Build { method, seed, source })?;
         // `rpf` has the safety layer already: a second one over it would change its runs.
         Ok(if self.shield && method != MethodName::Rpf {
             Box::new(
-                Shielded::new(planner, ShieldOptions::default().with_step(tick_s)).map_err(Error::Shield)?,
+                Shielded::new(planner, ShieldOptions::default().with_step(tick_s))
+                    .map_err(EvalError::Shield)?,
             )
         } else {
             planner
@@ -175,7 +182,7 @@ fn describe_policy(source: &PolicySource) -> String {
 }
 
 /// The policy `source` names, refused unless of `kind`.
-fn open_policy(source: &PolicySource, kind: PolicyKind) -> Result<Arc<FastPolicy>, Error> {
+fn open_policy(source: &PolicySource, kind: PolicyKind) -> Result<Arc<FastPolicy>, EvalError> {
     let loaded = source.load()?;
     if loaded.weights.kind != kind {
         return Err(PolicyError::WrongKind {

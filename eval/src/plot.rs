@@ -1,8 +1,8 @@
 //! Eval's trajectory plots: one SVG per scenario × method, of the first seed's run.
 
+use rpf_kinematic::{Episode, Scenario};
 use rpf_planner::MethodName;
 use rpf_plot::{Backdrop, Layout, Plot, PlotError, Title, Track, square_view};
-use rpf_sim::{Episode, Scenario};
 
 /// The plots' size and room around the chart, px: square, so that the square view keeps one
 /// scale on both axes.

@@ -4,9 +4,8 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use rpf_kinematic::{Metrics, PathReturn, Scenario, Terms};
 use rpf_planner::MethodName;
-use rpf_sim::{Metrics, Scenario};
-use rpf_train::{PathReturn, Terms};
 use serde::Serialize;
 
 /// One run, as stored in `results.json`.
@@ -46,7 +45,7 @@ pub struct Record {
     pub steps: usize,
     /// What `rpf train` (default settings) would have paid for these paths: the paper's
     /// reward, discounted from the start as the learner sees it, per robot
-    /// (`rpf_train::path_return`).
+    /// (`rpf_kinematic::path_return`).
     pub reward: f64,
     /// Its terms, per robot, discounted: R_m, R_s, R_o + R_c, R_c near, R_p.
     pub reward_terms: Terms,

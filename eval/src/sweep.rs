@@ -2,14 +2,14 @@
 
 use std::path::{Path, PathBuf};
 
+use rpf_kinematic::reward::{PAPER_HORIZON_STEPS, Reward, path_return};
+use rpf_kinematic::scenario::{Source, Suite};
+use rpf_kinematic::{Scenario, run_episode};
 use rpf_planner::{Gains, MethodName};
-use rpf_sim::scenario::{Source, Suite};
-use rpf_sim::{Scenario, run_episode};
-use rpf_train::{TrainConfig, TrainMethod, path_return};
 
 use crate::planners::Planners;
 use crate::report::{self, Record};
-use crate::{Error, plot};
+use crate::{EvalError, plot};
 
 /// The most seeds an evaluation takes: every run is laid out before the first flies, and
 /// this keeps that allocation sane.
@@ -44,7 +44,7 @@ pub struct Settings {
 /// One step of [`Sweep::run`], for a progress bar.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[non_exhaustive]
-pub enum Progress<'a> {
+pub enum SweepProgress<'a> {
     /// The runs of `method` on `family` begin.
     Runs {
         /// The family (or scenario).
@@ -85,23 +85,23 @@ pub struct Sweep {
 
 /// The seeds asked for, checked: at least one, at most [`MAX_SEEDS`]; `None` takes the
 /// suite's or [`DEFAULT_SEEDS`].
-pub fn check_seeds(seeds: Option<u64>) -> Result<Option<u64>, Error> {
+pub fn check_seeds(seeds: Option<u64>) -> Result<Option<u64>, EvalError> {
     match seeds {
-        Some(0) => Err(Error::NoSeeds),
-        Some(n) if n > MAX_SEEDS => Err(Error::TooManySeeds { given: n }),
+        Some(0) => Err(EvalError::NoSeeds),
+        Some(n) if n > MAX_SEEDS => Err(EvalError::TooManySeeds { given: n }),
         _ => Ok(seeds),
     }
 }
 
 /// The correlation time of sampled gains, `s`, checked: a positive number of seconds, at
 /// most an hour. `rpf eval` checks `--correlation` with it whatever `--gains` is.
-pub fn check_correlation(s: f64) -> Result<f64, Error> {
-    if s.is_finite() && s > 0.0 && s <= 3600.0 { Ok(s) } else { Err(Error::Correlation { given: s }) }
+pub fn check_correlation(s: f64) -> Result<f64, EvalError> {
+    if s.is_finite() && s > 0.0 && s <= 3600.0 { Ok(s) } else { Err(EvalError::Correlation { given: s }) }
 }
 
 impl Sweep {
     /// Checks `settings`, lays out every run and loads the policies.
-    pub fn new(settings: &Settings) -> Result<Sweep, Error> {
+    pub fn new(settings: &Settings) -> Result<Sweep, EvalError> {
         check_seeds(settings.seeds)?;
         if let Gains::Sampled { correlation_s, .. } = settings.gains {
             check_correlation(correlation_s)?;
@@ -125,32 +125,41 @@ impl Sweep {
 
     /// Every family × method × seed, into `out` (made if missing): one record per run, and
     /// the first seed's trajectories as `FAMILY-METHOD.svg`. `progress` hears of each step.
-    pub fn run(&self, out: &Path, mut progress: impl FnMut(Progress<'_>)) -> Result<Vec<Record>, Error> {
-        std::fs::create_dir_all(out).map_err(|source| Error::Create { path: out.to_owned(), source })?;
-        // Every run is also scored as `rpf train` would pay it, with the default settings.
-        let train = TrainConfig::paper(TrainMethod::Rpf);
-        let reward = train.reward();
+    pub fn run(
+        &self,
+        out: &Path,
+        mut progress: impl FnMut(SweepProgress<'_>),
+    ) -> Result<Vec<Record>, EvalError> {
+        std::fs::create_dir_all(out).map_err(|source| EvalError::Create { path: out.to_owned(), source })?;
+        // Every run is also scored as `rpf train` would pay it, with the default settings:
+        // the paper's reward over the paper's episode.
+        let reward = Reward::default();
         let mut records = Vec::with_capacity(self.runs());
         for family in &self.families {
             for &method in &self.planners.methods {
-                progress(Progress::Runs { family: &family.name, method });
+                progress(SweepProgress::Runs { family: &family.name, method });
                 for (seed, scenario) in (0u64..).zip(&family.runs) {
                     let mut planner = self.planners.build(method, seed, scenario.dt)?;
                     // Paths are kept for scoring under the training reward; the first seed's
                     // run is also plotted.
                     let episode = run_episode(scenario, seed, planner.as_mut(), true).map_err(|source| {
-                        Error::Episode { family: family.name.clone(), method, seed, source }
+                        EvalError::Episode { family: family.name.clone(), method, seed, source }
                     })?;
-                    let paid =
-                        path_return(&episode.layout, &episode.paths, &reward, scenario.dt, train.steps);
+                    let paid = path_return(
+                        &episode.layout,
+                        &episode.paths,
+                        &reward,
+                        scenario.dt,
+                        PAPER_HORIZON_STEPS,
+                    );
                     if seed == 0 {
                         let path = out.join(format!("{}-{method}.svg", family.name));
                         let svg = plot::trajectories(scenario, method, seed, &episode)
-                            .map_err(|source| Error::Plot { path: path.clone(), source })?;
-                        std::fs::write(&path, svg).map_err(|source| Error::Write { path, source })?;
+                            .map_err(|source| EvalError::Plot { path: path.clone(), source })?;
+                        std::fs::write(&path, svg).map_err(|source| EvalError::Write { path, source })?;
                     }
                     records.push(Record::new(&family.name, scenario, method, seed, &episode.metrics, &paid));
-                    progress(Progress::Ran);
+                    progress(SweepProgress::Ran);
                 }
             }
         }
@@ -164,9 +173,10 @@ impl Sweep {
 
     /// Writes `results.json` and `results.md` into `out`; `command` is how the report says
     /// it was made ("rpf eval --suite smoke").
-    pub fn write(&self, out: &Path, records: &[Record], command: &str) -> Result<Written, Error> {
+    pub fn write(&self, out: &Path, records: &[Record], command: &str) -> Result<Written, EvalError> {
         let json = out.join("results.json");
-        report::write_json(&json, records).map_err(|source| Error::Write { path: json.clone(), source })?;
+        report::write_json(&json, records)
+            .map_err(|source| EvalError::Write { path: json.clone(), source })?;
         let markdown = out.join("results.md");
         let described: Vec<(String, String)> =
             self.families.iter().map(|f| (f.name.clone(), description(f))).collect();
@@ -178,7 +188,7 @@ impl Sweep {
             &described,
         );
         std::fs::write(&markdown, &table)
-            .map_err(|source| Error::Write { path: markdown.clone(), source })?;
+            .map_err(|source| EvalError::Write { path: markdown.clone(), source })?;
         Ok(Written { json, markdown, table })
     }
 }
@@ -189,16 +199,16 @@ fn description(family: &Laid) -> String {
 }
 
 /// The suite's members, then every scenario; the paper's four without either.
-fn load_sources(settings: &Settings) -> Result<(Vec<Source>, Option<&'static Suite>), Error> {
-    let suite = settings.suite.as_deref().map(Suite::find).transpose().map_err(Error::Scenario)?;
+fn load_sources(settings: &Settings) -> Result<(Vec<Source>, Option<&'static Suite>), EvalError> {
+    let suite = settings.suite.as_deref().map(Suite::find).transpose().map_err(EvalError::Scenario)?;
     let mut names: Vec<&str> = suite.map(|s| s.members.to_vec()).unwrap_or_default();
     names.extend(settings.scenarios.iter().map(String::as_str));
     if names.is_empty() {
-        names.extend(rpf_sim::scenario::EVALUATION);
+        names.extend(rpf_kinematic::scenario::EVALUATION);
     }
     let mut sources: Vec<Source> = Vec::with_capacity(names.len());
     for n in names {
-        let s = Source::resolve(n).map_err(Error::Scenario)?;
+        let s = Source::resolve(n).map_err(EvalError::Scenario)?;
         if !sources.iter().any(|o| o.name() == s.name()) {
             sources.push(s);
         }
@@ -208,12 +218,12 @@ fn load_sources(settings: &Settings) -> Result<(Vec<Source>, Option<&'static Sui
 
 /// Lays out every run before the first, so that a family that cannot draw a passable
 /// layout for some seed is refused as bad input at once, not after hours of runs.
-fn lay_out(sources: &[Source], seeds: u64) -> Result<Vec<Laid>, Error> {
+fn lay_out(sources: &[Source], seeds: u64) -> Result<Vec<Laid>, EvalError> {
     sources
         .iter()
         .map(|s| {
             let runs = (0..seeds).map(|seed| s.instance(seed)).collect::<Result<Vec<_>, _>>();
-            Ok(Laid { name: s.name().to_owned(), runs: runs.map_err(Error::Scenario)? })
+            Ok(Laid { name: s.name().to_owned(), runs: runs.map_err(EvalError::Scenario)? })
         })
         .collect()
 }

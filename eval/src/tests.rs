@@ -1,6 +1,6 @@
 use rpf_planner::{Gains, MethodName};
 
-use crate::{Error, Progress, Settings, Sweep};
+use crate::{EvalError, Settings, Sweep, SweepProgress};
 
 fn settings(scenario: &str, methods: &[MethodName]) -> Settings {
     Settings {
@@ -51,7 +51,7 @@ fn a_sweep_runs_every_method_and_seed_and_writes_its_results() {
     let records = sweep
         .run(&out, |p| {
             heard.push(match p {
-                Progress::Runs { family, method } => format!("{family} × {method}"),
+                SweepProgress::Runs { family, method } => format!("{family} × {method}"),
                 _ => "ran".to_owned(),
             })
         })
@@ -86,7 +86,7 @@ fn the_shield_is_described_and_a_folder_that_cannot_be_made_is_no_usage_error() 
     let file = dir.path().join("file");
     std::fs::write(&file, "").unwrap();
     let e = sweep.run(&file.join("out"), |_| {}).unwrap_err();
-    assert!(matches!(e, Error::Create { .. }) && !e.is_usage(), "{e}");
+    assert!(matches!(e, EvalError::Create { .. }) && !e.is_usage(), "{e}");
     let lines = sweep.planners_described();
     assert!(lines.iter().any(|l| l.starts_with("--shield: every method above")), "{lines:?}");
 }

@@ -12,7 +12,7 @@ use crate::codec::{CrtpSetpoint, Uplink};
 use crate::compat::{self, CompatConnection, FirmwareInfo, RawSender};
 use crate::stop::StopMeans;
 pub use crate::telemetry::{
-    BATTERY_VARIABLES, OnboardPose, POSE_VARIABLES, Supervisor, TELEMETRY_VARIABLES, Telemetry,
+    BATTERY_VARIABLES, POSE_VARIABLES, PoseLogSample, SupervisorInfo, TELEMETRY_VARIABLES, Telemetry,
 };
 pub use logs::{PoseStream, TelemetryStream};
 

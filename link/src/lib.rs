@@ -10,7 +10,7 @@
 //! - [`compat`]: firmware releases before protocol 12 through crazyflie-lib (which refuses
 //!   them at connect): the connection wrapper that contains that check, and the facts of
 //!   each release the link decides by ([`FirmwareInfo`]).
-//! - [`telemetry`]: what the log blocks report ([`Telemetry`], [`OnboardPose`]), shared by
+//! - [`telemetry`]: what the log blocks report ([`Telemetry`], [`PoseLogSample`]), shared by
 //!   the client and the session.
 //! - [`session`]: the sans-IO per-drone decisions (hand-over rule, emergency-stop
 //!   keepalive, lost/locked/low-battery events) between the station and a `DroneLink`.
@@ -36,6 +36,7 @@ pub mod channel;
 pub mod client;
 pub mod codec;
 pub mod compat;
+pub mod link_timeout;
 pub mod radio;
 pub mod session;
 pub mod stop;
@@ -43,7 +44,7 @@ pub mod telemetry;
 pub mod udp;
 
 pub use client::{
-    ConnectError, DroneLink, LinkError, LinkStatistics, OnboardPose, Supervisor, Telemetry, Timeouts,
+    ConnectError, DroneLink, LinkError, LinkStatistics, PoseLogSample, SupervisorInfo, Telemetry, Timeouts,
 };
 pub use compat::FirmwareInfo;
 pub use stop::{StopMeans, StopOutcome};

@@ -10,17 +10,17 @@
 //!   notify-setpoint-stop or the firmware ignores it and the setpoint watchdog locks the
 //!   drone (`docs/link.md`). The session inserts the notify-stop itself (the station's
 //!   mission only asks to land), or sends it when the station hands control back without a
-//!   landing ([`Session::hand_over`], a bench run); after a landing or a hand-over no
+//!   landing ([`LinkSession::hand_over`], a bench run); after a landing or a hand-over no
 //!   setpoint goes out until the next take-off, since one would take the commander back
 //!   from the high-level landing.
-//! - **Keepalive.** With [`SessionConfig::keepalive`] set, an emergency-stop keepalive goes
+//! - **Keepalive.** With [`LinkConfig::keepalive`] set, an emergency-stop keepalive goes
 //!   out at that period from the first command on; once started the firmware stops the
 //!   drone if keepalives stop for 1 s, so a dead station grounds its drones.
 //! - **Lost, then unreachable.** Nothing heard (telemetry or another log sample,
-//!   [`Session::heard`]) for [`SessionConfig::lost_after`] raises [`SessionEvent::Lost`]
+//!   [`LinkSession::heard`]) for [`LinkConfig::lost_after`] raises [`SessionEvent::Lost`]
 //!   once, until a sample returns: the link is silent, but the firmware can still be
 //!   caught. It levels out 500 ms after the last streamed setpoint it received and cuts the
-//!   motors only at [`SessionConfig::watchdog_shutdown`] (2 s); a drone on the high-level
+//!   motors only at [`LinkConfig::watchdog_shutdown`] (2 s); a drone on the high-level
 //!   commander never times out. [`SessionEvent::Unreachable`] says when that window has
 //!   passed: the silence outlasted the watchdog counted from the last setpoint that could
 //!   have reached the drone (the last one sent before the silence was declared) or from the
@@ -40,7 +40,7 @@ use crate::telemetry::Telemetry;
 
 /// Settings of a session.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SessionConfig {
+pub struct LinkConfig {
     /// Emergency-stop keepalive period; `None` leaves the firmware's watchdog off.
     /// Keep it well under the firmware's 1000 ms (e.g. 250 ms) so one or two lost packets
     /// do not stop the drone.
@@ -59,7 +59,7 @@ pub struct SessionConfig {
 /// The firmware's `COMMANDER_WDT_TIMEOUT_SHUTDOWN` (`supervisor.c`).
 pub const WATCHDOG_SHUTDOWN: Duration = Duration::from_millis(2000);
 
-impl Default for SessionConfig {
+impl Default for LinkConfig {
     fn default() -> Self {
         Self {
             keepalive: None,
@@ -151,8 +151,8 @@ pub enum SessionEvent {
 
 /// The sans-IO state of one drone's link.
 #[derive(Clone, Debug)]
-pub struct Session {
-    config: SessionConfig,
+pub struct LinkSession {
+    config: LinkConfig,
     streaming: bool,
     /// Control was handed back to the high-level commander; setpoints are dropped until a
     /// take-off.
@@ -176,9 +176,9 @@ pub struct Session {
     stop_config: StopConfig,
 }
 
-impl Session {
+impl LinkSession {
     /// A session that has sent nothing yet; the lost timer starts at `now`.
-    pub fn new(config: SessionConfig, now: Duration) -> Self {
+    pub fn new(config: LinkConfig, now: Duration) -> Self {
         Self {
             config,
             streaming: false,
@@ -199,7 +199,7 @@ impl Session {
     }
 
     /// The station asks for `command` at `now`. A landing hands the commander over (see
-    /// [`Session::hand_over`]): a setpoint after it, and before the next take-off, is
+    /// [`LinkSession::hand_over`]): a setpoint after it, and before the next take-off, is
     /// dropped and sends nothing, since it would override the high-level landing.
     pub fn handle_command(&mut self, now: Duration, command: DroneCommand) {
         if command == DroneCommand::EmergencyStop {
@@ -280,7 +280,7 @@ impl Session {
 
     /// The link object died (crazyflie-link's timeout, a USB error): the drone is
     /// silent from here if it was not already ([`SessionEvent::Lost`] is raised now), and
-    /// [`Session::reachable_until`] bounds the station's attempts to open a new one.
+    /// [`LinkSession::reachable_until`] bounds the station's attempts to open a new one.
     pub fn link_down(&mut self) {
         if !self.lost {
             self.lost = true;
@@ -426,7 +426,7 @@ mod tests {
         Duration::from_millis(t)
     }
 
-    pub(super) fn drain(s: &mut Session) -> Vec<SessionAction> {
+    pub(super) fn drain(s: &mut LinkSession) -> Vec<SessionAction> {
         std::iter::from_fn(|| s.poll_action()).collect()
     }
 
@@ -446,7 +446,7 @@ mod tests {
 
     #[test]
     fn a_land_after_streaming_is_preceded_by_notify_stop_once() {
-        let mut s = Session::new(SessionConfig::default(), ms(0));
+        let mut s = LinkSession::new(LinkConfig::default(), ms(0));
         s.handle_command(ms(0), DroneCommand::TakeOff { height_m: 1.0, duration: Duration::from_secs(2) });
         assert_eq!(drain(&mut s).len(), 1, "no notify-stop before anything was streamed");
         s.handle_command(ms(100), DroneCommand::Setpoint(HOLD));
@@ -463,7 +463,7 @@ mod tests {
 
     #[test]
     fn after_a_hand_over_no_setpoint_goes_out_until_the_next_take_off() {
-        let mut s = Session::new(SessionConfig::default(), ms(0));
+        let mut s = LinkSession::new(LinkConfig::default(), ms(0));
         s.handle_command(ms(0), DroneCommand::Setpoint(HOLD));
         s.hand_over();
         s.handle_command(ms(100), LAND);
@@ -487,7 +487,7 @@ mod tests {
             [SessionAction::Command(takeoff), SessionAction::Command(DroneCommand::Setpoint(HOLD))]
         );
         // Any sample counts as heard for the silence timer.
-        let mut s = Session::new(SessionConfig::default(), ms(0));
+        let mut s = LinkSession::new(LinkConfig::default(), ms(0));
         s.heard(ms(900));
         s.handle_timeout(ms(1500));
         assert_eq!(s.poll_event(), None);
@@ -497,8 +497,8 @@ mod tests {
 
     #[test]
     fn keepalives_start_with_the_first_command_and_keep_their_period() {
-        let config = SessionConfig { keepalive: Some(ms(250)), ..Default::default() };
-        let mut s = Session::new(config, ms(0));
+        let config = LinkConfig { keepalive: Some(ms(250)), ..Default::default() };
+        let mut s = LinkSession::new(config, ms(0));
         s.handle_timeout(ms(1000));
         assert!(!drain(&mut s).contains(&SessionAction::Keepalive), "off until the first command");
         s.handle_command(ms(1000), DroneCommand::Arm(true));
@@ -519,9 +519,9 @@ mod tests {
     /// A caller's clock near its end (a fuzzed or corrupt time) saturates: no overflow panic.
     #[test]
     fn times_near_the_end_of_time_saturate() {
-        let config = SessionConfig { keepalive: Some(ms(250)), ..Default::default() };
+        let config = LinkConfig { keepalive: Some(ms(250)), ..Default::default() };
         let end = Duration::MAX - ms(1);
-        let mut s = Session::new(config, end);
+        let mut s = LinkSession::new(config, end);
         s.handle_command(end, DroneCommand::Arm(true));
         s.handle_telemetry(end, &sample(4.0, 0));
         assert_eq!(s.poll_timeout(), Some(Duration::MAX));
@@ -531,7 +531,7 @@ mod tests {
 
     #[test]
     fn silence_is_reported_once_and_recovery_too() {
-        let mut s = Session::new(SessionConfig::default(), ms(0));
+        let mut s = LinkSession::new(LinkConfig::default(), ms(0));
         s.handle_telemetry(ms(100), &sample(4.0, 0));
         s.handle_timeout(ms(1100));
         assert_eq!(s.poll_event(), None, "exactly the limit is not lost yet");
@@ -547,7 +547,7 @@ mod tests {
 
     #[test]
     fn locked_and_low_battery_are_raised_once() {
-        let mut s = Session::new(SessionConfig::default(), ms(0));
+        let mut s = LinkSession::new(LinkConfig::default(), ms(0));
         s.handle_telemetry(ms(0), &sample(3.1, supervisor_bits::IS_LOCKED));
         s.handle_telemetry(ms(10), &sample(3.0, supervisor_bits::IS_LOCKED));
         let events: Vec<_> = std::iter::from_fn(|| s.poll_event()).collect();

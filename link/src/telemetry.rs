@@ -23,10 +23,10 @@ pub struct Telemetry {
 
 impl Telemetry {
     /// What the supervisor says of arming, as [`crate::codec::supervisor_bits`] reads it.
-    pub fn supervisor(&self) -> Supervisor {
+    pub fn supervisor(&self) -> SupervisorInfo {
         use crate::codec::supervisor_bits as b;
         let on = |bit: u16| self.supervisor_bits & bit != 0;
-        Supervisor {
+        SupervisorInfo {
             can_be_armed: on(b::CAN_BE_ARMED),
             armed: on(b::IS_ARMED),
             auto_arming: on(b::IS_AUTO_ARMED),
@@ -44,7 +44,7 @@ impl Telemetry {
 /// What the supervisor reports (`supervisor.info`, as the firmware's `updateLogData`
 /// computes it; firmware.md has the table).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Supervisor {
+pub struct SupervisorInfo {
     /// 0x0001: only in the state *pre-flight checks passed*, so clear on every armed drone
     /// (an auto-armed Crazyflie 2.1 reads 0x000E idle): it says "waiting for an arming
     /// request", not "able to fly".
@@ -89,13 +89,13 @@ pub const TELEMETRY_VARIABLES: [&str; 9] = [
 /// a host process) flies without them (`DroneLink::start_telemetry`).
 pub const BATTERY_VARIABLES: [&str; 2] = ["pm.vbat", "pm.state"];
 
-/// Variables of the pose block, in [`OnboardPose`]'s order.
+/// Variables of the pose block, in [`PoseLogSample`]'s order.
 pub const POSE_VARIABLES: [&str; 4] =
     ["stateEstimate.x", "stateEstimate.y", "stateEstimate.z", "stateEstimate.yaw"];
 
 /// One sample of the drone's own pose estimate.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct OnboardPose {
+pub struct PoseLogSample {
     /// Drone time of the sample, ms.
     pub timestamp_ms: u32,
     /// `stateEstimate.x/y/z`, m (NaN if the drone's TOC lacks one).

@@ -35,7 +35,7 @@ const MAX_HEADERS: usize = 64;
 
 /// Why an upgrade was refused.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub enum Refusal {
+pub enum UpgradeRefusal {
     /// An `Origin` not on the allow-list: a web page the operator opened.
     Origin(String),
     /// A `Host` that is not this view's address: DNS rebinding, or a name not listed.
@@ -52,22 +52,22 @@ pub enum Refusal {
     Busy,
 }
 
-impl std::fmt::Display for Refusal {
+impl std::fmt::Display for UpgradeRefusal {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Refusal::Origin(o) => write!(
+            UpgradeRefusal::Origin(o) => write!(
                 f,
                 "Origin {o:?} is not allowed (a web page may not steer the fleet; a Foxglove of your own: add it to [live] allowed_origins)"
             ),
-            Refusal::Host(h) => write!(
+            UpgradeRefusal::Host(h) => write!(
                 f,
                 "Host {h:?} is not this view's address (DNS rebinding?; a name of this PC: add it to [live] allowed_hosts)"
             ),
-            Refusal::Headers(why) => f.write_str(why),
-            Refusal::Malformed => f.write_str("not an HTTP request"),
-            Refusal::TooLarge => f.write_str("request head too large"),
-            Refusal::Timeout => f.write_str("request head not received in time"),
-            Refusal::Busy => f.write_str("too many connections awaiting their request head"),
+            UpgradeRefusal::Headers(why) => f.write_str(why),
+            UpgradeRefusal::Malformed => f.write_str("not an HTTP request"),
+            UpgradeRefusal::TooLarge => f.write_str("request head too large"),
+            UpgradeRefusal::Timeout => f.write_str("request head not received in time"),
+            UpgradeRefusal::Busy => f.write_str("too many connections awaiting their request head"),
         }
     }
 }
@@ -82,13 +82,13 @@ pub struct Admission {
 
 /// Whether a request head is complete, and if so what it is worth.
 #[derive(Debug, PartialEq, Eq)]
-pub enum Verdict {
+pub enum HeadVerdict {
     /// More bytes are needed.
     Partial,
     /// Forward the connection.
     Admit,
     /// Answer 403 (or 400) and close.
-    Refuse(Refusal),
+    Refuse(UpgradeRefusal),
 }
 
 impl Admission {
@@ -105,32 +105,32 @@ impl Admission {
     }
 
     /// Judges the bytes received so far of a connection's first request.
-    pub fn check(&self, head: &[u8]) -> Verdict {
+    pub fn check(&self, head: &[u8]) -> HeadVerdict {
         let mut headers = [httparse::EMPTY_HEADER; MAX_HEADERS];
         let mut request = httparse::Request::new(&mut headers);
         match request.parse(head) {
-            Ok(httparse::Status::Partial) => Verdict::Partial,
+            Ok(httparse::Status::Partial) => HeadVerdict::Partial,
             Ok(httparse::Status::Complete(_)) => match self.judge(request.headers) {
-                Ok(()) => Verdict::Admit,
-                Err(why) => Verdict::Refuse(why),
+                Ok(()) => HeadVerdict::Admit,
+                Err(why) => HeadVerdict::Refuse(why),
             },
-            Err(httparse::Error::TooManyHeaders) => Verdict::Refuse(Refusal::TooLarge),
-            Err(_) => Verdict::Refuse(Refusal::Malformed),
+            Err(httparse::Error::TooManyHeaders) => HeadVerdict::Refuse(UpgradeRefusal::TooLarge),
+            Err(_) => HeadVerdict::Refuse(UpgradeRefusal::Malformed),
         }
     }
 
-    fn judge(&self, headers: &[httparse::Header<'_>]) -> Result<(), Refusal> {
+    fn judge(&self, headers: &[httparse::Header<'_>]) -> Result<(), UpgradeRefusal> {
         let values = |name: &'static str| {
             headers.iter().filter(move |h| h.name.eq_ignore_ascii_case(name)).map(|h| h.value)
         };
         let text = |v: &[u8]| String::from_utf8_lossy(v).trim().to_owned();
         let mut hosts = values("host");
         let (Some(host), None) = (hosts.next(), hosts.next()) else {
-            return Err(Refusal::Headers("a request needs exactly one Host header"));
+            return Err(UpgradeRefusal::Headers("a request needs exactly one Host header"));
         };
         let host = text(host);
         if !self.host_allowed(&host) {
-            return Err(Refusal::Host(host));
+            return Err(UpgradeRefusal::Host(host));
         }
         let mut origins = values("origin");
         match (origins.next(), origins.next()) {
@@ -141,9 +141,9 @@ impl Admission {
                 if normal.ends_with(':') {
                     normal.push_str("//"); // `file://`, whose slashes the trim took
                 }
-                if self.origins.contains(&normal) { Ok(()) } else { Err(Refusal::Origin(origin)) }
+                if self.origins.contains(&normal) { Ok(()) } else { Err(UpgradeRefusal::Origin(origin)) }
             }
-            (Some(_), Some(_)) => Err(Refusal::Headers("a request may carry one Origin header")),
+            (Some(_), Some(_)) => Err(UpgradeRefusal::Headers("a request may carry one Origin header")),
         }
     }
 
@@ -235,7 +235,7 @@ mod tests {
             ("localhost:8765", Some("https://app.foxglove.dev/")),
             ("127.0.0.1:8765", Some("https://studio.foxglove.dev")),
         ] {
-            assert_eq!(a.check(&upgrade(host, origin)), Verdict::Admit, "{host} {origin:?}");
+            assert_eq!(a.check(&upgrade(host, origin)), HeadVerdict::Admit, "{host} {origin:?}");
         }
     }
 
@@ -243,40 +243,44 @@ mod tests {
     fn web_pages_and_rebinding_are_refused() {
         let a = loopback();
         for (host, origin, expected) in [
-            ("127.0.0.1:8765", Some("http://evil.example"), Refusal::Origin("http://evil.example".into())),
-            ("127.0.0.1:8765", Some("null"), Refusal::Origin("null".into())),
+            (
+                "127.0.0.1:8765",
+                Some("http://evil.example"),
+                UpgradeRefusal::Origin("http://evil.example".into()),
+            ),
+            ("127.0.0.1:8765", Some("null"), UpgradeRefusal::Origin("null".into())),
             (
                 "127.0.0.1:8765",
                 Some("https://app.foxglove.dev.evil.example"),
-                Refusal::Origin("https://app.foxglove.dev.evil.example".into()),
+                UpgradeRefusal::Origin("https://app.foxglove.dev.evil.example".into()),
             ),
             (
                 "127.0.0.1:8765",
                 Some("http://app.foxglove.dev"),
-                Refusal::Origin("http://app.foxglove.dev".into()),
+                UpgradeRefusal::Origin("http://app.foxglove.dev".into()),
             ),
-            ("evil.example:8765", None, Refusal::Host("evil.example:8765".into())),
+            ("evil.example:8765", None, UpgradeRefusal::Host("evil.example:8765".into())),
             (
                 "evil.example:8765",
                 Some("http://evil.example:8765"),
-                Refusal::Host("evil.example:8765".into()),
+                UpgradeRefusal::Host("evil.example:8765".into()),
             ),
-            ("127.0.0.1:9999", None, Refusal::Host("127.0.0.1:9999".into())),
-            ("127.0.0.1", None, Refusal::Host("127.0.0.1".into())),
-            ("192.168.1.5:8765", None, Refusal::Host("192.168.1.5:8765".into())),
-            ("::1:8765", None, Refusal::Host("::1:8765".into())),
+            ("127.0.0.1:9999", None, UpgradeRefusal::Host("127.0.0.1:9999".into())),
+            ("127.0.0.1", None, UpgradeRefusal::Host("127.0.0.1".into())),
+            ("192.168.1.5:8765", None, UpgradeRefusal::Host("192.168.1.5:8765".into())),
+            ("::1:8765", None, UpgradeRefusal::Host("::1:8765".into())),
         ] {
-            assert_eq!(a.check(&upgrade(host, origin)), Verdict::Refuse(expected), "{host} {origin:?}");
+            assert_eq!(a.check(&upgrade(host, origin)), HeadVerdict::Refuse(expected), "{host} {origin:?}");
         }
         let no_host = b"GET / HTTP/1.1\r\nUpgrade: websocket\r\n\r\n";
-        assert!(matches!(a.check(no_host), Verdict::Refuse(Refusal::Headers(_))));
+        assert!(matches!(a.check(no_host), HeadVerdict::Refuse(UpgradeRefusal::Headers(_))));
         let two = b"GET / HTTP/1.1\r\nHost: localhost:8765\r\nOrigin: file://\r\nOrigin: http://evil.example\r\n\r\n";
-        assert!(matches!(a.check(two), Verdict::Refuse(Refusal::Headers(_))));
+        assert!(matches!(a.check(two), HeadVerdict::Refuse(UpgradeRefusal::Headers(_))));
         assert_eq!(
             a.check(b"\x16\x03\x01\x02\x00\x01\x00\x01\xfc\x03\x03"),
-            Verdict::Refuse(Refusal::Malformed)
+            HeadVerdict::Refuse(UpgradeRefusal::Malformed)
         );
-        assert_eq!(a.check(b"GET / HTTP/1.1\r\nHost: localh"), Verdict::Partial);
+        assert_eq!(a.check(b"GET / HTTP/1.1\r\nHost: localh"), HeadVerdict::Partial);
     }
 
     #[test]
@@ -289,17 +293,23 @@ mod tests {
         for host in
             ["192.168.1.5:8765", "10.0.0.2:8765", "lab-pc.local:8765", "lab-pc.local.:8765", "[fe80::1]:8765"]
         {
-            assert_eq!(a.check(&upgrade(host, None)), Verdict::Admit, "{host}");
+            assert_eq!(a.check(&upgrade(host, None)), HeadVerdict::Admit, "{host}");
         }
         assert_eq!(
             a.check(&upgrade("lab-pc.local:8765", Some("https://foxglove.example.org"))),
-            Verdict::Admit
+            HeadVerdict::Admit
         );
-        assert!(matches!(a.check(&upgrade("evil.example:8765", None)), Verdict::Refuse(Refusal::Host(_))));
+        assert!(matches!(
+            a.check(&upgrade("evil.example:8765", None)),
+            HeadVerdict::Refuse(UpgradeRefusal::Host(_))
+        ));
         // Bound to one address, that address is this view's too; port 80 may be left out.
         let a = Admission::new("192.168.1.5:80".parse().unwrap(), &LiveAccess::default());
-        assert_eq!(a.check(&upgrade("192.168.1.5", None)), Verdict::Admit);
-        assert_eq!(a.check(&upgrade("192.168.1.5:80", None)), Verdict::Admit);
-        assert!(matches!(a.check(&upgrade("10.0.0.2:80", None)), Verdict::Refuse(Refusal::Host(_))));
+        assert_eq!(a.check(&upgrade("192.168.1.5", None)), HeadVerdict::Admit);
+        assert_eq!(a.check(&upgrade("192.168.1.5:80", None)), HeadVerdict::Admit);
+        assert!(matches!(
+            a.check(&upgrade("10.0.0.2:80", None)),
+            HeadVerdict::Refuse(UpgradeRefusal::Host(_))
+        ));
     }
 }

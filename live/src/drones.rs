@@ -4,10 +4,13 @@
 
 use serde::Serialize;
 
+use rpf_record::ChannelDef;
 use rpf_station::{Fleet, Flight};
 
-/// The JSON schema of [`crate::DRONES_TOPIC`].
-pub(crate) const SCHEMA: &str = r#"{"title":"rpf.live.Drones","type":"object","properties":{
+/// `/station/drones`: a row per enabled drone, each tick (JSON, schema `rpf.live.Drones`).
+pub const CHANNEL: ChannelDef = ChannelDef::json("/station/drones", "rpf.live.Drones", SCHEMA);
+
+const SCHEMA: &str = r#"{"title":"rpf.live.Drones","type":"object","properties":{
 "t":{"type":"number","description":"station time, s"},
 "drones":{"type":"array","items":{"type":"object","properties":{
 "name":{"type":"string"},

@@ -27,7 +27,7 @@ use tokio::net::{TcpListener, TcpStream};
 use tokio::sync::Semaphore;
 use tokio::task::JoinSet;
 
-use crate::admission::{Admission, Refusal, Verdict};
+use crate::admission::{Admission, HeadVerdict, UpgradeRefusal};
 
 /// The longest request head read, bytes (a browser's upgrade is under 1 KiB).
 pub const MAX_HEAD: usize = 8 * 1024;
@@ -86,14 +86,14 @@ async fn accept(
                 let Ok((stream, peer)) = accepted else { continue };
                 // Past the bound, the newest connection waits for nobody: closed at once.
                 let Ok(permit) = pending.clone().try_acquire_owned() else {
-                    note(&refused, peer, &Refusal::Busy);
+                    note(&refused, peer, &UpgradeRefusal::Busy);
                     continue;
                 };
                 let (admission, refused) = (admission.clone(), refused.clone());
                 connections.spawn(async move {
                     let head = tokio::time::timeout(HEAD_TIMEOUT, read_head(&stream, &admission)).await;
                     drop(permit);
-                    let verdict = head.unwrap_or(Err(Refusal::Timeout));
+                    let verdict = head.unwrap_or(Err(UpgradeRefusal::Timeout));
                     handle(stream, peer, verdict, backend, &refused).await;
                 });
             }
@@ -103,23 +103,23 @@ async fn accept(
 }
 
 /// Reads until the head is complete and judged; the bytes read, to forward.
-async fn read_head(stream: &TcpStream, admission: &Admission) -> Result<Vec<u8>, Refusal> {
+async fn read_head(stream: &TcpStream, admission: &Admission) -> Result<Vec<u8>, UpgradeRefusal> {
     let mut buf = Vec::with_capacity(1024);
     let mut chunk = [0u8; 1024];
     loop {
-        stream.readable().await.map_err(|_| Refusal::Malformed)?;
+        stream.readable().await.map_err(|_| UpgradeRefusal::Malformed)?;
         let n = match stream.try_read(&mut chunk) {
-            Ok(0) => return Err(Refusal::Malformed),
+            Ok(0) => return Err(UpgradeRefusal::Malformed),
             Ok(n) => n,
             Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => continue,
-            Err(_) => return Err(Refusal::Malformed),
+            Err(_) => return Err(UpgradeRefusal::Malformed),
         };
         buf.extend_from_slice(&chunk[..n]);
         match admission.check(&buf) {
-            Verdict::Admit => return Ok(buf),
-            Verdict::Refuse(why) => return Err(why),
-            Verdict::Partial if buf.len() >= MAX_HEAD => return Err(Refusal::TooLarge),
-            Verdict::Partial => {}
+            HeadVerdict::Admit => return Ok(buf),
+            HeadVerdict::Refuse(why) => return Err(why),
+            HeadVerdict::Partial if buf.len() >= MAX_HEAD => return Err(UpgradeRefusal::TooLarge),
+            HeadVerdict::Partial => {}
         }
     }
 }
@@ -127,7 +127,7 @@ async fn read_head(stream: &TcpStream, admission: &Admission) -> Result<Vec<u8>,
 async fn handle(
     mut client: TcpStream,
     peer: SocketAddr,
-    verdict: Result<Vec<u8>, Refusal>,
+    verdict: Result<Vec<u8>, UpgradeRefusal>,
     backend: SocketAddr,
     refused: &AtomicU64,
 ) {
@@ -136,11 +136,11 @@ async fn handle(
         Err(why) => {
             note(refused, peer, &why);
             let (status, text) = match why {
-                Refusal::Origin(_) | Refusal::Host(_) => ("403 Forbidden", why.to_string()),
-                Refusal::TooLarge => ("431 Request Header Fields Too Large", why.to_string()),
+                UpgradeRefusal::Origin(_) | UpgradeRefusal::Host(_) => ("403 Forbidden", why.to_string()),
+                UpgradeRefusal::TooLarge => ("431 Request Header Fields Too Large", why.to_string()),
                 _ => ("400 Bad Request", why.to_string()),
             };
-            if !matches!(why, Refusal::Timeout) {
+            if !matches!(why, UpgradeRefusal::Timeout) {
                 let answer = format!(
                     "HTTP/1.1 {status}\r\nContent-Type: text/plain; charset=utf-8\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{text}\n",
                     text.len() + 1
@@ -162,7 +162,7 @@ async fn handle(
 
 /// Counts a refusal and logs it: each of the first ones, then one line per hundred, so a
 /// page that retries in a loop cannot flood the log.
-fn note(refused: &AtomicU64, peer: SocketAddr, why: &Refusal) {
+fn note(refused: &AtomicU64, peer: SocketAddr, why: &UpgradeRefusal) {
     let n = refused.fetch_add(1, Ordering::Relaxed) + 1;
     if n <= LOGGED_REFUSALS || n.is_multiple_of(100) {
         tracing::warn!("live view: refused a connection from {peer}: {why} ({n} refused so far)");

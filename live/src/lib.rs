@@ -2,9 +2,9 @@
 //! Foxglove WebSocket protocol while `rpf fly`, `rpf sim` and `rpf replay` run, and the
 //! operator's goals and commands coming back the same way.
 //!
-//! [`Live`] owns a Foxglove context and its channels (`docs/live.md` lists them): `/scene`
-//! (`foxglove.SceneUpdate`: arena, geofence, obstacles, each drone with its goal, legs,
-//! safety radius, recent path and next setpoint), `/mocap/tf` (`foxglove.FrameTransforms`,
+//! [`Live`] owns a Foxglove context and its channels ([`channels`] defines them, `docs/live.md`
+//! lists them): `/scene` (`foxglove.SceneUpdate`: arena, geofence, obstacles, each drone with
+//! its goal, legs, safety radius, recent path and next setpoint), `/mocap/tf` (`foxglove.FrameTransforms`,
 //! the recording's JSON), `/station/drones` (a JSON row per drone to plot: setpoint, gains,
 //! battery, link quality, pose age) and `/station/log` (`foxglove.Log`). One logging call
 //! feeds every sink of the context: the WebSocket server ([`Live::serve`]) and the flight's
@@ -19,9 +19,11 @@
 #![forbid(unsafe_code)]
 
 pub mod admission;
+pub mod channels;
 pub mod control;
 mod drones;
 mod front;
+pub mod layout;
 mod scene;
 mod sink;
 
@@ -31,7 +33,7 @@ use std::time::Duration;
 
 use foxglove::messages::{Log, SceneUpdate, Timestamp, log::Level};
 use foxglove::websocket::Capability;
-use foxglove::{Channel, Context, PartialMetadata, RawChannel, Schema, WebSocketServerHandle};
+use foxglove::{Channel, Context, PartialMetadata, RawChannel, WebSocketServerHandle};
 use rpf_mocap::PoseFrame;
 use rpf_station::{Fleet, Flight, LiveAccess};
 use tokio::net::TcpListener;
@@ -40,14 +42,16 @@ use tokio::sync::mpsc;
 pub use control::{GoalRequest, LiveRequest, Request};
 pub use sink::Published;
 
-/// Topic of the scene (`foxglove.SceneUpdate`, protobuf).
-pub const SCENE_TOPIC: &str = "/scene";
-/// Topic of the drones' plottable state (JSON, schema `rpf.live.Drones`).
-pub const DRONES_TOPIC: &str = "/station/drones";
-/// Topic of the operator's log (`foxglove.Log`, protobuf).
-pub const LOG_TOPIC: &str = "/station/log";
-/// The recording's transforms topic and world frame: the view's are the same.
-pub use rpf_record::{TRANSFORMS_TOPIC, WORLD_FRAME};
+/// The topic of [`channels::SCENE`].
+pub const SCENE_TOPIC: &str = channels::SCENE.topic;
+/// The topic of [`channels::DRONES`].
+pub const DRONES_TOPIC: &str = channels::DRONES.topic;
+/// The topic of [`channels::LOG`].
+pub const LOG_TOPIC: &str = channels::LOG.topic;
+/// The topic of [`channels::TRANSFORMS`], the recording's.
+pub const TRANSFORMS_TOPIC: &str = channels::TRANSFORMS.topic;
+/// The recording's world frame: the transforms' parent and the scene's frame.
+pub use rpf_record::channels::mocap::WORLD_FRAME;
 
 /// Why the live view could not be served.
 #[derive(Debug, thiserror::Error)]
@@ -128,19 +132,13 @@ impl Live {
     /// [`Live::serve`] or [`Live::record_into`] adds a sink.
     pub fn new(fleet: &Fleet) -> Result<Self, LiveError> {
         let context = Context::new();
-        let json = |topic: &'static str, name: &str, schema: &str| {
-            context
-                .channel_builder(topic)
-                .message_encoding("json")
-                .schema(Schema::new(name, "jsonschema", schema.as_bytes().to_vec()))
-                .build_raw()
-                .map_err(|source| LiveError::Channel { topic, source })
-        };
-        let transforms = json(TRANSFORMS_TOPIC, "foxglove.FrameTransforms", rpf_record::TRANSFORMS_SCHEMA)?;
-        let drones = json(DRONES_TOPIC, "rpf.live.Drones", drones::SCHEMA)?;
+        let transforms = channels::json(&context, &channels::TRANSFORMS)?;
+        let drones = channels::json(&context, &channels::DRONES)?;
         Ok(Live {
-            scene: context.channel_builder(SCENE_TOPIC).build::<SceneUpdate>(),
-            log: context.channel_builder(LOG_TOPIC).build::<Log>(),
+            // Typed channels: the SDK's types hold the encoding and descriptor (a test checks
+            // them against the defs).
+            scene: context.channel_builder(channels::SCENE.topic).build::<SceneUpdate>(),
+            log: context.channel_builder(channels::LOG.topic).build::<Log>(),
             context,
             transforms,
             drones,
@@ -214,10 +212,11 @@ impl Live {
         self.front.as_ref().map_or(0, front::Front::refused)
     }
 
-    /// Hands every message the view logs, but those the recording writes itself
-    /// (`/mocap/tf`), to `record`: the recorder's way into the same logging calls.
+    /// Hands every message the view logs on its own channels ([`channels::OWN`]; the
+    /// recording writes the others itself) to `record`: the recorder's way into the same
+    /// logging calls.
     pub fn record_into(&mut self, record: impl Fn(Published) + Send + Sync + 'static) {
-        let sink = Arc::new(sink::RecordSink::new(record, &[TRANSFORMS_TOPIC], scene::RECORDED_EVERY));
+        let sink = Arc::new(sink::RecordSink::new(record, &channels::OWN, scene::RECORDED_EVERY));
         let id = foxglove::Sink::id(&*sink);
         if let Some(old) = self.recording.replace(id) {
             self.context.remove_sink(old);
@@ -229,7 +228,7 @@ impl Live {
     /// UNIX time).
     pub fn frame(&self, stamp: Duration, frame: &PoseFrame) {
         if self.transforms.has_sinks() {
-            let json = frame.transforms_json(WORLD_FRAME).to_string();
+            let json = rpf_record::channels::mocap::transforms_json(frame);
             self.transforms.log_with_meta(json.as_bytes(), at(stamp));
         }
     }

@@ -13,7 +13,7 @@ use foxglove::messages::{
     SceneUpdate, SpherePrimitive, TextPrimitive, Timestamp, Vector3,
 };
 use rpf_planner::{Obstacle, Vec2};
-use rpf_station::{Fleet, Flight, Phase};
+use rpf_station::{Fleet, Flight, Geofence, Phase};
 
 use crate::WORLD_FRAME;
 
@@ -122,10 +122,14 @@ impl SceneBuilder {
                 color: Some(Color { a: 0.6, ..colour }),
             });
         }
-        let mut legs: Vec<Point3> = here.map(|p| point(p.x, p.y, height)).into_iter().collect();
-        legs.extend(goals.iter().map(|g| point(g.x, g.y, height)));
-        if legs.len() > 1 && mission.streams_setpoints() {
-            e.lines.push(line(LineType::LineStrip, legs, 0.01, Color { a: 0.4, ..colour }));
+        if mission.streams_setpoints()
+            && let Some(p) = here
+        {
+            let legs = planned_line(p.xy(), flight.planned_way(i), &goals);
+            if legs.len() > 1 {
+                let legs = legs.iter().map(|v| point(v.x, v.y, height)).collect();
+                e.lines.push(line(LineType::LineStrip, legs, 0.01, Color { a: 0.4, ..colour }));
+            }
         }
         if let Some(path) = self.paths.get(i).filter(|p| p.len() > 1) {
             e.lines.push(line(LineType::LineStrip, path.iter().copied().collect(), 0.02, colour));
@@ -148,6 +152,28 @@ impl SceneBuilder {
     }
 }
 
+/// The line a flying drone is drawn to follow: from where it is along the planner's way
+/// through the map (`way`: waypoints ending at the leg's goal; empty for a method without
+/// guidance, which then aims at the goal itself), then to each later leg's goal.
+fn planned_line(here: Vec2, way: &[Vec2], goals: &[Vec2]) -> Vec<Vec2> {
+    let mut line = Vec::with_capacity(1 + way.len() + goals.len());
+    line.push(here);
+    match goals.split_first() {
+        Some((goal, later)) => {
+            // The way is the planner's as of its last tick, for this leg's goal: a way that
+            // ends elsewhere (a leg just begun) is not drawn.
+            let way = way.last().filter(|end| (**end - *goal).norm() < 1e-6).map_or(&[][..], |_| way);
+            line.extend_from_slice(way);
+            if way.is_empty() {
+                line.push(*goal);
+            }
+            line.extend_from_slice(later);
+        }
+        None => line.extend_from_slice(way),
+    }
+    line
+}
+
 /// The goal of the leg flown now and of each leg after it.
 fn remaining_goals(mission: &rpf_station::Mission) -> Vec<Vec2> {
     (mission.leg()..mission.leg_count()).filter_map(|k| mission.goal_of_leg(k)).collect()
@@ -156,7 +182,7 @@ fn remaining_goals(mission: &rpf_station::Mission) -> Vec<Vec2> {
 /// The arena's floor, its geofence and its obstacles, which never change during a flight.
 fn arena(fleet: &Fleet) -> SceneEntity {
     let a = &fleet.arena;
-    let margin = fleet.safety.geofence_margin;
+    let fence = Geofence::of(fleet);
     let mut e = entity("arena".to_owned(), Timestamp::new(0, 0));
     let floor = [(a.min.x, a.min.y), (a.max.x, a.min.y), (a.max.x, a.max.y), (a.min.x, a.max.y)];
     e.lines.push(line(
@@ -165,11 +191,12 @@ fn arena(fleet: &Fleet) -> SceneEntity {
         0.02,
         GREY,
     ));
-    // The geofence: the arena shrunk by the margin, up to the ceiling less the margin.
-    let top = (a.ceiling - margin).max(0.0);
-    let (w, d) = ((a.max.x - a.min.x - 2.0 * margin).max(0.0), (a.max.y - a.min.y - 2.0 * margin).max(0.0));
+    // The geofence, from the floor to its top.
+    let top = fence.top_m().max(0.0);
+    let (lo, hi) = (fence.min(), fence.max());
+    let (w, d) = ((hi.x - lo.x).max(0.0), (hi.y - lo.y).max(0.0));
     e.cubes.push(CubePrimitive {
-        pose: Some(at((a.min.x + a.max.x) / 2.0, (a.min.y + a.max.y) / 2.0, top / 2.0)),
+        pose: Some(at((lo.x + hi.x) / 2.0, (lo.y + hi.y) / 2.0, top / 2.0)),
         size: Some(vector(w, d, top)),
         color: Some(Color { r: 0.3, g: 0.6, b: 1.0, a: 0.06 }),
     });
@@ -246,4 +273,29 @@ fn vector(x: f64, y: f64, z: f64) -> Vector3 {
 
 fn at(x: f64, y: f64, z: f64) -> Pose {
     Pose { position: Some(vector(x, y, z)), orientation: Some(Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_guided_drone_is_drawn_along_its_way_then_its_later_legs() {
+        let here = Vec2::new(-2.0, 0.0);
+        let door = Vec2::new(0.0, 1.0);
+        let goal = Vec2::new(2.0, 0.0);
+        let next = Vec2::new(2.0, 2.0);
+        let line = planned_line(here, &[door, goal], &[goal, next]);
+        assert_eq!(line, vec![here, door, goal, next]);
+    }
+
+    #[test]
+    fn without_a_way_or_with_a_stale_one_the_line_runs_straight_to_the_goal() {
+        let here = Vec2::new(-2.0, 0.0);
+        let goal = Vec2::new(2.0, 0.0);
+        assert_eq!(planned_line(here, &[], &[goal]), vec![here, goal]);
+        // A way to the previous leg's goal is not this leg's.
+        let stale = [Vec2::new(0.0, 1.0), Vec2::new(-1.0, -1.0)];
+        assert_eq!(planned_line(here, &stale, &[goal]), vec![here, goal]);
+    }
 }

@@ -9,6 +9,7 @@
 //! Cargo.lock; a change of the trait fails the build, not a flight.
 
 use foxglove::{FoxgloveError, Metadata, RawChannel, Sink, SinkId};
+use rpf_record::ChannelDef;
 
 /// One message the view logged, as a recorder needs it.
 #[derive(Clone, Debug)]
@@ -26,7 +27,8 @@ pub struct Published {
 pub(crate) struct RecordSink<F> {
     id: SinkId,
     record: F,
-    skip: &'static [&'static str],
+    /// The channels recorded: the view's own ([`crate::channels::OWN`]).
+    own: &'static [&'static ChannelDef],
     /// Topics recorded at most once per so many nanoseconds of log time (`/scene`: each
     /// update is whole, so a thinned recording still draws the whole scene at every one).
     thin: &'static [(&'static str, u64)],
@@ -37,11 +39,11 @@ pub(crate) struct RecordSink<F> {
 impl<F: Fn(Published) + Send + Sync> RecordSink<F> {
     pub(crate) fn new(
         record: F,
-        skip: &'static [&'static str],
+        own: &'static [&'static ChannelDef],
         thin: &'static [(&'static str, u64)],
     ) -> Self {
         let last = std::sync::Mutex::new(vec![None; thin.len()]);
-        RecordSink { id: SinkId::next(), record, skip, thin, last }
+        RecordSink { id: SinkId::next(), record, own, thin, last }
     }
 
     /// Whether a message on `topic` logged at `log_time` (ns) is recorded.
@@ -64,7 +66,8 @@ impl<F: Fn(Published) + Send + Sync> Sink for RecordSink<F> {
     }
 
     fn log(&self, channel: &RawChannel, msg: &[u8], metadata: &Metadata) -> Result<(), FoxgloveError> {
-        if self.skip.contains(&channel.topic()) || !self.due(channel.topic(), metadata.log_time) {
+        let own = self.own.iter().any(|c| c.holds(channel.topic()));
+        if !own || !self.due(channel.topic(), metadata.log_time) {
             return Ok(());
         }
         let schema = channel.schema().map(|s| (s.name.clone(), s.encoding.clone(), s.data.to_vec()));
@@ -84,7 +87,7 @@ mod tests {
 
     #[test]
     fn a_thinned_topic_is_recorded_once_per_period_and_others_always() {
-        let sink = RecordSink::new(|_| {}, &[], &[("/scene", 500)]);
+        let sink = RecordSink::new(|_| {}, &crate::channels::OWN, &[("/scene", 500)]);
         let kept: Vec<u64> = (0..20).map(|k| k * 100).filter(|&t| sink.due("/scene", t)).collect();
         assert_eq!(kept, [0, 500, 1000, 1500]);
         assert!((0..5).all(|t| sink.due("/station/drones", t)));

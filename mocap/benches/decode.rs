@@ -1,5 +1,5 @@
 //! Frame decode throughput at 10 and 100 rigid bodies: the natnet decoder alone, and the
-//! whole client path (decode, names, Z-up, statistics) through a passive `Session`.
+//! whole client path (decode, names, Z-up, statistics) through a passive `NatNetSession`.
 
 use std::net::SocketAddr;
 use std::time::Duration;
@@ -8,7 +8,7 @@ use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_m
 use rpf_mocap::natnet::{
     DataSet, Decoder, FrameOfData, FrameTiming, ModelDef, RawSection, RigidBody, RigidBodyDef, Version,
 };
-use rpf_mocap::{Session, UpAxis};
+use rpf_mocap::{NatNetSession, UpAxis};
 
 /// A frame of `bodies` tracked rigid bodies and the MODELDEF naming them, encoded as
 /// Motive (and rpf-sim's simulated Motive) sends them.
@@ -73,7 +73,7 @@ fn decode(c: &mut Criterion) {
             group.bench_function(BenchmarkId::from_parameter(&id), |b| {
                 b.iter(|| decoder.parse(&frame).unwrap())
             });
-            let mut session = Session::passive(UpAxis::Y, Some(version)).unwrap();
+            let mut session = NatNetSession::passive(UpAxis::Y, Some(version)).unwrap();
             let from = SocketAddr::from(([127, 0, 0, 1], 1511));
             session.handle_datagram(Duration::ZERO, from, &model).unwrap();
             let id = format!("session {version} {bodies} bodies");

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 /// Everything that can go wrong in rpf-mocap.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
-pub enum Error {
+pub enum MocapError {
     /// A NatNet datagram did not decode. `id` is the message id from its header (if it had
     /// one); the inner error names the byte offset.
     #[error("NatNet message {id:?} ({len} bytes) does not decode: {source}")]
@@ -91,7 +91,7 @@ pub enum Error {
     Config(String),
 }
 
-impl Error {
+impl MocapError {
     /// Wraps a natnet decode error with the datagram's id and length.
     pub(crate) fn decode(datagram: &[u8], source: natnet::Error) -> Self {
         let id = natnet::MessageHeader::parse(datagram).ok().map(|h| h.message_id);

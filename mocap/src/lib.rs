@@ -15,16 +15,16 @@
 //! `read_mocap` re-decodes them through [`Recording::from_datagrams`].
 //!
 //! # Layers
-//! - [`Session`] is the NatNet client as a sans-IO state machine (quinn-proto style): connect
+//! - [`NatNetSession`] is the NatNet client as a sans-IO state machine (quinn-proto style): connect
 //!   handshake and retries, SERVERINFO's bitstream version, MODELDEF id → name (re-requested on
 //!   the changed-models flag or an unknown id, rate-limited), unicast keepalives, trust by
 //!   address, port and socket, each frame number passed on once (duplicates and older frames
 //!   dropped and counted, resync on a restart), [`FrameStats`] (gaps, rate, latency). Time is
 //!   an argument.
-//! - [`LiveClient`] drives a `Session` over tokio UDP sockets (the multicast group is joined on a
+//! - [`LiveClient`] drives a `NatNetSession` over tokio UDP sockets (the multicast group is joined on a
 //!   configured interface; ports are configurable, 1510/1511 by default).
 //! - [`Recording`] re-decodes recorded datagrams (of a capture, or handed over by rpf-record's
-//!   MCAP reader) through a passive `Session`.
+//!   MCAP reader) through a passive `NatNetSession`.
 //!
 //! # What it does not do
 //! No skeletons, markers, force plates or devices (decoded by `natnet`, not turned into poses);
@@ -44,7 +44,7 @@
 //! which the simulated Motive (in rpf-sim) uses, so encode and decode are tested against each
 //! other there.
 //! Its one gap for us: it refuses NatNet 4.2+, whose frames keep the 4.1 layout (only MODELDEF
-//! gained a rotation offset); [`Session`] decodes 4.2+ frames with the 4.1 layout and reads
+//! gained a rotation offset); [`NatNetSession`] decodes 4.2+ frames with the 4.1 layout and reads
 //! MODELDEF leniently (names and ids only), tested with a 4.2-style MODELDEF.
 //!
 //! pcap/pcapng parsing is `pcap-file` 2.0, with one correction: it returns a pcapng packet's
@@ -53,26 +53,29 @@
 //! `etherparse`, which takes the payload from the UDP length (tcpdump pads short frames).
 //!
 //! # Example
-//! rpf-sim's `motive` module joins its simulated Motive's core and a [`Session`] in memory,
+//! rpf-sim's `motive` module joins its simulated Motive's core and a [`NatNetSession`] in memory,
 //! in virtual time: the sans-IO client without a socket.
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+mod describe;
 mod error;
-mod net;
+mod live_client;
 mod pose;
 mod ratelimit;
 mod replay;
 mod session;
 mod stats;
 
-pub use error::Error;
-pub use natnet;
-pub use net::{
+pub use error::MocapError;
+pub use live_client::{
     ClientConfig, Clock, DEFAULT_COMMAND_PORT, DEFAULT_DATA_PORT, DEFAULT_MULTICAST_GROUP, LiveClient, now,
 };
+pub use natnet;
 pub use pose::{BodyPose, PoseFrame, UpAxis};
 pub use ratelimit::WarnLimiter;
 pub use replay::Recording;
-pub use session::{Counters, DropReason, Event, Inbound, Mode, Session, SessionConfig, Transmit, Verdict};
+pub use session::{
+    Counters, DatagramVerdict, DropReason, Event, Inbound, Mode, NatNetConfig, NatNetSession, Transmit,
+};
 pub use stats::FrameStats;

@@ -1,16 +1,16 @@
 //! The NatNet client as a sans-IO state machine.
 //!
-//! [`Session`] holds everything a NatNet client decides: when to send NAT_CONNECT and
+//! [`NatNetSession`] holds everything a NatNet client decides: when to send NAT_CONNECT and
 //! NAT_REQUEST_MODELDEF, when a unicast keepalive is due, which bitstream version decodes
 //! frames, which Streaming ID has which name, and which datagrams to drop. It never touches
 //! a socket or a clock: input is pushed with the time as an argument (`handle_*`), output is
 //! pulled (`poll_*`), as in quinn-proto. [`crate::LiveClient`] drives it over tokio sockets;
-//! replay drives it from recorded datagrams ([`Session::passive`]); tests drive it in
+//! replay drives it from recorded datagrams ([`NatNetSession::passive`]); tests drive it in
 //! virtual time.
 //!
-//! Polling order after any `handle_*` call: drain [`Session::poll_transmit`], then
-//! [`Session::poll_event`], then sleep until [`Session::poll_timeout`] and call
-//! [`Session::handle_timeout`].
+//! Polling order after any `handle_*` call: drain [`NatNetSession::poll_transmit`], then
+//! [`NatNetSession::poll_event`], then sleep until [`NatNetSession::poll_timeout`] and call
+//! [`NatNetSession::handle_timeout`].
 
 use std::collections::{HashMap, VecDeque};
 use std::net::SocketAddr;
@@ -19,7 +19,7 @@ use std::time::Duration;
 
 use natnet::{DataSet, Decoder, Message, ModelDef, ParsePolicy, ServerInfo, Version};
 
-use crate::{Error, FrameStats, PoseFrame, UpAxis};
+use crate::{FrameStats, MocapError, PoseFrame, UpAxis};
 
 /// How Motive transmits frames ("Transmission Type" in its streaming settings).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -31,9 +31,9 @@ pub enum Mode {
     Unicast,
 }
 
-/// What a [`Session`] needs to know; every interval has a default that works with Motive.
+/// What a [`NatNetSession`] needs to know; every interval has a default that works with Motive.
 #[derive(Debug, Clone)]
-pub struct SessionConfig {
+pub struct NatNetConfig {
     /// Motive's command address (port 1510 by default).
     pub server: SocketAddr,
     /// Multicast or unicast.
@@ -62,7 +62,7 @@ pub struct SessionConfig {
     pub resync_frames: u32,
 }
 
-impl SessionConfig {
+impl NatNetConfig {
     /// Defaults for a server at `server` (its command address).
     pub fn new(server: SocketAddr, mode: Mode) -> Self {
         Self {
@@ -101,7 +101,7 @@ pub enum Inbound {
 /// What became of one datagram.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
-pub enum Verdict {
+pub enum DatagramVerdict {
     /// Used: a server message, or a frame passed on as [`Event::Frame`].
     Accepted,
     /// A frame that resynced the stream on a restarted frame numbering (and passed on).
@@ -169,7 +169,7 @@ pub struct Counters {
     /// Frames dropped because their number is below the last one passed on (reordered).
     pub older: u64,
     /// Frames that resynced the stream on a new frame numbering (see
-    /// [`SessionConfig::resync_after`]); passed on, and counted in `frames` too.
+    /// [`NatNetConfig::resync_after`]); passed on, and counted in `frames` too.
     pub resyncs: u64,
     /// Datagrams that did not decode.
     pub decode_errors: u64,
@@ -189,8 +189,8 @@ pub struct Counters {
 
 /// The client's state machine (see the module docs).
 #[derive(Debug)]
-pub struct Session {
-    config: SessionConfig,
+pub struct NatNetSession {
+    config: NatNetConfig,
     passive: bool,
     info: Option<ServerInfo>,
     decoder: Option<Decoder>,
@@ -206,10 +206,10 @@ pub struct Session {
     stats: FrameStats,
 }
 
-impl Session {
+impl NatNetSession {
     /// A client of the server in `config`; call [`Self::handle_timeout`] once to start the
     /// handshake.
-    pub fn new(config: SessionConfig) -> Self {
+    pub fn new(config: NatNetConfig) -> Self {
         Self {
             config,
             passive: false,
@@ -230,9 +230,9 @@ impl Session {
     /// A listener that only decodes (replaying a recording or a capture): it sends nothing,
     /// accepts datagrams from any address and, until a SERVERINFO is seen, decodes frames
     /// with `version` if given.
-    pub fn passive(up_axis: UpAxis, version: Option<Version>) -> Result<Self, Error> {
+    pub fn passive(up_axis: UpAxis, version: Option<Version>) -> Result<Self, MocapError> {
         let unspecified = SocketAddr::from(([0, 0, 0, 0], 0));
-        let mut s = Self::new(SessionConfig { up_axis, ..SessionConfig::new(unspecified, Mode::Multicast) });
+        let mut s = Self::new(NatNetConfig { up_axis, ..NatNetConfig::new(unspecified, Mode::Multicast) });
         s.passive = true;
         s.next_connect = None;
         if let Some(v) = version {
@@ -262,14 +262,19 @@ impl Session {
     }
 
     /// The configuration this session runs with.
-    pub fn config(&self) -> &SessionConfig {
+    pub fn config(&self) -> &NatNetConfig {
         &self.config
     }
 
     /// Handles one datagram received at `now` from `from`, on a socket not told (in memory,
     /// or a recording): only the addresses are checked, as by [`Self::handle_datagram_on`].
     /// Errors are counted; the caller decides whether to log them.
-    pub fn handle_datagram(&mut self, now: Duration, from: SocketAddr, datagram: &[u8]) -> Result<(), Error> {
+    pub fn handle_datagram(
+        &mut self,
+        now: Duration,
+        from: SocketAddr,
+        datagram: &[u8],
+    ) -> Result<(), MocapError> {
         self.handle(now, None, from, datagram).map(|_| ())
     }
 
@@ -279,21 +284,21 @@ impl Session {
     /// - SERVERINFO, MODELDEF and every other response only from the server's command
     ///   address (IP and port) on the command socket, frames only on the data path (the
     ///   data socket in multicast, the command socket in unicast) and from the server's
-    ///   data source (`is_its_data_source`: [`SessionConfig::frame_port`] if set, else the
+    ///   data source (`is_its_data_source`: [`NatNetConfig::frame_port`] if set, else the
     ///   data port SERVERINFO announced or the command port): anything else from the
     ///   server's address is dropped ([`Counters::untrusted`]), a second Motive on the same
     ///   host and group among it;
     /// - each frame number is passed on once: duplicates and older frames are dropped
     ///   ([`Counters::duplicates`], [`Counters::older`]) unless the numbering restarted
-    ///   (a new SERVERINFO, [`SessionConfig::resync_after`] without a frame passed on, or a
-    ///   number [`SessionConfig::resync_frames`] below the last).
+    ///   (a new SERVERINFO, [`NatNetConfig::resync_after`] without a frame passed on, or a
+    ///   number [`NatNetConfig::resync_frames`] below the last).
     pub fn handle_datagram_on(
         &mut self,
         now: Duration,
         via: Inbound,
         from: SocketAddr,
         datagram: &[u8],
-    ) -> Result<Verdict, Error> {
+    ) -> Result<DatagramVerdict, MocapError> {
         self.handle(now, Some(via), from, datagram)
     }
 
@@ -303,14 +308,14 @@ impl Session {
         via: Option<Inbound>,
         from: SocketAddr,
         datagram: &[u8],
-    ) -> Result<Verdict, Error> {
+    ) -> Result<DatagramVerdict, MocapError> {
         self.counters.datagrams += 1;
         let result = match self.screen(via, from, datagram) {
-            Some(reason) => Ok(Verdict::Dropped(reason)),
+            Some(reason) => Ok(DatagramVerdict::Dropped(reason)),
             None => self.decode(now, datagram),
         };
         match result {
-            Ok(Verdict::Dropped(reason)) => {
+            Ok(DatagramVerdict::Dropped(reason)) => {
                 let c = &mut self.counters;
                 match reason {
                     DropReason::Foreign => c.foreign += 1,
@@ -350,7 +355,7 @@ impl Session {
     }
 
     /// Whether a frame from `from` (the server's IP) comes from this server's stream:
-    /// [`SessionConfig::frame_port`] if set; else, once SERVERINFO told it, the data port
+    /// [`NatNetConfig::frame_port`] if set; else, once SERVERINFO told it, the data port
     /// the server announced (Motive streams from it: 1511 → 1511 in a capture of Motive
     /// 2.1) or its command port (a server that streams from its command socket, as rpf's
     /// simulated Motive does). Another Motive on the same host and multicast group (two
@@ -369,18 +374,18 @@ impl Session {
     }
 
     /// Whether frame `number`, received at `now`, is passed on (see
-    /// [`SessionConfig::resync_after`]).
-    fn admit(&mut self, number: i32, now: Duration) -> Result<Verdict, DropReason> {
+    /// [`NatNetConfig::resync_after`]).
+    fn admit(&mut self, number: i32, now: Duration) -> Result<DatagramVerdict, DropReason> {
         let verdict = match self.last_frame {
-            None => Verdict::Accepted,
+            None => DatagramVerdict::Accepted,
             Some((last, at)) => {
                 let delta = i64::from(number) - i64::from(last);
                 if delta > 0 {
-                    Verdict::Accepted
+                    DatagramVerdict::Accepted
                 } else if delta <= -i64::from(self.config.resync_frames)
                     || now.saturating_sub(at) >= self.config.resync_after
                 {
-                    Verdict::Resynced
+                    DatagramVerdict::Resynced
                 } else if delta == 0 {
                     return Err(DropReason::Duplicate);
                 } else {
@@ -388,18 +393,18 @@ impl Session {
                 }
             }
         };
-        if verdict == Verdict::Resynced {
+        if verdict == DatagramVerdict::Resynced {
             self.counters.resyncs += 1;
         }
         self.last_frame = Some((number, now));
         Ok(verdict)
     }
 
-    fn decode(&mut self, now: Duration, datagram: &[u8]) -> Result<Verdict, Error> {
-        let header = natnet::MessageHeader::parse(datagram).map_err(|e| Error::decode(datagram, e))?;
+    fn decode(&mut self, now: Duration, datagram: &[u8]) -> Result<DatagramVerdict, MocapError> {
+        let header = natnet::MessageHeader::parse(datagram).map_err(|e| MocapError::decode(datagram, e))?;
         match header.message_id {
             natnet::NAT_SERVERINFO => {
-                let info = ServerInfo::parse(datagram).map_err(|e| Error::decode(datagram, e))?;
+                let info = ServerInfo::parse(datagram).map_err(|e| MocapError::decode(datagram, e))?;
                 self.decoder = Some(decoder_for(info.protocol_version)?);
                 self.next_connect = None;
                 // A (re)started server numbers its frames anew.
@@ -414,21 +419,25 @@ impl Session {
                 self.events.push_back(Event::Connected(info));
             }
             natnet::NAT_MODELDEF => {
-                let Some(decoder) = self.decoder else { return Err(Error::VersionUnknown) };
+                let Some(decoder) = self.decoder else { return Err(MocapError::VersionUnknown) };
                 // Compatible: only names and ids are needed, and it keeps descriptions of a
                 // newer layout (4.2's rotation offset) as opaque bytes instead of failing.
-                let model =
-                    ModelDef::parse(datagram, decoder.version()).map_err(|e| Error::decode(datagram, e))?;
+                let model = ModelDef::parse(datagram, decoder.version())
+                    .map_err(|e| MocapError::decode(datagram, e))?;
                 self.names = rigid_body_names(&model);
                 self.events.push_back(Event::Models(self.names.len()));
             }
             natnet::NAT_FRAMEOFDATA => {
-                let Some(decoder) = self.decoder else { return Ok(Verdict::Dropped(DropReason::Early)) };
-                let decoded = decoder.parse(datagram).map_err(|e| Error::decode(datagram, e))?;
-                let Message::FrameOfData(frame) = decoded.message() else { return Ok(Verdict::Accepted) };
+                let Some(decoder) = self.decoder else {
+                    return Ok(DatagramVerdict::Dropped(DropReason::Early));
+                };
+                let decoded = decoder.parse(datagram).map_err(|e| MocapError::decode(datagram, e))?;
+                let Message::FrameOfData(frame) = decoded.message() else {
+                    return Ok(DatagramVerdict::Accepted);
+                };
                 let verdict = match self.admit(frame.frame_number, now) {
                     Ok(v) => v,
-                    Err(reason) => return Ok(Verdict::Dropped(reason)),
+                    Err(reason) => return Ok(DatagramVerdict::Dropped(reason)),
                 };
                 let clock_hz = self.info.as_ref().map_or(0, |i| i.high_res_clock_frequency);
                 let mut unknown = false;
@@ -447,7 +456,7 @@ impl Session {
             }
             _ => self.counters.other += 1,
         }
-        Ok(Verdict::Accepted)
+        Ok(DatagramVerdict::Accepted)
     }
 
     fn request_modeldef(&mut self, now: Duration) {
@@ -510,11 +519,11 @@ fn connect_datagram() -> Vec<u8> {
 /// The decoder for a server's bitstream version. NatNet 4.2 and later keep the 4.1 frame
 /// layout (only MODELDEF gained a rigid-body rotation offset, which we do not need), so they
 /// decode with the 4.1 layout; before 3.0 the frame layout differs and is rejected.
-fn decoder_for(version: Version) -> Result<Decoder, Error> {
+fn decoder_for(version: Version) -> Result<Decoder, MocapError> {
     let layout = if version.at_least(4, 2) { Version::V4_1 } else { version };
     Decoder::new(layout)
         .map(|d| d.with_policy(ParsePolicy::Strict))
-        .map_err(|_| Error::UnsupportedVersion(version))
+        .map_err(|_| MocapError::UnsupportedVersion(version))
 }
 
 fn rigid_body_names(model: &ModelDef) -> HashMap<i32, Arc<str>> {

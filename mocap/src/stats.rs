@@ -17,7 +17,7 @@ pub struct FrameStats {
     /// Frames missing between observed ones (sum of frame-number jumps beyond 1).
     pub gap_frames: u64,
     /// Times the frame number went backwards or repeated (Motive restarted, or reordering).
-    /// A [`crate::Session`] drops duplicate and older frames before they get here, so there
+    /// A [`crate::NatNetSession`] drops duplicate and older frames before they get here, so there
     /// this counts its resyncs on a restarted numbering.
     pub out_of_order: u64,
     /// Largest single gap, in frames.

@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use proptest::prelude::*;
 use rpf_mocap::natnet::{self, DataSet, Decoder, Message, ModelDef, ServerInfo, Version};
-use rpf_mocap::{Error, Event, Mode, Session, SessionConfig, UpAxis};
+use rpf_mocap::{Event, MocapError, Mode, NatNetConfig, NatNetSession, UpAxis};
 
 fn fixture(name: &str) -> Vec<u8> {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/natnet-motive21").join(name);
@@ -142,13 +142,13 @@ fn echo_and_request_fixtures_are_other_messages() {
     }
 }
 
-/// The whole client path: SERVERINFO, MODELDEF and the frame through a [`Session`], giving a
+/// The whole client path: SERVERINFO, MODELDEF and the frame through a [`NatNetSession`], giving a
 /// named, Z-up `PoseFrame` with Motive's latency.
 #[test]
 fn session_turns_the_fixtures_into_a_named_z_up_pose() {
     let server: SocketAddr = "192.168.0.106:1510".parse().unwrap();
-    let config = SessionConfig { up_axis: UpAxis::Y, ..SessionConfig::new(server, Mode::Multicast) };
-    let mut s = Session::new(config);
+    let config = NatNetConfig { up_axis: UpAxis::Y, ..NatNetConfig::new(server, Mode::Multicast) };
+    let mut s = NatNetSession::new(config);
     let t = Duration::from_secs(1_000);
     s.handle_timeout(t);
     assert_eq!(s.poll_transmit().unwrap().payload[..2], [0, 0], "NAT_CONNECT first");
@@ -178,7 +178,7 @@ fn session_turns_the_fixtures_into_a_named_z_up_pose() {
 #[test]
 fn foreign_sender_is_dropped_and_counted() {
     let server: SocketAddr = "192.168.0.106:1510".parse().unwrap();
-    let mut s = Session::new(SessionConfig::new(server, Mode::Multicast));
+    let mut s = NatNetSession::new(NatNetConfig::new(server, Mode::Multicast));
     let intruder: SocketAddr = "192.168.0.99:1510".parse().unwrap();
     s.handle_datagram(Duration::ZERO, intruder, &fixture("serverinfo_packet_v3.bin")).unwrap();
     assert!(s.server_info().is_none() && s.poll_event().is_none());
@@ -188,7 +188,7 @@ fn foreign_sender_is_dropped_and_counted() {
 #[test]
 fn unknown_id_and_changed_models_re_request_modeldef_rate_limited() {
     let server: SocketAddr = "10.0.0.1:1510".parse().unwrap();
-    let mut s = Session::new(SessionConfig::new(server, Mode::Multicast));
+    let mut s = NatNetSession::new(NatNetConfig::new(server, Mode::Multicast));
     s.handle_datagram(Duration::ZERO, server, &fixture("serverinfo_packet_v3.bin")).unwrap();
     while s.poll_transmit().is_some() {}
     let frame = fixture("mocapframe_packet_v3.bin");
@@ -211,7 +211,7 @@ fn unknown_id_and_changed_models_re_request_modeldef_rate_limited() {
 fn unicast_session_sends_keepalives_multicast_does_not() {
     let server: SocketAddr = "10.0.0.1:1510".parse().unwrap();
     for (mode, expected) in [(Mode::Unicast, 4), (Mode::Multicast, 0)] {
-        let mut s = Session::new(SessionConfig::new(server, mode));
+        let mut s = NatNetSession::new(NatNetConfig::new(server, mode));
         s.handle_timeout(Duration::ZERO);
         s.handle_datagram(Duration::ZERO, server, &fixture("serverinfo_packet_v3.bin")).unwrap();
         // Virtual time: jump to each deadline up to 2.1 s (keepalives at 0.5, 1, 1.5, 2 s).
@@ -226,7 +226,7 @@ fn unicast_session_sends_keepalives_multicast_does_not() {
 #[test]
 fn connect_is_retried_until_serverinfo() {
     let server: SocketAddr = "10.0.0.1:1510".parse().unwrap();
-    let mut s = Session::new(SessionConfig::new(server, Mode::Unicast));
+    let mut s = NatNetSession::new(NatNetConfig::new(server, Mode::Unicast));
     for ms in [0, 500, 1_000, 1_999, 2_000] {
         s.handle_timeout(Duration::from_millis(ms));
     }
@@ -241,7 +241,7 @@ fn decode_all(bytes: &[u8]) {
         let _ = ModelDef::parse(bytes, v);
     }
     let _ = ServerInfo::parse(bytes);
-    let mut s = Session::passive(UpAxis::Y, Some(V3)).unwrap();
+    let mut s = NatNetSession::passive(UpAxis::Y, Some(V3)).unwrap();
     let _ = s.handle_datagram(Duration::ZERO, "127.0.0.1:1".parse().unwrap(), bytes);
 }
 
@@ -272,9 +272,12 @@ fn negative_and_huge_counts_are_errors() {
         for count in [-1, i32::MIN, i32::MAX, 1 << 24] {
             let mut bad = frame.clone();
             bad[offset..offset + 4].copy_from_slice(&count.to_le_bytes());
-            let mut s = Session::passive(UpAxis::Z, Some(V3)).unwrap();
+            let mut s = NatNetSession::passive(UpAxis::Z, Some(V3)).unwrap();
             let err = s.handle_datagram(Duration::ZERO, "127.0.0.1:1".parse().unwrap(), &bad).unwrap_err();
-            assert!(matches!(err, Error::Decode { id: Some(7), .. }), "count {count} at {offset}: {err}");
+            assert!(
+                matches!(err, MocapError::Decode { id: Some(7), .. }),
+                "count {count} at {offset}: {err}"
+            );
             assert!(decoder.parse(&bad).is_err());
             assert_eq!(s.counters().decode_errors, 1);
         }

@@ -1,7 +1,7 @@
 //! Fuzzing as a standing practice (docs/fuzzing.md): property-based generators over the
 //! entry points the cargo-fuzz targets in `mocap/fuzz/` drive, run by every `cargo test`.
 //!
-//! - the NatNet [`Session`], active (multicast and unicast, datagrams from the server's
+//! - the NatNet [`NatNetSession`], active (multicast and unicast, datagrams from the server's
 //!   command port, its data port, another port and another host, on either socket) and
 //!   passive, fed sequences of real Motive datagrams, mutations of them, datagrams built
 //!   from the documented layout with random versions, counts, ids, numbers, clocks and
@@ -24,7 +24,8 @@ use std::time::Duration;
 use proptest::prelude::*;
 use proptest::sample::Index;
 use rpf_mocap::{
-    Counters, DropReason, Event, Inbound, Mode, Recording, Session, SessionConfig, Transmit, UpAxis, Verdict,
+    Counters, DatagramVerdict, DropReason, Event, Inbound, Mode, NatNetConfig, NatNetSession, Recording,
+    Transmit, UpAxis,
 };
 use rpf_testkit::mutate::{apply, edits};
 use rpf_testkit::natnet_gen::{datagram, fixtures, natnet_fixture, ticks};
@@ -75,7 +76,7 @@ fn sender(from: u8) -> SocketAddr {
     .unwrap()
 }
 
-fn drain(s: &mut Session, server: SocketAddr, passive: bool) -> Result<(), TestCaseError> {
+fn drain(s: &mut NatNetSession, server: SocketAddr, passive: bool) -> Result<(), TestCaseError> {
     while let Some(Transmit { destination, payload }) = s.poll_transmit() {
         prop_assert!(!passive, "a passive session sent {payload:?}");
         prop_assert_eq!(destination, server);
@@ -91,14 +92,14 @@ fn drain(s: &mut Session, server: SocketAddr, passive: bool) -> Result<(), TestC
 }
 
 /// The counter that `verdict` must have moved by one.
-fn counted(c: &Counters, verdict: &Result<Verdict, rpf_mocap::Error>) -> u64 {
+fn counted(c: &Counters, verdict: &Result<DatagramVerdict, rpf_mocap::MocapError>) -> u64 {
     match verdict {
         Err(_) => c.decode_errors,
-        Ok(Verdict::Dropped(DropReason::Foreign)) => c.foreign,
-        Ok(Verdict::Dropped(DropReason::Untrusted)) => c.untrusted,
-        Ok(Verdict::Dropped(DropReason::Duplicate)) => c.duplicates,
-        Ok(Verdict::Dropped(DropReason::Older)) => c.older,
-        Ok(Verdict::Dropped(DropReason::Early)) => c.early_frames,
+        Ok(DatagramVerdict::Dropped(DropReason::Foreign)) => c.foreign,
+        Ok(DatagramVerdict::Dropped(DropReason::Untrusted)) => c.untrusted,
+        Ok(DatagramVerdict::Dropped(DropReason::Duplicate)) => c.duplicates,
+        Ok(DatagramVerdict::Dropped(DropReason::Older)) => c.older,
+        Ok(DatagramVerdict::Dropped(DropReason::Early)) => c.early_frames,
         Ok(_) => c.datagrams,
     }
 }
@@ -107,7 +108,7 @@ fn counted(c: &Counters, verdict: &Result<Verdict, rpf_mocap::Error>) -> u64 {
 /// `session` target.
 fn run_active(mode: Mode, steps: &[Step]) -> Result<(), TestCaseError> {
     let server: SocketAddr = SERVER.parse().unwrap();
-    let mut s = Session::new(SessionConfig::new(server, mode));
+    let mut s = NatNetSession::new(NatNetConfig::new(server, mode));
     let mut now = Duration::ZERO;
     s.handle_timeout(now);
     for (n, step) in steps.iter().enumerate() {
@@ -121,7 +122,7 @@ fn run_active(mode: Mode, steps: &[Step]) -> Result<(), TestCaseError> {
         let verdict = s.handle_datagram_on(now, step.via, sender(step.from), &step.datagram);
         let after = s.counters();
         prop_assert_eq!(after.datagrams, n as u64 + 1, "every datagram counted");
-        if !matches!(verdict, Ok(Verdict::Accepted | Verdict::Resynced)) {
+        if !matches!(verdict, Ok(DatagramVerdict::Accepted | DatagramVerdict::Resynced)) {
             prop_assert_eq!(counted(after, &verdict), counted(&before, &verdict) + 1, "{:?}", verdict);
         }
         drain(&mut s, server, false)?;
@@ -130,7 +131,7 @@ fn run_active(mode: Mode, steps: &[Step]) -> Result<(), TestCaseError> {
 }
 
 fn run_passive(steps: &[Step]) -> Result<(), TestCaseError> {
-    let mut s = Session::passive(UpAxis::Y, None).unwrap();
+    let mut s = NatNetSession::passive(UpAxis::Y, None).unwrap();
     let mut now = Duration::ZERO;
     for step in steps {
         now = now.saturating_add(step.wait);

@@ -22,18 +22,18 @@ fn fixture(path: &str) -> Vec<u8> {
 
 /// Writes `bytes` to a fresh file named `name` and reads it with `read`, which must not
 /// panic (an error or a prefix of frames is fine).
-fn read_back(name: &str, bytes: &[u8], read: fn(&Path) -> Result<Recording, rpf_mocap::Error>) -> usize {
+fn read_back(name: &str, bytes: &[u8], read: fn(&Path) -> Result<Recording, rpf_mocap::MocapError>) -> usize {
     let dir = tempfile::tempdir().unwrap();
     let path: PathBuf = dir.path().join(name);
     std::fs::write(&path, bytes).unwrap();
     read(&path).map_or(0, |r| r.len())
 }
 
-fn csv(path: &Path) -> Result<Recording, rpf_mocap::Error> {
+fn csv(path: &Path) -> Result<Recording, rpf_mocap::MocapError> {
     Recording::from_motive_csv(path, UpAxis::Y)
 }
 
-fn capture(path: &Path) -> Result<Recording, rpf_mocap::Error> {
+fn capture(path: &Path) -> Result<Recording, rpf_mocap::MocapError> {
     Recording::from_capture(path, UpAxis::Y)
 }
 

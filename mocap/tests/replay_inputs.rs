@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use rpf_mocap::{Error, Recording, UpAxis};
+use rpf_mocap::{MocapError, Recording, UpAxis};
 
 mod replay_support;
 use replay_support::fixtures;
@@ -24,7 +24,7 @@ fn regression_16_a_motive_csv_time_of_1e20_is_an_error_naming_line_and_column() 
     for time in ["1e20", "-0.5", "86400.5", "NaN", "inf"] {
         let path = csv_with(dir.path(), "2,0.016667", &format!("2,{time}"));
         let err = Recording::from_motive_csv(&path, UpAxis::Y).unwrap_err();
-        assert!(matches!(err, Error::Csv { line: 10, .. }), "{time}: {err}");
+        assert!(matches!(err, MocapError::Csv { line: 10, .. }), "{time}: {err}");
         assert!(err.to_string().contains("take.csv:10: column 2"), "{time}: {err}");
     }
     for (frame, why) in [("1e10", "whole number"), ("2.5", "whole number"), ("-3", "whole number")] {
@@ -90,14 +90,14 @@ fn regression_16_a_base_2_pcapng_timestamp_with_a_large_tick_count_is_an_error_a
     // Duration::from_secs_f64(u64::MAX as f64 / 2^0) panicked.
     std::fs::write(&path, pcapng(0x80, u64::MAX)).unwrap();
     let err = Recording::from_capture(&path, UpAxis::Z).unwrap_err();
-    assert!(matches!(err, Error::Malformed { offset: 60, .. }), "{err}");
+    assert!(matches!(err, MocapError::Malformed { offset: 60, .. }), "{err}");
     assert!(
         err.to_string().contains("t.pcapng: byte 60: timestamp") && err.to_string().contains("2106"),
         "{err}"
     );
     // The same count in microseconds (the default) lies in 586 524 AD: refused too.
     std::fs::write(&path, pcapng(6, u64::MAX)).unwrap();
-    assert!(matches!(Recording::from_capture(&path, UpAxis::Z), Err(Error::Malformed { .. })));
+    assert!(matches!(Recording::from_capture(&path, UpAxis::Z), Err(MocapError::Malformed { .. })));
     // A plausible base-2 time is read: 2^-10 s ticks, 1.7e9 s.
     std::fs::write(&path, pcapng(0x80 | 10, 1_700_000_000 << 10)).unwrap();
     let rec = Recording::from_capture(&path, UpAxis::Z).unwrap();

@@ -6,8 +6,10 @@
 //!   eight neighbours 0.8–5 m away, eight 0.26–0.4 m away, and nose to nose with one in a
 //!   narrow corridor and in a single-file one.
 //! * `drone_step_product_unguided`: `drone_step_product` without guidance.
-//! * `drone_step_tract`: the same step with the policy run by tract instead.
-//! * `policy_forward/{fast,tract}`: the network alone on the same observation.
+//!
+//! The same step with the policy run by tract (`drone_step_tract`) and the network alone
+//! (`policy_forward/{fast,tract}`) are rpf-policy's bench (`policy/benches/tract.rs`): tract
+//! is not a dependency of this crate.
 //! * `fleet_tick/rpf/N`: `FleetTick::tick` for N robots at one robot per 10 m².
 //! * `guidance_way/20`: one leg's way (`Search::find`) across a 20 m room among 20 boxes
 //!   and cylinders, the goal out of sight.
@@ -19,16 +21,11 @@ use std::time::Duration;
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rpf_planner::apf::Forces;
 use rpf_planner::guidance::Search;
-use rpf_planner::method::Info;
 use rpf_planner::method::Method;
-use rpf_planner::policy::TractPolicy;
-use rpf_planner::wall::soft_wall_following;
 use rpf_planner::{
     Command, Correlated, FastPolicy, FleetTick, Observation, Obstacle, Obstacles, Params, PolicyKind,
-    PolicyWeights, RobotState, Rpf, RpfOptions, RpfPaper, Sampling, Situation, Vec2, load_policy, plan,
-    save_policy,
+    PolicyWeights, RobotState, Rpf, RpfOptions, RpfPaper, Sampling, Situation, Vec2, plan,
 };
 
 /// A drone at the origin bound for (12, 3), eight neighbours within 5 m, a cylinder just
@@ -70,27 +67,8 @@ impl Drone {
     }
 }
 
-/// RPF's step by hand, with the gains from tract.
-fn tract_step(tract: &mut TractPolicy, params: &Params, s: &Situation<'_>) -> Command {
-    let nearest = s.obstacles.nearest(&s.me.position);
-    let obs = Observation::new(params, s, nearest.as_ref());
-    let y = match tract.forward(&obs) {
-        Ok(y) => y,
-        Err(e) => panic!("tract forward: {e:#}"),
-    };
-    let (eta, lambda) = (f64::from(y[0]), f64::from(y[1]));
-    let forces = Forces::compute(params, &s.me, &s.goal, nearest.as_ref(), s.others, eta, lambda);
-    let steer = soft_wall_following(&forces, &s.me.direction(), params.wall_threshold);
-    let info = Info { gains: Some((eta, lambda)), area: Some(steer.area), ..Info::default() };
-    Command::along(params, &s.me, &steer.force, info)
-}
-
 fn drone(c: &mut Criterion) {
     let weights = PolicyWeights::random(PolicyKind::Gains, 42);
-    let dir = tempfile::tempdir().expect("temp dir");
-    let path = dir.path().join("gains.onnx");
-    save_policy(&path, &weights).expect("save");
-    let mut loaded = load_policy(&path).expect("load");
     let fast = Arc::new(FastPolicy::new(&weights));
     let mut rpf = RpfPaper::new(fast.clone()).expect("a gains policy");
 
@@ -100,10 +78,6 @@ fn drone(c: &mut Criterion) {
     let obs = Observation::new(&d.params, &s, nearest.as_ref());
     assert_eq!(obs.neighbours.len(), 8);
     assert!(nearest.is_some_and(|n| n.distance < d.params.detection_range));
-    // Both paths plan the same command.
-    let a = plan(&mut rpf, &d.params, &s);
-    let b = tract_step(&mut loaded.tract, &d.params, &s);
-    assert!((a.velocity - b.velocity).norm() < 1e-4, "{a:?} vs {b:?}");
 
     c.bench_function("drone_step", |bench| bench.iter(|| plan(&mut rpf, &d.params, black_box(&s))));
     let c5 = Correlated::new(Some([-1.5; 2]), Correlated::DEFAULT_CORRELATION_S, 0.1, 0).expect("noise");
@@ -169,14 +143,6 @@ fn drone(c: &mut Criterion) {
     c.bench_function("drone_step_product_single_file", |bench| {
         bench.iter(|| plan(&mut product, &d.params, black_box(&single_file)))
     });
-    c.bench_function("drone_step_tract", |bench| {
-        bench.iter(|| tract_step(&mut loaded.tract, &d.params, black_box(&s)))
-    });
-
-    let mut g = c.benchmark_group("policy_forward");
-    g.bench_function("fast", |bench| bench.iter(|| fast.forward(black_box(&obs))));
-    g.bench_function("tract", |bench| bench.iter(|| loaded.tract.forward(black_box(&obs))));
-    g.finish();
 }
 
 /// `n` robots uniformly at random at one per 10 m², goals likewise, five cylinders and

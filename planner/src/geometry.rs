@@ -100,14 +100,27 @@ impl Obstacle {
         match self {
             Obstacle::Circle { center, radius } => circle_surface(center, *radius, p),
             Obstacle::Rect { center, half_extents, yaw } => {
-                let rot = Rotation2::new(*yaw);
-                let local = rot.inverse() * (p - center);
-                let s = box_surface(&local, half_extents);
-                Surface { point: rot * s.point + center, distance: s.distance, normal: rot * s.normal }
+                rect_surface(center, half_extents, &Rotation2::new(*yaw), p)
             }
             Obstacle::Border { min, max } => border_surface(min, max, p),
         }
     }
+
+    /// [`Obstacle::surface`] with a box's rotation `rot` made beforehand (the same
+    /// numbers: `Rotation2::new(yaw)`), as [`Obstacles`] keeps it: a sine and cosine per box
+    /// and query were most of a narrow passage's queries.
+    fn surface_turned(&self, rot: &Rotation2<f64>, p: &Vec2) -> Surface {
+        match self {
+            Obstacle::Rect { center, half_extents, .. } => rect_surface(center, half_extents, rot, p),
+            _ => self.surface(p),
+        }
+    }
+}
+
+fn rect_surface(center: &Vec2, half_extents: &Vec2, rot: &Rotation2<f64>, p: &Vec2) -> Surface {
+    let local = rot.inverse() * (p - center);
+    let s = box_surface(&local, half_extents);
+    Surface { point: rot * s.point + center, distance: s.distance, normal: rot * s.normal }
 }
 
 fn circle_surface(center: &Vec2, radius: f64, p: &Vec2) -> Surface {
@@ -165,12 +178,21 @@ fn border_surface(min: &Vec2, max: &Vec2, p: &Vec2) -> Surface {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Obstacles {
     items: Vec<Obstacle>,
+    /// Each item's rotation (a box's yaw, the identity for the rest), made once.
+    turns: Vec<Rotation2<f64>>,
 }
 
 impl Obstacles {
     /// An arena of these obstacles.
     pub fn new(items: Vec<Obstacle>) -> Self {
-        Obstacles { items }
+        let turns = items
+            .iter()
+            .map(|o| match o {
+                Obstacle::Rect { yaw, .. } => Rotation2::new(*yaw),
+                _ => Rotation2::identity(),
+            })
+            .collect();
+        Obstacles { items, turns }
     }
 
     /// No obstacles at all (an open field).
@@ -186,8 +208,8 @@ impl Obstacles {
     /// The nearest obstacle surface to `p`, or `None` in an empty arena.
     pub fn nearest(&self, p: &Vec2) -> Option<Surface> {
         let mut best: Option<Surface> = None;
-        for o in &self.items {
-            let s = o.surface(p);
+        for (o, rot) in self.items.iter().zip(&self.turns) {
+            let s = o.surface_turned(rot, p);
             if best.is_none_or(|b| s.distance < b.distance) {
                 best = Some(s);
             }
@@ -202,7 +224,7 @@ impl Obstacles {
     /// `distance` is signed (negative inside an obstacle). The safety layer bounds motion
     /// by these planes: staying in front of them keeps a robot off every surface.
     pub fn supporting(&self, p: &Vec2, reach: f64, mut f: impl FnMut(Vec2, f64)) {
-        for o in &self.items {
+        for (o, rot) in self.items.iter().zip(&self.turns) {
             if let Obstacle::Border { min, max } = o {
                 let sides = [
                     (p.x - min.x, Vec2::x()),
@@ -216,7 +238,7 @@ impl Obstacles {
                     }
                 }
             } else {
-                let s = o.surface(p);
+                let s = o.surface_turned(rot, p);
                 if s.distance < reach {
                     f(s.normal, s.distance);
                 }
@@ -232,6 +254,27 @@ mod tests {
 
     fn close(a: f64, b: f64) -> bool {
         (a - b).abs() < 1e-12
+    }
+
+    /// The arena's kept rotations give every query the numbers of the obstacle's own.
+    #[test]
+    fn an_arena_measures_as_its_obstacles_do() {
+        let items = vec![
+            Obstacle::Rect { center: Vec2::new(1.0, -0.5), half_extents: Vec2::new(0.8, 0.2), yaw: 0.7 },
+            Obstacle::Rect { center: Vec2::new(-2.0, 1.0), half_extents: Vec2::new(0.3, 1.2), yaw: -2.1 },
+            Obstacle::Circle { center: Vec2::new(0.5, 2.0), radius: 0.4 },
+            Obstacle::Border { min: Vec2::repeat(-4.0), max: Vec2::repeat(4.0) },
+        ];
+        let arena = Obstacles::new(items.clone());
+        for i in 0..=40 {
+            for j in 0..=40 {
+                let p = Vec2::new(-5.0 + 0.25 * f64::from(i), -5.0 + 0.25 * f64::from(j));
+                let own = items.iter().map(|o| o.surface(&p)).fold(None, |b: Option<Surface>, s| {
+                    if b.is_none_or(|b| s.distance < b.distance) { Some(s) } else { b }
+                });
+                assert_eq!(arena.nearest(&p), own, "at {p}");
+            }
+        }
     }
 
     #[test]

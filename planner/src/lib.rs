@@ -12,10 +12,10 @@
 //!
 //! What this crate does not do: no I/O on the tick path, no async, no threads, no clock.
 //! A tick takes a snapshot and writes commands into a slice the caller owns, and the
-//! RPF, APF and PPO ticks allocate nothing. The one exception to "no I/O" is at the edge:
-//! [`load_policy`] reads an ONNX file (with tract) and [`save_policy`] writes one. The
-//! shipped policies ([`Shipped`]) are compiled in, so that a [`PolicySource`] works from any
-//! folder.
+//! RPF, APF and PPO ticks allocate nothing. No file I/O either: a policy is named by a
+//! [`PolicySource`] (a file, or one of the [`Shipped`] ones) and flown as a [`FastPolicy`];
+//! reading, writing and cross-checking ONNX files (with tract) is rpf-policy's, so that
+//! this crate links no ONNX runtime.
 //!
 //! ```
 //! use rpf_planner::{Apf, Command, FleetTick, Obstacle, Obstacles, Params, RobotState, Vec2};
@@ -32,7 +32,6 @@
 #![deny(missing_docs)]
 
 pub mod apf;
-mod error;
 pub mod fleet;
 pub mod geometry;
 pub mod guidance;
@@ -44,7 +43,6 @@ pub mod shield;
 mod situation;
 pub mod wall;
 
-pub use error::PolicyError;
 pub use fleet::FleetTick;
 pub use geometry::{Obstacle, Obstacles, Surface, Vec2};
 pub use method::{
@@ -54,8 +52,7 @@ pub use method::{
 pub use observation::Observation;
 pub use params::{MIN_DISTANCE, Params};
 pub use policy::{
-    Correlated, FastPolicy, LoadedPolicy, PolicyKind, PolicySource, PolicyWeights, Sampling, SamplingError,
-    Shipped, load_policy, save_policy,
+    Correlated, FastPolicy, PolicyKind, PolicySource, PolicyWeights, Sampling, SamplingError, Shipped,
 };
 pub use shield::{Shield, ShieldError, ShieldOptions};
 pub use situation::{RobotState, Situation};

@@ -1,15 +1,14 @@
 //! The safety layer's promise, checked by flying: no two robots closer than 2r and no robot
-//! closer than r to an obstacle, whatever the policy outputs, and the product planner
-//! bringing a crowd far beyond training's size home.
+//! closer than r to an obstacle, whatever the policy outputs. Flights with the shipped
+//! policy (a crowd far beyond training's size brought home) are rpf-policy's, which loads
+//! it (`policy/tests/shipped_flights.rs`).
 
-use std::f64::consts::TAU;
-use std::path::Path;
 use std::sync::Arc;
 
 use proptest::prelude::*;
 use rpf_planner::{
     Apf, Command, FastPolicy, FleetTick, Method, Obstacle, Obstacles, Params, PolicyKind, PolicyWeights,
-    RobotState, Rpf, RpfOptions, RpfPaper, ShieldOptions, Shielded, Vec2, load_policy,
+    RobotState, Rpf, RpfOptions, RpfPaper, ShieldOptions, Shielded, Vec2,
 };
 
 const DT: f64 = 0.1;
@@ -64,36 +63,6 @@ fn fly(
     flown.arrived =
         robots.iter().zip(goals).filter(|(r, g)| (*g - r.position).norm() < params.safety_radius).count();
     flown
-}
-
-fn circle(n: usize, radius: f64) -> (Vec<Vec2>, Vec<Vec2>) {
-    let starts: Vec<Vec2> = (0..n)
-        .map(|k| {
-            // A millimetre of asymmetry, as the scenarios' start perturbation gives.
-            let a = TAU * k as f64 / n as f64 + 1e-3 * (k % 3) as f64;
-            Vec2::new(radius * a.cos(), radius * a.sin())
-        })
-        .collect();
-    let goals = starts.iter().map(|s| -s).collect();
-    (starts, goals)
-}
-
-fn shipped() -> Arc<FastPolicy> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/rpf.onnx");
-    Arc::new(load_policy(&path).expect("the shipped policy loads").fast)
-}
-
-/// 24 robots on a circle of 8 m, three times training's largest fleet: the paper's method
-/// collides there in every run (issue 15); the product planner brings every robot home
-/// without a contact.
-#[test]
-fn the_product_planner_swaps_a_circle_of_24_without_contact() {
-    let (starts, goals) = circle(24, 8.0);
-    let paper = RpfPaper::new(shipped()).unwrap();
-    let mut rpf = Rpf::new(paper, RpfOptions::default().with_step(DT)).unwrap();
-    let flown = fly(&mut rpf, &Obstacles::none(), &starts, &goals, 1500);
-    assert!(flown.separation >= 0.2, "{flown:?}");
-    assert_eq!(flown.arrived, 24, "{flown:?}");
 }
 
 proptest! {

@@ -4,9 +4,14 @@
 //! dot, with its name if it has one) and its goals (crosses).
 //!
 //! A [`Plot`] says what to draw and where; [`svg`] draws it. The callers choose the view
-//! ([`square_view`] for eval's fixed-size plots, [`fitted_view`] for the summary's plot
-//! that follows the arena's aspect) and the [`Layout`] (title as a caption or in a band of
-//! its own), because both outputs predate this crate and keep their shape.
+//! ([`square_view`] for eval's fixed-size plots, [`fitted_view`] for a plot that follows
+//! the arena's aspect) and the [`Layout`] (title as a caption or in a band of its own),
+//! because both outputs predate this crate and keep their shape.
+//!
+//! [`arena_svg`] draws the flight summary's plot from an [`ArenaPlot`]: plain values (the
+//! arena's and the fence's corners, the obstacles, the tracks) that the caller takes from
+//! the station's summary, so that the station's sans-IO core links no plotting library and
+//! this crate knows nothing of fleets.
 //!
 //! [`training_curve`] draws `rpf train`'s return and success rate against the episode.
 //!
@@ -34,6 +39,7 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+mod arena;
 mod curve;
 mod view;
 
@@ -42,6 +48,7 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use rpf_planner::{Obstacle, Vec2};
 
+pub use arena::{ArenaPlot, arena_svg};
 pub use curve::{CURVE_WINDOW, EpisodePoint, RETURN_COLOR, SUCCESS_COLOR, training_curve};
 pub use view::{fitted_view, square_view};
 

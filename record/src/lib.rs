@@ -9,6 +9,10 @@
 //! fleet file and the station's clock origin, so a replay rebuilds the same fleet and runs
 //! it on the same clock. docs/recording.md lists every channel and key.
 //!
+//! Each channel is defined once, in [`channels`]: its topic, encoding and schema as a
+//! [`ChannelDef`], beside its message's encoder and decoder; the writers, the reader and the
+//! live view (rpf-live) all take them from there.
+//!
 //! [`FlightRecord::read`] reads the station's side back and [`read_mocap`] the mocap side of
 //! the same file (re-decoded by rpf-mocap's passive session, the code the live client runs);
 //! both refuse, before the mcap crate reads them, the records it would panic on
@@ -22,15 +26,16 @@
 
 #![forbid(unsafe_code)]
 
-mod commands;
+pub mod channels;
 mod compare;
 mod compare_events;
+mod csv_export;
 mod guard;
 mod live;
 mod mocap_reader;
 mod mocap_writer;
+mod pose_files;
 mod read;
-mod reports;
 #[cfg(test)]
 mod tests;
 
@@ -44,36 +49,22 @@ use rpf_mocap::PoseFrame;
 use serde::Serialize;
 
 use rpf_station::Action;
-use rpf_station::HoldReason;
 
-pub use commands::{COMMANDS_TOPIC, RecordedCommand};
+pub use channels::commands::RecordedCommand;
+pub use channels::reports::RecordedReport;
+pub use channels::{ChannelDef, Encoding};
 pub use compare::{SetpointComparison, compare_setpoints};
 pub use compare_events::{EventComparison, compare_events};
+pub use csv_export::{CsvExport, CsvExportError, export_csv};
 pub use guard::{UnsafeMcapRecord, find_unsafe_mcap_record};
 pub use live::{LiveRecordError, record_live};
 pub use mocap_reader::read_mocap;
-pub use mocap_writer::{
-    DATAGRAM_TOPIC, NATNET_ENCODING, POSES_TOPIC, Recorder, TRANSFORMS_SCHEMA, TRANSFORMS_TOPIC, WORLD_FRAME,
-    WriteError,
-};
+pub use mocap_writer::{Recorder, WriteError};
+pub use pose_files::{PoseFileError, is_mcap, read_poses};
 pub use read::{FlightRecord, RecordedEvent, RecordedGains, RecordedPhase, RecordedSetpoint, RecordedTick};
-pub use reports::{REPORTS_TOPIC, RecordedReport};
 
-/// Topic of the setpoints streamed to the drones (JSON, schema `rpf.station.Setpoint`).
-pub const SETPOINTS_TOPIC: &str = "/station/setpoints";
-/// Topic of the planner's gains per drone and tick (JSON, schema `rpf.station.Gains`).
-pub const GAINS_TOPIC: &str = "/station/gains";
-/// Topic of the planner ticks: one message per tick with its station time (JSON, schema
-/// `rpf.station.Tick`), so a replay ticks at the very same instants.
-pub const TICKS_TOPIC: &str = "/station/ticks";
-/// Topic of the drones' mission phases (JSON, schema `rpf.station.Phase`).
-pub const PHASES_TOPIC: &str = "/station/phases";
-/// Topic of the station's events (JSON, schema `rpf.station.Event`).
-pub const EVENTS_TOPIC: &str = "/station/events";
-/// Prefix of the per-drone CRTP topics: `/crtp/<drone name>`.
-pub const CRTP_TOPIC_PREFIX: &str = "/crtp/";
-/// Message encoding of the CRTP topics: one whole packet as sent, header byte first.
-pub const CRTP_ENCODING: &str = "crtp";
+/// The topic of [`channels::POSES`], for readers of the decoded frames.
+pub const POSES_TOPIC: &str = channels::POSES.topic;
 /// Name of the MCAP metadata record holding the keys below.
 pub const METADATA_NAME: &str = "rpf.station";
 /// Metadata key: the fleet file's text, byte for byte.
@@ -87,36 +78,6 @@ pub const CLOCK_ORIGIN_KEY: &str = "clock_origin_ns";
 pub const CLOCK_SPEED_KEY: &str = "clock_speed";
 /// Metadata key: the flight's `--time-limit`, s, when it had one (a replay lands at it too).
 pub const TIME_LIMIT_KEY: &str = "time_limit_s";
-
-const SETPOINT_SCHEMA: &str = r#"{"title":"rpf.station.Setpoint","type":"object","properties":{
-"t":{"type":"number","description":"station time, s"},
-"drone":{"type":"integer","description":"index in the fleet file"},
-"name":{"type":"string","description":"drone name"},
-"kind":{"type":"string","enum":["fly","hold"]},
-"reason":{"type":"string","enum":["pose_stale","non_finite","separation","closing"],"description":"why it holds (hold only)"},
-"x":{"type":"number","description":"m, Z-up world"},"y":{"type":"number"},"z":{"type":"number"},
-"yaw":{"type":"number","description":"rad, counter-clockwise from +x"}}}"#;
-
-const GAINS_SCHEMA: &str = r#"{"title":"rpf.station.Gains","type":"object","properties":{
-"t":{"type":"number","description":"station time, s"},
-"drone":{"type":"integer"},"name":{"type":"string"},
-"eta":{"type":"number","description":"repulsive gain"},
-"lambda":{"type":"number","description":"attractive gain"}}}"#;
-
-const TICK_SCHEMA: &str = r#"{"title":"rpf.station.Tick","type":"object","properties":{
-"t":{"type":"number","description":"station time of the tick, s"},
-"frames":{"type":"integer","description":"mocap frames the flight handled before this tick"}}}"#;
-
-const PHASE_SCHEMA: &str = r#"{"title":"rpf.station.Phase","type":"object","properties":{
-"t":{"type":"number","description":"station time, s"},
-"drone":{"type":"integer"},"name":{"type":"string"},
-"phase":{"type":"string","description":"the phase the drone entered"}}}"#;
-
-const EVENT_SCHEMA: &str = r#"{"title":"rpf.station.Event","type":"object","properties":{
-"t":{"type":"number","description":"station time, s"},
-"kind":{"type":"string"},
-"drone":{"type":["string","null"],"description":"drone name, null for the whole station"},
-"text":{"type":"string"}}}"#;
 
 /// Why a flight recording could not be written or read. Every variant names the file.
 #[derive(Debug, thiserror::Error)]
@@ -151,7 +112,7 @@ pub enum RecordError {
         reason: String,
     },
     /// The mcap crate could not open the file for [`read_mocap`] (not an MCAP file, a bad
-    /// header). The text is that of rpf-mocap's `Error::Mcap` when the reader lived there.
+    /// header). The text is that of rpf-mocap's `MocapError::Mcap` when the reader lived there.
     #[error("MCAP open {}: {source}", path.display())]
     Open {
         /// The recording.
@@ -179,7 +140,7 @@ pub enum RecordError {
         path: PathBuf,
         /// rpf-mocap's error.
         #[source]
-        source: rpf_mocap::Error,
+        source: rpf_mocap::MocapError,
     },
     /// A message on a station topic is not the JSON its schema describes.
     #[error("{}: message {index} on {topic}: {source}", path.display())]
@@ -245,66 +206,12 @@ pub enum RecordError {
 pub struct FlightRecorder {
     path: PathBuf,
     recorder: Recorder<BufWriter<File>>,
-    setpoints: u16,
-    gains: u16,
-    ticks: u16,
-    phases: u16,
-    events: u16,
-    commands: u16,
-    reports: u16,
+    /// The channel ids of [`channels::STATION`], in its order.
+    station: [u16; channels::STATION.len()],
     /// One channel per drone, created when its first packet is recorded.
     crtp: HashMap<String, u16>,
     /// The live view's channels (`/scene`, …), created when their first message is.
     published: HashMap<String, u16>,
-}
-
-#[derive(Serialize)]
-struct SetpointOut<'a> {
-    t: f64,
-    drone: usize,
-    name: &'a str,
-    kind: &'static str,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    reason: Option<&'static str>,
-    x: f64,
-    y: f64,
-    z: f64,
-    yaw: f64,
-}
-
-#[derive(Serialize)]
-struct GainsOut<'a> {
-    t: f64,
-    drone: usize,
-    name: &'a str,
-    eta: f64,
-    lambda: f64,
-}
-
-#[derive(Serialize)]
-struct PhaseOut<'a> {
-    t: f64,
-    drone: usize,
-    name: &'a str,
-    phase: &'a str,
-}
-
-#[derive(Serialize)]
-struct EventOut<'a> {
-    t: f64,
-    kind: &'a str,
-    drone: Option<&'a str>,
-    text: &'a str,
-}
-
-/// The label of a hold reason on [`SETPOINTS_TOPIC`].
-fn hold_label(reason: HoldReason) -> &'static str {
-    match reason {
-        HoldReason::PoseStale => "pose_stale",
-        HoldReason::NonFinite => "non_finite",
-        HoldReason::Separation => "separation",
-        HoldReason::Closing => "closing",
-    }
 }
 
 impl FlightRecorder {
@@ -338,31 +245,19 @@ impl FlightRecorder {
             metadata.insert(TIME_LIMIT_KEY.to_owned(), limit.to_string());
         }
         recorder.write_metadata(METADATA_NAME, &metadata).map_err(err("metadata"))?;
-        let mut json = |topic: &str, schema: &str, data: &str| {
-            recorder
-                .add_channel(topic, "json", Some((schema, "jsonschema", data.as_bytes())), &BTreeMap::new())
-                .map_err(err(topic))
-        };
-        let setpoints = json(SETPOINTS_TOPIC, "rpf.station.Setpoint", SETPOINT_SCHEMA)?;
-        let gains = json(GAINS_TOPIC, "rpf.station.Gains", GAINS_SCHEMA)?;
-        let ticks = json(TICKS_TOPIC, "rpf.station.Tick", TICK_SCHEMA)?;
-        let phases = json(PHASES_TOPIC, "rpf.station.Phase", PHASE_SCHEMA)?;
-        let events = json(EVENTS_TOPIC, "rpf.station.Event", EVENT_SCHEMA)?;
-        let commands = json(COMMANDS_TOPIC, "rpf.station.Command", commands::COMMAND_SCHEMA)?;
-        let reports = json(REPORTS_TOPIC, "rpf.station.Report", reports::REPORT_SCHEMA)?;
-        Ok(Self {
-            path: path.to_owned(),
-            recorder,
-            setpoints,
-            gains,
-            ticks,
-            phases,
-            events,
-            commands,
-            reports,
-            crtp: HashMap::new(),
-            published: HashMap::new(),
-        })
+        let mut station = [0; channels::STATION.len()];
+        for (id, def) in station.iter_mut().zip(channels::STATION) {
+            *id = recorder.add(def, &BTreeMap::new()).map_err(err(def.topic))?;
+        }
+        Ok(Self { path: path.to_owned(), recorder, station, crtp: HashMap::new(), published: HashMap::new() })
+    }
+
+    /// The id of `def`'s channel, one of [`channels::STATION`].
+    fn channel(&self, def: &ChannelDef) -> u16 {
+        let k = channels::STATION.iter().position(|c| c.topic == def.topic);
+        debug_assert!(k.is_some(), "{} is not a station channel", def.topic);
+        // Not a channel of the file: the write fails, naming what it was writing.
+        k.map_or(u16::MAX, |k| self.station[k])
     }
 
     /// Records a drone's link report that the flight took at station time `t`, after
@@ -376,8 +271,8 @@ impl FlightRecorder {
         report: &rpf_station::LinkReport,
     ) -> Result<(), RecordError> {
         let (t, frames, ticks) = at;
-        let json = reports::ReportJson::new(t, frames, ticks, drone, name, report);
-        self.write_json(self.reports, log_time, "report", &json)
+        let json = channels::reports::ReportJson::new(t, frames, ticks, drone, name, report);
+        self.write_json(&channels::REPORTS, log_time, "report", &json)
     }
 
     /// How much log time may sit in an open chunk (default 1 s): what a crash can lose.
@@ -392,7 +287,7 @@ impl FlightRecorder {
 
     fn write_json(
         &mut self,
-        channel: u16,
+        def: &ChannelDef,
         log_time: Duration,
         what: &str,
         value: &impl Serialize,
@@ -403,7 +298,7 @@ impl FlightRecorder {
             what: what.to_owned(),
             source,
         })?;
-        self.recorder.write(channel, log_time, &json).map_err(self.error(what))
+        self.recorder.write(self.channel(def), log_time, &json).map_err(self.error(what))
     }
 
     /// Records a raw NatNet datagram received at `received` (see [`Recorder::record_datagram`]).
@@ -427,14 +322,10 @@ impl FlightRecorder {
         name: &str,
         action: &Action,
     ) -> Result<(), RecordError> {
-        let (setpoint, kind, reason) = match action {
-            Action::Fly(s) => (s, "fly", None),
-            Action::Hold(s, reason) => (s, "hold", Some(hold_label(*reason))),
-            Action::Land(_) | Action::Idle => return Ok(()),
-        };
-        let p = setpoint.position;
-        let out = SetpointOut { t, drone, name, kind, reason, x: p.x, y: p.y, z: p.z, yaw: setpoint.yaw };
-        self.write_json(self.setpoints, log_time, "setpoint", &out)
+        match channels::setpoints::encode(t, drone, name, action) {
+            Some(out) => self.write_json(&channels::SETPOINTS, log_time, "setpoint", &out),
+            None => Ok(()),
+        }
     }
 
     /// Records one CRTP packet the station sent to drone `name`, header byte first, on
@@ -443,11 +334,11 @@ impl FlightRecorder {
         let channel = match self.crtp.get(name) {
             Some(&channel) => channel,
             None => {
-                let topic = format!("{CRTP_TOPIC_PREFIX}{name}");
-                let metadata = BTreeMap::from([("drone".to_owned(), name.to_owned())]);
+                let topic = channels::crtp::topic(name);
+                let metadata = BTreeMap::from([(channels::crtp::DRONE_KEY.to_owned(), name.to_owned())]);
                 let channel = self
                     .recorder
-                    .add_channel(&topic, CRTP_ENCODING, None, &metadata)
+                    .add_named(&channels::CRTP, &topic, &metadata)
                     .map_err(self.error(format!("channel {topic}")))?;
                 self.crtp.insert(name.to_owned(), channel);
                 channel
@@ -456,15 +347,21 @@ impl FlightRecorder {
         self.recorder.write(channel, log_time, packet).map_err(self.error(format!("CRTP packet for {name}")))
     }
 
+    /// Records one packed-pose broadcast sent on radio `radio` (`[[radio]]` order), on
+    /// `/crtp/radio<N>`.
+    pub fn record_broadcast(
+        &mut self,
+        log_time: Duration,
+        radio: usize,
+        packet: &[u8],
+    ) -> Result<(), RecordError> {
+        self.record_crtp(log_time, &channels::crtp::radio_name(radio), packet)
+    }
+
     /// Records that a planner tick ran at station time `t`, after the flight had handled
     /// `frames` mocap frames (the order a replay must keep where the two share an instant).
     pub fn record_tick(&mut self, log_time: Duration, t: f64, frames: u64) -> Result<(), RecordError> {
-        #[derive(Serialize)]
-        struct TickOut {
-            t: f64,
-            frames: u64,
-        }
-        self.write_json(self.ticks, log_time, "tick", &TickOut { t, frames })
+        self.write_json(&channels::TICKS, log_time, "tick", &channels::ticks::Out { t, frames })
     }
 
     /// Records the gains (η, λ) the planner used for drone `drone` at station time `t`.
@@ -477,7 +374,8 @@ impl FlightRecorder {
         eta: f64,
         lambda: f64,
     ) -> Result<(), RecordError> {
-        self.write_json(self.gains, log_time, "gains", &GainsOut { t, drone, name, eta, lambda })
+        let out = channels::gains::Out { t, drone, name, eta, lambda };
+        self.write_json(&channels::GAINS, log_time, "gains", &out)
     }
 
     /// Records that drone `drone` entered `phase` (the station's label for it) at time `t`.
@@ -489,7 +387,8 @@ impl FlightRecorder {
         name: &str,
         phase: &str,
     ) -> Result<(), RecordError> {
-        self.write_json(self.phases, log_time, "phase", &PhaseOut { t, drone, name, phase })
+        let out = channels::phases::Out { t, drone, name, phase };
+        self.write_json(&channels::PHASES, log_time, "phase", &out)
     }
 
     /// Records an event of `kind` ("hold", "battery_low", "link_lost", …) at time `t`, about
@@ -502,7 +401,8 @@ impl FlightRecorder {
         drone: Option<&str>,
         text: &str,
     ) -> Result<(), RecordError> {
-        self.write_json(self.events, log_time, "event", &EventOut { t, kind, drone, text })
+        let out = channels::events::Out { t, kind, drone, text };
+        self.write_json(&channels::EVENTS, log_time, "event", &out)
     }
 
     /// Records an operator's command that the flight took at station time `t`, from
@@ -515,8 +415,8 @@ impl FlightRecorder {
         names: &[String],
         client: &str,
     ) -> Result<(), RecordError> {
-        let json = commands::CommandJson::new(t, command, names, client);
-        self.write_json(self.commands, log_time, "command", &json)
+        let json = channels::commands::CommandJson::new(t, command, names, client);
+        self.write_json(&channels::COMMANDS, log_time, "command", &json)
     }
 
     /// Records a message of the live view on its own channel (`topic`, its encoding and

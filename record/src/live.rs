@@ -17,7 +17,7 @@ use crate::mocap_writer::{Recorder, WriteError};
 pub enum LiveRecordError {
     /// The client failed.
     #[error(transparent)]
-    Mocap(#[from] rpf_mocap::Error),
+    Mocap(#[from] rpf_mocap::MocapError),
     /// Nothing came for `wait`.
     #[error("no data for {wait:?}")]
     Silent {

@@ -5,8 +5,9 @@ use std::time::Duration;
 
 use rpf_mocap::{Recording, UpAxis};
 
+use crate::RecordError;
+use crate::channels::DATAGRAMS;
 use crate::guard::find_unsafe_mcap_record;
-use crate::{DATAGRAM_TOPIC, RecordError};
 
 /// Reads the mocap frames of an MCAP file written by [`Recorder`](crate::Recorder) (or a
 /// [`FlightRecorder`](crate::FlightRecorder)), re-decoding the datagrams on
@@ -27,7 +28,7 @@ pub fn read_mocap(path: &Path, up_axis: UpAxis) -> Result<Recording, RecordError
     let stream = mcap::MessageStream::new_with_options(&bytes, mcap::read::Options::IgnoreEndMagic.into())
         .map_err(|source| RecordError::Open { path: path.to_path_buf(), source })?;
     let datagrams = stream.filter_map(|message| match message {
-        Ok(m) if m.channel.topic == DATAGRAM_TOPIC => Some(Ok((Duration::from_nanos(m.log_time), m.data))),
+        Ok(m) if m.channel.topic == DATAGRAMS.topic => Some(Ok((Duration::from_nanos(m.log_time), m.data))),
         Ok(_) => None,
         Err(e) => Some(Err(format!("{}: {e}", path.display()))),
     });

@@ -2,11 +2,12 @@
 //! receive times, and the decoded poses, on channels documented in `docs/recording.md`.
 //!
 //! The raw datagrams are the record of truth: a replay re-decodes them with the same
-//! [`Session`](rpf_mocap::Session) code as the live client ([`read_mocap`](crate::read_mocap)),
+//! [`NatNetSession`](rpf_mocap::NatNetSession) code as the live client ([`read_mocap`](crate::read_mocap)),
 //! so a decoder fix applies to old recordings too. The decoded channels are for people and
-//! tools (Foxglove, scripts). Other components add their own channels with
-//! [`Recorder::add_channel`] and [`Recorder::write`]; [`FlightRecorder`](crate::FlightRecorder)
-//! adds the station's.
+//! tools (Foxglove, scripts). The channels and their encoders are defined in
+//! [`channels::mocap`](crate::channels::mocap). Other components add their own channels with
+//! [`Recorder::add`] (a [`ChannelDef`]) or [`Recorder::add_channel`] and write with
+//! [`Recorder::write`]; [`FlightRecorder`](crate::FlightRecorder) adds the station's.
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -15,6 +16,8 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use rpf_mocap::PoseFrame;
+
+use crate::channels::{self, ChannelDef, Encoding};
 
 /// Why the [`Recorder`] could not write (the texts rpf-mocap's `Error::File` and
 /// `Error::Mcap` had when the recorder lived there).
@@ -30,6 +33,13 @@ pub enum WriteError {
         #[source]
         source: std::io::Error,
     },
+    /// A protobuf channel was added from its [`ChannelDef`] alone: its descriptor is the
+    /// Foxglove SDK's, so it is added as the live view hands it ([`Recorder::add_channel`]).
+    #[error("MCAP add channel {topic}: a protobuf channel needs the SDK's descriptor")]
+    NoDescriptor {
+        /// The channel's topic.
+        topic: String,
+    },
     /// The mcap crate could not write a record.
     #[error("MCAP {what}: {source}")]
     Mcap {
@@ -41,40 +51,9 @@ pub enum WriteError {
     },
 }
 
-/// Topic of the raw NatNet datagrams (message encoding `natnet`, no schema).
-pub const DATAGRAM_TOPIC: &str = "/natnet/datagram";
-/// Topic of the decoded poses (JSON, schema `rpf.mocap.PoseFrame`).
-pub const POSES_TOPIC: &str = "/mocap/poses";
-/// Topic of the poses as Foxglove transforms (JSON, schema `foxglove.FrameTransforms`).
-pub const TRANSFORMS_TOPIC: &str = "/mocap/tf";
 /// How often a flight recording keeps the decoded views of the frames (30 Hz: smooth in
 /// Foxglove's 3D panel and plots); see [`Recorder::set_view_interval`].
 pub const FLIGHT_VIEW_INTERVAL: Duration = Duration::from_nanos(1_000_000_000 / 30);
-/// MCAP message encoding of [`DATAGRAM_TOPIC`]: one whole UDP payload per message.
-pub const NATNET_ENCODING: &str = "natnet";
-/// Parent frame of the transforms on [`TRANSFORMS_TOPIC`].
-pub const WORLD_FRAME: &str = "world";
-
-const POSE_SCHEMA: &str = r#"{"title":"rpf.mocap.PoseFrame","type":"object","properties":{
-"frame":{"type":"integer","description":"Motive frame number"},
-"t":{"type":"number","description":"Motive timestamp, s since Motive started"},
-"received":{"type":"number","description":"local receive time, s since the UNIX epoch"},
-"mid_exposure":{"type":["number","null"],"description":"camera mid-exposure, s on the server clock"},
-"server_latency":{"type":["number","null"],"description":"mid-exposure to transmit, s"},
-"bodies":{"type":"array","items":{"type":"object","properties":{
-"id":{"type":"integer"},"name":{"type":["string","null"]},
-"pos":{"type":"array","items":{"type":["number","null"]},"description":"m, Z-up world"},
-"quat":{"type":"array","items":{"type":["number","null"]},"description":"x, y, z, w"},
-"valid":{"type":"boolean"},"err":{"type":["number","null"],"description":"mean marker error, m"}}}}}}"#;
-
-/// JSON schema of [`TRANSFORMS_TOPIC`], Foxglove's `FrameTransforms` in JSON: the live view
-/// publishes its `/mocap/tf` with the same, so a recording and the live view draw alike.
-pub const TRANSFORMS_SCHEMA: &str = r#"{"title":"foxglove.FrameTransforms","type":"object","properties":{
-"transforms":{"type":"array","items":{"type":"object","properties":{
-"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},
-"parent_frame_id":{"type":"string"},"child_frame_id":{"type":"string"},
-"translation":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}},
-"rotation":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"},"w":{"type":"number"}}}}}}}}"#;
 
 /// An MCAP recording being written. Chunks are closed (and flushed to the OS) every
 /// `flush_interval` of log time, so a crash or kill loses at most that much.
@@ -121,34 +100,45 @@ impl<W: Write + Seek> Recorder<W> {
             .compression_threads(0)
             .profile("")
             .library("rpf-mocap");
-        let mut writer = options.create(w).map_err(mcap_error("create"))?;
-        let datagrams = writer
-            .add_channel(0, DATAGRAM_TOPIC, NATNET_ENCODING, metadata)
-            .map_err(mcap_error("add channel"))?;
-        let pose_schema = writer
-            .add_schema("rpf.mocap.PoseFrame", "jsonschema", POSE_SCHEMA.as_bytes())
-            .map_err(mcap_error("add schema"))?;
-        let poses = writer
-            .add_channel(pose_schema, POSES_TOPIC, "json", &BTreeMap::new())
-            .map_err(mcap_error("add channel"))?;
-        let tf_schema = writer
-            .add_schema("foxglove.FrameTransforms", "jsonschema", TRANSFORMS_SCHEMA.as_bytes())
-            .map_err(mcap_error("add schema"))?;
-        let transforms = writer
-            .add_channel(tf_schema, TRANSFORMS_TOPIC, "json", &BTreeMap::new())
-            .map_err(mcap_error("add channel"))?;
-        Ok(Self {
+        let writer = options.create(w).map_err(mcap_error("create"))?;
+        let mut recorder = Self {
             writer,
-            datagrams,
-            poses,
-            transforms,
+            datagrams: 0,
+            poses: 0,
+            transforms: 0,
             sequence: 0,
             flush_interval: Duration::from_secs(1),
             last_flush: None,
             view_every: None,
             last_view: None,
             datagrams_recorded: 0,
-        })
+        };
+        recorder.datagrams = recorder.add(&channels::DATAGRAMS, metadata)?;
+        recorder.poses = recorder.add(&channels::POSES, &BTreeMap::new())?;
+        recorder.transforms = recorder.add(&channels::TRANSFORMS, &BTreeMap::new())?;
+        Ok(recorder)
+    }
+
+    /// Adds the channel `def` (not one [per name](ChannelDef::per_name)) with `metadata`.
+    pub fn add(&mut self, def: &ChannelDef, metadata: &BTreeMap<String, String>) -> Result<u16, WriteError> {
+        self.add_named(def, def.topic, metadata)
+    }
+
+    /// Adds the channel `def` on `topic` (its own, or one of a [per-name](ChannelDef::per_name)
+    /// channel's), with `metadata`. A protobuf channel is refused: its descriptor is the
+    /// Foxglove SDK's, and the live view's channels come with theirs ([`Self::add_channel`]).
+    pub(crate) fn add_named(
+        &mut self,
+        def: &ChannelDef,
+        topic: &str,
+        metadata: &BTreeMap<String, String>,
+    ) -> Result<u16, WriteError> {
+        let schema = match def.encoding {
+            Encoding::Json { name, schema } => Some((name, "jsonschema", schema.as_bytes())),
+            Encoding::Raw(_) => None,
+            Encoding::Protobuf { .. } => return Err(WriteError::NoDescriptor { topic: topic.to_owned() }),
+        };
+        self.add_channel(topic, def.message_encoding(), schema, metadata)
     }
 
     /// Keeps the decoded views of the frames (`/mocap/poses`, `/mocap/tf`) at most once per
@@ -165,8 +155,9 @@ impl<W: Write + Seek> Recorder<W> {
         self.flush_interval = interval;
     }
 
-    /// Adds a channel of the station's own (setpoints, CRTP bytes, gains, events, …).
-    /// `schema` is `(name, encoding, data)`, or `None` for schemaless channels.
+    /// Adds a channel given as its parts, for one defined elsewhere (the live view's, whose
+    /// protobuf descriptors come from the Foxglove SDK): prefer [`Self::add`] for the
+    /// channels of [`channels::ALL`]. `schema` is `(name, encoding, data)`, or `None`.
     pub fn add_channel(
         &mut self,
         topic: &str,
@@ -237,9 +228,9 @@ impl<W: Write + Seek> Recorder<W> {
             }
             self.last_view = Some(t);
         }
-        let json = frame.to_json().to_string();
+        let json = channels::mocap::pose_json(frame);
         self.write(self.poses, frame.received, json.as_bytes())?;
-        let tf = frame.transforms_json(WORLD_FRAME).to_string();
+        let tf = channels::mocap::transforms_json(frame);
         self.write(self.transforms, frame.received, tf.as_bytes())
     }
 

@@ -5,16 +5,16 @@ use std::path::Path;
 use std::time::Duration;
 
 use mcap::records::Record;
-use serde::{Deserialize, Deserializer};
+use serde::Deserialize;
 
 use super::{
-    CLOCK_ORIGIN_KEY, CLOCK_SPEED_KEY, CRTP_TOPIC_PREFIX, EVENTS_TOPIC, FLEET_ORIGIN_KEY, FLEET_TEXT_KEY,
-    GAINS_TOPIC, METADATA_NAME, PHASES_TOPIC, RecordError, SETPOINTS_TOPIC, TICKS_TOPIC,
+    CLOCK_ORIGIN_KEY, CLOCK_SPEED_KEY, FLEET_ORIGIN_KEY, FLEET_TEXT_KEY, METADATA_NAME, RecordError,
 };
+use crate::channels::{self, ChannelDef};
 use rpf_station::Action;
 use rpf_station::duration::MAX_SECONDS;
 
-/// A setpoint read from [`SETPOINTS_TOPIC`], or produced by a replay for comparison.
+/// A setpoint read from [`channels::SETPOINTS`], or produced by a replay for comparison.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RecordedSetpoint {
     /// Station time, s.
@@ -47,7 +47,7 @@ impl RecordedSetpoint {
     }
 }
 
-/// A planner tick read from [`TICKS_TOPIC`].
+/// A planner tick read from [`channels::TICKS`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RecordedTick {
     /// Station time, s.
@@ -58,7 +58,7 @@ pub struct RecordedTick {
     pub frames_before: Option<u64>,
 }
 
-/// A phase change read from [`PHASES_TOPIC`].
+/// A phase change read from [`channels::PHASES`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct RecordedPhase {
     /// Station time, s.
@@ -71,7 +71,7 @@ pub struct RecordedPhase {
     pub phase: String,
 }
 
-/// Gains read from [`GAINS_TOPIC`].
+/// Gains read from [`channels::GAINS`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct RecordedGains {
     /// Station time, s.
@@ -86,7 +86,7 @@ pub struct RecordedGains {
     pub lambda: f64,
 }
 
-/// An event read from [`EVENTS_TOPIC`].
+/// An event read from [`channels::EVENTS`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct RecordedEvent {
     /// Station time, s.
@@ -142,65 +142,6 @@ pub struct FlightRecord {
 const MIN_CLOCK_SPEED: f64 = 1e-3;
 const MAX_CLOCK_SPEED: f64 = 1e3;
 
-/// A null (a NaN when written) reads as NaN.
-fn number<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
-    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
-}
-
-#[derive(Deserialize)]
-#[serde(rename_all = "lowercase")]
-enum SetpointKind {
-    Fly,
-    Hold,
-}
-
-#[derive(Deserialize)]
-struct SetpointIn {
-    #[serde(deserialize_with = "number")]
-    t: f64,
-    drone: usize,
-    name: String,
-    kind: SetpointKind,
-    #[serde(deserialize_with = "number")]
-    x: f64,
-    #[serde(deserialize_with = "number")]
-    y: f64,
-    #[serde(deserialize_with = "number")]
-    z: f64,
-    #[serde(deserialize_with = "number")]
-    yaw: f64,
-}
-
-#[derive(Deserialize)]
-struct GainsIn {
-    #[serde(deserialize_with = "number")]
-    t: f64,
-    drone: usize,
-    name: String,
-    #[serde(deserialize_with = "number")]
-    eta: f64,
-    #[serde(deserialize_with = "number")]
-    lambda: f64,
-}
-
-#[derive(Deserialize)]
-struct PhaseIn {
-    #[serde(deserialize_with = "number")]
-    t: f64,
-    drone: usize,
-    name: String,
-    phase: String,
-}
-
-#[derive(Deserialize)]
-struct EventIn {
-    #[serde(deserialize_with = "number")]
-    t: f64,
-    kind: String,
-    drone: Option<String>,
-    text: String,
-}
-
 /// What a channel of the file holds, for the reader.
 enum Content {
     Setpoints,
@@ -212,6 +153,32 @@ enum Content {
     Reports,
     Crtp(String),
     Other,
+}
+
+impl Content {
+    /// What the channel on `topic` (with its channel `metadata`) holds.
+    fn of(topic: &str, metadata: &BTreeMap<String, String>) -> Self {
+        let is = |def: &ChannelDef| def.holds(topic);
+        if is(&channels::SETPOINTS) {
+            Content::Setpoints
+        } else if is(&channels::GAINS) {
+            Content::Gains
+        } else if is(&channels::TICKS) {
+            Content::Ticks
+        } else if is(&channels::PHASES) {
+            Content::Phases
+        } else if is(&channels::EVENTS) {
+            Content::Events
+        } else if is(&channels::COMMANDS) {
+            Content::Commands
+        } else if is(&channels::REPORTS) {
+            Content::Reports
+        } else if let Some(name) = topic.strip_prefix(channels::CRTP.topic).filter(|_| is(&channels::CRTP)) {
+            Content::Crtp(metadata.get(channels::crtp::DRONE_KEY).map_or(name, |d| d).to_owned())
+        } else {
+            Content::Other
+        }
+    }
 }
 
 struct Channel {
@@ -258,21 +225,7 @@ impl FlightRecord {
             match r {
                 Record::Metadata(m) if m.name == METADATA_NAME => record.metadata(&m.metadata, path)?,
                 Record::Channel(c) => {
-                    let content = match c.topic.as_str() {
-                        SETPOINTS_TOPIC => Content::Setpoints,
-                        GAINS_TOPIC => Content::Gains,
-                        TICKS_TOPIC => Content::Ticks,
-                        PHASES_TOPIC => Content::Phases,
-                        EVENTS_TOPIC => Content::Events,
-                        crate::COMMANDS_TOPIC => Content::Commands,
-                        crate::REPORTS_TOPIC => Content::Reports,
-                        topic => match topic.strip_prefix(CRTP_TOPIC_PREFIX) {
-                            Some(name) => {
-                                Content::Crtp(c.metadata.get("drone").map_or(name, |d| d).to_owned())
-                            }
-                            None => Content::Other,
-                        },
-                    };
+                    let content = Content::of(&c.topic, &c.metadata);
                     channels.insert(c.id, Channel { topic: c.topic, content, messages: 0 });
                 }
                 Record::Message { header, data } => {
@@ -350,29 +303,15 @@ impl FlightRecord {
         }
         match &channel.content {
             Content::Setpoints => {
-                let s: SetpointIn = parse(data, channel, path)?;
-                self.setpoints.push(RecordedSetpoint {
-                    t: s.t,
-                    drone: s.drone,
-                    name: s.name,
-                    hold: matches!(s.kind, SetpointKind::Hold),
-                    position: [s.x, s.y, s.z],
-                    yaw: s.yaw,
-                });
+                let s: channels::setpoints::In = parse(data, channel, path)?;
+                self.setpoints.push(s.decode());
             }
             Content::Gains => {
-                let g: GainsIn = parse(data, channel, path)?;
-                let GainsIn { t, drone, name, eta, lambda } = g;
-                self.gains.push(RecordedGains { t, drone, name, eta, lambda });
+                let g: channels::gains::In = parse(data, channel, path)?;
+                self.gains.push(g.decode());
             }
             Content::Ticks => {
-                #[derive(Deserialize)]
-                struct TickIn {
-                    t: f64,
-                    #[serde(default)]
-                    frames: Option<u64>,
-                }
-                let TickIn { t, frames } = parse(data, channel, path)?;
+                let channels::ticks::In { t, frames } = parse(data, channel, path)?;
                 // A replay waits for each tick: it must be a station time, in order.
                 let after = self.ticks.last().map_or(0.0, |k| k.t);
                 if !(after..=MAX_SECONDS).contains(&t) {
@@ -390,15 +329,15 @@ impl FlightRecord {
                 self.ticks.push(RecordedTick { t, frames_before: frames });
             }
             Content::Phases => {
-                let PhaseIn { t, drone, name, phase } = parse(data, channel, path)?;
-                self.phases.push(RecordedPhase { t, drone, name, phase });
+                let p: channels::phases::In = parse(data, channel, path)?;
+                self.phases.push(p.decode());
             }
             Content::Events => {
-                let EventIn { t, kind, drone, text } = parse(data, channel, path)?;
-                self.events.push(RecordedEvent { t, kind, drone, text });
+                let e: channels::events::In = parse(data, channel, path)?;
+                self.events.push(e.decode());
             }
             Content::Commands => {
-                let c: crate::commands::CommandJson = parse(data, channel, path)?;
+                let c: channels::commands::CommandJson = parse(data, channel, path)?;
                 let after = self.commands.last().map_or(0.0, |c| c.t);
                 let command = c.command(after).map_err(|(field, value, expected)| RecordError::Value {
                     path: path.to_owned(),
@@ -411,7 +350,7 @@ impl FlightRecord {
                 self.commands.push(command);
             }
             Content::Reports => {
-                let r: crate::reports::ReportJson = parse(data, channel, path)?;
+                let r: channels::reports::ReportJson = parse(data, channel, path)?;
                 // The drone's index is checked against the fleet by the replay.
                 let report = r.report(usize::MAX).map_err(|field| RecordError::Value {
                     path: path.to_owned(),

@@ -5,13 +5,14 @@ use std::path::Path;
 use std::time::Duration;
 
 use rpf_mocap::natnet::Version;
-use rpf_mocap::{Event, Mode, PoseFrame, Session, SessionConfig, UpAxis};
+use rpf_mocap::{Event, Mode, NatNetConfig, NatNetSession, PoseFrame, UpAxis};
 use rpf_sim::motive::{FixedScene, MotiveConfig, MotiveCore, SceneBody};
 
 use super::*;
 
 /// A fleet file's text, as a recording stores it.
 const FLEET: &str = include_str!("../../fleet.toml");
+use rpf_station::HoldReason;
 use rpf_station::LandReason;
 use rpf_station::Setpoint;
 use rpf_station::Vec3;
@@ -29,7 +30,7 @@ fn natnet(n: usize) -> (Vec<(Duration, Vec<u8>)>, Vec<PoseFrame>) {
         FixedScene(vec![SceneBody::at(1, "cf1", [0.5, 0.0, 1.0]), SceneBody::at(2, "cf2", [1.0, 1.0, 0.5])]);
     let config = MotiveConfig::new(Version::V4_1, 100.0, Mode::Unicast);
     let mut motive = MotiveCore::new(config, Box::new(scene)).unwrap();
-    let mut session = Session::new(SessionConfig::new(server, Mode::Unicast));
+    let mut session = NatNetSession::new(NatNetConfig::new(server, Mode::Unicast));
     let (mut datagrams, mut frames) = (Vec::new(), Vec::new());
     session.handle_timeout(ORIGIN);
     for _ in 0..2 {
@@ -199,6 +200,23 @@ fn a_flight_reads_back_and_its_poses_still_replay() {
         "/station/ticks",
     ];
     assert_eq!(topics, [&station[..], &json[..]].concat());
+    // The file's channels are exactly those of `channels::ALL` (beside the one the live view
+    // handed over), each as its definition says.
+    let mut defined = std::collections::BTreeSet::new();
+    for c in summary.channels.values() {
+        let Some(def) = channels::find(&c.topic) else {
+            assert_eq!(c.topic, "/scene", "a channel no definition has");
+            continue;
+        };
+        defined.insert(def.topic);
+        assert_eq!(c.message_encoding, def.message_encoding(), "{}", c.topic);
+        let schema = c.schema.as_ref().map(|s| (s.name.as_str(), s.encoding.as_str()));
+        assert_eq!(schema, def.schema_name(), "{}", c.topic);
+        if let Encoding::Json { schema, .. } = def.encoding {
+            assert_eq!(c.schema.as_ref().map(|s| &s.data[..]), Some(schema.as_bytes()), "{}", c.topic);
+        }
+    }
+    assert_eq!(defined, channels::ALL.iter().map(|d| d.topic).collect(), "every defined channel is written");
     for c in summary.channels.values().filter(|c| c.topic.starts_with("/station/")) {
         let schema = c.schema.as_ref().expect("a schema");
         assert_eq!((c.message_encoding.as_str(), schema.encoding.as_str()), ("json", "jsonschema"));
@@ -218,7 +236,7 @@ fn a_flight_reads_back_and_its_poses_still_replay() {
     let messages: Vec<_> = mcap::MessageStream::new(&bytes)
         .unwrap()
         .map(|m| m.unwrap())
-        .filter(|m| m.channel.topic == SETPOINTS_TOPIC)
+        .filter(|m| m.channel.topic == channels::SETPOINTS.topic)
         .map(|m| serde_json::from_slice::<serde_json::Value>(&m.data).unwrap())
         .collect();
     assert_eq!(
@@ -286,7 +304,7 @@ fn a_message_that_is_not_its_topics_json_is_an_error_naming_topic_and_index() {
     let path = dir.path().join("bad.mcap");
     let write = |messages: &[&str]| {
         let mut rec = Recorder::create(&path, &BTreeMap::new()).unwrap();
-        let channel = rec.add_channel(SETPOINTS_TOPIC, "json", None, &BTreeMap::new()).unwrap();
+        let channel = rec.add_channel(channels::SETPOINTS.topic, "json", None, &BTreeMap::new()).unwrap();
         for (i, m) in messages.iter().enumerate() {
             rec.write(channel, ORIGIN + Duration::from_millis(i as u64), m.as_bytes()).unwrap();
         }
@@ -302,7 +320,7 @@ fn a_message_that_is_not_its_topics_json_is_an_error_naming_topic_and_index() {
         write(&[good, bad]);
         let e = FlightRecord::read(&path).unwrap_err();
         assert!(
-            matches!(&e, RecordError::Message { topic, index: 1, .. } if topic == SETPOINTS_TOPIC),
+            matches!(&e, RecordError::Message { topic, index: 1, .. } if topic == channels::SETPOINTS.topic),
             "{e:?}"
         );
         let text = e.to_string();
@@ -337,7 +355,7 @@ fn regression_16_a_tick_at_1e300_or_a_short_attachment_is_an_error_not_a_wait_or
     let path = dir.path().join("ticks.mcap");
     let write = |ticks: &[&str]| {
         let mut rec = Recorder::create(&path, &BTreeMap::new()).unwrap();
-        let channel = rec.add_channel(TICKS_TOPIC, "json", None, &BTreeMap::new()).unwrap();
+        let channel = rec.add_channel(channels::TICKS.topic, "json", None, &BTreeMap::new()).unwrap();
         for (i, t) in ticks.iter().enumerate() {
             rec.write(
                 channel,

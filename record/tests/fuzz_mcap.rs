@@ -1,5 +1,5 @@
 //! Fuzzing as a standing practice (docs/fuzzing.md) for the MCAP reader: property-based
-//! generators over [`read_mocap`], the entry point `mocap/fuzz`'s `mcap` target drives, run
+//! generators over [`read_mocap`], the entry point `record/fuzz`'s `mcap` target drives, run
 //! by every `cargo test`. Moved from `mocap/tests/fuzz_session.rs` with the reader; the seeds
 //! and the NatNet datagram generators are copied from there (a test crate of rpf-mocap cannot
 //! use rpf-record, which depends on it), so keep the two in step.
@@ -16,8 +16,9 @@ use std::io::Cursor;
 use std::time::Duration;
 
 use proptest::prelude::*;
-use rpf_mocap::{Event, Session, UpAxis};
-use rpf_record::{DATAGRAM_TOPIC, Recorder, read_mocap};
+use rpf_mocap::{Event, NatNetSession, UpAxis};
+use rpf_record::channels::DATAGRAMS;
+use rpf_record::{Recorder, read_mocap};
 use rpf_testkit::mutate::{apply, edits};
 use rpf_testkit::natnet_gen::{datagram, natnet_fixture};
 use rpf_testkit::proptest_config as config;
@@ -35,7 +36,7 @@ const SERVER: &str = "10.0.0.1:1510";
 /// An MCAP recording of ours: the real datagrams at 120 Hz, and their decoded poses.
 fn recorded_mcap() -> Vec<u8> {
     let mut rec = Recorder::new(Cursor::new(Vec::new()), &BTreeMap::new()).unwrap();
-    let mut s = Session::passive(UpAxis::Y, None).unwrap();
+    let mut s = NatNetSession::passive(UpAxis::Y, None).unwrap();
     let from = SERVER.parse().unwrap();
     let frame = natnet_fixture("mocapframe_packet_v3.bin");
     let mut datagrams =
@@ -70,7 +71,8 @@ fn mcap_bytes(
     let mut cursor = Cursor::new(Vec::new());
     {
         let mut w = options.create(&mut cursor).unwrap();
-        let datagrams = w.add_channel(0, DATAGRAM_TOPIC, "natnet", &BTreeMap::new()).unwrap();
+        let datagrams =
+            w.add_channel(0, DATAGRAMS.topic, DATAGRAMS.message_encoding(), &BTreeMap::new()).unwrap();
         let other = w.add_channel(0, "/elsewhere", "json", &BTreeMap::new()).unwrap();
         let meta = mcap::records::Metadata {
             name: "fleet".into(),
@@ -104,7 +106,7 @@ fn mcap_bytes(
 proptest! {
     #![proptest_config(config(24))]
 
-    /// Our MCAP recordings, mutated: the entry point of `mocap/fuzz`'s `mcap` target.
+    /// Our MCAP recordings, mutated: the entry point of `record/fuzz`'s `mcap` target.
     #[test]
     fn mutated_mcap_never_panics(e in edits(8)) {
         let seed = recorded_mcap();

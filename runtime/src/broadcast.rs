@@ -7,7 +7,7 @@ use rpf_link::radio::{PoseBroadcaster, encode_pose_pair};
 use rpf_station::Forward;
 use tokio::sync::watch;
 
-use super::record::{Record, RecordTx};
+use super::record::{RecordItem, RecordTx};
 
 /// The station's side: this frame's poses for one radio.
 pub struct RadioPoses {
@@ -57,7 +57,7 @@ pub fn spawn(
             if let Some(r) = &records {
                 for pair in poses.chunks(2) {
                     encode_pose_pair(pair, &mut packet);
-                    r.send(Record::Broadcast { radio, bytes: packet.clone() });
+                    r.send(RecordItem::Broadcast { radio, bytes: packet.clone() });
                 }
             }
             match broadcaster.send(&poses).await {

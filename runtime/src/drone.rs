@@ -19,14 +19,14 @@ use std::time::Duration;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use rpf_link::client::{PoseStream, TelemetryStream};
 use rpf_link::codec::{CrtpSetpoint, Uplink};
-use rpf_link::session::{DroneCommand, Session, SessionConfig};
+use rpf_link::session::{DroneCommand, LinkConfig, LinkSession};
 use rpf_link::stop::StopMeans;
 use rpf_link::{ConnectError, DroneLink, LinkError};
 use rpf_station::{LinkCommand, LinkReport, MissionCommand, MissionInput, OnboardPose};
 use tokio::sync::{mpsc, oneshot, watch};
 use tokio::time::Instant;
 
-use super::record::{Record, RecordTx};
+use super::record::{RecordItem, RecordTx};
 
 /// Bound on one link command (a param write, an arming request) that waits for an answer;
 /// the mission's own timeouts decide what a failure means.
@@ -225,7 +225,7 @@ impl Task {
         if let Some(tx) = &self.records {
             let mut bytes = Vec::with_capacity(32);
             packet.encode(&mut bytes);
-            tx.send(Record::Crtp { drone: self.config.index, bytes });
+            tx.send(RecordItem::Crtp { drone: self.config.index, bytes });
         }
     }
 
@@ -248,8 +248,8 @@ impl Task {
         self.note(false, format!("connected: {}", link.firmware()));
         let start = Instant::now();
         let config =
-            SessionConfig { keepalive: None, lost_after: self.config.link_lost, ..SessionConfig::default() };
-        let mut session = Session::new(config, self.clock(start));
+            LinkConfig { keepalive: None, lost_after: self.config.link_lost, ..LinkConfig::default() };
+        let mut session = LinkSession::new(config, self.clock(start));
         session.set_stop_means(StopMeans::of(link.firmware()));
         let mut pending = Vec::new();
         let mut first = true;
@@ -317,7 +317,7 @@ impl Task {
     }
 
     /// Serves the connected link until the station ends (`None`) or the link is lost: a thin
-    /// driver around rpf-link's [`Session`], which owns the firmware's rules (the hand-over
+    /// driver around rpf-link's [`LinkSession`], which owns the firmware's rules (the hand-over
     /// before a high-level command, no setpoint after it, the link-silence timer). Events
     /// in (commands, setpoints, samples, the session's deadline), the session's actions out.
     async fn fly(
@@ -325,7 +325,7 @@ impl Task {
         link: &DroneLink,
         telemetry: &TelemetryStream<'_>,
         poses: Option<&PoseStream<'_>>,
-        session: &mut Session,
+        session: &mut LinkSession,
         start: Instant,
         pending: &mut Vec<LinkCommand>,
     ) -> End {
@@ -421,7 +421,7 @@ impl Task {
     async fn on_sample(
         &mut self,
         link: &DroneLink,
-        session: &mut Session,
+        session: &mut LinkSession,
         now: Duration,
         sample: Result<rpf_link::Telemetry, LinkError>,
     ) -> bool {
@@ -446,7 +446,7 @@ impl Task {
 
     /// [`Task::send`], its failure logged: a send that fails is a lost packet, which the
     /// silence timer and the mission's timeouts judge.
-    async fn send_logged(&self, link: &DroneLink, session: &mut Session) {
+    async fn send_logged(&self, link: &DroneLink, session: &mut LinkSession) {
         if let Err(e) = self.send(link, session).await {
             tracing::debug!("{e}");
         }
@@ -468,7 +468,7 @@ impl Task {
 
     /// Sends what the session decided, in order, recording each packet; every action is
     /// tried, and the first failure is returned.
-    async fn send(&self, link: &DroneLink, session: &mut Session) -> Result<(), LinkError> {
+    async fn send(&self, link: &DroneLink, session: &mut LinkSession) -> Result<(), LinkError> {
         let mut first = Ok(());
         while let Some(action) = session.poll_action() {
             self.record(&uplink_of(&action));
@@ -483,7 +483,7 @@ impl Task {
 
     /// Carries out one command, bounded by [`COMMAND_TIMEOUT`]; a failure is logged (the
     /// mission's timeouts decide what it means).
-    async fn run_command(&self, link: &DroneLink, session: &mut Session, now: Duration, c: LinkCommand) {
+    async fn run_command(&self, link: &DroneLink, session: &mut LinkSession, now: Duration, c: LinkCommand) {
         let run = self.command(link, session, now, c);
         match tokio::time::timeout(COMMAND_TIMEOUT, run).await {
             Ok(Ok(())) => {}
@@ -495,7 +495,7 @@ impl Task {
     async fn command(
         &self,
         link: &DroneLink,
-        session: &mut Session,
+        session: &mut LinkSession,
         now: Duration,
         command: LinkCommand,
     ) -> Result<(), LinkError> {

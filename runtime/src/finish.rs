@@ -4,7 +4,7 @@
 
 use std::time::Duration;
 
-use rpf_station::Fleet;
+use rpf_station::{Fleet, FlightLog};
 
 use super::{
     Outcome, RECORDER_FINISH, RecorderThread, RuntimeError, Station, StationHealth, error, terminal,
@@ -25,9 +25,6 @@ impl Station {
             let _ = tokio::time::timeout(Duration::from_secs(3), join).await;
         }
         self.records = None;
-        for (i, m) in self.flight.missions().iter().enumerate() {
-            self.phases[i] = m.phase();
-        }
         let recorded = recorder.as_ref().map(RecorderThread::counts);
         let records_dropped = recorder.as_ref().map_or(0, RecorderThread::dropped);
         // A recording that failed is the summary's news, never the reason it is lost.
@@ -57,10 +54,10 @@ impl Station {
         if let Some(e) = &recording_error {
             crate::errln!("error: the recording failed: {e}");
         }
-        let mut summary = self.log.summary(&self.phases);
+        let mut summary = self.flight.summary();
         summary.recording = recording.as_ref().map(|p| p.display().to_string());
         summary.recorded = recorded;
-        let svg = match self.log.trajectories_svg(fleet) {
+        let svg = match trajectories_svg(self.flight.log(), fleet) {
             Ok(svg) => Some(svg),
             Err(e) => {
                 tracing::warn!("trajectory plot: {e}");
@@ -80,8 +77,8 @@ impl Station {
             svg,
             recording,
             health,
-            signal: self.stopped_by,
-            stopped: self.stops > 0,
+            signal: self.flight.stopped_by(),
+            stopped: self.flight.stopped_by_operator(),
             emergency: self.flight.emergency(),
             on_the_ground: self.flight.missions().iter().zip(&fleet.drones).all(|(m, d)| {
                 !d.enabled || matches!(m.phase(), rpf_station::Phase::Done | rpf_station::Phase::Refused(_))
@@ -89,5 +86,72 @@ impl Station {
             setpoints: self.setpoints,
             events: self.events,
         })
+    }
+}
+
+/// The summary's plot of `log` over `fleet`'s arena as an SVG document: what it shows is
+/// the station's ([`FlightLog::trajectories`]), drawing it is rpf-plot's; each drone keeps
+/// the colour of its place in the fleet.
+fn trajectories_svg(log: &FlightLog, fleet: &Fleet) -> Result<String, rpf_plot::PlotError> {
+    let t = log.trajectories(fleet);
+    let tracks = t
+        .drones
+        .iter()
+        .map(|d| rpf_plot::Track {
+            color: d.index,
+            path: d.path,
+            start: Some(d.start),
+            name: Some(d.name),
+            goals: d.goals,
+        })
+        .collect();
+    rpf_plot::arena_svg(&rpf_plot::ArenaPlot {
+        title: &t.title,
+        arena: t.arena,
+        fence: (t.fence.min(), t.fence.max()),
+        obstacles: t.obstacles,
+        tracks,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use rpf_plot::{FENCE, PALETTE, Rgb};
+    use rpf_station::{Phase, Vec3};
+
+    use super::*;
+
+    fn hex(c: Rgb) -> String {
+        format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2)
+    }
+
+    #[test]
+    fn the_plot_draws_each_enabled_drone_in_the_colour_of_its_place_and_the_fence() {
+        let text = include_str!("../../examples/fleets/two-rooms.toml");
+        let mut fleet = rpf_station::check_str(text, "two-rooms.toml").fleet.expect("the example flies");
+        fleet.drones[1].enabled = false;
+        let n = fleet.drones.len();
+        let mut log = FlightLog::new(&fleet);
+        for k in 0..5 {
+            let positions: Vec<_> = fleet
+                .drones
+                .iter()
+                .map(|d| Some(Vec3::new(d.start.x + 0.1 * f64::from(k), d.start.y, 1.0)))
+                .collect();
+            log.observe(f64::from(k) * 0.1, &positions, &vec![Phase::Flying; n], &vec![0; n]);
+        }
+        let svg = trajectories_svg(&log, &fleet).unwrap();
+        let polylines =
+            |c: Rgb| svg.lines().filter(|l| l.starts_with("<polyline") && l.contains(&hex(c))).count();
+        for (i, d) in fleet.drones.iter().enumerate() {
+            let (paths, label) = (polylines(PALETTE[i % PALETTE.len()]), format!(">\n{}\n</text>", d.name));
+            assert_eq!(
+                (paths, svg.contains(&label)),
+                if d.enabled { (1, true) } else { (0, false) },
+                "{}",
+                d.name
+            );
+        }
+        assert_eq!(polylines(FENCE), 1, "the geofence");
     }
 }

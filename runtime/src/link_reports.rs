@@ -7,7 +7,7 @@ use rpf_station::LinkReport;
 
 use super::Station;
 use super::drone;
-use super::record::{self, Record};
+use super::record::{self, RecordItem};
 
 impl Station {
     /// A drone task's report. A panicked task is that drone's fault: reported (log, live
@@ -19,7 +19,7 @@ impl Station {
             drone::Report::Link(report) => self.take_report(t, drone, report),
             drone::Report::Note { warning, text } => {
                 if let Some(r) = &self.records {
-                    r.send(Record::Event { t, kind: "link", drone: Some(drone), text: text.clone() });
+                    r.send(RecordItem::Event { t, kind: "link", drone: Some(drone), text: text.clone() });
                 }
                 let level = if warning { rpf_live::LogLevel::Warning } else { rpf_live::LogLevel::Info };
                 self.tell(t, level, &text);
@@ -28,7 +28,7 @@ impl Station {
                 let name = self.names.get(drone).map_or("?", String::as_str);
                 let text = format!("{name}: drone task panicked ({message}): handled as a lost link");
                 if let Some(r) = &self.records {
-                    r.send(Record::Event { t, kind: "link", drone: Some(drone), text: text.clone() });
+                    r.send(RecordItem::Event { t, kind: "link", drone: Some(drone), text: text.clone() });
                 }
                 self.tell(t, rpf_live::LogLevel::Warning, &text);
                 if !self.plays_reports {
@@ -52,7 +52,7 @@ impl Station {
             self.record_onboard_pose(drone, pose);
         }
         if let Some(r) = &self.records {
-            r.send(Record::Report { t, frames: self.frames, ticks: self.ticks_run, drone, report });
+            r.send(RecordItem::Report { t, frames: self.frames, ticks: self.ticks_run, drone, report });
         }
         self.flight.handle_link(t, drone, report);
     }
@@ -66,6 +66,20 @@ impl Station {
             return;
         };
         *count = count.wrapping_add(1);
-        records.send(Record::Frame(record::onboard_frame(*count, clock.now(), (*id, name), pose)));
+        records.send(RecordItem::Frame(record::onboard_frame(*count, clock.now(), (*id, name), pose)));
     }
+}
+
+/// Each drone's rigid body ([`rpf_station::flight::body_of`]) with a shared name, as each
+/// recorded frame holds it.
+pub(crate) fn recorded_bodies(fleet: &rpf_station::Fleet) -> Vec<(i32, std::sync::Arc<str>)> {
+    fleet
+        .drones
+        .iter()
+        .enumerate()
+        .map(|(i, d)| {
+            let (id, name) = rpf_station::flight::body_of(i, d);
+            (id, name.into())
+        })
+        .collect()
 }

@@ -12,7 +12,7 @@ use tokio::sync::mpsc;
 
 use crate::Station;
 use crate::output;
-use crate::record::{Record, RecordTx};
+use crate::record::{RecordItem, RecordTx};
 use rpf_station::FlightEvent;
 
 /// Where to serve the live view (`--live`), and whether a client beyond loopback may steer.
@@ -49,7 +49,7 @@ pub(crate) async fn start(
     };
     if let Some(records) = records {
         let records = records.clone();
-        view.record_into(move |p| records.send(Record::Published(p)));
+        view.record_into(move |p| records.send(RecordItem::Published(p)));
     }
     let mut requests = None;
     if let Some(setup) = setup {
@@ -163,7 +163,7 @@ impl Station {
             if let Some(r) = &self.records {
                 // Its own kind: the command it refused is not recorded (nothing changed),
                 // so a replay has nothing to refuse and compares the flight's decisions only.
-                r.send(Record::Event { t, kind: "refused", drone: None, text: text.clone() });
+                r.send(RecordItem::Event { t, kind: "refused", drone: None, text: text.clone() });
             }
             self.tell(t, rpf_live::LogLevel::Warning, &text);
         }
@@ -172,7 +172,8 @@ impl Station {
 
     /// An operator's command, from a live client or (`client` `None`) a recording: taken,
     /// recorded and its events logged, or refused with why. Landing all or an emergency
-    /// stop counts as the operator's stop, as Ctrl-C does (exit code 130).
+    /// stop counts as the operator's stop, as Ctrl-C does (exit code 130): the flight's
+    /// [`rpf_station::Flight::stopped_by_operator`].
     pub(crate) fn on_command(
         &mut self,
         t: f64,
@@ -192,7 +193,7 @@ impl Station {
         staged: &[rpf_station::OperatorCommand],
         client: Option<&str>,
     ) -> Result<String, String> {
-        use rpf_station::OperatorCommand::{BatchGoal, EmergencyStop, Goal, LandAll};
+        use rpf_station::OperatorCommand::{BatchGoal, Goal};
         if let Err(refused) = self.flight.command(t, command) {
             if client.is_none() {
                 let text = format!("recorded command refused in the replay: {refused}");
@@ -200,14 +201,11 @@ impl Station {
             }
             return Err(refused.to_string());
         }
-        if matches!(command, LandAll | EmergencyStop) {
-            self.stops += 1;
-        }
         // A replay's own recording keeps the commands too: it replays like the flight.
         if let Some(r) = &self.records {
             let client = client.unwrap_or("the recording replayed");
             for command in staged.iter().chain([&command]) {
-                r.send(Record::Command { t, command: *command, client: client.to_owned() });
+                r.send(RecordItem::Command { t, command: *command, client: client.to_owned() });
             }
         }
         self.client = client.map(str::to_owned);

@@ -19,40 +19,37 @@ pub enum Signal {
     Stop(StopSignal),
 }
 
-/// The signals that end a session, each of which lands the fleet first.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum StopSignal {
-    /// SIGINT: Ctrl-C.
-    Interrupt,
-    /// SIGTERM: `kill`, a service manager stopping it.
-    Terminate,
-    /// SIGHUP: the terminal closed, the SSH session was lost.
-    Hangup,
-    /// SIGQUIT: Ctrl-\.
-    Quit,
-}
+/// The signals that end a session, each of which lands the fleet first (the flight's:
+/// [`rpf_station::Flight::handle_signal`]).
+pub use rpf_station::StopSignal;
 
-impl StopSignal {
-    /// The signal's number on Linux and the BSDs; the exit code is 128 plus it.
-    pub fn number(self) -> u8 {
-        match self {
-            StopSignal::Hangup => 1,
-            StopSignal::Interrupt => 2,
-            StopSignal::Quit => 3,
-            StopSignal::Terminate => 15,
-        }
+/// The up axis `[mocap]` says Motive streams, in rpf-mocap's terms.
+pub fn up_axis(fleet: &Fleet) -> rpf_mocap::UpAxis {
+    match fleet.mocap.up_axis {
+        rpf_station::UpAxis::Z => rpf_mocap::UpAxis::Z,
+        rpf_station::UpAxis::Y => rpf_mocap::UpAxis::Y,
     }
 }
 
-impl std::fmt::Display for StopSignal {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            StopSignal::Interrupt => "SIGINT",
-            StopSignal::Terminate => "SIGTERM",
-            StopSignal::Hangup => "SIGHUP",
-            StopSignal::Quit => "SIGQUIT",
-        })
+/// The transmission `[mocap]` says Motive uses, in rpf-mocap's terms.
+pub fn mode(fleet: &Fleet) -> rpf_mocap::Mode {
+    match fleet.mocap.transmission {
+        rpf_station::Transmission::Multicast => rpf_mocap::Mode::Multicast,
+        rpf_station::Transmission::Unicast => rpf_mocap::Mode::Unicast,
     }
+}
+
+/// The NatNet client `[mocap]` describes: Motive's command address, the interface to join
+/// on, its data port, group, transmission and up axis.
+pub fn natnet_client_config(fleet: &Fleet) -> rpf_mocap::ClientConfig {
+    let m = &fleet.mocap;
+    let server = std::net::SocketAddr::new(m.server, m.command_port);
+    let mut config = rpf_mocap::ClientConfig::new(server, mode(fleet));
+    config.local = m.local_interface;
+    config.data_port = m.data_port;
+    config.multicast_group = m.multicast_group;
+    config.session.up_axis = up_axis(fleet);
+    config
 }
 
 /// How a station run is set up.
@@ -83,7 +80,7 @@ pub struct Options {
     /// `Some` when [`Self::clock`] is simulated time (a dry run on tokio's paused clock): how
     /// fast to pace it against the wall clock. Then the recorder waits for the disk instead
     /// of dropping, since waiting costs the simulated flight no time (docs/station.md).
-    pub simulated: Option<crate::Pace>,
+    pub simulated: Option<crate::DryRunSpeed>,
     /// Injected faults: (drone, station time) at which that drone's task panics
     /// (`rpf sim --panic-task`); empty outside tests of the supervisor.
     pub panic_tasks: Vec<(usize, f64)>,
@@ -92,6 +89,29 @@ pub struct Options {
     /// Injected stalls of the station loop: (station time, seconds) at which the loop waits,
     /// as on a blocked write (`rpf sim --stall-loop`); empty outside tests of the tick watch.
     pub stalls: Vec<(f64, f64)>,
+}
+
+impl Options {
+    /// A run of `fleet` as nothing asked otherwise: no recording, no live view, no time
+    /// limit, quiet, on the system clock in real time, no fault injected.
+    pub fn new(fleet: Fleet) -> Self {
+        Self {
+            fleet,
+            fleet_text: String::new(),
+            fleet_origin: String::new(),
+            record: None,
+            status: StatusMode::Quiet,
+            bench: false,
+            time_limit: None,
+            latency: None,
+            speed: 1.0,
+            clock: rpf_mocap::Clock::system(),
+            simulated: None,
+            panic_tasks: Vec::new(),
+            live: None,
+            stalls: Vec::new(),
+        }
+    }
 }
 
 /// Where poses come from.

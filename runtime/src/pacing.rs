@@ -16,18 +16,18 @@ const MAX_HOLD_S: f64 = 1.0;
 
 /// How fast a dry run in simulated time goes, in simulated seconds per wall second.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Pace {
+pub enum DryRunSpeed {
     /// This many simulated seconds per wall second (positive and finite).
     Times(f64),
     /// As fast as the machine computes it.
     Max,
 }
 
-impl std::fmt::Display for Pace {
+impl std::fmt::Display for DryRunSpeed {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Pace::Times(x) => write!(f, "{x}×"),
-            Pace::Max => write!(f, "max"),
+            DryRunSpeed::Times(x) => write!(f, "{x}×"),
+            DryRunSpeed::Max => write!(f, "max"),
         }
     }
 }
@@ -35,19 +35,19 @@ impl std::fmt::Display for Pace {
 /// The station loop's pacing of simulated time against the wall clock.
 #[derive(Debug)]
 pub(crate) struct Pacer {
-    pace: Pace,
+    pace: DryRunSpeed,
     /// The wall instant and station time of the first hold.
     start: Option<(Instant, f64)>,
 }
 
 impl Pacer {
-    pub(crate) fn new(pace: Pace) -> Self {
+    pub(crate) fn new(pace: DryRunSpeed) -> Self {
         Pacer { pace, start: None }
     }
 
     /// Blocks the thread until station time `t` is due on the wall clock.
     pub(crate) fn hold(&mut self, t: f64) {
-        let Pace::Times(speed) = self.pace else { return };
+        let DryRunSpeed::Times(speed) = self.pace else { return };
         let (wall, t0) = *self.start.get_or_insert_with(|| (Instant::now(), t));
         let ahead = ((t - t0) / speed).max(0.0);
         let due = wall + Duration::try_from_secs_f64(ahead).unwrap_or(Duration::MAX / 4);
@@ -63,11 +63,11 @@ mod tests {
 
     #[test]
     fn a_paced_run_holds_until_its_station_time_is_due_and_max_never_holds() {
-        let mut max = Pacer::new(Pace::Max);
+        let mut max = Pacer::new(DryRunSpeed::Max);
         max.hold(0.0);
         max.hold(1e6);
         assert_eq!(max.start, None, "max keeps no wall clock");
-        let mut paced = Pacer::new(Pace::Times(10.0));
+        let mut paced = Pacer::new(DryRunSpeed::Times(10.0));
         let started = Instant::now();
         paced.hold(5.0);
         paced.hold(5.3);

@@ -22,7 +22,7 @@ use tokio::sync::mpsc;
 
 /// One thing to record.
 #[derive(Debug)]
-pub enum Record {
+pub enum RecordItem {
     /// A raw NatNet datagram with its receive time (UNIX epoch).
     Datagram {
         /// When it arrived.
@@ -151,7 +151,7 @@ const FULL_RETRY: Duration = Duration::from_micros(200);
 /// dry run's simulated time ([`WhenFull::Wait`]).
 #[derive(Clone, Debug)]
 pub struct RecordTx {
-    tx: mpsc::Sender<(Duration, Record)>,
+    tx: mpsc::Sender<(Duration, RecordItem)>,
     clock: rpf_mocap::Clock,
     sent: Arc<Sent>,
     when_full: WhenFull,
@@ -173,12 +173,12 @@ struct Sent {
 impl RecordTx {
     /// Queues `record`, stamped with the station's clock (the wall clock, or a dry run's,
     /// which its NatNet datagrams are stamped with too).
-    pub fn send(&self, record: Record) {
+    pub fn send(&self, record: RecordItem) {
         let counter = match &record {
-            Record::Tick { .. } => Some(&self.sent.ticks),
-            Record::Setpoint { .. } => Some(&self.sent.setpoints),
-            Record::Crtp { .. } | Record::Broadcast { .. } => Some(&self.sent.crtp),
-            Record::Datagram { .. } => Some(&self.sent.datagrams),
+            RecordItem::Tick { .. } => Some(&self.sent.ticks),
+            RecordItem::Setpoint { .. } => Some(&self.sent.setpoints),
+            RecordItem::Crtp { .. } | RecordItem::Broadcast { .. } => Some(&self.sent.crtp),
+            RecordItem::Datagram { .. } => Some(&self.sent.datagrams),
             _ => None,
         };
         let mut queued = self.tx.try_send((self.clock.now(), record));
@@ -216,7 +216,7 @@ pub trait Sink: Send + 'static {
         &mut self,
         names: &[String],
         log: Duration,
-        record: Record,
+        record: RecordItem,
     ) -> Result<(), rpf_record::RecordError>;
     /// Completes the file.
     fn finish(self: Box<Self>) -> Result<(), rpf_record::RecordError>;
@@ -227,7 +227,7 @@ impl Sink for FlightRecorder {
         &mut self,
         names: &[String],
         log: Duration,
-        record: Record,
+        record: RecordItem,
     ) -> Result<(), rpf_record::RecordError> {
         write(self, names, log, record)
     }
@@ -284,7 +284,7 @@ impl RecorderThread {
         clock: rpf_mocap::Clock,
         when_full: WhenFull,
     ) -> Result<Self, RuntimeError> {
-        let (tx, mut rx) = mpsc::channel::<(Duration, Record)>(RECORD_QUEUE);
+        let (tx, mut rx) = mpsc::channel::<(Duration, RecordItem)>(RECORD_QUEUE);
         let (warn, warnings) = std::sync::mpsc::channel();
         let sent = Arc::new(Sent {
             ticks: AtomicU64::new(0),
@@ -360,26 +360,30 @@ fn write(
     r: &mut FlightRecorder,
     names: &[String],
     log: Duration,
-    record: Record,
+    record: RecordItem,
 ) -> Result<(), rpf_record::RecordError> {
     let name = |i: usize| names.get(i).map_or("?", String::as_str);
     match record {
-        Record::Datagram { received, bytes } => r.record_datagram(received, &bytes)?,
-        Record::Frame(frame) => r.record_frame(&frame)?,
-        Record::Setpoint { t, drone, action } => r.record_setpoint(log, t, drone, name(drone), &action)?,
-        Record::Crtp { drone, bytes } => r.record_crtp(log, name(drone), &bytes)?,
-        Record::Broadcast { radio, bytes } => r.record_crtp(log, &format!("radio{radio}"), &bytes)?,
-        Record::Gains { t, drone, eta, lambda } => r.record_gains(log, t, drone, name(drone), eta, lambda)?,
-        Record::Phase { t, drone, phase } => {
+        RecordItem::Datagram { received, bytes } => r.record_datagram(received, &bytes)?,
+        RecordItem::Frame(frame) => r.record_frame(&frame)?,
+        RecordItem::Setpoint { t, drone, action } => {
+            r.record_setpoint(log, t, drone, name(drone), &action)?
+        }
+        RecordItem::Crtp { drone, bytes } => r.record_crtp(log, name(drone), &bytes)?,
+        RecordItem::Broadcast { radio, bytes } => r.record_broadcast(log, radio, &bytes)?,
+        RecordItem::Gains { t, drone, eta, lambda } => {
+            r.record_gains(log, t, drone, name(drone), eta, lambda)?
+        }
+        RecordItem::Phase { t, drone, phase } => {
             r.record_phase(log, t, drone, name(drone), &phase.to_string())?
         }
-        Record::Event { t, kind, drone, text } => r.record_event(log, t, kind, drone.map(name), &text)?,
-        Record::Tick { t, frames } => r.record_tick(log, t, frames)?,
-        Record::Report { t, frames, ticks, drone, report } => {
+        RecordItem::Event { t, kind, drone, text } => r.record_event(log, t, kind, drone.map(name), &text)?,
+        RecordItem::Tick { t, frames } => r.record_tick(log, t, frames)?,
+        RecordItem::Report { t, frames, ticks, drone, report } => {
             r.record_report(log, (t, frames, ticks), drone, name(drone), &report)?
         }
-        Record::Command { t, command, client } => r.record_command(log, t, &command, names, &client)?,
-        Record::Published(p) => {
+        RecordItem::Command { t, command, client } => r.record_command(log, t, &command, names, &client)?,
+        RecordItem::Published(p) => {
             let schema = p.schema.as_ref().map(|(n, e, d)| (n.as_str(), e.as_str(), d.as_slice()));
             r.record_published(log, &p.topic, &p.encoding, schema, &p.data)?;
         }
@@ -427,7 +431,7 @@ mod tests {
     }
 
     impl Sink for Disk {
-        fn write(&mut self, _: &[String], _: Duration, _: Record) -> Result<(), rpf_record::RecordError> {
+        fn write(&mut self, _: &[String], _: Duration, _: RecordItem) -> Result<(), rpf_record::RecordError> {
             if let Some(gate) = &self.gate {
                 let _ = gate.recv();
             }
@@ -469,13 +473,13 @@ mod tests {
         let r = start(Disk { ok: 3, gate: None });
         let tx = r.sender();
         for i in 0..10 {
-            tx.send(Record::Tick { t: f64::from(i), frames: 0 });
+            tx.send(RecordItem::Tick { t: f64::from(i), frames: 0 });
         }
         let warning = wait_warning(&r);
         assert!(warning.contains("recording failed") && warning.contains("No space left"), "{warning}");
         // Told once, and sending goes on without blocking or dropping.
         for i in 0..1000 {
-            tx.send(Record::Tick { t: f64::from(i), frames: 0 });
+            tx.send(RecordItem::Tick { t: f64::from(i), frames: 0 });
         }
         drop(tx);
         assert_eq!(r.dropped(), 0);
@@ -492,7 +496,7 @@ mod tests {
         let tx = r.sender();
         let extra = 100;
         for i in 0..RECORD_QUEUE + extra {
-            tx.send(Record::Tick { t: i as f64, frames: 0 });
+            tx.send(RecordItem::Tick { t: i as f64, frames: 0 });
         }
         // The thread holds one record at most beyond the queue.
         assert!((extra - 1..=extra).contains(&(r.dropped() as usize)), "{}", r.dropped());
@@ -510,7 +514,7 @@ mod tests {
         let total = RECORD_QUEUE + 100;
         let sender = std::thread::spawn(move || {
             for i in 0..total {
-                tx.send(Record::Tick { t: i as f64, frames: 0 });
+                tx.send(RecordItem::Tick { t: i as f64, frames: 0 });
             }
         });
         // The disk takes one record per opening of the gate, a queue's worth and more.

@@ -27,11 +27,12 @@ pub(crate) fn spawn_radios(
         .collect()
 }
 
-/// The drone tasks, one per enabled drone that has a connector.
+/// The drone tasks, one per enabled drone that has a connector; `unicast[i]`: drone `i`'s
+/// forwarded poses go on its own link (the flight's [`rpf_station::Flight::forwards_via`]).
 pub(crate) fn spawn_drones(
     options: &Options,
     connectors: Vec<Option<Connector>>,
-    radios: &[Option<broadcast::RadioPoses>],
+    unicast: &[bool],
     reports: &mpsc::UnboundedSender<(usize, drone::Report)>,
     records: Option<&RecordTx>,
     joins: &mut Vec<tokio::task::JoinHandle<()>>,
@@ -53,7 +54,7 @@ pub(crate) fn spawn_drones(
             telemetry,
             link_lost: bounded(fleet.safety.link_lost_s, 0.0, MAX_SECONDS).max(telemetry * 3),
             bench: options.bench,
-            unicast_poses: !onboard && d.radio.and_then(|r| radios.get(r)).is_none_or(Option::is_none),
+            unicast_poses: unicast.get(i).copied().unwrap_or(false),
             // The log subsystem's periods are whole 10 ms up to 2.55 s (the fleet check
             // keeps the onboard rate_hz within 1–100 Hz).
             pose_log: onboard.then(|| bounded(1.0 / fleet.mocap.rate_hz, 0.01, 2.5)),

@@ -3,7 +3,7 @@
 
 use rpf_station::duration::{MAX_SECONDS, bounded};
 
-use crate::record::Record;
+use crate::record::RecordItem;
 use crate::{Station, StopSignal, tick_watch};
 
 impl Station {
@@ -13,12 +13,12 @@ impl Station {
     pub(crate) fn watch_tick(&mut self, t: f64) {
         let streaming = self.flight.actions().iter().any(|a| a.setpoint().is_some());
         let (gap, landing) = match self.ticks.tick(t, streaming) {
-            tick_watch::Verdict::OnTime | tick_watch::Verdict::Late { tell: false, .. } => return,
-            tick_watch::Verdict::Late { gap, tell: true } => (gap, None),
-            tick_watch::Verdict::Stalled { gap } => {
+            tick_watch::TickVerdict::OnTime | tick_watch::TickVerdict::Late { tell: false, .. } => return,
+            tick_watch::TickVerdict::Late { gap, tell: true } => (gap, None),
+            tick_watch::TickVerdict::Stalled { gap } => {
                 (gap, Some("the drones went without a setpoint as long as their firmware's watchdog allows"))
             }
-            tick_watch::Verdict::Slow { gap } => (gap, Some("the station cannot keep its tick rate")),
+            tick_watch::TickVerdict::Slow { gap } => (gap, Some("the station cannot keep its tick rate")),
         };
         let period = self.period;
         let late = self.ticks.late;
@@ -30,7 +30,7 @@ impl Station {
             text = format!("{text}: {why}: landing every drone");
         }
         if let Some(r) = &self.records {
-            r.send(Record::Event { t, kind: "station", drone: None, text: text.clone() });
+            r.send(RecordItem::Event { t, kind: "station", drone: None, text: text.clone() });
         }
         self.tell(t, rpf_live::LogLevel::Warning, &text);
         if landing.is_some() {
@@ -54,29 +54,10 @@ impl Station {
         }
     }
 
-    /// Ctrl-C, SIGTERM, SIGHUP or SIGQUIT: the first lands every drone, the next (any of
-    /// them) is the emergency stop.
+    /// Ctrl-C, SIGTERM, SIGHUP or SIGQUIT: the flight's to decide (the first lands every
+    /// drone, the next is the emergency stop); what it decided is carried out at once.
     pub(crate) fn on_signal(&mut self, t: f64, signal: StopSignal) {
-        self.stops += 1;
-        if self.stops == 1 {
-            self.stopped_by = Some(signal);
-            let why = match signal {
-                StopSignal::Interrupt => "Ctrl-C".to_owned(),
-                other => other.to_string(),
-            };
-            self.tell(
-                t,
-                rpf_live::LogLevel::Info,
-                &format!("stop: landing every drone ({why}; Ctrl-C again for an emergency stop)"),
-            );
-            self.flight.stop(t);
-        } else {
-            self.tell(
-                t,
-                rpf_live::LogLevel::Warning,
-                &format!("emergency stop ({signal}): sent; each drone's own report follows"),
-            );
-            self.flight.emergency_stop(t);
-        }
+        self.flight.handle_signal(t, signal);
+        self.pump();
     }
 }

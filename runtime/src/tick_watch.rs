@@ -22,7 +22,7 @@ pub const SLOW_TICKS: u32 = 10;
 
 /// What the watch made of a tick.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Verdict {
+pub enum TickVerdict {
     /// Within half a period of its time.
     OnTime,
     /// Late (counted): `gap` s since the previous tick; `tell` when the operator should
@@ -76,12 +76,12 @@ impl TickWatch {
     /// A tick at station time `t`; `streaming`: some drone was being streamed setpoints
     /// (flying or holding) since the previous tick. A stall or a slow run lands the fleet
     /// once; later ones are only counted.
-    pub fn tick(&mut self, t: f64, streaming: bool) -> Verdict {
-        let Some(last) = self.last.replace(t) else { return Verdict::OnTime };
+    pub fn tick(&mut self, t: f64, streaming: bool) -> TickVerdict {
+        let Some(last) = self.last.replace(t) else { return TickVerdict::OnTime };
         let gap = t - last;
         if !gap.is_finite() || gap <= self.period * 1.5 {
             self.late_in_a_row = 0;
-            return Verdict::OnTime;
+            return TickVerdict::OnTime;
         }
         self.late += 1;
         self.longest_gap_s = self.longest_gap_s.max(gap);
@@ -93,18 +93,18 @@ impl TickWatch {
         if streaming && !self.landed {
             if gap >= STALL_S {
                 self.landed = true;
-                return Verdict::Stalled { gap };
+                return TickVerdict::Stalled { gap };
             }
             if self.late_in_a_row >= SLOW_TICKS {
                 self.landed = true;
-                return Verdict::Slow { gap };
+                return TickVerdict::Slow { gap };
             }
         }
         let tell = t - self.told >= 1.0;
         if tell {
             self.told = t;
         }
-        Verdict::Late { gap, tell }
+        TickVerdict::Late { gap, tell }
     }
 }
 
@@ -113,7 +113,7 @@ mod tests {
     use super::*;
 
     /// Ticks at `times` (station seconds), every one with drones streamed `streaming`.
-    fn run(times: &[f64], streaming: bool) -> (TickWatch, Vec<Verdict>) {
+    fn run(times: &[f64], streaming: bool) -> (TickWatch, Vec<TickVerdict>) {
         let mut w = TickWatch::new(0.1);
         let verdicts = times.iter().map(|&t| w.tick(t, streaming)).collect();
         (w, verdicts)
@@ -122,17 +122,17 @@ mod tests {
     #[test]
     fn ticks_on_their_period_are_on_time_and_jitter_within_half_a_period_is_too() {
         let (w, v) = run(&[0.0, 0.1, 0.2, 0.34, 0.4, 0.5], true);
-        assert!(v.iter().all(|v| *v == Verdict::OnTime), "{v:?}");
+        assert!(v.iter().all(|v| *v == TickVerdict::OnTime), "{v:?}");
         assert_eq!(w.late, 0);
     }
 
     #[test]
     fn a_late_tick_is_counted_and_told_once_a_second() {
         let (w, v) = run(&[0.0, 0.3, 0.4, 0.7, 0.8, 1.1, 1.2, 1.55], true);
-        assert_eq!(v[1], Verdict::Late { gap: 0.3, tell: true });
-        assert!(matches!(v[3], Verdict::Late { tell: false, .. }), "{v:?}");
-        assert!(matches!(v[5], Verdict::Late { tell: false, .. }), "{v:?}");
-        assert!(matches!(v[7], Verdict::Late { tell: true, .. }), "{v:?}");
+        assert_eq!(v[1], TickVerdict::Late { gap: 0.3, tell: true });
+        assert!(matches!(v[3], TickVerdict::Late { tell: false, .. }), "{v:?}");
+        assert!(matches!(v[5], TickVerdict::Late { tell: false, .. }), "{v:?}");
+        assert!(matches!(v[7], TickVerdict::Late { tell: true, .. }), "{v:?}");
         assert_eq!(w.late, 4);
         assert!((w.longest_gap_s - 0.35).abs() < 1e-9);
     }
@@ -140,30 +140,30 @@ mod tests {
     #[test]
     fn a_gap_as_long_as_the_firmware_watchdog_lands_the_fleet_once() {
         let (w, v) = run(&[0.0, 0.1, 0.65, 0.75, 1.4], true);
-        assert!(matches!(v[2], Verdict::Stalled { gap } if (gap - 0.55).abs() < 1e-9), "{v:?}");
+        assert!(matches!(v[2], TickVerdict::Stalled { gap } if (gap - 0.55).abs() < 1e-9), "{v:?}");
         // Once landing, a second stall is only counted.
-        assert!(matches!(v[4], Verdict::Late { .. }), "{v:?}");
+        assert!(matches!(v[4], TickVerdict::Late { .. }), "{v:?}");
         assert_eq!(w.late, 2);
     }
 
     #[test]
     fn a_gap_just_under_the_watchdog_is_only_late() {
         let (_, v) = run(&[0.0, 0.1, 0.59], true);
-        assert!(matches!(v[2], Verdict::Late { .. }), "{v:?}");
+        assert!(matches!(v[2], TickVerdict::Late { .. }), "{v:?}");
     }
 
     #[test]
     fn ten_ticks_in_a_row_a_period_late_land_the_fleet() {
         let times: Vec<f64> = (0..=10).map(|k| f64::from(k) * 0.25).collect();
         let (_, v) = run(&times, true);
-        assert!(v[1..10].iter().all(|v| matches!(v, Verdict::Late { .. })), "{v:?}");
-        assert!(matches!(v[10], Verdict::Slow { .. }), "{v:?}");
+        assert!(v[1..10].iter().all(|v| matches!(v, TickVerdict::Late { .. })), "{v:?}");
+        assert!(matches!(v[10], TickVerdict::Slow { .. }), "{v:?}");
         // An on-time tick among late ones starts the count again.
         let mut times: Vec<f64> = (0..=9).map(|k| f64::from(k) * 0.25).collect();
         times.push(2.35);
         times.extend((1..=5).map(|k| 2.35 + f64::from(k) * 0.25));
         let (_, v) = run(&times, true);
-        assert!(v.iter().all(|v| !matches!(v, Verdict::Slow { .. })), "{v:?}");
+        assert!(v.iter().all(|v| !matches!(v, TickVerdict::Slow { .. })), "{v:?}");
     }
 
     #[test]
@@ -172,7 +172,7 @@ mod tests {
         let mut times = vec![0.0, 2.0];
         times.extend((1..=12).map(|k| 2.0 + f64::from(k) * 0.25));
         let (w, v) = run(&times, false);
-        assert!(v.iter().all(|v| matches!(v, Verdict::OnTime | Verdict::Late { .. })), "{v:?}");
+        assert!(v.iter().all(|v| matches!(v, TickVerdict::OnTime | TickVerdict::Late { .. })), "{v:?}");
         assert_eq!(w.late, 13);
     }
 }

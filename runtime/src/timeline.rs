@@ -19,7 +19,7 @@ use tokio::time::{Instant, Interval, MissedTickBehavior, Sleep};
 
 use rpf_record::{RecordedReport, RecordedTick};
 
-use super::record::{Record, RecordTx};
+use super::record::{RecordItem, RecordTx};
 
 /// What a timeline says happens next.
 pub(crate) enum Beat {
@@ -106,7 +106,7 @@ impl Wall {
         received.saturating_sub(self.origin).as_secs_f64() * self.speed
     }
 
-    fn on_event(&mut self, event: Result<Event, rpf_mocap::Error>) -> Beat {
+    fn on_event(&mut self, event: Result<Event, rpf_mocap::MocapError>) -> Beat {
         match event {
             Ok(Event::Frame(frame)) => Beat::Frame(self.at(frame.received), frame),
             Ok(Event::Connected(info)) => {
@@ -138,7 +138,7 @@ impl Timeline for Wall {
         let Self { client, ticks, handshake, waiting, records, .. } = self;
         let mut tap = |received: Duration, bytes: &[u8]| {
             if let Some(r) = records.as_ref() {
-                r.send(Record::Datagram { received, bytes: bytes.to_vec() });
+                r.send(RecordItem::Datagram { received, bytes: bytes.to_vec() });
             }
         };
         let woke = tokio::select! {
@@ -181,7 +181,7 @@ impl Timeline for Wall {
 
 /// What woke a [`Wall`] timeline.
 enum Woke {
-    Event(Result<Event, rpf_mocap::Error>),
+    Event(Result<Event, rpf_mocap::MocapError>),
     Tick,
     /// Motive has not answered the handshake within [`MOTIVE_ANSWER`].
     NoAnswer,

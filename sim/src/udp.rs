@@ -28,7 +28,7 @@ use tokio::task::JoinHandle;
 use tokio::time::Instant;
 
 use crate::crazyflie::firmware::SimFirmware;
-use admission::{Admission, Verdict};
+use admission::{AdmissionVerdict, UdpAdmission};
 use loss::{LoseFirst, RequestLoss};
 
 /// Port of drone 0 in `rpf sim --serve`; drone n listens on `DEFAULT_BASE_PORT + n`.
@@ -156,7 +156,7 @@ pub async fn serve_with(
         server.drones.push(firmware.clone());
         server.counters.push(counters.clone());
         let served = Served {
-            admission: Admission::new(config.client_timeout, config.crazysim_handshake),
+            admission: UdpAdmission::new(config.client_timeout, config.crazysim_handshake),
             loss: RequestLoss::new(config.lose_first.clone()),
             answer_null_probes: config.answer_null_probes && !config.crazysim_handshake,
             warnings: WarnLimiter::default(),
@@ -212,7 +212,7 @@ impl Drop for UdpServer {
 
 /// One drone's side of the server: who it talks to, what it loses, what it counts.
 struct Served {
-    admission: Admission,
+    admission: UdpAdmission,
     loss: RequestLoss,
     answer_null_probes: bool,
     /// Warnings about dropped datagrams, one a second; times count from the epoch.
@@ -234,7 +234,7 @@ impl Served {
         let verdict = self.admission.admit(from, datagram, now);
         let count = |c: &AtomicU64| c.fetch_add(1, Ordering::Relaxed);
         match verdict {
-            Verdict::Foreign | Verdict::NotConnected => {
+            AdmissionVerdict::Foreign | AdmissionVerdict::NotConnected => {
                 count(&self.counters.foreign_dropped);
                 if let Some(held) = self.warnings.allow("dropped datagram", now) {
                     let client = self.admission.client();
@@ -249,20 +249,22 @@ impl Served {
                 fw.handle_timeout(now);
                 return None;
             }
-            Verdict::NewClient { previous } | Verdict::Connected { previous } if previous != Some(from) => {
+            AdmissionVerdict::NewClient { previous } | AdmissionVerdict::Connected { previous }
+                if previous != Some(from) =>
+            {
                 count(&self.counters.clients);
                 tracing::info!(port, client = %from, ?previous, "simulated Crazyflie: new client");
             }
-            Verdict::Disconnected => {
+            AdmissionVerdict::Disconnected => {
                 tracing::info!(port, client = %from, "simulated Crazyflie: client disconnected")
             }
             _ => {}
         }
-        if self.admission.client() == Some(from) || verdict == Verdict::Disconnected {
+        if self.admission.client() == Some(from) || verdict == AdmissionVerdict::Disconnected {
             count(&self.counters.received);
         }
         match verdict {
-            Verdict::Deliver | Verdict::NewClient { .. } => {
+            AdmissionVerdict::Deliver | AdmissionVerdict::NewClient { .. } => {
                 if let Some(kind) = self.loss.lose(datagram) {
                     count(&self.counters.lost);
                     tracing::info!(port, %kind, "simulated Crazyflie: losing the first request of its kind");
@@ -272,7 +274,7 @@ impl Served {
                 }
                 None
             }
-            Verdict::Null => {
+            AdmissionVerdict::Null => {
                 fw.handle_timeout(now);
                 (self.answer_null_probes && datagram == [0xFF]).then_some(0xFF)
             }

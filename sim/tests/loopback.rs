@@ -225,7 +225,7 @@ async fn a_toc_cache_on_disk_spares_the_second_connection_the_toc_download() {
 async fn a_session_hands_over_from_streaming_to_landing_by_itself() {
     use rpf_link::client::{DroneLink, Timeouts};
     use rpf_link::codec::CrtpSetpoint;
-    use rpf_link::session::{DroneCommand, Session, SessionConfig};
+    use rpf_link::session::{DroneCommand, LinkConfig, LinkSession};
 
     let radio = LoopbackRadio::new(RadioConfig::default());
     let firmware = SimFirmware::new(SimCrazyflie::new(CrazyflieConfig::default(), Vector3::zeros()), 1);
@@ -235,12 +235,12 @@ async fn a_session_hands_over_from_streaming_to_landing_by_itself() {
         .await
         .expect("connects");
     let start = tokio::time::Instant::now();
-    let config = SessionConfig { keepalive: Some(Duration::from_millis(250)), ..SessionConfig::default() };
-    let mut session = Session::new(config, Duration::ZERO);
+    let config = LinkConfig { keepalive: Some(Duration::from_millis(250)), ..LinkConfig::default() };
+    let mut session = LinkSession::new(config, Duration::ZERO);
     // The station's loop: a command (if any), then the session's due work, every 100 ms.
     async fn tick(
         link: &DroneLink,
-        session: &mut Session,
+        session: &mut LinkSession,
         start: tokio::time::Instant,
         c: Option<DroneCommand>,
     ) {

@@ -5,7 +5,7 @@ use std::net::SocketAddr;
 use std::time::Duration;
 
 use rpf_mocap::natnet::{ServerInfo, Version};
-use rpf_mocap::{Event, Mode, PoseFrame, Session, SessionConfig, UpAxis};
+use rpf_mocap::{Event, Mode, NatNetConfig, NatNetSession, PoseFrame, UpAxis};
 use rpf_sim::motive::{FixedScene, MotiveConfig, MotiveCore, Occlusion, SceneBody};
 
 const SERVER: &str = "10.0.0.1:1510";
@@ -18,12 +18,12 @@ fn scene() -> FixedScene {
 }
 
 /// Runs server and client for `ticks` frames; every datagram is delivered at once.
-fn run(config: MotiveConfig, up: UpAxis, ticks: u32) -> (MotiveCore, Session, Vec<PoseFrame>) {
+fn run(config: MotiveConfig, up: UpAxis, ticks: u32) -> (MotiveCore, NatNetSession, Vec<PoseFrame>) {
     let server: SocketAddr = SERVER.parse().unwrap();
     let client: SocketAddr = CLIENT.parse().unwrap();
     let mode = config.mode;
     let mut core = MotiveCore::new(config, Box::new(scene())).unwrap();
-    let mut session = Session::new(SessionConfig { up_axis: up, ..SessionConfig::new(server, mode) });
+    let mut session = NatNetSession::new(NatNetConfig { up_axis: up, ..NatNetConfig::new(server, mode) });
     let period = core.period();
     let mut frames = Vec::new();
     for k in 0..ticks {
@@ -165,7 +165,7 @@ fn natnet_4_2_server_is_decoded_with_the_4_1_layout() {
     }
     let len = (patched.len() - 4) as u16;
     patched[2..4].copy_from_slice(&len.to_le_bytes());
-    let mut session = Session::new(SessionConfig::new(server, Mode::Multicast));
+    let mut session = NatNetSession::new(NatNetConfig::new(server, Mode::Multicast));
     session.handle_datagram(Duration::ZERO, server, &info.to_datagram().unwrap()).unwrap();
     session.handle_datagram(Duration::ZERO, server, &patched).unwrap();
     core.handle_tick(Duration::ZERO).unwrap();
@@ -178,7 +178,7 @@ fn natnet_4_2_server_is_decoded_with_the_4_1_layout() {
     assert_eq!(frames[0].body("cf7").unwrap().position, [-1.5, 2.0, 0.3]);
     // Version before 3.0: refused with a clear error.
     info.protocol_version = Version::new(2, 10, 0, 0);
-    let mut old = Session::new(SessionConfig::new(server, Mode::Multicast));
+    let mut old = NatNetSession::new(NatNetConfig::new(server, Mode::Multicast));
     let err = old.handle_datagram(Duration::ZERO, server, &info.to_datagram().unwrap()).unwrap_err();
     assert!(err.to_string().contains("2.10.0.0"), "{err}");
 }
@@ -208,7 +208,7 @@ fn a_closure_scene_moves_bodies() {
     });
     let mut core =
         MotiveCore::new(MotiveConfig::new(Version::V4_1, 100.0, Mode::Multicast), Box::new(scene)).unwrap();
-    let mut session = Session::passive(UpAxis::Z, Some(Version::V4_1)).unwrap();
+    let mut session = NatNetSession::passive(UpAxis::Z, Some(Version::V4_1)).unwrap();
     for k in 0..5u32 {
         let now = core.period() * k;
         core.handle_tick(now).unwrap();

@@ -7,7 +7,7 @@ use std::process::ExitCode;
 
 use clap::builder::{PossibleValue, PossibleValuesParser};
 use indicatif::{ProgressBar, ProgressStyle};
-use rpf_eval::{Progress, Settings, Sweep};
+use rpf_eval::{Settings, Sweep, SweepProgress};
 use rpf_planner::{Correlated, Gains, MethodName};
 
 use crate::UsageError;
@@ -80,7 +80,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<ExitCode> {
     );
     let records = sweep
         .run(&args.out, |p| match p {
-            Progress::Runs { family, method } => bar.set_message(format!("{family} × {method}")),
+            SweepProgress::Runs { family, method } => bar.set_message(format!("{family} × {method}")),
             _ => bar.inc(1),
         })
         .map_err(usage)?;
@@ -117,6 +117,6 @@ fn settings(args: &EvalArgs) -> anyhow::Result<Settings> {
 }
 
 /// An error in what was asked for exits with 2 ([`UsageError`]); any other keeps its chain.
-fn usage(e: rpf_eval::Error) -> anyhow::Error {
+fn usage(e: rpf_eval::EvalError) -> anyhow::Error {
     if e.is_usage() { UsageError(e.to_string()).into() } else { e.into() }
 }

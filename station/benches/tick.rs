@@ -10,11 +10,11 @@ use std::sync::Arc;
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use rpf_planner::{FastPolicy, MethodName, PolicyKind, PolicyWeights};
 use rpf_station::method_with_policy;
-use support::{Flight, ring};
+use support::{LoopHarness, ring};
 
 /// `n` drones on a ring whose spacing stays about 0.5 m, each bound for its antipode, two
 /// seconds into the flight: every drone is planned and most see each other within d_r.
-fn flight(n: usize, method: MethodName) -> Flight<Box<dyn rpf_planner::Method + Send>> {
+fn flight(n: usize, method: MethodName) -> LoopHarness<Box<dyn rpf_planner::Method + Send>> {
     let mut fleet = ring(n, (n as f64 * 0.08).max(2.0));
     fleet.planner.method = method;
     let kind = match method {
@@ -29,7 +29,7 @@ fn flight(n: usize, method: MethodName) -> Flight<Box<dyn rpf_planner::Method + 
         Arc::new(FastPolicy::new(&w))
     });
     let planner = method_with_policy(&fleet.planner, policy).expect("a method for the ring");
-    let mut f = Flight::new(fleet, planner);
+    let mut f = LoopHarness::new(fleet, planner);
     f.take_off();
     f.run_until(2.0, |_| false);
     f

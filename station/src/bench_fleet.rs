@@ -7,7 +7,7 @@
 //! ring needs a Crazyradio channel (at most 125) for every ten drones: beyond 130 drones the
 //! URIs are refused ([`BenchFleetError::Uri`]) rather than wrapped onto used channels.
 
-use crate::{DroneUri, Fleet, RadioUri, RigidBody, UriError};
+use rpf_fleet::{DroneUri, Fleet, RadioUri, RigidBody, UriError};
 use rpf_planner::Vec2;
 
 /// Drones per radio in a bench fleet.
@@ -69,7 +69,7 @@ pub fn ring(fleet: &Fleet, n: usize) -> Result<Fleet, BenchFleetError> {
             let uri: RadioUri = format!("radio://{r}/{}/2M/E7E7E7E7{:02X}", 10 * r, k % 256)
                 .parse()
                 .map_err(BenchFleetError::Uri)?;
-            Ok(crate::Drone {
+            Ok(rpf_fleet::Drone {
                 name: name.clone(),
                 rigid_body: RigidBody::Name(name),
                 uri: DroneUri::Radio(uri),

@@ -1,7 +1,9 @@
 //! The whole flight as one sans-IO state machine: every drone's [`Mission`], the
-//! [`PoseStore`], the [`Planning`] tick, the radios' pose pacing and the fleet-wide
-//! decisions, behind the three inputs a runtime has (mocap frames, link reports, the
-//! clock) and the outputs it sends (link commands, setpoints, forwarded poses, events).
+//! [`PoseStore`], the [`Planning`] tick, the radios' pose pacing, the flight's log and the
+//! fleet-wide decisions, behind the inputs a runtime has (mocap frames, link reports, the
+//! operator's signals and commands, the clock: `handle_*`, [`Flight::tick`]) and one call
+//! for everything it is to do ([`Flight::poll_output`]: forwarded poses, setpoints, link
+//! commands, events), in quinn-proto's shape.
 //!
 //! `rpf fly`, `rpf sim` and `rpf replay` run this same value; only what feeds it differs.
 //! Time is the station's monotonic clock in seconds, passed into every call, so a replay
@@ -22,7 +24,7 @@
 //!   hovering for ever. After [`SEPARATION_LAND_S`] of holding for either a drone lands in
 //!   place.
 //! - **A drone that stops getting closer lands** ([`crate::progress`], `stall_after_s`).
-//! - **Stop** (Ctrl-C, SIGTERM): every drone lands, the drones on the ground cancel, and the
+//! - **Stop** (Ctrl-C, SIGTERM, the time limit): every drone lands, the drones on the ground cancel, and the
 //!   flight ends when all missions have finished or `land_timeout_s` has passed.
 //! - **Emergency stop** (a second Ctrl-C): an emergency stop to every connected drone.
 //! - **Operator commands** while it runs ([`Flight::command`], the live view's goals and
@@ -33,103 +35,39 @@
 
 use std::collections::VecDeque;
 
-use rpf_planner::Method;
+use rpf_fleet::{Fleet, LegMode, RigidBody};
+use rpf_planner::{Method, Vec2};
 
-use crate::fleet::{Fleet, LegMode, RigidBody};
 use crate::mission::{Mission, Phase};
 use crate::pace::Pace;
 use crate::planning::{Action, Planning};
-use crate::pose_store::{Freshness, Pose, PoseBounds, PoseStore, Rejections};
-use crate::preflight::Passed;
+use crate::pose_store::{Freshness, Pose, PoseBounds, PoseStore, Vec3};
 use crate::progress::Progress;
 use crate::safety::SafetyEvent;
+use crate::summary::FlightLog;
 
+mod account;
+mod bodies;
 mod emergency;
+mod event;
+mod event_text;
 pub mod hops;
 mod io;
 mod no_progress;
 mod operator;
+mod output;
+mod signal;
+mod stops;
+pub use bodies::body_of;
 pub use emergency::STOP_WORD_WAIT_S;
-pub use io::{BodySample, Forward, LinkCommand, LinkReport, OnboardPose, StopReport};
+pub use event::FlightEvent;
+pub use io::{BodySample, Forward, LinkCommand, LinkReport, OnboardPose, StopReport, Via};
 pub use operator::{CommandRefused, OperatorCommand};
+pub use output::FlightOutput;
+pub use signal::StopSignal;
 
 /// How long a drone may hold for separation before it lands, s.
 pub const SEPARATION_LAND_S: f64 = 2.0;
-
-/// Something the operator and the recording should know about; each is reported once,
-/// when it begins.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum FlightEvent {
-    /// A drone's mission moved on.
-    Phase {
-        /// The drone.
-        drone: usize,
-        /// Its new phase.
-        phase: Phase,
-    },
-    /// A drone set off on a leg after its first (`goals`).
-    Leg {
-        /// The drone.
-        drone: usize,
-        /// The leg, 0-based.
-        leg: usize,
-        /// How many legs it flies in all.
-        legs: usize,
-        /// The leg's goal, m.
-        goal: rpf_planner::Vec2,
-    },
-    /// A drone passed its pre-flight gates and is being armed, with the figures they read.
-    Preflight {
-        /// The drone.
-        drone: usize,
-        /// What the gates read.
-        passed: Passed,
-    },
-    /// A failsafe condition began (the filter reports one every tick it holds; this is the
-    /// first).
-    Safety(SafetyEvent),
-    /// Every ready drone was told to take off.
-    TakeOff {
-        /// How many.
-        drones: usize,
-    },
-    /// Every drone holding at its goal was told to land.
-    LandArrived {
-        /// How many.
-        drones: usize,
-    },
-    /// A drone held for separation longer than [`SEPARATION_LAND_S`] and lands.
-    SeparationLand {
-        /// The drone.
-        drone: usize,
-    },
-    /// The operator asked to land all (first Ctrl-C, SIGTERM).
-    Stop,
-    /// The operator asked for an emergency stop (second Ctrl-C).
-    EmergencyStop,
-    /// The landing wait after a stop ran out with drones still airborne.
-    StopTimeout,
-    /// A drone's word on the emergency stop.
-    StopWord {
-        /// The drone.
-        drone: usize,
-        /// What it said.
-        report: StopReport,
-    },
-    /// A drone said nothing of the emergency stop within [`STOP_WORD_WAIT_S`] (its link
-    /// silent): whether its motors stopped is not known.
-    StopUnanswered {
-        /// The drone.
-        drone: usize,
-    },
-    /// Mocap poses of a drone were refused (non-finite, or beyond the arena by more than
-    /// [`crate::PLAUSIBLE_MARGIN_M`]): to the failsafes they are lost samples. Reported at
-    /// most once per [`crate::pose_store::REJECTION_REPORT_S`] per drone, with the count.
-    PosesRejected(Rejections),
-    /// The operator's command was accepted ([`Flight::command`]); the events it causes
-    /// follow it. Recorded so that a flight's log says who changed its course, and when.
-    Command(OperatorCommand),
-}
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Stop {
@@ -143,6 +81,8 @@ enum Stop {
 pub struct Flight<M = Box<dyn Method + Send>> {
     bodies: Vec<RigidBody>,
     radios: Vec<Option<usize>>,
+    /// Per radio: the runtime broadcasts its drones' poses ([`Flight::with_broadcasts`]).
+    broadcasts: Vec<bool>,
     enabled: Vec<bool>,
     /// Poses come from the drones' own estimates ([`LinkReport::Pose`]), not from frames.
     onboard: bool,
@@ -165,10 +105,29 @@ pub struct Flight<M = Box<dyn Method + Send>> {
     stop_awaited: Vec<bool>,
     stop_deadline: f64,
     unknown_bodies: u64,
+    forwards: VecDeque<Forward>,
+    /// The last tick's setpoints and gains not yet polled.
+    tick_out: Option<output::TickOut>,
     commands: VecDeque<(usize, LinkCommand)>,
     events: VecDeque<(f64, FlightEvent)>,
     /// What an operator's command is checked against.
     rules: operator::Rules,
+    time_limit: Option<f64>,
+    /// Stop signals taken, and the first one's.
+    signals: u32,
+    stopped_by: Option<StopSignal>,
+    /// The operator landed all or stopped all by a command.
+    operator_stopped: bool,
+    log: FlightLog,
+    observed: Observed,
+}
+
+/// One tick as the log observes it, in buffers sized once.
+#[derive(Debug)]
+struct Observed {
+    positions: Vec<Option<Vec3>>,
+    phases: Vec<Phase>,
+    legs: Vec<usize>,
 }
 
 impl<M: Method> Flight<M> {
@@ -188,6 +147,7 @@ impl<M: Method> Flight<M> {
         let mut flight = Flight {
             bodies: fleet.drones.iter().map(|d| d.rigid_body.clone()).collect(),
             radios: fleet.drones.iter().map(|d| d.radio).collect(),
+            broadcasts: vec![false; fleet.radios.len()],
             enabled: fleet.drones.iter().map(|d| d.enabled).collect(),
             onboard: fleet.mocap.onboard(),
             legs: fleet.planner.legs,
@@ -215,9 +175,21 @@ impl<M: Method> Flight<M> {
             stop_awaited: vec![false; fleet.drones.len()],
             stop_deadline: f64::INFINITY,
             unknown_bodies: 0,
+            forwards: VecDeque::with_capacity(n),
+            tick_out: None,
             commands: VecDeque::with_capacity(4 * n),
             events: VecDeque::with_capacity(4 * n),
             rules: operator::Rules::new(fleet),
+            time_limit: None,
+            signals: 0,
+            stopped_by: None,
+            operator_stopped: false,
+            log: FlightLog::new(fleet),
+            observed: Observed {
+                positions: vec![None; n],
+                phases: vec![Phase::Connecting; n],
+                legs: vec![0; n],
+            },
         };
         // Each enabled mission's first command, Connect.
         for i in 0..n {
@@ -235,23 +207,40 @@ impl<M: Method> Flight<M> {
         self
     }
 
-    /// The drone a mocap body belongs to, by the rigid body name or id `fleet.toml` gives.
-    pub fn drone_of(&self, id: i32, name: Option<&str>) -> Option<usize> {
-        self.bodies.iter().position(|b| match b {
-            RigidBody::Name(n) => name == Some(n.as_str()),
-            RigidBody::Id(i) => *i == id,
+    /// The runtime broadcasts the poses of radio `r`'s drones when `broadcasting(r)`
+    /// (it has a packed-pose broadcaster for it); the others' go one by one on their own
+    /// links ([`Via`]).
+    #[must_use]
+    pub fn with_broadcasts(mut self, broadcasting: impl Fn(usize) -> bool) -> Self {
+        for (r, b) in self.broadcasts.iter_mut().enumerate() {
+            *b = broadcasting(r);
+        }
+        self
+    }
+
+    /// How drone `i`'s forwarded poses reach it; `None` when none are forwarded (a fleet
+    /// positioned on board).
+    pub fn forwards_via(&self, i: usize) -> Option<Via> {
+        if self.onboard {
+            return None;
+        }
+        Some(match self.radios.get(i).copied().flatten() {
+            Some(radio) if self.broadcasts.get(radio).copied().unwrap_or(false) => Via::Broadcast { radio },
+            _ => Via::Unicast,
         })
     }
 
+    /// The drone a mocap body belongs to, by the rigid body name or id `fleet.toml` gives
+    /// (the other way round: [`body_of`]).
+    pub fn drone_of(&self, id: i32, name: Option<&str>) -> Option<usize> {
+        self.bodies.iter().position(|b| bodies::is_body(b, id, name))
+    }
+
     /// One mocap frame received at `now`: each tracked body of the fleet updates its
-    /// drone's pose, and `forward` is called for every enabled drone on a radio whose
-    /// `pose_rate_hz` admits this frame. Bodies that are not the fleet's are counted.
-    pub fn handle_frame<'a>(
-        &mut self,
-        now: f64,
-        bodies: impl IntoIterator<Item = BodySample<'a>>,
-        mut forward: impl FnMut(Forward),
-    ) {
+    /// drone's pose, and a [`FlightOutput::Forward`] is queued for every enabled drone on a
+    /// radio whose `pose_rate_hz` admits this frame. Bodies that are not the fleet's are
+    /// counted.
+    pub fn handle_frame<'a>(&mut self, now: f64, bodies: impl IntoIterator<Item = BodySample<'a>>) {
         if self.onboard {
             // The drones position themselves: a mocap frame is no pose of theirs.
             return;
@@ -277,8 +266,11 @@ impl<M: Method> Flight<M> {
             }
             let radio = self.radios[drone];
             let pace = radio.unwrap_or(self.paces.len().saturating_sub(1));
-            if self.enabled[drone] && self.admitted.get(pace).copied().unwrap_or(false) {
-                forward(Forward { drone, radio, position: pose.position, orientation });
+            if self.enabled[drone]
+                && self.admitted.get(pace).copied().unwrap_or(false)
+                && let Some(via) = self.forwards_via(drone)
+            {
+                self.forwards.push_back(Forward { drone, via, position: pose.position, orientation });
             }
         }
         self.note_rejections(now);
@@ -348,8 +340,11 @@ impl<M: Method> Flight<M> {
     /// The 10 Hz tick: missions see their poses and deadlines, the fleet decides, the
     /// planner plans, and the commands and events it causes are queued.
     pub fn tick(&mut self, now: f64) {
+        self.time_limit_due(now);
+        self.tick_out = Some(output::TickOut::new(now));
         if self.stop == Stop::Emergency {
             self.stop_words_due(now);
+            self.observe(now);
             return;
         }
         for i in 0..self.missions.len() {
@@ -375,6 +370,7 @@ impl<M: Method> Flight<M> {
             self.events.push_back((now, FlightEvent::StopTimeout));
             self.stop = Stop::Emergency;
         }
+        self.observe(now);
     }
 
     fn decide(&mut self, now: f64) {
@@ -505,18 +501,8 @@ impl<M: Method> Flight<M> {
         }
     }
 
-    /// The next command to send, with its drone. Drain it after every call that takes
-    /// input.
-    pub fn poll_command(&mut self) -> Option<(usize, LinkCommand)> {
-        self.commands.pop_front()
-    }
-
-    /// The next event, with the station time it happened.
-    pub fn poll_event(&mut self) -> Option<(f64, FlightEvent)> {
-        self.events.pop_front()
-    }
-
-    /// What the last tick decided for each drone: the setpoints to stream.
+    /// What the last tick decided for each drone (the setpoints it streams come out of
+    /// [`Flight::poll_output`]).
     pub fn actions(&self) -> &[Action] {
         if self.stop == Stop::Emergency { &[] } else { self.planning.actions() }
     }
@@ -549,6 +535,11 @@ impl<M: Method> Flight<M> {
     /// Drone `i`'s horizontal distance to its goal, once Motive has seen it.
     pub fn goal_distance(&self, i: usize) -> Option<f64> {
         Some((self.poses.latest(i)?.position.xy() - self.missions.get(i)?.goal()).norm())
+    }
+
+    /// Drone `i`'s planned way through the map ([`Planning::way`]), for the live view.
+    pub fn planned_way(&self, i: usize) -> &[Vec2] {
+        self.planning.way(i)
     }
 
     /// Mocap bodies seen that are no drone of the fleet (counted per body per frame).
@@ -594,6 +585,8 @@ fn safety_key(e: &SafetyEvent) -> (u8, usize, usize, u8) {
 
 #[cfg(test)]
 mod operator_tests;
+#[cfg(test)]
+mod output_tests;
 #[cfg(test)]
 mod progress_tests;
 #[cfg(test)]

@@ -11,41 +11,30 @@
 
 use std::collections::VecDeque;
 
+use rpf_fleet::{Drone, Safety};
 use rpf_planner::Vec2;
 
 use crate::duration::{bounded, bounded_secs};
 
-use crate::fleet::{Drone, Safety};
 use crate::pose_store::{Freshness, Pose};
-use crate::preflight::{DroneStatus, Gates, Passed, Preflight, SupervisorRefusal, SupervisorState, Verdict};
+use crate::preflight::{
+    DroneStatus, GateVerdict, Gates, Passed, Preflight, SupervisorRefusal, SupervisorState,
+};
 pub use crate::refusal::Refusal;
 pub use commands::{MissionCommand, MissionInput};
 
 mod commands;
 mod operator;
 
-/// Climb rate of the high-level takeoff, m/s: gentle enough that the Kalman filter and the
-/// external poses keep up (Crazyswarm2's examples take off at about 0.5 m/s).
-pub const TAKEOFF_SPEED: f64 = 0.4;
-/// Descent rate of the high-level landing, m/s.
-pub const LAND_SPEED: f64 = 0.3;
+/// The take-off and landing figures the fleet file's checks share with the mission.
+pub use rpf_fleet::manoeuvre::{LAND_CONFIRM_S, LAND_SPEED, LANDED_HEIGHT, TAKEOFF_SPEED, TAKEOFF_TOLERANCE};
 /// How fast the planner moves a drone's setpoint to a new leg's height (the operator's
 /// `z`), m/s: the take-off's climb rate, which the position controller follows closely.
 pub const LEG_CLIMB_SPEED: f64 = TAKEOFF_SPEED;
-/// The takeoff is complete within this distance of the takeoff height, m.
-pub const TAKEOFF_TOLERANCE: f64 = 0.1;
-/// A drone whose markers are below this height has landed, m (a Crazyflie's markers sit a
-/// few centimetres above the floor).
-pub const LANDED_HEIGHT: f64 = 0.1;
 /// The shortest high-level takeoff or landing, s.
 pub const MIN_MANOEUVRE_S: f64 = 1.0;
 /// How long after its duration a landing without poses counts as done, s.
 pub const LAND_GRACE_S: f64 = 1.0;
-/// How long after its duration the firmware may take to report a landing done, s: it
-/// clears its flying bit only once the thrust has been idle for 2 s
-/// (`IS_FLYING_HYSTERESIS_THRESHOLD`, supervisor.c), and the report comes with the next
-/// telemetry sample.
-pub const LAND_CONFIRM_S: f64 = 3.0;
 
 /// Where a mission is.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -366,8 +355,8 @@ impl Mission {
     fn check(&mut self, now: f64, motive: Option<&Pose>) {
         let Some(preflight) = &self.preflight else { return };
         match preflight.verdict(now, motive.map(|p| p.position)) {
-            Verdict::Wait => {}
-            Verdict::Pass(passed) => {
+            GateVerdict::Wait => {}
+            GateVerdict::Pass(passed) => {
                 let off = motive.map_or(0.0, |p| (p.position.xy() - self.start).norm());
                 if self.on_board && off > self.start_tolerance {
                     self.enter(Phase::Refused(Refusal::NotAtStart(off)), now);
@@ -383,7 +372,7 @@ impl Mission {
                     self.enter(Phase::Ready, now);
                 }
             }
-            Verdict::Refuse(why) => self.enter(Phase::Refused(why), now),
+            GateVerdict::Refuse(why) => self.enter(Phase::Refused(why), now),
         }
     }
 

@@ -1,5 +1,5 @@
 //! Pacing a stream down to a rate: which mocap frames a radio forwards so that it sends
-//! external poses at its `pose_rate_hz`, the rate the radio budget ([`crate::budget`])
+//! external poses at its `pose_rate_hz`, the rate the radio budget ([`rpf_fleet::budget`])
 //! counted, and no more.
 //!
 //! Frames arrive at the mocap rate with jitter; the pace keeps the long-run rate exact (each

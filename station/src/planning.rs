@@ -43,7 +43,7 @@
 //! start = [-1.0, 0.0]
 //! goal = [1.0, 0.0]
 //! "#, "fleet.toml")?;
-//! let mut planning = Planning::new(&fleet)?; // APF: no policy to load
+//! let mut planning = Planning::new(&fleet, None)?; // APF: no policy
 //! let mut poses = PoseStore::new(1, &fleet.safety);
 //! let mut missions = vec![Mission::new(&fleet.drones[0], &fleet.safety, 0.0)];
 //! let mut seen = |poses: &mut PoseStore, t: f64, z: f64| {
@@ -79,15 +79,15 @@
 
 use std::sync::Arc;
 
+use rpf_fleet::{Fleet, Planner};
 use rpf_planner::{
     Apf, BuildError, Command, FastPolicy, Method, MethodBuilder, MethodName, Obstacles, OrcaOptions, Params,
-    PolicyError, PolicySource, RobotState, RpfOptions, SamplingError, Vec2, method::KindMismatch,
+    PolicySource, RobotState, RpfOptions, SamplingError, Vec2, method::KindMismatch,
 };
 
-use crate::fleet::{Fleet, Planner};
 use crate::mission::{LANDED_HEIGHT, LEG_CLIMB_SPEED, Mission, Phase, TAKEOFF_TOLERANCE};
 use crate::pose_store::{PoseStore, Vec3};
-use crate::safety::{DroneTick, HoldReason, LandReason, SafetyEvent, SafetyFilter, Verdict};
+use crate::safety::{DroneTick, HoldReason, LandReason, SafetyEvent, SafetyFilter, SafetyVerdict};
 
 /// A position setpoint for the drone's commander.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -127,9 +127,6 @@ impl Action {
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum MethodError {
-    /// The policy could not be loaded (the error names the file, or the shipped policy).
-    #[error(transparent)]
-    Policy(#[from] PolicyError),
     /// The policy is of the other kind (a `turn` policy for `rpf`, a `gains` one for `ppo`).
     #[error("{policy}: {source}")]
     Kind {
@@ -157,18 +154,11 @@ pub enum MethodError {
     Build(BuildError),
 }
 
-/// The planner `[planner]` names, ready to tick: `rpf` and `ppo` load `planner.policy` here,
-/// once, with [`PolicySource::load`] (which cross-checks it against tract, the shipped
-/// policies too); `apf` takes the fixed gains; `orca` steps at the planner's rate.
-pub fn configured_method(planner: &Planner) -> Result<Box<dyn Method + Send>, MethodError> {
-    let policy =
-        if planner.method.needs_policy() { Some(Arc::new(planner.policy.load()?.fast)) } else { None };
-    method_with_policy(planner, policy)
-}
-
-/// As [`configured_method`] with the policy already in memory (`None` for `apf` and `orca`,
-/// which ignore it). Simulations and tests pass [`rpf_planner::PolicyWeights::random`] or a
-/// policy they trained.
+/// The planner `[planner]` names, ready to tick, flying `policy`: the one `rpf` and `ppo`
+/// need, loaded and cross-checked by the caller (rpf-policy's `policy_for`, where the fleet
+/// file is read, so that this crate links no ONNX runtime); `None` for `apf` and `orca`,
+/// which ignore it. Simulations and tests pass [`rpf_planner::PolicyWeights::random`] or a
+/// policy they trained. `apf` takes the fixed gains; `orca` steps at the planner's rate.
 pub fn method_with_policy(
     planner: &Planner,
     policy: Option<Arc<FastPolicy>>,
@@ -284,7 +274,7 @@ pub struct Planning<M = Box<dyn Method + Send>> {
     roles: Vec<Role>,
     ticks: Vec<DroneTick>,
     yaws: Vec<f64>,
-    verdicts: Vec<Verdict>,
+    verdicts: Vec<SafetyVerdict>,
     // The outputs of the last tick.
     actions: Vec<Action>,
     gains: Vec<Option<(f64, f64)>>,
@@ -305,10 +295,10 @@ impl<M> std::fmt::Debug for Planning<M> {
 }
 
 impl Planning {
-    /// The tick of `fleet` with its configured method ([`configured_method`]: the policy is
-    /// loaded here, never on the tick path).
-    pub fn new(fleet: &Fleet) -> Result<Self, MethodError> {
-        Ok(Planning::with_method(fleet, configured_method(&fleet.planner)?))
+    /// The tick of `fleet` with its configured method flying `policy` ([`method_with_policy`]:
+    /// the caller loaded the policy, never on the tick path).
+    pub fn new(fleet: &Fleet, policy: Option<Arc<FastPolicy>>) -> Result<Self, MethodError> {
+        Ok(Planning::with_method(fleet, method_with_policy(&fleet.planner, policy)?))
     }
 }
 
@@ -346,7 +336,7 @@ impl<M: Method> Planning<M> {
             roles: vec![Role::Ground; n],
             ticks: Vec::with_capacity(n),
             yaws: vec![0.0; n],
-            verdicts: vec![Verdict::Ground; n],
+            verdicts: vec![SafetyVerdict::Ground; n],
             actions: vec![Action::Idle; n],
             gains: vec![None; n],
             events: Vec::with_capacity(events),
@@ -516,7 +506,7 @@ impl<M: Method> Planning<M> {
             let yaw = self.yaws[i];
             let height = self.ticks[i].position.map_or(self.heights[i], |p| p.z);
             self.actions[i] = match (self.roles[i], self.verdicts[i]) {
-                (Role::Flying | Role::Holding, Verdict::Fly(position)) => {
+                (Role::Flying | Role::Holding, SafetyVerdict::Fly(position)) => {
                     let setpoint = Setpoint { position, yaw };
                     self.memory[i].last = Some(setpoint);
                     if let Some(c) = command {
@@ -529,12 +519,12 @@ impl<M: Method> Planning<M> {
                     }
                     Action::Fly(setpoint)
                 }
-                (Role::Flying | Role::Holding, Verdict::Hold(position, reason)) => {
+                (Role::Flying | Role::Holding, SafetyVerdict::Hold(position, reason)) => {
                     let setpoint = Setpoint { position, yaw };
                     self.memory[i].last = Some(setpoint);
                     Action::Hold(setpoint, reason)
                 }
-                (Role::Flying | Role::Holding | Role::TakingOff, Verdict::Land(reason)) => {
+                (Role::Flying | Role::Holding | Role::TakingOff, SafetyVerdict::Land(reason)) => {
                     mission.land(now, height);
                     Action::Land(reason)
                 }
@@ -588,6 +578,14 @@ impl<M: Method> Planning<M> {
     /// The time of the last tick.
     pub fn now(&self) -> Option<f64> {
         self.now
+    }
+
+    /// Drone `drone`'s planned way as of the last tick: the waypoints through the fleet
+    /// file's map from the one it flies to on, its goal last (empty for a method without
+    /// guidance, or before the drone's first planned tick). Borrowed, so a live view can read
+    /// it every tick without allocating.
+    pub fn way(&self, drone: usize) -> &[Vec2] {
+        self.method.way(drone)
     }
 
     /// The method, for a simulation or test that changes it between ticks.

@@ -5,8 +5,7 @@
 //! clock, so replay and tests run it in virtual time.
 
 use nalgebra::{UnitQuaternion, Vector3};
-
-use crate::fleet::{Arena, Safety};
+use rpf_fleet::{Arena, Safety};
 
 /// A position in metres, Z-up world frame.
 pub type Vec3 = Vector3<f64>;

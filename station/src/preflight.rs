@@ -20,7 +20,8 @@
 //! refuse at once; the estimator waits, and the mission's timeout (`connect_timeout_s`)
 //! turns a filter that never settles into [`Refusal::EstimatorUnsettled`].
 
-use crate::fleet::Safety;
+use rpf_fleet::Safety;
+
 use crate::pose_store::Vec3;
 use crate::refusal::Refusal;
 pub use crate::refusal::SupervisorRefusal;
@@ -155,7 +156,7 @@ impl Gates {
 
 /// What the gates say now.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Verdict {
+pub enum GateVerdict {
     /// Not decided: no sample yet, no fresh Motive pose, or the filter still settling.
     Wait,
     /// Every gate passed; the figures are logged with the phase change.
@@ -221,29 +222,29 @@ impl Preflight {
     }
 
     /// The gates' verdict at `now`, with Motive's position of the drone if fresh.
-    pub fn verdict(&self, now: f64, motive: Option<Vec3>) -> Verdict {
-        let Some(s) = self.latest else { return Verdict::Wait };
+    pub fn verdict(&self, now: f64, motive: Option<Vec3>) -> GateVerdict {
+        let Some(s) = self.latest else { return GateVerdict::Wait };
         if let Some(why) = s.supervisor.refusal() {
-            return Verdict::Refuse(Refusal::Supervisor(why));
+            return GateVerdict::Refuse(Refusal::Supervisor(why));
         }
         let needs_arming = match s.supervisor.readiness() {
             Readiness::Flyable => false,
             Readiness::NeedsArming => true,
-            Readiness::NotReady => return Verdict::Wait,
+            Readiness::NotReady => return GateVerdict::Wait,
         };
         // A NaN reading is refused too: it is not at or above the minimum.
         let charged = self.no_battery || s.battery_v >= self.gates.battery_takeoff_v;
         if !charged {
-            return Verdict::Refuse(Refusal::BatteryLow(s.battery_v));
+            return GateVerdict::Refuse(Refusal::BatteryLow(s.battery_v));
         }
         let settled = self.settled_since.is_some_and(|t| now - t >= KALMAN_SETTLE_S);
-        let Some(motive) = motive.filter(|_| settled) else { return Verdict::Wait };
+        let Some(motive) = motive.filter(|_| settled) else { return GateVerdict::Wait };
         let off = (s.estimate - motive).norm();
         let agrees = off <= self.gates.estimate_tolerance;
         if !agrees {
-            return Verdict::Refuse(Refusal::EstimateOff(off));
+            return GateVerdict::Refuse(Refusal::EstimateOff(off));
         }
-        Verdict::Pass(Passed {
+        GateVerdict::Pass(Passed {
             battery_v: s.battery_v,
             variance_m2: max_variance(&s),
             estimate_off: off,
@@ -286,27 +287,27 @@ mod tests {
     fn a_healthy_drone_passes_once_the_filter_has_stayed_settled() {
         let at = Vec3::new(1.0, 2.0, 0.02);
         let mut p = Preflight::new(GATES);
-        assert_eq!(p.verdict(0.0, Some(at)), Verdict::Wait, "no sample yet");
+        assert_eq!(p.verdict(0.0, Some(at)), GateVerdict::Wait, "no sample yet");
         p.handle_status(0.0, &status(4.1, 1e4, at));
-        assert_eq!(p.verdict(0.0, Some(at)), Verdict::Wait, "just reset");
+        assert_eq!(p.verdict(0.0, Some(at)), GateVerdict::Wait, "just reset");
         for k in 1..=10 {
             let t = 0.1 * f64::from(k);
             p.handle_status(t, &status(4.1, 3e-5, at));
-            assert_eq!(p.verdict(t, Some(at)), Verdict::Wait, "settled only since 0.1 s, at {t}");
+            assert_eq!(p.verdict(t, Some(at)), GateVerdict::Wait, "settled only since 0.1 s, at {t}");
         }
         p.handle_status(1.15, &status(4.1, 3e-5, at + Vec3::new(0.03, 0.0, 0.0)));
-        let Verdict::Pass(passed) = p.verdict(1.15, Some(at)) else {
+        let GateVerdict::Pass(passed) = p.verdict(1.15, Some(at)) else {
             panic!("{:?}", p.verdict(1.15, Some(at)))
         };
         assert!((passed.estimate_off - 0.03).abs() < 1e-9 && passed.variance_m2 == 3e-5);
-        assert_eq!(p.verdict(1.15, None), Verdict::Wait, "no fresh Motive pose, no verdict");
+        assert_eq!(p.verdict(1.15, None), GateVerdict::Wait, "no fresh Motive pose, no verdict");
         // One unsettled sample restarts the window.
         p.handle_status(1.2, &status(4.1, 2e-3, at));
         p.handle_status(1.3, &status(4.1, 3e-5, at));
-        assert_eq!(p.verdict(2.2, Some(at)), Verdict::Wait);
-        assert!(matches!(p.verdict(2.31, Some(at)), Verdict::Pass(_)));
+        assert_eq!(p.verdict(2.2, Some(at)), GateVerdict::Wait);
+        assert!(matches!(p.verdict(2.31, Some(at)), GateVerdict::Pass(_)));
         p.restart();
-        assert_eq!(p.verdict(2.31, Some(at)), Verdict::Wait, "a reset forgets the samples");
+        assert_eq!(p.verdict(2.31, Some(at)), GateVerdict::Wait, "a reset forgets the samples");
     }
 
     /// A firmware that logs no battery (a simulator) reads NaN volts: refused as a glitch,
@@ -318,15 +319,15 @@ mod tests {
         let mut p = Preflight::new(GATES);
         p.handle_status(0.0, &s);
         p.handle_status(1.0, &s);
-        assert!(matches!(p.verdict(1.0, Some(at)), Verdict::Refuse(Refusal::BatteryLow(_))));
+        assert!(matches!(p.verdict(1.0, Some(at)), GateVerdict::Refuse(Refusal::BatteryLow(_))));
         p.without_battery();
-        assert!(matches!(p.verdict(1.0, Some(at)), Verdict::Pass(_)), "{:?}", p.verdict(1.0, Some(at)));
+        assert!(matches!(p.verdict(1.0, Some(at)), GateVerdict::Pass(_)), "{:?}", p.verdict(1.0, Some(at)));
         let tumbled =
             DroneStatus { supervisor: SupervisorState { tumbled: true, ..SupervisorState::READY }, ..s };
         p.handle_status(1.1, &tumbled);
         assert_eq!(
             p.verdict(1.1, Some(at)),
-            Verdict::Refuse(Refusal::Supervisor(SupervisorRefusal::Tumbled))
+            GateVerdict::Refuse(Refusal::Supervisor(SupervisorRefusal::Tumbled))
         );
     }
 
@@ -339,11 +340,11 @@ mod tests {
             p.handle_status(1.0, &s);
             p.verdict(1.0, Some(at))
         };
-        assert_eq!(settled(status(3.8, 3e-5, at)), Verdict::Refuse(Refusal::BatteryLow(3.8)));
-        assert!(matches!(settled(status(f64::NAN, 3e-5, at)), Verdict::Refuse(Refusal::BatteryLow(_))));
+        assert_eq!(settled(status(3.8, 3e-5, at)), GateVerdict::Refuse(Refusal::BatteryLow(3.8)));
+        assert!(matches!(settled(status(f64::NAN, 3e-5, at)), GateVerdict::Refuse(Refusal::BatteryLow(_))));
         let off = Vec3::new(0.3, 0.4, 0.0);
         assert!(
-            matches!(settled(status(4.1, 3e-5, off)), Verdict::Refuse(Refusal::EstimateOff(d)) if (d - 0.5).abs() < 1e-9)
+            matches!(settled(status(4.1, 3e-5, off)), GateVerdict::Refuse(Refusal::EstimateOff(d)) if (d - 0.5).abs() < 1e-9)
         );
         for (state, why) in [
             (SupervisorState { tumbled: true, ..SupervisorState::READY }, SupervisorRefusal::Tumbled),
@@ -358,32 +359,36 @@ mod tests {
             ),
         ] {
             let s = DroneStatus { supervisor: state, ..status(4.1, 3e-5, at) };
-            assert_eq!(settled(s), Verdict::Refuse(Refusal::Supervisor(why)), "{state:?}");
+            assert_eq!(settled(s), GateVerdict::Refuse(Refusal::Supervisor(why)), "{state:?}");
         }
         // Armed and able to fly, or ready to be armed: both pass, and say which.
         let flyable = settled(status(4.1, 3e-5, at));
-        assert!(matches!(flyable, Verdict::Pass(Passed { needs_arming: false, .. })), "{flyable:?}");
+        assert!(matches!(flyable, GateVerdict::Pass(Passed { needs_arming: false, .. })), "{flyable:?}");
         let s = DroneStatus { supervisor: SupervisorState::AWAITING_ARMING, ..status(4.1, 3e-5, at) };
-        assert!(matches!(settled(s), Verdict::Pass(Passed { needs_arming: true, .. })), "{:?}", settled(s));
+        assert!(
+            matches!(settled(s), GateVerdict::Pass(Passed { needs_arming: true, .. })),
+            "{:?}",
+            settled(s)
+        );
         // Neither (pre-flight checks not passed: on a charger): wait, then refuse naming it.
         let idle =
             SupervisorState { can_be_armed: false, armed: false, can_fly: false, ..SupervisorState::READY };
         let s = DroneStatus { supervisor: idle, ..status(4.1, 3e-5, at) };
-        assert_eq!(settled(s), Verdict::Wait);
+        assert_eq!(settled(s), GateVerdict::Wait);
         let mut p = Preflight::new(GATES);
         p.handle_status(0.0, &s);
         assert_eq!(p.timed_out(), Refusal::Supervisor(SupervisorRefusal::CannotFly));
         // The supervisor and the battery refuse at once, before the filter settles.
         let mut p = Preflight::new(GATES);
         p.handle_status(0.0, &status(3.5, 1e4, at));
-        assert_eq!(p.verdict(0.0, None), Verdict::Refuse(Refusal::BatteryLow(3.5)));
+        assert_eq!(p.verdict(0.0, None), GateVerdict::Refuse(Refusal::BatteryLow(3.5)));
         // A filter that never settles, or NaN variances, time out as unsettled.
         let mut p = Preflight::new(GATES);
         assert_eq!(p.timed_out(), Refusal::NoTelemetry);
         for k in 0..30 {
             p.handle_status(0.1 * f64::from(k), &status(4.1, f64::NAN, at));
         }
-        assert_eq!(p.verdict(3.0, Some(at)), Verdict::Wait);
+        assert_eq!(p.verdict(3.0, Some(at)), GateVerdict::Wait);
         assert!(matches!(p.timed_out(), Refusal::EstimatorUnsettled(v) if v.is_nan()));
     }
 }

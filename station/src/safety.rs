@@ -7,9 +7,9 @@
 //! state machine's job ([`crate::mission`]); the filter reports the condition every tick it
 //! holds, and the runtime logs the changes.
 
+use rpf_fleet::{Fleet, Geofence, Safety};
 use rpf_planner::Obstacles;
 
-use crate::fleet::{Fleet, Safety};
 use crate::pose_store::{Freshness, Vec3};
 
 /// What the filter knows of one drone this tick.
@@ -70,7 +70,7 @@ pub enum HoldReason {
 
 /// The filter's decision for one drone.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Verdict {
+pub enum SafetyVerdict {
     /// Send this setpoint.
     Fly(Vec3),
     /// Send this setpoint (the last one again) and do not advance.
@@ -132,20 +132,13 @@ pub enum SafetyEvent {
 #[derive(Clone, Debug)]
 pub struct SafetyFilter {
     safety: Safety,
-    fence_min: Vec3,
-    fence_max: Vec3,
+    fence: Geofence,
 }
 
 impl SafetyFilter {
-    /// The filter of `fleet`: its geofence is the arena shrunk by `geofence_margin`, from the
-    /// floor up to `ceiling − geofence_margin`.
+    /// The filter of `fleet`, with its [`Geofence`].
     pub fn new(fleet: &Fleet) -> Self {
-        let (a, m) = (&fleet.arena, fleet.safety.geofence_margin);
-        SafetyFilter {
-            safety: fleet.safety.clone(),
-            fence_min: Vec3::new(a.min.x + m, a.min.y + m, f64::NEG_INFINITY),
-            fence_max: Vec3::new(a.max.x - m, a.max.y - m, a.ceiling - m),
-        }
+        SafetyFilter { safety: fleet.safety.clone(), fence: Geofence::of(fleet) }
     }
 
     /// The obstacles the station's planner avoids: the arena's, and for a netted arena
@@ -159,18 +152,18 @@ impl SafetyFilter {
     /// (which `rpf check` accepts) is still within arrival distance `r`. The fence is never
     /// widened past the net.
     pub fn planner_obstacles(fleet: &Fleet) -> Obstacles {
-        let inset_m = (fleet.safety.geofence_margin - fleet.planner.params.safety_radius).max(0.0);
+        let inset_m = Geofence::of(fleet).border_inset_m(fleet.planner.params.safety_radius);
         fleet.arena.obstacles_with_border_in(inset_m)
     }
 
     /// Whether `p` lies inside the geofence.
     pub fn inside_fence(&self, p: &Vec3) -> bool {
-        (0..3).all(|i| p[i] >= self.fence_min[i] && p[i] <= self.fence_max[i])
+        self.fence.contains(p)
     }
 
     /// `p` moved into the geofence, each coordinate clamped to its bounds.
     pub fn clamp_to_fence(&self, p: Vec3) -> Vec3 {
-        Vec3::from_fn(|i, _| p[i].clamp(self.fence_min[i], self.fence_max[i]))
+        self.fence.clamp(p)
     }
 
     /// Decides every drone's verdict (`out[i]` for `ticks[i]`) and reports what it saw to
@@ -182,7 +175,12 @@ impl SafetyFilter {
     ///
     /// # Panics
     /// If `out` is not as long as `ticks`.
-    pub fn filter(&self, ticks: &[DroneTick], out: &mut [Verdict], mut events: impl FnMut(SafetyEvent)) {
+    pub fn filter(
+        &self,
+        ticks: &[DroneTick],
+        out: &mut [SafetyVerdict],
+        mut events: impl FnMut(SafetyEvent),
+    ) {
         assert_eq!(ticks.len(), out.len(), "one verdict per drone");
         for (drone, (t, v)) in ticks.iter().zip(out.iter_mut()).enumerate() {
             *v = self.one(drone, t, &mut events);
@@ -219,9 +217,9 @@ impl SafetyFilter {
     }
 
     /// One drone's verdict before separation: land beats hold beats fly.
-    fn one(&self, drone: usize, t: &DroneTick, events: &mut impl FnMut(SafetyEvent)) -> Verdict {
+    fn one(&self, drone: usize, t: &DroneTick, events: &mut impl FnMut(SafetyEvent)) -> SafetyVerdict {
         if !t.airborne {
-            return Verdict::Ground;
+            return SafetyVerdict::Ground;
         }
         let land = if t.down {
             Some(LandReason::Down)
@@ -244,7 +242,7 @@ impl SafetyFilter {
         let land = land.or(outside.then_some(LandReason::Geofence));
         if let Some(reason) = land {
             events(SafetyEvent::Land { drone, reason });
-            return Verdict::Land(reason);
+            return SafetyVerdict::Land(reason);
         }
         let hold = if t.freshness == Freshness::Stale {
             Some(HoldReason::PoseStale)
@@ -255,23 +253,23 @@ impl SafetyFilter {
         };
         if let Some(reason) = hold {
             events(SafetyEvent::Hold { drone, reason });
-            return Verdict::Hold(t.last_setpoint, reason);
+            return SafetyVerdict::Hold(t.last_setpoint, reason);
         }
-        Verdict::Fly(t.planned)
+        SafetyVerdict::Fly(t.planned)
     }
 }
 
 /// Holds those of `drones` the filter would let fly, each at its given setpoint; a drone
 /// that lands or already holds keeps its verdict.
 fn hold(
-    out: &mut [Verdict],
+    out: &mut [SafetyVerdict],
     events: &mut impl FnMut(SafetyEvent),
     drones: [(usize, Vec3); 2],
     reason: HoldReason,
 ) {
     for (drone, setpoint) in drones {
-        if let Verdict::Fly(_) = out[drone] {
-            out[drone] = Verdict::Hold(setpoint, reason);
+        if let SafetyVerdict::Fly(_) = out[drone] {
+            out[drone] = SafetyVerdict::Hold(setpoint, reason);
             events(SafetyEvent::Hold { drone, reason });
         }
     }
@@ -301,8 +299,8 @@ mod tests {
         }
     }
 
-    fn run(ticks: &[DroneTick]) -> (Vec<Verdict>, Vec<SafetyEvent>) {
-        let mut out = vec![Verdict::Ground; ticks.len()];
+    fn run(ticks: &[DroneTick]) -> (Vec<SafetyVerdict>, Vec<SafetyEvent>) {
+        let mut out = vec![SafetyVerdict::Ground; ticks.len()];
         let mut events = Vec::new();
         filter().filter(ticks, &mut out, |e| events.push(e));
         (out, events)
@@ -312,21 +310,21 @@ mod tests {
     fn a_healthy_fleet_flies_its_plan() {
         let ticks = [flying(-1.0, 0.0), flying(1.0, 0.0)];
         let (out, events) = run(&ticks);
-        assert_eq!(out, [Verdict::Fly(ticks[0].planned), Verdict::Fly(ticks[1].planned)]);
+        assert_eq!(out, [SafetyVerdict::Fly(ticks[0].planned), SafetyVerdict::Fly(ticks[1].planned)]);
         assert!(events.is_empty());
     }
 
     #[test]
     fn a_setpoint_leaving_the_fence_lands() {
         let mut t = flying(1.78, 0.0);
-        assert_eq!(run(&[t]).0, [Verdict::Land(LandReason::Geofence)]);
+        assert_eq!(run(&[t]).0, [SafetyVerdict::Land(LandReason::Geofence)]);
         t = flying(0.0, 0.0);
         t.planned.z = 1.85;
-        assert_eq!(run(&[t]).0, [Verdict::Land(LandReason::Geofence)]);
+        assert_eq!(run(&[t]).0, [SafetyVerdict::Land(LandReason::Geofence)]);
         t = flying(0.0, 0.0);
         t.position = Some(Vec3::new(0.0, -1.9, 1.0));
         let (out, events) = run(&[t]);
-        assert_eq!(out, [Verdict::Land(LandReason::Geofence)]);
+        assert_eq!(out, [SafetyVerdict::Land(LandReason::Geofence)]);
         assert_eq!(events, [SafetyEvent::Land { drone: 0, reason: LandReason::Geofence }]);
     }
 
@@ -334,18 +332,18 @@ mod tests {
     fn non_finite_plans_hold() {
         let mut t = flying(0.0, 0.0);
         t.planned.x = f64::NAN;
-        assert_eq!(run(&[t]).0, [Verdict::Hold(t.last_setpoint, HoldReason::NonFinite)]);
+        assert_eq!(run(&[t]).0, [SafetyVerdict::Hold(t.last_setpoint, HoldReason::NonFinite)]);
     }
 
     #[test]
     fn stale_poses_hold_and_lost_ones_land() {
         let mut t = flying(0.0, 0.0);
         t.freshness = Freshness::Stale;
-        assert_eq!(run(&[t]).0, [Verdict::Hold(t.last_setpoint, HoldReason::PoseStale)]);
+        assert_eq!(run(&[t]).0, [SafetyVerdict::Hold(t.last_setpoint, HoldReason::PoseStale)]);
         t.freshness = Freshness::Lost;
-        assert_eq!(run(&[t]).0, [Verdict::Land(LandReason::PoseLost)]);
+        assert_eq!(run(&[t]).0, [SafetyVerdict::Land(LandReason::PoseLost)]);
         t.freshness = Freshness::Never;
-        assert_eq!(run(&[t]).0, [Verdict::Land(LandReason::PoseLost)]);
+        assert_eq!(run(&[t]).0, [SafetyVerdict::Land(LandReason::PoseLost)]);
     }
 
     #[test]
@@ -355,7 +353,7 @@ mod tests {
         t.freshness = Freshness::Stale;
         t.battery_v = Some(3.5);
         let (out, events) = run(&[t]);
-        assert_eq!(out, [Verdict::Land(LandReason::Down)]);
+        assert_eq!(out, [SafetyVerdict::Land(LandReason::Down)]);
         assert_eq!(events, [SafetyEvent::Land { drone: 0, reason: LandReason::Down }]);
     }
 
@@ -364,28 +362,28 @@ mod tests {
         let mut t = flying(0.0, 0.0);
         t.battery_v = Some(3.75);
         let (out, events) = run(&[t]);
-        assert_eq!(out, [Verdict::Fly(t.planned)]);
+        assert_eq!(out, [SafetyVerdict::Fly(t.planned)]);
         assert_eq!(events, [SafetyEvent::BatteryLow { drone: 0, volts: 3.75 }]);
         t.battery_v = Some(3.7);
-        assert_eq!(run(&[t]).0, [Verdict::Land(LandReason::BatteryCritical)]);
+        assert_eq!(run(&[t]).0, [SafetyVerdict::Land(LandReason::BatteryCritical)]);
     }
 
     #[test]
     fn a_close_pair_holds_and_the_third_flies() {
         let ticks = [flying(0.0, 0.0), flying(0.5, 0.0), flying(0.0, 0.15)];
         let (out, events) = run(&ticks);
-        assert_eq!(out[0], Verdict::Hold(ticks[0].last_setpoint, HoldReason::Separation));
-        assert_eq!(out[1], Verdict::Fly(ticks[1].planned));
-        assert_eq!(out[2], Verdict::Hold(ticks[2].last_setpoint, HoldReason::Separation));
+        assert_eq!(out[0], SafetyVerdict::Hold(ticks[0].last_setpoint, HoldReason::Separation));
+        assert_eq!(out[1], SafetyVerdict::Fly(ticks[1].planned));
+        assert_eq!(out[2], SafetyVerdict::Hold(ticks[2].last_setpoint, HoldReason::Separation));
         assert!(events.iter().any(|e| matches!(e, SafetyEvent::Separation { a: 0, b: 2, distance } if (distance - 0.15).abs() < 1e-12)));
         // A landing drone keeps landing when it is also too close.
         let mut low = ticks;
         low[2].battery_v = Some(3.5);
-        assert_eq!(run(&low).0[2], Verdict::Land(LandReason::BatteryCritical));
+        assert_eq!(run(&low).0[2], SafetyVerdict::Land(LandReason::BatteryCritical));
         // Drones on the ground neither hold others nor get a setpoint.
         low[2].airborne = false;
         let (out, _) = run(&low);
-        assert_eq!((out[0], out[2]), (Verdict::Fly(low[0].planned), Verdict::Ground));
+        assert_eq!((out[0], out[2]), (SafetyVerdict::Fly(low[0].planned), SafetyVerdict::Ground));
     }
 
     #[test]
@@ -396,9 +394,9 @@ mod tests {
         ticks[0].next = Some(Vec3::new(0.01, 0.0, 1.0));
         ticks[1].next = Some(Vec3::new(0.25, 0.0, 1.0));
         let (out, events) = run(&ticks);
-        assert_eq!(out[0], Verdict::Hold(ticks[0].stop, HoldReason::Closing));
-        assert_eq!(out[1], Verdict::Hold(ticks[1].stop, HoldReason::Closing));
-        assert_eq!(out[2], Verdict::Fly(ticks[2].planned));
+        assert_eq!(out[0], SafetyVerdict::Hold(ticks[0].stop, HoldReason::Closing));
+        assert_eq!(out[1], SafetyVerdict::Hold(ticks[1].stop, HoldReason::Closing));
+        assert_eq!(out[2], SafetyVerdict::Fly(ticks[2].planned));
         assert!(
             events.iter().any(|e| matches!(e, SafetyEvent::Closing { a: 0, b: 1, distance, predicted }
             if (distance - 0.26).abs() < 1e-12 && (predicted - 0.24).abs() < 1e-12)),
@@ -408,7 +406,10 @@ mod tests {
         // The same pair moving apart, or closing but staying beyond the margin, flies on.
         ticks[0].next = Some(Vec3::new(-0.01, 0.0, 1.0));
         ticks[1].next = Some(Vec3::new(0.27, 0.0, 1.0));
-        assert_eq!(run(&ticks).0[..2], [Verdict::Fly(ticks[0].planned), Verdict::Fly(ticks[1].planned)]);
+        assert_eq!(
+            run(&ticks).0[..2],
+            [SafetyVerdict::Fly(ticks[0].planned), SafetyVerdict::Fly(ticks[1].planned)]
+        );
         ticks[1].position = Some(Vec3::new(0.4, 0.0, 1.0));
         ticks[0].next = Some(Vec3::new(0.05, 0.0, 1.0));
         ticks[1].next = Some(Vec3::new(0.32, 0.0, 1.0));

@@ -1,9 +1,10 @@
 //! What a flight measured: a [`FlightLog`] the runtime feeds once per planner tick, and the
-//! [`Summary`] it prints, writes as `--summary FILE.json` and draws as an SVG at the end of
-//! `rpf fly`, `rpf sim` and `rpf replay`.
+//! [`Summary`] it prints and writes as `--summary FILE.json` at the end of `rpf fly`,
+//! `rpf sim` and `rpf replay`, with the [`Trajectories`] its plot draws (rpf-plot draws
+//! them; this crate only says what they are).
 //!
 //! The figures follow the paper's metrics as `rpf eval` computes them in simulation
-//! (`rpf_sim::Metrics`), measured here on the mocap positions rather than on a model:
+//! (`rpf_kinematic::Metrics`), measured here on the mocap positions rather than on a model:
 //!
 //! - **Distance**: the horizontal path length between successive ticks, summed over the
 //!   steps that began with the drone in the air ([`Phase::TakingOff`] through
@@ -24,16 +25,16 @@
 
 use std::fmt;
 
+use rpf_fleet::Fleet;
 use rpf_planner::Vec2;
 use serde::{Deserialize, Serialize};
 
-use crate::fleet::Fleet;
 use crate::mission::Phase;
 use crate::pose_store::Vec3;
 
-mod svg;
+mod plot;
 
-pub use svg::SvgError;
+pub use plot::{DroneTrajectory, Trajectories};
 
 /// Flight time the trajectories have room for before they first grow, s: a lab flight
 /// across a 4 m arena at 0.5 m/s takes well under a minute; two leaves room for takeoff,
@@ -361,7 +362,7 @@ impl Track {
             return;
         }
         // The first step of flight follows a vertical takeoff: it counts in T but has no
-        // previous velocity to turn from (rpf_sim charges it against the initial heading).
+        // previous velocity to turn from (rpf_kinematic charges it against the initial heading).
         self.moving_steps += 1;
         if let Some(u) = self.velocity {
             self.turning += (v - u).norm() / speed;

@@ -12,7 +12,7 @@ use std::sync::Arc;
 use rpf_planner::{FastPolicy, Method, MethodName, PolicyKind, PolicyWeights};
 use rpf_station::{Action, Phase, method_with_policy};
 use rpf_testkit::alloc::{Counting, allocations_in};
-use support::{Flight, six};
+use support::{LoopHarness, six};
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
@@ -34,7 +34,7 @@ struct Seen {
 /// (an event per drone per tick), and drone 5's turning critical at tick 200 (a landing
 /// through its mission).
 fn tick_allocations<M: Method>(method: M) -> (usize, Seen) {
-    let mut f = Flight::new(six("apf"), method);
+    let mut f = LoopHarness::new(six("apf"), method);
     let mut seen = Seen::default();
     let mut allocations = 0;
     for k in 0..TICKS {

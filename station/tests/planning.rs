@@ -5,10 +5,8 @@ mod support;
 
 use rpf_planner::method::Info;
 use rpf_planner::{Command, Method, Orca, Params, Situation, Vec2};
-use rpf_station::{
-    Action, HoldReason, LandReason, Phase, SafetyEvent, Vec3, configured_method, method_with_policy,
-};
-use support::{Flight, six};
+use rpf_station::{Action, HoldReason, LandReason, Phase, SafetyEvent, Vec3, method_with_policy};
+use support::{LoopHarness, six};
 
 /// A method the test steers: the wrapped planner, or a fixed velocity, or NaN.
 struct Scripted {
@@ -35,14 +33,14 @@ impl Method for Scripted {
     }
 }
 
-fn flying_six() -> Flight<Scripted> {
-    let mut f = Flight::new(six("orca"), Scripted::new());
+fn flying_six() -> LoopHarness<Scripted> {
+    let mut f = LoopHarness::new(six("orca"), Scripted::new());
     f.take_off();
     f.run_until(1.0, |_| false);
     f
 }
 
-fn all_holding<M>(f: &Flight<M>) -> bool {
+fn all_holding<M>(f: &LoopHarness<M>) -> bool {
     f.missions.iter().all(|m| m.phase() == Phase::Holding)
 }
 
@@ -52,11 +50,11 @@ fn all_holding<M>(f: &Flight<M>) -> bool {
 #[test]
 fn six_drones_reach_their_goals_without_coming_closer_than_2r_and_land() {
     let fleet = six("rpf");
-    let shipped = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/rpf.onnx");
-    let policy = std::sync::Arc::new(rpf_planner::load_policy(&shipped).unwrap().fast);
-    let method = method_with_policy(&fleet.planner, Some(policy)).unwrap();
+    let policy = rpf_policy::policy_for(fleet.planner.method, &fleet.planner.policy).unwrap();
+    assert!(policy.is_some(), "rpf flies a policy");
+    let method = method_with_policy(&fleet.planner, policy).unwrap();
     let r = fleet.planner.params.safety_radius;
-    let mut f = Flight::new(fleet, method);
+    let mut f = LoopHarness::new(fleet, method);
     f.take_off();
     assert!(f.run_until(60.0, all_holding), "not all arrived: {:?}", f.phases());
     for i in 0..6 {
@@ -77,7 +75,7 @@ fn six_drones_reach_their_goals_without_coming_closer_than_2r_and_land() {
 
 #[test]
 fn only_flying_drones_are_planned_and_every_tracked_drone_is_a_neighbour() {
-    let mut f = Flight::new(six("orca"), Scripted::new());
+    let mut f = LoopHarness::new(six("orca"), Scripted::new());
     f.go = false;
     assert!(f.run_until(2.0, |f| f.missions.iter().all(|m| m.phase() == Phase::Ready)));
     f.step();
@@ -159,7 +157,7 @@ fn the_safety_layer_stops_a_drone_pressed_at_the_net_inside_the_fence() {
     let mut fleet = six("orca");
     fleet.planner.lookahead_s = 0.1;
     let shield = rpf_station::planning::station_rpf_options(0.1).shield;
-    let mut f = Flight::new(fleet, rpf_planner::Shielded::new(Scripted::new(), shield).unwrap());
+    let mut f = LoopHarness::new(fleet, rpf_planner::Shielded::new(Scripted::new(), shield).unwrap());
     f.take_off();
     f.run_until(1.0, |_| false);
     f.positions[1] = Vec3::new(1.5, 0.5, 1.0);
@@ -177,7 +175,7 @@ fn a_setpoints_lead_is_pulled_inside_the_fence_while_the_next_step_stays_inside(
     // 0.05 m. The setpoint is clamped to the fence and the drone flies on.
     let mut fleet = six("orca");
     fleet.planner.lookahead_s = 0.5;
-    let mut f = Flight::new(fleet, Scripted::new());
+    let mut f = LoopHarness::new(fleet, Scripted::new());
     f.take_off();
     f.run_until(1.0, |_| false);
     f.positions[1] = Vec3::new(1.6, 0.5, 1.0);
@@ -258,8 +256,9 @@ fn crossing(method: &str) -> rpf_station::Fleet {
 /// closest approach to the lost drone and whether it arrived.
 fn fly_past_a_lost_link(method: &str, seen: bool, occluded: bool) -> (f64, bool) {
     let fleet = crossing(method);
-    let planner = configured_method(&fleet.planner).unwrap();
-    let mut f = Flight::new(fleet, planner);
+    let policy = rpf_policy::policy_for(fleet.planner.method, &fleet.planner.policy).unwrap();
+    let planner = method_with_policy(&fleet.planner, policy).unwrap();
+    let mut f = LoopHarness::new(fleet, planner);
     f.take_off();
     f.missions[1].handle_input(f.now, rpf_station::MissionInput::LinkLost);
     f.linked[1] = false;
@@ -302,7 +301,7 @@ fn a_drone_with_a_lost_link_stays_a_neighbour_the_others_avoid() {
 
 #[test]
 fn the_yaw_a_drone_had_when_it_began_to_stream_is_held() {
-    let mut f = Flight::new(six("orca"), Scripted::new());
+    let mut f = LoopHarness::new(six("orca"), Scripted::new());
     f.yaws[0] = Some(0.7);
     f.take_off();
     f.yaws[0] = Some(1.2);
@@ -313,7 +312,7 @@ fn the_yaw_a_drone_had_when_it_began_to_stream_is_held() {
 
 #[test]
 fn a_critical_battery_during_the_takeoff_lands() {
-    let mut f = Flight::new(six("orca"), Scripted::new());
+    let mut f = LoopHarness::new(six("orca"), Scripted::new());
     f.go = false;
     assert!(f.run_until(2.0, |f| f.missions.iter().all(|m| m.phase() == Phase::Ready)));
     f.batteries[4] = Some(3.6);
@@ -386,4 +385,42 @@ fn the_snapshot_takes_the_latest_pose_of_each_drone() {
     let step = f.fleet.planner.params.speed / f.fleet.planner.rate_hz;
     assert!((s.position.xy() - Vec2::new(0.4, 1.0)).norm() <= step * (1.0 + 1e-6), "{s:?}");
     assert!(f.planning.method_mut().calls.iter().any(|c| c.0 == Vec2::new(0.4, 1.0)));
+}
+
+/// The station plans over the fleet file's map: in the two-room lab, a drone whose goal is
+/// across the wall has a way through the door (`Planning::way`, what the live view draws),
+/// and that way ends at its goal.
+#[test]
+fn a_drone_across_a_wall_has_a_way_through_the_door_to_its_goal() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/fleets/two-rooms.toml");
+    let fleet = rpf_fleet::Fleet::load(&path).unwrap();
+    let policy = rpf_policy::policy_for(fleet.planner.method, &fleet.planner.policy).unwrap();
+    let method = method_with_policy(&fleet.planner, policy).unwrap();
+    let mut f = LoopHarness::new(fleet, method);
+    assert!((0..f.fleet.drones.len()).all(|i| f.planning.way(i).is_empty()), "a way before any tick");
+    f.take_off();
+    f.run_until(3.0, |_| false);
+    let mut through_door = 0;
+    for (i, d) in f.fleet.drones.iter().enumerate() {
+        let way = f.planning.way(i);
+        let Some(end) = way.last() else { panic!("{}: no way", d.name) };
+        assert!(
+            (end - d.legs[0]).norm() < 1e-9,
+            "{}: the way ends at {end:?}, not its goal {:?}",
+            d.name,
+            d.legs[0]
+        );
+        // The goals are across the wall at x = 0: a way of more than its goal has its
+        // turning point at the wall (the door).
+        if way.len() >= 2 {
+            assert!(
+                way[..way.len() - 1].iter().any(|w| w.x.abs() < 0.6),
+                "{}: no waypoint at the wall: {way:?}",
+                d.name
+            );
+            through_door += 1;
+        }
+    }
+    // Only a drone that sees its goal through the door flies straight at it.
+    assert!(through_door >= 4, "{through_door} of 6 drones have a way round the wall");
 }

@@ -1,7 +1,7 @@
 //! Stock cflib (`pip install cflib`) against `rpf sim --serve` (issue 30): cflib's own
 //! workflow, `scan_interfaces()` from one socket and then `SyncCrazyflie` from another, takes
 //! off and lands a served drone (`tests/cflib/scan_connect_fly.py`). Real time, and it needs
-//! Python with cflib: CI's release step installs it and sets `RPF_REQUIRE_CFLIB=1`, without
+//! Python with cflib: CI's ignored step installs it and sets `RPF_REQUIRE_CFLIB=1`, without
 //! which a machine lacking cflib skips the test with a line saying so.
 
 use std::io::{BufRead, BufReader};
@@ -19,7 +19,7 @@ fn cflib_present() -> bool {
 }
 
 #[test]
-#[ignore = "real time, needs Python with cflib: CI's release step"]
+#[ignore = "real time, needs Python with cflib: CI's ignored step"]
 fn stock_cflib_scans_connects_takes_off_and_lands_a_served_drone() {
     if !cflib_present() {
         assert!(

@@ -51,7 +51,7 @@ fn ring_fleet(dir: &Path) -> std::path::PathBuf {
 /// Release mode (CI's `--ignored` step), for its length in a debug build; in simulated
 /// time it is the same flight in either (about a second of wall time in release).
 #[test]
-#[ignore = "release mode: cargo test --release -- --ignored"]
+#[ignore = "compute-heavy: CI runs it with --profile checked -- --ignored"]
 fn twenty_four_drones_swap_a_ring_without_contact_or_separation_hold() {
     let dir = tempfile::tempdir().unwrap();
     let fleet = ring_fleet(dir.path());

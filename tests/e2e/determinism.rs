@@ -173,7 +173,7 @@ fn a_recording_made_before_the_reports_were_recorded_still_replays_and_says_what
 }
 
 #[test]
-#[ignore = "flies 20 s of wall time at 1x and loads the machine (CI's release pass runs it)"]
+#[ignore = "flies 20 s of wall time at 1x and loads the machine (CI's ignored step runs it)"]
 fn the_default_dry_run_is_the_same_flight_at_1x_and_at_max_beside_a_cpu_hog() {
     let dir = tempfile::tempdir().unwrap();
     let real_time = fly(dir.path(), "x1", "1", &[]);

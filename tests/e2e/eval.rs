@@ -1,6 +1,7 @@
 //! `rpf eval`.
 
-use rpf_planner::{PolicyKind, PolicyWeights, save_policy};
+use rpf_planner::{PolicyKind, PolicyWeights};
+use rpf_policy::save_policy;
 use serde_json::Value;
 
 use crate::{rpf, stderr};
@@ -252,10 +253,10 @@ fn the_shipped_policy_against_apf_on_the_circles() {
 #[test]
 fn the_lab_6_scenario_is_the_default_fleet() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let fleet = rpf_station::Fleet::load(&root.join("fleet.toml")).unwrap();
-    let scenario = rpf_sim::scenario::Scenario::load("lab-6").unwrap();
+    let fleet = rpf_fleet::Fleet::load(&root.join("fleet.toml")).unwrap();
+    let scenario = rpf_kinematic::scenario::Scenario::load("lab-6").unwrap();
     assert_eq!(scenario.obstacles(), fleet.arena.planner_obstacles());
-    let rpf_sim::scenario::RobotsSpec::List { robots } = &scenario.robots else {
+    let rpf_kinematic::scenario::RobotsSpec::List { robots } = &scenario.robots else {
         panic!("lab-6 lists its robots: {:?}", scenario.robots)
     };
     let fleet_legs: Vec<_> = fleet.enabled().map(|d| (d.start, d.goal())).collect();
@@ -349,6 +350,6 @@ fn a_suite_runs_every_family_and_writes_a_table_for_each() {
 #[test]
 fn the_suites_know_the_training_arenas() {
     for method in [rpf_train::TrainMethod::Rpf, rpf_train::TrainMethod::Ppo] {
-        assert_eq!(rpf_train::TrainConfig::paper(method).arenas, rpf_sim::scenario::suite::TRAINING);
+        assert_eq!(rpf_train::TrainConfig::paper(method).arenas, rpf_kinematic::scenario::suite::TRAINING);
     }
 }

@@ -86,9 +86,9 @@ fn a_file_that_is_no_recording_is_a_usage_error() {
 
 /// A lab can keep its recordings: a minute of the default fleet flying (its six drones
 /// swapping back and forth) is at most 5 MB, and replays exactly. In debug the minute takes
-/// some seconds and its replay as long: CI's release step.
+/// some seconds and its replay as long: CI's ignored step.
 #[test]
-#[ignore = "a minute of flight and its replay: CI's release step"]
+#[ignore = "a minute of flight and its replay: CI's ignored step"]
 fn a_minute_of_six_drones_is_at_most_5_mb_and_replays_exactly() {
     let dir = tempfile::tempdir().unwrap();
     let fleet = crate::default_fleet_with_legs(dir.path(), "minute.toml", |goal, start| {

@@ -2,7 +2,7 @@
 //! and its simulated Motive; `rpf fly` of a fleet file whose URIs are their `udp://`
 //! addresses flies them, on the served Motive's poses or (`source = "onboard"`) on the
 //! drones' own estimates with no Motive at all. Real time (the served drones cannot be sped
-//! up), so these run in CI's release step.
+//! up), so these run in CI's ignored step.
 
 use std::collections::HashMap;
 use std::io::{BufRead, BufReader};
@@ -137,7 +137,7 @@ fn checked_recorded_flight(dir: &Path, fleet: &Path) -> (PathBuf, String) {
 }
 
 #[test]
-#[ignore = "real time, about a minute: CI's release step"]
+#[ignore = "real time, about a minute: CI's ignored step"]
 fn fly_over_udp_flies_the_served_fleet_and_its_recording_replays() {
     let dir = tempfile::tempdir().unwrap();
     let served = serve(dir.path());
@@ -158,7 +158,7 @@ fn fly_over_udp_flies_the_served_fleet_and_its_recording_replays() {
 /// commands, arming), on a release without the supervisor port: the fleet flies all the
 /// same, each link retransmitting what went unanswered.
 #[test]
-#[ignore = "real time, about a minute: CI's release step"]
+#[ignore = "real time, about a minute: CI's ignored step"]
 fn fly_over_udp_survives_silent_nulls_a_lost_request_at_each_step_and_crazysims_handshake() {
     let dir = tempfile::tempdir().unwrap();
     let faults = ["--silent-nulls", "--crazysim-handshake", "--lose-first", "all", "--firmware", "2025.02"];
@@ -174,7 +174,7 @@ fn fly_over_udp_survives_silent_nulls_a_lost_request_at_each_step_and_crazysims_
 }
 
 #[test]
-#[ignore = "real time: CI's release step"]
+#[ignore = "real time: CI's ignored step"]
 fn ctrl_c_on_fly_over_udp_lands_everyone_and_exits_130() {
     ctrl_c_lands_everyone(&default_fleet());
     ctrl_c_lands_everyone(&onboard_fleet());
@@ -195,7 +195,7 @@ fn ctrl_c_lands_everyone(text: &str) {
 }
 
 #[test]
-#[ignore = "real time: CI's release step"]
+#[ignore = "real time: CI's ignored step"]
 fn killing_the_serving_process_mid_flight_is_reported_as_lost_links() {
     killing_the_server_loses_every_link(&default_fleet());
     killing_the_server_loses_every_link(&onboard_fleet());
@@ -219,7 +219,7 @@ fn killing_the_server_loses_every_link(text: &str) {
 }
 
 #[test]
-#[ignore = "real time, about a minute: CI's release step"]
+#[ignore = "real time, about a minute: CI's ignored step"]
 fn fly_over_udp_positioned_on_board_flies_with_no_motive_at_all() {
     let dir = tempfile::tempdir().unwrap();
     let served = serve_text(dir.path(), &onboard_fleet());

@@ -73,7 +73,7 @@ fn a_pause_past_the_firmwares_watchdog_is_a_lost_link_and_never_a_landing() {
 }
 
 #[test]
-#[ignore = "three dry runs of about 25 s: CI's release step"]
+#[ignore = "three dry runs of about 25 s: CI's ignored step"]
 fn pauses_of_every_link_within_the_firmwares_window_land_every_drone_under_control() {
     for pause in ["0.3", "1.0", "1.8"] {
         let (code, log, s) = paused(&format!("7:{pause}"));
@@ -92,7 +92,7 @@ fn pauses_of_every_link_within_the_firmwares_window_land_every_drone_under_contr
 }
 
 #[test]
-#[ignore = "a dry run of about 25 s: CI's release step"]
+#[ignore = "a dry run of about 25 s: CI's ignored step"]
 fn a_pause_of_every_link_past_the_watchdog_loses_every_drone_and_lands_none() {
     let (code, log, s) = paused("7:3.0");
     assert_eq!(code, Some(1), "{log}");
@@ -166,7 +166,7 @@ fn fly_over_udp_through(pause: &str) {
 }
 
 #[test]
-#[ignore = "real time, two processes, about a minute: CI's release step"]
+#[ignore = "real time, two processes, about a minute: CI's ignored step"]
 fn fly_over_udp_lands_every_drone_through_link_pauses_of_one_and_of_almost_two_seconds() {
     fly_over_udp_through("1.0");
     fly_over_udp_through("1.8");

@@ -147,7 +147,7 @@ fn serve_the_bodies_of_a_fleet_file() {
     let names: Vec<&str> =
         frame["bodies"].as_array().unwrap().iter().map(|b| b["name"].as_str().unwrap()).collect();
     assert_eq!(names, ["cf1", "cf2", "cf3", "cf4", "cf5", "cf6"], "the enabled drones, in file order");
-    let fleet = rpf_station::Fleet::load(std::path::Path::new(fleet)).unwrap();
+    let fleet = rpf_fleet::Fleet::load(std::path::Path::new(fleet)).unwrap();
     for (body, drone) in frame["bodies"].as_array().unwrap().iter().zip(fleet.enabled()) {
         let p = &body["pos"];
         assert!((p[0].as_f64().unwrap() - drone.start.x).abs() < 1e-4, "{body} vs {}", drone.name);

@@ -22,7 +22,7 @@ fn rss_kib(pid: u32) -> Option<u64> {
 }
 
 #[test]
-#[ignore = "release mode: cargo test --release -- --ignored (half an hour of simulated flight)"]
+#[ignore = "half an hour of simulated flight: CI runs it with --profile checked -- --ignored"]
 fn half_an_hour_of_faults_loses_no_record_keeps_memory_flat_and_touches_nobody() {
     let dir = tempfile::tempdir().unwrap();
     // The default fleet patrolling its swap: each drone flies to its goal and back a

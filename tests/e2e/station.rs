@@ -589,3 +589,23 @@ fn a_fleet_brought_down_by_failsafes_ends_and_exits_1() {
     // Well within the 60 s time limit `sim` sets: the flight ended when the drones were down.
     assert!(s["duration_s"].as_f64().unwrap() < 40.0, "{s:#}");
 }
+
+/// A policy file that cannot be loaded stops `rpf sim` before any drone connects, with exit 2
+/// and an error naming `[planner]` and the file: missing (which `rpf check` only warns
+/// about), and not ONNX. The binary loads it where it read the fleet file (rpf-policy).
+#[test]
+fn a_policy_file_that_does_not_load_stops_the_dry_run_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let fleet = edited_fleet(dir.path(), "# policy = \"lab.onnx\"", "policy = \"lab.onnx\"");
+    let policy = dir.path().join("lab.onnx");
+    let args = ["sim", fleet.to_str().unwrap(), "--no-record", "--time-limit", "5"];
+    let o = crate::rpf(dir.path(), &args);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains(&format!("[planner]: {}: ", policy.display())), "{err}");
+    std::fs::write(&policy, b"not a model").unwrap();
+    let o = crate::rpf(dir.path(), &args);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains(&format!("[planner]: {}: not an ONNX model: ", policy.display())), "{err}");
+}

@@ -112,7 +112,7 @@ fn run_on_a_terminal(mut command: Command) -> (Child, File) {
 /// Ctrl-S for 10 s in the middle of the flight: the station draws nothing meanwhile, and
 /// the drones neither notice nor fall; after Ctrl-Q the terminal shows the fleet as it is.
 #[test]
-#[ignore = "flies the default fleet with a 10 s freeze: CI runs it in release"]
+#[ignore = "flies the default fleet with a 10 s freeze: CI's ignored step"]
 fn a_terminal_stopped_with_ctrl_s_for_10_s_stalls_no_drone() {
     let dir = tempfile::tempdir().unwrap();
     let (child, master) = on_a_terminal(dir.path(), &[]);
@@ -121,7 +121,7 @@ fn a_terminal_stopped_with_ctrl_s_for_10_s_stalls_no_drone() {
 
 /// The same over UDP: `rpf fly` of the drones `rpf sim --serve` serves, in real time.
 #[test]
-#[ignore = "real time, a 10 s freeze: CI's release step"]
+#[ignore = "real time, a 10 s freeze: CI's ignored step"]
 fn a_terminal_stopped_with_ctrl_s_for_10_s_during_a_flight_over_udp_stalls_no_drone() {
     let dir = tempfile::tempdir().unwrap();
     let served = crate::fly_udp::serve(dir.path());

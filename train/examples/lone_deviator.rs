@@ -8,8 +8,9 @@
 use std::error::Error;
 use std::path::Path;
 
-use rpf_planner::{PolicyKind, load_policy};
-use rpf_sim::Scenario;
+use rpf_kinematic::Scenario;
+use rpf_planner::PolicyKind;
+use rpf_policy::load_policy;
 use rpf_train::env::TrainEnv;
 use rpf_train::{TrainConfig, TrainMethod};
 

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use candle_core::{DType, Tensor};
 use rpf_planner::policy::MAX_ACTION_DIM;
-use rpf_planner::save_policy;
+use rpf_policy::save_policy;
 use serde::{Deserialize, Serialize};
 
 use crate::config::TrainConfig;

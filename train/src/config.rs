@@ -3,10 +3,11 @@
 
 use std::fmt;
 
+use rpf_kinematic::reward::{AfterArrival, Collision, PAPER_HORIZON_STEPS, ProgressTerm, Reward};
 use rpf_planner::PolicyKind;
 use serde::{Deserialize, Serialize};
 
-use crate::env::{AfterArrival, Collision, CriticView, Progress, Reward};
+use crate::env::CriticView;
 
 /// Which policy is trained.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -101,7 +102,7 @@ pub struct TrainConfig {
     /// (docs/training.md).
     pub arenas: Vec<String>,
     /// How the dense goal reward R_p is paid.
-    pub progress: Progress,
+    pub progress: ProgressTerm,
     /// What a collision does to the robot.
     pub collision: Collision,
     /// What an arrived robot earns for the rest of the episode.
@@ -133,7 +134,7 @@ impl TrainConfig {
         TrainConfig {
             method,
             episodes: 1000,
-            steps: 1000,
+            steps: PAPER_HORIZON_STEPS,
             seed: 0,
             lr: 3e-4,
             lr_decay: 0.999,
@@ -158,7 +159,7 @@ impl TrainConfig {
                 .into_iter()
                 .map(String::from)
                 .collect(),
-            progress: Progress::Paper,
+            progress: ProgressTerm::Paper,
             collision: Collision::Terminal,
             after_arrival: AfterArrival::Stay,
             turn_penalty: -5.0,
@@ -381,7 +382,7 @@ mod tests {
     #[test]
     fn every_reward_setting_reaches_the_reward() {
         let c = TrainConfig {
-            progress: Progress::Potential,
+            progress: ProgressTerm::Potential,
             collision: Collision::Continue,
             after_arrival: AfterArrival::Leave,
             gamma: 0.9,
@@ -392,7 +393,7 @@ mod tests {
         let r = c.reward();
         assert_eq!(
             (r.progress, r.collision, r.after_arrival, r.gamma, r.turn),
-            (Progress::Potential, Collision::Continue, AfterArrival::Leave, 0.9, 0.0)
+            (ProgressTerm::Potential, Collision::Continue, AfterArrival::Leave, 0.9, 0.0)
         );
         assert_eq!((r.robot_collision, r.obstacle_collision), (-1000.0, -1000.0));
     }

@@ -1,55 +1,15 @@
-//! The paper's training environment: the simulated world, the robots' observations and
-//! the reward of the section "Optimization by PPO".
+//! The paper's training environment: the kinematic world, the robots' observations and
+//! what the critic sees; each step is paid by rpf-kinematic's reward (the paper's section
+//! "Optimization by PPO"), the rule `rpf eval` scores flown paths by.
 
 use std::f64::consts::PI;
 
+use rpf_kinematic::reward::{Reward, Step, StepOutcome};
+use rpf_kinematic::{KinematicWorld, ScenarioLayout};
 use rpf_planner::geometry::{azimuth, wrap_angle};
 use rpf_planner::method::{rpf_command, turn_command};
 use rpf_planner::observation::MAX_NEIGHBOURS;
 use rpf_planner::{Command, Observation, Params, PolicyKind, RobotState, Situation, Surface, Vec2};
-use rpf_sim::{Layout, World};
-
-/// How the dense goal term R_p is paid.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
-#[serde(rename_all = "lowercase")]
-pub enum Progress {
-    /// The paper's `R_p = 1 − d_g/d_m` every step within d_m of the goal.
-    Paper,
-    /// Potential-based shaping with the same potential, `R_p = γΦ(s′) − Φ(s)` with
-    /// `Φ = (d_m − min(d_g, d_m))/(v·dt)`: worth up to 1 per step of flight straight at
-    /// the goal, like the paper's term, but nothing for hovering near the goal, which the
-    /// paper's term pays for indefinitely (docs/training.md).
-    Potential,
-}
-
-/// What a collision does to the robot.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
-#[serde(rename_all = "lowercase")]
-pub enum Collision {
-    /// The robot takes the penalty once and leaves the episode (a terminal state).
-    Terminal,
-    /// The robot flies on, as in evaluation, and takes the penalty at every step it is in
-    /// contact: crashing cannot end the costs of a bad situation early.
-    Continue,
-}
-
-/// What an arrived robot earns for the rest of the episode.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
-#[serde(rename_all = "lowercase")]
-pub enum AfterArrival {
-    /// It sits on its goal to the end of the episode and keeps earning R_p there (almost 1
-    /// per step with [`Progress::Paper`]). It takes no more actions, so what it would earn is
-    /// paid at arrival, discounted: `Σ_{k=1..n} γ^k R_p(d_g)` for the `n` steps left. Without
-    /// this a robot that arrives forfeits the R_p it would earn hovering next to its goal,
-    /// and hovering becomes the better policy (docs/training.md).
-    #[default]
-    Stay,
-    /// It leaves the episode and earns nothing more.
-    Leave,
-}
 
 /// What the critic sees. The actor always sees the paper's observation: neighbours within
 /// d_r only. The critic only steers learning and never flies, so it may see more.
@@ -66,184 +26,10 @@ pub enum CriticView {
     Global,
 }
 
-/// Reward constants of the paper.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Reward {
-    /// What a collision does.
-    pub collision: Collision,
-    /// What an arrived robot earns afterwards.
-    pub after_arrival: AfterArrival,
-    /// How R_p is paid.
-    pub progress: Progress,
-    /// γ, for [`Progress::Potential`].
-    pub gamma: f32,
-    /// R_m = `arrival − arrival_path · d_a/d_s` on arrival.
-    pub arrival: f32,
-    /// See `arrival`.
-    pub arrival_path: f32,
-    /// R_s for a heading change above `turn_limit`.
-    pub turn: f32,
-    /// Heading change that costs `turn`, rad (45°).
-    pub turn_limit: f64,
-    /// R_o for a robot–robot collision.
-    pub robot_collision: f32,
-    /// R_c for d_o < r.
-    pub obstacle_collision: f32,
-    /// R_c for r ≤ d_o < 2r.
-    pub obstacle_near: f32,
-}
-
-impl Default for Reward {
-    fn default() -> Self {
-        Reward {
-            collision: Collision::Terminal,
-            after_arrival: AfterArrival::Stay,
-            progress: Progress::Paper,
-            gamma: 0.999,
-            arrival: 300.0,
-            arrival_path: 100.0,
-            turn: -5.0,
-            turn_limit: std::f64::consts::FRAC_PI_4,
-            robot_collision: -100.0,
-            obstacle_collision: -100.0,
-            obstacle_near: -20.0,
-        }
-    }
-}
-
-/// What one robot's step did, as far as the reward is concerned: the facts
-/// [`Reward::pay`] needs, so that training and the scoring of flown paths
-/// ([`crate::score`]) pay by the same rule.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Step {
-    /// Heading change over the step, rad, in [0, π].
-    pub turn: f64,
-    /// Distance to the goal before the step, m.
-    pub goal_before: f64,
-    /// Distance to the goal after it, m.
-    pub goal_after: f64,
-    /// Path flown from the start, this step included, m (R_m's d_a).
-    pub path: f64,
-    /// Start–goal distance, m (R_m's d_s).
-    pub straight: f64,
-    /// It ended the step closer than 2r to another robot.
-    pub hit_robot: bool,
-    /// Distance to the nearest obstacle surface after the step, m, if there is one.
-    pub obstacle: Option<f64>,
-    /// Steps of the episode after this one, for what an arrived robot earns until its end.
-    pub steps_left: usize,
-}
-
-impl Reward {
-    /// The reward of one step: the paper's R_m, R_s, R_o, R_c and R_p.
-    pub fn pay(&self, p: &Params, dt: f64, s: &Step) -> Outcome {
-        let mut t = Terms::default();
-        if s.turn > self.turn_limit {
-            t.turn = self.turn;
-        }
-        let arrived = s.goal_after < p.safety_radius;
-        if arrived {
-            let ratio = (s.path / s.straight.max(p.safety_radius)) as f32;
-            t.arrival = self.arrival - self.arrival_path * ratio;
-        }
-        if s.hit_robot {
-            t.collision += self.robot_collision;
-        }
-        let mut hit_obstacle = false;
-        match s.obstacle {
-            Some(d) if d < p.safety_radius => {
-                t.collision += self.obstacle_collision;
-                hit_obstacle = true;
-            }
-            Some(d) if d < 2.0 * p.safety_radius => t.near = self.obstacle_near,
-            _ => {}
-        }
-        let gamma = f64::from(self.gamma);
-        let progress = |from: f64, to: f64| match self.progress {
-            Progress::Paper if to < p.goal_range => 1.0 - to / p.goal_range,
-            Progress::Paper => 0.0,
-            Progress::Potential => {
-                let phi = |d: f64| (p.goal_range - d.min(p.goal_range)) / (p.speed * dt);
-                gamma * phi(to) - phi(from)
-            }
-        };
-        t.progress = progress(s.goal_before, s.goal_after) as f32;
-        if arrived && self.after_arrival == AfterArrival::Stay {
-            // Σ_{k=1..n} γ^k = γ(1 − γ^n)/(1 − γ).
-            let n = s.steps_left;
-            let sum =
-                if gamma < 1.0 { gamma * (1.0 - gamma.powi(n as i32)) / (1.0 - gamma) } else { n as f64 };
-            t.progress += (sum * progress(s.goal_after, s.goal_after)) as f32;
-        }
-        let done = arrived || (self.collision == Collision::Terminal && (s.hit_robot || hit_obstacle));
-        Outcome { reward: t.total(), terms: t, done, arrived, hit_robot: s.hit_robot, hit_obstacle }
-    }
-}
-
-/// A reward split into the paper's terms, to see what a policy is paid for.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Terms {
-    /// R_m, on arrival.
-    pub arrival: f32,
-    /// R_s, for sharp turns.
-    pub turn: f32,
-    /// R_o and R_c's collision part.
-    pub collision: f32,
-    /// R_c's part for r ≤ d_o < 2r.
-    pub near: f32,
-    /// R_p.
-    pub progress: f32,
-}
-
-impl Terms {
-    /// The total reward.
-    pub fn total(&self) -> f32 {
-        self.arrival + self.turn + self.collision + self.near + self.progress
-    }
-
-    /// Adds `other` term by term.
-    pub fn add(&mut self, other: &Terms) {
-        self.arrival += other.arrival;
-        self.turn += other.turn;
-        self.collision += other.collision;
-        self.near += other.near;
-        self.progress += other.progress;
-    }
-
-    /// Every term multiplied by `k`.
-    pub fn scaled(&self, k: f32) -> Terms {
-        Terms {
-            arrival: self.arrival * k,
-            turn: self.turn * k,
-            collision: self.collision * k,
-            near: self.near * k,
-            progress: self.progress * k,
-        }
-    }
-}
-
-/// What became of one robot in one step.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Outcome {
-    /// Its reward.
-    pub reward: f32,
-    /// The reward by term.
-    pub terms: Terms,
-    /// It reached a terminal state (arrived, or collided when collisions are terminal) and
-    /// takes no more actions.
-    pub done: bool,
-    /// It arrived in this step.
-    pub arrived: bool,
-    /// It collided with a robot in this step.
-    pub hit_robot: bool,
-    /// It collided with an obstacle in this step.
-    pub hit_obstacle: bool,
-}
-
 /// N robots learning together. A robot leaves the episode when it arrives or collides:
 /// it stops where it is and stays there as a body the others sense and can hit.
 pub struct TrainEnv {
-    world: World,
+    world: KinematicWorld,
     kind: PolicyKind,
     reward: Reward,
     /// Steps the episode lasts, for what an arrived robot earns until its end.
@@ -258,8 +44,8 @@ pub struct TrainEnv {
 
 impl TrainEnv {
     /// An episode of `horizon` steps starting from `layout`.
-    pub fn new(layout: &Layout, dt: f64, kind: PolicyKind, reward: Reward, horizon: usize) -> Self {
-        let world = World::new(layout, dt);
+    pub fn new(layout: &ScenarioLayout, dt: f64, kind: PolicyKind, reward: Reward, horizon: usize) -> Self {
+        let world = KinematicWorld::new(layout, dt);
         let n = world.robots.len();
         TrainEnv {
             active: world.arrived.iter().map(|a| !a).collect(),
@@ -372,7 +158,7 @@ impl TrainEnv {
 
     /// Moves every active robot by its command (robots without one, and inactive robots,
     /// hold still) and returns each robot's outcome; inactive robots get `None`.
-    pub fn step(&mut self, commands: &[Option<Command>]) -> Vec<Option<Outcome>> {
+    pub fn step(&mut self, commands: &[Option<Command>]) -> Vec<Option<StepOutcome>> {
         let n = self.len();
         let headings: Vec<f64> = self.world.robots.iter().map(|r| r.heading).collect();
         let before: Vec<f64> =
@@ -427,11 +213,16 @@ impl TrainEnv {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use rpf_planner::Obstacles;
+    use rpf_kinematic::reward::{AfterArrival, Collision, ProgressTerm, Terms, path_return};
+    use rpf_planner::{Obstacle, Obstacles};
 
     /// A layout of single robots from start and goal points, for hand-computed rewards.
-    pub(crate) fn layout(starts: &[(f64, f64)], goals: &[(f64, f64)], obstacles: Obstacles) -> Layout {
-        Layout {
+    pub(crate) fn layout(
+        starts: &[(f64, f64)],
+        goals: &[(f64, f64)],
+        obstacles: Obstacles,
+    ) -> ScenarioLayout {
+        ScenarioLayout {
             params: Params::default(),
             starts: starts.iter().map(|p| Vec2::new(p.0, p.1)).collect(),
             goals: goals.iter().map(|p| Vec2::new(p.0, p.1)).collect(),
@@ -529,7 +320,7 @@ pub(crate) mod tests {
 
     #[test]
     fn potential_shaping_pays_progress_not_hovering() {
-        let reward = Reward { progress: Progress::Potential, ..Reward::default() };
+        let reward = Reward { progress: ProgressTerm::Potential, ..Reward::default() };
         let l = layout(&[(0.0, 0.0)], &[(4.0, 0.0)], Obstacles::none());
         let mut env = TrainEnv::new(&l, 0.1, PolicyKind::Gains, reward, 1000);
         // Φ = (10 − d_g)/0.05: 120 at d_g = 4, 121 at 3.95; R_p = 0.999·121 − 120.
@@ -564,5 +355,71 @@ pub(crate) mod tests {
         // Next step d_o = 0.08 < r: a collision.
         let o = env.step(&[Some(go(&env, 0, Vec2::x()))])[0].unwrap();
         assert!(o.hit_obstacle && o.done);
+    }
+
+    /// Flies `layout` in the training environment with constant RPF gains, recording the
+    /// paths and the discounted return the environment paid.
+    fn fly(layout: &ScenarioLayout, reward: Reward, horizon: usize) -> (Vec<Vec<Vec2>>, f64, Terms) {
+        let mut env = TrainEnv::new(layout, 0.1, PolicyKind::Gains, reward, horizon);
+        let n = env.len();
+        let mut paths: Vec<Vec<Vec2>> = layout.starts.iter().map(|s| vec![*s]).collect();
+        let (mut ret, mut terms, mut weight) = (0.0f64, Terms::default(), vec![1.0f64; n]);
+        for _ in 0..horizon {
+            let mut commands: Vec<Option<Command>> = vec![None; n];
+            for (i, c) in commands.iter_mut().enumerate() {
+                if env.is_active(i) {
+                    let (_, nearest) = env.observe(i);
+                    *c = Some(env.command(i, nearest.as_ref(), &[0.05, 1.5]));
+                }
+            }
+            let out = env.step(&commands);
+            for (i, o) in out.iter().enumerate() {
+                if let Some(o) = o {
+                    ret += weight[i] * f64::from(o.reward);
+                    terms.add(&o.terms.scaled(weight[i] as f32));
+                    weight[i] *= f64::from(reward.gamma);
+                }
+                paths[i].push(env.position(i));
+            }
+            if env.finished() {
+                break;
+            }
+        }
+        (paths, ret / n as f64, terms.scaled(1.0 / n as f32))
+    }
+
+    #[test]
+    fn flown_paths_score_what_training_paid_for_them() {
+        // Four robots swapping through one another around a post: turns, near misses of
+        // the post, arrivals; and a horizon too short for the four to arrive.
+        // Robot 4 starts grazing a second post; robots 5 and 6 start side by side, in contact: a
+        // terminal collision in step 1.
+        let posts = Obstacles::new(vec![
+            Obstacle::Circle { center: Vec2::new(0.1, 0.1), radius: 0.2 },
+            Obstacle::Circle { center: Vec2::new(0.0, -3.5), radius: 0.2 },
+        ]);
+        let l = layout(
+            &[(-2.0, 0.0), (2.0, 0.0), (0.0, -2.0), (0.0, 2.0), (-0.1, -3.16), (3.0, 3.0), (3.0, 3.05)],
+            &[(2.0, 0.0), (-2.0, 0.0), (0.0, 2.0), (0.0, -2.0), (2.0, -3.16), (5.0, 3.0), (5.0, 3.05)],
+            posts,
+        );
+        for horizon in [1000, 60] {
+            let (paths, paid, terms) = fly(&l, Reward::default(), horizon);
+            let scored = path_return(&l, &paths, &Reward::default(), 0.1, horizon);
+            assert!((scored.discounted - paid).abs() < 1e-3 * paid.abs().max(1.0), "{scored:?} vs {paid}");
+            for (a, b) in [
+                (scored.terms.arrival, terms.arrival),
+                (scored.terms.turn, terms.turn),
+                (scored.terms.near, terms.near),
+                (scored.terms.collision, terms.collision),
+                (scored.terms.progress, terms.progress),
+            ] {
+                assert!((a - b).abs() < 1e-2 * b.abs().max(1.0), "{scored:?} vs {terms:?}");
+            }
+            if horizon == 1000 {
+                let every = [terms.arrival > 0.0, terms.turn < 0.0, terms.near < 0.0, terms.collision < 0.0];
+                assert!(every.iter().all(|t| *t), "the swap exercises every term: {terms:?}");
+            }
+        }
     }
 }

@@ -6,12 +6,13 @@ use std::time::Instant;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
+use rpf_kinematic::Scenario;
+use rpf_kinematic::reward::{StepOutcome, Terms};
 use rpf_planner::{Command, Observation};
-use rpf_sim::Scenario;
 use serde::{Deserialize, Serialize};
 
 use crate::config::TrainConfig;
-use crate::env::{Outcome, Terms, TrainEnv};
+use crate::env::TrainEnv;
 use crate::error::TrainError;
 use crate::learner::{Learner, Transition};
 use crate::ppo::gaussian_log_prob;
@@ -205,7 +206,7 @@ impl Tally {
     fn pay(
         &mut self,
         pending: Vec<Option<Transition>>,
-        outcomes: Vec<Option<Outcome>>,
+        outcomes: Vec<Option<StepOutcome>>,
         buffers: &mut [Vec<Transition>],
     ) {
         for (i, (p, o)) in pending.into_iter().zip(outcomes).enumerate() {

@@ -30,11 +30,11 @@ pub enum TrainError {
     },
     /// A scenario could not be laid out.
     #[error(transparent)]
-    Scenario(#[from] rpf_sim::ScenarioError),
+    Scenario(#[from] rpf_kinematic::ScenarioError),
     /// The settings are unusable ([`TrainConfig::validate`](crate::TrainConfig::validate)).
     #[error(transparent)]
     Config(#[from] ConfigError),
     /// The policy could not be exported.
     #[error(transparent)]
-    Policy(#[from] rpf_planner::PolicyError),
+    Policy(#[from] rpf_policy::PolicyError),
 }

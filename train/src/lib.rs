@@ -3,8 +3,9 @@
 //!
 //! Rollouts run the planner's allocation-free forward ([`rpf_planner::FastPolicy`]), so
 //! training and flight use the same network code; candle computes only the gradient step.
-//! The world is `rpf-sim`'s; progress is reported through an event callback, and the
-//! caller decides how to show it.
+//! The world and the reward are rpf-kinematic's (the reward's settings are re-exported
+//! here, as [`TrainConfig`]'s fields name them); progress is reported through an event
+//! callback, and the caller decides how to show it.
 //!
 //! [`train`] runs [`TrainConfig`] (checked by [`TrainConfig::validate`]): episodes in
 //! turn (`episode`: the noisy policy acts, the world steps, the `learner` updates the
@@ -20,10 +21,10 @@
 //!
 //! Feature `learner` (default): the training itself, everything that needs candle
 //! ([`train`], its checkpoints, validation and logs: `curve`, `log_file`, `recent`).
-//! Without it the crate is the settings ([`TrainConfig`]), the reward ([`env`], [`score`])
-//! and the PPO arithmetic ([`ppo`]), which `rpf eval` scores flights with: candle is most
-//! of a cold build, and the flight binary, which never trains, leaves it out (`rpf` builds
-//! the learner only with its `train` feature).
+//! Without it the crate is the settings ([`TrainConfig`]), the training environment
+//! ([`env`](mod@env)) and the PPO arithmetic ([`ppo`]): candle is most of a cold build, and the
+//! flight binary, which never trains, leaves it out (`rpf` builds the learner only with its
+//! `train` feature).
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
@@ -45,21 +46,20 @@ mod net;
 pub mod ppo;
 #[cfg(feature = "learner")]
 pub mod recent;
-pub mod score;
 #[cfg(feature = "learner")]
 mod trainer;
 #[cfg(feature = "learner")]
 mod validation;
 
 pub use config::{ConfigError, TrainConfig, TrainMethod};
-pub use env::{AfterArrival, Collision, CriticView, Progress, Reward, Terms};
+pub use env::CriticView;
 #[cfg(feature = "learner")]
 pub use episode::EpisodeLog;
 pub use error::TrainError;
 #[cfg(feature = "learner")]
 pub use log_file::LogError;
-pub use score::{PathReturn, path_return};
+pub use rpf_kinematic::reward::{AfterArrival, Collision, ProgressTerm, Reward, Terms};
 #[cfg(feature = "learner")]
-pub use trainer::{Event, TrainOutcome, arenas, train};
+pub use trainer::{TrainEvent, TrainOutcome, arenas, train};
 #[cfg(feature = "learner")]
 pub use validation::{Score, Validation};

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use rpf_sim::Scenario;
+use rpf_kinematic::Scenario;
 
 use crate::config::{ConfigError, TrainConfig};
 use crate::episode::{EpisodeLog, run_episode};
@@ -15,7 +15,7 @@ use crate::validation::{Score, Validation, validate};
 
 /// What training reports while it runs.
 #[derive(Debug)]
-pub enum Event<'a> {
+pub enum TrainEvent<'a> {
     /// An episode ended.
     Episode(&'a EpisodeLog),
     /// A checkpoint was written.
@@ -55,7 +55,7 @@ pub fn train(
     config: &TrainConfig,
     out: &Path,
     resume: Option<&Path>,
-    on_event: &mut dyn FnMut(Event<'_>),
+    on_event: &mut dyn FnMut(TrainEvent<'_>),
 ) -> Result<TrainOutcome, TrainError> {
     config.validate()?;
     std::fs::create_dir_all(out).map_err(|source| TrainError::Io { path: out.to_owned(), source })?;
@@ -76,7 +76,7 @@ pub fn train(
         let scenario = &arenas[episode % arenas.len()];
         learner.schedule_noise(episode)?;
         let entry = run_episode(&mut learner, config, scenario, episode, lr, started)?;
-        on_event(Event::Episode(&entry));
+        on_event(TrainEvent::Episode(&entry));
         run.log.push(entry);
         let done = episode + 1;
         if done % config.checkpoint_every.max(1) == 0 || done == config.episodes {
@@ -121,7 +121,7 @@ impl Run<'_> {
         config: &TrainConfig,
         arenas: &[Scenario],
         done: usize,
-        on_event: &mut dyn FnMut(Event<'_>),
+        on_event: &mut dyn FnMut(TrainEvent<'_>),
     ) -> Result<(), TrainError> {
         let mut validation = None;
         if config.validation_episodes > 0 {
@@ -133,14 +133,14 @@ impl Run<'_> {
             validation = Some(v);
         }
         let (ckpt, policy) = learner.save(self.out, done, self.best_score)?;
-        on_event(Event::Checkpoint { episodes: done, policy: &policy });
+        on_event(TrainEvent::Checkpoint { episodes: done, policy: &policy });
         if let Some(v) = validation {
             if v.best {
                 std::fs::copy(&policy, &self.best)
                     .map_err(|source| TrainError::Io { path: self.best.clone(), source })?;
                 self.have_best = true;
             }
-            on_event(Event::Validation(&v));
+            on_event(TrainEvent::Validation(&v));
             self.validations.push(v);
         }
         self.paths = Some((ckpt, policy));
@@ -155,7 +155,7 @@ pub fn arenas(config: &TrainConfig) -> Result<Vec<Scenario>, TrainError> {
         let mut s = Scenario::load(name)?;
         if let Some(r) = config.obstacle_radius {
             for o in &mut s.obstacles {
-                if let rpf_sim::scenario::ObstacleSpec::Circle { radius, .. } = o {
+                if let rpf_kinematic::scenario::ObstacleSpec::Circle { radius, .. } = o {
                     *radius = r;
                 }
             }
@@ -177,16 +177,12 @@ mod tests {
     fn vanilla_ppo_trains_among_small_obstacles() {
         let a = arenas(&TrainConfig::paper(TrainMethod::Ppo)).unwrap();
         assert_eq!(a[0].name, "arena-dense-6");
-        assert!(
-            a[0].obstacles.iter().all(
-                |o| matches!(o, rpf_sim::scenario::ObstacleSpec::Circle { radius, .. } if *radius == 0.1)
-            )
-        );
+        assert!(a[0].obstacles.iter().all(
+            |o| matches!(o, rpf_kinematic::scenario::ObstacleSpec::Circle { radius, .. } if *radius == 0.1)
+        ));
         let r = arenas(&TrainConfig::paper(TrainMethod::Rpf)).unwrap();
-        assert!(
-            r[0].obstacles.iter().all(
-                |o| matches!(o, rpf_sim::scenario::ObstacleSpec::Circle { radius, .. } if *radius == 0.5)
-            )
-        );
+        assert!(r[0].obstacles.iter().all(
+            |o| matches!(o, rpf_kinematic::scenario::ObstacleSpec::Circle { radius, .. } if *radius == 0.5)
+        ));
     }
 }

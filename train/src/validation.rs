@@ -1,8 +1,8 @@
 //! Validation: the noise-free policy of a checkpoint, the one `policy.onnx` exports,
 //! flown on fixed layouts of every arena, and the score that picks `best.onnx`.
 
+use rpf_kinematic::Scenario;
 use rpf_planner::Command;
-use rpf_sim::Scenario;
 use serde::{Deserialize, Serialize};
 
 use crate::config::TrainConfig;

@@ -1,8 +1,9 @@
 //! Training end to end: a short run exports a policy the planner accepts, the same seed
 //! gives the same policy, and learning measurably improves the return.
 
-use rpf_planner::{PolicyKind, load_policy};
-use rpf_train::{Event, TrainConfig, TrainMethod, train};
+use rpf_planner::PolicyKind;
+use rpf_policy::load_policy;
+use rpf_train::{TrainConfig, TrainEvent, TrainMethod, train};
 
 fn short(method: TrainMethod) -> TrainConfig {
     TrainConfig {
@@ -23,12 +24,12 @@ fn a_short_run_exports_a_policy_that_passes_the_cross_check() {
         let mut checkpoints = Vec::new();
         let mut validated = Vec::new();
         let out = train(&short(method), dir.path(), None, &mut |e| match e {
-            Event::Episode(log) => {
+            TrainEvent::Episode(log) => {
                 episodes += 1;
                 assert!(log.return_mean.is_finite() && log.updates >= 1, "{log:?}");
             }
-            Event::Checkpoint { episodes, .. } => checkpoints.push(episodes),
-            Event::Validation(v) => validated.push(v.clone()),
+            TrainEvent::Checkpoint { episodes, .. } => checkpoints.push(episodes),
+            TrainEvent::Validation(v) => validated.push(v.clone()),
         })
         .unwrap();
         assert_eq!(episodes, 3);
@@ -98,9 +99,9 @@ fn same_seed_same_policy_and_resume_continues() {
 
 /// Learning works: on training arena (b) alone, the mean return of the last ten episodes
 /// beats that of the first ten by a wide margin. About 20 s in release mode; CI runs it
-/// with `cargo test --release -p rpf-train -- --ignored`.
+/// with `cargo test --profile checked -p rpf-train -- --ignored` (or `--release`).
 #[test]
-#[ignore = "release-mode learning test; CI runs it with --release -- --ignored"]
+#[ignore = "optimised-build learning test; CI runs it with --profile checked -- --ignored"]
 fn learning_improves_the_return() {
     let dir = tempfile::tempdir().unwrap();
     let config = TrainConfig {

@@ -9,7 +9,7 @@ use crazyflie_lib::subsystems::log::{LogPeriod, LogStream};
 use futures::FutureExt;
 
 use super::{DroneLink, LinkError, panic_text};
-use crate::telemetry::{BATTERY_VARIABLES, OnboardPose, POSE_VARIABLES, TELEMETRY_VARIABLES, Telemetry};
+use crate::telemetry::{BATTERY_VARIABLES, POSE_VARIABLES, PoseLogSample, TELEMETRY_VARIABLES, Telemetry};
 
 impl DroneLink {
     /// Starts a telemetry log block (battery, power state, supervisor state, the position
@@ -164,10 +164,10 @@ pub struct PoseStream<'a> {
 
 impl PoseStream<'_> {
     /// The next pose ([`LogBlock::next`]'s bound and panic containment).
-    pub async fn next(&self) -> Result<OnboardPose, LinkError> {
+    pub async fn next(&self) -> Result<PoseLogSample, LinkError> {
         let data = self.block.next().await?;
         let value = |name: &str| value_of(&data, name) as f32;
-        Ok(OnboardPose {
+        Ok(PoseLogSample {
             timestamp_ms: data.timestamp,
             position_m: [value("stateEstimate.x"), value("stateEstimate.y"), value("stateEstimate.z")],
             yaw_rad: value("stateEstimate.yaw").to_radians(),

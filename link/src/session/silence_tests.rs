@@ -11,8 +11,8 @@ const LAND: DroneCommand = DroneCommand::Land { height_m: 0.0, duration: Duratio
 
 #[test]
 fn a_silent_drone_is_unreachable_two_seconds_after_the_last_setpoint_that_could_reach_it() {
-    let config = SessionConfig { lost_after: ms(500), ..SessionConfig::default() };
-    let mut s = Session::new(config, ms(0));
+    let config = LinkConfig { lost_after: ms(500), ..LinkConfig::default() };
+    let mut s = LinkSession::new(config, ms(0));
     s.handle_telemetry(ms(1000), &sample(4.0, FLYING));
     s.handle_command(ms(1050), DroneCommand::Setpoint(HOLD));
     s.handle_command(ms(1150), DroneCommand::Setpoint(HOLD));
@@ -40,15 +40,15 @@ fn a_silent_drone_is_unreachable_two_seconds_after_the_last_setpoint_that_could_
 
 #[test]
 fn a_drone_never_streamed_has_the_watchdog_from_its_last_sample() {
-    let config = SessionConfig { lost_after: ms(500), ..SessionConfig::default() };
-    let mut s = Session::new(config, ms(0));
+    let config = LinkConfig { lost_after: ms(500), ..LinkConfig::default() };
+    let mut s = LinkSession::new(config, ms(0));
     s.handle_command(ms(0), DroneCommand::TakeOff { height_m: 1.0, duration: Duration::from_secs(2) });
     s.handle_telemetry(ms(800), &sample(4.0, FLYING | supervisor_bits::HL_CONTROL_ACTIVE));
     s.handle_timeout(ms(1400));
     assert_eq!(s.poll_event(), Some(SessionEvent::Lost { last_heard: ms(800) }));
     assert_eq!(s.reachable_until(), Some(ms(2800)));
     // A link that dies declares the silence at once, with the same window.
-    let mut s = Session::new(config, ms(0));
+    let mut s = LinkSession::new(config, ms(0));
     s.handle_telemetry(ms(800), &sample(4.0, FLYING));
     s.link_down();
     assert_eq!(s.poll_event(), Some(SessionEvent::Lost { last_heard: ms(800) }));
@@ -59,8 +59,8 @@ fn a_drone_never_streamed_has_the_watchdog_from_its_last_sample() {
 
 #[test]
 fn a_landing_lost_in_the_silence_is_sent_again_when_the_drone_is_heard_unless_it_flies_it() {
-    let config = SessionConfig { lost_after: ms(500), ..SessionConfig::default() };
-    let mut s = Session::new(config, ms(0));
+    let config = LinkConfig { lost_after: ms(500), ..LinkConfig::default() };
+    let mut s = LinkSession::new(config, ms(0));
     s.handle_command(ms(0), DroneCommand::Setpoint(HOLD));
     s.handle_telemetry(ms(0), &sample(4.0, FLYING));
     s.handle_timeout(ms(501));
@@ -98,8 +98,8 @@ fn every_deadline_the_session_gives_is_one_its_timeout_handling_moves_on() {
     // Woken at each deadline it names, the session must act on it: a deadline that
     // `handle_timeout` leaves where it was wakes its task again at once, which on a paused
     // (simulated) clock is a task that never lets time pass.
-    let config = SessionConfig { lost_after: ms(500), keepalive: Some(ms(300)), ..SessionConfig::default() };
-    let mut s = Session::new(config, ms(0));
+    let config = LinkConfig { lost_after: ms(500), keepalive: Some(ms(300)), ..LinkConfig::default() };
+    let mut s = LinkSession::new(config, ms(0));
     s.handle_telemetry(ms(1000), &sample(4.0, FLYING));
     s.handle_command(ms(1050), DroneCommand::Setpoint(HOLD));
     let mut woke = Vec::new();

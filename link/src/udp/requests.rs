@@ -69,7 +69,7 @@ pub enum Kind {
 
 /// An outgoing packet that the firmware answers.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Request {
+pub struct UdpRequest {
     /// What its answer starts with.
     pub key: AnswerKey,
     /// Whether sending it twice does what sending it once does, so it may be sent again.
@@ -84,7 +84,7 @@ pub struct Request {
 /// external positions and poses (port 6), supervisor and platform commands (ports 9 and
 /// 13/0: their effect is confirmed by telemetry, docs/failsafes.md), console, link service
 /// (crazyflie-lib's ping bounds its own wait) and nulls.
-pub fn classify(packet: &[u8]) -> Option<Request> {
+pub fn classify(packet: &[u8]) -> Option<UdpRequest> {
     let (&header, data) = packet.split_first()?;
     if is_null(header) {
         return None;
@@ -93,7 +93,7 @@ pub fn classify(packet: &[u8]) -> Option<Request> {
     let first = *data.first()?;
     let request = |len: usize, repeatable: bool, kind: Kind| {
         let prefix = heapless::Vec::from_slice(data.get(..len)?).ok()?;
-        Some(Request { key: AnswerKey { port: p, channel: ch, prefix }, repeatable, kind })
+        Some(UdpRequest { key: AnswerKey { port: p, channel: ch, prefix }, repeatable, kind })
     };
     match (p, ch) {
         // GET_PROTOCOL, GET_FIRMWARE, GET_DEVICE_TYPE: `[command, …]`.

@@ -10,12 +10,12 @@ use std::time::Duration;
 
 use libfuzzer_sys::fuzz_target;
 use rpf_mocap::natnet::Version;
-use rpf_mocap::{Event, Inbound, Mode, Session, SessionConfig, UpAxis};
+use rpf_mocap::{Event, Inbound, Mode, NatNetConfig, NatNetSession, UpAxis};
 
 const SERVERINFO: &[u8] = include_bytes!("../../tests/fixtures/natnet-motive21/serverinfo_packet_v3.bin");
 const MODELDEF: &[u8] = include_bytes!("../../tests/fixtures/natnet-motive21/modeldef_packet_v3.bin");
 
-fn drain(s: &mut Session) {
+fn drain(s: &mut NatNetSession) {
     while s.poll_transmit().is_some() {}
     while let Some(event) = s.poll_event() {
         if let Event::Frame(f) = event {
@@ -33,7 +33,7 @@ fuzz_target!(|datagram: &[u8]| {
     let server: SocketAddr = "10.0.0.1:1510".parse().unwrap();
     let data: SocketAddr = "10.0.0.1:1511".parse().unwrap();
     for mode in [Mode::Multicast, Mode::Unicast] {
-        let mut s = Session::new(SessionConfig::new(server, mode));
+        let mut s = NatNetSession::new(NatNetConfig::new(server, mode));
         s.handle_timeout(Duration::ZERO);
         let _ = s.handle_datagram_on(Duration::ZERO, Inbound::Command, server, SERVERINFO);
         let _ = s.handle_datagram_on(Duration::ZERO, Inbound::Command, server, MODELDEF);
@@ -53,7 +53,7 @@ fuzz_target!(|datagram: &[u8]| {
         let _ = (s.stats().receive_rate(), s.stats().receive_delay(), s.poll_timeout());
     }
     for version in [None, Some(Version::new(3, 0, 0, 0)), Some(Version::V4_1)] {
-        let mut s = Session::passive(UpAxis::Y, version).unwrap();
+        let mut s = NatNetSession::passive(UpAxis::Y, version).unwrap();
         let _ = s.handle_datagram(Duration::ZERO, data, datagram);
         drain(&mut s);
     }

@@ -19,22 +19,22 @@ use pcap_file::pcapng::blocks::interface_description::InterfaceDescriptionOption
 use pcap_file::pcapng::{Block, PcapNgParser};
 
 use super::{Recording, Redecoder};
-use crate::{DEFAULT_COMMAND_PORT, DEFAULT_DATA_PORT, Error, UpAxis};
+use crate::{DEFAULT_COMMAND_PORT, DEFAULT_DATA_PORT, MocapError, UpAxis};
 
 const PCAPNG_MAGIC: [u8; 4] = [0x0a, 0x0d, 0x0d, 0x0a];
 
 impl Recording {
     /// Reads a pcap or pcapng capture, re-decoding every UDP datagram to or from the NatNet
     /// ports 1510 and 1511 (see [`Self::from_capture_with_ports`]).
-    pub fn from_capture(path: &Path, up_axis: UpAxis) -> Result<Self, Error> {
+    pub fn from_capture(path: &Path, up_axis: UpAxis) -> Result<Self, MocapError> {
         Self::from_capture_with_ports(path, up_axis, &[DEFAULT_COMMAND_PORT, DEFAULT_DATA_PORT])
     }
 
     /// Like [`Self::from_capture`], for a server configured with other ports.
-    pub fn from_capture_with_ports(path: &Path, up_axis: UpAxis, ports: &[u16]) -> Result<Self, Error> {
+    pub fn from_capture_with_ports(path: &Path, up_axis: UpAxis, ports: &[u16]) -> Result<Self, MocapError> {
         // A capture is held whole: only its being a regular file bounds it (not /dev/zero).
         let bytes = rpf_files::read(path, u64::MAX, "a capture")
-            .map_err(|source| Error::File { path: path.to_path_buf(), source })?;
+            .map_err(|source| MocapError::File { path: path.to_path_buf(), source })?;
         let mut decoder = Redecoder::new(path, up_axis)?;
         let mut feed = |t: Duration, link: DataLink, data: &[u8]| {
             let Some((from, payload)) = udp_payload(link, data, ports) else { return };
@@ -63,10 +63,12 @@ enum CaptureFault {
 }
 
 impl CaptureFault {
-    fn into_error(self, path: &Path) -> Error {
+    fn into_error(self, path: &Path) -> MocapError {
         match self {
-            Self::Open(reason) => Error::Capture { path: path.to_path_buf(), reason },
-            Self::Packet(offset, reason) => Error::Malformed { path: path.to_path_buf(), offset, reason },
+            Self::Open(reason) => MocapError::Capture { path: path.to_path_buf(), reason },
+            Self::Packet(offset, reason) => {
+                MocapError::Malformed { path: path.to_path_buf(), offset, reason }
+            }
         }
     }
 }

@@ -14,7 +14,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use super::Recording;
-use crate::{BodyPose, Error, PoseFrame, UpAxis};
+use crate::{BodyPose, MocapError, PoseFrame, UpAxis};
 
 /// Column indices of one rigid body.
 #[derive(Debug, Default, Clone)]
@@ -29,8 +29,8 @@ struct BodyColumns {
 impl Recording {
     /// Reads a Motive CSV export. Times come from `Time (Seconds)` (also used as receive
     /// times for pacing); `up_axis` is the export's (Motive's default is Y-up).
-    pub fn from_motive_csv(path: &Path, up_axis: UpAxis) -> Result<Self, Error> {
-        let bad = |line: u64, reason: String| Error::Csv {
+    pub fn from_motive_csv(path: &Path, up_axis: UpAxis) -> Result<Self, MocapError> {
+        let bad = |line: u64, reason: String| MocapError::Csv {
             path: path.to_path_buf(),
             line: usize::try_from(line).unwrap_or(usize::MAX),
             reason,

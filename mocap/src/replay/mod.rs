@@ -2,7 +2,7 @@
 //!
 //! A [`Recording`] holds the frames of an MCAP recording of ours, a pcap/pcapng capture of
 //! NatNet traffic, or a Motive CSV take export, decoded up front. The first two are
-//! re-decoded from their raw datagrams through a passive [`Session`], the same code the live
+//! re-decoded from their raw datagrams through a passive [`NatNetSession`], the same code the live
 //! client runs, on one path ([`Recording::from_datagrams`]): the capture reader here feeds
 //! it, and so does rpf-record's MCAP reader (`rpf_record::read_mocap`; the MCAP format is
 //! rpf-record's). Playing one is the station's business (rpf-runtime's recorded timeline,
@@ -19,7 +19,7 @@ use std::net::SocketAddr;
 use std::path::Path;
 use std::time::Duration;
 
-use crate::{Counters, Error, Event, PoseFrame, Session, UpAxis};
+use crate::{Counters, Event, MocapError, NatNetSession, PoseFrame, UpAxis};
 
 /// Recorded frames, decoded and in recorded order.
 #[derive(Debug, Clone, Default)]
@@ -59,7 +59,7 @@ impl Recording {
         }
     }
 
-    /// Re-decodes recorded NatNet datagrams through a passive [`Session`], as
+    /// Re-decodes recorded NatNet datagrams through a passive [`NatNetSession`], as
     /// [`Self::from_capture`] does. Each item is a datagram's receive time and bytes, in
     /// recorded order, or why the file ends early: that ends the recording there and is kept
     /// in [`Self::truncated`]. `file` names the recording in the debug log of datagrams that
@@ -69,7 +69,7 @@ impl Recording {
         file: &Path,
         up_axis: UpAxis,
         datagrams: impl IntoIterator<Item = Result<(Duration, D), String>>,
-    ) -> Result<Self, Error> {
+    ) -> Result<Self, MocapError> {
         let mut decoder = Redecoder::new(file, up_axis)?;
         // A recording of ours keeps no source address; a passive session trusts any.
         let from = SocketAddr::from(([0, 0, 0, 0], 0));
@@ -83,17 +83,17 @@ impl Recording {
     }
 }
 
-/// Recorded datagrams re-decoded as they are fed, through a passive [`Session`]: the one
+/// Recorded datagrams re-decoded as they are fed, through a passive [`NatNetSession`]: the one
 /// path of MCAP recordings ([`Recording::from_datagrams`]) and pcap/pcapng captures.
 struct Redecoder<'a> {
     file: &'a Path,
-    session: Session,
+    session: NatNetSession,
     frames: VecDeque<PoseFrame>,
 }
 
 impl<'a> Redecoder<'a> {
-    fn new(file: &'a Path, up_axis: UpAxis) -> Result<Self, Error> {
-        Ok(Self { file, session: Session::passive(up_axis, None)?, frames: VecDeque::new() })
+    fn new(file: &'a Path, up_axis: UpAxis) -> Result<Self, MocapError> {
+        Ok(Self { file, session: NatNetSession::passive(up_axis, None)?, frames: VecDeque::new() })
     }
 
     /// Decodes the datagram `received` at that time from `from` and keeps the frames it

@@ -23,18 +23,18 @@ fn frame(n: i32) -> Vec<u8> {
     f
 }
 
-fn connected(mode: Mode) -> Session {
-    let mut s = Session::new(SessionConfig::new(server(), mode));
+fn connected(mode: Mode) -> NatNetSession {
+    let mut s = NatNetSession::new(NatNetConfig::new(server(), mode));
     s.handle_timeout(Duration::ZERO);
     assert_eq!(
         s.handle_datagram_on(ms(0), Inbound::Command, server(), SERVERINFO).unwrap(),
-        Verdict::Accepted
+        DatagramVerdict::Accepted
     );
     assert!(matches!(s.poll_event(), Some(Event::Connected(_))));
     s
 }
 
-fn frames(s: &mut Session) -> Vec<i32> {
+fn frames(s: &mut NatNetSession) -> Vec<i32> {
     std::iter::from_fn(|| s.poll_event())
         .filter_map(|e| match e {
             Event::Frame(f) => Some(f.frame_number),
@@ -45,8 +45,8 @@ fn frames(s: &mut Session) -> Vec<i32> {
 
 #[test]
 fn serverinfo_only_from_the_command_port_on_the_command_socket() {
-    let mut s = Session::new(SessionConfig::new(server(), Mode::Multicast));
-    let untrusted = Verdict::Dropped(DropReason::Untrusted);
+    let mut s = NatNetSession::new(NatNetConfig::new(server(), Mode::Multicast));
+    let untrusted = DatagramVerdict::Dropped(DropReason::Untrusted);
     // Motive's address, its data port: not a command response.
     assert_eq!(s.handle_datagram_on(ms(0), Inbound::Command, data_port(), SERVERINFO).unwrap(), untrusted);
     // The right address, but on the multicast data socket.
@@ -57,17 +57,17 @@ fn serverinfo_only_from_the_command_port_on_the_command_socket() {
     assert_eq!((s.counters().untrusted, s.counters().foreign), (3, 0));
     // Another host altogether is foreign.
     let other = "10.0.0.2:1510".parse().unwrap();
-    let foreign = Verdict::Dropped(DropReason::Foreign);
+    let foreign = DatagramVerdict::Dropped(DropReason::Foreign);
     assert_eq!(s.handle_datagram_on(ms(0), Inbound::Command, other, SERVERINFO).unwrap(), foreign);
     assert_eq!(s.counters().foreign, 1);
     // Frames before any SERVERINFO are early, whatever the path.
     assert_eq!(
         s.handle_datagram_on(ms(0), Inbound::Data, data_port(), &frame(1)).unwrap(),
-        Verdict::Dropped(DropReason::Early)
+        DatagramVerdict::Dropped(DropReason::Early)
     );
     assert_eq!(
         s.handle_datagram_on(ms(1), Inbound::Command, server(), SERVERINFO).unwrap(),
-        Verdict::Accepted
+        DatagramVerdict::Accepted
     );
     assert!(s.server_info().is_some());
     // MODELDEF (a response) is held to the same rule.
@@ -79,12 +79,12 @@ fn serverinfo_only_from_the_command_port_on_the_command_socket() {
 
 #[test]
 fn frames_only_on_the_configured_data_path() {
-    let untrusted = Verdict::Dropped(DropReason::Untrusted);
+    let untrusted = DatagramVerdict::Dropped(DropReason::Untrusted);
     let mut s = connected(Mode::Multicast);
     assert_eq!(s.handle_datagram_on(ms(1), Inbound::Command, data_port(), &frame(1)).unwrap(), untrusted);
     assert_eq!(
         s.handle_datagram_on(ms(1), Inbound::Data, data_port(), &frame(1)).unwrap(),
-        Verdict::Accepted
+        DatagramVerdict::Accepted
     );
     assert_eq!(frames(&mut s), [1]);
 
@@ -92,19 +92,19 @@ fn frames_only_on_the_configured_data_path() {
     assert_eq!(s.handle_datagram_on(ms(1), Inbound::Data, data_port(), &frame(1)).unwrap(), untrusted);
     assert_eq!(
         s.handle_datagram_on(ms(1), Inbound::Command, data_port(), &frame(1)).unwrap(),
-        Verdict::Accepted
+        DatagramVerdict::Accepted
     );
     assert_eq!(s.counters().untrusted, 1);
 
-    let mut config = SessionConfig::new(server(), Mode::Unicast);
+    let mut config = NatNetConfig::new(server(), Mode::Unicast);
     config.frame_port = Some(1511);
-    let mut s = Session::new(config);
+    let mut s = NatNetSession::new(config);
     s.handle_datagram_on(ms(0), Inbound::Command, server(), SERVERINFO).unwrap();
     let elsewhere = "10.0.0.1:50000".parse().unwrap();
     assert_eq!(s.handle_datagram_on(ms(1), Inbound::Command, elsewhere, &frame(1)).unwrap(), untrusted);
     assert_eq!(
         s.handle_datagram_on(ms(1), Inbound::Command, data_port(), &frame(1)).unwrap(),
-        Verdict::Accepted
+        DatagramVerdict::Accepted
     );
 }
 
@@ -138,35 +138,36 @@ fn an_older_frame_is_dropped_and_counted() {
 fn a_restart_of_motive_resyncs() {
     // After a second without a frame passed on, a lower number is a new numbering.
     let mut s = connected(Mode::Multicast);
-    let v =
-        |s: &mut Session, t, n| s.handle_datagram_on(ms(t), Inbound::Data, data_port(), &frame(n)).unwrap();
-    assert_eq!(v(&mut s, 10, 500), Verdict::Accepted);
-    assert_eq!(v(&mut s, 500, 3), Verdict::Dropped(DropReason::Older));
-    assert_eq!(v(&mut s, 1010, 4), Verdict::Resynced);
-    assert_eq!(v(&mut s, 1018, 5), Verdict::Accepted);
+    let v = |s: &mut NatNetSession, t, n| {
+        s.handle_datagram_on(ms(t), Inbound::Data, data_port(), &frame(n)).unwrap()
+    };
+    assert_eq!(v(&mut s, 10, 500), DatagramVerdict::Accepted);
+    assert_eq!(v(&mut s, 500, 3), DatagramVerdict::Dropped(DropReason::Older));
+    assert_eq!(v(&mut s, 1010, 4), DatagramVerdict::Resynced);
+    assert_eq!(v(&mut s, 1018, 5), DatagramVerdict::Accepted);
     assert_eq!(frames(&mut s), [500, 4, 5]);
     assert_eq!(s.counters().resyncs, 1);
 
     // A new SERVERINFO (Motive restarted and answered again) starts afresh at once.
     let mut s = connected(Mode::Multicast);
-    assert_eq!(v(&mut s, 10, 5000), Verdict::Accepted);
+    assert_eq!(v(&mut s, 10, 5000), DatagramVerdict::Accepted);
     s.handle_datagram_on(ms(20), Inbound::Command, server(), SERVERINFO).unwrap();
-    assert_eq!(v(&mut s, 30, 1), Verdict::Accepted);
+    assert_eq!(v(&mut s, 30, 1), DatagramVerdict::Accepted);
     assert_eq!(s.counters().resyncs, 0);
 
     // Far below the last number (a restart without a pause, or a wrapped counter):
     // resynced at once.
     let mut s = connected(Mode::Multicast);
-    assert_eq!(v(&mut s, 10, i32::MAX), Verdict::Accepted);
-    assert_eq!(v(&mut s, 18, i32::MIN), Verdict::Resynced);
-    assert_eq!(v(&mut s, 26, i32::MIN + 1), Verdict::Accepted);
+    assert_eq!(v(&mut s, 10, i32::MAX), DatagramVerdict::Accepted);
+    assert_eq!(v(&mut s, 18, i32::MIN), DatagramVerdict::Resynced);
+    assert_eq!(v(&mut s, 26, i32::MIN + 1), DatagramVerdict::Accepted);
 
     // A stray number far ahead does not shut out the real stream that follows.
     let mut s = connected(Mode::Multicast);
-    assert_eq!(v(&mut s, 10, 100), Verdict::Accepted);
-    assert_eq!(v(&mut s, 11, 2_000_000), Verdict::Accepted);
-    assert_eq!(v(&mut s, 18, 101), Verdict::Resynced);
-    assert_eq!(v(&mut s, 26, 102), Verdict::Accepted);
+    assert_eq!(v(&mut s, 10, 100), DatagramVerdict::Accepted);
+    assert_eq!(v(&mut s, 11, 2_000_000), DatagramVerdict::Accepted);
+    assert_eq!(v(&mut s, 18, 101), DatagramVerdict::Resynced);
+    assert_eq!(v(&mut s, 26, 102), DatagramVerdict::Accepted);
     assert_eq!(frames(&mut s), [100, 2_000_000, 101, 102]);
 }
 
@@ -175,7 +176,7 @@ fn a_restart_of_motive_resyncs() {
 #[test]
 fn fuzz_timers_saturate_at_the_end_of_time() {
     let end = Duration::MAX;
-    let mut s = Session::new(SessionConfig::new(server(), Mode::Unicast));
+    let mut s = NatNetSession::new(NatNetConfig::new(server(), Mode::Unicast));
     s.handle_timeout(end);
     s.handle_timeout(end);
     s.handle_datagram_on(end, Inbound::Command, server(), SERVERINFO).unwrap();
@@ -190,7 +191,7 @@ fn fuzz_timers_saturate_at_the_end_of_time() {
 
 #[test]
 fn a_passive_session_passes_each_frame_once_too() {
-    let mut s = Session::passive(UpAxis::Y, None).unwrap();
+    let mut s = NatNetSession::passive(UpAxis::Y, None).unwrap();
     let anywhere = "192.168.0.106:1511".parse().unwrap();
     s.handle_datagram(ms(0), server(), SERVERINFO).unwrap();
     for n in [7, 7, 8, 6, 9] {

@@ -45,6 +45,8 @@ struct Way {
     points: heapless::Vec<Vec2, MAX_WAYPOINTS>,
     /// Index of the waypoint flown to.
     next: usize,
+    /// The way's length from that waypoint on, m.
+    rest_m: f64,
     /// Where the last search started.
     from: Vec2,
     /// Ticks since the last search.
@@ -54,6 +56,15 @@ struct Way {
 }
 
 impl Way {
+    /// Moves on to waypoint `next`, and measures the way from there on.
+    fn fly_to(&mut self, next: usize) {
+        self.next = next;
+        self.rest_m = self
+            .points
+            .get(next..)
+            .map_or(0.0, |rest| rest.windows(2).map(|w| (w[1] - w[0]).norm()).sum::<f64>());
+    }
+
     /// The waypoint flown to, or the goal where no way was found.
     fn waypoint(&self, goal: &Vec2) -> Vec2 {
         self.points.get(self.next).copied().unwrap_or(*goal)
@@ -105,7 +116,7 @@ impl Guidance {
         way.goal = Some(goal);
         way.from = position;
         way.map_len = obstacles.items().len();
-        way.next = 0;
+        way.fly_to(0);
         way.since = 0;
         way.searches = way.searches.saturating_add(1);
     }
@@ -149,13 +160,17 @@ impl Guidance {
         let sight = margin_m.min(clearance_m - 1e-3).max(1e-3);
         let way = &mut self.ways[robot];
         way.since = way.since.saturating_add(1);
-        while way.next + 1 < way.points.len() {
-            let (here, ahead) = (way.points[way.next], way.points[way.next + 1]);
+        let mut next = way.next;
+        while next + 1 < way.points.len() {
+            let (here, ahead) = (way.points[next], way.points[next + 1]);
             if (position - here).norm() < REACH_M || visibility::clear(obstacles, &position, &ahead, sight) {
-                way.next += 1;
+                next += 1;
             } else {
                 break;
             }
+        }
+        if next != way.next {
+            way.fly_to(next);
         }
         let target = way.target(&goal);
         // Whether the waypoint is still in sight is asked once every RESEARCH_TICKS only.
@@ -174,8 +189,8 @@ impl Guidance {
             return (goal - position).norm();
         };
         let Some(first) = way.points.get(way.next) else { return (goal - position).norm() };
-        let rest = way.points[way.next..].windows(2).map(|w| (w[1] - w[0]).norm()).sum::<f64>();
-        (first - position).norm() + rest
+        // The rest is measured when the robot moves on to a waypoint, not every tick.
+        (first - position).norm() + way.rest_m
     }
 
     /// Robot `robot`'s way from the waypoint it flies to on, the goal last (empty before

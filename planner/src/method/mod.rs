@@ -104,6 +104,15 @@ pub trait Method {
     fn reserve(&mut self, robots: usize) {
         let _ = robots;
     }
+
+    /// Robot `robot`'s planned way as of its last tick: the waypoints from the one it flies
+    /// to on, its goal last, for the station to show. Empty for a method without guidance,
+    /// before the robot's first tick, and where no way through the map was found. Borrowed
+    /// from the planner's own buffers: reading it allocates nothing.
+    fn way(&self, robot: usize) -> &[Vec2] {
+        let _ = robot;
+        &[]
+    }
 }
 
 impl<M: Method + ?Sized> Method for Box<M> {
@@ -113,6 +122,10 @@ impl<M: Method + ?Sized> Method for Box<M> {
 
     fn reserve(&mut self, robots: usize) {
         (**self).reserve(robots);
+    }
+
+    fn way(&self, robot: usize) -> &[Vec2] {
+        (**self).way(robot)
     }
 }
 

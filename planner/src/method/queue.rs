@@ -34,11 +34,11 @@
 //! slides a robot along the wall face instead of in (`hall-4-w0.42-l4.5-o1`, seed 1: a
 //! lone robot passed its mouth for 40 s).
 
-use crate::geometry::{Obstacles, Vec2};
+use crate::geometry::{Obstacles, Surface, Vec2};
 use crate::situation::Situation;
 
 use super::passage::Widths;
-use super::traffic::{lane_through, mouth_ahead, narrow};
+use super::traffic::{lane_through, mouth_ahead, narrow_at};
 
 /// Most lanes one map keeps; a robot meeting more goes on without the queue.
 pub(super) const MAX_LANES: usize = 16;
@@ -152,7 +152,15 @@ impl Queue {
 
     /// The rule for the robot of `s`, pulled along `pull` (unit); `keep_m` is what a
     /// waiting spot keeps from every surface.
-    pub(super) fn decide(&mut self, s: &Situation<'_>, pull: Vec2, w: Widths, keep_m: f64) -> Traffic {
+    /// `nearest` is the robot's nearest surface.
+    pub(super) fn decide(
+        &mut self,
+        s: &Situation<'_>,
+        nearest: Option<&Surface>,
+        pull: Vec2,
+        w: Widths,
+        keep_m: f64,
+    ) -> Traffic {
         self.reserve(s.robot + 1);
         self.clock += 1;
         if s.obstacles.items().len() != self.map_len {
@@ -161,7 +169,8 @@ impl Queue {
             self.map_len = s.obstacles.items().len();
         }
         let me = s.robot;
-        let Some((lane, forward, inside)) = self.find(me, s.obstacles, &s.me.position, pull, w) else {
+        let Some((lane, forward, inside)) = self.find(me, s.obstacles, &s.me.position, nearest, pull, w)
+        else {
             self.claims[me] = Claim::default();
             return Traffic::Go;
         };
@@ -192,15 +201,17 @@ impl Queue {
         me: usize,
         obstacles: &Obstacles,
         p: &Vec2,
+        nearest: Option<&Surface>,
         pull: Vec2,
         w: Widths,
     ) -> Option<(u8, bool, bool)> {
-        if narrow(obstacles, p, w) {
+        if nearest.is_some_and(|n| narrow_at(obstacles, p, n, w)) {
             let lane = self.lane_at(obstacles, p, w)?;
             let forward = pull.dot(&self.lanes[usize::from(lane)].axis()) >= 0.0;
             return Some((lane, forward, true));
         }
-        if let Some(m) = mouth_ahead(obstacles, p, pull, w) {
+        let clearance_m = nearest.map_or(f64::INFINITY, |n| n.distance);
+        if let Some(m) = mouth_ahead(obstacles, p, clearance_m, pull, w) {
             let lane = self.lane_at(obstacles, &m, w)?;
             // Only a robot headed along the lane goes through it: one whose pull crosses
             // a gap (between an obstacle and the fence, say) is not queued for it.
@@ -291,7 +302,7 @@ mod tests {
     fn ask(q: &mut Queue, map: &Obstacles, robot: usize, at: Vec2, pull: Vec2) -> Traffic {
         let goal = at + pull * 5.0;
         let s = Situation { robot, me: RobotState::facing(at, goal), goal, obstacles: map, others: &[] };
-        q.decide(&s, pull, WIDTHS, KEEP_M)
+        q.decide(&s, map.nearest(&at).as_ref(), pull, WIDTHS, KEEP_M)
     }
 
     const WEST: Vec2 = Vec2::new(-2.5, 0.0);

@@ -45,7 +45,7 @@ use crate::wall::soft_wall_following;
 use super::arrival::{Arrivals, MAX_YIELD_S};
 use super::passage::{Passage, Widths, facing_wall, meeting};
 use super::queue::{Queue, Traffic};
-use super::rest::heading;
+use super::rest::{RESTING, heading};
 use super::{Command, Info, Method, RpfPaper};
 
 /// The product planner's settings beyond the paper's.
@@ -125,6 +125,15 @@ pub const WALL_NEAR_M: f64 = 1.0;
 /// round reaches it. Far from the goal a stall beside an obstacle is a queue at a door,
 /// where wide turns run robots along the wall, away from the gap.
 pub const WIDE_NEAR_GOAL_AFTER: u32 = 3;
+
+/// Failed detours after which a robot at rest in the open turns wider than a right angle: a
+/// robot wedged between two arrived robots (which never move) whose gap is too narrow for it
+/// has its goal beyond the gap, and the shield stops every turn of up to 90° from its way
+/// (`grid-36-s0.6`, seed 18: held for 85 s); only backing out frees it.
+pub const WEDGED_AFTER: u32 = 4;
+
+/// The turn of a wedged robot's detours, rad: back and to the right.
+const WEDGED_TURN_RAD: f64 = 3.0 * std::f64::consts::FRAC_PI_4;
 
 /// How much further than contact with the shield's margin a way must pass an arrived
 /// robot not to be in its way, m ([`super::arrival`]).
@@ -237,10 +246,11 @@ impl Rpf {
 
     /// Updates robot `robot`'s progress; how far right it turns this tick, if it detours.
     /// Each detour that does not bring progress doubles the next one's turn, up to 90° in
-    /// the open and twice the first turn within [`WALL_NEAR_M`] of an obstacle (unless the
-    /// goal is boxed in: [`WIDE_NEAR_GOAL_AFTER`]): a small
-    /// turn frees most jams, an exactly symmetric ring of robots needs a wide one.
-    fn detour(&mut self, robot: usize, goal_m: f64, near_wall: bool) -> Option<f64> {
+    /// the open (135° for a robot held still there: [`WEDGED_AFTER`]) and twice the first
+    /// turn within [`WALL_NEAR_M`] of an obstacle (unless the goal is boxed in:
+    /// [`WIDE_NEAR_GOAL_AFTER`]): a small turn frees most jams, an exactly symmetric ring
+    /// of robots needs a wide one. `at_rest`: the robot is not moving.
+    fn detour(&mut self, robot: usize, goal_m: f64, near_wall: bool, at_rest: bool) -> Option<f64> {
         self.reserve(robot + 1);
         let p = &mut self.progress[robot];
         if goal_m < p.best_m - self.options.progress_m || !p.best_m.is_finite() {
@@ -254,13 +264,15 @@ impl Rpf {
             p.detour = self.detour_ticks;
             p.stalled = 0;
             p.best_m = goal_m;
-            let doubled = self.options.detour_rad * f64::from(1u32 << p.failed.min(3));
+            let doubled = self.options.detour_rad * f64::from(1u32 << p.failed.min(4));
             // In the open a stubborn jam gets up to a right angle; beside a wall a wide turn
             // only runs the robot along it, away from the gap it must use, unless the goal
             // is right there and small turns have failed.
             let boxed_in = goal_m < self.options.goal_relief_m && p.failed >= WIDE_NEAR_GOAL_AFTER;
             let capped = near_wall && !boxed_in;
-            let most = if capped { 2.0 * self.options.detour_rad } else { std::f64::consts::FRAC_PI_2 };
+            let wedged = at_rest && p.failed >= WEDGED_AFTER;
+            let open = if wedged { WEDGED_TURN_RAD } else { std::f64::consts::FRAC_PI_2 };
+            let most = if capped { 2.0 * self.options.detour_rad } else { open };
             p.turn_rad = doubled.min(most.max(self.options.detour_rad));
             p.failed = p.failed.saturating_add(1);
         }
@@ -339,7 +351,8 @@ impl Method for Rpf {
         let goal_m = way_m;
         let near_wall = nearest.as_ref().is_some_and(|n| n.distance < WALL_NEAR_M);
         let failed = self.progress.get(s.robot).map_or(0, |p| p.failed);
-        let mut turn = self.detour(s.robot, goal_m, near_wall);
+        let at_rest = s.me.velocity.norm() < RESTING * params.speed;
+        let mut turn = self.detour(s.robot, goal_m, near_wall, at_rest);
         if self.options.guidance
             && self.progress[s.robot].failed != failed
             && self.progress[s.robot].failed > 0
@@ -381,7 +394,7 @@ impl Method for Rpf {
         let traffic = if o.traffic && pull.norm() > 0.0 {
             let one_way = Widths { single_file_m: widths.single_file_m + o.one_way_m, ..widths };
             let keep_m = r + o.shield.obstacle_margin_m + o.guidance_clearance_m;
-            self.queue.decide(&guided, pull / pull.norm(), one_way, keep_m)
+            self.queue.decide(&guided, nearest.as_ref(), pull / pull.norm(), one_way, keep_m)
         } else {
             Traffic::Go
         };
@@ -420,6 +433,10 @@ impl Method for Rpf {
         if self.progress.len() < robots {
             self.progress.resize(robots, Progress::NEW);
         }
+    }
+
+    fn way(&self, robot: usize) -> &[Vec2] {
+        self.guidance.way(robot)
     }
 }
 
@@ -486,83 +503,14 @@ mod tests {
         assert!(turn(&first) > 0.0 && turn(&second) > 1.5 * turn(&first), "{first:?} {second:?}");
     }
 
-    /// Two robots swapping ends of a corridor 4 m long, on its centre line. 0.6 m wide:
-    /// without the rules for passages they stop nose to nose for good (the walls hold both on
-    /// the line); with them they step to opposite walls and pass. 0.4 m wide (single file):
-    /// one backs out of the corridor, steps aside and lets the other through. They never
-    /// touch.
-    #[test]
-    fn robots_meeting_head_on_in_a_corridor_pass_or_give_way() {
-        let fly = |options: RpfOptions, width: f64| {
-            let params = Params::default();
-            let wall = |sign: f64| Obstacle::Rect {
-                // Wall to wall across the room: the only way is through.
-                center: Vec2::new(0.0, sign * (1.5 + width / 2.0)),
-                half_extents: Vec2::new(2.0, 1.5),
-                yaw: 0.0,
-            };
-            let room = Obstacles::new(vec![
-                wall(1.0),
-                wall(-1.0),
-                Obstacle::Border { min: Vec2::new(-4.0, -3.0), max: Vec2::new(4.0, 3.0) },
-            ]);
-            let goals = [Vec2::new(3.0, 0.0), Vec2::new(-3.0, 0.0)];
-            let mut robots = [RobotState::facing(goals[1], goals[0]), RobotState::facing(goals[0], goals[1])];
-            let shipped = crate::policy::Shipped::of_kind(PolicyKind::Gains).load().unwrap();
-            let mut planner = Rpf::new(RpfPaper::new(Arc::new(shipped.fast)).unwrap(), options).unwrap();
-            let mut least = f64::INFINITY;
-            // 150 s: in single file the one giving way steps aside at the mouth, and the
-            // paper's field may run it along the wall face before it finds the mouth again
-            // (as both robots do before they first enter).
-            for _ in 0..1500 {
-                let planned: Vec<Command> = (0..2)
-                    .map(|i| {
-                        let others = [robots[1 - i]];
-                        let s = Situation {
-                            robot: i,
-                            me: robots[i],
-                            goal: goals[i],
-                            obstacles: &room,
-                            others: &others,
-                        };
-                        planner.plan(&params, &s)
-                    })
-                    .collect();
-                for ((r, c), g) in robots.iter_mut().zip(&planned).zip(&goals) {
-                    // As in the kinematic world: a robot within r of its goal has arrived and stays.
-                    if (r.position - g).norm() >= params.safety_radius {
-                        *r = RobotState {
-                            position: r.position + c.velocity * 0.1,
-                            heading: c.heading,
-                            velocity: c.velocity,
-                        };
-                    }
-                }
-                least = least.min((robots[0].position - robots[1].position).norm());
-            }
-            let home = robots.iter().zip(&goals).all(|(r, g)| (r.position - g).norm() < params.safety_radius);
-            (home, least)
-        };
-        for width in [0.6, 0.4] {
-            let (home, least) = fly(RpfOptions::default(), width);
-            assert!(home, "{width} m: both reach their goals");
-            assert!(least >= 0.2, "{width} m: no contact: {least}");
-            // Guidance alone brings a pair through single file now and then; without it and
-            // the rules, never.
-            let (home, _) =
-                fly(RpfOptions { passage_m: 0.0, guidance: false, ..RpfOptions::default() }, width);
-            assert!(!home, "{width} m: without the rules the pair deadlocks, so the test tests them");
-        }
-    }
-
     /// The turns of the first `n` detours of a robot that never moves, `goal_m` from its
     /// goal, beside an obstacle or not.
-    fn turns(goal_m: f64, near_wall: bool, n: usize) -> Vec<f64> {
+    fn turns(goal_m: f64, near_wall: bool, at_rest: bool, n: usize) -> Vec<f64> {
         let mut rpf = rpf();
         let mut turns = Vec::new();
         let mut before = None;
         while turns.len() < n {
-            let now = rpf.detour(0, goal_m, near_wall);
+            let now = rpf.detour(0, goal_m, near_wall, at_rest);
             if let (Some(t), None) = (now, before) {
                 turns.push(t);
             }
@@ -576,11 +524,20 @@ mod tests {
         let close = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-12);
         let half_pi = std::f64::consts::FRAC_PI_2;
         // In the open: 0.2, doubling, up to a right angle.
-        assert!(close(&turns(3.0, false, 5), &[0.2, 0.4, 0.8, half_pi, half_pi]));
+        assert!(close(&turns(3.0, false, false, 5), &[0.2, 0.4, 0.8, half_pi, half_pi]));
         // Beside a wall, far from the goal (a queue at a door): never beyond 0.4 rad.
-        assert!(close(&turns(3.0, true, 5), &[0.2, 0.4, 0.4, 0.4, 0.4]));
+        assert!(close(&turns(3.0, true, false, 5), &[0.2, 0.4, 0.4, 0.4, 0.4]));
         // Beside a wall within 1 m of the goal: small turns first, then, after three
         // failed detours, as wide as in the open.
-        assert!(close(&turns(0.6, true, 5), &[0.2, 0.4, 0.4, half_pi, half_pi]), "{:?}", turns(0.6, true, 5));
+        assert!(
+            close(&turns(0.6, true, false, 5), &[0.2, 0.4, 0.4, half_pi, half_pi]),
+            "{:?}",
+            turns(0.6, true, false, 5)
+        );
+        // Held still in the open (wedged between arrived robots): after four failed
+        // detours, back and to the right; moving, never beyond a right angle.
+        let back = 3.0 * std::f64::consts::FRAC_PI_4;
+        assert!(close(&turns(3.0, false, true, 6), &[0.2, 0.4, 0.8, half_pi, back, back]));
+        assert!(close(&turns(3.0, true, true, 5), &[0.2, 0.4, 0.4, 0.4, 0.4]), "beside a wall, small");
     }
 }

@@ -1,5 +1,6 @@
 //! Any method with the safety layer under it.
 
+use crate::geometry::Vec2;
 use crate::params::Params;
 use crate::shield::{Shield, ShieldError, ShieldOptions};
 use crate::situation::Situation;
@@ -35,5 +36,9 @@ impl<M: Method> Method for Shielded<M> {
 
     fn reserve(&mut self, robots: usize) {
         self.inner.reserve(robots);
+    }
+
+    fn way(&self, robot: usize) -> &[Vec2] {
+        self.inner.way(robot)
     }
 }

@@ -15,20 +15,16 @@
 //! [`PolicyWeights`] is the plain, heap-backed form that files and trainers exchange;
 //! [`FastPolicy`] holds the same numbers in fixed-size, transposed arrays so that one
 //! forward pass allocates nothing and vectorises (axpy form, see `docs/rpf.md`).
+//!
+//! Reading and writing ONNX files, and the shipped policies' bytes, are rpf-policy's: this
+//! crate names a policy ([`PolicySource`]) and flies one, and links no ONNX runtime.
 
 mod fast;
-mod onnx_load;
-mod onnx_write;
 mod sampling;
 mod shipped;
 mod weights;
 
 pub use fast::FastPolicy;
-pub use onnx_load::{
-    CROSS_CHECK_SAMPLES, CROSS_CHECK_TOLERANCE, LOG_STD_RANGE, LoadedPolicy, TractPolicy, load_policy,
-    load_policy_bytes,
-};
-pub use onnx_write::{policy_to_onnx, save_policy};
 pub use sampling::{Correlated, RawNoise, Sampling, SamplingError};
 pub use shipped::{PolicySource, Shipped};
 pub use weights::{Linear, PolicyWeights};
@@ -74,7 +70,7 @@ impl PolicyKind {
         }
     }
 
-    /// The name stored in the ONNX metadata (`rpf.policy.kind`).
+    /// The name stored in the ONNX metadata (`rpf.policy.kind`, written by rpf-policy).
     pub const fn name(self) -> &'static str {
         match self {
             PolicyKind::Gains => "gains",

@@ -1,12 +1,11 @@
-//! The shipped policies (`models/rpf.onnx`, `models/ppo.onnx`), compiled into every binary
-//! that links this crate, so that a fleet file or `rpf eval` works from any folder without a
-//! copy of `models/` beside it. This module is their one owner: everything else names them
-//! by [`Shipped`] or [`PolicySource`].
+//! The names of the policies a planner can fly: the shipped ones (`models/rpf.onnx`,
+//! `models/ppo.onnx`) and files. Plain values: their bytes and their loading (with tract)
+//! are rpf-policy's, so that a crate which only names a policy (the fleet file, the
+//! station) links no ONNX runtime.
 
 use std::path::{Path, PathBuf};
 
-use super::{LoadedPolicy, PolicyKind, load_policy, load_policy_bytes};
-use crate::error::PolicyError;
+use super::PolicyKind;
 
 /// One of the policies built into the binary.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -44,21 +43,6 @@ impl Shipped {
             Shipped::Ppo => "ppo.onnx",
         }
     }
-
-    /// The ONNX file, byte for byte as it was in `models/` when the binary was built.
-    pub const fn bytes(self) -> &'static [u8] {
-        match self {
-            Shipped::Rpf => include_bytes!("../../../models/rpf.onnx"),
-            Shipped::Ppo => include_bytes!("../../../models/ppo.onnx"),
-        }
-    }
-
-    /// Loads it through the same checks as a file ([`load_policy_bytes`]: interface,
-    /// weights, the tract cross-check), so a broken build cannot fly unchecked weights.
-    /// Errors, and [`LoadedPolicy::path`], name it as "the shipped policy rpf.onnx".
-    pub fn load(self) -> Result<LoadedPolicy, PolicyError> {
-        load_policy_bytes(Path::new(&self.to_string()), self.bytes())
-    }
 }
 
 impl std::fmt::Display for Shipped {
@@ -79,14 +63,6 @@ pub enum PolicySource {
 }
 
 impl PolicySource {
-    /// Reads (for a file) and loads it, with every check of [`load_policy`].
-    pub fn load(&self) -> Result<LoadedPolicy, PolicyError> {
-        match self {
-            PolicySource::Shipped(s) => s.load(),
-            PolicySource::File(path) => load_policy(path),
-        }
-    }
-
     /// The file, if it is one.
     pub fn path(&self) -> Option<&Path> {
         match self {
@@ -122,33 +98,15 @@ mod tests {
     use super::*;
 
     #[test]
-    fn both_shipped_policies_load_checked_and_are_of_their_kind() {
+    fn shipped_policies_are_named_by_their_file_and_kind() {
         for s in Shipped::ALL {
-            let loaded = s.load().unwrap_or_else(|e| panic!("{s}: {e}"));
-            assert_eq!(loaded.weights.kind, s.kind(), "{s}");
             assert_eq!(Shipped::of_kind(s.kind()), s);
-            assert!(loaded.weights.log_std.is_some(), "{s} records its exploration noise");
-            assert_eq!(loaded.path, Path::new(&format!("the shipped policy {}", s.file_name())));
+            assert_eq!(s.to_string(), format!("the shipped policy {}", s.file_name()));
             assert_eq!(PolicySource::from(s).path(), None);
+            assert_eq!(PolicySource::from(s).to_string(), s.to_string());
         }
-    }
-
-    #[test]
-    fn a_file_source_reads_the_file_and_its_errors_name_it() {
-        let missing = PolicySource::from(PathBuf::from("no/such/dir/p.onnx"));
-        assert_eq!(missing.to_string(), "no/such/dir/p.onnx");
-        let e = missing.load().unwrap_err();
-        assert!(
-            matches!(e, PolicyError::Io { .. }) && e.to_string().starts_with("no/such/dir/p.onnx: "),
-            "{e}"
-        );
-    }
-
-    #[test]
-    fn errors_of_shipped_bytes_name_the_shipped_policy() {
-        // The error path of a shipped policy: the same loader, named as the shipped one.
-        let name = Shipped::Ppo.to_string();
-        let e = load_policy_bytes(Path::new(&name), &Shipped::Ppo.bytes()[..100]).unwrap_err();
-        assert!(e.to_string().starts_with("the shipped policy ppo.onnx: "), "{e}");
+        let file = PolicySource::from(PathBuf::from("no/such/dir/p.onnx"));
+        assert_eq!(file.to_string(), "no/such/dir/p.onnx");
+        assert_eq!(file.path(), Some(Path::new("no/such/dir/p.onnx")));
     }
 }

@@ -1,7 +1,7 @@
 //! A drone task's side of a silent link: what the operator is told, and opening the link
 //! again when the old one died, for as long as the firmware can still be caught.
 //!
-//! The rules of the silence are rpf-link's [`Session`]: it raises `Lost` after
+//! The rules of the silence are rpf-link's [`LinkSession`]: it raises `Lost` after
 //! `link_lost_s`, `Unreachable` once the firmware's 2 s setpoint watchdog has passed since
 //! the last setpoint that could have reached the drone, and sends the landing again when
 //! the drone is heard. The flight lands the drone on `LinkSilent` and ends its mission on
@@ -11,7 +11,7 @@
 
 use std::time::Duration;
 
-use rpf_link::session::{DroneCommand, Session, SessionEvent};
+use rpf_link::session::{DroneCommand, LinkSession, SessionEvent};
 use rpf_link::{DroneLink, Telemetry};
 use rpf_station::{LinkCommand, LinkReport, MissionCommand, MissionInput};
 use tokio::time::Instant;
@@ -35,7 +35,7 @@ pub(super) struct Silence {
 
 impl Task {
     /// Hands the session's events to the flight and the operator.
-    pub(super) fn session_events(&mut self, session: &mut Session, now: Duration) {
+    pub(super) fn session_events(&mut self, session: &mut LinkSession, now: Duration) {
         while let Some(event) = session.poll_event() {
             match event {
                 SessionEvent::Lost { last_heard } => {
@@ -114,7 +114,7 @@ impl Task {
     pub(super) async fn reopen(
         &mut self,
         connect: &mut Connector,
-        session: &mut Session,
+        session: &mut LinkSession,
         start: Instant,
         pending: &mut Vec<LinkCommand>,
     ) -> Option<DroneLink> {
@@ -166,8 +166,8 @@ impl Task {
 }
 
 /// A command that came while no link was open: a landing latches in the session (sent on
-/// the new link by [`Session::reconnected`]); the others wait for the link.
-fn keep(session: &mut Session, now: Duration, command: LinkCommand, pending: &mut Vec<LinkCommand>) {
+/// the new link by [`LinkSession::reconnected`]); the others wait for the link.
+fn keep(session: &mut LinkSession, now: Duration, command: LinkCommand, pending: &mut Vec<LinkCommand>) {
     if let LinkCommand::Mission(MissionCommand::Land { duration }) = command {
         session.handle_command(now, DroneCommand::Land { height_m: 0.0, duration });
         while session.poll_action().is_some() {}

@@ -4,7 +4,7 @@ use nalgebra::Vector3;
 
 /// A command the firmware acts on, in SI units (yaw in radians) and the world frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Command {
+pub enum FirmwareCommand {
     /// Arm or disarm (supervisor).
     Arm(bool),
     /// Emergency stop by packet (supervisor port 9 `[0x03]` or localization port 6 type 3):
@@ -80,7 +80,7 @@ pub enum Command {
     ExternalPosition(Vector3<f64>),
 }
 
-impl Command {
+impl FirmwareCommand {
     /// Whether every number the command carries is finite (a `None` yaw carries none).
     /// [`super::SimCrazyflie::handle`] refuses a command that is not, so a NaN or an
     /// infinity never reaches the drone's state.
@@ -88,26 +88,27 @@ impl Command {
         let all = |v: &Vector3<f64>| v.iter().all(|c| c.is_finite());
         let yaw_ok = |yaw: Option<f64>| yaw.is_none_or(f64::is_finite);
         match *self {
-            Command::Arm(_)
-            | Command::StopParam(_)
-            | Command::RecoverCrash
-            | Command::EmergencyStop
-            | Command::EmergencyStopKeepalive
-            | Command::StopSetpoint
-            | Command::NotifySetpointsStop
-            | Command::HighLevelStop => true,
-            Command::Position { position, yaw } => all(&position) && yaw.is_finite(),
-            Command::Velocity { velocity, yaw_rate } => all(&velocity) && yaw_rate.is_finite(),
-            Command::Hover { velocity_body: [vx, vy], yaw_rate, height } => {
+            FirmwareCommand::Arm(_)
+            | FirmwareCommand::StopParam(_)
+            | FirmwareCommand::RecoverCrash
+            | FirmwareCommand::EmergencyStop
+            | FirmwareCommand::EmergencyStopKeepalive
+            | FirmwareCommand::StopSetpoint
+            | FirmwareCommand::NotifySetpointsStop
+            | FirmwareCommand::HighLevelStop => true,
+            FirmwareCommand::Position { position, yaw } => all(&position) && yaw.is_finite(),
+            FirmwareCommand::Velocity { velocity, yaw_rate } => all(&velocity) && yaw_rate.is_finite(),
+            FirmwareCommand::Hover { velocity_body: [vx, vy], yaw_rate, height } => {
                 [vx, vy, yaw_rate, height].iter().all(|c| c.is_finite())
             }
-            Command::Takeoff { height, yaw, duration_s } | Command::Land { height, yaw, duration_s } => {
+            FirmwareCommand::Takeoff { height, yaw, duration_s }
+            | FirmwareCommand::Land { height, yaw, duration_s } => {
                 height.is_finite() && yaw_ok(yaw) && duration_s.is_finite()
             }
-            Command::GoTo { position, yaw, duration_s, .. } => {
+            FirmwareCommand::GoTo { position, yaw, duration_s, .. } => {
                 all(&position) && yaw.is_finite() && duration_s.is_finite()
             }
-            Command::ExternalPosition(position) => all(&position),
+            FirmwareCommand::ExternalPosition(position) => all(&position),
         }
     }
 }

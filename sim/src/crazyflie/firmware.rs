@@ -18,7 +18,7 @@ mod logging;
 use std::collections::{BTreeMap, VecDeque};
 use std::time::Duration;
 
-use super::{Command, SimCrazyflie};
+use super::{FirmwareCommand, SimCrazyflie};
 use nalgebra::Vector3;
 
 use super::toc::{
@@ -193,13 +193,13 @@ impl SimFirmware {
         match packet {
             Uplink::Setpoint(setpoint) => self.setpoint(now, setpoint),
             Uplink::NotifySetpointsStop { .. } => {
-                self.drone.handle(now, Command::NotifySetpointsStop);
+                self.drone.handle(now, FirmwareCommand::NotifySetpointsStop);
             }
             Uplink::ExternalPosition { position_m } => {
                 if !finite(&position_m) {
                     return self.reject("an external position with a non-finite value", &position_m);
                 }
-                self.drone.handle(now, Command::ExternalPosition(vector(position_m)));
+                self.drone.handle(now, FirmwareCommand::ExternalPosition(vector(position_m)));
             }
             Uplink::ExternalPose { position_m, quat_xyzw } => {
                 // The model uses only the position, but a pose with a NaN attitude would
@@ -207,16 +207,16 @@ impl SimFirmware {
                 if !finite(&position_m) || !finite(&quat_xyzw) {
                     return self.reject("an external pose with a non-finite value", &(position_m, quat_xyzw));
                 }
-                self.drone.handle(now, Command::ExternalPosition(vector(position_m)));
+                self.drone.handle(now, FirmwareCommand::ExternalPosition(vector(position_m)));
             }
             Uplink::PackedPositions(items) => {
                 if let Some(item) = items.iter().find(|i| i.id == self.radio_id) {
-                    self.drone.handle(now, Command::ExternalPosition(vector(item.position_m)));
+                    self.drone.handle(now, FirmwareCommand::ExternalPosition(vector(item.position_m)));
                 }
             }
             Uplink::PackedPoses(items) => {
                 if let Some(item) = items.iter().find(|i| i.id == self.radio_id) {
-                    self.drone.handle(now, Command::ExternalPosition(vector(item.position_m)));
+                    self.drone.handle(now, FirmwareCommand::ExternalPosition(vector(item.position_m)));
                 }
             }
             Uplink::HighLevel(command) => self.high_level(now, command),
@@ -226,19 +226,19 @@ impl SimFirmware {
             }
             Uplink::Supervisor(command) => self.supervisor(now, command),
             Uplink::LegacyEmergencyStop => {
-                self.drone.handle(now, Command::EmergencyStop);
+                self.drone.handle(now, FirmwareCommand::EmergencyStop);
             }
             Uplink::LegacyEmergencyStopWatchdog => {
-                self.drone.handle(now, Command::EmergencyStopKeepalive);
+                self.drone.handle(now, FirmwareCommand::EmergencyStopKeepalive);
             }
             Uplink::PlatformArm { arm } => {
                 // `platformCommandProcess` writes the answer over the request: `[0x01,
                 // success]` (its size is 2, so the armed flag it also writes is cut off).
-                let success = self.drone.handle(now, Command::Arm(arm));
+                let success = self.drone.handle(now, FirmwareCommand::Arm(arm));
                 self.send(Downlink::PlatformEcho(platform_answer(0x01, success)));
             }
             Uplink::PlatformRecoverCrash => {
-                let success = self.drone.handle(now, Command::RecoverCrash);
+                let success = self.drone.handle(now, FirmwareCommand::RecoverCrash);
                 self.send(Downlink::PlatformEcho(platform_answer(0x02, success)));
             }
             Uplink::GetProtocolVersion => {
@@ -268,21 +268,22 @@ impl SimFirmware {
     /// an infinity is rejected whole rather than handed to the dynamics.
     fn setpoint(&mut self, now: Duration, setpoint: CrtpSetpoint) {
         let command = match setpoint {
-            CrtpSetpoint::Position { position_m, yaw_deg } => {
-                Command::Position { position: vector(position_m), yaw: f64::from(yaw_deg).to_radians() }
-            }
-            CrtpSetpoint::VelocityWorld { velocity_mps, yaw_rate_deg_s } => Command::Velocity {
+            CrtpSetpoint::Position { position_m, yaw_deg } => FirmwareCommand::Position {
+                position: vector(position_m),
+                yaw: f64::from(yaw_deg).to_radians(),
+            },
+            CrtpSetpoint::VelocityWorld { velocity_mps, yaw_rate_deg_s } => FirmwareCommand::Velocity {
                 velocity: vector(velocity_mps),
                 yaw_rate: f64::from(yaw_rate_deg_s).to_radians(),
             },
             CrtpSetpoint::Hover { vx_body_mps, vy_body_mps, yaw_rate_deg_s, z_distance_m } => {
-                Command::Hover {
+                FirmwareCommand::Hover {
                     velocity_body: [vx_body_mps.into(), vy_body_mps.into()],
                     yaw_rate: f64::from(yaw_rate_deg_s).to_radians(),
                     height: z_distance_m.into(),
                 }
             }
-            CrtpSetpoint::Stop => Command::StopSetpoint,
+            CrtpSetpoint::Stop => FirmwareCommand::StopSetpoint,
             other => return ignore(&other),
         };
         if !command.is_finite() {
@@ -339,10 +340,12 @@ impl SimFirmware {
                 }
                 (0, None)
             }
-            HighLevel::Stop { group_mask } => (3, addressed(group_mask).then_some(Command::HighLevelStop)),
+            HighLevel::Stop { group_mask } => {
+                (3, addressed(group_mask).then_some(FirmwareCommand::HighLevelStop))
+            }
             HighLevel::Takeoff { group_mask, height_m, yaw_rad, use_current_yaw, duration_s } => (
                 7,
-                addressed(group_mask).then_some(Command::Takeoff {
+                addressed(group_mask).then_some(FirmwareCommand::Takeoff {
                     height: height_m.into(),
                     yaw: (!use_current_yaw).then_some(yaw_rad.into()),
                     duration_s: duration_s.into(),
@@ -350,7 +353,7 @@ impl SimFirmware {
             ),
             HighLevel::Land { group_mask, height_m, yaw_rad, use_current_yaw, duration_s } => (
                 8,
-                addressed(group_mask).then_some(Command::Land {
+                addressed(group_mask).then_some(FirmwareCommand::Land {
                     height: height_m.into(),
                     yaw: (!use_current_yaw).then_some(yaw_rad.into()),
                     duration_s: duration_s.into(),
@@ -358,7 +361,7 @@ impl SimFirmware {
             ),
             HighLevel::GoTo { group_mask, relative, linear, position_m, yaw_rad, duration_s } => (
                 12,
-                addressed(group_mask).then_some(Command::GoTo {
+                addressed(group_mask).then_some(FirmwareCommand::GoTo {
                     position: vector(position_m),
                     yaw: yaw_rad.into(),
                     duration_s: duration_s.into(),
@@ -384,20 +387,20 @@ impl SimFirmware {
     fn supervisor(&mut self, now: Duration, command: SupervisorCommand) {
         match command {
             SupervisorCommand::Arm { arm } => {
-                let success = self.drone.handle(now, Command::Arm(arm));
+                let success = self.drone.handle(now, FirmwareCommand::Arm(arm));
                 let armed = self.drone.supervisor_bits() & rpf_link::codec::supervisor_bits::IS_ARMED != 0;
                 self.send(Downlink::ArmAck { success, armed });
             }
             SupervisorCommand::RecoverCrash => {
-                let success = self.drone.handle(now, Command::RecoverCrash);
+                let success = self.drone.handle(now, FirmwareCommand::RecoverCrash);
                 let recovered = self.drone.supervisor_bits() & 0x0080 == 0;
                 self.send(Downlink::RecoverAck { success, recovered });
             }
             SupervisorCommand::EmergencyStop => {
-                self.drone.handle(now, Command::EmergencyStop);
+                self.drone.handle(now, FirmwareCommand::EmergencyStop);
             }
             SupervisorCommand::EmergencyStopWatchdog => {
-                self.drone.handle(now, Command::EmergencyStopKeepalive);
+                self.drone.handle(now, FirmwareCommand::EmergencyStopKeepalive);
             }
             SupervisorCommand::GetStateBitfield => {
                 self.send(Downlink::StateBitfield(self.drone.supervisor_bits()))
@@ -424,7 +427,7 @@ impl SimFirmware {
             }
             self.params[i] = v;
             if name == "stabilizer.stop" {
-                self.drone.handle(now, Command::StopParam(v != 0.0));
+                self.drone.handle(now, FirmwareCommand::StopParam(v != 0.0));
             }
             if name == "kalman.resetEstimation" && v != 0.0 {
                 self.drone.reset_estimator(now);
@@ -442,11 +445,11 @@ fn ignore(packet: &dyn std::fmt::Debug) {
 }
 
 /// The high-level command's numbers are finite and its duration is not negative.
-fn high_level_values_ok(command: &Command) -> bool {
+fn high_level_values_ok(command: &FirmwareCommand) -> bool {
     let duration_s = match *command {
-        Command::Takeoff { duration_s, .. }
-        | Command::Land { duration_s, .. }
-        | Command::GoTo { duration_s, .. } => duration_s,
+        FirmwareCommand::Takeoff { duration_s, .. }
+        | FirmwareCommand::Land { duration_s, .. }
+        | FirmwareCommand::GoTo { duration_s, .. } => duration_s,
         _ => 0.0,
     };
     command.is_finite() && duration_s >= 0.0

@@ -33,7 +33,7 @@ pub enum PlannerState {
 
 /// What the high-level commander gives the commander at one instant.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Output {
+pub enum HighLevelOutput {
     /// Nothing (disabled): the commander keeps whatever setpoint it had.
     Nothing,
     /// The null setpoint (idle): motors off.
@@ -54,14 +54,14 @@ pub mod ret {
 
 /// The planner and the last trajectory it flew.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct HighLevel {
+pub struct HighLevelCommander {
     state: PlannerState,
     plan: Option<Plan>,
     /// Whether the plan is a take-off (for the model's coarse flight state).
     taking_off: bool,
 }
 
-impl Default for HighLevel {
+impl Default for HighLevelCommander {
     fn default() -> Self {
         Self { state: PlannerState::Idle, plan: None, taking_off: false }
     }
@@ -76,7 +76,7 @@ pub struct From {
     pub yaw: f64,
 }
 
-impl HighLevel {
+impl HighLevelCommander {
     /// The planner state.
     pub fn state(&self) -> PlannerState {
         self.state
@@ -152,16 +152,18 @@ impl HighLevel {
     }
 
     /// `plan_current_goal` and `crtpCommanderHighLevelGetSetpoint` at `now_s`.
-    pub fn output(&mut self, now_s: f64) -> Output {
+    pub fn output(&mut self, now_s: f64) -> HighLevelOutput {
         if self.state == PlannerState::Landing && self.is_finished(now_s) {
             // The last point of the landing is given once, then the planner idles.
             self.state = PlannerState::Idle;
-            return self.plan.map_or(Output::Null, |p| Output::Reference(p.at(now_s)));
+            return self.plan.map_or(HighLevelOutput::Null, |p| HighLevelOutput::Reference(p.at(now_s)));
         }
         match (self.state, self.plan) {
-            (PlannerState::Flying | PlannerState::Landing, Some(plan)) => Output::Reference(plan.at(now_s)),
-            (PlannerState::Disabled, _) => Output::Nothing,
-            _ => Output::Null,
+            (PlannerState::Flying | PlannerState::Landing, Some(plan)) => {
+                HighLevelOutput::Reference(plan.at(now_s))
+            }
+            (PlannerState::Disabled, _) => HighLevelOutput::Nothing,
+            _ => HighLevelOutput::Null,
         }
     }
 
@@ -199,8 +201,12 @@ mod tests {
 
     #[test]
     fn bits_through_take_off_go_to_landing_and_after() {
-        let mut hl = HighLevel::default();
-        assert_eq!((hl.info(0.0), hl.output(0.0)), (0, Output::Null), "boot: idle, nothing finished");
+        let mut hl = HighLevelCommander::default();
+        assert_eq!(
+            (hl.info(0.0), hl.output(0.0)),
+            (0, HighLevelOutput::Null),
+            "boot: idle, nothing finished"
+        );
         assert_eq!(hl.takeoff(1.0, GROUND, 0.5, 0.0, 2.0), ret::OK);
         assert_eq!(hl.info(2.0), 0x0100);
         assert_eq!(hl.info(3.0), 0x0300, "hovering at the end of the take-off");
@@ -212,17 +218,17 @@ mod tests {
         assert_eq!(hl.land(5.0, from, 0.0, 0.0, 2.0), ret::OK);
         assert_eq!(hl.land(5.5, from, 0.0, 0.0, 2.0), ret::REFUSED);
         assert_eq!(hl.info(6.0), 0x0100, "landing counts as active");
-        assert!(matches!(hl.output(7.0), Output::Reference(r) if r.position.z.abs() < 1e-9));
+        assert!(matches!(hl.output(7.0), HighLevelOutput::Reference(r) if r.position.z.abs() < 1e-9));
         assert_eq!((hl.state(), hl.info(7.0)), (PlannerState::Idle, 0x0200), "down: idle, finished");
-        assert_eq!(hl.output(7.1), Output::Null, "motors off");
+        assert_eq!(hl.output(7.1), HighLevelOutput::Null, "motors off");
     }
 
     #[test]
     fn streaming_disables_it_and_a_take_off_then_refuses() {
-        let mut hl = HighLevel::default();
+        let mut hl = HighLevelCommander::default();
         hl.takeoff(0.0, GROUND, 0.5, 0.0, 1.0);
         hl.disable();
-        assert_eq!((hl.info(2.0), hl.output(2.0)), (0x0600, Output::Nothing));
+        assert_eq!((hl.info(2.0), hl.output(2.0)), (0x0600, HighLevelOutput::Nothing));
         assert_eq!(hl.takeoff(2.0, GROUND, 0.5, 0.0, 1.0), ret::REFUSED);
         let here = From { position: Vector3::new(0.3, 0.0, 0.5), yaw: 0.0 };
         assert_eq!(hl.start(2.0, here), here, "plans from the state when disabled");

@@ -37,6 +37,7 @@ pub mod dynamics;
 pub mod estimator;
 pub mod firmware;
 pub mod high_level;
+mod lock_text;
 pub mod plan;
 pub mod release;
 pub mod supervisor;
@@ -47,13 +48,13 @@ use std::time::Duration;
 use nalgebra::Vector3;
 
 use battery::{Battery, BatteryConfig, PowerState};
-pub use command::Command;
+pub use command::FirmwareCommand;
 use dynamics::{Body, Drive};
 use estimator::{Estimator, EstimatorFault};
-use high_level::{From, HighLevel, Output, PlannerState, ret};
+use high_level::{From, HighLevelCommander, HighLevelOutput, PlannerState, ret};
 pub use release::{Arming, FirmwareBuild, FirmwareRelease, UnknownFirmware};
-pub use supervisor::SupervisorState;
-use supervisor::{FreeFallCause, Inputs, Supervisor};
+pub use supervisor::FirmwareSupervisorState;
+use supervisor::{FirmwareSupervisor, FreeFallCause, Inputs};
 
 /// Setpoint age after which the firmware levels out (`COMMANDER_WDT_TIMEOUT_STABILIZE`).
 pub const LEVEL_OUT_AFTER: Duration = Duration::from_millis(500);
@@ -186,8 +187,8 @@ pub struct SimCrazyflie {
     body: Body,
     estimator: Estimator,
     battery: Battery,
-    supervisor: Supervisor,
-    high_level: HighLevel,
+    supervisor: FirmwareSupervisor,
+    high_level: HighLevelCommander,
     setpoint: Setpoint,
     /// Height the level-out holds when the setpoint has no absolute height.
     level_out_z: Option<f64>,
@@ -208,8 +209,8 @@ impl SimCrazyflie {
             body: Body::at_rest(boot_position, 0.0),
             estimator: Estimator::new(config.estimator),
             battery: Battery::new(config.battery),
-            supervisor: Supervisor::new(config.release.supervisor_rules(), arming),
-            high_level: HighLevel::default(),
+            supervisor: FirmwareSupervisor::new(config.release.supervisor_rules(), arming),
+            high_level: HighLevelCommander::default(),
             setpoint: Setpoint { drive: Drive::MotorsOff, stamp_s: 0.0, priority: Priority::Disable },
             level_out_z: None,
             time_s: 0.0,
@@ -218,8 +219,8 @@ impl SimCrazyflie {
         };
         cf.boot();
         match config.supervisor {
-            Some(SupervisorFault::Locked) => cf.supervisor.force(SupervisorState::Locked),
-            Some(SupervisorFault::Crashed) => cf.supervisor.force(SupervisorState::Crashed),
+            Some(SupervisorFault::Locked) => cf.supervisor.force(FirmwareSupervisorState::Locked),
+            Some(SupervisorFault::Crashed) => cf.supervisor.force(FirmwareSupervisorState::Crashed),
             _ => {}
         }
         cf
@@ -229,8 +230,8 @@ impl SimCrazyflie {
     /// until it settles (an auto-arming build is armed by the time a client connects).
     fn boot(&mut self) {
         let arming = if self.config.requires_arming { Arming::Required } else { Arming::Auto };
-        self.supervisor = Supervisor::new(self.config.release.supervisor_rules(), arming);
-        self.high_level = HighLevel::default();
+        self.supervisor = FirmwareSupervisor::new(self.config.release.supervisor_rules(), arming);
+        self.high_level = HighLevelCommander::default();
         self.setpoint =
             Setpoint { drive: Drive::MotorsOff, stamp_s: self.time_s, priority: Priority::Disable };
         self.level_out_z = None;
@@ -260,18 +261,18 @@ impl SimCrazyflie {
     /// Acts on `command` received at `now` (integrating the body up to `now` first).
     /// Returns whether the firmware accepted it (an arming request's answer, a high-level
     /// command's return code of 0). A command carrying a NaN or an infinity
-    /// ([`Command::is_finite`]) is refused and changes nothing.
-    pub fn handle(&mut self, now: Duration, command: Command) -> bool {
+    /// ([`FirmwareCommand::is_finite`]) is refused and changes nothing.
+    pub fn handle(&mut self, now: Duration, command: FirmwareCommand) -> bool {
         match command {
-            Command::Takeoff { .. }
-            | Command::Land { .. }
-            | Command::GoTo { .. }
-            | Command::HighLevelStop => self.high_level_command(now, command) == ret::OK,
+            FirmwareCommand::Takeoff { .. }
+            | FirmwareCommand::Land { .. }
+            | FirmwareCommand::GoTo { .. }
+            | FirmwareCommand::HighLevelStop => self.high_level_command(now, command) == ret::OK,
             _ => self.low_level(now, command),
         }
     }
 
-    fn low_level(&mut self, now: Duration, command: Command) -> bool {
+    fn low_level(&mut self, now: Duration, command: FirmwareCommand) -> bool {
         self.advance(now);
         if !command.is_finite() {
             tracing::debug!(?command, "simulated Crazyflie refuses a non-finite command");
@@ -282,62 +283,62 @@ impl SimCrazyflie {
         let deaf_packets =
             deaf || self.config.supervisor == Some(SupervisorFault::IgnoresEmergencyStopPackets);
         match command {
-            Command::Arm(arm) => self.supervisor.request_arming(arm),
-            Command::RecoverCrash => self.supervisor.request_crash_recovery(self.tumbled()),
-            Command::EmergencyStop if deaf_packets => true,
-            Command::EmergencyStop => {
+            FirmwareCommand::Arm(arm) => self.supervisor.request_arming(arm),
+            FirmwareCommand::RecoverCrash => self.supervisor.request_crash_recovery(self.tumbled()),
+            FirmwareCommand::EmergencyStop if deaf_packets => true,
+            FirmwareCommand::EmergencyStop => {
                 self.supervisor.emergency_stop();
                 true
             }
-            Command::StopParam(_) if deaf => true,
-            Command::StopParam(stop) => {
+            FirmwareCommand::StopParam(_) if deaf => true,
+            FirmwareCommand::StopParam(stop) => {
                 self.supervisor.set_stop_param(stop);
                 true
             }
-            Command::EmergencyStopKeepalive if deaf => true,
-            Command::EmergencyStopKeepalive => {
+            FirmwareCommand::EmergencyStopKeepalive if deaf => true,
+            FirmwareCommand::EmergencyStopKeepalive => {
                 self.supervisor.keepalive(now_s);
                 true
             }
-            Command::ExternalPosition(measured) => {
+            FirmwareCommand::ExternalPosition(measured) => {
                 self.estimator.measure(self.body.position, measured);
                 true
             }
-            Command::NotifySetpointsStop => {
+            FirmwareCommand::NotifySetpointsStop => {
                 // `commanderRelaxPriority`: the high-level commander may take over.
                 self.setpoint.priority = Priority::Disable;
                 self.feed_high_level();
                 true
             }
-            Command::Position { position, yaw } => {
+            FirmwareCommand::Position { position, yaw } => {
                 self.stream(Drive::Position { position, velocity: Vector3::zeros(), yaw })
             }
-            Command::Velocity { velocity, yaw_rate } => {
+            FirmwareCommand::Velocity { velocity, yaw_rate } => {
                 self.stream(Drive::Velocity { velocity, hold_z: None, yaw_rate })
             }
-            Command::Hover { velocity_body: [vx, vy], yaw_rate, height } => {
+            FirmwareCommand::Hover { velocity_body: [vx, vy], yaw_rate, height } => {
                 let (s, c) = self.body.yaw.sin_cos();
                 let velocity = Vector3::new(c * vx - s * vy, s * vx + c * vy, 0.0);
                 self.stream(Drive::Velocity { velocity, hold_z: Some(height), yaw_rate })
             }
-            Command::StopSetpoint => self.stream(Drive::MotorsOff),
-            Command::Takeoff { .. }
-            | Command::Land { .. }
-            | Command::GoTo { .. }
-            | Command::HighLevelStop => false,
+            FirmwareCommand::StopSetpoint => self.stream(Drive::MotorsOff),
+            FirmwareCommand::Takeoff { .. }
+            | FirmwareCommand::Land { .. }
+            | FirmwareCommand::GoTo { .. }
+            | FirmwareCommand::HighLevelStop => false,
         }
     }
 
     /// A high-level command: its return code as the firmware answers it (0 planned, 1
     /// refused by the planner, `EBUSY` while the supervisor blocks the high-level
     /// commander, `EINVAL` for a non-finite value or a negative duration).
-    pub fn high_level_command(&mut self, now: Duration, command: Command) -> u8 {
+    pub fn high_level_command(&mut self, now: Duration, command: FirmwareCommand) -> u8 {
         const EINVAL: u8 = 22;
         self.advance(now);
         let duration_s = match command {
-            Command::Takeoff { duration_s, .. }
-            | Command::Land { duration_s, .. }
-            | Command::GoTo { duration_s, .. } => duration_s,
+            FirmwareCommand::Takeoff { duration_s, .. }
+            | FirmwareCommand::Land { duration_s, .. }
+            | FirmwareCommand::GoTo { duration_s, .. } => duration_s,
             _ => 0.0,
         };
         if !command.is_finite() || duration_s < 0.0 {
@@ -351,13 +352,13 @@ impl SimCrazyflie {
         let state = From { position: self.estimate(), yaw: self.body.yaw };
         let from = self.high_level.start(now_s, state);
         let code = match command {
-            Command::Takeoff { height, yaw, duration_s } => {
+            FirmwareCommand::Takeoff { height, yaw, duration_s } => {
                 self.high_level.takeoff(now_s, from, height, yaw.unwrap_or(from.yaw), duration_s)
             }
-            Command::Land { height, yaw, duration_s } => {
+            FirmwareCommand::Land { height, yaw, duration_s } => {
                 self.high_level.land(now_s, from, height, yaw.unwrap_or(from.yaw), duration_s)
             }
-            Command::GoTo { position, yaw, duration_s, relative, linear } => {
+            FirmwareCommand::GoTo { position, yaw, duration_s, relative, linear } => {
                 let (to, to_yaw) =
                     if relative { (from.position + position, from.yaw + yaw) } else { (position, yaw) };
                 // Finite inputs can still add up to a target beyond f64 (relative go-tos).
@@ -366,7 +367,7 @@ impl SimCrazyflie {
                 }
                 self.high_level.go_to(now_s, from, to, to_yaw, duration_s, linear)
             }
-            Command::HighLevelStop => {
+            FirmwareCommand::HighLevelStop => {
                 self.high_level.stop();
                 ret::OK
             }
@@ -393,9 +394,9 @@ impl SimCrazyflie {
     /// to the commander at `COMMANDER_PRIORITY_HIGHLEVEL` (a streamed setpoint outranks it).
     fn feed_high_level(&mut self) {
         let drive = match self.high_level.output(self.time_s) {
-            Output::Nothing => return,
-            Output::Null => Drive::MotorsOff,
-            Output::Reference(r) => {
+            HighLevelOutput::Nothing => return,
+            HighLevelOutput::Null => Drive::MotorsOff,
+            HighLevelOutput::Reference(r) => {
                 Drive::Position { position: r.position, velocity: r.velocity, yaw: r.yaw }
             }
         };
@@ -437,11 +438,13 @@ impl SimCrazyflie {
     /// `supervisorOverrideSetpoint`: the setpoint flown in this state.
     fn drive(&mut self) -> Drive {
         match self.supervisor.state() {
-            SupervisorState::ReadyToFly | SupervisorState::Flying | SupervisorState::Landed => {
+            FirmwareSupervisorState::ReadyToFly
+            | FirmwareSupervisorState::Flying
+            | FirmwareSupervisorState::Landed => {
                 self.level_out_z = None;
                 self.setpoint.drive
             }
-            SupervisorState::WarningLevelOut => {
+            FirmwareSupervisorState::WarningLevelOut => {
                 // Level attitude, "keep Z as it is": the setpoint's height, or the height
                 // the level-out began at when the setpoint has none.
                 let height = self.estimate().z;
@@ -467,8 +470,10 @@ impl SimCrazyflie {
     /// The flight, coarsely ([`FlightState`]).
     pub fn state(&self) -> FlightState {
         match self.supervisor.state() {
-            SupervisorState::ExceptFreeFall | SupervisorState::Locked => return FlightState::Locked,
-            SupervisorState::Crashed => return FlightState::Crashed,
+            FirmwareSupervisorState::ExceptFreeFall | FirmwareSupervisorState::Locked => {
+                return FlightState::Locked;
+            }
+            FirmwareSupervisorState::Crashed => return FlightState::Crashed,
             _ => {}
         }
         if !self.supervisor.is_armed() {
@@ -487,7 +492,7 @@ impl SimCrazyflie {
     }
 
     /// The supervisor's state.
-    pub fn supervisor_state(&self) -> SupervisorState {
+    pub fn supervisor_state(&self) -> FirmwareSupervisorState {
         self.supervisor.state()
     }
 
@@ -511,7 +516,7 @@ impl SimCrazyflie {
 
     /// Whether the setpoint watchdog has levelled the drone out.
     pub fn is_leveling_out(&self) -> bool {
-        self.supervisor.state() == SupervisorState::WarningLevelOut
+        self.supervisor.state() == FirmwareSupervisorState::WarningLevelOut
     }
 
     /// A gust (or a hand) moves the drone by `displacement` at `now`, instantly. Its state

@@ -28,7 +28,7 @@ pub const LANDING_TIMEOUT_S: f64 = 3.0;
 
 /// `supervisorState_t`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum SupervisorState {
+pub enum FirmwareSupervisorState {
     /// Pre-flight checks not passed (tumbled, or just booted or reset).
     PreFlChecksNotPassed,
     /// Pre-flight checks passed: the one state that can be armed.
@@ -77,8 +77,12 @@ use condition::*;
 
 /// `supervisorStateUpdate`: the state after `state` given `conditions`, by the transition
 /// lists of `supervisor_state_machine.c` (the first one that matches wins).
-pub fn next_state(rules: SupervisorRules, state: SupervisorState, conditions: u32) -> SupervisorState {
-    use SupervisorState::*;
+pub fn next_state(
+    rules: SupervisorRules,
+    state: FirmwareSupervisorState,
+    conditions: u32,
+) -> FirmwareSupervisorState {
+    use FirmwareSupervisorState::*;
     let on = |bits: u32| conditions & bits != 0;
     let armed = on(ARMED);
     match state {
@@ -144,10 +148,10 @@ pub enum FreeFallCause {
 
 /// The supervisor of one drone.
 #[derive(Clone, Debug)]
-pub struct Supervisor {
+pub struct FirmwareSupervisor {
     rules: SupervisorRules,
     auto_arming: bool,
-    state: SupervisorState,
+    state: FirmwareSupervisorState,
     armed: bool,
     crashed: bool,
     /// An emergency stop packet arrived (latched, as `locSrvIsEmergencyStopRequested`).
@@ -165,13 +169,13 @@ pub struct Supervisor {
     next_update_s: f64,
 }
 
-impl Supervisor {
+impl FirmwareSupervisor {
     /// A supervisor just booted, in `PreFlChecksNotPassed`; its first update moves it on.
     pub fn new(rules: SupervisorRules, arming: Arming) -> Self {
         Self {
             rules,
             auto_arming: arming == Arming::Auto,
-            state: SupervisorState::PreFlChecksNotPassed,
+            state: FirmwareSupervisorState::PreFlChecksNotPassed,
             armed: false,
             crashed: false,
             stop_requested: false,
@@ -188,13 +192,13 @@ impl Supervisor {
 
     /// Puts the supervisor in `state` at boot, as a drone that was already there before its
     /// station connected (a fault: `Locked` after an emergency stop, `Crashed`).
-    pub fn force(&mut self, state: SupervisorState) {
+    pub fn force(&mut self, state: FirmwareSupervisorState) {
         self.state = state;
         self.armed = false;
-        if state == SupervisorState::Crashed {
+        if state == FirmwareSupervisorState::Crashed {
             self.crashed = true;
         }
-        if state == SupervisorState::Locked {
+        if state == FirmwareSupervisorState::Locked {
             self.free_fall_cause = Some(FreeFallCause::EmergencyStop);
         }
     }
@@ -205,7 +209,7 @@ impl Supervisor {
         if arm == self.armed {
             return true;
         }
-        if arm && self.state != SupervisorState::PreFlChecksPassed {
+        if arm && self.state != FirmwareSupervisorState::PreFlChecksPassed {
             return false;
         }
         self.armed = arm;
@@ -273,7 +277,7 @@ impl Supervisor {
         let flying = self.latest_thrust_s.is_some_and(|t| now_s - t < IS_FLYING_HYSTERESIS_S);
         let watchdog_expired = self.keepalive_s.is_some_and(|t| now_s >= t + ESTOP_WATCHDOG_S);
         let preflight = self.rules.preflight_timeout
-            && self.state == SupervisorState::ReadyToFly
+            && self.state == FirmwareSupervisorState::ReadyToFly
             && now_s - self.latest_arming_s > PREFLIGHT_TIMEOUT_S;
         let landing = self.latest_landing_s.is_some_and(|t| now_s - t > LANDING_TIMEOUT_S);
         [
@@ -293,8 +297,8 @@ impl Supervisor {
     }
 
     /// `postTransitionActions`.
-    fn after_transition(&mut self, previous: SupervisorState, now_s: f64) {
-        use SupervisorState::*;
+    fn after_transition(&mut self, previous: FirmwareSupervisorState, now_s: f64) {
+        use FirmwareSupervisorState::*;
         match self.state {
             ReadyToFly => self.latest_arming_s = now_s,
             Landed => self.latest_landing_s = Some(now_s),
@@ -310,7 +314,7 @@ impl Supervisor {
         }
     }
 
-    fn cause(&self, previous: SupervisorState) -> FreeFallCause {
+    fn cause(&self, previous: FirmwareSupervisorState) -> FreeFallCause {
         let on = |bits: u32| self.conditions & bits != 0;
         if self.stop_requested || self.stop_param {
             FreeFallCause::EmergencyStop
@@ -318,7 +322,7 @@ impl Supervisor {
             FreeFallCause::EmergencyStopWatchdog
         } else if on(WDT_TIMEOUT) {
             FreeFallCause::SetpointTimeout
-        } else if on(IS_TUMBLED) && previous == SupervisorState::WarningLevelOut {
+        } else if on(IS_TUMBLED) && previous == FirmwareSupervisorState::WarningLevelOut {
             FreeFallCause::Tumbled
         } else {
             FreeFallCause::Disarmed
@@ -329,15 +333,15 @@ impl Supervisor {
     pub fn motors_allowed(&self) -> bool {
         matches!(
             self.state,
-            SupervisorState::ReadyToFly
-                | SupervisorState::Flying
-                | SupervisorState::WarningLevelOut
-                | SupervisorState::Landed
+            FirmwareSupervisorState::ReadyToFly
+                | FirmwareSupervisorState::Flying
+                | FirmwareSupervisorState::WarningLevelOut
+                | FirmwareSupervisorState::Landed
         )
     }
 
     /// The state.
-    pub fn state(&self) -> SupervisorState {
+    pub fn state(&self) -> FirmwareSupervisorState {
         self.state
     }
 
@@ -372,13 +376,16 @@ impl Supervisor {
     pub fn info(&self, high_level: u16) -> u16 {
         let state = self.state;
         [
-            (state == SupervisorState::PreFlChecksPassed, 0x0001),
+            (state == FirmwareSupervisorState::PreFlChecksPassed, 0x0001),
             (self.armed, 0x0002),
             (self.auto_arming, 0x0004),
             (self.motors_allowed(), 0x0008),
-            (matches!(state, SupervisorState::Flying | SupervisorState::WarningLevelOut), 0x0010),
+            (
+                matches!(state, FirmwareSupervisorState::Flying | FirmwareSupervisorState::WarningLevelOut),
+                0x0010,
+            ),
             (self.conditions & IS_TUMBLED != 0, 0x0020),
-            (state == SupervisorState::Locked, 0x0040),
+            (state == FirmwareSupervisorState::Locked, 0x0040),
             (self.crashed, 0x0080),
         ]
         .iter()

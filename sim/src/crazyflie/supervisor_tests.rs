@@ -4,7 +4,7 @@
 use super::*;
 use crate::crazyflie::release::FirmwareRelease;
 
-use SupervisorState::*;
+use FirmwareSupervisorState::*;
 
 const NEW: SupervisorRules =
     SupervisorRules { landing_timeout: true, disarm_resets: true, preflight_timeout: true };
@@ -20,15 +20,15 @@ fn thrust() -> Inputs {
 }
 
 /// A supervisor booted and settled, then updated every 40 ms from `from_s` to `to_s`.
-fn run(sup: &mut Supervisor, from_s: f64, to_s: f64, inputs: Inputs) {
+fn run(sup: &mut FirmwareSupervisor, from_s: f64, to_s: f64, inputs: Inputs) {
     let steps = ((to_s - from_s) / UPDATE_PERIOD_S).round() as u32;
     for k in 0..=steps {
         sup.update(from_s + f64::from(k) * UPDATE_PERIOD_S, inputs);
     }
 }
 
-fn booted(arming: Arming) -> Supervisor {
-    let mut sup = Supervisor::new(NEW, arming);
+fn booted(arming: Arming) -> FirmwareSupervisor {
+    let mut sup = FirmwareSupervisor::new(NEW, arming);
     sup.settle_at_boot(idle());
     sup
 }
@@ -55,7 +55,7 @@ fn an_arming_required_build_waits_in_pre_flight_checks_passed_reading_0x0001() {
 
 #[test]
 fn arming_is_refused_outside_pre_flight_checks_passed() {
-    let mut sup = Supervisor::new(NEW, Arming::Required);
+    let mut sup = FirmwareSupervisor::new(NEW, Arming::Required);
     sup.settle_at_boot(Inputs { tumbled: true, ..idle() });
     assert_eq!(sup.state(), PreFlChecksNotPassed);
     assert!(!sup.request_arming(true));
@@ -65,7 +65,7 @@ fn arming_is_refused_outside_pre_flight_checks_passed() {
 
 #[test]
 fn a_tumbled_auto_arming_drone_reads_0x0024_and_recovers_when_righted() {
-    let mut sup = Supervisor::new(NEW, Arming::Auto);
+    let mut sup = FirmwareSupervisor::new(NEW, Arming::Auto);
     sup.settle_at_boot(Inputs { tumbled: true, ..idle() });
     assert_eq!((sup.state(), sup.info(0)), (PreFlChecksNotPassed, 0x0024));
     run(&mut sup, 0.04, 0.2, idle());
@@ -88,7 +88,7 @@ fn the_flying_bit_outlasts_the_thrust_by_the_2_s_hysteresis_then_landed_resets_a
 
 #[test]
 fn before_2024_10_landed_resets_at_once_and_an_arming_required_drone_is_disarmed() {
-    let mut sup = Supervisor::new(OLD, Arming::Required);
+    let mut sup = FirmwareSupervisor::new(OLD, Arming::Required);
     sup.settle_at_boot(idle());
     sup.request_arming(true);
     run(&mut sup, 0.04, 1.0, thrust());
@@ -99,7 +99,7 @@ fn before_2024_10_landed_resets_at_once_and_an_arming_required_drone_is_disarmed
 #[test]
 fn a_disarm_in_flight_resets_from_2025_02_and_locks_before() {
     for (rules, after) in [(NEW, PreFlChecksPassed), (OLD, Locked)] {
-        let mut sup = Supervisor::new(rules, Arming::Required);
+        let mut sup = FirmwareSupervisor::new(rules, Arming::Required);
         sup.settle_at_boot(idle());
         sup.request_arming(true);
         run(&mut sup, 0.04, 1.0, thrust());
@@ -132,7 +132,7 @@ fn the_commander_watchdog_levels_out_then_locks_in_flight_only() {
 
 #[test]
 fn every_emergency_stop_locks_from_every_state_that_can_fly() {
-    let stops: [fn(&mut Supervisor, f64); 3] =
+    let stops: [fn(&mut FirmwareSupervisor, f64); 3] =
         [|s, _| s.emergency_stop(), |s, _| s.set_stop_param(true), |s, t| s.keepalive(t - 1.0)];
     for (i, stop) in stops.iter().enumerate() {
         for flying in [false, true] {

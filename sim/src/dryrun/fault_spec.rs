@@ -281,6 +281,32 @@ pub fn probability(flag: &'static str, p: f64) -> Result<f64, FaultSpecError> {
     if (0.0..=1.0).contains(&p) { Ok(p) } else { Err(error(flag, &p.to_string(), SpecProblem::Probability)) }
 }
 
+/// `--stall-loop T:S`: the station loop stalls for S seconds at station time T, both within
+/// a day, as a write that blocks would (docs/failsafes.md, "The station loop stalls").
+pub fn stall_loop(spec: &str) -> Result<(f64, f64), StallSpecError> {
+    let (t, s) = spec.split_once(':').ok_or_else(|| StallSpecError::Form(spec.to_owned()))?;
+    let seconds = |v: &str| {
+        v.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|x| (0.0..=range::MAX_SECONDS).contains(x))
+            .ok_or_else(|| StallSpecError::Seconds(v.to_owned()))
+    };
+    Ok((seconds(t)?, seconds(s)?))
+}
+
+/// A `--stall-loop` value that could not be used. It is parsed as the flag is read, so the
+/// command line shows the flag and the value before this message.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum StallSpecError {
+    /// It is not `T:S`.
+    #[error("{0:?}: expected T:S (seconds)")]
+    Form(String),
+    /// A time is not seconds from 0 to a day.
+    #[error("{0:?} is not a number of seconds in [0, {max}]", max = range::MAX_SECONDS)]
+    Seconds(String),
+}
+
 fn error(flag: &'static str, spec: &str, problem: SpecProblem) -> FaultSpecError {
     FaultSpecError { flag, spec: spec.to_owned(), problem }
 }
@@ -327,6 +353,19 @@ fn metres_xy(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_loop_stall_is_two_times_within_a_day() {
+        assert_eq!(stall_loop("8:0.3"), Ok((8.0, 0.3)));
+        assert_eq!(stall_loop(" 8 : 1 "), Ok((8.0, 1.0)));
+        assert_eq!(stall_loop("8").unwrap_err().to_string(), "\"8\": expected T:S (seconds)");
+        assert_eq!(
+            stall_loop("8:-1").unwrap_err().to_string(),
+            "\"-1\" is not a number of seconds in [0, 86400]"
+        );
+        assert!(stall_loop("8:1e9").is_err());
+        assert!(stall_loop("NaN:1").is_err());
+    }
 
     fn message<T: std::fmt::Debug>(r: Result<T, FaultSpecError>) -> String {
         r.unwrap_err().to_string()

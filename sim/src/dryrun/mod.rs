@@ -10,7 +10,7 @@
 //!
 //! - [`clock`]: [`DryRunClock`], the one clock the whole world and the station read:
 //!   simulated time, which passes only when the work due now is done.
-//! - [`world`]: [`start`] builds and runs the [`World`] from a [`WorldSpec`] (what the fleet
+//! - [`world`]: [`start`] builds and runs the [`DryRunWorld`] from a [`WorldSpec`] (what the fleet
 //!   file says, reduced to what the simulation needs) and schedules the faults.
 //! - [`fault_spec`]: `rpf sim`'s fault flags parsed into [`Faults`] ([`FaultSpecs`]).
 //!
@@ -19,11 +19,13 @@
 
 pub mod clock;
 pub mod fault_spec;
+mod served_faults;
 pub mod world;
 
 pub use clock::DryRunClock;
 pub use fault_spec::{FaultSpecError, FaultSpecs};
-pub use world::{DroneSpec, World, WorldError, WorldSpec, start};
+pub use served_faults::LinkPauses;
+pub use world::{DroneSpec, DryRunWorld, WorldError, WorldSpec, start};
 
 /// The faults to inject; times are seconds from the start of the run.
 #[derive(Clone, Debug, Default)]

@@ -71,11 +71,11 @@ pub enum WorldError {
     },
     /// The simulated Motive did not start.
     #[error("starting the simulated Motive")]
-    Motive(#[source] rpf_mocap::Error),
+    Motive(#[source] rpf_mocap::MocapError),
 }
 
 /// The running world; dropping it stops the simulated Motive, the drones and the faults.
-pub struct World {
+pub struct DryRunWorld {
     /// The simulated Motive.
     pub motive: SimMotive,
     /// The simulated drones (`None` for disabled ones), in fleet order.
@@ -85,7 +85,7 @@ pub struct World {
     faults: Vec<tokio::task::JoinHandle<()>>,
 }
 
-impl World {
+impl DryRunWorld {
     /// The drones (fleet order index) whose simulated firmware is locked now, and why: the
     /// world's own account of which drones had their motors cut (after the setpoint
     /// watchdog, an emergency stop, or its keepalive), whatever the station believes.
@@ -95,7 +95,7 @@ impl World {
     }
 }
 
-impl Drop for World {
+impl Drop for DryRunWorld {
     fn drop(&mut self) {
         for f in &self.faults {
             f.abort();
@@ -124,7 +124,7 @@ pub async fn start(
     spec: &WorldSpec,
     faults: &Faults,
     clock: &DryRunClock,
-) -> Result<(World, Vec<Option<Connection>>), WorldError> {
+) -> Result<(DryRunWorld, Vec<Option<Connection>>), WorldError> {
     let started = clock.now();
     let radios: Vec<LoopbackRadio> = (0..spec.radios)
         .map(|i| {
@@ -149,39 +149,7 @@ pub async fn start(
             radio: d.radio,
             radios: radios.len(),
         })?;
-        let build = faults.firmware.iter().rev().find(|(n, _)| n.as_ref().is_none_or(|n| *n == d.name));
-        let build = build.map(|(_, b)| *b).unwrap_or_default();
-        let mut config = CrazyflieConfig {
-            onboard_positioning: spec.onboard_positioning,
-            ..CrazyflieConfig::with_firmware(build)
-        };
-        if let Some((_, s)) = faults.battery_life.iter().find(|(n, _)| *n == d.name) {
-            config.battery.flight_s = *s;
-        }
-        if let Some((_, c)) = faults.battery_charge.iter().find(|(n, _)| *n == d.name) {
-            config.battery.initial_charge = *c;
-        }
-        if faults.no_poses.contains(&d.name) {
-            config.estimator = EstimatorFault::NoPoses;
-        }
-        if let Some((_, [dx, dy])) = faults.estimate_bias.iter().find(|(n, _)| *n == d.name) {
-            config.estimator = EstimatorFault::Bias(Vector3::new(*dx, *dy, 0.0));
-        }
-        if faults.tumbled.contains(&d.name) {
-            config.supervisor = Some(SupervisorFault::Tumbled);
-        }
-        if faults.locked.contains(&d.name) {
-            config.supervisor = Some(SupervisorFault::Locked);
-        }
-        if faults.crashed.contains(&d.name) {
-            config.supervisor = Some(SupervisorFault::Crashed);
-        }
-        if faults.ignores_estop.contains(&d.name) {
-            config.supervisor = Some(SupervisorFault::IgnoresEmergencyStop);
-        }
-        if faults.ignores_estop_packets.contains(&d.name) {
-            config.supervisor = Some(SupervisorFault::IgnoresEmergencyStopPackets);
-        }
+        let config = drone_config(spec, faults, d);
         let at = Vector3::new(d.start[0], d.start[1], 0.0);
         let mut firmware = SimFirmware::new(SimCrazyflie::new(config, at), d.radio_id);
         if faults.no_telemetry.contains(&d.name) {
@@ -247,7 +215,45 @@ pub async fn start(
     for (name, flag) in named.chain(faults.locked.iter().map(|n| (n, "--locked"))) {
         drone_index(spec, name, flag)?;
     }
-    Ok((World { motive, drones, radios, faults: tasks }, links))
+    Ok((DryRunWorld { motive, drones, radios, faults: tasks }, links))
+}
+
+/// The simulated Crazyflie of `d`: its firmware release and the faults the dry run gives it.
+fn drone_config(spec: &WorldSpec, faults: &Faults, d: &DroneSpec) -> CrazyflieConfig {
+    let build = faults.firmware.iter().rev().find(|(n, _)| n.as_ref().is_none_or(|n| *n == d.name));
+    let build = build.map(|(_, b)| *b).unwrap_or_default();
+    let mut config = CrazyflieConfig {
+        onboard_positioning: spec.onboard_positioning,
+        ..CrazyflieConfig::with_firmware(build)
+    };
+    if let Some((_, s)) = faults.battery_life.iter().find(|(n, _)| *n == d.name) {
+        config.battery.flight_s = *s;
+    }
+    if let Some((_, c)) = faults.battery_charge.iter().find(|(n, _)| *n == d.name) {
+        config.battery.initial_charge = *c;
+    }
+    if faults.no_poses.contains(&d.name) {
+        config.estimator = EstimatorFault::NoPoses;
+    }
+    if let Some((_, [dx, dy])) = faults.estimate_bias.iter().find(|(n, _)| *n == d.name) {
+        config.estimator = EstimatorFault::Bias(Vector3::new(*dx, *dy, 0.0));
+    }
+    if faults.tumbled.contains(&d.name) {
+        config.supervisor = Some(SupervisorFault::Tumbled);
+    }
+    if faults.locked.contains(&d.name) {
+        config.supervisor = Some(SupervisorFault::Locked);
+    }
+    if faults.crashed.contains(&d.name) {
+        config.supervisor = Some(SupervisorFault::Crashed);
+    }
+    if faults.ignores_estop.contains(&d.name) {
+        config.supervisor = Some(SupervisorFault::IgnoresEmergencyStop);
+    }
+    if faults.ignores_estop_packets.contains(&d.name) {
+        config.supervisor = Some(SupervisorFault::IgnoresEmergencyStopPackets);
+    }
+    config
 }
 
 /// The simulated Motive of the world: it sees each drone where its firmware flies it, and

@@ -11,7 +11,7 @@ use rpf_mocap::natnet::{
     self, ConnectionInfo, DataSet, FrameOfData, FrameTiming, ModelDef, RawSection, RigidBody, RigidBodyDef,
     ServerInfo, Version,
 };
-use rpf_mocap::{Error, Mode, Transmit, UpAxis};
+use rpf_mocap::{MocapError, Mode, Transmit, UpAxis};
 
 use super::{Scene, SceneBody};
 
@@ -100,18 +100,18 @@ impl MotiveConfig {
         }
     }
 
-    fn validate(&self) -> Result<(), Error> {
+    fn validate(&self) -> Result<(), MocapError> {
         if !(100.0..=360.0).contains(&self.rate_hz) {
-            return Err(Error::Config(format!("rate {} Hz is outside 100–360 Hz", self.rate_hz)));
+            return Err(MocapError::Config(format!("rate {} Hz is outside 100–360 Hz", self.rate_hz)));
         }
         if !matches!((self.version.major, self.version.minor), (3, 0) | (4, 1)) {
-            return Err(Error::Config(format!(
+            return Err(MocapError::Config(format!(
                 "simulated Motive streams NatNet 3.0 or 4.1, not {}",
                 self.version
             )));
         }
         if !(self.speed.is_finite() && (MIN_SPEED..=MAX_SPEED).contains(&self.speed)) {
-            return Err(Error::Config(format!(
+            return Err(MocapError::Config(format!(
                 "speed {} is outside {MIN_SPEED}–{MAX_SPEED} (server seconds per real second)",
                 self.speed
             )));
@@ -122,7 +122,7 @@ impl MotiveConfig {
             || i.position_noise < 0.0
             || self.clock_hz == 0
         {
-            return Err(Error::Config("loss must be in [0, 1], noise ≥ 0 and the clock > 0".into()));
+            return Err(MocapError::Config("loss must be in [0, 1], noise ≥ 0 and the clock > 0".into()));
         }
         Ok(())
     }
@@ -162,14 +162,14 @@ pub struct MotiveCore {
 
 impl MotiveCore {
     /// A server streaming `scene` as configured.
-    pub fn new(config: MotiveConfig, mut scene: Box<dyn Scene>) -> Result<Self, Error> {
+    pub fn new(config: MotiveConfig, mut scene: Box<dyn Scene>) -> Result<Self, MocapError> {
         config.validate()?;
         let mut scratch = Vec::new();
         scene.poses(Duration::ZERO, &mut scratch);
         let names = scratch.iter().map(|b| (b.id, b.name.clone())).collect();
         let i = &config.impairments;
         let noise = (i.position_noise > 0.0).then(|| Normal::new(0.0, i.position_noise)).transpose();
-        let noise = noise.map_err(|e| Error::Config(format!("position noise: {e}")))?;
+        let noise = noise.map_err(|e| MocapError::Config(format!("position noise: {e}")))?;
         Ok(Self {
             rng: ChaCha8Rng::seed_from_u64(i.seed),
             noise,
@@ -237,8 +237,13 @@ impl MotiveCore {
     }
 
     /// Handles one request received at `now` (server time since start) from `from`.
-    pub fn handle_datagram(&mut self, now: Duration, from: SocketAddr, datagram: &[u8]) -> Result<(), Error> {
-        let header = natnet::MessageHeader::parse(datagram).map_err(|source| Error::Decode {
+    pub fn handle_datagram(
+        &mut self,
+        now: Duration,
+        from: SocketAddr,
+        datagram: &[u8],
+    ) -> Result<(), MocapError> {
+        let header = natnet::MessageHeader::parse(datagram).map_err(|source| MocapError::Decode {
             id: None,
             len: datagram.len(),
             source,
@@ -249,11 +254,11 @@ impl MotiveCore {
                 if self.config.mode == Mode::Unicast {
                     self.clients.insert(from, now);
                 }
-                Some(self.server_info().to_datagram().map_err(Error::Encode)?)
+                Some(self.server_info().to_datagram().map_err(MocapError::Encode)?)
             }
             natnet::NAT_REQUEST_MODELDEF => {
                 self.counters.modeldefs += 1;
-                Some(self.model_def().to_datagram(self.config.version).map_err(Error::Encode)?)
+                Some(self.model_def().to_datagram(self.config.version).map_err(MocapError::Encode)?)
             }
             natnet::NAT_KEEPALIVE => {
                 if let Some(seen) = self.clients.get_mut(&from) {
@@ -284,7 +289,7 @@ impl MotiveCore {
 
     /// Produces the frame whose cameras exposed at `now` (server time since start). It is
     /// sent `latency` later: [`Self::poll_frame`] releases it then.
-    pub fn handle_tick(&mut self, now: Duration) -> Result<(), Error> {
+    pub fn handle_tick(&mut self, now: Duration) -> Result<(), MocapError> {
         self.frame_number = self.frame_number.wrapping_add(1);
         self.counters.frames += 1;
         // Keepalives come on the client's clock, which is real time: in server time the
@@ -358,7 +363,7 @@ impl MotiveCore {
             },
             params: 0,
         };
-        let bytes = frame.to_datagram(self.config.version).map_err(Error::Encode)?;
+        let bytes = frame.to_datagram(self.config.version).map_err(MocapError::Encode)?;
         self.frames.push_back((now + latency, bytes));
         Ok(())
     }

@@ -15,14 +15,14 @@
 //! ```
 //! use std::net::SocketAddr;
 //! use std::time::Duration;
-//! use rpf_mocap::{Event, Mode, Session, SessionConfig, natnet::Version};
+//! use rpf_mocap::{Event, Mode, NatNetSession, NatNetConfig, natnet::Version};
 //! use rpf_sim::motive::{FixedScene, MotiveConfig, MotiveCore, SceneBody};
 //!
 //! let server: SocketAddr = "10.0.0.1:1510".parse().unwrap();
 //! let client: SocketAddr = "10.0.0.2:5000".parse().unwrap();
 //! let scene = FixedScene(vec![SceneBody::at(1, "cf1", [0.5, 0.0, 1.0])]);
 //! let mut motive = MotiveCore::new(MotiveConfig::new(Version::V4_1, 120.0, Mode::Unicast), Box::new(scene))?;
-//! let mut session = Session::new(SessionConfig::new(server, Mode::Unicast));
+//! let mut session = NatNetSession::new(NatNetConfig::new(server, Mode::Unicast));
 //! let now = Duration::ZERO;
 //! session.handle_timeout(now); // queues NAT_CONNECT
 //! while let Some(t) = session.poll_transmit() {
@@ -44,7 +44,7 @@
 //!     .find_map(|e| if let Event::Frame(f) = e { Some(f) } else { None })
 //!     .expect("decoded");
 //! assert_eq!(frame.body("cf1").unwrap().position, [0.5, 0.0, 1.0]);
-//! # Ok::<(), rpf_mocap::Error>(())
+//! # Ok::<(), rpf_mocap::MocapError>(())
 //! ```
 
 mod core;

@@ -4,7 +4,7 @@ use std::net::{IpAddr, SocketAddr};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use rpf_mocap::{Clock, Error, Mode};
+use rpf_mocap::{Clock, MocapError, Mode};
 use tokio::net::UdpSocket;
 use tokio::task::JoinHandle;
 use tokio::time::Instant;
@@ -24,7 +24,11 @@ impl SimMotive {
     /// frames from another's on the same host); in multicast mode they leave through the
     /// interface of `command`'s IP with multicast loopback on, so clients on the same host
     /// (127.0.0.1 in tests) receive them.
-    pub async fn spawn(config: MotiveConfig, scene: impl Scene, command: SocketAddr) -> Result<Self, Error> {
+    pub async fn spawn(
+        config: MotiveConfig,
+        scene: impl Scene,
+        command: SocketAddr,
+    ) -> Result<Self, MocapError> {
         Self::spawn_with_clock(config, scene, command, Clock::system()).await
     }
 
@@ -36,7 +40,7 @@ impl SimMotive {
         scene: impl Scene,
         command: SocketAddr,
         clock: Clock,
-    ) -> Result<Self, Error> {
+    ) -> Result<Self, MocapError> {
         let mut core = MotiveCore::new(config, Box::new(scene))?;
         let cmd =
             UdpSocket::bind(command).await.map_err(|e| socket_error("bind command socket", command, e))?;
@@ -175,6 +179,6 @@ async fn sleep_until(at: Option<Instant>) {
     }
 }
 
-fn socket_error(what: &str, addr: SocketAddr, source: std::io::Error) -> Error {
-    Error::Socket { what: what.to_string(), addr, source }
+fn socket_error(what: &str, addr: SocketAddr, source: std::io::Error) -> MocapError {
+    MocapError::Socket { what: what.to_string(), addr, source }
 }

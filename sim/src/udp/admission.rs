@@ -23,7 +23,7 @@ pub const CRAZYSIM_DISCONNECT: u8 = 0xF4;
 
 /// What to do with one datagram.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Verdict {
+pub enum AdmissionVerdict {
     /// From the client: hand it to the firmware.
     Deliver,
     /// From a new client (the first, or one after the last went quiet): hand it over.
@@ -48,14 +48,14 @@ pub enum Verdict {
 
 /// The client of one drone.
 #[derive(Clone, Debug)]
-pub struct Admission {
+pub struct UdpAdmission {
     timeout: Duration,
     handshake: bool,
     /// The client and when it was last heard.
     client: Option<(SocketAddr, Duration)>,
 }
 
-impl Admission {
+impl UdpAdmission {
     /// A drone with no client yet; `timeout` is how long a client may be silent and still
     /// hold the drone; `handshake` asks for CrazySim's.
     pub fn new(timeout: Duration, handshake: bool) -> Self {
@@ -72,7 +72,7 @@ impl Admission {
     }
 
     /// Decides on `datagram` from `from` at `now` (time since the server started).
-    pub fn admit(&mut self, from: SocketAddr, datagram: &[u8], now: Duration) -> Verdict {
+    pub fn admit(&mut self, from: SocketAddr, datagram: &[u8], now: Duration) -> AdmissionVerdict {
         let is_client = self.client() == Some(from);
         if is_client {
             self.client = Some((from, now));
@@ -81,15 +81,15 @@ impl Admission {
             return self.admit_handshake(from, datagram, now, is_client);
         }
         match datagram.first() {
-            None => Verdict::Null,
-            Some(&header) if is_null(header) => Verdict::Null,
-            Some(_) if is_client => Verdict::Deliver,
+            None => AdmissionVerdict::Null,
+            Some(&header) if is_null(header) => AdmissionVerdict::Null,
+            Some(_) if is_client => AdmissionVerdict::Deliver,
             Some(_) => match self.live(now) {
-                Some(_) => Verdict::Foreign,
+                Some(_) => AdmissionVerdict::Foreign,
                 None => {
                     let previous = self.client();
                     self.client = Some((from, now));
-                    Verdict::NewClient { previous }
+                    AdmissionVerdict::NewClient { previous }
                 }
             },
         }
@@ -101,22 +101,22 @@ impl Admission {
         datagram: &[u8],
         now: Duration,
         is_client: bool,
-    ) -> Verdict {
+    ) -> AdmissionVerdict {
         match datagram {
-            [CRAZYSIM_CONNECT] if is_client => Verdict::Connected { previous: Some(from) },
-            [CRAZYSIM_CONNECT] if self.live(now).is_some() => Verdict::Foreign,
+            [CRAZYSIM_CONNECT] if is_client => AdmissionVerdict::Connected { previous: Some(from) },
+            [CRAZYSIM_CONNECT] if self.live(now).is_some() => AdmissionVerdict::Foreign,
             [CRAZYSIM_CONNECT] => {
                 let previous = self.client();
                 self.client = Some((from, now));
-                Verdict::Connected { previous }
+                AdmissionVerdict::Connected { previous }
             }
             [CRAZYSIM_DISCONNECT] if is_client => {
                 self.client = None;
-                Verdict::Disconnected
+                AdmissionVerdict::Disconnected
             }
-            _ if !is_client => Verdict::NotConnected,
-            [header, ..] if !is_null(*header) => Verdict::Deliver,
-            _ => Verdict::Null,
+            _ if !is_client => AdmissionVerdict::NotConnected,
+            [header, ..] if !is_null(*header) => AdmissionVerdict::Deliver,
+            _ => AdmissionVerdict::Null,
         }
     }
 }
@@ -135,38 +135,51 @@ mod tests {
 
     #[test]
     fn probes_never_claim_a_drone_so_scan_then_connect_works() {
-        let mut a = Admission::new(S(1000), false);
-        assert_eq!(a.admit(addr(1), &[0xFF], S(0)), Verdict::Null, "cflib's scan socket");
+        let mut a = UdpAdmission::new(S(1000), false);
+        assert_eq!(a.admit(addr(1), &[0xFF], S(0)), AdmissionVerdict::Null, "cflib's scan socket");
         assert_eq!(a.client(), None);
-        assert_eq!(a.admit(addr(2), REQUEST, S(10)), Verdict::NewClient { previous: None });
-        assert_eq!(a.admit(addr(1), &[0xFF], S(20)), Verdict::Null, "a probe from anyone is harmless");
+        assert_eq!(a.admit(addr(2), REQUEST, S(10)), AdmissionVerdict::NewClient { previous: None });
+        assert_eq!(
+            a.admit(addr(1), &[0xFF], S(20)),
+            AdmissionVerdict::Null,
+            "a probe from anyone is harmless"
+        );
         assert_eq!(a.client(), Some(addr(2)));
     }
 
     #[test]
     fn a_second_client_is_refused_while_the_first_is_live_then_takes_over() {
-        let mut a = Admission::new(S(1000), false);
+        let mut a = UdpAdmission::new(S(1000), false);
         a.admit(addr(1), REQUEST, S(0));
-        assert_eq!(a.admit(addr(2), REQUEST, S(500)), Verdict::Foreign);
-        assert_eq!(a.admit(addr(1), &[0xFF], S(900)), Verdict::Null, "its keepalive keeps it live");
-        assert_eq!(a.admit(addr(2), REQUEST, S(1800)), Verdict::Foreign);
-        assert_eq!(a.admit(addr(2), REQUEST, S(1900)), Verdict::NewClient { previous: Some(addr(1)) });
-        assert_eq!(a.admit(addr(1), REQUEST, S(2000)), Verdict::Foreign);
-        assert_eq!(a.admit(addr(2), REQUEST, S(2000)), Verdict::Deliver);
+        assert_eq!(a.admit(addr(2), REQUEST, S(500)), AdmissionVerdict::Foreign);
+        assert_eq!(a.admit(addr(1), &[0xFF], S(900)), AdmissionVerdict::Null, "its keepalive keeps it live");
+        assert_eq!(a.admit(addr(2), REQUEST, S(1800)), AdmissionVerdict::Foreign);
+        assert_eq!(
+            a.admit(addr(2), REQUEST, S(1900)),
+            AdmissionVerdict::NewClient { previous: Some(addr(1)) }
+        );
+        assert_eq!(a.admit(addr(1), REQUEST, S(2000)), AdmissionVerdict::Foreign);
+        assert_eq!(a.admit(addr(2), REQUEST, S(2000)), AdmissionVerdict::Deliver);
     }
 
     #[test]
     fn the_crazysim_handshake_relays_only_a_connected_client() {
-        let mut a = Admission::new(S(1000), true);
-        assert_eq!(a.admit(addr(1), REQUEST, S(0)), Verdict::NotConnected);
-        assert_eq!(a.admit(addr(1), &[0xFF], S(0)), Verdict::NotConnected);
-        assert_eq!(a.admit(addr(1), &[CRAZYSIM_CONNECT], S(10)), Verdict::Connected { previous: None });
-        assert_eq!(a.admit(addr(1), REQUEST, S(20)), Verdict::Deliver);
-        assert_eq!(a.admit(addr(1), &[0xFF], S(20)), Verdict::Null);
-        assert_eq!(a.admit(addr(2), &[CRAZYSIM_CONNECT], S(30)), Verdict::Foreign);
-        assert_eq!(a.admit(addr(2), &[CRAZYSIM_DISCONNECT], S(30)), Verdict::NotConnected);
-        assert_eq!(a.admit(addr(1), &[CRAZYSIM_DISCONNECT], S(40)), Verdict::Disconnected);
-        assert_eq!(a.admit(addr(1), REQUEST, S(50)), Verdict::NotConnected);
-        assert_eq!(a.admit(addr(2), &[CRAZYSIM_CONNECT], S(60)), Verdict::Connected { previous: None });
+        let mut a = UdpAdmission::new(S(1000), true);
+        assert_eq!(a.admit(addr(1), REQUEST, S(0)), AdmissionVerdict::NotConnected);
+        assert_eq!(a.admit(addr(1), &[0xFF], S(0)), AdmissionVerdict::NotConnected);
+        assert_eq!(
+            a.admit(addr(1), &[CRAZYSIM_CONNECT], S(10)),
+            AdmissionVerdict::Connected { previous: None }
+        );
+        assert_eq!(a.admit(addr(1), REQUEST, S(20)), AdmissionVerdict::Deliver);
+        assert_eq!(a.admit(addr(1), &[0xFF], S(20)), AdmissionVerdict::Null);
+        assert_eq!(a.admit(addr(2), &[CRAZYSIM_CONNECT], S(30)), AdmissionVerdict::Foreign);
+        assert_eq!(a.admit(addr(2), &[CRAZYSIM_DISCONNECT], S(30)), AdmissionVerdict::NotConnected);
+        assert_eq!(a.admit(addr(1), &[CRAZYSIM_DISCONNECT], S(40)), AdmissionVerdict::Disconnected);
+        assert_eq!(a.admit(addr(1), REQUEST, S(50)), AdmissionVerdict::NotConnected);
+        assert_eq!(
+            a.admit(addr(2), &[CRAZYSIM_CONNECT], S(60)),
+            AdmissionVerdict::Connected { previous: None }
+        );
     }
 }

@@ -61,7 +61,7 @@ mod tests {
             valid: true,
         };
         let (position, orientation) = station_pose(&body);
-        let forward = Forward { drone: 0, radio: None, position, orientation };
+        let forward = Forward { drone: 0, via: super::super::Via::Unicast, position, orientation };
         let (p, q) = crtp_pose(&forward);
         assert_eq!(p, body.position);
         for (a, b) in q.iter().zip(body.orientation) {

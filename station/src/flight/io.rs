@@ -84,11 +84,24 @@ pub struct BodySample<'a> {
 pub struct Forward {
     /// The drone.
     pub drone: usize,
-    /// Its radio (index into `fleet.radios`); `None` for a drone over UDP, whose poses go
-    /// one by one over its own link.
-    pub radio: Option<usize>,
+    /// How it goes to the drone.
+    pub via: Via,
     /// Position, m.
     pub position: Vec3,
     /// Orientation.
     pub orientation: UnitQuaternion<f64>,
+}
+
+/// How a forwarded pose reaches its drone.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Via {
+    /// In radio `radio`'s packed broadcast of the frame (index into `fleet.radios`): a
+    /// radio the runtime broadcasts on ([`super::Flight::with_broadcasts`]).
+    Broadcast {
+        /// The radio.
+        radio: usize,
+    },
+    /// On the drone's own link, one by one: a drone over UDP, or on a radio that does not
+    /// broadcast.
+    Unicast,
 }

@@ -1,7 +1,7 @@
 //! The operator's commands while a flight runs: what the live view may ask, the rules that
 //! keep each safe, and why one is refused. The rules are the flight's, not the view's, so
 //! that every front end (a live view, a test, a script) is held to the same: a goal is
-//! checked as `rpf check` checks the file's ([`crate::checks`]), a command that cannot be
+//! checked as `rpf check` checks the file's (`rpf_fleet`'s checks), a command that cannot be
 //! carried out now is refused with the reason the operator reads, and a refused command
 //! changes nothing.
 //!
@@ -13,11 +13,10 @@
 //! again ([`OperatorCommand::TakeOff`]) while the flight runs: it hovers where it stands
 //! until it is sent a goal.
 
-use rpf_planner::{Method, Vec2};
+use rpf_fleet::{Fleet, Geofence, PlaceProblem, place_problem};
+use rpf_planner::{Method, Obstacle, Vec2};
 
 use super::{Flight, FlightEvent, LinkCommand, Stop};
-use crate::checks::{PlaceProblem, place_problem};
-use crate::fleet::{Arena, Fleet};
 use crate::mission::Phase;
 
 mod refused;
@@ -93,14 +92,14 @@ struct Staged {
     z: Option<f64>,
 }
 
-/// What an operator's command is checked against: the fleet's names and arena, the
-/// geofence margin, the safety radius and the minimum separation; and the batch of goals
+/// What an operator's command is checked against: the fleet's names, geofence and
+/// obstacles, the safety radius and the minimum separation; and the batch of goals
 /// being received.
 #[derive(Clone, Debug)]
 pub(super) struct Rules {
     names: Vec<String>,
-    arena: Arena,
-    margin: f64,
+    fence: Geofence,
+    obstacles: Vec<Obstacle>,
     r: f64,
     min_separation: f64,
     staged: Vec<Staged>,
@@ -112,8 +111,8 @@ impl Rules {
     pub(super) fn new(fleet: &Fleet) -> Self {
         Rules {
             names: fleet.drones.iter().map(|d| d.name.clone()).collect(),
-            arena: fleet.arena.clone(),
-            margin: fleet.safety.geofence_margin,
+            fence: Geofence::of(fleet),
+            obstacles: fleet.arena.obstacles.clone(),
             r: fleet.planner.params.safety_radius,
             min_separation: fleet.safety.min_separation,
             staged: Vec::with_capacity(fleet.drones.len()),
@@ -130,14 +129,13 @@ impl Rules {
         if !(goal.x.is_finite() && goal.y.is_finite()) {
             return Err(CommandRefused::NotFinite);
         }
-        let margin = Vec2::new(self.margin, self.margin);
-        match place_problem(&self.arena, self.margin, self.r, goal) {
+        match place_problem(&self.fence, &self.obstacles, self.r, goal) {
             None => Ok(()),
             Some(PlaceProblem::OutsideFence) => Err(CommandRefused::OutsideFence {
                 name: self.name(drone),
                 goal,
-                min: self.arena.min + margin,
-                max: self.arena.max - margin,
+                min: self.fence.min(),
+                max: self.fence.max(),
             }),
             Some(PlaceProblem::NearObstacle { obstacle, distance }) => Err(CommandRefused::NearObstacle {
                 name: self.name(drone),
@@ -152,7 +150,7 @@ impl Rules {
     /// above the geofence's top (as `rpf check` judges a take-off height).
     fn height(&self, drone: usize, z: Option<f64>) -> Result<(), CommandRefused> {
         let Some(z) = z else { return Ok(()) };
-        let top = self.arena.ceiling - self.margin;
+        let top = self.fence.top_m();
         if z.is_finite() && (MIN_LEG_HEIGHT..top).contains(&z) {
             return Ok(());
         }

@@ -60,10 +60,10 @@ fn refused(f: &mut Ideal, command: OperatorCommand) -> String {
 fn a_goal_outside_the_geofence_is_refused_and_changes_nothing() {
     let mut f = flying(&lanes());
     let fleet = crate::check_str(&lanes(), "t.toml").fleet.unwrap();
-    let (a, m) = (&fleet.arena, fleet.safety.geofence_margin);
+    let fence = crate::Geofence::of(&fleet);
+    let (lo, hi) = (fence.min(), fence.max());
     let why = refused(&mut f, goal(2, 9.0, 1.0));
-    let fence =
-        format!("keep x in [{}, {}] and y in [{}, {}]", a.min.x + m, a.max.x - m, a.min.y + m, a.max.y - m);
+    let fence = format!("keep x in [{}, {}] and y in [{}, {}]", lo.x, hi.x, lo.y, hi.y);
     assert_eq!(why, format!("drone \"cf3\"'s goal [9, 1] is outside the geofence ({fence})"));
     assert_eq!(refused(&mut f, goal(2, f64::NAN, 0.0)), "the goal is not a finite point");
     assert_eq!(refused(&mut f, goal(2, 0.0, f64::INFINITY)), "the goal is not a finite point");

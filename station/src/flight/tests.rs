@@ -55,7 +55,7 @@ pub(super) struct Ideal {
 
 impl Ideal {
     pub(super) fn new(text: &str) -> Self {
-        Self::planned(text, |fleet| Planning::new(fleet).expect("apf"))
+        Self::planned(text, |fleet| Planning::new(fleet, None).expect("apf"))
     }
 
     /// Flown by the planning `plan` makes of the fleet.
@@ -141,8 +141,8 @@ impl Ideal {
                 valid: true,
             })
             .collect();
-        let mut forwarded = 0;
-        self.flight.handle_frame(now, bodies, |_| forwarded += 1);
+        self.flight.handle_frame(now, bodies);
+        let forwarded = std::iter::from_fn(|| self.flight.poll_forward()).count();
         assert!(!self.onboard || forwarded == 0, "a fleet positioned on board forwards no pose");
         if self.answer {
             // Telemetry: a settled filter on the truth (or one settling on the origin after
@@ -328,7 +328,8 @@ fn a_landing_that_outlasts_the_stop_wait_ends_in_an_emergency_stop() {
             orientation: [0.0, 0.0, 0.0, 1.0],
             valid: true,
         });
-        f.flight.handle_frame(f.now, bodies, |_| {});
+        f.flight.handle_frame(f.now, bodies);
+        while f.flight.poll_forward().is_some() {}
         events.extend(f.events());
         assert!(f.now - start < 20.0);
     }
@@ -343,7 +344,7 @@ fn a_landing_that_outlasts_the_stop_wait_ends_in_an_emergency_stop() {
 fn frames_update_poses_and_forward_at_each_radios_rate() {
     let text = edit("channel = 80\n", "channel = 80\npose_rate_hz = 50\n");
     let fleet = crate::check_str(&text, "t.toml").fleet.unwrap();
-    let mut flight = Flight::new(&fleet, Planning::new(&fleet).unwrap(), 0.0);
+    let mut flight = Flight::new(&fleet, Planning::new(&fleet, None).unwrap(), 0.0);
     let mut forwarded = vec![0usize; 3];
     for k in 0..100 {
         let t = k as f64 / 100.0; // 100 Hz for one second
@@ -377,7 +378,12 @@ fn frames_update_poses_and_forward_at_each_radios_rate() {
                 valid: true,
             },
         ];
-        flight.handle_frame(t, bodies, |f| forwarded[f.drone] += 1);
+        flight.handle_frame(t, bodies);
+        while let Some(f) = flight.poll_output() {
+            if let FlightOutput::Forward(f) = f {
+                forwarded[f.drone] += 1;
+            }
+        }
     }
     // Radio 0 (cf1, cf2) at 50 Hz, radio 1 (cf3) at its default 100 Hz or the stream rate.
     assert!((49..=51).contains(&forwarded[0]), "{forwarded:?}");

@@ -41,15 +41,10 @@ fn sampled_gains_need_a_policy_that_records_its_noise() {
     assert!(method_with_policy(&mean, bare).is_ok());
 }
 
-#[test]
-fn a_missing_policy_file_is_an_error_naming_it() {
-    let mut p = planner("rpf");
-    p.policy = PolicySource::File("no/such/policy.onnx".into());
-    let e = configured_method(&p).err().unwrap();
-    assert!(matches!(e, MethodError::Policy(_)) && e.to_string().contains("no/such/policy.onnx"), "{e}");
-    // APF never reads it.
-    p.method = MethodName::Apf;
-    assert!(configured_method(&p).is_ok());
+/// The method of `p` flying its policy, loaded as the binary loads it (a file that cannot
+/// be loaded is rpf-policy's error, tested there).
+fn configured(p: &Planner) -> Result<Box<dyn Method + Send>, MethodError> {
+    method_with_policy(p, rpf_policy::policy_for(p.method, &p.policy).expect("the policy loads"))
 }
 
 #[test]
@@ -57,10 +52,10 @@ fn the_default_policy_is_the_shipped_one_loaded_and_checked() {
     for (method, kind) in [("rpf", rpf_planner::PolicyKind::Gains), ("ppo", rpf_planner::PolicyKind::Turn)] {
         let p = planner(method);
         assert_eq!(p.policy, PolicySource::Shipped(rpf_planner::Shipped::of_kind(kind)));
-        assert!(configured_method(&p).is_ok(), "{method} flies its shipped policy");
+        assert!(configured(&p).is_ok(), "{method} flies its shipped policy");
     }
     // The shipped policy of the other kind is refused like a file, naming it.
     let p = Planner { policy: PolicySource::Shipped(rpf_planner::Shipped::Ppo), ..planner("rpf") };
-    let e = configured_method(&p).err().unwrap();
+    let e = configured(&p).err().unwrap();
     assert!(e.to_string().starts_with("the shipped policy ppo.onnx: "), "{e}");
 }

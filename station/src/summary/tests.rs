@@ -210,21 +210,20 @@ fn the_summary_prints_a_line_per_drone_and_the_totals() {
 }
 
 #[test]
-fn the_svg_draws_the_arena_and_a_path_a_start_and_a_goal_per_drone() {
+fn the_plot_shows_the_arena_its_fence_and_a_path_a_start_and_goals_per_enabled_drone() {
     let (fleet, log, _) = flown();
-    let svg = log.trajectories_svg(&fleet).unwrap();
-    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"), "{}", &svg[..80]);
-    for (i, name) in ["cf1", "cf2"].iter().enumerate() {
-        let c = svg::PALETTE[i];
-        let color = format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2);
-        let paths = svg.lines().filter(|l| l.starts_with("<polyline") && l.contains(&color)).count();
-        assert_eq!(paths, 1, "one trajectory for {name} in {color}");
-        assert!(svg.contains(&format!(">\n{name}\n</text>")), "{name} is labelled");
-        assert!(svg.lines().any(|l| l.starts_with("<circle") && l.contains(&color)), "{name}'s start");
+    let t = log.trajectories(&fleet);
+    assert_eq!(t.arena, (fleet.arena.min, fleet.arena.max));
+    assert_eq!(t.fence, crate::Geofence::of(&fleet));
+    assert_eq!(t.obstacles, &fleet.arena.obstacles[..]);
+    let indices: Vec<usize> = t.drones.iter().map(|d| d.index).collect();
+    assert_eq!(indices, [0, 1], "cf3 is disabled and left out; each keeps its fleet index");
+    for d in &t.drones {
+        let drone = &fleet.drones[d.index];
+        assert_eq!((d.name, d.start, d.goals), (&drone.name[..], drone.start, &drone.legs[..]));
+        assert!(!d.path.is_empty() && d.path == log.trajectory(d.index), "{}'s path", d.name);
     }
-    assert!(!svg.contains(">\ncf3\n</text>"), "disabled drones are left out");
-    assert!(svg.contains("<polygon"), "the obstacle");
-    assert!(svg.contains("1/2 arrived"), "the title");
+    assert_eq!(t.title, "2 drones · 0.8 s · 1/2 arrived · 0 collisions · min separation 1.41 m");
 }
 
 #[test]

@@ -106,7 +106,7 @@ pub fn ring(n: usize, radius: f64) -> Fleet {
 pub const ON_FLOOR: f64 = 0.03;
 
 /// The whole station loop minus the I/O.
-pub struct Flight<M> {
+pub struct LoopHarness<M> {
     /// The fleet flown.
     pub fleet: Fleet,
     /// The tick under test.
@@ -137,14 +137,14 @@ pub struct Flight<M> {
     pub min_separation: f64,
 }
 
-impl<M: Method> Flight<M> {
+impl<M: Method> LoopHarness<M> {
     /// Every drone on the floor at its start, missions beginning at t = 0.
     pub fn new(fleet: Fleet, method: M) -> Self {
         let n = fleet.drones.len();
         let planning = Planning::with_method(&fleet, method);
         let missions = fleet.drones.iter().map(|d| Mission::new(d, &fleet.safety, 0.0)).collect();
         let positions = fleet.drones.iter().map(|d| Vec3::new(d.start.x, d.start.y, ON_FLOOR)).collect();
-        Flight {
+        LoopHarness {
             poses: PoseStore::new(n, &fleet.safety),
             dt: 1.0 / fleet.planner.rate_hz,
             fleet,
@@ -169,7 +169,7 @@ impl<M: Method> Flight<M> {
         self.after_tick();
     }
 
-    /// The planner tick alone, at [`Flight::now`].
+    /// The planner tick alone, at [`LoopHarness::now`].
     pub fn tick(&mut self) {
         self.planning.tick(self.now, &self.poses, &mut self.missions, &self.batteries);
     }

@@ -100,7 +100,7 @@ fn a_legs_height_is_flown_along_the_leg_at_the_climb_rate_and_checked() {
     let mut f = flying(&lanes());
     let top = {
         let fleet = crate::check_str(&lanes(), "t.toml").fleet.unwrap();
-        fleet.arena.ceiling - fleet.safety.geofence_margin
+        crate::Geofence::of(&fleet).top_m()
     };
     let to = |z| OperatorCommand::Goal { drone: 0, goal: Vec2::new(-1.0, 1.0), z: Some(z) };
     for z in [top, 0.1, f64::NAN] {
