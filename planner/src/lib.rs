@@ -41,6 +41,10 @@ mod params;
 pub mod policy;
 pub mod shield;
 mod situation;
+/// A kinematic flight the tests of this crate and of rpf-policy share.
+#[cfg(feature = "testkit")]
+#[doc(hidden)]
+pub mod testkit;
 pub mod wall;
 
 pub use fleet::FleetTick;

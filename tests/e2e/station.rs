@@ -117,11 +117,16 @@ fn sim(dir: &Path, extra: &[&str]) -> Running {
 }
 
 /// `rpf sim` with `extra` arguments on `fleet`, in `dir`, its summary in `dir/summary.json`,
-/// bounded in time.
+/// bounded in time. At `--speed max` unless `extra` names a speed: the dry run is on
+/// simulated time, so every speed flies the same flight (tests/e2e/determinism.rs), and a
+/// test that needs the wall clock (a signal mid-flight, a stalled loop) asks for `1`.
 pub(crate) fn sim_of(dir: &Path, fleet: &Path, extra: &[&str]) -> Running {
     let summary = dir.join("summary.json");
     let mut args = vec!["sim", fleet.to_str().unwrap(), "--summary", summary.to_str().unwrap()];
     args.extend_from_slice(&["--time-limit", "60"]);
+    if !extra.contains(&"--speed") {
+        args.extend_from_slice(&["--speed", "max"]);
+    }
     args.extend_from_slice(extra);
     Running::start(dir, &args)
 }
@@ -171,7 +176,7 @@ pub(crate) fn replay_reproduces(dir: &Path, rec: &Path) {
 #[test]
 fn sigint_lands_every_drone_and_exits_130() {
     let dir = tempfile::tempdir().unwrap();
-    let mut run = sim(dir.path(), &["--no-record"]);
+    let mut run = sim(dir.path(), &["--no-record", "--speed", "1"]);
     run.wait_for("cf1: flying", Duration::from_secs(60));
     run.signal("-INT");
     run.wait_for("stop: landing every drone", Duration::from_secs(10));
@@ -185,7 +190,7 @@ fn sigint_lands_every_drone_and_exits_130() {
 #[test]
 fn a_second_sigint_is_an_emergency_stop() {
     let dir = tempfile::tempdir().unwrap();
-    let mut run = sim(dir.path(), &["--no-record"]);
+    let mut run = sim(dir.path(), &["--no-record", "--speed", "1"]);
     run.wait_for("cf1: flying", Duration::from_secs(60));
     run.signal("-INT");
     run.wait_for("stop: landing every drone", Duration::from_secs(10));
@@ -429,7 +434,7 @@ fn drones_closer_than_min_separation_hold_then_land() {
     let summary_path = dir.path().join("summary.json");
     let mut run = Running::start(
         dir.path(),
-        &["sim", fleet.to_str().unwrap(), "--no-record", "--time-limit", "60"]
+        &["sim", fleet.to_str().unwrap(), "--no-record", "--time-limit", "60", "--speed", "max"]
             .into_iter()
             .chain(["--summary", summary_path.to_str().unwrap()])
             .collect::<Vec<_>>(),

@@ -13,6 +13,10 @@ fn fleet() -> std::path::PathBuf {
 fn sim(dir: &std::path::Path, extra: &[&str]) -> Running {
     let plot = dir.join("plot.svg");
     let mut args = vec!["--no-live", "--plot", plot.to_str().unwrap()];
+    // A stalled loop is a stall of the wall clock: these flights keep to it.
+    if !extra.contains(&"--speed") {
+        args.extend_from_slice(&["--speed", "1"]);
+    }
     args.extend_from_slice(extra);
     crate::station::sim_of(dir, &fleet(), &args)
 }
