@@ -30,12 +30,13 @@ pub mod defaults {
     /// serviced in 1 ms USB intervals (Bitcraze, 2016, "Crazyswarm"; crtp.md §12).
     pub const RADIO_BUDGET: f64 = 1000.0;
     /// The policy a method flies when `[planner]` names none: the shipped one of the kind
-    /// it needs (`ppo.onnx` for `ppo`, `rpf.onnx` for the others), built into the binary so
-    /// that a fleet file flies from any folder.
+    /// it needs (`MethodName::policy_kind`: `ppo.onnx` for `ppo`, `rpf.onnx` for `rpf` and
+    /// `rpf-paper`), built into the binary so that a fleet file flies from any folder. A
+    /// method without a policy (`apf`, `orca`) never loads the source it carries.
     pub const fn policy(method: rpf_planner::MethodName) -> rpf_planner::Shipped {
-        match method {
-            rpf_planner::MethodName::Ppo => rpf_planner::Shipped::Ppo,
-            _ => rpf_planner::Shipped::Rpf,
+        match method.policy_kind() {
+            Some(kind) => rpf_planner::Shipped::of_kind(kind),
+            None => rpf_planner::Shipped::Rpf,
         }
     }
     /// The planner's tick rate, Hz (the paper's dt = 0.1 s).

@@ -208,7 +208,7 @@ mod tests {
     #[test]
     fn every_method_builds_with_the_policy_it_needs() {
         for m in MethodName::ALL {
-            let kind = if m == MethodName::Ppo { PolicyKind::Turn } else { PolicyKind::Gains };
+            let kind = m.policy_kind().unwrap_or(PolicyKind::Gains);
             let b = MethodBuilder::new(m, 0.1);
             assert!(b.build(policy(kind, true)).is_ok(), "{m}");
             assert_eq!(b.build(None).is_ok(), !m.needs_policy(), "{m} without a policy");

@@ -32,6 +32,7 @@ pub use shielded::Shielded;
 
 use crate::geometry::Vec2;
 use crate::params::Params;
+use crate::policy::PolicyKind;
 use crate::situation::{RobotState, Situation};
 use crate::wall::Area;
 
@@ -166,9 +167,20 @@ impl MethodName {
         }
     }
 
+    /// The kind of trained policy the method flies, if any: the one rule of which method
+    /// needs which policy (the fleet file's default, the loader's kind check and the
+    /// builder all ask here; a new method must answer, there is no default arm).
+    pub const fn policy_kind(self) -> Option<PolicyKind> {
+        match self {
+            MethodName::Ppo => Some(PolicyKind::Turn),
+            MethodName::Rpf | MethodName::RpfPaper => Some(PolicyKind::Gains),
+            MethodName::Apf | MethodName::Orca => None,
+        }
+    }
+
     /// Whether the method needs a trained policy file.
     pub const fn needs_policy(self) -> bool {
-        matches!(self, MethodName::Ppo | MethodName::Rpf | MethodName::RpfPaper)
+        self.policy_kind().is_some()
     }
 }
 

@@ -85,3 +85,37 @@ impl In {
         RecordedSetpoint { t, drone, name, hold: matches!(kind, Kind::Hold), position: [x, y, z], yaw }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every hold reason, each named once: the match has no default arm, so a new reason
+    /// fails to compile here until it is listed (and so checked against the schema below).
+    fn every_hold_reason() -> Vec<HoldReason> {
+        let all =
+            vec![HoldReason::PoseStale, HoldReason::NonFinite, HoldReason::Separation, HoldReason::Closing];
+        for reason in &all {
+            match reason {
+                HoldReason::PoseStale
+                | HoldReason::NonFinite
+                | HoldReason::Separation
+                | HoldReason::Closing => {}
+            }
+        }
+        all
+    }
+
+    #[test]
+    fn the_schema_lists_exactly_the_hold_reasons_the_messages_carry() {
+        let schema: serde_json::Value = serde_json::from_str(SCHEMA).unwrap();
+        let listed: Vec<&str> = schema["properties"]["reason"]["enum"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_str().unwrap())
+            .collect();
+        let labels: Vec<&str> = every_hold_reason().into_iter().map(hold_label).collect();
+        assert_eq!(listed, labels);
+    }
+}
