@@ -2,19 +2,15 @@
 //! (`record`). The work is done by rpf-mocap; this module parses flags and prints.
 
 use std::collections::BTreeMap;
-use std::net::{IpAddr, Ipv4Addr, SocketAddr};
+use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
 use anyhow::Context;
-use rpf_mocap::natnet::Version;
-use rpf_mocap::{
-    ClientConfig, DEFAULT_COMMAND_PORT, DEFAULT_DATA_PORT, DEFAULT_MULTICAST_GROUP, Event, LiveClient, Mode,
-    UpAxis,
-};
+use rpf_mocap::{ClientFlags, Event, LiveClient, Mode};
 use rpf_record::Recorder;
-use rpf_sim::motive::{FixedScene, Impairments, MotiveConfig, SceneBody, SimMotive, spec};
+use rpf_sim::motive::{FixedScene, MotiveFlags, SceneBody, SimMotive};
 
 use crate::UsageError;
 
@@ -35,36 +31,10 @@ enum MocapCommand {
     Record(RecordArgs),
 }
 
-/// How to reach the NatNet server (shared by `listen` and `record`).
-#[derive(Debug, clap::Args)]
-struct ConnectArgs {
-    /// Motive's address: IP, or IP:PORT for a command port other than 1510.
-    #[arg(long, value_name = "ADDR")]
-    server: String,
-    /// Local interface IP to join the multicast group on and send from (default: any).
-    #[arg(long, value_name = "ADDR")]
-    local: Option<IpAddr>,
-    /// Motive's Transmission Type.
-    #[arg(long, default_value = "multicast", value_parser = ["multicast", "unicast"])]
-    mode: String,
-    /// Multicast data port (Motive's Data Port).
-    #[arg(long, default_value_t = DEFAULT_DATA_PORT)]
-    data_port: u16,
-    /// Multicast group (Motive's Multicast Interface).
-    #[arg(long, default_value_t = DEFAULT_MULTICAST_GROUP)]
-    group: Ipv4Addr,
-    /// The stream's Up Axis; poses are printed and recorded Z-up either way.
-    #[arg(long, default_value = "z", value_parser = ["y", "z"])]
-    up: String,
-    /// Seconds to wait for the server's answer, and then for each frame (at most an hour).
-    #[arg(long, default_value_t = 5.0, value_parser = crate::bounds::f64_above(0.0, 3600.0))]
-    timeout: f64,
-}
-
 #[derive(Debug, clap::Args)]
 struct ListenArgs {
     #[command(flatten)]
-    connect: ConnectArgs,
+    connect: ClientFlags,
     /// Stop after this many frames (default: run until interrupted).
     #[arg(long)]
     count: Option<u64>,
@@ -77,7 +47,7 @@ struct ListenArgs {
 #[derive(Debug, clap::Args)]
 struct RecordArgs {
     #[command(flatten)]
-    connect: ConnectArgs,
+    connect: ClientFlags,
     /// The MCAP file to write (see docs/recording.md).
     #[arg(long, value_name = "FILE.mcap")]
     out: PathBuf,
@@ -91,47 +61,12 @@ struct ServeArgs {
     /// Command address to answer on.
     #[arg(long, default_value = "127.0.0.1:1510", value_name = "ADDR")]
     bind: SocketAddr,
-    /// Frames per second (100–360).
-    #[arg(long, default_value_t = 120.0)]
-    rate: f64,
-    /// Transmission type.
-    #[arg(long, default_value = "multicast", value_parser = ["multicast", "unicast"])]
-    mode: String,
-    /// NatNet bitstream version.
-    #[arg(long, default_value = "4.1", value_parser = ["3.0", "4.1"])]
-    natnet: String,
-    /// Multicast data port announced and streamed to.
-    #[arg(long, default_value_t = DEFAULT_DATA_PORT)]
-    data_port: u16,
-    /// Multicast group.
-    #[arg(long, default_value_t = DEFAULT_MULTICAST_GROUP)]
-    group: Ipv4Addr,
-    /// A rigid body, `NAME=X,Y,Z` in metres (Z-up); repeat for more. Streaming IDs are 1, 2, …
-    /// in order. Default: one body `cf1` at 0,0,0.
-    #[arg(long = "body", value_name = "NAME=X,Y,Z")]
-    bodies: Vec<String>,
+    #[command(flatten)]
+    motive: MotiveFlags,
     /// The bodies of a fleet file instead of `--body`: every enabled drone's rigid body,
     /// standing on the floor at its start (what Motive shows before takeoff).
     #[arg(long, value_name = "FILE", conflicts_with = "bodies")]
     fleet: Option<std::path::PathBuf>,
-    /// Up Axis of the stream.
-    #[arg(long, default_value = "z", value_parser = ["y", "z"])]
-    up: String,
-    /// Gaussian position noise, standard deviation in metres (0 to 1).
-    #[arg(long, default_value_t = 0.0, value_parser = crate::bounds::f32_in(0.0, 1.0))]
-    noise: f32,
-    /// Probability that a frame is not sent.
-    #[arg(long, default_value_t = 0.0, value_parser = crate::bounds::probability())]
-    loss: f64,
-    /// Mid-exposure → transmit latency in milliseconds (0 to 1000).
-    #[arg(long, default_value_t = 5.0, value_parser = crate::bounds::f64_in(0.0, 1000.0))]
-    latency_ms: f64,
-    /// Hide a body, `NAME=FROM-UNTIL` in seconds since start; repeatable.
-    #[arg(long = "occlude", value_name = "NAME=FROM-UNTIL")]
-    occlusions: Vec<String>,
-    /// Seed of the noise and loss.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
     /// Stop after this many seconds (default: run until interrupted); at most a day.
     #[arg(long, value_parser = crate::bounds::seconds())]
     duration: Option<f64>,
@@ -150,14 +85,6 @@ pub fn run(args: &MocapArgs) -> anyhow::Result<ExitCode> {
     })
 }
 
-fn mode(name: &str) -> Mode {
-    if name == "unicast" { Mode::Unicast } else { Mode::Multicast }
-}
-
-fn up_axis(name: &str) -> UpAxis {
-    if name == "y" { UpAxis::Y } else { UpAxis::Z }
-}
-
 /// Why a simulated Motive did not start on `addr`: a setting it refuses is a usage error.
 pub fn motive_start_error(e: rpf_mocap::MocapError, addr: SocketAddr) -> anyhow::Error {
     match e {
@@ -171,42 +98,17 @@ fn seconds(flag: &str, s: f64) -> Result<Duration, UsageError> {
         .map_err(|_| UsageError(format!("{flag} must be a non-negative number of seconds")))
 }
 
-impl ConnectArgs {
-    fn config(&self) -> Result<ClientConfig, UsageError> {
-        let server = match self.server.parse::<SocketAddr>() {
-            Ok(a) => a,
-            Err(_) => SocketAddr::new(
-                self.server
-                    .parse()
-                    .map_err(|_| UsageError(format!("--server {}: not an IP or IP:PORT", self.server)))?,
-                DEFAULT_COMMAND_PORT,
-            ),
-        };
-        let mut config = ClientConfig::new(server, mode(&self.mode));
-        if let Some(local) = self.local {
-            config.local = local;
-        }
-        config.data_port = self.data_port;
-        config.multicast_group = self.group;
-        config.session.up_axis = up_axis(&self.up);
-        Ok(config)
-    }
-
-    async fn connect(&self) -> anyhow::Result<LiveClient> {
-        let config = self.config()?;
-        let wait = seconds("--timeout", self.timeout)?;
-        let client = LiveClient::connect(config, wait)
-            .await
-            .with_context(|| format!("connecting to {}", self.server))?;
-        Ok(client)
-    }
+/// Connects as `flags` say, waiting for the server's answer.
+async fn connect(flags: &ClientFlags) -> anyhow::Result<LiveClient> {
+    let config = flags.config().map_err(|e| UsageError(e.to_string()))?;
+    LiveClient::connect(config, flags.wait()).await.with_context(|| format!("connecting to {}", flags.server))
 }
 
 async fn listen(args: &ListenArgs) -> anyhow::Result<ExitCode> {
-    let mut client = args.connect.connect().await?;
+    let mut client = connect(&args.connect).await?;
     let say = |line: String| if args.json { eprintln!("{line}") } else { println!("{line}") };
     say(client.session().describe_server());
-    let wait = seconds("--timeout", args.connect.timeout)?;
+    let wait = args.connect.wait();
     let mut frames = 0;
     while args.count.is_none_or(|n| frames < n) {
         let event = tokio::select! {
@@ -227,12 +129,12 @@ async fn listen(args: &ListenArgs) -> anyhow::Result<ExitCode> {
 }
 
 async fn record(args: &RecordArgs) -> anyhow::Result<ExitCode> {
-    let config = args.connect.config()?;
-    let wait = seconds("--timeout", args.connect.timeout)?;
+    let config = args.connect.config().map_err(|e| UsageError(e.to_string()))?;
+    let wait = args.connect.wait();
     let mut metadata = BTreeMap::new();
     metadata.insert("server".to_string(), config.session.server.to_string());
-    metadata.insert("mode".to_string(), args.connect.mode.clone());
-    metadata.insert("up_axis_of_stream".to_string(), args.connect.up.clone());
+    metadata.insert("mode".to_string(), value_name(args.connect.mode));
+    metadata.insert("up_axis_of_stream".to_string(), value_name(args.connect.up));
     let recorder =
         Recorder::create(&args.out, &metadata).with_context(|| format!("creating {}", args.out.display()))?;
     // Open without waiting, so SERVERINFO and MODELDEF are recorded too: a replay needs them.
@@ -258,12 +160,13 @@ async fn record(args: &RecordArgs) -> anyhow::Result<ExitCode> {
     }
 }
 
+/// A setting as its flag spells it (`multicast`, `z`).
+fn value_name(value: impl clap::ValueEnum) -> String {
+    value.to_possible_value().map(|v| v.get_name().to_owned()).unwrap_or_default()
+}
+
 async fn serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
-    let version = if args.natnet == "3.0" { Version::new(3, 0, 0, 0) } else { Version::V4_1 };
-    let mut bodies = Vec::new();
-    for (i, body) in args.bodies.iter().enumerate() {
-        bodies.push(spec::body(body, i as i32 + 1).map_err(|e| UsageError(e.to_string()))?);
-    }
+    let mut bodies = args.motive.bodies().map_err(|e| UsageError(e.to_string()))?;
     if let Some(path) = &args.fleet {
         let fleet = rpf_fleet::Fleet::load(path).map_err(|e| UsageError(e.to_string()))?;
         for (i, d) in fleet.enabled().enumerate() {
@@ -274,34 +177,21 @@ async fn serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
     if bodies.is_empty() {
         bodies.push(SceneBody::at(1, "cf1", [0.0, 0.0, 0.0]));
     }
-    let occlusions = args
-        .occlusions
-        .iter()
-        .map(|o| spec::occlusion(o, &bodies).map_err(|e| UsageError(e.to_string())))
-        .collect::<Result<Vec<_>, _>>()?;
-    let mut config = MotiveConfig::new(version, args.rate, mode(&args.mode));
-    config.data_port = args.data_port;
-    config.multicast_group = args.group;
-    config.up_axis = up_axis(&args.up);
-    config.impairments = Impairments {
-        position_noise: args.noise,
-        occlusions,
-        loss: args.loss,
-        latency: seconds("--latency-ms", args.latency_ms / 1e3)?,
-        seed: args.seed,
+    let config = args.motive.config(&bodies).map_err(|e| UsageError(e.to_string()))?;
+    let (version, transport) = match config.mode {
+        Mode::Multicast => {
+            (config.version, format!("multicast to {}:{}", config.multicast_group, config.data_port))
+        }
+        Mode::Unicast => (config.version, "unicast".to_string()),
     };
     let names: Vec<String> = bodies.iter().map(|b| format!("{} ({})", b.name, b.id)).collect();
     let sim = SimMotive::spawn(config, FixedScene(bodies), args.bind)
         .await
         .map_err(|e| motive_start_error(e, args.bind))?;
-    let transport = match mode(&args.mode) {
-        Mode::Multicast => format!("multicast to {}:{}", args.group, args.data_port),
-        Mode::Unicast => "unicast".to_string(),
-    };
     eprintln!(
         "simulated Motive on {}: NatNet {version}, {} Hz, {transport}; bodies: {}",
         sim.command_addr(),
-        args.rate,
+        args.motive.rate,
         names.join(", ")
     );
     match args.duration {

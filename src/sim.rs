@@ -52,93 +52,10 @@ pub struct SimArgs {
     /// for event (1 = real time, for watching it live).
     #[arg(long, value_name = "X|max", default_value = "1", value_parser = bounds::pace)]
     speed: rpf::runtime::DryRunSpeed,
-    /// Probability that a mocap frame is lost.
-    #[arg(long, value_name = "P", default_value_t = 0.0, value_parser = bounds::probability())]
-    mocap_loss: f64,
-    /// Probability that a radio packet is lost (each try; the radio retries).
-    #[arg(long, value_name = "P", default_value_t = 0.0, value_parser = bounds::probability())]
-    radio_loss: f64,
-    /// Hide a drone from the cameras from T0 to T1 seconds (repeatable).
-    #[arg(long, value_name = "DRONE:T0-T1")]
-    occlude: Vec<String>,
-    /// Cut a drone's radio link at T seconds (repeatable).
-    #[arg(long, value_name = "DRONE:T")]
-    kill_link: Vec<String>,
-    /// Pause a drone's link (without DRONE, every drone's) at T seconds for S seconds:
-    /// nothing gets through either way while the firmware flies on (repeatable). With
-    /// --serve, T counts from the start of serving.
-    #[arg(long, value_name = "[DRONE:]T:S")]
-    link_pause: Vec<String>,
-    /// A gust moves a drone by DX, DY metres at T seconds (repeatable).
-    #[arg(long, value_name = "DRONE:T:DX,DY", allow_hyphen_values = true)]
-    gust: Vec<String>,
-    /// A full battery of this drone lasts S seconds of flight (repeatable; a real one lasts
-    /// about 420 s), so it runs low during the run.
-    #[arg(long, value_name = "DRONE:S")]
-    battery_life: Vec<String>,
-    /// Make the station's task for a drone panic at T seconds (repeatable): tests that a
-    /// panic is caught, reported and handled as a lost link (docs/failsafes.md).
-    #[arg(long, value_name = "DRONE:T")]
-    panic_task: Vec<String>,
-    /// Stall the station loop at T seconds for S seconds (repeatable), as a write that blocks
-    /// would: tests the loop's tick watch (docs/failsafes.md, "The station loop stalls").
-    #[arg(long, value_name = "T:S", value_parser = fault_spec::stall_loop)]
-    stall_loop: Vec<(f64, f64)>,
-    /// The drone's simulated firmware has no log memory free, so its telemetry (battery,
-    /// supervisor) cannot start: the station must refuse it before arming (repeatable).
-    #[arg(long, value_name = "DRONE")]
-    no_telemetry: Vec<String>,
-    /// The drone's Kalman filter never hears the external poses, so its variances never
-    /// settle: the estimator gate must refuse it (repeatable).
-    #[arg(long, value_name = "DRONE")]
-    no_poses: Vec<String>,
-    /// The drone's filter converges DX, DY metres from Motive's pose (a swapped rigid body):
-    /// the estimate gate must refuse it (repeatable).
-    #[arg(long, value_name = "DRONE:DX,DY", allow_hyphen_values = true)]
-    estimate_bias: Vec<String>,
-    /// The drone's battery boots at this state of charge, 0 to 1 (repeatable); below about
-    /// 0.75 the battery gate refuses it.
-    #[arg(long, value_name = "DRONE:CHARGE")]
-    battery_charge: Vec<String>,
-    /// The drone boots tumbled: the supervisor gate must refuse it (repeatable).
-    #[arg(long, value_name = "DRONE")]
-    tumbled: Vec<String>,
-    /// The drone boots locked, as after an emergency stop: the supervisor gate must refuse
-    /// it (repeatable).
-    #[arg(long, value_name = "DRONE")]
-    locked: Vec<String>,
-    /// The firmware the simulated drones run (with --serve too): 2023.11, 2024.10, 2025.02,
-    /// 2025.09, 2025.12.1, 2026.04, 2026.08 or crazysim (the SITL build), with -brushless
-    /// for an arming-required build (2.1 Brushless, Bolt); DRONE:BUILD for one drone
-    /// (repeatable, later ones win). Default: 2026.08 on a Crazyflie 2.1, auto-arming.
-    #[arg(long, value_name = "[DRONE:]BUILD")]
-    firmware: Vec<String>,
-    /// The drone boots crashed: it flies only after a crash-recovery request (repeatable).
-    #[arg(long, value_name = "DRONE")]
-    crashed: Vec<String>,
-    /// The drone's emergency stop does nothing, by packet, param or watchdog: the station
-    /// must report the stop unconfirmed (repeatable).
-    #[arg(long, value_name = "DRONE")]
-    ignores_estop: Vec<String>,
-    /// The drone's emergency-stop packets are lost; the param stabilizer.stop still stops it
-    /// (repeatable).
-    #[arg(long, value_name = "DRONE")]
-    ignores_estop_packets: Vec<String>,
-    /// With --serve: answer no null packet, as the bare firmware (and CrazySim's 2024
-    /// plugin) do. By default the server answers a lone 0xFF probe itself, as CrazySim's
-    /// current plugin does, so that stock cflib's scan_interfaces() finds the drones.
-    #[arg(long, requires = "serve")]
-    silent_nulls: bool,
-    /// With --serve: CrazySim's 2024 handshake: a client is relayed only after it sends a
-    /// lone 0xF3, and a lone 0xF4 disconnects it.
-    #[arg(long, requires = "serve")]
-    crazysim_handshake: bool,
-    /// With --serve: lose the first request of each of these kinds, as a full receive queue
-    /// loses one (comma-separated: link-source, protocol, firmware-version, toc-info,
-    /// toc-item, mem, log-reset, log-create, log-start, param-read, param-write,
-    /// high-level, arm; or all).
-    #[arg(long, value_name = "KINDS", requires = "serve", value_parser = lose_first)]
-    lose_first: Option<rpf_sim::udp::loss::LoseFirst>,
+    #[command(flatten)]
+    faults: FaultSpecs,
+    #[command(flatten)]
+    served: udp::ServeFlags,
     /// Measure the station's latency from a NatNet datagram to the CRTP packets it causes,
     /// with rings of simulated drones flying the fleet file's planner, and print p50/p99.
     #[arg(long)]
@@ -170,7 +87,7 @@ pub fn run(args: &SimArgs) -> anyhow::Result<ExitCode> {
         let faults = args.faults(&fleet)?;
         let mut options = args.run.options("sim", fleet.clone(), &args.file, false)?;
         options.panic_tasks = args.panic_tasks(&fleet)?;
-        options.stalls = args.stall_loop.clone();
+        options.stalls = args.faults.stall_loop.clone();
         options.simulated = Some(args.speed);
         let planning = station_run::planning(&fleet)?;
         let runtime = station_run::simulated_runtime()?;
@@ -207,26 +124,7 @@ const _: () = assert!(rpf_sim::range::MAX_SECONDS == bounds::MAX_SECONDS);
 impl SimArgs {
     /// The fault flags as the dry run's schedule, each drone they name one of the fleet's.
     fn faults(&self, fleet: &Fleet) -> anyhow::Result<Faults> {
-        let specs = FaultSpecs {
-            mocap_loss: self.mocap_loss,
-            radio_loss: self.radio_loss,
-            occlude: &self.occlude,
-            kill_link: &self.kill_link,
-            gust: &self.gust,
-            estimate_bias: &self.estimate_bias,
-            battery_charge: &self.battery_charge,
-            battery_life: &self.battery_life,
-            no_telemetry: &self.no_telemetry,
-            no_poses: &self.no_poses,
-            tumbled: &self.tumbled,
-            locked: &self.locked,
-            link_pause: &self.link_pause,
-            firmware: &self.firmware,
-            crashed: &self.crashed,
-            ignores_estop: &self.ignores_estop,
-            ignores_estop_packets: &self.ignores_estop_packets,
-        };
-        let faults = specs.faults().map_err(usage)?;
+        let faults = self.faults.faults().map_err(usage)?;
         let enabled = |name: &str| fleet.enabled().any(|d| d.name == name);
         if let Some((flag, drone)) = faults.drones_named().find(|(_, d)| !enabled(d)) {
             return Err(self.no_drone(flag, drone).into());
@@ -236,7 +134,8 @@ impl SimArgs {
 
     /// `--panic-task`: (drone index, station time) pairs.
     fn panic_tasks(&self, fleet: &Fleet) -> Result<Vec<(usize, f64)>, UsageError> {
-        self.panic_task
+        self.faults
+            .panic_task
             .iter()
             .map(|p| {
                 let (drone, t) = fault_spec::panic_task(p).map_err(usage)?;
@@ -253,11 +152,6 @@ impl SimArgs {
     fn no_drone(&self, flag: &str, drone: &str) -> UsageError {
         UsageError(format!("{flag}: no enabled drone named {drone:?} in {}", self.file.display()))
     }
-}
-
-/// `--lose-first KINDS`.
-fn lose_first(text: &str) -> Result<rpf_sim::udp::loss::LoseFirst, String> {
-    text.parse().map_err(|e: rpf_sim::udp::loss::UnknownRequestKind| e.to_string())
 }
 
 /// Says which simulated drones ended the run locked, and why: the simulated firmware's
@@ -285,12 +179,7 @@ async fn serve(args: &SimArgs, fleet: &Fleet) -> anyhow::Result<ExitCode> {
         .iter()
         .map(|d| faults.served_drone(&d.name, [d.start.x, d.start.y], d.uri.radio_id().unwrap_or(0)))
         .collect();
-    let config = udp::ServeConfig {
-        answer_null_probes: !args.silent_nulls,
-        crazysim_handshake: args.crazysim_handshake,
-        lose_first: args.lose_first.clone().unwrap_or_default(),
-        ..udp::ServeConfig::default()
-    };
+    let config = args.served.config();
     let server = Arc::new(
         standalone_lab::serve_drones_with(&to_serve, args.base_port, config)
             .await

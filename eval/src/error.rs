@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use rpf_kinematic::ScenarioError;
+use rpf_planner::method::UnknownGains;
 use rpf_planner::{BuildError, MethodName, PolicySource, SamplingError, ShieldError};
 use rpf_plot::PlotError;
 use rpf_policy::PolicyError;
@@ -13,6 +14,9 @@ use rpf_policy::PolicyError;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum EvalError {
+    /// `--gains` names no way of reading the gains.
+    #[error(transparent)]
+    Gains(#[from] UnknownGains),
     /// `seeds` is 0.
     #[error("--seeds must be at least 1")]
     NoSeeds,
@@ -105,6 +109,7 @@ impl EvalError {
         matches!(
             self,
             EvalError::NoSeeds
+                | EvalError::Gains(_)
                 | EvalError::TooManySeeds { .. }
                 | EvalError::Correlation { .. }
                 | EvalError::Scenario(_)

@@ -38,6 +38,9 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+/// `rpf eval`'s flags (the `clap` feature).
+#[cfg(feature = "clap")]
+pub mod args;
 mod error;
 mod planners;
 mod plot;

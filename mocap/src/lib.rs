@@ -58,6 +58,8 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+#[cfg(feature = "clap")]
+mod client_flags;
 mod describe;
 mod error;
 mod live_client;
@@ -67,6 +69,8 @@ mod replay;
 mod session;
 mod stats;
 
+#[cfg(feature = "clap")]
+pub use client_flags::{ClientFlags, ServerAddrError};
 pub use error::MocapError;
 pub use live_client::{
     ClientConfig, Clock, DEFAULT_COMMAND_PORT, DEFAULT_DATA_PORT, DEFAULT_MULTICAST_GROUP, LiveClient, now,

@@ -8,6 +8,7 @@ use std::time::Duration;
 
 /// The up axis of the Motive stream ("Up Axis" in Motive's streaming settings).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum UpAxis {
     /// Motive streams Z-up (what Crazyswarm2 and rpf ask labs to set): poses pass unchanged.
     #[default]

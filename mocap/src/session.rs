@@ -23,6 +23,7 @@ use crate::{FrameStats, MocapError, PoseFrame, UpAxis};
 
 /// How Motive transmits frames ("Transmission Type" in its streaming settings).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Mode {
     /// Frames go to a multicast group (Motive's default); any number of clients listen.
     #[default]

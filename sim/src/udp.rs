@@ -15,6 +15,10 @@
 
 pub mod admission;
 pub mod loss;
+#[cfg(feature = "clap")]
+mod serve_flags;
+#[cfg(feature = "clap")]
+pub use serve_flags::ServeFlags;
 
 use std::io;
 use std::net::{Ipv4Addr, SocketAddr};

@@ -28,6 +28,8 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+#[cfg(feature = "clap")]
+pub mod args;
 #[cfg(feature = "learner")]
 mod checkpoints;
 mod config;

@@ -77,49 +77,90 @@ pub enum SpecProblem {
 }
 
 /// The fault flags of one `rpf sim` run, as given: each list holds one spec per use of its
-/// flag, in order.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct FaultSpecs<'a> {
-    /// `--mocap-loss`.
+/// flag, in order. With the `clap` feature, these are the flags themselves (the field's doc
+/// is its `--help`), so a fault's flag, its form and its parser change in one place.
+#[derive(Clone, Debug, Default)]
+#[cfg_attr(feature = "clap", derive(clap::Args))]
+pub struct FaultSpecs {
+    /// Probability that a mocap frame is lost.
+    #[cfg_attr(feature = "clap", arg(long, value_name = "P", default_value_t = 0.0, value_parser = rpf_flags::probability()))]
     pub mocap_loss: f64,
-    /// `--radio-loss`.
+    /// Probability that a radio packet is lost (each try; the radio retries).
+    #[cfg_attr(feature = "clap", arg(long, value_name = "P", default_value_t = 0.0, value_parser = rpf_flags::probability()))]
     pub radio_loss: f64,
-    /// `--occlude DRONE:T0-T1`.
-    pub occlude: &'a [String],
-    /// `--kill-link DRONE:T`.
-    pub kill_link: &'a [String],
-    /// `--gust DRONE:T:DX,DY`.
-    pub gust: &'a [String],
-    /// `--estimate-bias DRONE:DX,DY`.
-    pub estimate_bias: &'a [String],
-    /// `--battery-charge DRONE:CHARGE`.
-    pub battery_charge: &'a [String],
-    /// `--battery-life DRONE:S`.
-    pub battery_life: &'a [String],
-    /// `--no-telemetry DRONE`.
-    pub no_telemetry: &'a [String],
-    /// `--no-poses DRONE`.
-    pub no_poses: &'a [String],
-    /// `--tumbled DRONE`.
-    pub tumbled: &'a [String],
-    /// `--locked DRONE`.
-    pub locked: &'a [String],
-    /// `--link-pause [DRONE:]T:S`.
-    pub link_pause: &'a [String],
-    /// `--firmware [DRONE:]BUILD`.
-    pub firmware: &'a [String],
-    /// `--crashed DRONE`.
-    pub crashed: &'a [String],
-    /// `--ignores-estop DRONE`.
-    pub ignores_estop: &'a [String],
-    /// `--ignores-estop-packets DRONE`.
-    pub ignores_estop_packets: &'a [String],
+    /// Hide a drone from the cameras from T0 to T1 seconds (repeatable).
+    #[cfg_attr(feature = "clap", arg(long, value_name = "DRONE:T0-T1"))]
+    pub occlude: Vec<String>,
+    /// Cut a drone's radio link at T seconds (repeatable).
+    #[cfg_attr(feature = "clap", arg(long, value_name = "DRONE:T"))]
+    pub kill_link: Vec<String>,
+    /// Pause a drone's link (without DRONE, every drone's) at T seconds for S seconds:
+    /// nothing gets through either way while the firmware flies on (repeatable). With
+    /// --serve, T counts from the start of serving.
+    #[cfg_attr(feature = "clap", arg(long, value_name = "[DRONE:]T:S"))]
+    pub link_pause: Vec<String>,
+    /// A gust moves a drone by DX, DY metres at T seconds (repeatable).
+    #[cfg_attr(feature = "clap", arg(long, value_name = "DRONE:T:DX,DY", allow_hyphen_values = true))]
+    pub gust: Vec<String>,
+    /// A full battery of this drone lasts S seconds of flight (repeatable; a real one lasts
+    /// about 420 s), so it runs low during the run.
+    #[cfg_attr(feature = "clap", arg(long, value_name = "DRONE:S"))]
+    pub battery_life: Vec<String>,
+    /// Make the station's task for a drone panic at T seconds (repeatable): tests that a
+    /// panic is caught, reported and handled as a lost link (docs/failsafes.md).
+    #[cfg_attr(feature = "clap", arg(long, value_name = "DRONE:T"))]
+    pub panic_task: Vec<String>,
+    /// Stall the station loop at T seconds for S seconds (repeatable), as a write that blocks
+    /// would: tests the loop's tick watch (docs/failsafes.md, "The station loop stalls").
+    #[cfg_attr(feature = "clap", arg(long, value_name = "T:S", value_parser = stall_loop))]
+    pub stall_loop: Vec<(f64, f64)>,
+    /// The drone's simulated firmware has no log memory free, so its telemetry (battery,
+    /// supervisor) cannot start: the station must refuse it before arming (repeatable).
+    #[cfg_attr(feature = "clap", arg(long, value_name = "DRONE"))]
+    pub no_telemetry: Vec<String>,
+    /// The drone's Kalman filter never hears the external poses, so its variances never
+    /// settle: the estimator gate must refuse it (repeatable).
+    #[cfg_attr(feature = "clap", arg(long, value_name = "DRONE"))]
+    pub no_poses: Vec<String>,
+    /// The drone's filter converges DX, DY metres from Motive's pose (a swapped rigid body):
+    /// the estimate gate must refuse it (repeatable).
+    #[cfg_attr(feature = "clap", arg(long, value_name = "DRONE:DX,DY", allow_hyphen_values = true))]
+    pub estimate_bias: Vec<String>,
+    /// The drone's battery boots at this state of charge, 0 to 1 (repeatable); below about
+    /// 0.75 the battery gate refuses it.
+    #[cfg_attr(feature = "clap", arg(long, value_name = "DRONE:CHARGE"))]
+    pub battery_charge: Vec<String>,
+    /// The drone boots tumbled: the supervisor gate must refuse it (repeatable).
+    #[cfg_attr(feature = "clap", arg(long, value_name = "DRONE"))]
+    pub tumbled: Vec<String>,
+    /// The drone boots locked, as after an emergency stop: the supervisor gate must refuse
+    /// it (repeatable).
+    #[cfg_attr(feature = "clap", arg(long, value_name = "DRONE"))]
+    pub locked: Vec<String>,
+    /// The firmware the simulated drones run (with --serve too): 2023.11, 2024.10, 2025.02,
+    /// 2025.09, 2025.12.1, 2026.04, 2026.08 or crazysim (the SITL build), with -brushless
+    /// for an arming-required build (2.1 Brushless, Bolt); DRONE:BUILD for one drone
+    /// (repeatable, later ones win). Default: 2026.08 on a Crazyflie 2.1, auto-arming.
+    #[cfg_attr(feature = "clap", arg(long, value_name = "[DRONE:]BUILD"))]
+    pub firmware: Vec<String>,
+    /// The drone boots crashed: it flies only after a crash-recovery request (repeatable).
+    #[cfg_attr(feature = "clap", arg(long, value_name = "DRONE"))]
+    pub crashed: Vec<String>,
+    /// The drone's emergency stop does nothing, by packet, param or watchdog: the station
+    /// must report the stop unconfirmed (repeatable).
+    #[cfg_attr(feature = "clap", arg(long, value_name = "DRONE"))]
+    pub ignores_estop: Vec<String>,
+    /// The drone's emergency-stop packets are lost; the param stabilizer.stop still stops it
+    /// (repeatable).
+    #[cfg_attr(feature = "clap", arg(long, value_name = "DRONE"))]
+    pub ignores_estop_packets: Vec<String>,
 }
 
-impl FaultSpecs<'_> {
+impl FaultSpecs {
     /// The schedule these flags ask for, or the first spec that is wrong (flags in the order
     /// of the fields, each flag's specs in order). Drone names are not checked here: the
-    /// dry run's world does not know the fleet file; see [`Faults::drones_named`].
+    /// dry run's world does not know the fleet file; see [`Faults::drones_named`]; nor are
+    /// `--panic-task` and `--stall-loop`, which the station injects, not the world.
     pub fn faults(&self) -> Result<Faults, FaultSpecError> {
         let mut faults = Faults {
             mocap_loss: probability("--mocap-loss", self.mocap_loss)?,
@@ -134,15 +175,15 @@ impl FaultSpecs<'_> {
         faults.battery_charge =
             self.battery_charge.iter().map(|s| battery_charge(s)).collect::<Result<_, _>>()?;
         faults.battery_life = self.battery_life.iter().map(|s| battery_life(s)).collect::<Result<_, _>>()?;
-        faults.no_telemetry = self.no_telemetry.to_vec();
-        faults.no_poses = self.no_poses.to_vec();
-        faults.tumbled = self.tumbled.to_vec();
-        faults.locked = self.locked.to_vec();
+        faults.no_telemetry = self.no_telemetry.clone();
+        faults.no_poses = self.no_poses.clone();
+        faults.tumbled = self.tumbled.clone();
+        faults.locked = self.locked.clone();
         faults.link_pauses = self.link_pause.iter().map(|s| link_pause(s)).collect::<Result<_, _>>()?;
         faults.firmware = self.firmware.iter().map(|s| firmware(s)).collect::<Result<_, _>>()?;
-        faults.crashed = self.crashed.to_vec();
-        faults.ignores_estop = self.ignores_estop.to_vec();
-        faults.ignores_estop_packets = self.ignores_estop_packets.to_vec();
+        faults.crashed = self.crashed.clone();
+        faults.ignores_estop = self.ignores_estop.clone();
+        faults.ignores_estop_packets = self.ignores_estop_packets.clone();
         Ok(faults)
     }
 }
@@ -379,13 +420,13 @@ mod tests {
         let (charge, life, named) = (s(&["cf1:0.3"]), s(&["cf4:60"]), s(&["cf5"]));
         let specs = FaultSpecs {
             mocap_loss: 0.1,
-            occlude: &occlude,
-            kill_link: &kill,
-            gust: &gust,
-            estimate_bias: &bias,
-            battery_charge: &charge,
-            battery_life: &life,
-            tumbled: &named,
+            occlude: occlude.clone(),
+            kill_link: kill.clone(),
+            gust: gust.clone(),
+            estimate_bias: bias.clone(),
+            battery_charge: charge.clone(),
+            battery_life: life.clone(),
+            tumbled: named.clone(),
             ..FaultSpecs::default()
         };
         let f = specs.faults().unwrap();
@@ -450,8 +491,8 @@ mod tests {
             message(probability("--mocap-loss", 1.5)),
             "--mocap-loss 1.5: a probability is between 0 and 1"
         );
-        let occlude = ["cf1:1-2".to_string(), "cf1:2-1".to_string()];
-        let e = FaultSpecs { occlude: &occlude, ..FaultSpecs::default() }.faults().unwrap_err();
+        let occlude = vec!["cf1:1-2".to_string(), "cf1:2-1".to_string()];
+        let e = FaultSpecs { occlude: occlude.clone(), ..FaultSpecs::default() }.faults().unwrap_err();
         assert_eq!((e.flag, e.spec.as_str(), e.problem), ("--occlude", "cf1:2-1", SpecProblem::Order));
     }
 
@@ -466,9 +507,9 @@ mod tests {
             bad.starts_with("--firmware cf2:2024.1: unknown firmware \"2024.1\": the known ones are 2023.11"),
             "{bad}"
         );
-        let builds = ["cf3:crazysim".to_string(), "2026.04".to_string()];
-        let named = ["cf1".to_string()];
-        let specs = FaultSpecs { firmware: &builds, crashed: &named, ..FaultSpecs::default() };
+        let builds = vec!["cf3:crazysim".to_string(), "2026.04".to_string()];
+        let named = vec!["cf1".to_string()];
+        let specs = FaultSpecs { firmware: builds.clone(), crashed: named.clone(), ..FaultSpecs::default() };
         let f = specs.faults().unwrap();
         assert_eq!(f.drones_named().collect::<Vec<_>>(), [("--firmware", "cf3"), ("--crashed", "cf1")]);
     }
@@ -483,8 +524,8 @@ mod tests {
         assert_eq!(message(link_pause("cf1:7:1:2")), format!("--link-pause cf1:7:1:2: {form}"));
         assert_eq!(message(link_pause("cf1:7:0")), "--link-pause cf1:7:0: a pause lasts more than 0 s");
         assert!(message(link_pause("7:1e300")).contains("must lie in [0, 86400]"));
-        let pauses = ["cf3:1:1".to_string(), "2:1".to_string()];
-        let f = FaultSpecs { link_pause: &pauses, ..FaultSpecs::default() }.faults().unwrap();
+        let pauses = vec!["cf3:1:1".to_string(), "2:1".to_string()];
+        let f = FaultSpecs { link_pause: pauses.clone(), ..FaultSpecs::default() }.faults().unwrap();
         assert_eq!(f.drones_named().collect::<Vec<_>>(), [("--link-pause", "cf3")], "every drone names none");
     }
 

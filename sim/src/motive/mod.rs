@@ -48,11 +48,15 @@
 //! ```
 
 mod core;
+#[cfg(feature = "clap")]
+mod flags;
 mod scene;
 mod server;
 pub mod spec;
 
 pub use self::core::{Impairments, MotiveConfig, MotiveCore, MotiveCounters, Occlusion};
+#[cfg(feature = "clap")]
+pub use flags::MotiveFlags;
 pub use scene::{FixedScene, FnScene, Scene, SceneBody};
 pub use server::SimMotive;
 pub use spec::{BodySpecError, OcclusionSpecError};
