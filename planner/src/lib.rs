@@ -8,7 +8,7 @@
 //! two gains η and λ every tick from an embedding of what the robot senses
 //! ([`observation`]), and soft wall-following ([`wall`]) replaces the sum near obstacles
 //! where it would stall. [`method`] puts RPF, vanilla APF, vanilla PPO and ORCA behind one
-//! trait; [`fleet`] plans a whole fleet from one snapshot.
+//! trait; [`fleet_tick`] plans a whole fleet from one snapshot.
 //!
 //! What this crate does not do: no I/O on the tick path, no async, no threads, no clock.
 //! A tick takes a snapshot and writes commands into a slice the caller owns, and the
@@ -32,7 +32,7 @@
 #![deny(missing_docs)]
 
 pub mod apf;
-pub mod fleet;
+pub mod fleet_tick;
 pub mod geometry;
 pub mod guidance;
 pub mod method;
@@ -47,7 +47,7 @@ mod situation;
 pub mod testkit;
 pub mod wall;
 
-pub use fleet::FleetTick;
+pub use fleet_tick::FleetTick;
 pub use geometry::{Obstacle, Obstacles, Surface, Vec2};
 pub use method::{
     Apf, BuildError, Command, Gains, Method, MethodBuilder, MethodName, Orca, OrcaOptions, Ppo, Rpf,

@@ -7,7 +7,7 @@ use rpf_mocap::{Recording, UpAxis};
 
 use crate::RecordError;
 use crate::channels::DATAGRAMS;
-use crate::guard::find_unsafe_mcap_record;
+use crate::mcap_guard::find_unsafe_mcap_record;
 
 /// Reads the mocap frames of an MCAP file written by [`Recorder`](crate::Recorder) (or a
 /// [`FlightRecorder`](crate::FlightRecorder)), re-decoding the datagrams on

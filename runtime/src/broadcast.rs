@@ -23,7 +23,7 @@ impl RadioPoses {
 
     /// Adds drone `id`'s pose (the last byte of its address) to this frame's broadcast.
     pub fn push(&mut self, id: u8, f: &Forward) {
-        let (position_m, quat_xyzw) = rpf_station::hops::crtp_pose(f);
+        let (position_m, quat_xyzw) = rpf_station::pose_conversions::crtp_pose(f);
         self.frame.push(PackedPose { id, position_m, quat_xyzw });
     }
 

@@ -44,7 +44,7 @@ pub type Connector =
     Box<dyn FnMut() -> Pin<Box<dyn Future<Output = Result<DroneLink, ConnectError>> + Send>> + Send>;
 
 /// A pose for the drone's estimator as CRTP carries it (metres and `[x, y, z, w]`, `f32`:
-/// `rpf_station::hops::crtp_pose`), with the receive time (UNIX epoch) of the NatNet
+/// `rpf_station::pose_conversions::crtp_pose`), with the receive time (UNIX epoch) of the NatNet
 /// datagram it came in, for the latency probe.
 pub type PoseOut = ([f32; 3], [f32; 4], Duration);
 

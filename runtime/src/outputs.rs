@@ -44,7 +44,7 @@ impl Station {
             }
             Via::Unicast => {
                 if let Some(Some(d)) = self.drones.get(f.drone) {
-                    let (position_m, quat_xyzw) = rpf_station::hops::crtp_pose(f);
+                    let (position_m, quat_xyzw) = rpf_station::pose_conversions::crtp_pose(f);
                     d.pose.send_replace(Some((position_m, quat_xyzw, self.received)));
                 }
             }
@@ -54,7 +54,7 @@ impl Station {
     /// A setpoint for a drone's task to stream, recorded (and kept by a replay).
     fn stream(&mut self, t: f64, drone: usize, action: Action) {
         let (Some(s), Some(Some(d))) = (action.setpoint(), self.drones.get(drone)) else { return };
-        let (position_m, yaw_deg) = rpf_station::hops::crtp_setpoint(s);
+        let (position_m, yaw_deg) = rpf_station::pose_conversions::crtp_setpoint(s);
         d.setpoint.send_replace(Some(CrtpSetpoint::Position { position_m, yaw_deg }));
         if let Some(r) = &self.records {
             r.send(RecordItem::Setpoint { t, drone, action });

@@ -39,10 +39,10 @@ use rpf_fleet::{Fleet, LegMode, RigidBody};
 use rpf_planner::{Method, Vec2};
 
 use crate::mission::{Mission, Phase};
-use crate::pace::Pace;
 use crate::planning::{Action, Planning};
 use crate::pose_store::{Freshness, Pose, PoseBounds, PoseStore, Vec3};
 use crate::progress::Progress;
+use crate::rate_pacer::RatePacer;
 use crate::safety::SafetyEvent;
 use crate::summary::FlightLog;
 
@@ -51,17 +51,17 @@ mod bodies;
 mod emergency;
 mod event;
 mod event_text;
-pub mod hops;
-mod io;
+mod messages;
 mod no_progress;
 mod operator;
 mod output;
+pub mod pose_conversions;
 mod signal;
 mod stops;
 pub use bodies::body_of;
 pub use emergency::STOP_WORD_WAIT_S;
 pub use event::FlightEvent;
-pub use io::{BodySample, Forward, LinkCommand, LinkReport, OnboardPose, StopReport, Via};
+pub use messages::{BodySample, Forward, LinkCommand, LinkReport, OnboardPose, StopReport, Via};
 pub use operator::{CommandRefused, OperatorCommand};
 pub use output::FlightOutput;
 pub use signal::StopSignal;
@@ -92,7 +92,7 @@ pub struct Flight<M = Box<dyn Method + Send>> {
     planning: Planning<M>,
     batteries: Vec<Option<f64>>,
     quality: Vec<Option<f64>>,
-    paces: Vec<Pace>,
+    paces: Vec<RatePacer>,
     admitted: Vec<bool>,
     phases: Vec<Phase>,
     separation_since: Vec<Option<f64>>,
@@ -161,8 +161,8 @@ impl<M: Method> Flight<M> {
             paces: fleet
                 .radios
                 .iter()
-                .map(|r| Pace::new(r.pose_rate_hz))
-                .chain([Pace::new(fleet.mocap.rate_hz)])
+                .map(|r| RatePacer::new(r.pose_rate_hz))
+                .chain([RatePacer::new(fleet.mocap.rate_hz)])
                 .collect(),
             admitted: vec![false; fleet.radios.len() + 1],
             phases,
@@ -256,7 +256,7 @@ impl<M: Method> Flight<M> {
             if !body.valid {
                 continue;
             }
-            let (position, orientation) = hops::station_pose(&body);
+            let (position, orientation) = pose_conversions::station_pose(&body);
             let pose = Pose { time: now, position, orientation: Some(orientation) };
             // A rejected pose (non-finite, implausible, or not newer) keeps the stored one,
             // which ages into the stale and lost failsafes; it is neither planned on nor
@@ -309,7 +309,7 @@ impl<M: Method> Flight<M> {
             }
             LinkReport::Quality(q) => self.quality[drone] = Some(q),
             LinkReport::Pose(p) if self.onboard => {
-                let (position, orientation) = hops::onboard_station_pose(&p);
+                let (position, orientation) = pose_conversions::onboard_station_pose(&p);
                 let pose = Pose { time: now, position, orientation: Some(orientation) };
                 // A refused estimate (non-finite, implausible) keeps the stored pose, which
                 // ages into the stale and lost failsafes, as a refused Motive pose does.

@@ -4,7 +4,7 @@
 //! budget) is rpf-fleet's; the types this crate's users name are re-exported here.
 //!
 //! - [`PoseStore`]: the latest mocap pose per drone, its age, a velocity estimate.
-//! - [`Pace`]: which mocap frames a radio forwards, to hold its `pose_rate_hz`.
+//! - [`RatePacer`]: which mocap frames a radio forwards, to hold its `pose_rate_hz`.
 //! - [`SafetyFilter`]: fly, hold or land for every planned setpoint (docs/failsafes.md).
 //! - [`progress`]: whether each flying drone still gets closer to its goal; a stalled one
 //!   lands (`[safety] stall_after_s`).
@@ -35,29 +35,29 @@ pub mod bench_fleet;
 pub mod duration;
 pub mod flight;
 pub mod mission;
-mod pace;
 pub mod percentiles;
 pub mod planning;
 pub mod pose_store;
 pub mod preflight;
 pub mod progress;
+mod rate_pacer;
 mod refusal;
 pub mod safety;
 pub mod status;
 pub mod summary;
 
-pub use flight::hops;
+pub use flight::pose_conversions;
 pub use flight::{
     BodySample, CommandRefused, Flight, FlightEvent, FlightOutput, Forward, LinkCommand, LinkReport,
     OnboardPose, OperatorCommand, StopReport, StopSignal, Via,
 };
 pub use mission::{Mission, MissionCommand, MissionInput, Phase, Refusal};
-pub use pace::Pace;
 pub use planning::{Action, MethodError, Planning, Setpoint, method_with_policy};
 pub use pose_store::{
     Freshness, PLAUSIBLE_MARGIN_M, Pose, PoseBounds, PoseRejected, PoseStore, Rejections, Vec3,
 };
 pub use preflight::{DroneStatus, SupervisorRefusal, SupervisorState};
+pub use rate_pacer::RatePacer;
 // The fleet file's types that users of the station name with it; the rest are rpf-fleet's.
 pub use rpf_fleet::{
     Drone, DroneUri, Fleet, Gains, Geofence, LiveAccess, RigidBody, Transmission, UpAxis, check_str,

@@ -6,7 +6,7 @@ use std::ops::Range;
 use toml::Spanned;
 
 use super::DroneSpans;
-use super::arena_planner_safety::v2;
+use super::arena::v2;
 use super::{
     LOG_RATE_HZ, MAX_HEIGHT_M, MIN_TAKEOFF_HEIGHT_M, Max, Num, Spans, num, positive, span_of, within,
 };

@@ -5,7 +5,7 @@ use std::ops::Range;
 
 use rpf_planner::Vec2;
 
-use super::arena_planner_safety::v2;
+use super::arena::v2;
 use super::{num, within};
 use crate::diagnostic::Diagnostic;
 use crate::schema::{DefaultsSpec, DroneSpec};

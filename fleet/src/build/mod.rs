@@ -3,11 +3,13 @@
 //! of [`crate::checks`] still run and the user sees every error at once; what could not be
 //! built at all (a URI that does not parse) is marked so those checks skip it.
 
-mod arena_planner_safety;
+mod arena;
 mod drone;
 mod hardware;
 mod legs;
 mod live;
+mod planner;
+mod safety;
 
 use std::ops::Range;
 
@@ -254,9 +256,9 @@ pub(crate) fn build(raw: &RawFleet, out: &mut Vec<Diagnostic>) -> Option<(Fleet,
     }
     let mut spans = Spans::default();
     let mocap = hardware::mocap(mocap, out);
-    let arena = arena_planner_safety::arena(arena, &mut spans, out);
-    let planner = arena_planner_safety::planner(raw, out);
-    let safety = arena_planner_safety::safety(raw, &planner.params, &arena, &mut spans, out);
+    let arena = arena::arena(arena, &mut spans, out);
+    let planner = planner::planner(raw, out);
+    let safety = safety::safety(raw, &planner.params, &arena, &mut spans, out);
     hardware::onboard_staleness(raw, &mocap, safety.pose_stale_s, out);
     let radios = raw.radios.iter().map(|r| hardware::radio(r, &mocap, &mut spans, out)).collect::<Vec<_>>();
     let drones =

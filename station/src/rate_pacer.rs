@@ -8,17 +8,17 @@
 
 /// Decides which events of a faster stream go through at `rate_hz`.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Pace {
+pub struct RatePacer {
     period: f64,
     next: Option<f64>,
 }
 
-impl Pace {
+impl RatePacer {
     /// A pace of `rate_hz` events per second (a non-positive or non-finite rate lets
     /// everything through).
     pub fn new(rate_hz: f64) -> Self {
         let period = if rate_hz.is_finite() && rate_hz > 0.0 { 1.0 / rate_hz } else { 0.0 };
-        Pace { period, next: None }
+        RatePacer { period, next: None }
     }
 
     /// Whether the event at `now` (s) goes through; the first one always does.
@@ -47,7 +47,7 @@ mod tests {
     use super::*;
 
     fn admitted(rate: f64, times: impl Iterator<Item = f64>) -> usize {
-        let mut p = Pace::new(rate);
+        let mut p = RatePacer::new(rate);
         times.filter(|t| p.admit(*t)).count()
     }
 
@@ -67,7 +67,7 @@ mod tests {
 
     #[test]
     fn does_not_burst_after_a_gap() {
-        let mut p = Pace::new(10.0);
+        let mut p = RatePacer::new(10.0);
         assert!(p.admit(0.0));
         assert!(!p.admit(0.05));
         // A two-second gap: one frame through, then the rate again.

@@ -1,6 +1,6 @@
-//! The pose's hops, as named conversions: every change of precision, unit or quaternion
-//! order between a Motive frame (or a drone's own estimate) and the CRTP packet happens in
-//! one of these functions, so that no stage converts inline.
+//! The pose's way from Motive to the drone, as named conversions: every change of
+//! precision, unit or quaternion order between a Motive frame (or a drone's own estimate)
+//! and the CRTP packet happens in one of these functions, so that no stage converts inline.
 //!
 //! A pose travels: NatNet bytes → rpf-mocap's `BodyPose` (Z-up metres, `f32`, `[x, y, z, w]`)
 //! → [`BodySample`] (the same values, borrowed) → [`station_pose`] (the pose store's `f64`
@@ -12,7 +12,7 @@
 
 use nalgebra::{Quaternion, UnitQuaternion};
 
-use super::io::{BodySample, Forward, OnboardPose};
+use super::messages::{BodySample, Forward, OnboardPose};
 use crate::planning::Setpoint;
 use crate::pose_store::Vec3;
 
