@@ -1,6 +1,6 @@
 //! An MCAP file, any bytes, through `rpf_record::read_mocap`, opened as `rpf replay` opens a
 //! recording, every frame consumed and checked. Seeds: recordings of ours (`rpf sim` writes
-//! them under `recordings/`; `record/tests/motive_record.rs` makes one).
+//! them under `recordings/`; `record/tests/integration/motive_record.rs` makes one).
 #![no_main]
 
 use std::path::PathBuf;

@@ -8,7 +8,8 @@
 //! and latency applied ([`Impairments`]). [`SimMotive`] runs it on tokio sockets.
 //! The bytes are NatNet 3.0 or 4.1 bitstreams encoded with the `natnet` crate, the same
 //! crate rpf-mocap's client decodes with, so encode and decode are tested against each other
-//! (`sim/tests/motive_virtual_time.rs` in memory, `sim/tests/motive_loopback.rs` over UDP).
+//! (in `sim/tests/integration/`: `motive_virtual_time.rs` in memory, `motive_loopback.rs` over
+//! UDP).
 //!
 //! # Example
 //! The simulated Motive's core and a client session, joined in memory, in virtual time:

@@ -1,12 +1,12 @@
 //! Replay inputs that panicked (issue 16): each is now a typed error naming the file and the
 //! line and column or the byte offset, and the good fixtures still replay. The MCAP ones are
-//! rpf-record's (`record/tests/mocap_reader_inputs.rs`).
+//! rpf-record's (`record/tests/integration/mocap_reader_inputs.rs`).
 
 use std::path::{Path, PathBuf};
 
 use rpf_mocap::{MocapError, Recording, UpAxis};
 
-mod replay_support;
+use crate::replay_support;
 use replay_support::fixtures;
 
 fn csv_with(dir: &Path, from: &str, to: &str) -> PathBuf {

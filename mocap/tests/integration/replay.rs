@@ -1,5 +1,6 @@
-//! Replay sources: the real pcapng capture, a Motive CSV export. (Recording a
-//! simulated Motive to MCAP and replaying it: rpf-record's `record/tests/motive_record.rs`.)
+//! Replay sources: the real pcapng capture, a Motive CSV export. (Recording a simulated
+//! Motive to MCAP and replaying it: rpf-record's
+//! `record/tests/integration/motive_record.rs`.)
 
 use std::path::{Path, PathBuf};
 

@@ -1,11 +1,11 @@
 //! MCAP inputs that panicked the mcap 0.26 reader (issue 16): each is now a typed error
 //! naming the file and the byte offset, and the good fixture still replays (moved from
-//! `mocap/tests/replay_inputs.rs` with the reader).
+//! `mocap/tests/integration/replay_inputs.rs` with the reader).
 
 use rpf_mocap::UpAxis;
 use rpf_record::{RecordError, read_mocap};
 
-mod mocap_support;
+use crate::mocap_support;
 use mocap_support::mcap_fixture;
 
 /// `file` with an attachment record 3 bytes short of its CRC inserted after the header
