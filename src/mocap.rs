@@ -178,11 +178,10 @@ async fn serve(args: &ServeArgs) -> anyhow::Result<ExitCode> {
         bodies.push(SceneBody::at(1, "cf1", [0.0, 0.0, 0.0]));
     }
     let config = args.motive.config(&bodies).map_err(|e| UsageError(e.to_string()))?;
-    let (version, transport) = match config.mode {
-        Mode::Multicast => {
-            (config.version, format!("multicast to {}:{}", config.multicast_group, config.data_port))
-        }
-        Mode::Unicast => (config.version, "unicast".to_string()),
+    let version = config.version;
+    let transport = match config.mode {
+        Mode::Multicast => format!("multicast to {}:{}", config.multicast_group, config.data_port),
+        Mode::Unicast => "unicast".to_string(),
     };
     let names: Vec<String> = bodies.iter().map(|b| format!("{} ({})", b.name, b.id)).collect();
     let sim = SimMotive::spawn(config, FixedScene(bodies), args.bind)

@@ -7,11 +7,12 @@ use crate::{AfterArrival, Collision, ConfigError, CriticView, ProgressTerm, Trai
 
 /// A flag's value the settings refuse (exit code 2 in the binary).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{flag}: {why}")]
+#[error("{message}")]
 pub struct FlagError {
     /// The flag, with its dashes: `--gamma`.
     pub flag: String,
-    why: String,
+    /// What is wrong, starting with the flag.
+    message: String,
 }
 
 /// Arguments of `rpf train`. Each flag is named after the
@@ -141,10 +142,9 @@ impl TrainArgs {
         if let Some(l) = args.init_action_lambda {
             // λ is the second value of RPF's (η, λ); PPO's action is one turn.
             if args.method != TrainMethod::Rpf {
-                return Err(FlagError {
-                    flag: "--init-action-lambda".into(),
-                    why: "sets RPF's λ: only with --method rpf".into(),
-                });
+                let flag = "--init-action-lambda".to_owned();
+                let message = format!("{flag} sets RPF's λ: only with --method rpf");
+                return Err(FlagError { flag, message });
             }
             config.init_action[1] = l;
         }
@@ -161,17 +161,18 @@ fn set<T>(field: &mut T, value: Option<T>) {
     }
 }
 
-/// A setting [`TrainConfig::validate`] refuses, as a usage error naming the flag that set
-/// it: every flag is named after its field but `--arena`, given once per arena, and
-/// `--init-action-lambda`, which sets one value of `init_action`. (The fields no flag sets
-/// keep the paper's values, which validate.)
 impl FlagError {
+    /// A setting [`TrainConfig::validate`] refuses, naming the flag that set it: every flag
+    /// is named after its field but `--arena`, given once per arena, and
+    /// `--init-action-lambda`, which sets one value of `init_action`. (The fields no flag
+    /// sets keep the paper's values, which validate.)
     fn from_config(e: &ConfigError) -> Self {
         let flag = match e.field() {
             "init_action" => "init-action-lambda".to_owned(),
             "arenas" => "arena".to_owned(),
             field => field.replace('_', "-"),
         };
-        FlagError { flag: format!("--{flag}"), why: e.to_string() }
+        let flag = format!("--{flag}");
+        FlagError { message: format!("{flag}: {e}"), flag }
     }
 }
